@@ -1,0 +1,2 @@
+//! Fitting throughput.
+fn main() {}

@@ -1,0 +1,1 @@
+//! Procedural cat-like head meshes in dense correspondence.
