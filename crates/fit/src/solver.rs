@@ -1,0 +1,562 @@
+//! The two minimisers of eq. 8 on a gathered [`Problem`].
+//!
+//! Both share one linear-algebra core, the shape block with the camera fixed:
+//! `Ja = [√wᵢ·f·R₁₂·Bᵢ]` (2n × K) and `Λ' = (1+μ)·Λ`. Its inverse is never formed:
+//!
+//! - dual (2n ≤ K): `P = (I + Ja·Λ'⁻¹·Jaᵀ)⁻¹` via a Cholesky of the 2n × 2n matrix
+//!   `I + M/(1+μ)`, `Mᵢⱼ = (f²/λ)·√(wᵢwⱼ)·R₁₂·G₀ᵢⱼ·R₁₂ᵀ` (2 × 2 blocks);
+//! - primal: `H = JaᵀJa + Λ'` (K × K), `P = I − Ja·H⁻¹·Jaᵀ` (Woodbury: the same P).
+//!
+//! Algorithm 1's shape step (b) is `α = Λ⁻¹Jaᵀ·P·b̃` (dual) = `H⁻¹Jaᵀb̃` (primal).
+//! The Levenberg–Marquardt step of `Exact` eliminates the shape block by a Schur
+//! complement onto the 6 pose parameters (ω, log f, t): with residuals r, pose Jacobian
+//! Jp and `q = r − Ja·α/(1+μ)`, the reduced system is
+//! `(JpᵀPJp + μ·diag(JpᵀJp))·δp = −JpᵀP·q` and the new shape
+//! `α' = α·μ/(1+μ) − Λ'⁻¹Jaᵀ·P·(q + Jp·δp)`, which is exactly the damped Gauss–Newton
+//! step with Marquardt damping `μ·Λ` on the α block (so only the scalar 1/(1+μ) changes
+//! between trials and M is built once per linearisation point).
+
+use cafm_affine::AffineError;
+use cafm_camera::{Rotation, WeakPerspective};
+
+use crate::linalg::{backward, cholesky, dot, forward};
+use crate::problem::{Mode, Problem, zeroed};
+
+/// Camera parameters during the iterations, with the rotation's rows cached.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Pose {
+    pub f: f64,
+    pub rot: Rotation,
+    pub r: [[f64; 3]; 3],
+    pub t: [f64; 2],
+}
+
+impl Pose {
+    pub fn from_camera(c: &WeakPerspective) -> Self {
+        Self {
+            f: c.scale,
+            rot: c.rotation,
+            r: c.rotation.rows(),
+            t: c.translation,
+        }
+    }
+
+    pub fn camera(&self) -> WeakPerspective {
+        WeakPerspective {
+            scale: self.f,
+            rotation: self.rot,
+            translation: self.t,
+        }
+    }
+
+    /// `R ← R·exp([ω]×)`, `f ← f·exp(δ log f)`, `t ← t + δt`.
+    fn step(&self, d: &[f64; 6]) -> Self {
+        let rot = self.rot.perturbed([d[0], d[1], d[2]]);
+        Self {
+            f: self.f * d[3].exp(),
+            rot,
+            r: rot.rows(),
+            t: [self.t[0] + d[4], self.t[1] + d[5]],
+        }
+    }
+}
+
+/// Number of pose parameters: ω (3), log f, t (2).
+const NP: usize = 6;
+/// Column of the scratch matrix holding the right-hand side next to the 6 Jacobian columns.
+const QCOL: usize = 6;
+
+/// Scratch buffers reused across fits.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Bufs {
+    pub x: Vec<[f64; 3]>,
+    pub xt: Vec<[f64; 3]>,
+    pub coef: Vec<f64>,
+    pub coeft: Vec<f64>,
+    pub coefb: Vec<f64>,
+    /// Dual: M (2n × 2n); primal: JaᵀJa (K × K).
+    base: Vec<f64>,
+    chol: Vec<f64>,
+    /// Primal: Ja (2n × K).
+    ja: Vec<f64>,
+    /// Dual: R₁₂·G₀ rows of one landmark (2 × 3n).
+    h: Vec<f64>,
+    /// Residuals (2n).
+    r: Vec<f64>,
+    /// 7 columns of length 2n: the pose Jacobian, then q.
+    v: Vec<f64>,
+    /// 7 columns of length sys_len: L⁻¹·v (dual) or L⁻¹·Jaᵀ·v (primal).
+    y: Vec<f64>,
+    /// sys_len scratch.
+    z: Vec<f64>,
+    /// coef_len scratch.
+    e: Vec<f64>,
+}
+
+impl Bufs {
+    pub fn resize(&mut self, p: &Problem) {
+        let (n, cl, sl) = (p.n, p.coef_len(), p.sys_len());
+        for x in [&mut self.x, &mut self.xt] {
+            x.clear();
+            x.resize(n, [0.0; 3]);
+        }
+        for (v, len) in [
+            (&mut self.coef, cl),
+            (&mut self.coeft, cl),
+            (&mut self.coefb, cl),
+            (&mut self.base, sl * sl),
+            (&mut self.chol, sl * sl),
+            (&mut self.r, 2 * n),
+            (&mut self.v, 7 * 2 * n),
+            (&mut self.y, 7 * sl),
+            (&mut self.z, sl),
+            (&mut self.e, cl.max(3 * n)),
+        ] {
+            zeroed(v, len);
+        }
+        match p.mode {
+            Mode::Dual => zeroed(&mut self.h, 2 * 3 * n),
+            Mode::Primal => zeroed(&mut self.ja, 2 * n * p.k),
+        }
+    }
+}
+
+/// Builds the pose-dependent part of the shape block (M, or Ja and JaᵀJa).
+fn build_base(p: &Problem, b: &mut Bufs, pose: &Pose) {
+    let n = p.n;
+    let r = &pose.r;
+    match p.mode {
+        Mode::Dual => {
+            let (n2, n3) = (2 * n, 3 * n);
+            let scale = pose.f * pose.f / p.lambda;
+            for i in 0..n {
+                let cols = 3 * (i + 1);
+                let g = &p.g0[3 * i * n3..(3 * i + 3) * n3];
+                let (g0, rest) = g.split_at(n3);
+                let (g1, g2) = rest.split_at(n3);
+                for k in 0..2 {
+                    let rk = r[k];
+                    let hk = &mut b.h[k * n3..k * n3 + cols];
+                    for (c, hc) in hk.iter_mut().enumerate() {
+                        *hc = rk[0] * g0[c] + rk[1] * g1[c] + rk[2] * g2[c];
+                    }
+                }
+                for j in 0..=i {
+                    let sij = scale * p.sw[i] * p.sw[j];
+                    for k in 0..2 {
+                        let hk = &b.h[k * n3 + 3 * j..k * n3 + 3 * j + 3];
+                        for l in 0..2 {
+                            let rl = r[l];
+                            b.base[(2 * i + k) * n2 + 2 * j + l] =
+                                sij * (hk[0] * rl[0] + hk[1] * rl[1] + hk[2] * rl[2]);
+                        }
+                    }
+                }
+            }
+        }
+        Mode::Primal => {
+            let k = p.k;
+            for i in 0..n {
+                let s = pose.f * p.sw[i];
+                let bi = &p.bp[3 * i * k..(3 * i + 3) * k];
+                for row in 0..2 {
+                    let rr = r[row];
+                    let ja = &mut b.ja[(2 * i + row) * k..(2 * i + row + 1) * k];
+                    for (c, jc) in ja.iter_mut().enumerate() {
+                        *jc = s * (rr[0] * bi[c] + rr[1] * bi[k + c] + rr[2] * bi[2 * k + c]);
+                    }
+                }
+            }
+            b.base.fill(0.0);
+            for row in 0..2 * n {
+                let ja = &b.ja[row * k..(row + 1) * k];
+                for a in 0..k {
+                    let ja_a = ja[a];
+                    let dst = &mut b.base[a * k..a * k + a + 1];
+                    for (d, jb) in dst.iter_mut().zip(&ja[..=a]) {
+                        *d += ja_a * jb;
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Cholesky of the damped shape block; false if it is not positive definite.
+fn factor(p: &Problem, b: &mut Bufs, mu: f64) -> bool {
+    let sl = p.sys_len();
+    match p.mode {
+        Mode::Dual => {
+            let d = 1.0 / (1.0 + mu);
+            for i in 0..sl {
+                for j in 0..=i {
+                    b.chol[i * sl + j] = b.base[i * sl + j] * d;
+                }
+                b.chol[i * sl + i] += 1.0;
+            }
+        }
+        Mode::Primal => {
+            let d = (1.0 + mu) * p.lambda;
+            for i in 0..sl {
+                b.chol[i * sl..i * sl + i + 1].copy_from_slice(&b.base[i * sl..i * sl + i + 1]);
+                b.chol[i * sl + i] += d / p.sigma2[i];
+            }
+        }
+    }
+    cholesky(&mut b.chol, sl)
+}
+
+/// `y_c = L⁻¹·v_c` (dual) or `L⁻¹·Jaᵀ·v_c` (primal) for the columns `cols`.
+fn project(p: &Problem, b: &mut Bufs, cols: std::ops::Range<usize>) {
+    let (n2, sl) = (2 * p.n, p.sys_len());
+    for c in cols {
+        let v = &b.v[c * n2..(c + 1) * n2];
+        let y = &mut b.y[c * sl..(c + 1) * sl];
+        match p.mode {
+            Mode::Dual => y.copy_from_slice(v),
+            Mode::Primal => {
+                y.fill(0.0);
+                for (row, &vr) in v.iter().enumerate() {
+                    let ja = &b.ja[row * sl..(row + 1) * sl];
+                    for (yk, jk) in y.iter_mut().zip(ja) {
+                        *yk += jk * vr;
+                    }
+                }
+            }
+        }
+        forward(&b.chol, sl, y);
+    }
+}
+
+/// `v_aᵀ·P·v_c` from the projected columns.
+fn gram(p: &Problem, b: &Bufs, a: usize, c: usize) -> f64 {
+    let (n2, sl) = (2 * p.n, p.sys_len());
+    let ya = &b.y[a * sl..(a + 1) * sl];
+    let yc = &b.y[c * sl..(c + 1) * sl];
+    match p.mode {
+        Mode::Dual => dot(ya, yc),
+        Mode::Primal => dot(&b.v[a * n2..(a + 1) * n2], &b.v[c * n2..(c + 1) * n2]) - dot(ya, yc),
+    }
+}
+
+/// `delta = Λ'⁻¹·Jaᵀ·P·v` into `b.e` from `b.z = L⁻¹·(…)·v` (as produced by [`project`]).
+fn coef_delta(p: &Problem, b: &mut Bufs, pose: &Pose, mu: f64) {
+    let sl = p.sys_len();
+    backward(&b.chol, sl, &mut b.z);
+    match p.mode {
+        Mode::Dual => {
+            let r = &pose.r;
+            let d = pose.f / ((1.0 + mu) * p.lambda);
+            for i in 0..p.n {
+                let s = d * p.sw[i];
+                let (z0, z1) = (b.z[2 * i], b.z[2 * i + 1]);
+                for a in 0..3 {
+                    b.e[3 * i + a] = s * (r[0][a] * z0 + r[1][a] * z1);
+                }
+            }
+        }
+        Mode::Primal => b.e[..sl].copy_from_slice(&b.z),
+    }
+}
+
+/// Algorithm 1 step (b): the ridge solve for the shape with the camera fixed; into `b.coef`.
+fn shape_step(p: &Problem, b: &mut Bufs, pose: &Pose) {
+    build_base(p, b, pose);
+    let ok = factor(p, b, 0.0);
+    // I + M and JaᵀJa + Λ are positive definite for λ > 0; a failure means non-finite input.
+    if !ok {
+        b.coef.fill(f64::NAN);
+        return;
+    }
+    let n2 = 2 * p.n;
+    let r = &pose.r;
+    // q = −b̃ = √w·(f·R₁₂·m + t − u).
+    for i in 0..p.n {
+        let m = p.m[i];
+        for k in 0..2 {
+            let a = r[k][0] * m[0] + r[k][1] * m[1] + r[k][2] * m[2];
+            b.v[QCOL * n2 + 2 * i + k] = p.sw[i] * (pose.f * a + pose.t[k] - p.u[i][k]);
+        }
+    }
+    project(p, b, QCOL..QCOL + 1);
+    let sl = p.sys_len();
+    let (y, z) = (&b.y[QCOL * sl..(QCOL + 1) * sl], &mut b.z);
+    z.copy_from_slice(y);
+    coef_delta(p, b, pose, 0.0);
+    let cl = p.coef_len();
+    for (c, e) in b.coef.iter_mut().zip(&b.e[..cl]) {
+        *c = -e;
+    }
+}
+
+/// Result of a minimiser run (the coefficients stay in `Bufs::coef`).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Outcome {
+    pub pose: Pose,
+    pub objective: f64,
+    pub iterations: usize,
+    pub converged: bool,
+}
+
+/// Algorithm 1 from α = 0. Returns the last iterate (coefficients in `b.coef`) and the
+/// best-objective iterate (coefficients in `b.coefb`).
+pub(crate) fn paper(
+    p: &Problem,
+    b: &mut Bufs,
+    iterations: usize,
+    rel_tol: f64,
+) -> Result<(Outcome, Outcome), AffineError> {
+    b.coef.fill(0.0);
+    b.x.copy_from_slice(&p.m);
+    let mut best: Option<Outcome> = None;
+    let mut last: Option<Outcome> = None;
+    let mut prev = f64::INFINITY;
+    for it in 1..=iterations {
+        // (a) affine camera from the current 3D landmarks, decomposed into f, R, t.
+        let cam = cafm_affine::estimate(&b.x, &p.u, Some(&p.w))?.to_weak_perspective()?;
+        let pose = Pose::from_camera(&cam);
+        // (b) shape with that camera.
+        shape_step(p, b, &pose);
+        let mut x = std::mem::take(&mut b.x);
+        let l = p.objective(&pose, &b.coef, &mut x);
+        b.x = x;
+        let out = Outcome {
+            pose,
+            objective: l,
+            iterations: it,
+            converged: (prev - l).abs() <= rel_tol * l,
+        };
+        prev = l;
+        if best.is_none_or(|bo| l < bo.objective) {
+            best = Some(out);
+            b.coefb.copy_from_slice(&b.coef);
+        }
+        last = Some(out);
+    }
+    match (last, best) {
+        (Some(l), Some(bst)) if l.objective.is_finite() => Ok((l, bst)),
+        // Only reachable with iterations = 0 (rejected by validation) or non-finite data.
+        _ => Err(AffineError::Degenerate2d),
+    }
+}
+
+/// Residuals and pose Jacobian at (pose, b.x) into `b.r` and columns 0..6 of `b.v`.
+fn linearize(p: &Problem, b: &mut Bufs, pose: &Pose) {
+    let n2 = 2 * p.n;
+    let (f, r, t) = (pose.f, &pose.r, pose.t);
+    for i in 0..p.n {
+        let x = b.x[i];
+        let s = p.sw[i];
+        for k in 0..2 {
+            let rk = r[k];
+            let a = rk[0] * x[0] + rk[1] * x[1] + rk[2] * x[2];
+            let row = 2 * i + k;
+            b.r[row] = s * (f * a + t[k] - p.u[i][k]);
+            // ∂/∂ω of R_k·exp([ω]×)·X at 0 is X × R_k.
+            let sf = s * f;
+            b.v[row] = sf * (x[1] * rk[2] - x[2] * rk[1]);
+            b.v[n2 + row] = sf * (x[2] * rk[0] - x[0] * rk[2]);
+            b.v[2 * n2 + row] = sf * (x[0] * rk[1] - x[1] * rk[0]);
+            b.v[3 * n2 + row] = sf * a;
+            b.v[4 * n2 + row] = if k == 0 { s } else { 0.0 };
+            b.v[5 * n2 + row] = if k == 1 { s } else { 0.0 };
+        }
+    }
+}
+
+/// Squared scaled gradient `Σ g_p²/diag(JpᵀJp) + g_αᵀΛ⁻¹g_α` at the linearisation point.
+fn scaled_gradient2(p: &Problem, b: &mut Bufs, pose: &Pose, diag: &[f64; NP]) -> f64 {
+    let n2 = 2 * p.n;
+    let mut s = 0.0;
+    for (a, &d) in diag.iter().enumerate() {
+        let g = dot(&b.v[a * n2..(a + 1) * n2], &b.r);
+        if d > 0.0 {
+            s += g * g / d;
+        }
+    }
+    match p.mode {
+        Mode::Dual => {
+            // g_α = Bᵀ·(λc + e_r), e_r,i = f·√wᵢ·R₁₂ᵀ·rᵢ, so g_αᵀΛ⁻¹g_α = vᵀG₀v/λ.
+            let n3 = 3 * p.n;
+            let r = &pose.r;
+            for i in 0..p.n {
+                let sf = pose.f * p.sw[i];
+                for a in 0..3 {
+                    b.e[3 * i + a] = p.lambda * b.coef[3 * i + a]
+                        + sf * (r[0][a] * b.r[2 * i] + r[1][a] * b.r[2 * i + 1]);
+                }
+            }
+            let mut q = 0.0;
+            for row in 0..n3 {
+                q += b.e[row] * dot(&p.g0[row * n3..(row + 1) * n3], &b.e[..n3]);
+            }
+            s + q / p.lambda
+        }
+        Mode::Primal => {
+            let k = p.k;
+            let mut q = 0.0;
+            for a in 0..k {
+                let mut g = p.lambda * b.coef[a] / p.sigma2[a];
+                for row in 0..n2 {
+                    g += b.ja[row * k + a] * b.r[row];
+                }
+                q += g * g * p.sigma2[a] / p.lambda;
+            }
+            s + q
+        }
+    }
+}
+
+/// Levenberg–Marquardt on (ω, log f, t, α) from `start` with coefficients in `b.coef`.
+pub(crate) fn refine(
+    p: &Problem,
+    b: &mut Bufs,
+    start: &Outcome,
+    max_iter: usize,
+    rel_tol: f64,
+    grad_tol: f64,
+) -> Outcome {
+    let n2 = 2 * p.n;
+    let mut pose = start.pose;
+    let mut x = std::mem::take(&mut b.x);
+    let mut l = p.objective(&pose, &b.coef, &mut x);
+    b.x = x;
+    let mut mu = 1e-3;
+    let mut nu = 2.0;
+    let mut fresh = true;
+    let mut diag = [0.0; NP];
+    let mut iterations = 0;
+    let mut converged = false;
+    while iterations < max_iter {
+        if fresh {
+            linearize(p, b, &pose);
+            build_base(p, b, &pose);
+            for (a, d) in diag.iter_mut().enumerate() {
+                let col = &b.v[a * n2..(a + 1) * n2];
+                *d = dot(col, col);
+            }
+            let g2 = scaled_gradient2(p, b, &pose, &diag);
+            if !(l > 0.0) || g2 <= grad_tol * grad_tol * l {
+                converged = true;
+                break;
+            }
+            fresh = false;
+        }
+        iterations += 1;
+        let step = trial(p, b, &pose, mu, &diag);
+        let accepted = match step {
+            Some((new_pose, lt, pred)) if lt < l => {
+                let rho = if l > pred { (l - lt) / (l - pred) } else { 1.0 };
+                let rel = (l - lt) / l;
+                std::mem::swap(&mut b.coef, &mut b.coeft);
+                std::mem::swap(&mut b.x, &mut b.xt);
+                pose = new_pose;
+                l = lt;
+                mu *= (1.0 - (2.0 * rho - 1.0).powi(3)).max(1.0 / 3.0);
+                nu = 2.0;
+                fresh = true;
+                if rel <= rel_tol {
+                    converged = true;
+                    break;
+                }
+                true
+            }
+            _ => false,
+        };
+        if !accepted {
+            mu *= nu;
+            nu *= 2.0;
+            if !(mu < 1e16) {
+                break;
+            }
+        }
+    }
+    Outcome {
+        pose,
+        objective: l,
+        iterations,
+        converged,
+    }
+}
+
+/// One damped step from the current linearisation; `(pose', L_trial, L_predicted)` with the
+/// trial coefficients in `b.coeft` and shape in `b.xt`, or None if a system was singular.
+fn trial(
+    p: &Problem,
+    b: &mut Bufs,
+    pose: &Pose,
+    mu: f64,
+    diag: &[f64; NP],
+) -> Option<(Pose, f64, f64)> {
+    let n2 = 2 * p.n;
+    let sl = p.sys_len();
+    if !factor(p, b, mu) {
+        return None;
+    }
+    // q = r − Ja·α/(1+μ), with Ja·α = √w·f·R₁₂·(X − m).
+    let d = pose.f / (1.0 + mu);
+    let r = &pose.r;
+    for i in 0..p.n {
+        let (x, m) = (b.x[i], p.m[i]);
+        let dx = [x[0] - m[0], x[1] - m[1], x[2] - m[2]];
+        for k in 0..2 {
+            let a = r[k][0] * dx[0] + r[k][1] * dx[1] + r[k][2] * dx[2];
+            b.v[QCOL * n2 + 2 * i + k] = b.r[2 * i + k] - d * p.sw[i] * a;
+        }
+    }
+    project(p, b, 0..QCOL + 1);
+    let mut s = [0.0; NP * NP];
+    let mut rhs = [0.0; NP];
+    for a in 0..NP {
+        for c in 0..=a {
+            s[a * NP + c] = gram(p, b, a, c);
+        }
+        s[a * NP + a] += mu * diag[a] + 1e-300;
+        rhs[a] = -gram(p, b, a, QCOL);
+    }
+    if !cholesky(&mut s, NP) {
+        return None;
+    }
+    forward(&s, NP, &mut rhs);
+    backward(&s, NP, &mut rhs);
+    let dp = rhs;
+    if dp.iter().any(|v| !v.is_finite()) {
+        return None;
+    }
+    // z = L⁻¹·(…)·(q + Jp·δp) by linearity of the projection.
+    for row in 0..sl {
+        let mut z = b.y[QCOL * sl + row];
+        for (a, dpa) in dp.iter().enumerate() {
+            z += b.y[a * sl + row] * dpa;
+        }
+        b.z[row] = z;
+    }
+    coef_delta(p, b, pose, mu);
+    let keep = mu / (1.0 + mu);
+    let cl = p.coef_len();
+    for ((ct, c), e) in b.coeft.iter_mut().zip(&b.coef).zip(&b.e[..cl]) {
+        *ct = c * keep - e;
+    }
+    let new_pose = pose.step(&dp);
+    let mut xt = std::mem::take(&mut b.xt);
+    let lt = p.objective(&new_pose, &b.coeft, &mut xt);
+    b.xt = xt;
+    // Linear model: ‖r + Jp·δp + Ja·δα‖² + prior(α'), with Ja·δα = √w·f·R₁₂·(X' − X).
+    let mut pred = p.prior(&b.coeft, &b.xt);
+    for i in 0..p.n {
+        let dx = [
+            b.xt[i][0] - b.x[i][0],
+            b.xt[i][1] - b.x[i][1],
+            b.xt[i][2] - b.x[i][2],
+        ];
+        for k in 0..2 {
+            let row = 2 * i + k;
+            let mut v = b.r[row] + pose.f * p.sw[i] * (r[k][0] * dx[0] + r[k][1] * dx[1] + r[k][2] * dx[2]);
+            for (a, dpa) in dp.iter().enumerate() {
+                v += b.v[a * n2 + row] * dpa;
+            }
+            pred += v * v;
+        }
+    }
+    Some((new_pose, lt, pred))
+}
