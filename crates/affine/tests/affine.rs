@@ -1,6 +1,9 @@
 //! Checks of the affine solver against exact synthetic cameras, the least-squares
 //! optimality conditions and closed-form singular values.
 
+// Small fixed-size matrix arithmetic reads more plainly with explicit indices.
+#![allow(clippy::needless_range_loop)]
+
 use cafm_affine::{AffineCamera, AffineError, COPLANAR_TOL, MIN_POINTS, RANK_TOL, estimate};
 use cafm_camera::{EulerAngles, Rotation, WeakPerspective};
 use proptest::prelude::*;
@@ -556,7 +559,7 @@ fn time_estimate_and_decompose_13_points() {
             [p[0] + (i as f64 * 0.9).sin(), p[1] + (i as f64 * 2.1).cos()]
         })
         .collect();
-    let w = vec![1.0; 13];
+    let w = [1.0; 13];
     let iters = 2_000_000u32;
     for (label, weights) in [("no weights", None), ("weights", Some(&w[..]))] {
         let start = std::time::Instant::now();
