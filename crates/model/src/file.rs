@@ -1,0 +1,199 @@
+//! The project's own model file.
+//!
+//! Layout (all integers little-endian):
+//!
+//! | bytes | content |
+//! | --- | --- |
+//! | 8 | magic `CAFMMODL` |
+//! | 4 | format version (u32), currently [`MODEL_FILE_VERSION`] |
+//! | 8 | body length in bytes (u64) |
+//! | 32 | SHA-256 of the body |
+//! | body | bincode 2 (standard config, serde) of mean, basis, σ, triangles, schemes, provenance |
+//!
+//! Nothing may follow the body. Floats are stored as their IEEE bits, so a round trip is
+//! bit-exact.
+
+use std::io::Write;
+use std::path::Path;
+
+use sha2::{Digest, Sha256};
+
+use crate::release::hex;
+use crate::{LandmarkScheme, ModelError, MorphableModel, Provenance};
+
+/// The magic bytes that open a model file.
+pub const MODEL_FILE_MAGIC: [u8; 8] = *b"CAFMMODL";
+/// The format version this build writes and the newest it reads.
+pub const MODEL_FILE_VERSION: u32 = 1;
+
+const HEADER_LEN: usize = 8 + 4 + 8 + 32;
+
+#[derive(serde::Serialize, serde::Deserialize)]
+struct Body {
+    mean: Vec<[f64; 3]>,
+    basis: Vec<f64>,
+    sigma: Vec<f64>,
+    triangles: Vec<[u32; 3]>,
+    schemes: Vec<LandmarkScheme>,
+    provenance: Provenance,
+}
+
+fn file_err(path: &Path, message: impl Into<String>) -> ModelError {
+    ModelError::ModelFile {
+        path: path.to_path_buf(),
+        message: message.into(),
+    }
+}
+
+fn le_u32(b: &[u8]) -> u32 {
+    let mut a = [0u8; 4];
+    a.copy_from_slice(b);
+    u32::from_le_bytes(a)
+}
+
+fn le_u64(b: &[u8]) -> u64 {
+    let mut a = [0u8; 8];
+    a.copy_from_slice(b);
+    u64::from_le_bytes(a)
+}
+
+impl MorphableModel {
+    /// Reads the project's model file (format in [`MODEL_FILE_MAGIC`]'s module docs: magic,
+    /// version, body length, SHA-256, bincode body) and re-validates the arrays and schemes.
+    ///
+    /// The provenance keeps the stored description; `path` becomes this file and `sha256`
+    /// the hash of this file's bytes (what was actually loaded).
+    pub fn read_model_file(path: &Path) -> Result<Self, ModelError> {
+        let bytes = std::fs::read(path).map_err(|e| ModelError::io(path, e))?;
+        Self::decode(path, &bytes)
+    }
+
+    fn decode(path: &Path, bytes: &[u8]) -> Result<Self, ModelError> {
+        if bytes.len() < MODEL_FILE_MAGIC.len() || bytes[..8] != MODEL_FILE_MAGIC {
+            return Err(file_err(
+                path,
+                "not a cafm model file (expected the magic bytes \"CAFMMODL\")",
+            ));
+        }
+        if bytes.len() < HEADER_LEN {
+            return Err(file_err(
+                path,
+                format!(
+                    "truncated: {} bytes, the header alone needs {HEADER_LEN}",
+                    bytes.len()
+                ),
+            ));
+        }
+        let version = le_u32(&bytes[8..12]);
+        if version > MODEL_FILE_VERSION {
+            return Err(file_err(
+                path,
+                format!("written by a newer cafm: version {version} > {MODEL_FILE_VERSION}"),
+            ));
+        }
+        if version == 0 {
+            return Err(file_err(path, "invalid format version 0"));
+        }
+        let len = le_u64(&bytes[12..20]);
+        let checksum = &bytes[20..52];
+        let body = &bytes[HEADER_LEN..];
+        let found = body.len() as u64;
+        if found < len {
+            return Err(file_err(
+                path,
+                format!("truncated: the header announces {len} body bytes, found {found}"),
+            ));
+        }
+        if found > len {
+            return Err(file_err(
+                path,
+                format!("{} trailing bytes after the {len}-byte body", found - len),
+            ));
+        }
+        let digest = Sha256::digest(body);
+        if digest.as_slice() != checksum {
+            return Err(file_err(
+                path,
+                format!(
+                    "checksum mismatch: header says {}, body hashes to {}",
+                    hex(checksum),
+                    hex(&digest)
+                ),
+            ));
+        }
+        let (decoded, used): (Body, usize) =
+            bincode::serde::decode_from_slice(body, bincode::config::standard())
+                .map_err(|e| file_err(path, format!("cannot decode the body: {e}")))?;
+        if used != body.len() {
+            return Err(file_err(
+                path,
+                format!("{} unused bytes at the end of the body", body.len() - used),
+            ));
+        }
+        let provenance = Provenance {
+            description: decoded.provenance.description,
+            path: Some(path.to_path_buf()),
+            sha256: Some(hex(&Sha256::digest(bytes))),
+        };
+        let mut model = MorphableModel::new(
+            decoded.mean,
+            decoded.basis,
+            decoded.sigma,
+            decoded.triangles,
+            provenance,
+        )
+        .map_err(|e| file_err(path, format!("invalid model arrays: {e}")))?;
+        for scheme in decoded.schemes {
+            model
+                .add_scheme(scheme)
+                .map_err(|e| file_err(path, format!("invalid stored scheme: {e}")))?;
+        }
+        Ok(model)
+    }
+
+    /// The complete model file as bytes (see [`MorphableModel::write_model_file`]).
+    pub fn to_model_file_bytes(&self) -> Result<Vec<u8>, ModelError> {
+        let body = Body {
+            mean: self.mean.clone(),
+            basis: self.basis.clone(),
+            sigma: self.sigma.clone(),
+            triangles: self.triangles.clone(),
+            schemes: self.schemes.clone(),
+            provenance: self.provenance.clone(),
+        };
+        let body =
+            bincode::serde::encode_to_vec(&body, bincode::config::standard()).map_err(|e| {
+                ModelError::ModelFile {
+                    path: self.provenance.path.clone().unwrap_or_default(),
+                    message: format!("cannot encode the model: {e}"),
+                }
+            })?;
+        let mut out = Vec::with_capacity(HEADER_LEN + body.len());
+        out.extend_from_slice(&MODEL_FILE_MAGIC);
+        out.extend_from_slice(&MODEL_FILE_VERSION.to_le_bytes());
+        out.extend_from_slice(&(body.len() as u64).to_le_bytes());
+        out.extend_from_slice(&Sha256::digest(&body));
+        out.extend_from_slice(&body);
+        Ok(out)
+    }
+
+    /// Writes the project's model file atomically: into a temporary file in the target's
+    /// folder, then renamed over `path`, so readers never see a partial file.
+    pub fn write_model_file(&self, path: &Path) -> Result<(), ModelError> {
+        let bytes = self.to_model_file_bytes().map_err(|e| match e {
+            ModelError::ModelFile { message, .. } => file_err(path, message),
+            other => other,
+        })?;
+        let dir = match path.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p,
+            _ => Path::new("."),
+        };
+        let mut tmp = tempfile::NamedTempFile::new_in(dir).map_err(|e| ModelError::io(path, e))?;
+        tmp.write_all(&bytes)
+            .and_then(|()| tmp.as_file().sync_all())
+            .map_err(|e| ModelError::io(path, e))?;
+        tmp.persist(path)
+            .map_err(|e| ModelError::io(path, e.error))?;
+        Ok(())
+    }
+}

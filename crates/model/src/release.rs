@@ -1,0 +1,157 @@
+//! Loading the released CAFM folder (`meanFace.npy`, `PCA.npy`, `shapeEV.npy`, `mesh.npy`).
+
+use std::path::Path;
+
+use sha2::{Digest, Sha256};
+
+use crate::npy::{check_finite, read_f64, read_int};
+use crate::{LandmarkScheme, ModelError, MorphableModel, Provenance};
+
+/// The release files, in the order they are hashed for [`Provenance::sha256`].
+pub const CAFM_RELEASE_FILES: [&str; 4] = ["meanFace.npy", "PCA.npy", "shapeEV.npy", "mesh.npy"];
+
+/// Number of vertices of the CAFM topology the built-in schemes are defined on.
+pub const CAFM_VERTEX_COUNT: usize = 1256;
+
+fn npy_err(path: &Path, message: String) -> ModelError {
+    ModelError::Npy {
+        path: path.to_path_buf(),
+        message,
+    }
+}
+
+impl MorphableModel {
+    /// Loads the released CAFM folder: `meanFace.npy` float64 `(1, 3n)` (or `(3n,)`),
+    /// `PCA.npy` float64 `(K, 3n)` with one component per row, `shapeEV.npy` float64
+    /// `(K, 1)` or `(K,)` holding σ, and `mesh.npy` int32 (or int64) `(T, 3)` with 0-based
+    /// indices. All must be little-endian and C order; the files must agree with each
+    /// other, be finite, have σ > 0 and triangle indices `< n`.
+    ///
+    /// When the release has the CAFM topology ([`CAFM_VERTEX_COUNT`] vertices) the model
+    /// carries the built-in `cafm13` and `cat9` schemes ([`LandmarkScheme::cafm13`],
+    /// [`LandmarkScheme::cat9`]); other vertex counts load without schemes.
+    pub fn load_cafm_release(dir: &Path) -> Result<Self, ModelError> {
+        let mean_path = dir.join(CAFM_RELEASE_FILES[0]);
+        let pca_path = dir.join(CAFM_RELEASE_FILES[1]);
+        let ev_path = dir.join(CAFM_RELEASE_FILES[2]);
+        let mesh_path = dir.join(CAFM_RELEASE_FILES[3]);
+
+        let mean = read_f64(&mean_path)?;
+        let n3 = match mean.shape.as_slice() {
+            [1, m] | [m] => *m,
+            s => {
+                return Err(npy_err(
+                    &mean_path,
+                    format!("expected shape (1, 3n), found {s:?}"),
+                ));
+            }
+        };
+        if n3 == 0 || n3 % 3 != 0 {
+            return Err(npy_err(
+                &mean_path,
+                format!(
+                    "expected 3n interleaved coordinates (a positive multiple of 3), found {n3}"
+                ),
+            ));
+        }
+        check_finite(&mean_path, &mean.data)?;
+
+        let pca = read_f64(&pca_path)?;
+        let k = match pca.shape.as_slice() {
+            [k, m] if *m == n3 && *k > 0 => *k,
+            s => {
+                return Err(npy_err(
+                    &pca_path,
+                    format!(
+                        "expected shape (K, {n3}) with K ≥ 1 (one component per row, as many \
+                         columns as {} has), found {s:?}",
+                        CAFM_RELEASE_FILES[0]
+                    ),
+                ));
+            }
+        };
+        check_finite(&pca_path, &pca.data)?;
+
+        let ev = read_f64(&ev_path)?;
+        match ev.shape.as_slice() {
+            [m, 1] | [m] if *m == k => {}
+            s => {
+                return Err(npy_err(
+                    &ev_path,
+                    format!(
+                        "expected shape ({k}, 1) or ({k},) (one σ per row of {}), found {s:?}",
+                        CAFM_RELEASE_FILES[1]
+                    ),
+                ));
+            }
+        }
+        check_finite(&ev_path, &ev.data)?;
+        if let Some((i, s)) = ev.data.iter().enumerate().find(|(_, s)| **s <= 0.0) {
+            return Err(npy_err(
+                &ev_path,
+                format!("expected σ > 0, found σ[{i}] = {s}"),
+            ));
+        }
+
+        let mesh = read_int(&mesh_path)?;
+        match mesh.shape.as_slice() {
+            [t, 3] if *t > 0 => {}
+            s => {
+                return Err(npy_err(
+                    &mesh_path,
+                    format!("expected shape (T, 3) with T ≥ 1, found {s:?}"),
+                ));
+            }
+        }
+        let n = (n3 / 3) as u64;
+        let mut triangles = Vec::with_capacity(mesh.data.len() / 3);
+        for (t, tri) in mesh.data.chunks_exact(3).enumerate() {
+            let mut out = [0u32; 3];
+            for (o, &i) in out.iter_mut().zip(tri) {
+                if i < 0 {
+                    return Err(npy_err(
+                        &mesh_path,
+                        format!("triangle {t} has negative vertex index {i} (expected 0-based)"),
+                    ));
+                }
+                if i as u64 >= n {
+                    return Err(ModelError::TriangleIndex {
+                        path: mesh_path.clone(),
+                        triangle: t,
+                        index: i,
+                        vertices: n as usize,
+                    });
+                }
+                *o = i as u32;
+            }
+            triangles.push(out);
+        }
+
+        let mut hasher = Sha256::new();
+        for bytes in [&mean.bytes, &pca.bytes, &ev.bytes, &mesh.bytes] {
+            hasher.update(bytes);
+        }
+        let provenance = Provenance {
+            description: "CAFM release".to_string(),
+            path: Some(dir.to_path_buf()),
+            sha256: Some(hex(&hasher.finalize())),
+        };
+        let mean_v = mean
+            .data
+            .chunks_exact(3)
+            .map(|c| [c[0], c[1], c[2]])
+            .collect();
+        let mut model = MorphableModel::new(mean_v, pca.data, ev.data, triangles, provenance)?;
+        if model.vertex_count() == CAFM_VERTEX_COUNT {
+            for scheme in [LandmarkScheme::cafm13(), LandmarkScheme::cat9()] {
+                model.add_scheme(scheme)?;
+            }
+        }
+        Ok(model)
+    }
+}
+
+/// Lower-case hex of a digest.
+pub(crate) fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}

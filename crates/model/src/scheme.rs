@@ -1,0 +1,275 @@
+//! Landmark schemes: named landmarks, each a convex combination of model vertices.
+//!
+//! # File format
+//!
+//! A scheme file is JSON (`.json`) or TOML (`.toml`) with exactly two top-level fields:
+//!
+//! ```toml
+//! name = "my_scheme"
+//! landmarks = [
+//!     { name = "nose", vertex = 575 },                         # one vertex, weight 1
+//!     { name = "left_eye", weights = [[1104, 0.5], [1094, 0.5]] }, # [vertex, weight] pairs
+//! ]
+//! ```
+//!
+//! Vertex indices are 0-based. Each landmark has a non-empty unique `name` and either
+//! `vertex` or `weights` (not both); weights are finite, non-negative, sum to 1 within
+//! 1e-9, and name each vertex at most once. Unknown fields are errors.
+
+use std::collections::HashSet;
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+
+use crate::ModelError;
+
+/// One named landmark: a weighted combination `Σ w·vertex` (weights sum to 1).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Landmark {
+    /// Name, unique within its scheme (e.g. `left_eye`).
+    pub name: String,
+    /// `(vertex index, weight)` pairs.
+    pub weights: Vec<(u32, f64)>,
+}
+
+/// A named, ordered set of landmarks (data, not code): `cafm13`, `cat9`, or a user's file.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct LandmarkScheme {
+    /// Scheme name.
+    pub name: String,
+    /// Landmarks in the order observations are given.
+    pub landmarks: Vec<Landmark>,
+}
+
+/// Allowed sum-of-weights deviation from 1.
+pub const WEIGHT_SUM_TOLERANCE: f64 = 1e-9;
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawScheme {
+    name: String,
+    landmarks: Vec<RawLandmark>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawLandmark {
+    name: String,
+    #[serde(default)]
+    vertex: Option<i64>,
+    #[serde(default)]
+    weights: Option<Vec<(i64, f64)>>,
+}
+
+const CAFM13_JSON: &str = include_str!("schemes/cafm13.json");
+const CAT9_JSON: &str = include_str!("schemes/cat9.json");
+
+impl LandmarkScheme {
+    /// The 13 landmarks of the released CAFM fitting script, as 0-based vertex indices
+    /// `589, 775, 780, 716, 73, 136, 120, 1104, 1094, 463, 453, 561, 581` (the reference
+    /// subtracts 1, which moves three of them off the face; that is its bug).
+    ///
+    /// Order and names: `mouth`; the ear on the viewer's left (x < 0): `left_ear_outer`,
+    /// `left_ear_tip`, `left_ear_inner`; the viewer's right ear: `right_ear_inner`,
+    /// `right_ear_tip`, `right_ear_outer`; `left_eye_upper`, `left_eye_lower`,
+    /// `right_eye_upper`, `right_eye_lower` (on the mean face the two points of an eye are
+    /// joined by an edge and differ mostly in y: 0.19 up vs 0.05–0.07 across); `chin`;
+    /// `bridge` (between the eyes). Left/right are as seen in an image of the face.
+    pub fn cafm13() -> Self {
+        // The embedded file is tested; failing here would be a build defect, not user input.
+        Self::builtin(CAFM13_JSON, "cafm13.json")
+    }
+
+    /// The 9 landmarks of the CAT dataset (Zhang et al. 2008) in its order: `left_eye`,
+    /// `right_eye`, `mouth`, `left_ear_1..3`, `right_ear_1..3` (ears listed left to right
+    /// in the image). Mouth and ears are the matching `cafm13` vertices.
+    ///
+    /// The eye centres are not mesh vertices: each is the mean (weights ½, ½) of the two
+    /// `cafm13` vertices of that eye. Those two vertices are the upper and lower ends of
+    /// one edge crossing the eye (see [`LandmarkScheme::cafm13`]), so their midpoint lies
+    /// on the eye surface in its middle.
+    pub fn cat9() -> Self {
+        Self::builtin(CAT9_JSON, "cat9.json")
+    }
+
+    fn builtin(json: &str, file: &str) -> Self {
+        match Self::from_json_str(json, usize::MAX) {
+            Ok(s) => s,
+            Err(e) => panic!("built-in landmark scheme {file} is invalid: {e}"),
+        }
+    }
+
+    /// Reads a scheme from JSON or TOML (by extension) and validates it for `vertex_count`.
+    /// The format is described in the [module documentation](self).
+    pub fn read(path: &Path, vertex_count: usize) -> Result<Self, ModelError> {
+        let text = std::fs::read_to_string(path).map_err(|e| ModelError::io(path, e))?;
+        let ext = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase);
+        let stem = path
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let raw: RawScheme = match ext.as_deref() {
+            Some("json") => serde_json::from_str(&text).map_err(|e| e.to_string()),
+            Some("toml") => toml::from_str(&text).map_err(|e| e.to_string()),
+            _ => Err("expected a .json or .toml file extension".to_string()),
+        }
+        .map_err(|message| ModelError::Scheme {
+            scheme: stem,
+            path: Some(path.to_path_buf()),
+            message,
+        })?;
+        Self::from_raw(raw, vertex_count, Some(path))
+    }
+
+    /// Parses a scheme from JSON text (the file format) and validates it for `vertex_count`.
+    pub fn from_json_str(text: &str, vertex_count: usize) -> Result<Self, ModelError> {
+        let raw: RawScheme = serde_json::from_str(text).map_err(|e| ModelError::Scheme {
+            scheme: String::new(),
+            path: None,
+            message: e.to_string(),
+        })?;
+        Self::from_raw(raw, vertex_count, None)
+    }
+
+    /// Parses a scheme from TOML text (the file format) and validates it for `vertex_count`.
+    pub fn from_toml_str(text: &str, vertex_count: usize) -> Result<Self, ModelError> {
+        let raw: RawScheme = toml::from_str(text).map_err(|e| ModelError::Scheme {
+            scheme: String::new(),
+            path: None,
+            message: e.to_string(),
+        })?;
+        Self::from_raw(raw, vertex_count, None)
+    }
+
+    fn from_raw(
+        raw: RawScheme,
+        vertex_count: usize,
+        path: Option<&Path>,
+    ) -> Result<Self, ModelError> {
+        let err = |message: String| ModelError::Scheme {
+            scheme: raw.name.clone(),
+            path: path.map(Path::to_path_buf),
+            message,
+        };
+        let to_u32 = |j: usize, name: &str, v: i64| {
+            u32::try_from(v).map_err(|_| {
+                err(format!(
+                    "landmark {j} ({name:?}): vertex index {v} out of range 0..{vertex_count}"
+                ))
+            })
+        };
+        let mut landmarks = Vec::with_capacity(raw.landmarks.len());
+        for (j, l) in raw.landmarks.iter().enumerate() {
+            let weights = match (&l.vertex, &l.weights) {
+                (Some(v), None) => vec![(to_u32(j, &l.name, *v)?, 1.0)],
+                (None, Some(w)) => w
+                    .iter()
+                    .map(|&(v, w)| Ok((to_u32(j, &l.name, v)?, w)))
+                    .collect::<Result<_, ModelError>>()?,
+                (Some(_), Some(_)) => {
+                    return Err(err(format!(
+                        "landmark {j} ({:?}): give either `vertex` or `weights`, not both",
+                        l.name
+                    )));
+                }
+                (None, None) => {
+                    return Err(err(format!(
+                        "landmark {j} ({:?}): missing `vertex` or `weights`",
+                        l.name
+                    )));
+                }
+            };
+            landmarks.push(Landmark {
+                name: l.name.clone(),
+                weights,
+            });
+        }
+        let scheme = LandmarkScheme {
+            name: raw.name.clone(),
+            landmarks,
+        };
+        scheme.validate(vertex_count).map_err(|e| match e {
+            ModelError::Scheme {
+                scheme, message, ..
+            } => ModelError::Scheme {
+                scheme,
+                path: path.map(PathBuf::from),
+                message,
+            },
+            other => other,
+        })?;
+        Ok(scheme)
+    }
+
+    /// Checks names are unique and non-empty, weights finite, non-negative and summing to 1
+    /// (within [`WEIGHT_SUM_TOLERANCE`]), vertex indices `< vertex_count` and not repeated
+    /// within a landmark.
+    pub fn validate(&self, vertex_count: usize) -> Result<(), ModelError> {
+        let err = |message: String| ModelError::Scheme {
+            scheme: self.name.clone(),
+            path: None,
+            message,
+        };
+        if self.name.trim().is_empty() {
+            return Err(err("the scheme name is empty".to_string()));
+        }
+        let mut names = HashSet::new();
+        for (j, l) in self.landmarks.iter().enumerate() {
+            let at = format!("landmark {j} ({:?})", l.name);
+            if l.name.trim().is_empty() {
+                return Err(err(format!("{at}: empty name")));
+            }
+            if !names.insert(l.name.as_str()) {
+                return Err(err(format!("{at}: duplicate name")));
+            }
+            if l.weights.is_empty() {
+                return Err(err(format!("{at}: empty weights")));
+            }
+            let mut seen = HashSet::new();
+            let mut sum = 0.0;
+            for &(v, w) in &l.weights {
+                if v as usize >= vertex_count {
+                    return Err(err(format!(
+                        "{at}: vertex index {v} out of range 0..{vertex_count}"
+                    )));
+                }
+                if !seen.insert(v) {
+                    return Err(err(format!("{at}: vertex {v} listed twice")));
+                }
+                if !w.is_finite() {
+                    return Err(err(format!(
+                        "{at}: weight of vertex {v} is {w}, expected finite"
+                    )));
+                }
+                if w < 0.0 {
+                    return Err(err(format!(
+                        "{at}: weight of vertex {v} is {w}, expected ≥ 0"
+                    )));
+                }
+                sum += w;
+            }
+            if (sum - 1.0).abs() > WEIGHT_SUM_TOLERANCE {
+                return Err(err(format!(
+                    "{at}: weights sum to {sum}, expected 1 (within {WEIGHT_SUM_TOLERANCE:e})"
+                )));
+            }
+        }
+        Ok(())
+    }
+
+    /// Index of the landmark named `name`.
+    pub fn position(&self, name: &str) -> Option<usize> {
+        self.landmarks.iter().position(|l| l.name == name)
+    }
+    /// Number of landmarks.
+    pub fn len(&self) -> usize {
+        self.landmarks.len()
+    }
+    /// True if the scheme has no landmarks.
+    pub fn is_empty(&self) -> bool {
+        self.landmarks.is_empty()
+    }
+}
