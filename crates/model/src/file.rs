@@ -1,17 +1,4 @@
-//! The project's own model file.
-//!
-//! Layout (all integers little-endian):
-//!
-//! | bytes | content |
-//! | --- | --- |
-//! | 8 | magic `CAFMMODL` |
-//! | 4 | format version (u32), currently [`MODEL_FILE_VERSION`] |
-//! | 8 | body length in bytes (u64) |
-//! | 32 | SHA-256 of the body |
-//! | body | bincode 2 (standard config, serde) of mean, basis, σ, triangles, schemes, provenance |
-//!
-//! Nothing may follow the body. Floats are stored as their IEEE bits, so a round trip is
-//! bit-exact.
+//! The project's own model file (layout documented on [`MODEL_FILE_MAGIC`]).
 
 use std::io::Write;
 use std::path::Path;
@@ -21,7 +8,20 @@ use sha2::{Digest, Sha256};
 use crate::release::hex;
 use crate::{LandmarkScheme, ModelError, MorphableModel, Provenance};
 
-/// The magic bytes that open a model file.
+/// The magic bytes that open a project model file.
+///
+/// The file layout (all integers little-endian):
+///
+/// | bytes | content |
+/// | --- | --- |
+/// | 8 | magic `CAFMMODL` |
+/// | 4 | format version (u32), currently [`MODEL_FILE_VERSION`] |
+/// | 8 | body length in bytes (u64) |
+/// | 32 | SHA-256 of the body |
+/// | body | bincode 2 (standard config, serde) of mean, basis, σ, triangles, schemes, provenance |
+///
+/// Nothing may follow the body. Floats are stored as their IEEE bits, so a round trip is
+/// bit-exact.
 pub const MODEL_FILE_MAGIC: [u8; 8] = *b"CAFMMODL";
 /// The format version this build writes and the newest it reads.
 pub const MODEL_FILE_VERSION: u32 = 1;
@@ -58,8 +58,8 @@ fn le_u64(b: &[u8]) -> u64 {
 }
 
 impl MorphableModel {
-    /// Reads the project's model file (format in [`MODEL_FILE_MAGIC`]'s module docs: magic,
-    /// version, body length, SHA-256, bincode body) and re-validates the arrays and schemes.
+    /// Reads the project's model file (layout at [`MODEL_FILE_MAGIC`]: magic, version,
+    /// body length, SHA-256, bincode body) and re-validates the arrays and schemes.
     ///
     /// The provenance keeps the stored description; `path` becomes this file and `sha256`
     /// the hash of this file's bytes (what was actually loaded).
@@ -69,6 +69,15 @@ impl MorphableModel {
     }
 
     fn decode(path: &Path, bytes: &[u8]) -> Result<Self, ModelError> {
+        if bytes.len() < MODEL_FILE_MAGIC.len() && MODEL_FILE_MAGIC.starts_with(bytes) {
+            return Err(file_err(
+                path,
+                format!(
+                    "truncated: {} bytes, the header alone needs {HEADER_LEN}",
+                    bytes.len()
+                ),
+            ));
+        }
         if bytes.len() < MODEL_FILE_MAGIC.len() || bytes[..8] != MODEL_FILE_MAGIC {
             return Err(file_err(
                 path,

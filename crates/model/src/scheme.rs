@@ -84,10 +84,18 @@ impl LandmarkScheme {
     /// `right_eye`, `mouth`, `left_ear_1..3`, `right_ear_1..3` (ears listed left to right
     /// in the image). Mouth and ears are the matching `cafm13` vertices.
     ///
-    /// The eye centres are not mesh vertices: each is the mean (weights ½, ½) of the two
-    /// `cafm13` vertices of that eye. Those two vertices are the upper and lower ends of
-    /// one edge crossing the eye (see [`LandmarkScheme::cafm13`]), so their midpoint lies
-    /// on the eye surface in its middle.
+    /// The eye centres are not mesh vertices. Each is the plain mean (equal weights) of the
+    /// vertices of that eye's closed surface, the *eye patch*: the faces reached from the
+    /// edge joining the eye's two `cafm13` vertices without crossing an edge whose dihedral
+    /// angle on the mean face is ≥ 20°. The patch is a disk (34 vertices on the left eye,
+    /// 35 on the right) fenced by the eyelid crease, whose edges fold by 54° (median); the
+    /// same patch results for thresholds 16°–22°, while at 25° the growth leaks onto the
+    /// whole face. Why not the midpoint of the two `cafm13` eye vertices: those two sit
+    /// off-centre on the eye's upper and lower rims; the patch mean is the middle of the
+    /// whole visible eye, which is what CAT annotators click. On the mean face the patch
+    /// mean is 0.03 from that midpoint and within 0.03 of the patch's area centroid;
+    /// equal weights keep the scheme pure vertex indices (no numbers taken from the
+    /// model). The test suite re-derives both patches from the mesh and compares.
     pub fn cat9() -> Self {
         Self::builtin(CAT9_JSON, "cat9.json")
     }

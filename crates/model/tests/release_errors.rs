@@ -1,0 +1,291 @@
+//! The release loader on hand-made folders: every malformed input gives its own typed
+//! error naming the file, and valid variants load to the expected numbers.
+
+mod common;
+
+use cafm_model::{ModelError, MorphableModel};
+use common::{EV, MEAN, MESH, PCA, Release, npy};
+use sha2::{Digest, Sha256};
+
+fn load(r: &Release) -> Result<MorphableModel, ModelError> {
+    let dir = r.write();
+    MorphableModel::load_cafm_release(dir.path())
+}
+
+fn npy_error(r: &Release, file: &str) -> String {
+    match load(r) {
+        Err(ModelError::Npy { path, message }) => {
+            assert!(
+                path.ends_with(file),
+                "error names {path:?}, expected {file}"
+            );
+            message
+        }
+        other => panic!("expected an Npy error for {file}, got {other:?}"),
+    }
+}
+
+#[test]
+fn valid_tiny_release_loads_exact_numbers_and_hash() {
+    let r = Release::valid();
+    let m = load(&r).expect("valid release");
+    assert_eq!(m.vertex_count(), 4);
+    assert_eq!(m.component_count(), 2);
+    assert_eq!(m.mean().as_flattened(), &MEAN);
+    assert_eq!(m.basis(), &PCA);
+    assert_eq!(m.sigma(), &EV);
+    let tris: Vec<u32> = MESH.iter().map(|&i| i as u32).collect();
+    assert_eq!(m.triangles().as_flattened(), &tris[..]);
+    // The CAFM schemes belong to the CAFM topology only.
+    assert!(m.schemes().is_empty());
+    let p = m.provenance();
+    assert_eq!(p.description, "CAFM release");
+    let mut h = Sha256::new();
+    for b in [&r.mean, &r.pca, &r.ev, &r.mesh] {
+        h.update(b);
+    }
+    let hex: String = h.finalize().iter().map(|b| format!("{b:02x}")).collect();
+    assert_eq!(p.sha256.as_deref(), Some(hex.as_str()));
+}
+
+#[test]
+fn accepted_variants_give_the_same_model() {
+    let reference = load(&Release::valid()).unwrap();
+    // σ as (K,), mesh as int64, mean as (3n,).
+    let mut r = Release::valid();
+    r.ev = npy("<f8", &[2], &EV, false);
+    r.mesh = npy("<i8", &[4, 3], &MESH.map(i64::from), false);
+    r.mean = npy("<f8", &[12], &MEAN, false);
+    let m = load(&r).unwrap();
+    assert_eq!(m.mean(), reference.mean());
+    assert_eq!(m.sigma(), reference.sigma());
+    assert_eq!(m.triangles(), reference.triangles());
+
+    // Fortran order (the real mesh.npy is stored so): the element at (r, c) is at c·rows + r.
+    let mut r = Release::valid();
+    let mut pca_f = [0.0; 24];
+    let mut mesh_f = [0i32; 12];
+    for row in 0..2 {
+        for c in 0..12 {
+            pca_f[c * 2 + row] = PCA[row * 12 + c];
+        }
+    }
+    for row in 0..4 {
+        for c in 0..3 {
+            mesh_f[c * 4 + row] = MESH[row * 3 + c];
+        }
+    }
+    r.pca = npy("<f8", &[2, 12], &pca_f, true);
+    r.mesh = npy("<i4", &[4, 3], &mesh_f, true);
+    let m = load(&r).unwrap();
+    assert_eq!(m.basis(), reference.basis());
+    assert_eq!(m.triangles(), reference.triangles());
+}
+
+#[test]
+fn truncated_data() {
+    let mut r = Release::valid();
+    r.mean.truncate(r.mean.len() - 5);
+    let msg = npy_error(&r, "meanFace.npy");
+    assert!(msg.contains("truncated") && msg.contains("96"), "{msg}");
+}
+
+#[test]
+fn truncated_header() {
+    let mut r = Release::valid();
+    r.pca.truncate(20);
+    let msg = npy_error(&r, "PCA.npy");
+    assert!(msg.contains("header"), "{msg}");
+}
+
+#[test]
+fn trailing_bytes() {
+    let mut r = Release::valid();
+    r.ev.extend_from_slice(&[0; 3]);
+    let msg = npy_error(&r, "shapeEV.npy");
+    assert!(msg.contains("3 trailing bytes"), "{msg}");
+}
+
+#[test]
+fn wrong_dtype_f32_mean() {
+    let mut r = Release::valid();
+    r.mean = npy("<f4", &[1, 12], &MEAN.map(|x| x as f32), false);
+    let msg = npy_error(&r, "meanFace.npy");
+    assert!(msg.contains("<f8") && msg.contains("<f4"), "{msg}");
+}
+
+#[test]
+fn wrong_dtype_big_endian() {
+    let mut r = Release::valid();
+    r.pca = npy(">f8", &[2, 12], &PCA, false);
+    let msg = npy_error(&r, "PCA.npy");
+    assert!(msg.contains(">f8"), "{msg}");
+}
+
+#[test]
+fn wrong_dtype_float_mesh() {
+    let mut r = Release::valid();
+    r.mesh = npy("<f8", &[4, 3], &MESH.map(f64::from), false);
+    let msg = npy_error(&r, "mesh.npy");
+    assert!(msg.contains("<i4"), "{msg}");
+}
+
+#[test]
+fn pca_columns_differ_from_mean() {
+    let mut r = Release::valid();
+    r.pca = npy("<f8", &[2, 9], &PCA[..18], false);
+    let msg = npy_error(&r, "PCA.npy");
+    assert!(msg.contains("12") && msg.contains("[2, 9]"), "{msg}");
+}
+
+#[test]
+fn sigma_count_differs_from_pca_rows() {
+    let mut r = Release::valid();
+    r.ev = npy("<f8", &[3, 1], &[0.5, 0.6, 0.7], false);
+    let msg = npy_error(&r, "shapeEV.npy");
+    assert!(msg.contains("[3, 1]"), "{msg}");
+}
+
+#[test]
+fn mean_length_not_multiple_of_three() {
+    let mut r = Release::valid();
+    r.mean = npy("<f8", &[1, 11], &MEAN[..11], false);
+    let msg = npy_error(&r, "meanFace.npy");
+    assert!(msg.contains("11"), "{msg}");
+}
+
+#[test]
+fn mesh_not_triangles() {
+    let mut r = Release::valid();
+    r.mesh = npy("<i4", &[3, 4], &MESH, false);
+    npy_error(&r, "mesh.npy");
+}
+
+#[test]
+fn nan_in_mean() {
+    let mut r = Release::valid();
+    let mut mean = MEAN;
+    mean[5] = f64::NAN;
+    r.mean = npy("<f8", &[1, 12], &mean, false);
+    match load(&r) {
+        Err(ModelError::NotFinite { path, index }) => {
+            assert!(path.ends_with("meanFace.npy"));
+            assert_eq!(index, 5);
+        }
+        other => panic!("expected NotFinite, got {other:?}"),
+    }
+}
+
+#[test]
+fn infinity_in_pca() {
+    let mut r = Release::valid();
+    let mut pca = PCA;
+    pca[17] = f64::NEG_INFINITY;
+    r.pca = npy("<f8", &[2, 12], &pca, false);
+    match load(&r) {
+        Err(ModelError::NotFinite { path, index }) => {
+            assert!(path.ends_with("PCA.npy"));
+            assert_eq!(index, 17);
+        }
+        other => panic!("expected NotFinite, got {other:?}"),
+    }
+}
+
+#[test]
+fn sigma_not_positive() {
+    let mut r = Release::valid();
+    r.ev = npy("<f8", &[2, 1], &[0.5, 0.0], false);
+    let msg = npy_error(&r, "shapeEV.npy");
+    assert!(msg.contains("σ[1]"), "{msg}");
+}
+
+#[test]
+fn triangle_index_out_of_range() {
+    let mut r = Release::valid();
+    let mut mesh = MESH;
+    mesh[7] = 4;
+    r.mesh = npy("<i4", &[4, 3], &mesh, false);
+    match load(&r) {
+        Err(ModelError::TriangleIndex {
+            path,
+            triangle,
+            index,
+            vertices,
+        }) => {
+            assert!(path.ends_with("mesh.npy"));
+            assert_eq!((triangle, index, vertices), (2, 4, 4));
+        }
+        other => panic!("expected TriangleIndex, got {other:?}"),
+    }
+}
+
+#[test]
+fn negative_triangle_index() {
+    let mut r = Release::valid();
+    let mut mesh = MESH;
+    mesh[0] = -1;
+    r.mesh = npy("<i4", &[4, 3], &mesh, false);
+    let msg = npy_error(&r, "mesh.npy");
+    assert!(msg.contains("-1"), "{msg}");
+}
+
+#[test]
+fn missing_file() {
+    let r = Release::valid();
+    let dir = r.write();
+    std::fs::remove_file(dir.path().join("shapeEV.npy")).unwrap();
+    match MorphableModel::load(dir.path()) {
+        Err(ModelError::Io { path, source }) => {
+            assert!(path.ends_with("shapeEV.npy"));
+            assert_eq!(source.kind(), std::io::ErrorKind::NotFound);
+        }
+        other => panic!("expected Io, got {other:?}"),
+    }
+}
+
+#[test]
+fn new_checks_arrays() {
+    let mean: Vec<[f64; 3]> = MEAN.chunks(3).map(|c| [c[0], c[1], c[2]]).collect();
+    let tris = vec![[0, 1, 2]];
+    let prov = || cafm_model::Provenance {
+        description: "test".into(),
+        path: None,
+        sha256: None,
+    };
+    assert!(matches!(
+        MorphableModel::new(
+            mean.clone(),
+            PCA[..23].to_vec(),
+            EV.to_vec(),
+            tris.clone(),
+            prov()
+        ),
+        Err(ModelError::Shape { .. })
+    ));
+    assert!(matches!(
+        MorphableModel::new(
+            mean.clone(),
+            PCA.to_vec(),
+            vec![1.0, -1.0],
+            tris.clone(),
+            prov()
+        ),
+        Err(ModelError::Shape { .. })
+    ));
+    let mut bad = PCA.to_vec();
+    bad[3] = f64::NAN;
+    match MorphableModel::new(mean.clone(), bad, EV.to_vec(), tris.clone(), prov()) {
+        Err(ModelError::NotFinite { path, index }) => {
+            assert_eq!((path.to_str(), index), (Some("basis"), 3));
+        }
+        other => panic!("expected NotFinite, got {other:?}"),
+    }
+    assert!(matches!(
+        MorphableModel::new(mean, PCA.to_vec(), EV.to_vec(), vec![[0, 1, 9]], prov()),
+        Err(ModelError::TriangleIndex {
+            index: 9,
+            vertices: 4,
+            ..
+        })
+    ));
+}
