@@ -1,24 +1,42 @@
-//! Triangle-mesh I/O for CAFM: read OBJ (via tobj), PLY and glTF/GLB (via gltf); write
+//! Triangle-mesh I/O for CAFM: read OBJ, PLY and glTF/GLB (via gltf); write
 //! OBJ, PLY (ASCII and binary little-endian) and binary glTF with normals and optional
 //! morph targets. Every writer to a path writes a temporary file and renames it, so a
 //! failed or interrupted write never leaves a half-written file.
+//!
+//! OBJ and PLY store positions as shortest round-trip decimal (resp. `double`), so a mesh
+//! written and read back is bit-identical, vertex order included (the model's landmark
+//! vertex indices depend on it). GLB stores `f32`, as glTF requires.
+
+mod atomic;
+mod glb;
+mod normals;
+mod obj;
+mod ply;
 
 use std::path::{Path, PathBuf};
 
-/// Errors of mesh I/O; each names the file.
+pub use crate::glb::{
+    MorphTarget, write_glb, write_glb_to, write_glb_with_morph_targets,
+    write_glb_with_morph_targets_to,
+};
+pub use crate::normals::vertex_normals;
+pub use crate::obj::{write_obj, write_obj_to};
+pub use crate::ply::{write_ply, write_ply_to};
+
+/// Errors of mesh I/O; each names the file where one is involved.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum MeshError {
     /// The file could not be read or written.
-    #[error("{path}: {source}")]
+    #[error("{path}: {source}", path = .path.display())]
     Io {
-        /// The file.
+        /// The file (`<stream>` for the `*_to` writers).
         path: PathBuf,
         /// The underlying error.
         source: std::io::Error,
     },
     /// The file's content is malformed.
-    #[error("{path}: {message}")]
+    #[error("{path}: {message}", path = .path.display())]
     Format {
         /// The file.
         path: PathBuf,
@@ -26,17 +44,123 @@ pub enum MeshError {
         message: String,
     },
     /// The extension does not name a supported format.
-    #[error("{path}: unsupported mesh format (expected .obj, .ply, .gltf or .glb)")]
+    #[error(
+        "{path}: unsupported mesh format (expected .obj, .ply, .gltf or .glb)",
+        path = .path.display()
+    )]
     UnsupportedFormat {
         /// The file.
         path: PathBuf,
     },
     /// The mesh itself is invalid (triangle index out of range, non-finite vertex, …).
-    #[error("invalid mesh: {message}")]
+    #[error("{}invalid mesh: {message}", prefix(.path))]
     InvalidMesh {
+        /// The file that was to be written, if any (`None` from [`TriMesh::validate`]
+        /// and the `*_to` writers).
+        path: Option<PathBuf>,
+        /// What is wrong, naming the triangle or vertex.
+        message: String,
+    },
+    /// A morph target's displacement count differs from the mesh's vertex count.
+    #[error(
+        "{}morph target {index} ({name:?}) has {actual} displacements, the mesh has {expected} vertices",
+        prefix(.path)
+    )]
+    MorphTargetLength {
+        /// The file that was to be written, if any.
+        path: Option<PathBuf>,
+        /// The target's position in the list.
+        index: usize,
+        /// The target's name.
+        name: String,
+        /// The mesh's vertex count.
+        expected: usize,
+        /// The target's displacement count.
+        actual: usize,
+    },
+    /// Morph targets or their default weights are otherwise invalid (non-finite
+    /// displacement, weight count differing from the target count).
+    #[error("{}invalid morph targets: {message}", prefix(.path))]
+    InvalidMorphTargets {
+        /// The file that was to be written, if any.
+        path: Option<PathBuf>,
         /// What is wrong.
         message: String,
     },
+}
+
+/// `"path: "` for an error message, or nothing.
+fn prefix(path: &Option<PathBuf>) -> String {
+    path.as_ref()
+        .map(|p| format!("{}: ", p.display()))
+        .unwrap_or_default()
+}
+
+/// The placeholder file name of I/O errors from the `*_to` stream writers.
+pub(crate) const STREAM: &str = "<stream>";
+
+impl MeshError {
+    /// Names `path` in an error produced without one (stream writers, validation).
+    pub(crate) fn at(self, path: &Path) -> Self {
+        match self {
+            MeshError::Io { source, .. } => MeshError::Io {
+                path: path.to_path_buf(),
+                source,
+            },
+            MeshError::InvalidMesh {
+                path: None,
+                message,
+            } => MeshError::InvalidMesh {
+                path: Some(path.to_path_buf()),
+                message,
+            },
+            MeshError::MorphTargetLength {
+                path: None,
+                index,
+                name,
+                expected,
+                actual,
+            } => MeshError::MorphTargetLength {
+                path: Some(path.to_path_buf()),
+                index,
+                name,
+                expected,
+                actual,
+            },
+            MeshError::InvalidMorphTargets {
+                path: None,
+                message,
+            } => MeshError::InvalidMorphTargets {
+                path: Some(path.to_path_buf()),
+                message,
+            },
+            other => other,
+        }
+    }
+
+    /// An I/O error of a stream writer.
+    pub(crate) fn stream(source: std::io::Error) -> Self {
+        MeshError::Io {
+            path: PathBuf::from(STREAM),
+            source,
+        }
+    }
+
+    /// A malformed-content error for `path`.
+    pub(crate) fn format(path: &Path, message: impl Into<String>) -> Self {
+        MeshError::Format {
+            path: path.to_path_buf(),
+            message: message.into(),
+        }
+    }
+
+    /// An invalid-mesh error not yet tied to a file.
+    pub(crate) fn invalid(message: impl Into<String>) -> Self {
+        MeshError::InvalidMesh {
+            path: None,
+            message: message.into(),
+        }
+    }
 }
 
 /// A triangle mesh: vertex positions and counter-clockwise triangles (0-based).
@@ -46,6 +170,32 @@ pub struct TriMesh {
     pub positions: Vec<[f64; 3]>,
     /// Triangles as 0-based vertex indices, counter-clockwise seen from outside.
     pub triangles: Vec<[u32; 3]>,
+}
+
+impl TriMesh {
+    /// Checks that every triangle index is below the vertex count and every position
+    /// is finite; every writer calls this before touching its output.
+    pub fn validate(&self) -> Result<(), MeshError> {
+        let n = self.positions.len();
+        if let Some((v, p)) = self
+            .positions
+            .iter()
+            .enumerate()
+            .find(|(_, p)| !p.iter().all(|c| c.is_finite()))
+        {
+            return Err(MeshError::invalid(format!(
+                "vertex {v} has a non-finite coordinate {p:?}"
+            )));
+        }
+        for (t, tri) in self.triangles.iter().enumerate() {
+            if let Some(&i) = tri.iter().find(|&&i| i as usize >= n) {
+                return Err(MeshError::invalid(format!(
+                    "triangle {t} {tri:?} has vertex index {i}, but the mesh has {n} vertices"
+                )));
+            }
+        }
+        Ok(())
+    }
 }
 
 /// A file format that [`write`] produces.
@@ -62,22 +212,54 @@ pub enum MeshFormat {
     Glb,
 }
 
+/// A path's extension, lower-cased.
+fn extension(path: &Path) -> Option<String> {
+    path.extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+}
+
 impl MeshFormat {
-    /// The format named by a path's extension (`.ply` means binary PLY).
+    /// The format named by a path's extension (`.ply` means binary PLY); `.gltf` is
+    /// readable but not a write format.
     pub fn from_path(path: &Path) -> Result<Self, MeshError> {
-        let _ = path;
-        todo!()
+        match extension(path).as_deref() {
+            Some("obj") => Ok(MeshFormat::Obj),
+            Some("ply") => Ok(MeshFormat::PlyBinary),
+            Some("glb") => Ok(MeshFormat::Glb),
+            _ => Err(MeshError::UnsupportedFormat {
+                path: path.to_path_buf(),
+            }),
+        }
     }
 }
 
-/// Reads a mesh, choosing the reader by extension (`.obj`, `.ply`, `.gltf`, `.glb`).
+/// Reads a mesh, choosing the reader by extension (`.obj`, `.ply`, `.gltf`, `.glb`,
+/// case-insensitive). glTF primitives are taken as stored, without node transforms.
 pub fn read(path: &Path) -> Result<TriMesh, MeshError> {
-    let _ = path;
-    todo!()
+    let reader: fn(&Path, &[u8]) -> Result<TriMesh, MeshError> = match extension(path).as_deref() {
+        Some("obj") => obj::parse_obj,
+        Some("ply") => ply::parse_ply,
+        Some("gltf" | "glb") => glb::parse_gltf,
+        _ => {
+            return Err(MeshError::UnsupportedFormat {
+                path: path.to_path_buf(),
+            });
+        }
+    };
+    let bytes = std::fs::read(path).map_err(|source| MeshError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    reader(path, &bytes)
 }
 
 /// Writes a mesh atomically in `format`.
 pub fn write(path: &Path, mesh: &TriMesh, format: MeshFormat) -> Result<(), MeshError> {
-    let _ = (path, mesh, format);
-    todo!()
+    match format {
+        MeshFormat::Obj => write_obj(path, mesh),
+        MeshFormat::PlyAscii => write_ply(path, mesh, false),
+        MeshFormat::PlyBinary => write_ply(path, mesh, true),
+        MeshFormat::Glb => write_glb(path, mesh),
+    }
 }
