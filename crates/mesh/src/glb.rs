@@ -4,6 +4,7 @@
 use std::io::Write;
 use std::path::Path;
 
+use ::gltf::accessor::{DataType, Dimensions};
 use serde_json::{Value, json};
 
 use crate::atomic::write_atomic;
@@ -300,7 +301,20 @@ fn encode_glb(
 /// into one mesh, positions as stored (node transforms are not applied).
 pub(crate) fn parse_gltf(path: &Path, bytes: &[u8]) -> Result<TriMesh, MeshError> {
     let fmt = |m: String| MeshError::format(path, m);
-    let gltf = ::gltf::Gltf::from_slice(bytes).map_err(|e| fmt(format!("invalid glTF: {e}")))?;
+    let gltf = match ::gltf::Gltf::from_slice(bytes) {
+        Ok(g) => g,
+        // Many exporters omit POSITION min/max although the spec requires them; they
+        // are not needed to read the mesh, so accept files whose only fault that is.
+        Err(::gltf::Error::Validation(errs))
+            if errs.iter().all(|(p, e)| {
+                *e == ::gltf::json::validation::Error::Missing
+                    && (p.as_str().ends_with(".min") || p.as_str().ends_with(".max"))
+            }) =>
+        {
+            ::gltf::Gltf::from_slice_without_validation(bytes).map_err(|e| fmt(e.to_string()))?
+        }
+        Err(e) => return Err(fmt(e.to_string())),
+    };
     let base = path.parent();
     let buffers = ::gltf::import_buffers(&gltf.document, base, gltf.blob.clone())
         .map_err(|e| fmt(format!("cannot load glTF buffers: {e}")))?;
@@ -316,12 +330,32 @@ pub(crate) fn parse_gltf(path: &Path, bytes: &[u8]) -> Result<TriMesh, MeshError
                 continue;
             }
             let what = || format!("mesh {} primitive {}", gm.index(), prim.index());
+            let pos_acc = prim
+                .get(&::gltf::Semantic::Positions)
+                .ok_or_else(|| fmt(format!("{} has no POSITION", what())))?;
+            check_accessor(&pos_acc, &[DataType::F32], Dimensions::Vec3)
+                .map_err(|m| fmt(format!("{}: POSITION accessor: {m}", what())))?;
+            if let Some(acc) = prim.indices() {
+                check_accessor(
+                    &acc,
+                    &[DataType::U8, DataType::U16, DataType::U32],
+                    Dimensions::Scalar,
+                )
+                .map_err(|m| fmt(format!("{}: index accessor: {m}", what())))?;
+            }
             let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
             let positions: Vec<[f32; 3]> = reader
                 .read_positions()
-                .ok_or_else(|| fmt(format!("{} has no POSITION", what())))?
+                .ok_or_else(|| fmt(format!("{}: POSITION has no data", what())))?
                 .collect();
             let count = positions.len();
+            if count != pos_acc.count() {
+                return Err(fmt(format!(
+                    "{}: POSITION has {count} of {} vertices in its buffer",
+                    what(),
+                    pos_acc.count()
+                )));
+            }
             let indices: Vec<u32> = match reader.read_indices() {
                 Some(i) => i.into_u32().collect(),
                 None => (0..count as u32).collect(),
@@ -347,6 +381,75 @@ pub(crate) fn parse_gltf(path: &Path, bytes: &[u8]) -> Result<TriMesh, MeshError
         return Err(fmt("no triangle primitives".into()));
     }
     Ok(mesh)
+}
+
+/// Checks what the gltf crate's accessor readers assume without checking (they
+/// `debug_assert`, `unreachable!` or compute unchecked offsets): the component type and
+/// shape, a non-zero count, and byte ranges that fit in their buffer views. Keeps a
+/// malformed file an error rather than a panic.
+fn check_accessor(
+    acc: &::gltf::Accessor<'_>,
+    types: &[DataType],
+    dims: Dimensions,
+) -> Result<(), String> {
+    if !types.contains(&acc.data_type()) || acc.dimensions() != dims {
+        return Err(format!(
+            "unexpected type {:?} {:?}",
+            acc.dimensions(),
+            acc.data_type()
+        ));
+    }
+    if let Some(view) = acc.view() {
+        check_range(&view, acc.offset(), acc.count(), acc.size())?;
+    } else if acc.sparse().is_none() {
+        return Err("no buffer view and not sparse".into());
+    }
+    if acc.count() == 0 {
+        return Err("count is 0".into());
+    }
+    if let Some(sp) = acc.sparse() {
+        let (idx, val) = (sp.indices(), sp.values());
+        check_range(
+            &idx.view(),
+            idx.offset(),
+            sp.count(),
+            idx.index_type().size(),
+        )
+        .map_err(|m| format!("sparse indices: {m}"))?;
+        check_range(&val.view(), val.offset(), sp.count(), acc.size())
+            .map_err(|m| format!("sparse values: {m}"))?;
+    }
+    Ok(())
+}
+
+/// `count` elements of `size` bytes from `offset` fit in `view`, and `view` in `u64`.
+fn check_range(
+    view: &::gltf::buffer::View<'_>,
+    offset: usize,
+    count: usize,
+    size: usize,
+) -> Result<(), String> {
+    let stride = view.stride().unwrap_or(size);
+    if stride < size {
+        return Err(format!(
+            "byte stride {stride} below the element size {size}"
+        ));
+    }
+    let end = count
+        .checked_sub(1)
+        .and_then(|c| c.checked_mul(stride))
+        .and_then(|b| b.checked_add(offset))
+        .and_then(|b| b.checked_add(size));
+    let view_end = view.offset().checked_add(view.length());
+    match (end, view_end) {
+        (Some(end), Some(_)) if end <= view.length() => Ok(()),
+        (None, _) if count == 0 => Err("count is 0".into()),
+        _ => Err(format!(
+            "{count} elements from byte {offset} exceed buffer view {} ({} bytes)",
+            view.index(),
+            view.length()
+        )),
+    }
 }
 
 /// Triangles of a primitive's index list (glTF 2.0 §3.7.2.1 for strips and fans).

@@ -355,7 +355,10 @@ pub(crate) fn parse_ply(path: &Path, bytes: &[u8]) -> Result<TriMesh, MeshError>
             None
         };
         let mut idx: Vec<u32> = Vec::new();
-        for i in 0..el.count {
+        // An element without properties occupies no bytes; do not loop over its
+        // (possibly huge) count.
+        let count = if el.props.is_empty() { 0 } else { el.count };
+        for i in 0..count {
             let mut p = [0.0f64; 3];
             for (pi, prop) in el.props.iter().enumerate() {
                 match *prop {
@@ -483,6 +486,11 @@ mod tests {
                 "no vertex element",
             ),
             ("plx\n".into(), "not a PLY file"),
+            // A property-less element with a huge count is skipped at once.
+            (
+                head.replace("1.0\n", "1.0\nelement void 18446744073709551615\n"),
+                "element vertex 0: unexpected end",
+            ),
             (
                 "ply\nformat ascii 1.0\nelement vertex 1\n".into(),
                 "no end_header",

@@ -210,3 +210,103 @@ fn validate_reports_the_first_problem() {
     m.positions[4][2] = f64::NAN;
     assert!(m.validate().unwrap_err().to_string().contains("vertex 4"));
 }
+
+/// A `.gltf` with an external buffer: 4 `f32` vertices (48 bytes) then 6 `u16` indices.
+fn write_gltf(dir: &Path, accessors: serde_json::Value, primitives: serde_json::Value) -> PathBuf {
+    let mut bin = Vec::new();
+    for v in [0.0f32, 0., 0., 1., 0., 0., 1., 1., 0., 0., 1., 0.5] {
+        bin.extend_from_slice(&v.to_le_bytes());
+    }
+    for i in [0u16, 1, 2, 0, 2, 3] {
+        bin.extend_from_slice(&i.to_le_bytes());
+    }
+    std::fs::write(dir.join("data.bin"), &bin).unwrap();
+    let json = serde_json::json!({
+        "asset": { "version": "2.0" },
+        "buffers": [{ "uri": "data.bin", "byteLength": bin.len() }],
+        "bufferViews": [
+            { "buffer": 0, "byteOffset": 0, "byteLength": 48 },
+            { "buffer": 0, "byteOffset": 48, "byteLength": 12 },
+        ],
+        "accessors": accessors,
+        "meshes": [{ "primitives": primitives }],
+    });
+    let path = dir.join("m.gltf");
+    std::fs::write(&path, serde_json::to_string(&json).unwrap()).unwrap();
+    path
+}
+
+#[test]
+fn gltf_reader_merges_lists_strips_fans_and_skips_points() {
+    let dir = tempfile::tempdir().unwrap();
+    let accessors = serde_json::json!([
+        { "bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3" },
+        { "bufferView": 1, "componentType": 5123, "count": 6, "type": "SCALAR" },
+    ]);
+    let prims = serde_json::json!([
+        { "attributes": { "POSITION": 0 }, "indices": 1 },
+        { "attributes": { "POSITION": 0 }, "mode": 5 },
+        { "attributes": { "POSITION": 0 }, "mode": 6 },
+        { "attributes": { "POSITION": 0 }, "mode": 0 },
+    ]);
+    let m = read(&write_gltf(dir.path(), accessors, prims)).unwrap();
+    let quad = [
+        [0.0, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [1.0, 1.0, 0.0],
+        [0.0, 1.0, 0.5],
+    ];
+    assert_eq!(m.positions, [quad, quad, quad].concat());
+    // Strip: (0,1,2), (1,3,2); fan: (1,2,0), (2,3,0) (glTF 2.0 §3.7.2.1), offset by 4 and 8.
+    assert_eq!(
+        m.triangles,
+        vec![
+            [0, 1, 2],
+            [0, 2, 3],
+            [4, 5, 6],
+            [5, 7, 6],
+            [9, 10, 8],
+            [10, 11, 8]
+        ]
+    );
+}
+
+#[test]
+fn malformed_gltf_accessors_are_errors_not_panics() {
+    let dir = tempfile::tempdir().unwrap();
+    let prims = serde_json::json!([{ "attributes": { "POSITION": 0 }, "indices": 1 }]);
+    let cases = [
+        // POSITION claims more vertices than its 48-byte view holds.
+        (
+            serde_json::json!({ "bufferView": 0, "componentType": 5126, "count": 5, "type": "VEC3" }),
+            "exceed buffer view",
+        ),
+        (
+            serde_json::json!({ "bufferView": 0, "componentType": 5123, "count": 4, "type": "VEC3" }),
+            "unexpected type",
+        ),
+        (
+            serde_json::json!({ "bufferView": 0, "componentType": 5126, "count": 0, "type": "VEC3" }),
+            "count is 0",
+        ),
+        (
+            serde_json::json!({ "bufferView": 0, "componentType": 5126, "count": 4611686018427387904u64, "type": "VEC3" }),
+            "exceed",
+        ),
+    ];
+    for (pos, want) in cases {
+        let acc = serde_json::json!([
+            pos,
+            { "bufferView": 1, "componentType": 5123, "count": 6, "type": "SCALAR" },
+        ]);
+        let m = format_error(&write_gltf(dir.path(), acc, prims.clone()));
+        assert!(m.contains("POSITION accessor") && m.contains(want), "{m}");
+    }
+    // An index beyond the primitive's vertices.
+    let acc = serde_json::json!([
+        { "bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3" },
+        { "bufferView": 1, "componentType": 5123, "count": 6, "type": "SCALAR" },
+    ]);
+    let m = format_error(&write_gltf(dir.path(), acc, prims));
+    assert!(m.contains("index 3 out of range (3 vertices)"), "{m}");
+}
