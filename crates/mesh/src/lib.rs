@@ -198,7 +198,7 @@ impl TriMesh {
     }
 }
 
-/// A file format that [`write`] produces.
+/// A file format that [`write()`] produces.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[non_exhaustive]
 pub enum MeshFormat {
