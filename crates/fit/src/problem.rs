@@ -11,6 +11,9 @@
 //!   `λΣ(αⱼ/σⱼ)² = λ·cᵀG₀c = λ·cᵀ(X − m)`; K is touched only once, for the final α.
 //! - [`Mode::Primal`] (2n > K, many landmarks): the state is α itself.
 
+// Index-heavy numeric kernels read clearer (and match the formulas) with explicit indices.
+#![allow(clippy::needless_range_loop)]
+
 use crate::ModelData;
 
 /// How the shape coefficients are represented and the shape block is solved.

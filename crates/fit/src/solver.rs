@@ -16,7 +16,9 @@
 //! step with Marquardt damping `μ·Λ` on the α block (so only the scalar 1/(1+μ) changes
 //! between trials and M is built once per linearisation point).
 
-use cafm_affine::AffineError;
+// Index-heavy numeric kernels read clearer (and match the formulas) with explicit indices.
+#![allow(clippy::needless_range_loop)]
+
 use cafm_camera::{Rotation, WeakPerspective};
 
 use crate::linalg::{backward, cholesky, dot, forward};
@@ -305,7 +307,7 @@ pub(crate) fn paper(
     b: &mut Bufs,
     iterations: usize,
     rel_tol: f64,
-) -> Result<(Outcome, Outcome), AffineError> {
+) -> Result<(Outcome, Outcome), crate::FitError> {
     b.coef.fill(0.0);
     b.x.copy_from_slice(&p.m);
     let mut best: Option<Outcome> = None;
@@ -336,7 +338,7 @@ pub(crate) fn paper(
     match (last, best) {
         (Some(l), Some(bst)) if l.objective.is_finite() => Ok((l, bst)),
         // Only reachable with iterations = 0 (rejected by validation) or non-finite data.
-        _ => Err(AffineError::Degenerate2d),
+        _ => Err(crate::FitError::NotFinite),
     }
 }
 
