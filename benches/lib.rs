@@ -1,1 +1,141 @@
-//! Shared inputs for the fitting benches.
+//! Shared inputs for the fitting benches and the eos comparison: the real CAFM model with
+//! the `cafm13` scheme when `CAFM_MODEL_DIR` is set, otherwise a random model of the same
+//! size (1256 vertices, 49 components, same landmark indices), and seeded synthetic
+//! landmark sets (α isotropic with std 1/√50, yaw ±60°, pitch ±30°, roll ±30°,
+//! f ∈ [100, 300] px, t ∈ [0, 500]² px, 1 px Gaussian noise).
+
+use cafm_camera::{EulerAngles, Rotation, WeakPerspective};
+use cafm_fit::Landmarks;
+use cafm_model::{LandmarkScheme, MorphableModel, ModelError, Provenance};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+
+/// Spread of α: the released model's README says std 1/√50 gives plausible faces.
+pub const ALPHA_SPREAD: f64 = 0.141_421_356_237_309_5;
+
+/// A model, its scheme, and where they came from.
+pub struct Setup {
+    /// The model.
+    pub model: MorphableModel,
+    /// The `cafm13` scheme.
+    pub scheme: LandmarkScheme,
+    /// True for the released model, false for the synthetic stand-in.
+    pub real: bool,
+}
+
+impl Setup {
+    /// The real model from `CAFM_MODEL_DIR`, else the synthetic stand-in.
+    pub fn from_env() -> Result<Self, ModelError> {
+        match std::env::var_os("CAFM_MODEL_DIR") {
+            Some(dir) => {
+                let model = MorphableModel::load_cafm_release(std::path::Path::new(&dir))?;
+                let scheme = model
+                    .scheme("cafm13")
+                    .cloned()
+                    .unwrap_or_else(LandmarkScheme::cafm13);
+                Ok(Self {
+                    model,
+                    scheme,
+                    real: true,
+                })
+            }
+            None => Ok(Self {
+                model: synthetic_model(7)?,
+                scheme: LandmarkScheme::cafm13(),
+                real: false,
+            }),
+        }
+    }
+
+    /// A sentence for bench output.
+    pub fn describe(&self) -> &'static str {
+        if self.real {
+            "released CAFM model (CAFM_MODEL_DIR), cafm13 landmarks"
+        } else {
+            "synthetic random model of the released size (CAFM_MODEL_DIR not set), cafm13 indices"
+        }
+    }
+
+    /// `count` seeded landmark sets with their true (α, camera).
+    pub fn sets(&self, count: usize, seed: u64) -> Vec<(Landmarks, Vec<f64>, WeakPerspective)> {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let k = self.model.component_count();
+        (0..count)
+            .map(|_| {
+                let alpha: Vec<f64> = (0..k).map(|_| ALPHA_SPREAD * normal(&mut rng)).collect();
+                let camera = random_camera(&mut rng);
+                // The scheme was validated when the model was built; a failure is a bench bug.
+                let pts = self
+                    .model
+                    .landmarks(&self.scheme, &alpha)
+                    .expect("scheme fits the model");
+                let lm = Landmarks::new(
+                    pts.iter()
+                        .map(|&x| {
+                            let p = camera.project(x);
+                            Some([p[0] + normal(&mut rng), p[1] + normal(&mut rng)])
+                        })
+                        .collect(),
+                );
+                (lm, alpha, camera)
+            })
+            .collect()
+    }
+}
+
+fn normal(rng: &mut impl Rng) -> f64 {
+    StandardNormal.sample(rng)
+}
+
+/// yaw ±60°, pitch ±30°, roll ±30°, f ∈ [100, 300] px, t ∈ [0, 500]² px.
+pub fn random_camera(rng: &mut impl Rng) -> WeakPerspective {
+    let angles = EulerAngles {
+        pitch: rng.random_range(-30.0..30.0),
+        yaw: rng.random_range(-60.0..60.0),
+        roll: rng.random_range(-30.0..30.0),
+    };
+    WeakPerspective {
+        scale: rng.random_range(100.0..300.0),
+        rotation: Rotation::from_angles(angles),
+        translation: [rng.random_range(0.0..500.0), rng.random_range(0.0..500.0)],
+    }
+}
+
+/// A random model with the released model's size (1256 vertices, 49 components): mean in
+/// the released extents' box, basis entries with row norms decreasing like the release's,
+/// σ uniform in [0.5, 0.8].
+pub fn synthetic_model(seed: u64) -> Result<MorphableModel, ModelError> {
+    let (n, k) = (1256, 49);
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mean: Vec<[f64; 3]> = (0..n)
+        .map(|_| {
+            [
+                rng.random_range(-1.15..1.19),
+                rng.random_range(-0.59..1.67),
+                rng.random_range(-1.63..0.02),
+            ]
+        })
+        .collect();
+    let mut basis = Vec::with_capacity(k * 3 * n);
+    for comp in 0..k {
+        let s = 1.0 / (1.0 + comp as f64 / 4.0);
+        for _ in 0..3 * n {
+            basis.push(s * normal(&mut rng));
+        }
+    }
+    let sigma = (0..k).map(|_| rng.random_range(0.5..0.8)).collect();
+    let mut model = MorphableModel::new(
+        mean,
+        basis,
+        sigma,
+        vec![[0, 1, 2]],
+        Provenance {
+            description: "synthetic bench model".into(),
+            path: None,
+            sha256: None,
+        },
+    )?;
+    model.add_scheme(LandmarkScheme::cafm13())?;
+    Ok(model)
+}

@@ -22,46 +22,63 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
     s
 }
 
-/// In-place Cholesky `A = L·Lᵀ` of the `n × n` row-major symmetric matrix `a`; reads and
-/// writes the lower triangle only. Returns false if `A` is not (numerically) positive
-/// definite, leaving `a` partly overwritten.
+/// In-place Cholesky `A = Uᵀ·U` of the `n × n` row-major symmetric matrix `a`; reads and
+/// writes the upper triangle only (U upper). Right-looking, so every update is an axpy on
+/// contiguous row tails (vectorises; no reductions, one division per row). Returns false
+/// if `A` is not (numerically) positive definite, leaving `a` partly overwritten.
 pub(crate) fn cholesky(a: &mut [f64], n: usize) -> bool {
-    for i in 0..n {
-        let (head, tail) = a.split_at_mut(i * n);
-        let row_i = &mut tail[..n];
-        for j in 0..i {
-            let row_j = &head[j * n..j * n + n];
-            let s = row_i[j] - dot(&row_i[..j], &row_j[..j]);
-            row_i[j] = s / row_j[j];
-        }
-        let d = row_i[i] - dot(&row_i[..i], &row_i[..i]);
+    for k in 0..n {
+        let (head, tail) = a.split_at_mut((k + 1) * n);
+        let row_k = &mut head[k * n..];
+        let d = row_k[k];
         if !(d > 0.0 && d.is_finite()) {
             return false;
         }
-        row_i[i] = d.sqrt();
+        let ukk = d.sqrt();
+        let inv = 1.0 / ukk;
+        row_k[k] = ukk;
+        for v in &mut row_k[k + 1..] {
+            *v *= inv;
+        }
+        let row_k = &row_k[..];
+        for (off, row_i) in tail.chunks_exact_mut(n).enumerate() {
+            let i = k + 1 + off;
+            let uki = row_k[i];
+            for (x, u) in row_i[i..].iter_mut().zip(&row_k[i..]) {
+                *x -= uki * u;
+            }
+        }
     }
     true
 }
 
-/// Solves `L·y = b` in place (`b` becomes y), L from [`cholesky`].
-pub(crate) fn forward(l: &[f64], n: usize, b: &mut [f64]) {
+/// Solves `Uᵀ·Y = B` in place for the columns `cols` of the row-major `n × width` matrix
+/// `y` (B on entry, Y on exit), U from [`cholesky`]. Several right-hand sides at once.
+pub(crate) fn forward(u: &[f64], n: usize, y: &mut [f64], width: usize, cols: std::ops::Range<usize>) {
     for i in 0..n {
-        let row = &l[i * n..i * n + n];
-        let s = b[i] - dot(&row[..i], &b[..i]);
-        b[i] = s / row[i];
+        let row = &u[i * n..(i + 1) * n];
+        let inv = 1.0 / row[i];
+        let (head, tail) = y.split_at_mut((i + 1) * width);
+        let yi = &mut head[i * width + cols.start..i * width + cols.end];
+        for v in yi.iter_mut() {
+            *v *= inv;
+        }
+        let yi = &yi[..];
+        for (off, yj) in tail.chunks_exact_mut(width).enumerate().take(n - i - 1) {
+            let uij = row[i + 1 + off];
+            for (a, b) in yj[cols.clone()].iter_mut().zip(yi) {
+                *a -= uij * b;
+            }
+        }
     }
 }
 
-/// Solves `Lᵀ·x = y` in place (`y` becomes x), L from [`cholesky`]. Column-oriented so
-/// that it walks the rows of L contiguously.
-pub(crate) fn backward(l: &[f64], n: usize, y: &mut [f64]) {
+/// Solves `U·x = y` in place (`y` becomes x), U from [`cholesky`].
+pub(crate) fn backward(u: &[f64], n: usize, y: &mut [f64]) {
     for i in (0..n).rev() {
-        let row = &l[i * n..i * n + n];
-        let xi = y[i] / row[i];
-        y[i] = xi;
-        for (yk, lik) in y[..i].iter_mut().zip(&row[..i]) {
-            *yk -= lik * xi;
-        }
+        let row = &u[i * n..(i + 1) * n];
+        let s = y[i] - dot(&row[i + 1..], &y[i + 1..n]);
+        y[i] = s / row[i];
     }
 }
 
@@ -85,7 +102,7 @@ mod tests {
         let mut l = a.clone();
         assert!(cholesky(&mut l, n));
         let mut x = b.clone();
-        forward(&l, n, &mut x);
+        forward(&l, n, &mut x, 1, 0..1);
         backward(&l, n, &mut x);
         for i in 0..n {
             let ax: f64 = (0..n).map(|j| a[i * n + j] * x[j]).sum();

@@ -65,8 +65,10 @@ impl Pose {
 
 /// Number of pose parameters: ω (3), log f, t (2).
 const NP: usize = 6;
-/// Column of the scratch matrix holding the right-hand side next to the 6 Jacobian columns.
+/// Column of the scratch matrices holding the right-hand side next to the 6 Jacobian columns.
 const QCOL: usize = 6;
+/// Row width of the scratch matrices (7 used columns, padded to 8 for SIMD).
+const W: usize = 8;
 
 /// Scratch buffers reused across fits.
 #[derive(Debug, Clone, Default)]
@@ -76,7 +78,7 @@ pub(crate) struct Bufs {
     pub coef: Vec<f64>,
     pub coeft: Vec<f64>,
     pub coefb: Vec<f64>,
-    /// Dual: M (2n × 2n); primal: JaᵀJa (K × K).
+    /// Dual: M (2n × 2n); primal: JaᵀJa (K × K); upper triangles.
     base: Vec<f64>,
     chol: Vec<f64>,
     /// Primal: Ja (2n × K).
@@ -85,9 +87,9 @@ pub(crate) struct Bufs {
     h: Vec<f64>,
     /// Residuals (2n).
     r: Vec<f64>,
-    /// 7 columns of length 2n: the pose Jacobian, then q.
+    /// Row-major 2n × W: the pose Jacobian in columns 0..6, then q.
     v: Vec<f64>,
-    /// 7 columns of length sys_len: L⁻¹·v (dual) or L⁻¹·Jaᵀ·v (primal).
+    /// Row-major sys_len × W: U⁻ᵀ·v (dual) or U⁻ᵀ·Jaᵀ·v (primal).
     y: Vec<f64>,
     /// sys_len scratch.
     z: Vec<f64>,
@@ -109,8 +111,8 @@ impl Bufs {
             (&mut self.base, sl * sl),
             (&mut self.chol, sl * sl),
             (&mut self.r, 2 * n),
-            (&mut self.v, 7 * 2 * n),
-            (&mut self.y, 7 * sl),
+            (&mut self.v, W * 2 * n),
+            (&mut self.y, W * sl),
             (&mut self.z, sl),
             (&mut self.e, cl.max(3 * n)),
         ] {
@@ -123,7 +125,7 @@ impl Bufs {
     }
 }
 
-/// Builds the pose-dependent part of the shape block (M, or Ja and JaᵀJa).
+/// Builds the pose-dependent part of the shape block (M, or Ja and JaᵀJa), upper triangle.
 fn build_base(p: &Problem, b: &mut Bufs, pose: &Pose) {
     let n = p.n;
     let r = &pose.r;
@@ -131,19 +133,21 @@ fn build_base(p: &Problem, b: &mut Bufs, pose: &Pose) {
         Mode::Dual => {
             let (n2, n3) = (2 * n, 3 * n);
             let scale = pose.f * pose.f / p.lambda;
+            // Block row i of M from the rows 3i..3i+3 of G₀ right of the diagonal block
+            // (G₀ is symmetric): Mᵢⱼ = sᵢⱼ·R₁₂·G₀ᵢⱼ·R₁₂ᵀ for j ≥ i.
             for i in 0..n {
-                let cols = 3 * (i + 1);
+                let lo = 3 * i;
                 let g = &p.g0[3 * i * n3..(3 * i + 3) * n3];
                 let (g0, rest) = g.split_at(n3);
                 let (g1, g2) = rest.split_at(n3);
                 for k in 0..2 {
                     let rk = r[k];
-                    let hk = &mut b.h[k * n3..k * n3 + cols];
-                    for (c, hc) in hk.iter_mut().enumerate() {
-                        *hc = rk[0] * g0[c] + rk[1] * g1[c] + rk[2] * g2[c];
+                    let hk = &mut b.h[k * n3 + lo..(k + 1) * n3];
+                    for ((hc, a), (bb, c)) in hk.iter_mut().zip(&g0[lo..]).zip(g1[lo..].iter().zip(&g2[lo..])) {
+                        *hc = rk[0] * a + rk[1] * bb + rk[2] * c;
                     }
                 }
-                for j in 0..=i {
+                for j in i..n {
                     let sij = scale * p.sw[i] * p.sw[j];
                     for k in 0..2 {
                         let hk = &b.h[k * n3 + 3 * j..k * n3 + 3 * j + 3];
@@ -174,8 +178,8 @@ fn build_base(p: &Problem, b: &mut Bufs, pose: &Pose) {
                 let ja = &b.ja[row * k..(row + 1) * k];
                 for a in 0..k {
                     let ja_a = ja[a];
-                    let dst = &mut b.base[a * k..a * k + a + 1];
-                    for (d, jb) in dst.iter_mut().zip(&ja[..=a]) {
+                    let dst = &mut b.base[a * k + a..(a + 1) * k];
+                    for (d, jb) in dst.iter_mut().zip(&ja[a..]) {
                         *d += ja_a * jb;
                     }
                 }
@@ -191,8 +195,9 @@ fn factor(p: &Problem, b: &mut Bufs, mu: f64) -> bool {
         Mode::Dual => {
             let d = 1.0 / (1.0 + mu);
             for i in 0..sl {
-                for j in 0..=i {
-                    b.chol[i * sl + j] = b.base[i * sl + j] * d;
+                let (src, dst) = (&b.base[i * sl + i..(i + 1) * sl], &mut b.chol[i * sl + i..(i + 1) * sl]);
+                for (o, m) in dst.iter_mut().zip(src) {
+                    *o = m * d;
                 }
                 b.chol[i * sl + i] += 1.0;
             }
@@ -200,7 +205,7 @@ fn factor(p: &Problem, b: &mut Bufs, mu: f64) -> bool {
         Mode::Primal => {
             let d = (1.0 + mu) * p.lambda;
             for i in 0..sl {
-                b.chol[i * sl..i * sl + i + 1].copy_from_slice(&b.base[i * sl..i * sl + i + 1]);
+                b.chol[i * sl + i..(i + 1) * sl].copy_from_slice(&b.base[i * sl + i..(i + 1) * sl]);
                 b.chol[i * sl + i] += d / p.sigma2[i];
             }
         }
@@ -208,40 +213,60 @@ fn factor(p: &Problem, b: &mut Bufs, mu: f64) -> bool {
     cholesky(&mut b.chol, sl)
 }
 
-/// `y_c = L⁻¹·v_c` (dual) or `L⁻¹·Jaᵀ·v_c` (primal) for the columns `cols`.
+/// `y[:, cols] = U⁻ᵀ·v[:, cols]` (dual) or `U⁻ᵀ·Jaᵀ·v[:, cols]` (primal).
 fn project(p: &Problem, b: &mut Bufs, cols: std::ops::Range<usize>) {
-    let (n2, sl) = (2 * p.n, p.sys_len());
-    for c in cols {
-        let v = &b.v[c * n2..(c + 1) * n2];
-        let y = &mut b.y[c * sl..(c + 1) * sl];
-        match p.mode {
-            Mode::Dual => y.copy_from_slice(v),
-            Mode::Primal => {
-                y.fill(0.0);
-                for (row, &vr) in v.iter().enumerate() {
-                    let ja = &b.ja[row * sl..(row + 1) * sl];
-                    for (yk, jk) in y.iter_mut().zip(ja) {
-                        *yk += jk * vr;
+    let sl = p.sys_len();
+    match p.mode {
+        Mode::Dual => {
+            for (y, v) in b.y.chunks_exact_mut(W).zip(b.v.chunks_exact(W)) {
+                y[cols.clone()].copy_from_slice(&v[cols.clone()]);
+            }
+        }
+        Mode::Primal => {
+            for y in b.y.chunks_exact_mut(W) {
+                y[cols.clone()].fill(0.0);
+            }
+            for (ja, v) in b.ja.chunks_exact(sl).zip(b.v.chunks_exact(W)) {
+                let v = &v[cols.clone()];
+                for (y, &j) in b.y.chunks_exact_mut(W).zip(ja) {
+                    for (yc, vc) in y[cols.clone()].iter_mut().zip(v) {
+                        *yc += j * vc;
                     }
                 }
             }
         }
-        forward(&b.chol, sl, y);
     }
+    forward(&b.chol, sl, &mut b.y, W, cols);
 }
 
-/// `v_aᵀ·P·v_c` from the projected columns.
-fn gram(p: &Problem, b: &Bufs, a: usize, c: usize) -> f64 {
-    let (n2, sl) = (2 * p.n, p.sys_len());
-    let ya = &b.y[a * sl..(a + 1) * sl];
-    let yc = &b.y[c * sl..(c + 1) * sl];
-    match p.mode {
-        Mode::Dual => dot(ya, yc),
-        Mode::Primal => dot(&b.v[a * n2..(a + 1) * n2], &b.v[c * n2..(c + 1) * n2]) - dot(ya, yc),
+/// `G[a][c] = v_aᵀ·P·v_c` for the 7 columns (lower triangle filled).
+fn gram_all(p: &Problem, b: &Bufs) -> [[f64; W]; W] {
+    let mut g = [[0.0; W]; W];
+    for y in b.y.chunks_exact(W) {
+        for a in 0..=QCOL {
+            for c in 0..=a {
+                g[a][c] += y[a] * y[c];
+            }
+        }
     }
+    if p.mode == Mode::Primal {
+        for a in 0..=QCOL {
+            for c in 0..=a {
+                g[a][c] = -g[a][c];
+            }
+        }
+        for v in b.v.chunks_exact(W) {
+            for a in 0..=QCOL {
+                for c in 0..=a {
+                    g[a][c] += v[a] * v[c];
+                }
+            }
+        }
+    }
+    g
 }
 
-/// `delta = Λ'⁻¹·Jaᵀ·P·v` into `b.e` from `b.z = L⁻¹·(…)·v` (as produced by [`project`]).
+/// `delta = Λ'⁻¹·Jaᵀ·P·v` into `b.e` from `b.z = U⁻ᵀ·(…)·v` (as produced by [`project`]).
 fn coef_delta(p: &Problem, b: &mut Bufs, pose: &Pose, mu: f64) {
     let sl = p.sys_len();
     backward(&b.chol, sl, &mut b.z);
@@ -264,26 +289,24 @@ fn coef_delta(p: &Problem, b: &mut Bufs, pose: &Pose, mu: f64) {
 /// Algorithm 1 step (b): the ridge solve for the shape with the camera fixed; into `b.coef`.
 fn shape_step(p: &Problem, b: &mut Bufs, pose: &Pose) {
     build_base(p, b, pose);
-    let ok = factor(p, b, 0.0);
     // I + M and JaᵀJa + Λ are positive definite for λ > 0; a failure means non-finite input.
-    if !ok {
+    if !factor(p, b, 0.0) {
         b.coef.fill(f64::NAN);
         return;
     }
-    let n2 = 2 * p.n;
     let r = &pose.r;
     // q = −b̃ = √w·(f·R₁₂·m + t − u).
     for i in 0..p.n {
         let m = p.m[i];
         for k in 0..2 {
             let a = r[k][0] * m[0] + r[k][1] * m[1] + r[k][2] * m[2];
-            b.v[QCOL * n2 + 2 * i + k] = p.sw[i] * (pose.f * a + pose.t[k] - p.u[i][k]);
+            b.v[(2 * i + k) * W + QCOL] = p.sw[i] * (pose.f * a + pose.t[k] - p.u[i][k]);
         }
     }
     project(p, b, QCOL..QCOL + 1);
-    let sl = p.sys_len();
-    let (y, z) = (&b.y[QCOL * sl..(QCOL + 1) * sl], &mut b.z);
-    z.copy_from_slice(y);
+    for (z, y) in b.z.iter_mut().zip(b.y.chunks_exact(W)) {
+        *z = y[QCOL];
+    }
     coef_delta(p, b, pose, 0.0);
     let cl = p.coef_len();
     for (c, e) in b.coef.iter_mut().zip(&b.e[..cl]) {
@@ -344,7 +367,6 @@ pub(crate) fn paper(
 
 /// Residuals and pose Jacobian at (pose, b.x) into `b.r` and columns 0..6 of `b.v`.
 fn linearize(p: &Problem, b: &mut Bufs, pose: &Pose) {
-    let n2 = 2 * p.n;
     let (f, r, t) = (pose.f, &pose.r, pose.t);
     for i in 0..p.n {
         let x = b.x[i];
@@ -354,24 +376,37 @@ fn linearize(p: &Problem, b: &mut Bufs, pose: &Pose) {
             let a = rk[0] * x[0] + rk[1] * x[1] + rk[2] * x[2];
             let row = 2 * i + k;
             b.r[row] = s * (f * a + t[k] - p.u[i][k]);
-            // ∂/∂ω of R_k·exp([ω]×)·X at 0 is X × R_k.
             let sf = s * f;
-            b.v[row] = sf * (x[1] * rk[2] - x[2] * rk[1]);
-            b.v[n2 + row] = sf * (x[2] * rk[0] - x[0] * rk[2]);
-            b.v[2 * n2 + row] = sf * (x[0] * rk[1] - x[1] * rk[0]);
-            b.v[3 * n2 + row] = sf * a;
-            b.v[4 * n2 + row] = if k == 0 { s } else { 0.0 };
-            b.v[5 * n2 + row] = if k == 1 { s } else { 0.0 };
+            let v = &mut b.v[row * W..row * W + NP];
+            // ∂/∂ω of R_k·exp([ω]×)·X at 0 is X × R_k.
+            v[0] = sf * (x[1] * rk[2] - x[2] * rk[1]);
+            v[1] = sf * (x[2] * rk[0] - x[0] * rk[2]);
+            v[2] = sf * (x[0] * rk[1] - x[1] * rk[0]);
+            v[3] = sf * a;
+            v[4] = if k == 0 { s } else { 0.0 };
+            v[5] = if k == 1 { s } else { 0.0 };
         }
     }
 }
 
+/// Pose gradient `Jpᵀr` and `diag(JpᵀJp)`.
+fn pose_gradient(b: &Bufs) -> ([f64; NP], [f64; NP]) {
+    let mut g = [0.0; NP];
+    let mut d = [0.0; NP];
+    for (v, r) in b.v.chunks_exact(W).zip(&b.r) {
+        for a in 0..NP {
+            g[a] += v[a] * r;
+            d[a] += v[a] * v[a];
+        }
+    }
+    (g, d)
+}
+
 /// Squared scaled gradient `Σ g_p²/diag(JpᵀJp) + g_αᵀΛ⁻¹g_α` at the linearisation point.
-fn scaled_gradient2(p: &Problem, b: &mut Bufs, pose: &Pose, diag: &[f64; NP]) -> f64 {
+fn scaled_gradient2(p: &Problem, b: &mut Bufs, pose: &Pose, g: &[f64; NP], diag: &[f64; NP]) -> f64 {
     let n2 = 2 * p.n;
     let mut s = 0.0;
-    for (a, &d) in diag.iter().enumerate() {
-        let g = dot(&b.v[a * n2..(a + 1) * n2], &b.r);
+    for (g, &d) in g.iter().zip(diag) {
         if d > 0.0 {
             s += g * g / d;
         }
@@ -418,7 +453,6 @@ pub(crate) fn refine(
     rel_tol: f64,
     grad_tol: f64,
 ) -> Outcome {
-    let n2 = 2 * p.n;
     let mut pose = start.pose;
     let mut x = std::mem::take(&mut b.x);
     let mut l = p.objective(&pose, &b.coef, &mut x);
@@ -433,11 +467,9 @@ pub(crate) fn refine(
         if fresh {
             linearize(p, b, &pose);
             build_base(p, b, &pose);
-            for (a, d) in diag.iter_mut().enumerate() {
-                let col = &b.v[a * n2..(a + 1) * n2];
-                *d = dot(col, col);
-            }
-            let g2 = scaled_gradient2(p, b, &pose, &diag);
+            let (g, d) = pose_gradient(b);
+            diag = d;
+            let g2 = scaled_gradient2(p, b, &pose, &g, &diag);
             if !(l > 0.0) || g2 <= grad_tol * grad_tol * l {
                 converged = true;
                 break;
@@ -490,7 +522,6 @@ fn trial(
     mu: f64,
     diag: &[f64; NP],
 ) -> Option<(Pose, f64, f64)> {
-    let n2 = 2 * p.n;
     let sl = p.sys_len();
     if !factor(p, b, mu) {
         return None;
@@ -503,36 +534,38 @@ fn trial(
         let dx = [x[0] - m[0], x[1] - m[1], x[2] - m[2]];
         for k in 0..2 {
             let a = r[k][0] * dx[0] + r[k][1] * dx[1] + r[k][2] * dx[2];
-            b.v[QCOL * n2 + 2 * i + k] = b.r[2 * i + k] - d * p.sw[i] * a;
+            b.v[(2 * i + k) * W + QCOL] = b.r[2 * i + k] - d * p.sw[i] * a;
         }
     }
     project(p, b, 0..QCOL + 1);
+    let g = gram_all(p, b);
     let mut s = [0.0; NP * NP];
     let mut rhs = [0.0; NP];
     for a in 0..NP {
         for c in 0..=a {
-            s[a * NP + c] = gram(p, b, a, c);
+            s[c * NP + a] = g[a][c];
         }
         s[a * NP + a] += mu * diag[a] + 1e-300;
-        rhs[a] = -gram(p, b, a, QCOL);
+        rhs[a] = -g[QCOL][a];
     }
     if !cholesky(&mut s, NP) {
         return None;
     }
-    forward(&s, NP, &mut rhs);
+    forward(&s, NP, &mut rhs, 1, 0..1);
     backward(&s, NP, &mut rhs);
     let dp = rhs;
     if dp.iter().any(|v| !v.is_finite()) {
         return None;
     }
-    // z = L⁻¹·(…)·(q + Jp·δp) by linearity of the projection.
-    for row in 0..sl {
-        let mut z = b.y[QCOL * sl + row];
-        for (a, dpa) in dp.iter().enumerate() {
-            z += b.y[a * sl + row] * dpa;
+    // U⁻ᵀ·(…)·(q + Jp·δp) by linearity of the projection.
+    for (z, y) in b.z.iter_mut().zip(b.y.chunks_exact(W)) {
+        let mut acc = y[QCOL];
+        for (ya, dpa) in y[..NP].iter().zip(&dp) {
+            acc += ya * dpa;
         }
-        b.z[row] = z;
+        *z = acc;
     }
+    let _ = sl;
     coef_delta(p, b, pose, mu);
     let keep = mu / (1.0 + mu);
     let cl = p.coef_len();
@@ -553,9 +586,10 @@ fn trial(
         ];
         for k in 0..2 {
             let row = 2 * i + k;
-            let mut v = b.r[row] + pose.f * p.sw[i] * (r[k][0] * dx[0] + r[k][1] * dx[1] + r[k][2] * dx[2]);
-            for (a, dpa) in dp.iter().enumerate() {
-                v += b.v[a * n2 + row] * dpa;
+            let mut v = b.r[row]
+                + pose.f * p.sw[i] * (r[k][0] * dx[0] + r[k][1] * dx[1] + r[k][2] * dx[2]);
+            for (ja, dpa) in b.v[row * W..row * W + NP].iter().zip(&dp) {
+                v += ja * dpa;
             }
             pred += v * v;
         }

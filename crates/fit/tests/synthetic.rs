@@ -1,0 +1,379 @@
+//! Fitting random synthetic models (always runs; no model files needed).
+
+mod common;
+
+use cafm_fit::{FitError, FitOptions, FitResult, Fitter, Landmarks, Method};
+use cafm_model::{LandmarkScheme, MorphableModel};
+use common::*;
+use proptest::prelude::*;
+use proptest::test_runner::{Config, RngSeed};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+fn paper() -> FitOptions {
+    FitOptions {
+        method: Method::Paper,
+        ..FitOptions::default()
+    }
+}
+
+fn config(cases: u32) -> Config {
+    Config {
+        cases,
+        rng_seed: RngSeed::Fixed(0xCAF0),
+        failure_persistence: None,
+        ..Config::default()
+    }
+}
+
+/// Exact ≤ Paper up to rounding of the recomputed objective (relative 1e-12).
+fn assert_exact_not_above(e: &FitResult, p: &FitResult) {
+    assert!(
+        e.objective <= p.objective * (1.0 + 1e-12),
+        "Exact {} above Paper {}",
+        e.objective,
+        p.objective
+    );
+}
+
+fn assert_proper(r: &FitResult) {
+    let (orth, det) = rotation_stats(&r.camera.rotation);
+    assert!(orth < 1e-12 && (det - 1.0).abs() < 1e-12, "|RᵀR−I| = {orth:e}, det = {det}");
+}
+
+/// The 13-landmark problem of the paper on random models: K = 49 runs the dual shape
+/// solve (2·13 ≤ 49), K = 10 the primal one.
+fn thirteen(k: usize) -> (MorphableModel, LandmarkScheme) {
+    (synthetic_model(11 + k as u64, 400, k), random_scheme(5, 400, 13))
+}
+
+proptest! {
+    #![proptest_config(config(48))]
+
+    #[test]
+    fn exact_never_above_paper(seed in any::<u64>(), big in any::<bool>()) {
+        let (model, scheme) = thirteen(if big { 49 } else { 10 });
+        let fitter = Fitter::new(&model, &scheme, FitOptions::default()).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let k = model.component_count();
+        let alpha = random_alpha(&mut rng, k, CAFM_SPREAD);
+        let cam = random_camera(&mut rng);
+        let lm = observe(&model, &scheme, &alpha, &cam, 1.0, &mut rng);
+        let e = fitter.fit(&lm).unwrap();
+        let p = fitter.fit_with(&lm, &paper()).unwrap();
+        assert_exact_not_above(&e, &p);
+        prop_assert!(e.converged);
+        prop_assert_eq!(e.method, Method::Exact);
+        prop_assert_eq!(p.method, Method::Paper);
+        prop_assert_eq!(p.iterations, 10);
+        assert_proper(&e);
+        assert_proper(&p);
+        // The reported objective is eq. 8 at the reported parameters.
+        let l = objective(&model, &scheme, &lm, &e.alpha, &e.camera, 3000.0);
+        prop_assert!((l - e.objective).abs() <= 1e-10 * l);
+    }
+}
+
+/// At least 99 % of 1-px-noise cases end at or below the objective of the true
+/// parameters (anything else is a local minimum or a stalled minimiser).
+#[test]
+fn exact_below_truth_in_99_percent() {
+    for k in [49, 10] {
+        let (model, scheme) = thirteen(k);
+        let fitter = Fitter::new(&model, &scheme, FitOptions::default()).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(99 + k as u64);
+        let cases = 200;
+        let mut below = 0;
+        for _ in 0..cases {
+            let alpha = random_alpha(&mut rng, k, CAFM_SPREAD);
+            let cam = random_camera(&mut rng);
+            let lm = observe(&model, &scheme, &alpha, &cam, 1.0, &mut rng);
+            let e = fitter.fit(&lm).unwrap();
+            let p = fitter.fit_with(&lm, &paper()).unwrap();
+            assert_exact_not_above(&e, &p);
+            if e.objective <= objective(&model, &scheme, &lm, &alpha, &cam, 3000.0) {
+                below += 1;
+            }
+        }
+        eprintln!("K = {k}: Exact ≤ truth in {below}/{cases}");
+        assert!(below * 100 >= cases * 99, "K = {k}: only {below}/{cases}");
+    }
+}
+
+/// First-order bias of the λ-regularised minimiser at the truth θ:
+/// `δθ = −(JᵀJ)⁻¹·λ·D·θ_α` with J the residual Jacobian (central differences) and
+/// `D = diag(1/σ²)`; returns max |δθ| per block (pose angles, log f, t, α).
+fn predicted_bias(
+    model: &MorphableModel,
+    scheme: &LandmarkScheme,
+    lm: &Landmarks,
+    alpha: &[f64],
+    cam: &cafm_camera::WeakPerspective,
+    lambda: f64,
+) -> f64 {
+    let np = NPOSE + alpha.len();
+    let mut cols = Vec::with_capacity(np);
+    for k in 0..np {
+        let h = 1e-6;
+        let mut th = vec![0.0; np];
+        th[k] = h;
+        let (cp, ap) = perturb(cam, alpha, &th);
+        th[k] = -h;
+        let (cm, am) = perturb(cam, alpha, &th);
+        let rp = residuals(model, scheme, lm, &ap, &cp);
+        let rm = residuals(model, scheme, lm, &am, &cm);
+        cols.push(rp.iter().zip(&rm).map(|(a, b)| (a - b) / (2.0 * h)).collect::<Vec<_>>());
+    }
+    let mut n = vec![0.0; np * np];
+    for i in 0..np {
+        for j in 0..np {
+            n[i * np + j] = cols[i].iter().zip(&cols[j]).map(|(a, b)| a * b).sum();
+        }
+    }
+    let mut g = vec![0.0; np];
+    for (k, a) in alpha.iter().enumerate() {
+        g[NPOSE + k] = lambda * a / model.sigma()[k].powi(2);
+    }
+    // Plain Cholesky solve (the system is small and SPD for an identifiable problem).
+    for i in 0..np {
+        for j in 0..=i {
+            let mut s = n[i * np + j];
+            for k in 0..j {
+                s -= n[i * np + k] * n[j * np + k];
+            }
+            n[i * np + j] = if i == j { s.sqrt() } else { s / n[j * np + j] };
+        }
+    }
+    for i in 0..np {
+        for k in 0..i {
+            g[i] -= n[i * np + k] * g[k];
+        }
+        g[i] /= n[i * np + i];
+    }
+    for i in (0..np).rev() {
+        for k in i + 1..np {
+            g[i] -= n[k * np + i] * g[k];
+        }
+        g[i] /= n[i * np + i];
+    }
+    g.iter().fold(0.0, |m, v| m.max(v.abs()))
+}
+
+proptest! {
+    #![proptest_config(config(12))]
+
+    /// Noise-free landmarks on 300 vertices, λ = 1e-6: α, f, R, t are recovered to within
+    /// 10× the predicted first-order bias of the regulariser (plus 1e-9 for the stopping rule).
+    #[test]
+    fn round_trip_many_landmarks(seed in any::<u64>()) {
+        let model = synthetic_model(21, 400, 49);
+        let scheme = random_scheme(22, 400, 300);
+        let lambda = 1e-6;
+        let opts = FitOptions { lambda, ..FitOptions::default() };
+        let fitter = Fitter::new(&model, &scheme, opts).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let alpha = random_alpha(&mut rng, 49, CAFM_SPREAD);
+        let cam = random_camera(&mut rng);
+        let lm = observe(&model, &scheme, &alpha, &cam, 0.0, &mut rng);
+        let e = fitter.fit(&lm).unwrap();
+        let bias = predicted_bias(&model, &scheme, &lm, &alpha, &cam, lambda);
+        let tol = 10.0 * bias + 1e-9;
+        let da = e.alpha.iter().zip(&alpha).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        let dr = rotation_distance(&e.camera.rotation, &cam.rotation);
+        let df = (e.camera.scale / cam.scale).ln().abs();
+        let dt = (e.camera.translation[0] - cam.translation[0]).abs()
+            .max((e.camera.translation[1] - cam.translation[1]).abs());
+        eprintln!("bias {bias:e}: errors α {da:e} R {dr:e} log f {df:e} t {dt:e}");
+        prop_assert!(da <= tol, "α error {da:e} > {tol:e}");
+        prop_assert!(dr <= tol, "R error {dr:e} > {tol:e}");
+        prop_assert!(df <= tol, "log f error {df:e} > {tol:e}");
+        prop_assert!(dt <= tol * cam.scale, "t error {dt:e} px");
+        prop_assert!(e.rmse < 1e-6, "rmse {}", e.rmse);
+    }
+}
+
+/// At the Exact result the objective's gradient (central differences, independent of the
+/// fitter's Jacobian) vanishes: the scaled gradient `|gₖ|/√hₖ/√L` is below 1e-5, while
+/// the relative stopping rule 1e-12 allows ≈ √1e-12 = 1e-6. Paper's results are visibly
+/// not stationary.
+#[test]
+fn exact_is_stationary() {
+    let (model, scheme) = thirteen(49);
+    let fitter = Fitter::new(&model, &scheme, FitOptions::default()).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let mut paper_far = 0;
+    let cases = 20;
+    for _ in 0..cases {
+        let alpha = random_alpha(&mut rng, 49, CAFM_SPREAD);
+        let cam = random_camera(&mut rng);
+        let lm = observe(&model, &scheme, &alpha, &cam, 1.0, &mut rng);
+        let e = fitter.fit(&lm).unwrap();
+        let (g, h) = fd_gradient(&model, &scheme, &lm, &e.alpha, &e.camera, 3000.0);
+        let s = scaled_gradient(&g, &h, e.objective);
+        assert!(s < 1e-5, "scaled gradient {s:e}");
+        let p = fitter.fit_with(&lm, &paper()).unwrap();
+        let (g, h) = fd_gradient(&model, &scheme, &lm, &p.alpha, &p.camera, 3000.0);
+        if scaled_gradient(&g, &h, p.objective) > 1e-3 {
+            paper_far += 1;
+        }
+    }
+    assert!(paper_far > cases / 2, "Paper stationary too often: {paper_far}/{cases} far");
+}
+
+/// A fit with some landmarks missing equals the fit with a scheme of only the present ones.
+#[test]
+fn missing_landmarks_equal_subscheme() {
+    for k in [49, 10] {
+        let (model, scheme) = thirteen(k);
+        let fitter = Fitter::new(&model, &scheme, FitOptions::default()).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(17);
+        for missing in [vec![0], vec![2, 5, 11], vec![0, 1, 2, 3, 4, 5, 6, 7, 8]] {
+            let alpha = random_alpha(&mut rng, k, CAFM_SPREAD);
+            let cam = random_camera(&mut rng);
+            let mut lm = observe(&model, &scheme, &alpha, &cam, 1.0, &mut rng);
+            for &m in &missing {
+                lm.points[m] = None;
+            }
+            let keep: Vec<usize> = (0..13).filter(|i| !missing.contains(i)).collect();
+            let sub = LandmarkScheme {
+                name: "sub".into(),
+                landmarks: keep.iter().map(|&i| scheme.landmarks[i].clone()).collect(),
+            };
+            let sub_lm = Landmarks::new(keep.iter().map(|&i| lm.points[i]).collect());
+            let sub_fitter = Fitter::new(&model, &sub, FitOptions::default()).unwrap();
+            for opts in [FitOptions::default(), paper()] {
+                let a = fitter.fit_with(&lm, &opts).unwrap();
+                let b = sub_fitter.fit_with(&sub_lm, &opts).unwrap();
+                assert!((a.objective - b.objective).abs() <= 1e-9 * b.objective);
+                for &m in &missing {
+                    assert!(a.residuals[m].is_none());
+                }
+                assert_eq!(a.residuals.iter().flatten().count(), keep.len());
+                let da = a.alpha.iter().zip(&b.alpha).fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+                assert!(da < 1e-6, "α differs by {da:e}");
+                assert!(a.landmarks(&model, &scheme).unwrap().len() == 13);
+            }
+        }
+    }
+}
+
+/// Weight 2 on a landmark equals observing it twice; weight 0 equals missing.
+#[test]
+fn weights_equal_duplicates() {
+    let (model, scheme) = thirteen(49);
+    let mut dup = scheme.clone();
+    dup.landmarks.push(scheme.landmarks[3].clone());
+    dup.landmarks[13].name = "dup".into();
+    let f1 = Fitter::new(&model, &scheme, FitOptions::default()).unwrap();
+    let f2 = Fitter::new(&model, &dup, FitOptions::default()).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(23);
+    for _ in 0..5 {
+        let alpha = random_alpha(&mut rng, 49, CAFM_SPREAD);
+        let cam = random_camera(&mut rng);
+        let mut lm = observe(&model, &scheme, &alpha, &cam, 1.0, &mut rng);
+        let mut lm2 = lm.clone();
+        lm2.points.push(lm.points[3]);
+        lm2.weights.push(1.0);
+        lm.weights[3] = 2.0;
+        for opts in [FitOptions::default(), paper()] {
+            let a = f1.fit_with(&lm, &opts).unwrap();
+            let b = f2.fit_with(&lm2, &opts).unwrap();
+            assert!((a.objective - b.objective).abs() <= 1e-9 * b.objective, "{} vs {}", a.objective, b.objective);
+            let da = a.alpha.iter().zip(&b.alpha).fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+            assert!(da < 1e-6, "α differs by {da:e}");
+        }
+        // Weight 0 drops the landmark from eq. 8 but it still gets a residual.
+        let mut z = lm.clone();
+        z.weights[3] = 2.0;
+        z.weights[7] = 0.0;
+        let mut m = lm.clone();
+        m.weights[3] = 2.0;
+        m.points[7] = None;
+        let a = f1.fit(&z).unwrap();
+        let b = f1.fit(&m).unwrap();
+        assert!((a.objective - b.objective).abs() <= 1e-12 * b.objective);
+        assert!(a.residuals[7].is_some() && b.residuals[7].is_none());
+    }
+}
+
+#[test]
+fn invalid_input_gives_typed_errors() {
+    let (model, scheme) = thirteen(49);
+    let fitter = Fitter::new(&model, &scheme, FitOptions::default()).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(29);
+    let alpha = random_alpha(&mut rng, 49, CAFM_SPREAD);
+    let cam = random_camera(&mut rng);
+    let good = observe(&model, &scheme, &alpha, &cam, 1.0, &mut rng);
+    assert!(fitter.fit(&good).is_ok());
+
+    let mut few = good.clone();
+    for p in &mut few.points[3..] {
+        *p = None;
+    }
+    assert!(matches!(fitter.fit(&few), Err(FitError::TooFewLandmarks { got: 3, needed: 4 })));
+    let mut zero_w = good.clone();
+    for w in &mut zero_w.weights[4..] {
+        *w = 0.0;
+    }
+    assert!(fitter.fit(&zero_w).is_ok());
+    for w in &mut zero_w.weights[3..4] {
+        *w = 0.0;
+    }
+    assert!(matches!(fitter.fit(&zero_w), Err(FitError::TooFewLandmarks { got: 3, .. })));
+
+    let mut nan = good.clone();
+    nan.points[5] = Some([f64::NAN, 1.0]);
+    assert!(matches!(fitter.fit(&nan), Err(FitError::BadLandmark { index: 5, .. })));
+    let mut inf = good.clone();
+    inf.points[2] = Some([1.0, f64::INFINITY]);
+    assert!(matches!(fitter.fit(&inf), Err(FitError::BadLandmark { index: 2, .. })));
+    for bad in [-1.0, f64::NAN, f64::INFINITY] {
+        let mut w = good.clone();
+        w.weights[6] = bad;
+        assert!(matches!(fitter.fit(&w), Err(FitError::BadLandmark { index: 6, .. })));
+    }
+    let short = Landmarks::new(good.points[..12].to_vec());
+    assert!(matches!(
+        fitter.fit(&short),
+        Err(FitError::LandmarkCount { expected: 13, got: 12, .. })
+    ));
+    let mut wshort = good.clone();
+    wshort.weights.pop();
+    assert!(matches!(fitter.fit(&wshort), Err(FitError::WeightCount { expected: 13, got: 12 })));
+
+    for opts in [
+        FitOptions { lambda: 0.0, ..FitOptions::default() },
+        FitOptions { lambda: -1.0, ..FitOptions::default() },
+        FitOptions { lambda: f64::NAN, ..FitOptions::default() },
+        FitOptions { iterations: 0, ..FitOptions::default() },
+        FitOptions { relative_tolerance: f64::NAN, ..FitOptions::default() },
+        FitOptions { gradient_tolerance: -1.0, ..FitOptions::default() },
+    ] {
+        assert!(matches!(fitter.fit_with(&good, &opts), Err(FitError::Options { .. })));
+        assert!(matches!(Fitter::new(&model, &scheme, opts), Err(FitError::Options { .. })));
+    }
+    // All landmarks on one point: the camera is degenerate, reported as a camera error.
+    let same = Landmarks::new(vec![Some([10.0, 10.0]); 13]);
+    assert!(matches!(fitter.fit(&same), Err(FitError::Camera(_))));
+}
+
+#[test]
+fn fitter_is_send_sync_and_workspace_reuse_matches() {
+    fn assert_send_sync<T: Send + Sync>() {}
+    assert_send_sync::<Fitter>();
+    let (model, scheme) = thirteen(49);
+    let fitter = Fitter::new(&model, &scheme, FitOptions::default()).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(31);
+    let mut ws = cafm_fit::FitWorkspace::new();
+    let mut out = FitResult::empty();
+    for i in 0..6 {
+        let alpha = random_alpha(&mut rng, 49, CAFM_SPREAD);
+        let cam = random_camera(&mut rng);
+        let mut lm = observe(&model, &scheme, &alpha, &cam, 1.0, &mut rng);
+        if i % 2 == 1 {
+            lm.points[i] = None;
+        }
+        fitter.fit_into(&lm, fitter.options(), &mut ws, &mut out).unwrap();
+        assert_eq!(out, fitter.fit(&lm).unwrap());
+    }
+}
