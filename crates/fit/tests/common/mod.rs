@@ -248,3 +248,63 @@ pub fn scaled_gradient(g: &[f64], h: &[f64], l: f64) -> f64 {
         .fold(0.0, f64::max)
         / l.sqrt()
 }
+
+/// First-order bias of the λ-regularised minimiser at the truth θ:
+/// `δθ = −(JᵀJ)⁻¹·λ·D·θ_α` with J the residual Jacobian (central differences) and
+/// `D = diag(1/σ²)`; returns max |δθ| per block (pose angles, log f, t, α).
+pub fn predicted_bias(
+    model: &MorphableModel,
+    scheme: &LandmarkScheme,
+    lm: &Landmarks,
+    alpha: &[f64],
+    cam: &WeakPerspective,
+    lambda: f64,
+) -> f64 {
+    let np = NPOSE + alpha.len();
+    let mut cols = Vec::with_capacity(np);
+    for k in 0..np {
+        let h = 1e-6;
+        let mut th = vec![0.0; np];
+        th[k] = h;
+        let (cp, ap) = perturb(cam, alpha, &th);
+        th[k] = -h;
+        let (cm, am) = perturb(cam, alpha, &th);
+        let rp = residuals(model, scheme, lm, &ap, &cp);
+        let rm = residuals(model, scheme, lm, &am, &cm);
+        cols.push(rp.iter().zip(&rm).map(|(a, b)| (a - b) / (2.0 * h)).collect::<Vec<_>>());
+    }
+    let mut n = vec![0.0; np * np];
+    for i in 0..np {
+        for j in 0..np {
+            n[i * np + j] = cols[i].iter().zip(&cols[j]).map(|(a, b)| a * b).sum();
+        }
+    }
+    let mut g = vec![0.0; np];
+    for (k, a) in alpha.iter().enumerate() {
+        g[NPOSE + k] = lambda * a / model.sigma()[k].powi(2);
+    }
+    // Plain Cholesky solve (the system is small and SPD for an identifiable problem).
+    for i in 0..np {
+        for j in 0..=i {
+            let mut s = n[i * np + j];
+            for k in 0..j {
+                s -= n[i * np + k] * n[j * np + k];
+            }
+            n[i * np + j] = if i == j { s.sqrt() } else { s / n[j * np + j] };
+        }
+    }
+    for i in 0..np {
+        for k in 0..i {
+            g[i] -= n[i * np + k] * g[k];
+        }
+        g[i] /= n[i * np + i];
+    }
+    for i in (0..np).rev() {
+        for k in i + 1..np {
+            g[i] -= n[k * np + i] * g[k];
+        }
+        g[i] /= n[i * np + i];
+    }
+    g.iter().fold(0.0, |m, v| m.max(v.abs()))
+}
+
