@@ -1,9 +1,59 @@
 //! Fitting a morphable model to 2D landmarks (CAFM §2.3): minimise eq. 8,
-//! `L(p) = Σᵢ wᵢ‖f·Pr·R·Xᵢ(α) + t2d − uᵢ‖² + λ Σⱼ (αⱼ/σⱼ)²`,
-//! over the weak-perspective camera (f, R, t2d) and the shape coefficients α.
+//! `L(p) = Σᵢ wᵢ‖f·Pr·R·Xᵢ(α) + t2d − uᵢ‖² + λ Σⱼ (αⱼ/σⱼ)²`, `Xᵢ(α) = mᵢ + Bᵢα`,
+//! over the weak-perspective camera (f, R, t2d) and the shape coefficients α, summing over
+//! the present landmarks (`Some` point, weight > 0).
 //!
 //! [`Method::Paper`] is Algorithm 1 as published; [`Method::Exact`] (the default) reaches
 //! a stationary point of eq. 8, which Algorithm 1 does not.
+//!
+//! # `Method::Paper` (Algorithm 1)
+//! α = 0, then `iterations` times: (a) the Gold Standard affine camera
+//! ([`cafm_affine::estimate`], weighted) from the current 3D landmarks `Xᵢ(α)` to `uᵢ`,
+//! decomposed into f, the nearest *proper* rotation R and t; (b) with that camera fixed,
+//! the ridge solve `min ‖Aα − b‖²_W + λ‖α/σ‖²`, `A = [f·R₁₂·Bᵢ]`, `bᵢ = uᵢ − t − f·R₁₂·mᵢ`.
+//! The result is the last iterate. Differences from the released reference script:
+//! - the reference decomposes the affine matrix face3d-style, so its "R" is not a rotation
+//!   (|RᵀR − I| up to 0.6 on real data); here R is always proper (|RᵀR − I|, |det R − 1|
+//!   at rounding level), which also makes the reported angles meaningful;
+//! - the reference reshapes the basis with `PCA.reshape(-1, 3, 49)` (scrambling it) and
+//!   subtracts 1 from the landmark indices; those are model/scheme issues handled by
+//!   `cafm-model`: the fitter uses the correct per-landmark basis rows
+//!   ([`cafm_model::LandmarkBasis`]) of whatever scheme it is given.
+//!
+//! Step (b) never inverts a matrix and never touches K inside the loop. With the rows
+//! scaled by √wᵢ (so zero weights are simply absent), `Λ = λ·diag(1/σ²)` and
+//! `G₀ = B·diag(σ²)·Bᵀ` precomputed per [`Fitter`] (3N × 3N), the solution is
+//! `α = Λ⁻¹Ãᵀ(I + ÃΛ⁻¹Ãᵀ)⁻¹b̃`, whose 2n × 2n matrix has the 2 × 2 blocks
+//! `(f²/λ)·√(wᵢwⱼ)·R₁₂·G₀ᵢⱼ·R₁₂ᵀ` (26 × 26 for 13 landmarks, one Cholesky). Every α
+//! produced has the form `diag(σ²)·Bᵀ·c`, so the iterations carry the 3n-vector c:
+//! `X = m + G₀c` and `λΣ(α/σ)² = λ·cᵀ(X − m)`; α itself is formed once at the end. When
+//! 2n > K (many landmarks) the equivalent primal K × K system is solved instead.
+//!
+//! # `Method::Exact`
+//! Starts from the best-objective iterate of the `iterations` Algorithm 1 steps and runs
+//! Levenberg–Marquardt on the manifold over `(ω, log f, t, α)`, `R ← R·exp([ω]×)`
+//! ([`cafm_camera::Rotation::perturbed`], so R stays proper), residuals
+//! `√wᵢ(f·R₁₂·Xᵢ + t − uᵢ)` and `√λ·αⱼ/σⱼ`. The α block is eliminated by a Schur complement
+//! onto the 6 pose parameters, its inverse applied through the same 2n × 2n dual
+//! (Woodbury). The α block is damped by `μ·Λ` (Marquardt scaling: the dual matrix only
+//! rescales by 1/(1+μ)), the pose block by `μ·diag(JpᵀJp)`; μ follows Nielsen's gain-ratio
+//! rule. A step is accepted only if L decreases, so `Exact`'s objective is never above the
+//! start's, which is never above `Paper`'s. It stops, `converged = true`, when an accepted
+//! step decreases L by less than `relative_tolerance·L` or the scaled gradient
+//! `(Σₖ gₖ²/Hₖₖ)^½` (H the Gauss–Newton diagonal for pose, Λ for α) is below
+//! `gradient_tolerance·√L`; `iterations` counts Algorithm 1 steps plus LM trials.
+//! For `Paper`, `converged` reports whether the last step changed L by at most
+//! `relative_tolerance·L` (usually not: Algorithm 1 is not a descent method on eq. 8).
+//!
+//! Why full LM with a Schur complement rather than variable projection (eliminating α, t
+//! for fixed f, R): the joint problem is bilinear in f and α, so VarPro's reduced Jacobian
+//! needs the derivative of the dual solve with respect to (f, R); the Schur form reuses
+//! exactly the factorisation Algorithm 1 already needs, and converges in a handful of
+//! steps from Algorithm 1's iterate (mean ≈ 6 on the released model).
+//!
+//! Reported values are recomputed from α and the camera: `objective` is eq. 8,
+//! `residuals` is `projected − observed` for every observed landmark (weight 0 included),
+//! `rmse` is their root mean square (unweighted) over the observed landmarks.
 
 mod linalg;
 mod problem;
@@ -309,7 +359,10 @@ impl Fitter {
     ) -> Result<(), FitError> {
         validate_options(options)?;
         self.validate_landmarks(landmarks)?;
-        let FitWorkspace { problem: p, bufs: b } = ws;
+        let FitWorkspace {
+            problem: p,
+            bufs: b,
+        } = ws;
         p.setup(
             &self.data,
             &landmarks.points,
@@ -360,7 +413,10 @@ impl Fitter {
             };
             let mut x = self.data.mean[j];
             for (a, xa) in x.iter_mut().enumerate() {
-                *xa += linalg::dot(&self.data.basis[(3 * j + a) * k..(3 * j + a + 1) * k], &out.alpha);
+                *xa += linalg::dot(
+                    &self.data.basis[(3 * j + a) * k..(3 * j + a + 1) * k],
+                    &out.alpha,
+                );
             }
             let q = camera.project(x);
             let r = [q[0] - u[0], q[1] - u[1]];
@@ -497,8 +553,101 @@ impl FitResult {
         Ok(s.vertices.iter().map(|&v| self.camera.posed(v)).collect())
     }
     /// Fitted image position of every landmark of `scheme`, missing ones included.
-    pub fn landmarks(&self, model: &MorphableModel, scheme: &LandmarkScheme) -> Result<Vec<[f64; 2]>, FitError> {
+    pub fn landmarks(
+        &self,
+        model: &MorphableModel,
+        scheme: &LandmarkScheme,
+    ) -> Result<Vec<[f64; 2]>, FitError> {
         let l = model.landmarks(scheme, &self.alpha)?;
         Ok(l.iter().map(|&v| self.camera.project(v)).collect())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use cafm_model::{Landmark, Provenance};
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// The dual (2n × 2n) and primal (K × K) shape solves are the same mathematics
+    /// (Woodbury); forcing each on the same problem must give the same fit.
+    #[test]
+    fn dual_and_primal_agree() {
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let (nv, k) = (60, 30);
+        let mean = (0..nv)
+            .map(|_| std::array::from_fn(|_| rng.random_range(-1.0..1.0)))
+            .collect();
+        let basis = (0..nv * 3 * k)
+            .map(|_| rng.random_range(-0.5..0.5))
+            .collect();
+        let sigma = (0..k).map(|_| rng.random_range(0.5..0.8)).collect();
+        let prov = Provenance {
+            description: "unit test".into(),
+            path: None,
+            sha256: None,
+        };
+        let model = MorphableModel::new(mean, basis, sigma, vec![], prov).unwrap();
+        let scheme = LandmarkScheme {
+            name: "t".into(),
+            landmarks: (0..12)
+                .map(|i| Landmark {
+                    name: format!("l{i}"),
+                    weights: vec![(5 * i as u32, 1.0)],
+                })
+                .collect(),
+        };
+        let fitter = Fitter::new(&model, &scheme, FitOptions::default()).unwrap();
+        let alpha: Vec<f64> = (0..k).map(|_| rng.random_range(-0.2..0.2)).collect();
+        let rot = cafm_camera::Rotation::from_angles(EulerAngles {
+            pitch: 10.0,
+            yaw: -35.0,
+            roll: 5.0,
+        });
+        let cam = WeakPerspective {
+            scale: 150.0,
+            rotation: rot,
+            translation: [200.0, 250.0],
+        };
+        let pts = model.landmarks(&scheme, &alpha).unwrap();
+        let mut lm = Landmarks::new(
+            pts.iter()
+                .map(|&x| {
+                    let p = cam.project(x);
+                    Some([
+                        p[0] + rng.random_range(-1.0..1.0),
+                        p[1] + rng.random_range(-1.0..1.0),
+                    ])
+                })
+                .collect(),
+        );
+        lm.points[3] = None;
+        lm.weights[5] = 2.5;
+        for method in [Method::Paper, Method::Exact] {
+            let opts = FitOptions {
+                method,
+                ..FitOptions::default()
+            };
+            let mut res = Vec::new();
+            for mode in [problem::Mode::Dual, problem::Mode::Primal] {
+                let mut ws = FitWorkspace::new();
+                let mut out = FitResult::empty();
+                fitter
+                    .fit_mode(&lm, &opts, &mut ws, &mut out, Some(mode))
+                    .unwrap();
+                assert_eq!(ws.problem.mode, mode);
+                res.push(out);
+            }
+            let (d, p) = (&res[0], &res[1]);
+            assert!((d.objective - p.objective).abs() <= 1e-9 * p.objective);
+            let da = d
+                .alpha
+                .iter()
+                .zip(&p.alpha)
+                .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+            assert!(da < 1e-7, "{method:?}: α differs by {da:e}");
+            assert!((d.camera.scale - p.camera.scale).abs() < 1e-7 * p.camera.scale);
+        }
     }
 }

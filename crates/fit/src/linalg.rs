@@ -54,7 +54,13 @@ pub(crate) fn cholesky(a: &mut [f64], n: usize) -> bool {
 
 /// Solves `Uᵀ·Y = B` in place for the columns `cols` of the row-major `n × width` matrix
 /// `y` (B on entry, Y on exit), U from [`cholesky`]. Several right-hand sides at once.
-pub(crate) fn forward(u: &[f64], n: usize, y: &mut [f64], width: usize, cols: std::ops::Range<usize>) {
+pub(crate) fn forward(
+    u: &[f64],
+    n: usize,
+    y: &mut [f64],
+    width: usize,
+    cols: std::ops::Range<usize>,
+) {
     for i in 0..n {
         let row = &u[i * n..(i + 1) * n];
         let inv = 1.0 / row[i];
@@ -90,7 +96,9 @@ mod tests {
     fn cholesky_solves_a_spd_system() {
         // A = Mᵀ M + I for a fixed M; check A·x = b by multiplying back.
         let n = 7;
-        let m: Vec<f64> = (0..n * n).map(|k| ((k * 37 % 11) as f64 - 5.0) / 3.0).collect();
+        let m: Vec<f64> = (0..n * n)
+            .map(|k| ((k * 37 % 11) as f64 - 5.0) / 3.0)
+            .collect();
         let mut a = vec![0.0; n * n];
         for i in 0..n {
             for j in 0..n {
@@ -106,7 +114,11 @@ mod tests {
         backward(&l, n, &mut x);
         for i in 0..n {
             let ax: f64 = (0..n).map(|j| a[i * n + j] * x[j]).sum();
-            assert!((ax - b[i]).abs() < 1e-12 * 50.0, "row {i}: {ax} vs {}", b[i]);
+            assert!(
+                (ax - b[i]).abs() < 1e-12 * 50.0,
+                "row {i}: {ax} vs {}",
+                b[i]
+            );
         }
     }
 

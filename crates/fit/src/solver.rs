@@ -143,7 +143,11 @@ fn build_base(p: &Problem, b: &mut Bufs, pose: &Pose) {
                 for k in 0..2 {
                     let rk = r[k];
                     let hk = &mut b.h[k * n3 + lo..(k + 1) * n3];
-                    for ((hc, a), (bb, c)) in hk.iter_mut().zip(&g0[lo..]).zip(g1[lo..].iter().zip(&g2[lo..])) {
+                    for ((hc, a), (bb, c)) in hk
+                        .iter_mut()
+                        .zip(&g0[lo..])
+                        .zip(g1[lo..].iter().zip(&g2[lo..]))
+                    {
                         *hc = rk[0] * a + rk[1] * bb + rk[2] * c;
                     }
                 }
@@ -195,7 +199,10 @@ fn factor(p: &Problem, b: &mut Bufs, mu: f64) -> bool {
         Mode::Dual => {
             let d = 1.0 / (1.0 + mu);
             for i in 0..sl {
-                let (src, dst) = (&b.base[i * sl + i..(i + 1) * sl], &mut b.chol[i * sl + i..(i + 1) * sl]);
+                let (src, dst) = (
+                    &b.base[i * sl + i..(i + 1) * sl],
+                    &mut b.chol[i * sl + i..(i + 1) * sl],
+                );
                 for (o, m) in dst.iter_mut().zip(src) {
                     *o = m * d;
                 }
@@ -403,7 +410,13 @@ fn pose_gradient(b: &Bufs) -> ([f64; NP], [f64; NP]) {
 }
 
 /// Squared scaled gradient `Σ g_p²/diag(JpᵀJp) + g_αᵀΛ⁻¹g_α` at the linearisation point.
-fn scaled_gradient2(p: &Problem, b: &mut Bufs, pose: &Pose, g: &[f64; NP], diag: &[f64; NP]) -> f64 {
+fn scaled_gradient2(
+    p: &Problem,
+    b: &mut Bufs,
+    pose: &Pose,
+    g: &[f64; NP],
+    diag: &[f64; NP],
+) -> f64 {
     let n2 = 2 * p.n;
     let mut s = 0.0;
     for (g, &d) in g.iter().zip(diag) {
@@ -470,7 +483,7 @@ pub(crate) fn refine(
             let (g, d) = pose_gradient(b);
             diag = d;
             let g2 = scaled_gradient2(p, b, &pose, &g, &diag);
-            if !(l > 0.0) || g2 <= grad_tol * grad_tol * l {
+            if l <= 0.0 || g2 <= grad_tol * grad_tol * l {
                 converged = true;
                 break;
             }
@@ -500,7 +513,7 @@ pub(crate) fn refine(
         if !accepted {
             mu *= nu;
             nu *= 2.0;
-            if !(mu < 1e16) {
+            if mu >= 1e16 || mu.is_nan() {
                 break;
             }
         }
@@ -586,8 +599,8 @@ fn trial(
         ];
         for k in 0..2 {
             let row = 2 * i + k;
-            let mut v = b.r[row]
-                + pose.f * p.sw[i] * (r[k][0] * dx[0] + r[k][1] * dx[1] + r[k][2] * dx[2]);
+            let mut v =
+                b.r[row] + pose.f * p.sw[i] * (r[k][0] * dx[0] + r[k][1] * dx[1] + r[k][2] * dx[2]);
             for (ja, dpa) in b.v[row * W..row * W + NP].iter().zip(&dp) {
                 v += ja * dpa;
             }

@@ -16,11 +16,18 @@ fn paper() -> FitOptions {
 }
 
 fn cafm13(model: &cafm_model::MorphableModel) -> LandmarkScheme {
-    model.scheme("cafm13").cloned().unwrap_or_else(LandmarkScheme::cafm13)
+    model
+        .scheme("cafm13")
+        .cloned()
+        .unwrap_or_else(LandmarkScheme::cafm13)
 }
 
 fn rms(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
-    let s: f64 = a.iter().zip(b).map(|(p, q)| (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sum();
+    let s: f64 = a
+        .iter()
+        .zip(b)
+        .map(|(p, q)| (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2))
+        .sum();
     (s / a.len() as f64).sqrt()
 }
 
@@ -53,7 +60,12 @@ fn thousand_sets_exact_vs_paper() {
         let lm = observe(&model, &scheme, &alpha, &cam, 1.0, &mut rng);
         let e = fitter.fit(&lm).unwrap();
         let p = fitter.fit_with(&lm, &paper()).unwrap();
-        assert!(e.objective <= p.objective * (1.0 + 1e-12), "{} > {}", e.objective, p.objective);
+        assert!(
+            e.objective <= p.objective * (1.0 + 1e-12),
+            "{} > {}",
+            e.objective,
+            p.objective
+        );
         let truth = objective(&model, &scheme, &lm, &alpha, &cam, 3000.0);
         below_truth += usize::from(e.objective <= truth);
         converged += usize::from(e.converged);
@@ -82,14 +94,27 @@ fn thousand_sets_exact_vs_paper() {
         le / lp,
         lt / nf
     );
-    eprintln!("projected-mesh RMS error (px, all vertices): Exact {:.2}, Paper {:.2}", pe / nf, pp / nf);
-    eprintln!("camera-frame 3D RMS error (px): Exact {:.2}, Paper {:.2}", ce / nf, cp / nf);
+    eprintln!(
+        "projected-mesh RMS error (px, all vertices): Exact {:.2}, Paper {:.2}",
+        pe / nf,
+        pp / nf
+    );
+    eprintln!(
+        "camera-frame 3D RMS error (px): Exact {:.2}, Paper {:.2}",
+        ce / nf,
+        cp / nf
+    );
     eprintln!(
         "worst |RᵀR−I| {worst_orth:.1e}, worst |det−1| {worst_det:.1e}; Exact ≤ truth {below_truth}/{n}; \
          converged {converged}/{n}; mean iterations {:.1}",
         iters as f64 / nf
     );
-    assert!(le <= 0.4 * lp, "Exact mean {} vs Paper mean {}", le / nf, lp / nf);
+    assert!(
+        le <= 0.4 * lp,
+        "Exact mean {} vs Paper mean {}",
+        le / nf,
+        lp / nf
+    );
     assert!(worst_orth < 1e-12 && worst_det < 1e-12);
     assert!(below_truth * 100 >= n * 99);
     assert_eq!(converged, n);
@@ -131,11 +156,18 @@ fn real_round_trip_many_landmarks() {
         let cam = random_camera(&mut rng);
         let lm = observe(&model, &scheme, &alpha, &cam, 0.0, &mut rng);
         let e = fitter.fit(&lm).unwrap();
-        let da = e.alpha.iter().zip(&alpha).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        let da = e
+            .alpha
+            .iter()
+            .zip(&alpha)
+            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
         let dr = rotation_distance(&e.camera.rotation, &cam.rotation);
         let bias = predicted_bias(&model, &scheme, &lm, &alpha, &cam, 1e-6);
         let tol = 10.0 * bias + 1e-9;
-        eprintln!("real round trip: bias {bias:.1e}, α error {da:.1e}, R error {dr:.1e}, rmse {:.1e} px", e.rmse);
+        eprintln!(
+            "real round trip: bias {bias:.1e}, α error {da:.1e}, R error {dr:.1e}, rmse {:.1e} px",
+            e.rmse
+        );
         assert!(da <= tol && dr <= tol && e.rmse < 1e-6, "tolerance {tol:e}");
     }
 }

@@ -38,13 +38,19 @@ fn assert_exact_not_above(e: &FitResult, p: &FitResult) {
 
 fn assert_proper(r: &FitResult) {
     let (orth, det) = rotation_stats(&r.camera.rotation);
-    assert!(orth < 1e-12 && (det - 1.0).abs() < 1e-12, "|RᵀR−I| = {orth:e}, det = {det}");
+    assert!(
+        orth < 1e-12 && (det - 1.0).abs() < 1e-12,
+        "|RᵀR−I| = {orth:e}, det = {det}"
+    );
 }
 
 /// The 13-landmark problem of the paper on random models: K = 49 runs the dual shape
 /// solve (2·13 ≤ 49), K = 10 the primal one.
 fn thirteen(k: usize) -> (MorphableModel, LandmarkScheme) {
-    (synthetic_model(11 + k as u64, 400, k), random_scheme(5, 400, 13))
+    (
+        synthetic_model(11 + k as u64, 400, k),
+        random_scheme(5, 400, 13),
+    )
 }
 
 proptest! {
@@ -158,7 +164,10 @@ fn exact_is_stationary() {
             paper_far += 1;
         }
     }
-    assert!(paper_far > cases / 2, "Paper stationary too often: {paper_far}/{cases} far");
+    assert!(
+        paper_far > cases / 2,
+        "Paper stationary too often: {paper_far}/{cases} far"
+    );
 }
 
 /// A fit with some landmarks missing equals the fit with a scheme of only the present ones.
@@ -190,7 +199,11 @@ fn missing_landmarks_equal_subscheme() {
                     assert!(a.residuals[m].is_none());
                 }
                 assert_eq!(a.residuals.iter().flatten().count(), keep.len());
-                let da = a.alpha.iter().zip(&b.alpha).fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+                let da = a
+                    .alpha
+                    .iter()
+                    .zip(&b.alpha)
+                    .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
                 assert!(da < 1e-6, "α differs by {da:e}");
                 assert!(a.landmarks(&model, &scheme).unwrap().len() == 13);
             }
@@ -219,8 +232,17 @@ fn weights_equal_duplicates() {
         for opts in [FitOptions::default(), paper()] {
             let a = f1.fit_with(&lm, &opts).unwrap();
             let b = f2.fit_with(&lm2, &opts).unwrap();
-            assert!((a.objective - b.objective).abs() <= 1e-9 * b.objective, "{} vs {}", a.objective, b.objective);
-            let da = a.alpha.iter().zip(&b.alpha).fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+            assert!(
+                (a.objective - b.objective).abs() <= 1e-9 * b.objective,
+                "{} vs {}",
+                a.objective,
+                b.objective
+            );
+            let da = a
+                .alpha
+                .iter()
+                .zip(&b.alpha)
+                .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
             assert!(da < 1e-6, "α differs by {da:e}");
         }
         // Weight 0 drops the landmark from eq. 8 but it still gets a residual.
@@ -251,7 +273,10 @@ fn invalid_input_gives_typed_errors() {
     for p in &mut few.points[3..] {
         *p = None;
     }
-    assert!(matches!(fitter.fit(&few), Err(FitError::TooFewLandmarks { got: 3, needed: 4 })));
+    assert!(matches!(
+        fitter.fit(&few),
+        Err(FitError::TooFewLandmarks { got: 3, needed: 4 })
+    ));
     let mut zero_w = good.clone();
     for w in &mut zero_w.weights[4..] {
         *w = 0.0;
@@ -260,38 +285,84 @@ fn invalid_input_gives_typed_errors() {
     for w in &mut zero_w.weights[3..4] {
         *w = 0.0;
     }
-    assert!(matches!(fitter.fit(&zero_w), Err(FitError::TooFewLandmarks { got: 3, .. })));
+    assert!(matches!(
+        fitter.fit(&zero_w),
+        Err(FitError::TooFewLandmarks { got: 3, .. })
+    ));
 
     let mut nan = good.clone();
     nan.points[5] = Some([f64::NAN, 1.0]);
-    assert!(matches!(fitter.fit(&nan), Err(FitError::BadLandmark { index: 5, .. })));
+    assert!(matches!(
+        fitter.fit(&nan),
+        Err(FitError::BadLandmark { index: 5, .. })
+    ));
     let mut inf = good.clone();
     inf.points[2] = Some([1.0, f64::INFINITY]);
-    assert!(matches!(fitter.fit(&inf), Err(FitError::BadLandmark { index: 2, .. })));
+    assert!(matches!(
+        fitter.fit(&inf),
+        Err(FitError::BadLandmark { index: 2, .. })
+    ));
     for bad in [-1.0, f64::NAN, f64::INFINITY] {
         let mut w = good.clone();
         w.weights[6] = bad;
-        assert!(matches!(fitter.fit(&w), Err(FitError::BadLandmark { index: 6, .. })));
+        assert!(matches!(
+            fitter.fit(&w),
+            Err(FitError::BadLandmark { index: 6, .. })
+        ));
     }
     let short = Landmarks::new(good.points[..12].to_vec());
     assert!(matches!(
         fitter.fit(&short),
-        Err(FitError::LandmarkCount { expected: 13, got: 12, .. })
+        Err(FitError::LandmarkCount {
+            expected: 13,
+            got: 12,
+            ..
+        })
     ));
     let mut wshort = good.clone();
     wshort.weights.pop();
-    assert!(matches!(fitter.fit(&wshort), Err(FitError::WeightCount { expected: 13, got: 12 })));
+    assert!(matches!(
+        fitter.fit(&wshort),
+        Err(FitError::WeightCount {
+            expected: 13,
+            got: 12
+        })
+    ));
 
     for opts in [
-        FitOptions { lambda: 0.0, ..FitOptions::default() },
-        FitOptions { lambda: -1.0, ..FitOptions::default() },
-        FitOptions { lambda: f64::NAN, ..FitOptions::default() },
-        FitOptions { iterations: 0, ..FitOptions::default() },
-        FitOptions { relative_tolerance: f64::NAN, ..FitOptions::default() },
-        FitOptions { gradient_tolerance: -1.0, ..FitOptions::default() },
+        FitOptions {
+            lambda: 0.0,
+            ..FitOptions::default()
+        },
+        FitOptions {
+            lambda: -1.0,
+            ..FitOptions::default()
+        },
+        FitOptions {
+            lambda: f64::NAN,
+            ..FitOptions::default()
+        },
+        FitOptions {
+            iterations: 0,
+            ..FitOptions::default()
+        },
+        FitOptions {
+            relative_tolerance: f64::NAN,
+            ..FitOptions::default()
+        },
+        FitOptions {
+            gradient_tolerance: -1.0,
+            ..FitOptions::default()
+        },
     ] {
-        assert!(matches!(fitter.fit_with(&good, &opts), Err(FitError::Options { .. })));
-        assert!(matches!(Fitter::new(&model, &scheme, opts), Err(FitError::Options { .. })));
+        assert!(matches!(
+            fitter.fit_with(&good, &opts),
+            Err(FitError::Options { .. })
+        ));
+        assert!(matches!(
+            Fitter::new(&model, &scheme, opts),
+            Err(FitError::Options { .. })
+        ));
     }
     // All landmarks on one point: the camera is degenerate, reported as a camera error.
     let same = Landmarks::new(vec![Some([10.0, 10.0]); 13]);
@@ -314,7 +385,9 @@ fn fitter_is_send_sync_and_workspace_reuse_matches() {
         if i % 2 == 1 {
             lm.points[i] = None;
         }
-        fitter.fit_into(&lm, fitter.options(), &mut ws, &mut out).unwrap();
+        fitter
+            .fit_into(&lm, fitter.options(), &mut ws, &mut out)
+            .unwrap();
         assert_eq!(out, fitter.fit(&lm).unwrap());
     }
 }

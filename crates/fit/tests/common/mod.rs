@@ -151,7 +151,8 @@ pub fn rotation_stats(r: &Rotation) -> (f64, f64) {
     let mut e: f64 = 0.0;
     for i in 0..3 {
         for j in 0..3 {
-            let d: f64 = (0..3).map(|k| m[k][i] * m[k][j]).sum::<f64>() - if i == j { 1.0 } else { 0.0 };
+            let d: f64 =
+                (0..3).map(|k| m[k][i] * m[k][j]).sum::<f64>() - if i == j { 1.0 } else { 0.0 };
             e = e.max(d.abs());
         }
     }
@@ -177,13 +178,24 @@ pub fn rotation_distance(a: &Rotation, b: &Rotation) -> f64 {
 pub const NPOSE: usize = 6;
 
 /// The parameters moved by `theta = (ω, δ log f, δt, δα)`: `R·exp([ω]×)`, `f·e^δ`, `t + δt`, `α + δα`.
-pub fn perturb(camera: &WeakPerspective, alpha: &[f64], theta: &[f64]) -> (WeakPerspective, Vec<f64>) {
+pub fn perturb(
+    camera: &WeakPerspective,
+    alpha: &[f64],
+    theta: &[f64],
+) -> (WeakPerspective, Vec<f64>) {
     let cam = WeakPerspective {
         scale: camera.scale * theta[3].exp(),
         rotation: camera.rotation.perturbed([theta[0], theta[1], theta[2]]),
-        translation: [camera.translation[0] + theta[4], camera.translation[1] + theta[5]],
+        translation: [
+            camera.translation[0] + theta[4],
+            camera.translation[1] + theta[5],
+        ],
     };
-    let a = alpha.iter().zip(&theta[NPOSE..]).map(|(a, d)| a + d).collect();
+    let a = alpha
+        .iter()
+        .zip(&theta[NPOSE..])
+        .map(|(a, d)| a + d)
+        .collect();
     (cam, a)
 }
 
@@ -213,8 +225,16 @@ pub fn fd_gradient(
         g[k] = (lp - lmn) / (2.0 * step);
         let rp = residuals(model, scheme, lm, &ap, &cp);
         let rm = residuals(model, scheme, lm, &am, &cm);
-        let jj: f64 = rp.iter().zip(&rm).map(|(a, b)| ((a - b) / (2.0 * step)).powi(2)).sum();
-        let prior = if k >= NPOSE { lambda / model.sigma()[k - NPOSE].powi(2) } else { 0.0 };
+        let jj: f64 = rp
+            .iter()
+            .zip(&rm)
+            .map(|(a, b)| ((a - b) / (2.0 * step)).powi(2))
+            .sum();
+        let prior = if k >= NPOSE {
+            lambda / model.sigma()[k - NPOSE].powi(2)
+        } else {
+            0.0
+        };
         h[k] = 2.0 * (jj + prior);
     }
     (g, h)
@@ -271,7 +291,12 @@ pub fn predicted_bias(
         let (cm, am) = perturb(cam, alpha, &th);
         let rp = residuals(model, scheme, lm, &ap, &cp);
         let rm = residuals(model, scheme, lm, &am, &cm);
-        cols.push(rp.iter().zip(&rm).map(|(a, b)| (a - b) / (2.0 * h)).collect::<Vec<_>>());
+        cols.push(
+            rp.iter()
+                .zip(&rm)
+                .map(|(a, b)| (a - b) / (2.0 * h))
+                .collect::<Vec<_>>(),
+        );
     }
     let mut n = vec![0.0; np * np];
     for i in 0..np {
@@ -307,4 +332,3 @@ pub fn predicted_bias(
     }
     g.iter().fold(0.0, |m, v| m.max(v.abs()))
 }
-
