@@ -6,7 +6,7 @@
 
 use cafm_camera::{EulerAngles, Rotation, WeakPerspective};
 use cafm_fit::Landmarks;
-use cafm_model::{LandmarkScheme, MorphableModel, ModelError, Provenance};
+use cafm_model::{LandmarkScheme, ModelError, MorphableModel, Provenance};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
@@ -138,4 +138,99 @@ pub fn synthetic_model(seed: u64) -> Result<MorphableModel, ModelError> {
     )?;
     model.add_scheme(LandmarkScheme::cafm13())?;
     Ok(model)
+}
+
+/// A deliberately plain Algorithm 1 used as the benches' baseline: it solves the primal
+/// K × K normal equations `(AᵀA + Λ)·α = Aᵀb` of step (b) with fresh allocations each
+/// iteration, the way a direct transcription of the paper would.
+pub mod naive {
+    use cafm_fit::Landmarks;
+    use cafm_model::{LandmarkScheme, MorphableModel};
+
+    /// Baseline fitter (all landmarks must be present, weights 1).
+    pub struct NaivePaper {
+        mean: Vec<[f64; 3]>,
+        basis: Vec<f64>,
+        sigma: Vec<f64>,
+        k: usize,
+    }
+
+    impl NaivePaper {
+        /// Extracts the scheme's landmark basis (panics on a scheme that does not fit the
+        /// model: bench setup only).
+        pub fn new(model: &MorphableModel, scheme: &LandmarkScheme) -> Self {
+            let lb = model.landmark_basis(scheme).expect("scheme fits the model");
+            Self {
+                mean: lb.mean,
+                basis: lb.basis,
+                sigma: lb.sigma,
+                k: lb.components,
+            }
+        }
+
+        /// Ten Algorithm 1 iterations at λ = 3000; returns α (or empty on failure).
+        pub fn fit(&self, lm: &Landmarks) -> Vec<f64> {
+            let (n, k, lambda) = (self.mean.len(), self.k, 3000.0);
+            let u: Vec<[f64; 2]> = lm.points.iter().map(|p| p.unwrap_or([0.0; 2])).collect();
+            let mut alpha = vec![0.0; k];
+            for _ in 0..10 {
+                let x: Vec<[f64; 3]> = (0..n)
+                    .map(|i| {
+                        std::array::from_fn(|c| {
+                            let row = &self.basis[(3 * i + c) * k..(3 * i + c + 1) * k];
+                            self.mean[i][c]
+                                + row.iter().zip(&alpha).map(|(b, a)| b * a).sum::<f64>()
+                        })
+                    })
+                    .collect();
+                let Ok(cam) =
+                    cafm_affine::estimate(&x, &u, None).and_then(|a| a.to_weak_perspective())
+                else {
+                    return Vec::new();
+                };
+                let r = cam.rotation.rows();
+                let mut a = vec![0.0; 2 * n * k];
+                let mut b = vec![0.0; 2 * n];
+                for i in 0..n {
+                    for row in 0..2 {
+                        for j in 0..k {
+                            a[(2 * i + row) * k + j] = cam.scale
+                                * (0..3)
+                                    .map(|c| r[row][c] * self.basis[(3 * i + c) * k + j])
+                                    .sum::<f64>();
+                        }
+                        let m: f64 = (0..3).map(|c| r[row][c] * self.mean[i][c]).sum();
+                        b[2 * i + row] = u[i][row] - cam.translation[row] - cam.scale * m;
+                    }
+                }
+                let mut h = vec![0.0; k * k];
+                let mut rhs = vec![0.0; k];
+                for p in 0..k {
+                    for q in 0..k {
+                        h[p * k + q] = (0..2 * n).map(|row| a[row * k + p] * a[row * k + q]).sum();
+                    }
+                    h[p * k + p] += lambda / (self.sigma[p] * self.sigma[p]);
+                    rhs[p] = (0..2 * n).map(|row| a[row * k + p] * b[row]).sum();
+                }
+                // Cholesky and two triangular solves.
+                for i in 0..k {
+                    for j in 0..=i {
+                        let s =
+                            h[i * k + j] - (0..j).map(|l| h[i * k + l] * h[j * k + l]).sum::<f64>();
+                        h[i * k + j] = if i == j { s.sqrt() } else { s / h[j * k + j] };
+                    }
+                }
+                for i in 0..k {
+                    rhs[i] = (rhs[i] - (0..i).map(|l| h[i * k + l] * rhs[l]).sum::<f64>())
+                        / h[i * k + i];
+                }
+                for i in (0..k).rev() {
+                    rhs[i] = (rhs[i] - (i + 1..k).map(|l| h[l * k + i] * rhs[l]).sum::<f64>())
+                        / h[i * k + i];
+                }
+                alpha = rhs;
+            }
+            alpha
+        }
+    }
 }

@@ -23,7 +23,11 @@ fn main() -> Result<(), Error> {
         _ => return Err(usage.into()),
     };
     let num = |default: usize| -> Result<usize, Error> {
-        Ok(args.get(3).map(|s| s.parse()).transpose()?.unwrap_or(default))
+        Ok(args
+            .get(3)
+            .map(|s| s.parse())
+            .transpose()?
+            .unwrap_or(default))
     };
     let setup = Setup::from_env()?;
     eprintln!("model: {}", setup.describe());
@@ -49,23 +53,39 @@ fn export(setup: &Setup, dir: &Path, count: usize) -> Result<(), Error> {
     writeln!(m, "{}", join(&lb.sigma))?;
     let mut s = std::io::BufWriter::new(std::fs::File::create(dir.join("sets.txt"))?);
     for (lm, _, _) in setup.sets(count, 1) {
-        let flat: Vec<f64> = lm.points.iter().flat_map(|p| p.unwrap_or([f64::NAN; 2])).collect();
+        let flat: Vec<f64> = lm
+            .points
+            .iter()
+            .flat_map(|p| p.unwrap_or([f64::NAN; 2]))
+            .collect();
         writeln!(s, "{}", join(&flat))?;
     }
-    eprintln!("wrote {} landmark sets of {n} landmarks to {}", count, dir.display());
+    eprintln!(
+        "wrote {} landmark sets of {n} landmarks to {}",
+        count,
+        dir.display()
+    );
     Ok(())
 }
 
 fn join(v: &[f64]) -> String {
-    v.iter().map(|x| format!("{x:e}")).collect::<Vec<_>>().join(" ")
+    v.iter()
+        .map(|x| format!("{x:e}"))
+        .collect::<Vec<_>>()
+        .join(" ")
 }
 
 fn fit(setup: &Setup, dir: &Path, reps: usize) -> Result<(), Error> {
     let text = std::fs::read_to_string(dir.join("sets.txt"))?;
     let mut sets = Vec::new();
     for line in text.lines() {
-        let v: Vec<f64> = line.split_whitespace().map(str::parse).collect::<Result<_, _>>()?;
-        sets.push(Landmarks::new(v.chunks_exact(2).map(|p| Some([p[0], p[1]])).collect()));
+        let v: Vec<f64> = line
+            .split_whitespace()
+            .map(str::parse)
+            .collect::<Result<_, _>>()?;
+        sets.push(Landmarks::new(
+            v.chunks_exact(2).map(|p| Some([p[0], p[1]])).collect(),
+        ));
     }
     let fitter = Fitter::new(&setup.model, &setup.scheme, FitOptions::default())?;
     let mut ws = FitWorkspace::new();

@@ -141,7 +141,8 @@ mod timing {
         let mut a = vec![0.0; n * n];
         for i in 0..n {
             for j in 0..n {
-                a[i * n + j] = 1.0 / (1.0 + (i as f64 - j as f64).abs()) + if i == j { n as f64 } else { 0.0 };
+                a[i * n + j] =
+                    1.0 / (1.0 + (i as f64 - j as f64).abs()) + if i == j { n as f64 } else { 0.0 };
             }
         }
         let reps = 200_000;
@@ -152,7 +153,10 @@ mod timing {
             cholesky(std::hint::black_box(&mut l), n);
             s += l[n * n - 1];
         }
-        eprintln!("cholesky 26: {:.1} ns ({s})", t.elapsed().as_nanos() as f64 / reps as f64);
+        eprintln!(
+            "cholesky 26: {:.1} ns ({s})",
+            t.elapsed().as_nanos() as f64 / reps as f64
+        );
         let mut l = a.clone();
         cholesky(&mut l, n);
         let mut y = vec![1.0; n * 8];
@@ -160,17 +164,26 @@ mod timing {
         for _ in 0..reps {
             forward(std::hint::black_box(&l), n, &mut y, 8, 0..7);
         }
-        eprintln!("forward 26x7: {:.1} ns", t.elapsed().as_nanos() as f64 / reps as f64);
+        eprintln!(
+            "forward 26x7: {:.1} ns",
+            t.elapsed().as_nanos() as f64 / reps as f64
+        );
         let t = std::time::Instant::now();
         for _ in 0..reps {
             forward(std::hint::black_box(&l), n, &mut y, 8, 6..7);
         }
-        eprintln!("forward 26x1: {:.1} ns", t.elapsed().as_nanos() as f64 / reps as f64);
+        eprintln!(
+            "forward 26x1: {:.1} ns",
+            t.elapsed().as_nanos() as f64 / reps as f64
+        );
         let mut z = vec![1.0; n];
         let t = std::time::Instant::now();
         for _ in 0..reps {
             backward(std::hint::black_box(&l), n, &mut z);
         }
-        eprintln!("backward 26: {:.1} ns", t.elapsed().as_nanos() as f64 / reps as f64);
+        eprintln!(
+            "backward 26: {:.1} ns",
+            t.elapsed().as_nanos() as f64 / reps as f64
+        );
     }
 }
