@@ -96,15 +96,22 @@ fn fit(setup: &Setup, dir: &Path, reps: usize) -> Result<(), Error> {
             method,
             ..FitOptions::default()
         };
+        let mut iterations = 0;
         let t = std::time::Instant::now();
         for _ in 0..reps.max(1) {
             for (lm, o) in sets.iter().zip(&mut objectives) {
                 fitter.fit_into(lm, &opts, &mut ws, &mut out)?;
                 o[col] = out.objective;
+                iterations += out.iterations;
             }
         }
-        let us = t.elapsed().as_secs_f64() * 1e6 / (reps.max(1) * sets.len()) as f64;
+        let fits = (reps.max(1) * sets.len()) as f64;
+        let us = t.elapsed().as_secs_f64() * 1e6 / fits;
         println!("rust_us_per_fit {method:?} {us:.3}");
+        println!(
+            "rust_mean_iterations {method:?} {:.2}",
+            iterations as f64 / fits
+        );
     }
     let mut f = std::io::BufWriter::new(std::fs::File::create(dir.join("rust_objectives.txt"))?);
     for o in &objectives {

@@ -22,14 +22,21 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
     s
 }
 
+/// Row stride of the stored factors (kept as a function so a padded layout can be tried
+/// without touching callers; padding to multiples of 4 measured slower here).
+pub(crate) fn stride(n: usize) -> usize {
+    n
+}
+
 /// In-place Cholesky `A = Uᵀ·U` of the `n × n` row-major symmetric matrix `a`; reads and
 /// writes the upper triangle only (U upper). Right-looking, so every update is an axpy on
-/// contiguous row tails (vectorises; no reductions, one division per row). Returns false
-/// if `A` is not (numerically) positive definite, leaving `a` partly overwritten.
+/// contiguous row tails (no reductions, one division per row). Returns false if `A` is
+/// not (numerically) positive definite, leaving `a` partly overwritten.
 pub(crate) fn cholesky(a: &mut [f64], n: usize) -> bool {
+    let s = stride(n);
     for k in 0..n {
-        let (head, tail) = a.split_at_mut((k + 1) * n);
-        let row_k = &mut head[k * n..];
+        let (head, tail) = a.split_at_mut((k + 1) * s);
+        let row_k = &mut head[k * s..];
         let d = row_k[k];
         if !(d > 0.0 && d.is_finite()) {
             return false;
@@ -41,7 +48,7 @@ pub(crate) fn cholesky(a: &mut [f64], n: usize) -> bool {
             *v *= inv;
         }
         let row_k = &row_k[..];
-        for (off, row_i) in tail.chunks_exact_mut(n).enumerate() {
+        for (off, row_i) in tail.chunks_exact_mut(s).take(n - k - 1).enumerate() {
             let i = k + 1 + off;
             let uki = row_k[i];
             for (x, u) in row_i[i..].iter_mut().zip(&row_k[i..]) {
@@ -61,8 +68,9 @@ pub(crate) fn forward(
     width: usize,
     cols: std::ops::Range<usize>,
 ) {
+    let s = stride(n);
     for i in 0..n {
-        let row = &u[i * n..(i + 1) * n];
+        let row = &u[i * s..i * s + n];
         let inv = 1.0 / row[i];
         let (head, tail) = y.split_at_mut((i + 1) * width);
         let yi = &mut head[i * width + cols.start..i * width + cols.end];
@@ -70,8 +78,7 @@ pub(crate) fn forward(
             *v *= inv;
         }
         let yi = &yi[..];
-        for (off, yj) in tail.chunks_exact_mut(width).enumerate().take(n - i - 1) {
-            let uij = row[i + 1 + off];
+        for (yj, &uij) in tail.chunks_exact_mut(width).zip(&row[i + 1..]) {
             for (a, b) in yj[cols.clone()].iter_mut().zip(yi) {
                 *a -= uij * b;
             }
@@ -79,18 +86,63 @@ pub(crate) fn forward(
     }
 }
 
+/// [`forward`] for all 8 columns of a row-major `n × 8` matrix (fixed width, so each row
+/// update is four 2-wide vector operations).
+pub(crate) fn forward8(u: &[f64], n: usize, y: &mut [f64]) {
+    let s = stride(n);
+    for i in 0..n {
+        let row = &u[i * s..i * s + n];
+        let inv = 1.0 / row[i];
+        let (head, tail) = y.split_at_mut((i + 1) * 8);
+        let yi: &mut [f64; 8] = (&mut head[i * 8..]).try_into().expect("8 columns");
+        for v in yi.iter_mut() {
+            *v *= inv;
+        }
+        let yi = *yi;
+        for (yj, &uij) in tail.chunks_exact_mut(8).zip(&row[i + 1..]) {
+            for (a, b) in yj.iter_mut().zip(&yi) {
+                *a -= uij * b;
+            }
+        }
+    }
+}
+
+/// Solves `Uᵀ·y = b` in place for one contiguous vector (axpy form on rows of U).
+pub(crate) fn forward1(u: &[f64], n: usize, y: &mut [f64]) {
+    let s = stride(n);
+    for i in 0..n {
+        let row = &u[i * s..i * s + n];
+        let yi = y[i] / row[i];
+        y[i] = yi;
+        for (a, b) in y[i + 1..n].iter_mut().zip(&row[i + 1..]) {
+            *a -= yi * b;
+        }
+    }
+}
+
 /// Solves `U·x = y` in place (`y` becomes x), U from [`cholesky`].
 pub(crate) fn backward(u: &[f64], n: usize, y: &mut [f64]) {
+    let s = stride(n);
     for i in (0..n).rev() {
-        let row = &u[i * n..(i + 1) * n];
-        let s = y[i] - dot(&row[i + 1..], &y[i + 1..n]);
-        y[i] = s / row[i];
+        let row = &u[i * s..i * s + n];
+        let v = y[i] - dot(&row[i + 1..], &y[i + 1..n]);
+        y[i] = v / row[i];
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Copies a dense n × n matrix into the strided layout of [`cholesky`].
+    pub(super) fn padded(a: &[f64], n: usize) -> Vec<f64> {
+        let s = stride(n);
+        let mut p = vec![0.0; n * s];
+        for i in 0..n {
+            p[i * s..i * s + n].copy_from_slice(&a[i * n..(i + 1) * n]);
+        }
+        p
+    }
 
     #[test]
     fn cholesky_solves_a_spd_system() {
@@ -107,11 +159,17 @@ mod tests {
             }
         }
         let b: Vec<f64> = (0..n).map(|i| i as f64 - 2.5).collect();
-        let mut l = a.clone();
+        let mut l = padded(&a, n);
         assert!(cholesky(&mut l, n));
         let mut x = b.clone();
         forward(&l, n, &mut x, 1, 0..1);
         backward(&l, n, &mut x);
+        let mut x1 = b.clone();
+        forward1(&l, n, &mut x1);
+        backward(&l, n, &mut x1);
+        for (a, b) in x.iter().zip(&x1) {
+            assert!((a - b).abs() <= 1e-14 * a.abs().max(1.0));
+        }
         for i in 0..n {
             let ax: f64 = (0..n).map(|j| a[i * n + j] * x[j]).sum();
             assert!(
@@ -124,9 +182,9 @@ mod tests {
 
     #[test]
     fn cholesky_rejects_indefinite() {
-        let mut a = vec![1.0, 2.0, 2.0, 1.0];
+        let mut a = padded(&[1.0, 2.0, 2.0, 1.0], 2);
         assert!(!cholesky(&mut a, 2));
-        let mut z = vec![f64::NAN];
+        let mut z = vec![f64::NAN; 4];
         assert!(!cholesky(&mut z, 1));
     }
 }
@@ -145,6 +203,7 @@ mod timing {
                     1.0 / (1.0 + (i as f64 - j as f64).abs()) + if i == j { n as f64 } else { 0.0 };
             }
         }
+        let a = super::tests::padded(&a, n);
         let reps = 200_000;
         let t = std::time::Instant::now();
         let mut s = 0.0;
@@ -170,6 +229,14 @@ mod timing {
         );
         let t = std::time::Instant::now();
         for _ in 0..reps {
+            forward8(std::hint::black_box(&l), n, &mut y);
+        }
+        eprintln!(
+            "forward8 26: {:.1} ns",
+            t.elapsed().as_nanos() as f64 / reps as f64
+        );
+        let t = std::time::Instant::now();
+        for _ in 0..reps {
             forward(std::hint::black_box(&l), n, &mut y, 8, 6..7);
         }
         eprintln!(
@@ -177,6 +244,14 @@ mod timing {
             t.elapsed().as_nanos() as f64 / reps as f64
         );
         let mut z = vec![1.0; n];
+        let t = std::time::Instant::now();
+        for _ in 0..reps {
+            forward1(std::hint::black_box(&l), n, &mut z);
+        }
+        eprintln!(
+            "forward1 26: {:.1} ns",
+            t.elapsed().as_nanos() as f64 / reps as f64
+        );
         let t = std::time::Instant::now();
         for _ in 0..reps {
             backward(std::hint::black_box(&l), n, &mut z);

@@ -21,7 +21,7 @@
 
 use cafm_camera::{Rotation, WeakPerspective};
 
-use crate::linalg::{backward, cholesky, dot, forward};
+use crate::linalg::{backward, cholesky, dot, forward, forward1, forward8};
 use crate::problem::{Mode, Problem, zeroed};
 
 /// Camera parameters during the iterations, with the rotation's rows cached.
@@ -243,7 +243,12 @@ fn project(p: &Problem, b: &mut Bufs, cols: std::ops::Range<usize>) {
             }
         }
     }
-    forward(&b.chol, sl, &mut b.y, W, cols);
+    if cols == (0..W - 1) {
+        // All used columns (the padding column is zero and stays zero).
+        forward8(&b.chol, sl, &mut b.y);
+    } else {
+        forward(&b.chol, sl, &mut b.y, W, cols);
+    }
 }
 
 /// `G[a][c] = v_aᵀ·P·v_c` for the 7 columns (lower triangle filled).
@@ -310,10 +315,24 @@ fn shape_step(p: &Problem, b: &mut Bufs, pose: &Pose) {
             b.v[(2 * i + k) * W + QCOL] = p.sw[i] * (pose.f * a + pose.t[k] - p.u[i][k]);
         }
     }
-    project(p, b, QCOL..QCOL + 1);
-    for (z, y) in b.z.iter_mut().zip(b.y.chunks_exact(W)) {
-        *z = y[QCOL];
+    // z = U⁻ᵀ·v (dual) or U⁻ᵀ·Jaᵀ·v (primal) for the single column q, contiguous.
+    let sl = p.sys_len();
+    match p.mode {
+        Mode::Dual => {
+            for (z, v) in b.z.iter_mut().zip(b.v.chunks_exact(W)) {
+                *z = v[QCOL];
+            }
+        }
+        Mode::Primal => {
+            b.z.fill(0.0);
+            for (ja, v) in b.ja.chunks_exact(sl).zip(b.v.chunks_exact(W)) {
+                for (z, j) in b.z.iter_mut().zip(ja) {
+                    *z += j * v[QCOL];
+                }
+            }
+        }
     }
+    forward1(&b.chol, sl, &mut b.z);
     coef_delta(p, b, pose, 0.0);
     let cl = p.coef_len();
     for (c, e) in b.coef.iter_mut().zip(&b.e[..cl]) {
@@ -564,7 +583,7 @@ fn trial(
     if !cholesky(&mut s, NP) {
         return None;
     }
-    forward(&s, NP, &mut rhs, 1, 0..1);
+    forward1(&s, NP, &mut rhs);
     backward(&s, NP, &mut rhs);
     let dp = rhs;
     if dp.iter().any(|v| !v.is_finite()) {
