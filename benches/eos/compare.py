@@ -66,21 +66,27 @@ def main():
     assert err < 1e-6, f"eos rescaled basis differs from B diag(sigma) by {err} (relative)"
     vertex_ids = list(range(n))
 
+    in_eos = [0.0]  # seconds spent inside the two eos calls (excludes Python glue)
+
     def eos_fit(u):
         image_points = [np.array(p, dtype=np.float32) for p in u]
         x = mean.copy()
         for _ in range(ITERATIONS):
             model_points = [np.array([*p, 1.0], dtype=np.float32) for p in x]
+            t = time.perf_counter()
             cam = eos.fitting.estimate_orthographic_projection_linear(image_points, model_points, False, 0)
+            in_eos[0] += time.perf_counter() - t
             rot = np.asarray(cam.R, dtype=np.float64)
             p = np.zeros((3, 4), dtype=np.float32)
             p[:2, :3] = cam.s * rot[:2]
             # eos's translation is in model units (x = s * (R12 X + t)), so it is scaled here.
             p[0, 3], p[1, 3], p[2, 3] = cam.s * cam.tx, cam.s * cam.ty, 1.0
             # `lambda` is a Python keyword, so the arguments are positional.
-            c = np.asarray(eos.fitting.fit_shape_to_landmarks_linear(
-                pca, p, image_points, vertex_ids, np.array([], dtype=np.float32), LAMBDA, None, 1.0, 0.0),
-                dtype=np.float64)
+            t = time.perf_counter()
+            c = eos.fitting.fit_shape_to_landmarks_linear(
+                pca, p, image_points, vertex_ids, np.array([], dtype=np.float32), LAMBDA, None, 1.0, 0.0)
+            in_eos[0] += time.perf_counter() - t
+            c = np.asarray(c, dtype=np.float64)
             alpha = sigma * c
             x = (mean.reshape(-1) + basis @ alpha).reshape(-1, 3)
         return alpha, cam.s, rot, cam.s * np.array([cam.tx, cam.ty])
@@ -88,6 +94,7 @@ def main():
     t0 = time.perf_counter()
     results = [eos_fit(u) for u in sets]
     eos_us = (time.perf_counter() - t0) * 1e6 / count
+    eos_call_us = in_eos[0] * 1e6 / count
     l_eos = np.array([objective(mean, basis, sigma, u, *r) for u, r in zip(sets, results)])
     ortho = max(np.abs(r[2].T @ r[2] - np.eye(3)).max() for r in results)
 
@@ -97,9 +104,11 @@ def main():
 
     print(f"{count} sets, {n} landmarks, {k} components, lambda = {LAMBDA}, {ITERATIONS} iterations")
     print(f"eos (Python bindings, float32) Algorithm 1: {eos_us:10.2f} us/fit, mean objective {l_eos.mean():.1f}, max |R^T R - I| {ortho:.1e}")
+    print(f"  of which inside the eos calls (binding + C++): {eos_call_us:.2f} us/fit")
     print(f"cafm-fit Paper:                             {rust_us['Paper']:10.2f} us/fit, mean objective {l_rust[:, 0].mean():.1f}")
     print(f"cafm-fit Exact:                             {rust_us['Exact']:10.2f} us/fit, mean objective {l_rust[:, 1].mean():.1f}")
-    print(f"speed ratio eos / Paper = {eos_us / rust_us['Paper']:.1f}, eos / Exact = {eos_us / rust_us['Exact']:.1f}")
+    print(f"speed ratio eos / Paper = {eos_us / rust_us['Paper']:.1f} (eos calls only: {eos_call_us / rust_us['Paper']:.1f}), "
+          f"eos / Exact = {eos_us / rust_us['Exact']:.1f} (eos calls only: {eos_call_us / rust_us['Exact']:.1f})")
     rel = (l_eos - l_rust[:, 0]) / l_rust[:, 0]
     print(f"objective eos vs Paper: median relative difference {np.median(rel):.2e}, max |.| {np.abs(rel).max():.2e}")
     print(f"Exact below eos in {(l_rust[:, 1] <= l_eos * (1 + 1e-6)).sum()}/{count} sets; mean Exact/eos {l_rust[:, 1].mean() / l_eos.mean():.3f}")
