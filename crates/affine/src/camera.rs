@@ -45,12 +45,6 @@ fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     ]
 }
 
-#[inline]
-fn normalised(a: [f64; 3]) -> [f64; 3] {
-    let n = dot(a, a).sqrt();
-    a.map(|v| v / n)
-}
-
 impl AffineCamera {
     /// Projects a 3D point.
     #[inline]
@@ -92,8 +86,9 @@ impl AffineCamera {
                 singular_values: [0.0, 0.0],
             });
         }
-        let m1 = [r0[0] / mu, r0[1] / mu, r0[2] / mu];
-        let m2 = [r1[0] / mu, r1[1] / mu, r1[2] / mu];
+        let inv = 1.0 / mu;
+        let m1 = [r0[0] * inv, r0[1] * inv, r0[2] * inv];
+        let m2 = [r1[0] * inv, r1[1] * inv, r1[2] * inv];
         let (a, b, c) = (dot(m1, m1), dot(m1, m2), dot(m2, m2));
         let s = dot(cross(m1, m2), cross(m1, m2)).sqrt();
         let tau = (a + c + 2.0 * s).sqrt();
@@ -108,14 +103,9 @@ impl AffineCamera {
         let k = 1.0 / (tau * s);
         let q1: [f64; 3] = std::array::from_fn(|j| k * ((c + s) * m1[j] - b * m2[j]));
         let q2: [f64; 3] = std::array::from_fn(|j| k * ((a + s) * m2[j] - b * m1[j]));
-        // Rounding leaves |q1·q2| ~ ε·σ1/σ2; one symmetric correction step (first order in
-        // the error, so the rows stay the polar factor to that order) and normalisation make
-        // the rows orthonormal to rounding.
-        let e = 0.5 * dot(q1, q2);
-        let q1c = normalised(std::array::from_fn(|j| q1[j] - e * q2[j]));
-        let q2c = normalised(std::array::from_fn(|j| q2[j] - e * q1[j]));
-        let q3 = normalised(cross(q1c, q2c));
-        let rotation = Rotation::from_rows([q1c, q2c, q3]).map_err(|_| {
+        // Rounding leaves the rows orthonormal only to ~ε·σ1/σ2 (≤ ~1e-8 above RANK_TOL);
+        // `from_two_rows` removes that symmetrically and appends r3 = r1 × r2.
+        let rotation = Rotation::from_two_rows(q1, q2).map_err(|_| {
             // Unreachable for finite input above the rank threshold; kept as an error.
             AffineError::RankDeficient {
                 singular_values: [mu * 0.5 * tau, f64::NAN],

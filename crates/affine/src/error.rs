@@ -45,7 +45,8 @@ pub enum AffineError {
     /// scale or rotation can be recovered.
     #[error("2D points are degenerate (coincident)")]
     Degenerate2d,
-    /// Intermediate sums overflowed f64 (coordinates or weights near f64::MAX).
+    /// Intermediate sums or the result overflowed f64 (coordinates near f64::MAX, or 3D and
+    /// 2D scales hundreds of orders of magnitude apart).
     #[error("numerical overflow; rescale the input coordinates")]
     Overflow,
     /// An [`AffineCamera`](crate::AffineCamera) entry is NaN or infinite.

@@ -13,43 +13,18 @@ pub const MIN_POINTS: usize = 4;
 /// equations), so this bound keeps it below ~1e-6 even at the threshold.
 pub const COPLANAR_TOL: f64 = 1e-10;
 
-/// Coincidence threshold: the 3D (2D) points are rejected when their weighted mean distance
-/// from their centroid is at most `COINCIDENT_TOL` times the magnitude of the coordinates
-/// (largest centroid component plus that distance). Below it, the centred coordinates are
-/// mostly rounding noise.
+/// Coincidence threshold: the 3D (2D) points are rejected when the largest side of their
+/// bounding box is at most `COINCIDENT_TOL` times the magnitude of the coordinates (largest
+/// centroid component plus that side). Below it, the centred coordinates are mostly rounding
+/// noise.
 pub const COINCIDENT_TOL: f64 = 1e-10;
 
 /// Symmetric 3×3 matrix as its upper triangle `[s00, s01, s02, s11, s12, s22]`.
 type Sym3 = [f64; 6];
 
-/// Eigenvalues of a symmetric 3×3 matrix, ascending (closed form of O. K. Smith 1961).
-///
-/// Fast, but the two eigenvalues that coincide at a repeated root are only accurate to
-/// ~√ε·‖S‖ (acos is ill-conditioned near ±1): used only to decide clear cases, see
-/// [`RECHECK_RATIO`].
-fn sym3_eigenvalues(s: &Sym3) -> [f64; 3] {
-    let [a00, a01, a02, a11, a12, a22] = *s;
-    let p1 = a01 * a01 + a02 * a02 + a12 * a12;
-    let q = (a00 + a11 + a22) / 3.0;
-    let (b00, b11, b22) = (a00 - q, a11 - q, a22 - q);
-    let p2 = b00 * b00 + b11 * b11 + b22 * b22 + 2.0 * p1;
-    if p2 == 0.0 {
-        return [q; 3];
-    }
-    let p = (p2 / 6.0).sqrt();
-    // det(B)/2 with B = (S − qI)/p.
-    let det = b00 * (b11 * b22 - a12 * a12) - a01 * (a01 * b22 - a12 * a02)
-        + a02 * (a01 * a12 - b11 * a02);
-    let r = (det / (2.0 * p * p * p)).clamp(-1.0, 1.0);
-    let phi = r.acos() / 3.0;
-    let hi = q + 2.0 * p * phi.cos();
-    let lo = q + 2.0 * p * (phi + 2.0 * std::f64::consts::FRAC_PI_3).cos();
-    [lo, 3.0 * q - hi - lo, hi]
-}
-
 /// Eigenvalues of a symmetric 3×3 matrix, ascending, by cyclic Jacobi: absolute error a few
-/// ε·‖S‖ for every eigenvalue, also when two of them (nearly) coincide, where the closed
-/// form above loses half the digits (acos near ±1).
+/// ε·‖S‖ for every eigenvalue, also when two of them (nearly) coincide, where the
+/// trigonometric closed form loses half the digits (acos near ±1).
 fn sym3_eigenvalues_jacobi(s: &Sym3) -> [f64; 3] {
     let [a00, a01, a02, a11, a12, a22] = *s;
     let mut a = [[a00, a01, a02], [a01, a11, a12], [a02, a12, a22]];
@@ -83,11 +58,12 @@ fn sym3_eigenvalues_jacobi(s: &Sym3) -> [f64; 3] {
     e
 }
 
-/// `λmin/λmax` below which the fast closed-form eigenvalues are re-checked with Jacobi:
-/// far above the closed form's worst-case error (~1e-7 relative, at repeated eigenvalues)
-/// and far below the ratio of any usable configuration, so the fast path decides only
-/// clear cases.
-const RECHECK_RATIO: f64 = 1e-4;
+/// Fast acceptance of the scatter S: with `c2 = λ1λ2 + λ1λ3 + λ2λ3` (sum of the principal
+/// 2×2 minors), `λmin ≥ det S / c2` and `λmax ≤ tr S`, so `det S > CLEAR_RATIO·tr S·c2`
+/// proves `λmin/λmax > CLEAR_RATIO`, far above [`COPLANAR_TOL`]. `det S` comes from the
+/// Cholesky pivots (backward stable: exact for S + E with ‖E‖ ~ ε·tr S). Only scatters that
+/// fail this test pay for the Jacobi eigenvalues.
+const CLEAR_RATIO: f64 = 1e-4;
 
 /// Cholesky factor of an SPD 3×3 matrix (lower triangle `[l00, l10, l11, l20, l21, l22]`),
 /// or `None` if a pivot is not positive.
@@ -135,14 +111,18 @@ fn cholesky3_solve(l: &[f64; 6], b: [f64; 3]) -> [f64; 3] {
 /// design matrix, and since the normalised points are centred its normal matrix is
 /// block-diagonal: the translation of Â is 0 and the 3×3 part solves one SPD 3×3 system
 /// (Cholesky) with two right-hand sides; (iii) denormalise, `A = T⁻¹·Â·U`.
+/// The normalisation scales are scalars, so they are applied to the centred moments after
+/// accumulation (one pass over the points instead of two; the same numbers up to one
+/// rounding). The centring is what makes the normal equations well-conditioned.
 ///
 /// A weight of 0 drops the point: its coordinates are then not even read, so missing
-/// observations may be NaN. Weights are scale-invariant (only their ratios matter).
+/// observations may be NaN. Only the weights' ratios matter.
 ///
 /// Errors: [`AffineError::LengthMismatch`], [`AffineError::NotFinite`],
 /// [`AffineError::NegativeWeight`], [`AffineError::TooFewPoints`] (< [`MIN_POINTS`] with
 /// positive weight), [`AffineError::Degenerate3d`] (see [`COPLANAR_TOL`],
-/// [`COINCIDENT_TOL`]), [`AffineError::Degenerate2d`], [`AffineError::Overflow`].
+/// [`COINCIDENT_TOL`]), [`AffineError::Degenerate2d`], [`AffineError::Overflow`] (sums
+/// beyond f64::MAX, or a camera whose entries are not representable).
 pub fn estimate(
     points3: &[[f64; 3]],
     points2: &[[f64; 2]],
@@ -157,12 +137,44 @@ pub fn estimate(
             weights: n_weights,
         });
     }
-    let weight = |i: usize| weights.map_or(1.0, |w| w[i]);
+    // Monomorphised twice so the unweighted case has no per-point branch on the Option.
+    match weights {
+        None => estimate_with(points3, points2, |_| 1.0),
+        Some(w) => estimate_with(points3, points2, |i| w[i]),
+    }
+}
 
-    // Validate; the largest weight rescales all of them so sums cannot overflow.
+/// Sums of one pass over the positive-weight points.
+struct Sums {
+    /// Number of positive-weight points.
+    count: usize,
+    /// Σw.
+    w_sum: f64,
+    /// Σw·X.
+    c3: [f64; 3],
+    /// Σw·x.
+    c2: [f64; 2],
+    /// Largest side of the 3D bounding box.
+    extent3: f64,
+    /// Largest side of the 2D bounding box.
+    extent2: f64,
+}
+
+/// Validates the input and accumulates [`Sums`] with weights multiplied by `scale`.
+#[inline(always)]
+fn centroid_sums(
+    points3: &[[f64; 3]],
+    points2: &[[f64; 2]],
+    weight: impl Fn(usize) -> f64,
+    scale: f64,
+) -> Result<Sums, AffineError> {
     let mut count = 0;
-    let mut w_max = 0.0f64;
-    for i in 0..n {
+    let mut w_sum = 0.0;
+    let mut c3 = [0.0; 3];
+    let mut c2 = [0.0; 2];
+    let (mut lo3, mut hi3) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+    let (mut lo2, mut hi2) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for (i, (p, q)) in points3.iter().zip(points2).enumerate() {
         let w = weight(i);
         if !w.is_finite() {
             return Err(AffineError::NotFinite { index: i });
@@ -176,83 +188,98 @@ pub fn estimate(
         if w == 0.0 {
             continue;
         }
-        if !points3[i].iter().chain(&points2[i]).all(|v| v.is_finite()) {
+        if !p.iter().chain(q).all(|v| v.is_finite()) {
             return Err(AffineError::NotFinite { index: i });
         }
+        let w = w * scale;
         count += 1;
-        w_max = w_max.max(w);
+        w_sum += w;
+        for k in 0..3 {
+            c3[k] += w * p[k];
+            lo3[k] = lo3[k].min(p[k]);
+            hi3[k] = hi3[k].max(p[k]);
+        }
+        for k in 0..2 {
+            c2[k] += w * q[k];
+            lo2[k] = lo2[k].min(q[k]);
+            hi2[k] = hi2[k].max(q[k]);
+        }
     }
-    if count < MIN_POINTS {
+    Ok(Sums {
+        count,
+        w_sum,
+        c3,
+        c2,
+        extent3: (0..3).map(|k| hi3[k] - lo3[k]).fold(0.0, f64::max),
+        extent2: (0..2).map(|k| hi2[k] - lo2[k]).fold(0.0, f64::max),
+    })
+}
+
+#[inline(always)]
+fn estimate_with(
+    points3: &[[f64; 3]],
+    points2: &[[f64; 2]],
+    weight: impl Fn(usize) -> f64 + Copy,
+) -> Result<AffineCamera, AffineError> {
+    let n = points3.len();
+    let mut w_scale = 1.0;
+    let mut sums = centroid_sums(points3, points2, weight, w_scale)?;
+    if sums.count < MIN_POINTS {
         return Err(AffineError::TooFewPoints {
             needed: MIN_POINTS,
-            got: count,
+            got: sums.count,
         });
     }
-    let w_scale = 1.0 / w_max;
-
-    // Weighted centroids.
-    let mut w_sum = 0.0;
-    let mut c3 = [0.0; 3];
-    let mut c2 = [0.0; 2];
-    for i in 0..n {
-        let w = weight(i) * w_scale;
-        if w == 0.0 {
-            continue;
-        }
-        let (p, q) = (points3[i], points2[i]);
-        w_sum += w;
-        c3 = [c3[0] + w * p[0], c3[1] + w * p[1], c3[2] + w * p[2]];
-        c2 = [c2[0] + w * q[0], c2[1] + w * q[1]];
+    if !sums.w_sum.is_finite() || !sums.c3.iter().chain(&sums.c2).all(|v| v.is_finite()) {
+        // Rare: huge weights. Only the ratios matter, so divide by the largest and retry.
+        let w_max = (0..n).map(weight).fold(0.0f64, f64::max);
+        w_scale = 1.0 / w_max;
+        sums = centroid_sums(points3, points2, weight, w_scale)?;
     }
+    let Sums {
+        w_sum,
+        c3,
+        c2,
+        extent3,
+        extent2,
+        ..
+    } = sums;
     let c3 = c3.map(|v| v / w_sum);
     let c2 = c2.map(|v| v / w_sum);
-    if !c3.iter().chain(&c2).all(|v| v.is_finite()) {
+    if !c3.iter().chain(&c2).all(|v| v.is_finite()) || !(extent3 + extent2).is_finite() {
         return Err(AffineError::Overflow);
     }
-
-    // Weighted mean distances from the centroids.
-    let (mut d3, mut d2) = (0.0, 0.0);
-    for i in 0..n {
-        let w = weight(i) * w_scale;
-        if w == 0.0 {
-            continue;
-        }
-        let (p, q) = (points3[i], points2[i]);
-        let (x, y, z) = (p[0] - c3[0], p[1] - c3[1], p[2] - c3[2]);
-        d3 += w * (x * x + y * y + z * z).sqrt();
-        d2 += w * (q[0] - c2[0]).hypot(q[1] - c2[1]);
-    }
-    let (d3, d2) = (d3 / w_sum, d2 / w_sum);
-    if !(d3.is_finite() && d2.is_finite()) {
-        return Err(AffineError::Overflow);
-    }
-    let mag3 = c3.iter().fold(0.0f64, |a, v| a.max(v.abs())) + d3;
-    if d3 <= COINCIDENT_TOL * mag3 {
+    // Coincidence, relative to the coordinates' magnitude: the extent bounds the distances
+    // from the centroid (d ≤ extent·√dim).
+    let mag3 = c3.iter().fold(0.0f64, |a, v| a.max(v.abs())) + extent3;
+    if extent3 <= COINCIDENT_TOL * mag3 {
         return Err(AffineError::Degenerate3d { rank: 0 });
     }
-    let mag2 = c2[0].abs().max(c2[1].abs()) + d2;
-    if d2 <= COINCIDENT_TOL * mag2 {
+    let mag2 = c2[0].abs().max(c2[1].abs()) + extent2;
+    if extent2 <= COINCIDENT_TOL * mag2 {
         return Err(AffineError::Degenerate2d);
     }
-    let k3 = 3f64.sqrt() / d3;
-    let k2 = 2f64.sqrt() / d2;
+    // Pre-scale the centred coordinates by the extents, so the second moments can neither
+    // overflow nor underflow whatever the units; the exact H&Z scales follow below.
+    let (e3, e2) = (1.0 / extent3, 1.0 / extent2);
 
-    // Normal equations of the normalised problem: S·âₖ = bₖ (k = image row), with
-    // S = Σ w X̃ X̃ᵀ and bₖ = Σ w X̃ x̃ₖ; the translation column of Â vanishes.
+    // Centred moments C33 = Σ w X'X'ᵀ, C32 = Σ w X'x'ᵀ and the mean distances, in one pass.
+    let (mut d3, mut d2) = (0.0, 0.0);
     let mut s: Sym3 = [0.0; 6];
     let mut b = [[0.0; 3]; 2];
-    for i in 0..n {
+    for (i, (p, q)) in points3.iter().zip(points2).enumerate() {
         let w = weight(i) * w_scale;
         if w == 0.0 {
             continue;
         }
-        let (p, q) = (points3[i], points2[i]);
         let x = [
-            k3 * (p[0] - c3[0]),
-            k3 * (p[1] - c3[1]),
-            k3 * (p[2] - c3[2]),
+            (p[0] - c3[0]) * e3,
+            (p[1] - c3[1]) * e3,
+            (p[2] - c3[2]) * e3,
         ];
-        let u = [k2 * (q[0] - c2[0]), k2 * (q[1] - c2[1])];
+        let u = [(q[0] - c2[0]) * e2, (q[1] - c2[1]) * e2];
+        d3 += w * (x[0] * x[0] + x[1] * x[1] + x[2] * x[2]).sqrt();
+        d2 += w * (u[0] * u[0] + u[1] * u[1]).sqrt();
         let wx = [w * x[0], w * x[1], w * x[2]];
         s[0] += wx[0] * x[0];
         s[1] += wx[0] * x[1];
@@ -266,22 +293,38 @@ pub fn estimate(
             bk[2] += wx[2] * uk;
         }
     }
+    // Mean distances in extent units (positive: positive weights, positive extent).
+    let (d3, d2) = (d3 / w_sum, d2 / w_sum);
+    // H&Z normalisation: X̃ = k3·X', x̃ = k2·x' (X', x' the pre-scaled centred points);
+    // normal equations S̃·âₖ = b̃ₖ of Â's rows.
+    let k3 = 3f64.sqrt() / d3;
+    let k2 = 2f64.sqrt() / d2;
+    let s = s.map(|v| v * (k3 * k3));
+    let b = b.map(|r| r.map(|v| v * (k3 * k2)));
 
-    let mut eig = sym3_eigenvalues(&s);
-    if eig[0] <= RECHECK_RATIO * eig[2] {
-        eig = sym3_eigenvalues_jacobi(&s);
+    let tr = s[0] + s[3] + s[5];
+    let c2_minors =
+        (s[0] * s[3] - s[1] * s[1]) + (s[0] * s[5] - s[2] * s[2]) + (s[3] * s[5] - s[4] * s[4]);
+    let chol = cholesky3(&s);
+    let clear = chol.is_some_and(|l| {
+        let det = (l[0] * l[2] * l[5]).powi(2);
+        // The minors' sum must itself be well above its rounding (~ε·tr²) to be trusted.
+        c2_minors > 1e-6 * tr * tr && det > CLEAR_RATIO * tr * c2_minors
+    });
+    if !clear {
+        let eig = sym3_eigenvalues_jacobi(&s);
+        let limit = COPLANAR_TOL * eig[2];
+        if eig[0] <= limit {
+            let rank = eig.iter().filter(|&&l| l > limit).count();
+            return Err(AffineError::Degenerate3d { rank });
+        }
     }
-    let limit = COPLANAR_TOL * eig[2];
-    if eig[0] <= limit {
-        let rank = eig.iter().filter(|&&l| l > limit).count();
-        return Err(AffineError::Degenerate3d { rank });
-    }
-    // The eigenvalue test makes S safely positive definite; a failing pivot is still mapped
-    // to an error rather than trusted.
-    let l = cholesky3(&s).ok_or(AffineError::Degenerate3d { rank: 2 })?;
+    // Above COPLANAR_TOL the pivots are safely positive; a failure is still an error.
+    let l = chol.ok_or(AffineError::Degenerate3d { rank: 2 })?;
 
-    // Denormalise: x = c2 + (k3/k2)·Ã·(X − c3), so M = (k3/k2)·Ã and t = c2 − M·c3.
-    let ratio = k3 / k2;
+    // Denormalise: x̃ = Ã·X̃ with X̃ = k3·e3·(X − c3), x̃ = k2·e2·(x − c2), so
+    // M = (k3·e3)/(k2·e2)·Ã and t = c2 − M·c3.
+    let ratio = (k3 / k2) * (e3 / e2);
     let mut rows = [[0.0; 4]; 2];
     for (row, (bk, ck)) in rows.iter_mut().zip(b.iter().zip(c2)) {
         let a = cholesky3_solve(&l, *bk).map(|v| v * ratio);

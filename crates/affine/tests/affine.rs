@@ -517,18 +517,39 @@ fn decomposition_rejects_bad_cameras() {
 #[test]
 fn extreme_coordinates_never_give_nan() {
     let (p3, p2) = tetra_data();
-    for s in [1e-150, 1e150, 1e305] {
+    let reference = estimate(&p3, &p2, None).unwrap();
+    // Same units in 3D and 2D: the camera's M is unchanged, t scales.
+    for s in [1e-300, 1e-170, 1e-150, 1e150, 1e170, 1e300] {
         let big3: Vec<[f64; 3]> = p3.iter().map(|x| x.map(|v| v * s + s)).collect();
         let big2: Vec<[f64; 2]> = p2.iter().map(|x| x.map(|v| v * s)).collect();
-        match estimate(&big3, &big2, None) {
-            Ok(cam) => assert!(cam.rows.iter().flatten().all(|v| v.is_finite()), "{cam:?}"),
-            Err(e) => assert_eq!(e, AffineError::Overflow, "scale {s:e}"),
+        let cam = estimate(&big3, &big2, None).unwrap();
+        for k in 0..2 {
+            for j in 0..3 {
+                assert!(
+                    (cam.rows[k][j] - reference.rows[k][j]).abs() < 1e-12,
+                    "scale {s:e}: {cam:?}"
+                );
+            }
         }
     }
+    // Near f64::MAX the centroid sums overflow: a typed error, never NaN.
+    let big3: Vec<[f64; 3]> = p3.iter().map(|x| x.map(|v| v * 1e307 + 1e308)).collect();
+    assert_eq!(estimate(&big3, &p2, None), Err(AffineError::Overflow));
+    // 3D in 1e-300, 2D in 1e300: M would be ~1e600.
+    let tiny3: Vec<[f64; 3]> = p3.iter().map(|x| x.map(|v| v * 1e-300)).collect();
+    let huge2: Vec<[f64; 2]> = p2.iter().map(|x| x.map(|v| v * 1e300)).collect();
+    assert_eq!(estimate(&tiny3, &huge2, None), Err(AffineError::Overflow));
     // Huge weights are rescaled.
     let w = [1e300, 1e300, 1e300, 1e300, 1e300];
     let cam = estimate(&p3, &p2, Some(&w)).unwrap();
     assert!(max_diff(&cam, &estimate(&p3, &p2, None).unwrap()) < 1e-13);
+}
+
+/// Nanoseconds this thread has run on a CPU (Linux), so the timing is not inflated by other
+/// processes competing for the cores; wall-clock time elsewhere.
+fn cpu_ns() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    s.split_whitespace().next()?.parse().ok()
 }
 
 /// `cargo test -p cafm-affine --release -- --ignored --nocapture`
@@ -561,28 +582,35 @@ fn time_estimate_and_decompose_13_points() {
         .collect();
     let w = [1.0; 13];
     let iters = 2_000_000u32;
-    for (label, weights) in [("no weights", None), ("weights", Some(&w[..]))] {
-        let start = std::time::Instant::now();
+    let measure = |f: &dyn Fn() -> f64| {
+        let (wall, cpu) = (std::time::Instant::now(), cpu_ns());
         let mut acc = 0.0;
         for _ in 0..iters {
+            acc += f();
+        }
+        black_box(acc);
+        let wall = wall.elapsed().as_secs_f64() * 1e9 / f64::from(iters);
+        let cpu = cpu
+            .zip(cpu_ns())
+            .map(|(a, b)| (b - a) as f64 / f64::from(iters));
+        (wall, cpu)
+    };
+    for (label, weights) in [("no weights", None), ("weights", Some(&w[..]))] {
+        let both = measure(&|| {
             let a = estimate(black_box(&p3), black_box(&p2), black_box(weights)).unwrap();
-            acc += a.to_weak_perspective().unwrap().scale;
-        }
-        let per = start.elapsed().as_secs_f64() / f64::from(iters);
-        println!(
-            "estimate + to_weak_perspective, N = 13, {label}: {:.1} ns/call ({acc:.3})",
-            per * 1e9
-        );
-        let start = std::time::Instant::now();
-        for _ in 0..iters {
-            acc += estimate(black_box(&p3), black_box(&p2), black_box(weights))
+            a.to_weak_perspective().unwrap().scale
+        });
+        let est = measure(&|| {
+            estimate(black_box(&p3), black_box(&p2), black_box(weights))
                 .unwrap()
-                .rows[0][0];
-        }
-        let per = start.elapsed().as_secs_f64() / f64::from(iters);
+                .rows[0][0]
+        });
         println!(
-            "estimate only, N = 13, {label}: {:.1} ns/call ({acc:.3})",
-            per * 1e9
+            "N = 13, {label}: estimate + to_weak_perspective {:.0} ns wall / {:.0} ns cpu; estimate {:.0} / {:.0}",
+            both.0,
+            both.1.unwrap_or(f64::NAN),
+            est.0,
+            est.1.unwrap_or(f64::NAN)
         );
     }
 }

@@ -10,6 +10,13 @@ pub enum CameraError {
         /// Determinant of the matrix.
         determinant: f64,
     },
+    /// Two rows given as the top of a rotation are not orthonormal to within
+    /// [`ROTATION_TOL`](crate::ROTATION_TOL).
+    #[error("rows are not orthonormal: largest |rᵢ·rⱼ − δᵢⱼ| = {orthogonality_error:.3e}")]
+    NotOrthonormal {
+        /// Largest absolute entry of `QQᵀ − I` for the 2×3 matrix Q of the rows.
+        orthogonality_error: f64,
+    },
     /// A value that must be finite is not.
     #[error("{what} is not finite")]
     NotFinite {

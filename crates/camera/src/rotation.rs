@@ -260,6 +260,36 @@ impl Rotation {
         check(from_rows_unchecked(rows))
     }
 
+    /// The rotation with first two rows `r1`, `r2` and third row `r1 × r2` (so det = +1).
+    ///
+    /// The rows must be orthonormal to within [`ROTATION_TOL`] (checked); the remaining error
+    /// is removed by one symmetric correction `rᵢ ← rᵢ − ½(r1·r2)·rⱼ` and normalisation,
+    /// which leaves both rows equally close to the input. Cheaper than [`Rotation::nearest`]
+    /// for rows that are already orthonormal up to rounding, e.g. a computed polar factor.
+    #[inline]
+    pub fn from_two_rows(r1: [f64; 3], r2: [f64; 3]) -> Result<Self, CameraError> {
+        let (a, b) = (DVec3::from_array(r1), DVec3::from_array(r2));
+        if !(a.is_finite() && b.is_finite()) {
+            return Err(CameraError::NotFinite {
+                what: "rotation rows",
+            });
+        }
+        let e = a.dot(b);
+        let err = (a.length_squared() - 1.0)
+            .abs()
+            .max((b.length_squared() - 1.0).abs())
+            .max(e.abs());
+        if err > ROTATION_TOL {
+            return Err(CameraError::NotOrthonormal {
+                orthogonality_error: err,
+            });
+        }
+        let a1 = (a - b * (0.5 * e)).normalize();
+        let b1 = (b - a * (0.5 * e)).normalize();
+        let c1 = a1.cross(b1).normalize();
+        Ok(Rotation(DMat3::from_cols(a1, b1, c1).transpose()))
+    }
+
     /// Like [`Rotation::from_rows`], from a glam matrix.
     pub fn from_glam_checked(m: DMat3) -> Result<Self, CameraError> {
         check(m)
