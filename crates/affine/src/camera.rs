@@ -103,14 +103,20 @@ impl AffineCamera {
         let k = 1.0 / (tau * s);
         let q1: [f64; 3] = std::array::from_fn(|j| k * ((c + s) * m1[j] - b * m2[j]));
         let q2: [f64; 3] = std::array::from_fn(|j| k * ((a + s) * m2[j] - b * m1[j]));
-        // Rounding leaves the rows orthonormal only to ~ε·σ1/σ2 (≤ ~1e-8 above RANK_TOL);
-        // `from_two_rows` removes that symmetrically and appends r3 = r1 × r2.
-        let rotation = Rotation::from_two_rows(q1, q2).map_err(|_| {
-            // Unreachable for finite input above the rank threshold; kept as an error.
-            AffineError::RankDeficient {
-                singular_values: [mu * 0.5 * tau, f64::NAN],
-            }
-        })?;
+        // Rounding leaves the rows orthonormal only to ~ε·σ1/σ2 (up to ~1e-8 above RANK_TOL,
+        // beyond ROTATION_TOL): one symmetric correction and normalisation take that to
+        // O((ε·σ1/σ2)²); `from_two_rows` then checks, polishes and appends r3 = r1 × r2.
+        let e = 0.5 * dot(q1, q2);
+        let q1c: [f64; 3] = std::array::from_fn(|j| q1[j] - e * q2[j]);
+        let q2c: [f64; 3] = std::array::from_fn(|j| q2[j] - e * q1[j]);
+        let (n1, n2) = (1.0 / dot(q1c, q1c).sqrt(), 1.0 / dot(q2c, q2c).sqrt());
+        let rotation =
+            Rotation::from_two_rows(q1c.map(|v| v * n1), q2c.map(|v| v * n2)).map_err(|_| {
+                // Unreachable for finite input above the rank threshold; kept as an error.
+                AffineError::RankDeficient {
+                    singular_values: [mu * 0.5 * tau, f64::NAN],
+                }
+            })?;
         Ok(WeakPerspective {
             scale: mu * 0.5 * tau,
             rotation,

@@ -291,6 +291,37 @@ proptest! {
     }
 
     #[test]
+    fn decomposition_matches_constructed_svd(
+        u_angle in -180.0..180.0f64, v in angles(), log_s1 in -3.0..3.0f64, log_kappa in 0.0..7.0f64,
+    ) {
+        // M = U·diag(σ1, σ2)·[v1; v2] with known factors: the polar factor is U·[v1; v2]
+        // and f = (σ1 + σ2)/2. Sensitivity of Q to rounding in M is ~ε·σ1/σ2.
+        let (s1, kappa) = (10f64.powf(log_s1), 10f64.powf(log_kappa));
+        let s2 = s1 / kappa;
+        let (su, cu) = u_angle.to_radians().sin_cos();
+        let vr = Rotation::from_angles(v).rows();
+        let q: [[f64; 3]; 2] = std::array::from_fn(|i| std::array::from_fn(|j| {
+            if i == 0 { cu * vr[0][j] - su * vr[1][j] } else { su * vr[0][j] + cu * vr[1][j] }
+        }));
+        let m: [[f64; 3]; 2] = std::array::from_fn(|i| std::array::from_fn(|j| {
+            let (u0, u1) = if i == 0 { (cu, -su) } else { (su, cu) };
+            u0 * s1 * vr[0][j] + u1 * s2 * vr[1][j]
+        }));
+        let cam = AffineCamera { rows: m.map(|r| [r[0], r[1], r[2], 0.0]) };
+        let wp = cam.to_weak_perspective().unwrap();
+        let r = wp.rotation.rows();
+        prop_assert!(orth_error(&r) < 1e-12);
+        prop_assert!((det(&r) - 1.0).abs() < 1e-12);
+        prop_assert!((wp.scale - 0.5 * (s1 + s2)).abs() <= 16.0 * EPS * wp.scale);
+        let tol = 64.0 * EPS * kappa;
+        for i in 0..2 {
+            for j in 0..3 {
+                prop_assert!((r[i][j] - q[i][j]).abs() <= tol, "{:e} > {tol:e}", (r[i][j] - q[i][j]).abs());
+            }
+        }
+    }
+
+    #[test]
     fn estimate_then_decompose_recovers_camera(n in MIN_POINTS..20, pts in cloud(20), ang in angles(), log_f in -1.0..3.0f64, t in [-1e3..1e3f64, -1e3..1e3]) {
         let cam = WeakPerspective { scale: 10f64.powf(log_f), rotation: Rotation::from_angles(ang), translation: t };
         let p3 = &pts[..n];

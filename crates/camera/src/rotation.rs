@@ -286,7 +286,8 @@ impl Rotation {
         }
         let a1 = (a - b * (0.5 * e)).normalize();
         let b1 = (b - a * (0.5 * e)).normalize();
-        let c1 = a1.cross(b1).normalize();
+        // Unit to rounding: a1, b1 are unit and orthogonal to O(ε).
+        let c1 = a1.cross(b1);
         Ok(Rotation(DMat3::from_cols(a1, b1, c1).transpose()))
     }
 

@@ -303,6 +303,22 @@ proptest! {
     }
 
     #[test]
+    fn from_two_rows_completes_a_rotation(a in angles(), e in [omega(1.0), omega(1.0)], log_e in -16.0..-9.5f64) {
+        let r = Rotation::from_angles(a).rows();
+        let exact = Rotation::from_two_rows(r[0], r[1]).unwrap();
+        prop_assert!(max_diff(&exact.rows(), &r) <= 4.0 * EPS);
+        // Rows off by up to ~3e-10 (inside ROTATION_TOL): repaired to rounding, and moved by
+        // no more than the perturbation.
+        let size = 10f64.powf(log_e);
+        let r1: [f64; 3] = std::array::from_fn(|j| r[0][j] + size * e[0][j]);
+        let r2: [f64; 3] = std::array::from_fn(|j| r[1][j] + size * e[1][j]);
+        let q = Rotation::from_two_rows(r1, r2).unwrap().rows();
+        prop_assert!(orth_error(&q) <= 4.0 * EPS);
+        prop_assert!((det(&q) - 1.0).abs() <= 4.0 * EPS);
+        prop_assert!(max_diff(&q, &r) <= 4.0 * size + 4.0 * EPS);
+    }
+
+    #[test]
     fn weak_perspective_is_eq3(a in angles(), f in 0.01..100.0f64, t in omega(500.0), x in omega(2.0)) {
         let cam = WeakPerspective { scale: f, rotation: Rotation::from_angles(a), translation: [t[0], t[1]] };
         let r = matmul(&rz(a.roll), &matmul(&ry(a.yaw), &rx(a.pitch)));
@@ -419,6 +435,18 @@ fn nearest_of_diagonal_reflection_is_a_half_turn() {
 
 #[test]
 fn checked_constructors_reject_non_rotations() {
+    assert!(matches!(
+        Rotation::from_two_rows([1.0, 0.0, 0.0], [1e-6, 1.0, 0.0]),
+        Err(CameraError::NotOrthonormal { orthogonality_error }) if (orthogonality_error - 1e-6).abs() < 1e-12
+    ));
+    assert!(matches!(
+        Rotation::from_two_rows([2.0, 0.0, 0.0], [0.0, 1.0, 0.0]),
+        Err(CameraError::NotOrthonormal { .. })
+    ));
+    assert!(matches!(
+        Rotation::from_two_rows([f64::NAN, 0.0, 0.0], [0.0, 1.0, 0.0]),
+        Err(CameraError::NotFinite { .. })
+    ));
     let reflection = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, -1.0]];
     assert!(matches!(
         Rotation::from_rows(reflection),
