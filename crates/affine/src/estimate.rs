@@ -10,7 +10,8 @@ pub const MIN_POINTS: usize = 4;
 /// `√COPLANAR_TOL = 1e-5` of their extent along the widest.
 ///
 /// The least-squares solution's relative error grows like `ε_mach / ratio` (normal
-/// equations), so this bound keeps it below ~1e-6 even at the threshold.
+/// equations, condition number 1/ratio), so this bound keeps it at a few 1e-6 even at the
+/// threshold.
 pub const COPLANAR_TOL: f64 = 1e-10;
 
 /// Coincidence threshold: the 3D (2D) points are rejected when the largest side of their
