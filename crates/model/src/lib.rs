@@ -4,6 +4,19 @@
 //! `mesh.npy`) and the project's own versioned model file, evaluates shapes and
 //! landmark positions, samples coefficients with a stated spread, and holds the
 //! landmark schemes (named landmarks, each a weighted combination of vertices).
+//!
+//! ```no_run
+//! use cafm_model::{CAFM_PLAUSIBLE_SPREAD, MorphableModel, Spread};
+//!
+//! let dir = std::env::var_os("CAFM_MODEL_DIR").expect("CAFM_MODEL_DIR");
+//! let model = MorphableModel::load(dir.as_ref())?; // release folder or model file
+//! let alpha = model.sample(7, Spread::Isotropic(CAFM_PLAUSIBLE_SPREAD));
+//! let mesh = model.mesh(&alpha)?; // S(α), eq. 2, with the release's triangles
+//! let cat9 = model.scheme("cat9").expect("ships with the release");
+//! let points = model.landmarks(cat9, &alpha)?; // 9 positions on S(α)
+//! # let _ = (mesh, points);
+//! # Ok::<(), cafm_model::ModelError>(())
+//! ```
 
 mod error;
 mod file;

@@ -1,20 +1,4 @@
 //! Landmark schemes: named landmarks, each a convex combination of model vertices.
-//!
-//! # File format
-//!
-//! A scheme file is JSON (`.json`) or TOML (`.toml`) with exactly two top-level fields:
-//!
-//! ```toml
-//! name = "my_scheme"
-//! landmarks = [
-//!     { name = "nose", vertex = 575 },                         # one vertex, weight 1
-//!     { name = "left_eye", weights = [[1104, 0.5], [1094, 0.5]] }, # [vertex, weight] pairs
-//! ]
-//! ```
-//!
-//! Vertex indices are 0-based. Each landmark has a non-empty unique `name` and either
-//! `vertex` or `weights` (not both); weights are finite, non-negative, sum to 1 within
-//! 1e-9, and name each vertex at most once. Unknown fields are errors.
 
 use std::collections::HashSet;
 use std::path::{Path, PathBuf};
@@ -33,6 +17,31 @@ pub struct Landmark {
 }
 
 /// A named, ordered set of landmarks (data, not code): `cafm13`, `cat9`, or a user's file.
+///
+/// # File format (JSON or TOML)
+///
+/// A scheme file is JSON (`.json`) or TOML (`.toml`) with exactly two top-level fields:
+///
+/// ```toml
+/// name = "my_scheme"
+/// landmarks = [
+///     { name = "nose", vertex = 575 },                         # one vertex, weight 1
+///     { name = "left_eye", weights = [[1104, 0.5], [1094, 0.5]] }, # [vertex, weight] pairs
+/// ]
+/// ```
+///
+/// Vertex indices are 0-based. Each landmark has a non-empty unique `name` and either
+/// `vertex` or `weights` (not both); weights are finite, non-negative, sum to 1 within
+/// 1e-9, and name each vertex at most once. Unknown fields are errors. The same in JSON:
+///
+/// ```
+/// let json = r#"{ "name": "my_scheme", "landmarks": [
+///     { "name": "nose", "vertex": 575 },
+///     { "name": "left_eye", "weights": [[1104, 0.5], [1094, 0.5]] } ] }"#;
+/// let scheme = cafm_model::LandmarkScheme::from_json_str(json, 1256)?;
+/// assert_eq!(scheme.landmarks[1].weights, vec![(1104, 0.5), (1094, 0.5)]);
+/// # Ok::<(), cafm_model::ModelError>(())
+/// ```
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct LandmarkScheme {
     /// Scheme name.
@@ -108,7 +117,7 @@ impl LandmarkScheme {
     }
 
     /// Reads a scheme from JSON or TOML (by extension) and validates it for `vertex_count`.
-    /// The format is described in the [module documentation](self).
+    /// The format is described on [`LandmarkScheme`].
     pub fn read(path: &Path, vertex_count: usize) -> Result<Self, ModelError> {
         let text = std::fs::read_to_string(path).map_err(|e| ModelError::io(path, e))?;
         let ext = path

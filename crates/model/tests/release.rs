@@ -280,6 +280,8 @@ fn cat9_eye_vertices_are_the_crease_bounded_eye_patches() {
 }
 
 #[test]
+// The index loops mirror the documented row `3j + c`, column `i` layout.
+#[allow(clippy::needless_range_loop)]
 fn landmark_basis_agrees_with_shape_differences() {
     let Some((m, _)) = real() else { return };
     for s in [m.scheme("cafm13").unwrap(), m.scheme("cat9").unwrap()] {
