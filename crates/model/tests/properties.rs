@@ -83,6 +83,8 @@ proptest! {
 
     /// Eq. 2 restricted to landmarks: `X(α) = mean + B α` for weighted landmarks, within the
     /// rounding of the two evaluation orders (≤ 2(K+m)·ε·Σ|terms|, m weights per landmark).
+    // `c` indexes both the coordinate of x and of the basis rows.
+    #[allow(clippy::needless_range_loop)]
     #[test]
     fn landmark_basis_is_eq2_on_landmarks(
         m in (3usize..8, 1usize..5).prop_flat_map(|(n, k)| model(n, k).prop_map(move |m| (m, k))),
