@@ -33,7 +33,8 @@ pub struct Provenance {
     pub description: String,
     /// The path it was loaded from, if any.
     pub path: Option<PathBuf>,
-    /// SHA-256 (hex) of the loaded bytes (all release files concatenated in a fixed order).
+    /// SHA-256 (hex) of the loaded bytes: the four release files concatenated in
+    /// [`CAFM_RELEASE_FILES`](crate::CAFM_RELEASE_FILES) order, or the whole model file.
     pub sha256: Option<String>,
 }
 

@@ -24,8 +24,9 @@ fn npy_err(path: &Path, message: impl Into<String>) -> ModelError {
     }
 }
 
-/// Reads the header and returns it with the data bytes after it, checking that the data
-/// is in C order and exactly as long as the header promises (no truncation, no tail).
+/// Reads the header and returns it with the data bytes after it, checking the dtype
+/// against `allowed`, the order (C, or Fortran for at most 2-D), and that the data is
+/// exactly as long as the header promises (no truncation, no tail).
 fn open<'a>(
     path: &Path,
     bytes: &'a [u8],
