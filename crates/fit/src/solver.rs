@@ -527,6 +527,11 @@ pub(crate) fn refine(
                 }
                 true
             }
+            // At the rounding floor the model itself predicts no useful decrease: done.
+            Some((_, _, pred)) if l - pred <= rel_tol * l => {
+                converged = true;
+                break;
+            }
             _ => false,
         };
         if !accepted {
