@@ -41,7 +41,9 @@
 //! start's, which is never above `Paper`'s. It stops, `converged = true`, when an accepted
 //! step decreases L by less than `relative_tolerance·L` or the scaled gradient
 //! `(Σₖ gₖ²/Hₖₖ)^½` (H the Gauss–Newton diagonal for pose, Λ for α) is below
-//! `gradient_tolerance·√L`; `iterations` counts Algorithm 1 steps plus LM trials.
+//! `gradient_tolerance·√L`, or when a rejected step's linear model predicts a decrease
+//! below `relative_tolerance·L` (the rounding floor); `iterations` counts Algorithm 1
+//! steps plus LM trials.
 //! For `Paper`, `converged` reports whether the last step changed L by at most
 //! `relative_tolerance·L` (usually not: Algorithm 1 is not a descent method on eq. 8).
 //!

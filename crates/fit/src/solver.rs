@@ -428,13 +428,16 @@ fn pose_gradient(b: &Bufs) -> ([f64; NP], [f64; NP]) {
     (g, d)
 }
 
-/// Squared scaled gradient `Σ g_p²/diag(JpᵀJp) + g_αᵀΛ⁻¹g_α` at the linearisation point.
+/// Squared scaled gradient `Σ g_p²/diag(JpᵀJp) + g_αᵀΛ⁻¹g_α` at the linearisation point,
+/// or just a value above `bound` once the pose part alone exceeds it (the α part costs a
+/// 3n × 3n product and is only needed when the test can pass).
 fn scaled_gradient2(
     p: &Problem,
     b: &mut Bufs,
     pose: &Pose,
     g: &[f64; NP],
     diag: &[f64; NP],
+    bound: f64,
 ) -> f64 {
     let n2 = 2 * p.n;
     let mut s = 0.0;
@@ -442,6 +445,9 @@ fn scaled_gradient2(
         if d > 0.0 {
             s += g * g / d;
         }
+    }
+    if s > bound {
+        return s;
     }
     match p.mode {
         Mode::Dual => {
@@ -501,8 +507,8 @@ pub(crate) fn refine(
             build_base(p, b, &pose);
             let (g, d) = pose_gradient(b);
             diag = d;
-            let g2 = scaled_gradient2(p, b, &pose, &g, &diag);
-            if l <= 0.0 || g2 <= grad_tol * grad_tol * l {
+            let bound = grad_tol * grad_tol * l;
+            if l <= 0.0 || scaled_gradient2(p, b, &pose, &g, &diag, bound) <= bound {
                 converged = true;
                 break;
             }

@@ -391,3 +391,32 @@ fn fitter_is_send_sync_and_workspace_reuse_matches() {
         assert_eq!(out, fitter.fit(&lm).unwrap());
     }
 }
+
+/// The gradient stopping rule alone (relative_tolerance = 0): the fitter's scaled
+/// gradient `(Σ gₖ²/Dₖ)^½ ≤ tol·√L` with Dₖ ≤ the Gauss–Newton curvature implies the
+/// central-difference measure `maxₖ |∂L/∂θₖ|/√(∂²L/∂θₖ²)/√L ≤ √2·tol`.
+#[test]
+fn gradient_tolerance_stops_at_that_gradient() {
+    let (model, scheme) = thirteen(49);
+    let tol = 1e-3;
+    let opts = FitOptions {
+        relative_tolerance: 0.0,
+        gradient_tolerance: tol,
+        ..FitOptions::default()
+    };
+    let fitter = Fitter::new(&model, &scheme, opts).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(41);
+    for _ in 0..10 {
+        let alpha = random_alpha(&mut rng, 49, CAFM_SPREAD);
+        let cam = random_camera(&mut rng);
+        let lm = observe(&model, &scheme, &alpha, &cam, 1.0, &mut rng);
+        let loose = fitter.fit(&lm).unwrap();
+        let tight = fitter.fit_with(&lm, &FitOptions::default()).unwrap();
+        assert!(loose.converged);
+        assert!(loose.iterations <= tight.iterations);
+        assert!(tight.objective <= loose.objective * (1.0 + 1e-12));
+        let (g, h) = fd_gradient(&model, &scheme, &lm, &loose.alpha, &loose.camera, 3000.0);
+        let s = scaled_gradient(&g, &h, loose.objective);
+        assert!(s <= 2f64.sqrt() * tol * 1.01, "scaled gradient {s:e}");
+    }
+}
