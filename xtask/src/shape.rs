@@ -1,11 +1,70 @@
-//! (stub)
+//! `cargo xtask shape`: write one shape S(α) (eq. 2) of a model as OBJ, PLY or GLB.
+
+use std::path::PathBuf;
 use std::process::ExitCode;
 
-/// Arguments.
-#[derive(clap::Args)]
-pub struct Args {}
+use anyhow::{Context, bail};
+use cafm::mesh::{self, MeshFormat};
+use cafm::model::{MorphableModel, Spread};
 
-/// Runs the command.
-pub fn run(_args: Args) -> anyhow::Result<ExitCode> {
-    anyhow::bail!("not implemented yet")
+/// Arguments of `shape`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// A CAFM release folder or a cafm model file.
+    #[arg(long)]
+    model: PathBuf,
+    /// Coefficients α, comma-separated (missing trailing ones are 0).
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true, conflicts_with = "sample")]
+    alpha: Option<Vec<f64>>,
+    /// Draw α from this seed instead (see --spread).
+    #[arg(long)]
+    sample: Option<u64>,
+    /// Spread of --sample: `sigma` (αᵢ ~ N(0, σᵢ²)) or a number s (αᵢ ~ N(0, s²)).
+    /// Default: `sigma` for models built by cafm, 1/√50 for the CAFM release, whose σ are
+    /// only the regulariser scale of eq. 8.
+    #[arg(long)]
+    spread: Option<String>,
+    /// Output file: .obj, .ply (binary; .ascii.ply for ASCII) or .glb.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+/// Runs `shape`.
+pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+    let model = MorphableModel::load(&args.model)
+        .with_context(|| format!("loading the model {}", args.model.display()))?;
+    let alpha = match (&args.alpha, args.sample) {
+        (Some(alpha), _) => alpha.clone(),
+        (None, Some(seed)) => model.sample(seed, spread_for(&model, args.spread.as_deref())?),
+        (None, None) => Vec::new(),
+    };
+    let format = if args.out.to_string_lossy().ends_with(".ascii.ply") {
+        MeshFormat::PlyAscii
+    } else {
+        MeshFormat::from_path(&args.out)?
+    };
+    let mesh = model.mesh(&alpha)?;
+    mesh::write(&args.out, &mesh, format)?;
+    eprintln!(
+        "wrote {} ({} vertices, {} triangles, {} non-zero coefficients)",
+        args.out.display(),
+        mesh.positions.len(),
+        mesh.triangles.len(),
+        alpha.iter().filter(|a| **a != 0.0).count()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+fn spread_for(model: &MorphableModel, spread: Option<&str>) -> anyhow::Result<Spread> {
+    Ok(match spread {
+        Some("sigma") => Spread::Sigma,
+        Some(s) => match s.parse::<f64>() {
+            Ok(v) if v.is_finite() && v >= 0.0 => Spread::Isotropic(v),
+            _ => bail!("--spread must be `sigma` or a non-negative number, got {s:?}"),
+        },
+        None if model.provenance().description.starts_with("CAFM release") => {
+            Spread::Isotropic(cafm::model::CAFM_PLAUSIBLE_SPREAD)
+        }
+        None => Spread::Sigma,
+    })
 }
