@@ -63,7 +63,7 @@ fn spread_for(model: &MorphableModel, spread: Option<&str>) -> anyhow::Result<Sp
             _ => bail!("--spread must be `sigma` or a non-negative number, got {s:?}"),
         },
         None if model.provenance().description.starts_with("CAFM release") => {
-            Spread::Isotropic(cafm::model::CAFM_PLAUSIBLE_SPREAD)
+            Spread::Isotropic(1.0 / 50f64.sqrt())
         }
         None => Spread::Sigma,
     })
