@@ -14,7 +14,12 @@ pub struct Args {
     #[arg(long)]
     model: PathBuf,
     /// Coefficients α, comma-separated (missing trailing ones are 0).
-    #[arg(long, value_delimiter = ',', allow_hyphen_values = true, conflicts_with = "sample")]
+    #[arg(
+        long,
+        value_delimiter = ',',
+        allow_hyphen_values = true,
+        conflicts_with = "sample"
+    )]
     alpha: Option<Vec<f64>>,
     /// Draw α from this seed instead (see --spread).
     #[arg(long)]
@@ -63,7 +68,7 @@ fn spread_for(model: &MorphableModel, spread: Option<&str>) -> anyhow::Result<Sp
             _ => bail!("--spread must be `sigma` or a non-negative number, got {s:?}"),
         },
         None if model.provenance().description.starts_with("CAFM release") => {
-            Spread::Isotropic(1.0 / 50f64.sqrt())
+            Spread::Isotropic(cafm::model::CAFM_PLAUSIBLE_SPREAD)
         }
         None => Spread::Sigma,
     })

@@ -6,7 +6,7 @@
 //! a stationary point of eq. 8, which Algorithm 1 does not.
 
 use cafm_camera::{EulerAngles, WeakPerspective};
-use cafm_model::{LandmarkScheme, MorphableModel, ModelError};
+use cafm_model::{LandmarkScheme, ModelError, MorphableModel};
 
 /// Errors of fitting.
 #[derive(Debug, thiserror::Error)]
@@ -158,7 +158,11 @@ impl Fitter {
     }
 
     /// Fits with other options (same model and scheme).
-    pub fn fit_with(&self, landmarks: &Landmarks, options: &FitOptions) -> Result<FitResult, FitError> {
+    pub fn fit_with(
+        &self,
+        landmarks: &Landmarks,
+        options: &FitOptions,
+    ) -> Result<FitResult, FitError> {
         let _ = (landmarks, options);
         todo!()
     }
@@ -180,7 +184,11 @@ impl FitResult {
         Ok(s.vertices.iter().map(|&v| self.camera.posed(v)).collect())
     }
     /// Fitted image position of every landmark of `scheme`, missing ones included.
-    pub fn landmarks(&self, model: &MorphableModel, scheme: &LandmarkScheme) -> Result<Vec<[f64; 2]>, FitError> {
+    pub fn landmarks(
+        &self,
+        model: &MorphableModel,
+        scheme: &LandmarkScheme,
+    ) -> Result<Vec<[f64; 2]>, FitError> {
         let l = model.landmarks(scheme, &self.alpha)?;
         Ok(l.iter().map(|&v| self.camera.project(v)).collect())
     }
