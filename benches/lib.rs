@@ -3,6 +3,10 @@
 //! size (1256 vertices, 49 components, same landmark indices), and seeded synthetic
 //! landmark sets (α isotropic with std 1/√50, yaw ±60°, pitch ±30°, roll ±30°,
 //! f ∈ [100, 300] px, t ∈ [0, 500]² px, 1 px Gaussian noise).
+//!
+//! Run: `cargo bench -p cafm-benches` (criterion, about 2 minutes; prints µs per fit and
+//! ratios to the baselines first) and `python3 benches/eos/compare.py [COUNT]` (needs
+//! `pip install eos-py numpy`; compares with eos on the same inputs).
 
 use cafm_camera::{EulerAngles, Rotation, WeakPerspective};
 use cafm_fit::Landmarks;
