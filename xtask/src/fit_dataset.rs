@@ -1,11 +1,189 @@
-//! (stub)
+//! `cargo xtask fit-dataset`: thin CLI glue over `cafm::dataset` (which documents the formats).
+
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-/// Arguments.
+use anyhow::Context;
+use cafm::dataset::{InputFormat, Job, Outputs, Progress, RunOptions, SchemeChoice};
+use cafm::fit::{FitOptions, Method};
+use cafm::model::MorphableModel;
+
+/// The demo model and landmarks that `cafm-build` ships.
+const DEMO_DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../fixtures/demo");
+
+/// Arguments of `fit-dataset`.
 #[derive(clap::Args)]
-pub struct Args {}
+#[command(after_help = "\
+Without --model and --landmarks it fits the demo landmarks (fixtures/demo/landmarks.csv) with the \
+demo model (fixtures/demo/model.cafm).
+
+Outputs (in --out): params.csv and summary.json always; projected.npy, fitted_landmarks.csv, the \
+reference's Scaler/Rotation/Angles/Translation/generated_Shape/transformed_Shape.npy (cafm), and \
+meshes/NAME.obj|ply|glb as chosen. Files are written under temporary names and renamed at the end.
+
+Exit status: 0 if every row was fitted, 2 if some rows failed (see summary.json), 1 on a fatal \
+error (unreadable model or landmark file, bad header, bad option); nothing is written then.")]
+pub struct Args {
+    /// Model: a released CAFM folder or a project model file [default: the demo model].
+    #[arg(long, value_name = "DIR|FILE")]
+    model: Option<PathBuf>,
+    /// Landmark input: a CSV file or a folder of .jpg.cat files [default: the demo landmarks].
+    #[arg(long, value_name = "PATH")]
+    landmarks: Option<PathBuf>,
+    /// Input format [default: detected: folder → cat9, CSV with image and *_x columns → csv,
+    /// else cafm15].
+    #[arg(long, value_parser = ["cafm15", "cat9", "csv"])]
+    format: Option<String>,
+    /// Landmark scheme: a scheme of the model by name, or a scheme file (.json/.toml)
+    /// [default: cafm13 for cafm15, cat9 for cat9, the header's for csv].
+    #[arg(long, value_name = "cafm13|cat9|FILE")]
+    scheme: Option<String>,
+    /// Output folder [default: out].
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// Minimiser of eq. 8: exact (a stationary point) or paper (Algorithm 1 as published).
+    #[arg(long, default_value = "exact", value_parser = ["exact", "paper"])]
+    method: String,
+    /// Regularisation weight λ of eq. 8.
+    #[arg(long, default_value_t = 3000.0, value_name = "L")]
+    lambda: f64,
+    /// Algorithm 1 iterations.
+    #[arg(long, default_value_t = 10, value_name = "N")]
+    iterations: usize,
+    /// Worker threads [default: all cores].
+    #[arg(long, value_name = "N")]
+    threads: Option<usize>,
+    /// Comma list of params, projected, landmarks, cafm, meshes-obj|meshes-ply|meshes-glb.
+    #[arg(long, default_value = "params,cafm", value_name = "LIST")]
+    outputs: String,
+    /// Image height H in pixels for the flip y ↦ H − y when the input gives none
+    /// [default: flip about 0].
+    #[arg(long, value_name = "H")]
+    image_height: Option<f64>,
+}
+
+fn demo(file: &str, what: &str, flag: &str) -> anyhow::Result<PathBuf> {
+    let path = Path::new(DEMO_DIR).join(file);
+    anyhow::ensure!(
+        path.exists(),
+        "no {flag} given and the demo {what} {} does not exist; pass {flag}",
+        path.display()
+    );
+    Ok(path)
+}
 
 /// Runs the command.
-pub fn run(_args: Args) -> anyhow::Result<ExitCode> {
-    anyhow::bail!("not implemented yet")
+pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+    let (model_path, landmarks) = match (args.model, args.landmarks) {
+        (Some(m), Some(l)) => (m, l),
+        (Some(m), None) => (m, demo("landmarks.csv", "landmarks", "--landmarks")?),
+        (None, l) => {
+            let m = demo("model.cafm", "model", "--model")?;
+            let l = match l {
+                Some(l) => l,
+                None => demo("landmarks.csv", "landmarks", "--landmarks")?,
+            };
+            eprintln!("using the demo model {}", m.display());
+            (m, l)
+        }
+    };
+    let model = MorphableModel::load(&model_path)
+        .with_context(|| format!("loading the model {}", model_path.display()))?;
+    eprintln!(
+        "model: {} ({} vertices, {} components)",
+        model_path.display(),
+        model.vertex_count(),
+        model.component_count()
+    );
+    let out_given = args.out.is_some();
+    let options = RunOptions {
+        landmarks,
+        format: args
+            .format
+            .as_deref()
+            .map(str::parse::<InputFormat>)
+            .transpose()?,
+        scheme: args
+            .scheme
+            .as_deref()
+            .map_or(SchemeChoice::Default, SchemeChoice::parse),
+        out: args.out.unwrap_or_else(|| PathBuf::from("out")),
+        fit: FitOptions {
+            method: if args.method == "paper" {
+                Method::Paper
+            } else {
+                Method::Exact
+            },
+            lambda: args.lambda,
+            iterations: args.iterations,
+            ..FitOptions::default()
+        },
+        threads: args.threads,
+        outputs: args.outputs.parse::<Outputs>()?,
+        image_height: args.image_height,
+    };
+    let job = Job::prepare(&model, options)?;
+    for line in job.describe() {
+        eprintln!("{line}");
+    }
+    if !out_given {
+        eprintln!("(no --out given: writing to out/)");
+    }
+
+    let bar = std::io::stderr().is_terminal().then(|| progress_bar(&job));
+    let mut on_progress = |p: &Progress| {
+        if let Some(bar) = &bar {
+            match (p.total_rows, p.bytes) {
+                (Some(_), _) => bar.set_position(p.rows),
+                (None, Some(b)) => bar.set_position(b),
+                _ => {}
+            }
+            bar.set_message(format!("{} rows", p.rows));
+        }
+    };
+    let summary = job.run(&mut on_progress);
+    if let Some(bar) = &bar {
+        bar.finish_and_clear();
+    }
+    let summary = summary?;
+    eprintln!(
+        "{} rows: {} fitted, {} failed; RMSE mean {} px, p95 {} px; {:.3} s, {:.0} fits/s",
+        summary.rows,
+        summary.fitted,
+        summary.failed,
+        fmt_opt(summary.rmse_px.mean),
+        fmt_opt(summary.rmse_px.p95),
+        summary.timing.wall_seconds,
+        summary.timing.fits_per_second
+    );
+    for f in summary.failures.iter().take(10) {
+        eprintln!("  failed row {} ({}): {}", f.row, f.image, f.reason);
+    }
+    if summary.failures.len() > 10 {
+        eprintln!("  … {} more in summary.json", summary.failures.len() - 10);
+    }
+    Ok(ExitCode::from(summary.exit_code()))
+}
+
+fn fmt_opt(v: Option<f64>) -> String {
+    v.map_or_else(|| "-".into(), |v| format!("{v:.3}"))
+}
+
+fn progress_bar(job: &Job<'_>) -> indicatif::ProgressBar {
+    let (len, template) = match job.total_rows() {
+        Some(rows) => (
+            rows,
+            "{bar:40} {pos}/{len} rows {elapsed_precise} eta {eta}",
+        ),
+        None => (
+            std::fs::metadata(job.landmarks()).map_or(0, |m| m.len()),
+            "{bar:40} {bytes}/{total_bytes} {msg} {elapsed_precise} eta {eta}",
+        ),
+    };
+    let bar = indicatif::ProgressBar::new(len);
+    if let Ok(style) = indicatif::ProgressStyle::with_template(template) {
+        bar.set_style(style);
+    }
+    bar
 }

@@ -1,2 +1,92 @@
-//! Landmark datasets in, fitted meshes and camera parameters out (CAFM §3.2):
-//! the engine behind `cargo xtask fit-dataset`.
+//! Landmark datasets in, fitted meshes and camera parameters out (CAFM §3.2): the engine
+//! behind `cargo xtask fit-dataset`.
+//!
+//! A run ([`Job::prepare`] then [`Job::run`], or [`run`]) reads a landmark input in chunks,
+//! fits every row with eq. 8 (`cafm_fit::Fitter`, in parallel on a local rayon pool), and
+//! writes the outputs in input order. Memory stays bounded by the chunk (4096 rows, or 256
+//! when per-vertex outputs are written) plus a few bytes per row for the summary (the RMSE of
+//! each fitted row for the percentile, the failures, mesh names).
+//!
+//! # Inputs ([`InputFormat`])
+//!
+//! - `cafm15`: the released dataset's CSV. A header, then per row the image file name and 15
+//!   `x,y` pairs in pixels (y down); `0,0` is a missing landmark. An m-landmark scheme fits the
+//!   last m pairs (by default `cafm13` the last 13, as the reference does). The CSV has no
+//!   image heights: y is flipped as `H − y` with `--image-height H`, else about 0.
+//! - `cat9`: a folder, searched recursively and sorted by path, of CAT `NAME.jpg.cat` files
+//!   (`9 x1 y1 … x9 y9`), fitted with `cat9`. H is read from the SOF header of `NAME.jpg`
+//!   beside the file when present, else `--image-height`, else y flips about 0.
+//! - `csv`: `image,<name>_x,<name>_y,…` with the scheme's landmark names in any order and an
+//!   optional `image_height` column (which wins over `--image-height`); an empty cell pair is a
+//!   missing landmark. Unknown, duplicate or missing columns are fatal errors naming the column.
+//!   Without `--scheme` the model's scheme whose names the header lists is used.
+//!
+//! Points outside the image or with negative coordinates are real landmarks. The fit does not
+//! depend on H: only t2d's y does.
+//!
+//! # Outputs (in the output folder; one row per input row, in input order)
+//!
+//! - `params.csv` (always): `image,status,reason,scale,pitch,yaw,roll,r00,…,r22,tx,ty,rmse_px,
+//!   objective,iterations,converged,image_height,height_source,alpha_0,…,alpha_{K−1}`. `status`
+//!   is `ok` or `failed`; `reason` names file, line and field. R (rows `r0·`, `r1·`, `r2·`)
+//!   maps the model frame to the reference's y-up camera frame and `(tx, ty)` is t2d in that
+//!   frame (`y_pixel = H − y`); angles are degrees with `R = Rz(roll)·Ry(yaw)·Rx(pitch)`.
+//!   `height_source` is `jpeg`, `column`, `option` or `none`. Floats use Rust's shortest
+//!   round-trip text; a failed row has empty numeric cells.
+//! - `summary.json` (always): `rows`, `fitted`, `failed`, `failures` (`row` 0-based index of the
+//!   output row, `file`, `line`, `image`, `reason`), `height_sources` counts, `rmse_px`
+//!   (`mean`, nearest-rank `p95`), `options`, `model` (`path`, `sha256`, …), `files` and
+//!   `timing` (`wall_seconds`, `fits_per_second`, `threads`). Only `timing` depends on the
+//!   machine or thread count: every other byte of every output is identical for any `--threads`.
+//! - `projected.npy` (`projected`): `<f8`, shape `(rows, n, 2)`: every vertex of the fitted
+//!   shape projected by eq. 3, in image pixels (y down).
+//! - `fitted_landmarks.csv` (`landmarks`): `image,<name>_x,<name>_y,…,image_height`, the fitted
+//!   pixel position of every scheme landmark, missing ones included (readable as `csv` input).
+//! - the reference's arrays (`cafm`), all `<f8`, C order, loadable with `numpy.load`:
+//!   - `Scaler.npy` `(rows,)`: the scale f;
+//!   - `Rotation.npy` `(rows, 3, 3)`: R;
+//!   - `Angles.npy` `(rows, 3)`: pitch, yaw, roll in degrees;
+//!   - `Translation.npy` `(rows, 3)`: `(tx, ty, 1)`; the reference's third entry is the
+//!     homogeneous 1 of its affine camera and has no meaning under weak perspective;
+//!   - `generated_Shape.npy` `(rows, 3n, 1)`: `S(α)` in the model frame, `x0 y0 z0 x1 …`;
+//!   - `transformed_Shape.npy` `(rows, n, 3)`: `f·R·X + (tx, ty, ·)` in the y-up image frame,
+//!     z shifted so its minimum is 0.
+//! - `meshes/NAME.obj|.ply|.glb` (`meshes-*`): the fitted shape `S(α)` in the model frame, one
+//!   per fitted row, NAME from the image name (extension dropped, unsafe characters replaced by
+//!   `_`, made unique with `-2`, `-3`, …).
+//!
+//! Failed rows are NaN rows in every `.npy` and have no mesh.
+//!
+//! # Errors and exit codes
+//!
+//! A malformed row (wrong column count, not a number, not finite, too few landmarks, or a
+//! degenerate fit) is a failed row and the rest is fitted. An unreadable model or landmark
+//! input, a bad header or bad options is a [`DatasetError`] before any output. Every output is
+//! written under a temporary name (`.NAME.*.partial`) in the output folder and renamed into
+//! place only at the end (`summary.json` last; `meshes/` swapped as a whole), so an interrupted
+//! run leaves the previous outputs or none, never a half-written file. The command exits with
+//! [`Summary::exit_code`]: 0 when every row was fitted, 2 when some failed, and 1 on a fatal
+//! error.
+
+mod error;
+mod input;
+mod jpeg;
+mod npy;
+mod output;
+mod run;
+mod synthetic;
+
+pub use error::{DatasetError, RowFailure};
+pub use input::{
+    CAFM15_PAIRS, CAT9_POINTS, HeightSource, InputFormat, InputRow, LandmarkReader,
+    csv_landmark_columns, csv_scheme_from_header,
+};
+pub use jpeg::jpeg_size;
+pub use output::{
+    CAFM_FILES, LANDMARKS_FILE, MESHES_DIR, PARAMS_FILE, PROJECTED_FILE, SUMMARY_FILE,
+};
+pub use run::{
+    FailureRecord, HeightCounts, Job, ModelRecord, OptionsRecord, Outputs, Progress, RmseStats,
+    RunOptions, SchemeChoice, Summary, Timing, run,
+};
+pub use synthetic::{SyntheticRow, SyntheticSpec, synthetic_rows, write_synthetic};

@@ -1,0 +1,79 @@
+use std::fmt;
+use std::path::PathBuf;
+
+use cafm_fit::FitError;
+use cafm_mesh::MeshError;
+use cafm_model::ModelError;
+
+/// Fatal errors of a dataset run: each stops the run before any output is renamed into place.
+///
+/// Problems with a single row are not errors of this kind: they become a [`RowFailure`] and the
+/// row is reported as `failed` while the rest is fitted.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum DatasetError {
+    /// A file or folder could not be read or written.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file or folder.
+        path: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// A landmark file's header (or a whole input) is unusable.
+    #[error("{path}: {message}")]
+    Input {
+        /// The landmark file or folder.
+        path: PathBuf,
+        /// What is wrong, naming the column or field.
+        message: String,
+    },
+    /// The run's options are inconsistent (unknown scheme, bad thread count, …).
+    #[error("invalid options: {message}")]
+    Options {
+        /// What is wrong.
+        message: String,
+    },
+    /// The model or a scheme is unusable.
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    /// The fitter could not be prepared for the model and scheme.
+    #[error(transparent)]
+    Fit(#[from] FitError),
+    /// A mesh could not be written.
+    #[error(transparent)]
+    Mesh(#[from] MeshError),
+}
+
+impl DatasetError {
+    pub(crate) fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
+        Self::Io {
+            path: path.into(),
+            source,
+        }
+    }
+}
+
+/// Why one row could not be fitted: the file, the 1-based line, the field (when one is to blame)
+/// and what is wrong. Its `Display` is the `reason` written to `params.csv` and `summary.json`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct RowFailure {
+    /// The landmark file the row came from.
+    pub file: PathBuf,
+    /// 1-based line number in that file.
+    pub line: u64,
+    /// The field to blame, e.g. `field 7 (mouth_x)`, if any.
+    pub field: Option<String>,
+    /// What is wrong.
+    pub message: String,
+}
+
+impl fmt::Display for RowFailure {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}:{}: ", self.file.display(), self.line)?;
+        if let Some(field) = &self.field {
+            write!(f, "{field}: ")?;
+        }
+        f.write_str(&self.message)
+    }
+}
