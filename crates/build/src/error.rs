@@ -1,0 +1,113 @@
+//! The error type of the build crate.
+
+use std::path::PathBuf;
+
+/// Errors of model building; each names the file, mesh or option at fault.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum BuildError {
+    /// A folder could not be listed.
+    #[error("{path}: {source}")]
+    Io {
+        /// The folder or file.
+        path: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// A mesh could not be read or written.
+    #[error(transparent)]
+    Mesh(#[from] cafm_mesh::MeshError),
+    /// The model could not be made, read or written.
+    #[error(transparent)]
+    Model(#[from] cafm_model::ModelError),
+    /// Too few meshes to build (or evaluate) a model.
+    #[error("{source_name}: {found} meshes, need at least {needed}")]
+    TooFewMeshes {
+        /// The folder (or "meshes" for an in-memory set).
+        source_name: String,
+        /// Meshes found.
+        found: usize,
+        /// Meshes needed.
+        needed: usize,
+    },
+    /// A mesh has a different vertex count than the first mesh.
+    #[error("{path}: {found} vertices, but {reference} has {expected} (meshes must be in dense correspondence)")]
+    VertexCount {
+        /// The offending mesh.
+        path: PathBuf,
+        /// Its vertex count.
+        found: usize,
+        /// The first mesh, which sets the count.
+        reference: PathBuf,
+        /// The first mesh's vertex count.
+        expected: usize,
+    },
+    /// A mesh has a different number of triangles than the first mesh.
+    #[error("{path}: {found} triangles, but {reference} has {expected} (meshes must share one triangulation)")]
+    TriangleCount {
+        /// The offending mesh.
+        path: PathBuf,
+        /// Its triangle count.
+        found: usize,
+        /// The first mesh.
+        reference: PathBuf,
+        /// The first mesh's triangle count.
+        expected: usize,
+    },
+    /// A mesh has a triangle that differs from the first mesh's.
+    #[error("{path}: triangle {index} is {found:?}, but in {reference} it is {expected:?} (meshes must share one triangulation)")]
+    Triangle {
+        /// The offending mesh.
+        path: PathBuf,
+        /// Triangle number (0-based).
+        index: usize,
+        /// Its vertex indices.
+        found: [u32; 3],
+        /// The first mesh.
+        reference: PathBuf,
+        /// The first mesh's vertex indices.
+        expected: [u32; 3],
+    },
+    /// A vertex coordinate is NaN or infinite.
+    #[error("{path}: vertex {vertex} is not finite")]
+    NotFinite {
+        /// The offending mesh.
+        path: PathBuf,
+        /// Vertex index.
+        vertex: usize,
+    },
+    /// A shape cannot be aligned (all its vertices coincide, so it has no size or orientation).
+    #[error("{name}: degenerate shape (all vertices coincide), cannot align")]
+    Degenerate {
+        /// The mesh (file name) or shape number.
+        name: String,
+    },
+    /// The aligned meshes do not vary: no principal component exists.
+    #[error("the {meshes} aligned meshes are identical: no principal component")]
+    NoVariation {
+        /// Number of meshes.
+        meshes: usize,
+    },
+    /// More components requested than the data has.
+    #[error("--components {requested}: the data has only {available} (at most meshes − 1, and numerically non-zero)")]
+    TooManyComponents {
+        /// Requested.
+        requested: usize,
+        /// Available.
+        available: usize,
+    },
+    /// An option value is out of range.
+    #[error("{option}: {message}")]
+    InvalidOption {
+        /// The option (as on the command line).
+        option: &'static str,
+        /// What is wrong.
+        message: String,
+    },
+    /// A linear-algebra routine failed (does not converge on NaN input).
+    #[error("{what}: singular value decomposition did not converge")]
+    Svd {
+        /// Which decomposition.
+        what: &'static str,
+    },
+}
