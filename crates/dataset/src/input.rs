@@ -405,8 +405,10 @@ impl CsvColumns {
             }
         }
         let wanted = csv_landmark_columns(scheme);
-        for (name, &i) in &by_name {
-            if name != "image" && name != "image_height" && !wanted.contains(name) {
+        // In header order, so the error names the first unknown column.
+        for (i, raw) in header.iter().enumerate() {
+            let name = field_text(raw);
+            if name != "image" && name != "image_height" && !wanted.contains(&name) {
                 return Err(format!(
                     "unknown column {name:?} (column {}): scheme {} has no such landmark",
                     i + 1,

@@ -7,7 +7,7 @@ use std::str::FromStr;
 use std::time::Instant;
 
 use cafm_camera::ImageFrame;
-use cafm_fit::{FitOptions, FitResult, Fitter, Landmarks, Method};
+use cafm_fit::{FitOptions, FitResult, FitWorkspace, Fitter, Landmarks, Method};
 use cafm_mesh::{MeshFormat, TriMesh};
 use cafm_model::{LandmarkScheme, MorphableModel};
 use rayon::prelude::*;
@@ -528,9 +528,13 @@ impl<'m> Job<'m> {
                 break;
             }
             let results: Vec<Result<RowOutput, DatasetError>> = self.pool.install(|| {
+                // One scratch workspace per worker: fits allocate nothing after the first.
                 chunk
                     .par_iter()
-                    .map(|(row, name)| ctx.process(row, name.as_deref()))
+                    .map_init(
+                        || (FitWorkspace::new(), FitResult::empty()),
+                        |(ws, result), (row, name)| ctx.process(row, name.as_deref(), ws, result),
+                    )
                     .collect()
             });
             for ((row, _), result) in chunk.iter().zip(results) {
@@ -766,7 +770,13 @@ impl RowContext<'_> {
         }
     }
 
-    fn process(&self, row: &InputRow, mesh_name: Option<&str>) -> Result<RowOutput, DatasetError> {
+    fn process(
+        &self,
+        row: &InputRow,
+        mesh_name: Option<&str>,
+        workspace: &mut FitWorkspace,
+        result: &mut FitResult,
+    ) -> Result<RowOutput, DatasetError> {
         let fail = |message: String| RowFailure {
             file: row.file.to_path_buf(),
             line: row.line,
@@ -784,13 +794,12 @@ impl RowContext<'_> {
                 .map(|p| p.map(|q| frame.from_pixel(q)))
                 .collect(),
         );
-        let result = match self.fitter.fit(&observed) {
-            Ok(r) => r,
-            Err(e) => {
-                return Ok(self.failure_output(row, fail(format!("fit failed: {e}")).to_string()));
-            }
-        };
-        if !fit_is_finite(&result) {
+        let options = self.fitter.options();
+        if let Err(e) = self.fitter.fit_into(&observed, options, workspace, result) {
+            return Ok(self.failure_output(row, fail(format!("fit failed: {e}")).to_string()));
+        }
+        let result = &*result;
+        if !fit_is_finite(result) {
             let reason = fail("degenerate: the fit has a non-finite or non-positive scale".into());
             return Ok(self.failure_output(row, reason.to_string()));
         }
@@ -835,7 +844,7 @@ impl RowContext<'_> {
             _ => None,
         };
         let cafm = match (&shape, self.outputs.cafm) {
-            (Some(s), true) => Some(cafm_row(&result, s)),
+            (Some(s), true) => Some(cafm_row(result, s)),
             _ => None,
         };
         if let (Some(s), Some((dir, format)), Some(name)) = (&shape, &self.mesh_dir, mesh_name) {
@@ -847,7 +856,7 @@ impl RowContext<'_> {
             cafm_mesh::write(&path, &mesh, *format)?;
         }
         Ok(RowOutput {
-            params: params_line(row, &result),
+            params: params_line(row, result),
             landmarks,
             projected,
             cafm,
