@@ -4,6 +4,7 @@
 use std::fmt;
 use std::path::{Path, PathBuf};
 use std::str::FromStr;
+use std::sync::mpsc;
 use std::time::Instant;
 
 use cafm_camera::ImageFrame;
@@ -510,64 +511,69 @@ impl<'m> Job<'m> {
             mesh_dir: writers.mesh_dir().map(|(d, f)| (d.to_path_buf(), f)),
         };
         let mut namer = outputs.meshes.map(|_| MeshNamer::default());
-        let mut rows: u64 = 0;
-        let mut failures = Vec::new();
-        let mut rmse = Vec::new();
-        let mut heights = HeightCounts::default();
-        let mut chunk: Vec<(InputRow, Option<String>)> = Vec::with_capacity(chunk_rows);
-        loop {
-            chunk.clear();
-            for row in self.reader.by_ref().take(chunk_rows) {
-                let row = row?;
-                let name = namer
-                    .as_mut()
-                    .map(|nm| nm.name(&row.image, rows + chunk.len() as u64));
-                chunk.push((row, name));
-            }
-            if chunk.is_empty() {
-                break;
-            }
-            let results: Vec<Result<RowOutput, DatasetError>> = self.pool.install(|| {
-                // One scratch workspace per worker: fits allocate nothing after the first.
-                chunk
-                    .par_iter()
-                    .map_init(
-                        || (FitWorkspace::new(), FitResult::empty()),
-                        |(ws, result), (row, name)| ctx.process(row, name.as_deref(), ws, result),
-                    )
-                    .collect()
-            });
-            for ((row, _), result) in chunk.iter().zip(results) {
-                let out = result?;
-                match row.height_source {
-                    HeightSource::Jpeg => heights.jpeg += 1,
-                    HeightSource::Column => heights.column += 1,
-                    HeightSource::Option => heights.option += 1,
-                    HeightSource::None => heights.none += 1,
+        let mut tally = Tally::default();
+        let mut read: u64 = 0;
+        let reader = &mut self.reader;
+        let total_bytes = self.total_bytes;
+        let ctx = &ctx;
+        // A two-stage pipeline: while the pool fits chunk k, this thread reads chunk k + 1 and
+        // then writes chunk k, so reading and writing do not leave the workers idle. At most
+        // two chunks are in flight.
+        self.pool
+            .in_place_scope(|scope| -> Result<(), DatasetError> {
+                let mut in_flight: Option<mpsc::Receiver<FittedChunk>> = None;
+                loop {
+                    let mut chunk: Vec<(InputRow, Option<String>)> = Vec::with_capacity(chunk_rows);
+                    for row in reader.by_ref().take(chunk_rows) {
+                        let row = row?;
+                        let name = namer.as_mut().map(|nm| nm.name(&row.image, read));
+                        read += 1;
+                        chunk.push((row, name));
+                    }
+                    let next = (!chunk.is_empty()).then(|| {
+                        let (tx, rx) = mpsc::channel();
+                        scope.spawn(move |_| {
+                            // One scratch workspace per worker: fits allocate nothing after the first.
+                            let results = chunk
+                                .par_iter()
+                                .map_init(
+                                    || (FitWorkspace::new(), FitResult::empty()),
+                                    |(ws, result), (row, name)| {
+                                        ctx.process(row, name.as_deref(), ws, result)
+                                    },
+                                )
+                                .collect();
+                            // The receiver only goes away when the run already failed.
+                            let _ = tx.send((chunk, results));
+                        });
+                        rx
+                    });
+                    if let Some(rx) = in_flight.take() {
+                        let (chunk, results) = rx.recv().map_err(|_| DatasetError::Options {
+                            message: "a worker thread stopped".into(),
+                        })?;
+                        for ((row, _), result) in chunk.iter().zip(results) {
+                            tally.add(&mut writers, row, result?)?;
+                        }
+                        progress(&Progress {
+                            rows: tally.rows,
+                            total_rows: reader.total_rows(),
+                            bytes: reader.byte_progress(),
+                            total_bytes,
+                        });
+                    }
+                    match next {
+                        Some(rx) => in_flight = Some(rx),
+                        None => return Ok(()),
+                    }
                 }
-                writers.write_params(&out.params)?;
-                writers.write_landmarks(&out.landmarks)?;
-                writers.write_projected(out.projected.as_deref())?;
-                writers.write_cafm(out.cafm.as_ref())?;
-                match out.failure {
-                    Some(reason) => failures.push(FailureRecord {
-                        row: rows,
-                        file: row.file.to_path_buf(),
-                        line: row.line,
-                        image: row.image.clone(),
-                        reason,
-                    }),
-                    None => rmse.push(out.rmse),
-                }
-                rows += 1;
-            }
-            progress(&Progress {
-                rows,
-                total_rows: self.reader.total_rows(),
-                bytes: self.reader.byte_progress(),
-                total_bytes: self.total_bytes,
-            });
-        }
+            })?;
+        let Tally {
+            rows,
+            failures,
+            mut rmse,
+            heights,
+        } = tally;
 
         let o = &self.options;
         let provenance = model.provenance();
@@ -714,6 +720,49 @@ fn landmarks_header(scheme: &LandmarkScheme) -> String {
     }
     h.push_str(",image_height\n");
     h
+}
+
+/// A fitted chunk: its rows and what each contributes.
+type FittedChunk = (
+    Vec<(InputRow, Option<String>)>,
+    Vec<Result<RowOutput, DatasetError>>,
+);
+
+/// What the summary accumulates, row by row, in input order.
+#[derive(Default)]
+struct Tally {
+    rows: u64,
+    failures: Vec<FailureRecord>,
+    rmse: Vec<f64>,
+    heights: HeightCounts,
+}
+
+impl Tally {
+    /// Writes one row's outputs and counts it.
+    fn add(&mut self, w: &mut Writers, row: &InputRow, out: RowOutput) -> Result<(), DatasetError> {
+        match row.height_source {
+            HeightSource::Jpeg => self.heights.jpeg += 1,
+            HeightSource::Column => self.heights.column += 1,
+            HeightSource::Option => self.heights.option += 1,
+            HeightSource::None => self.heights.none += 1,
+        }
+        w.write_params(&out.params)?;
+        w.write_landmarks(&out.landmarks)?;
+        w.write_projected(out.projected.as_deref())?;
+        w.write_cafm(out.cafm.as_ref())?;
+        match out.failure {
+            Some(reason) => self.failures.push(FailureRecord {
+                row: self.rows,
+                file: row.file.to_path_buf(),
+                line: row.line,
+                image: row.image.clone(),
+                reason,
+            }),
+            None => self.rmse.push(out.rmse),
+        }
+        self.rows += 1;
+        Ok(())
+    }
 }
 
 /// Everything one row contributes to the outputs, computed in parallel.
