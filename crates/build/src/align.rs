@@ -127,24 +127,37 @@ pub fn procrustes(
         }
     }
     if !(var_x > 0.0) {
-        return Err(BuildError::Degenerate { name: name.to_owned() });
+        return Err(BuildError::Degenerate {
+            name: name.to_owned(),
+        });
     }
     let (u, s, v) = svd3(h)?;
     let det = |m: &[[f64; 3]; 3]| {
-        m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+        m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
+            - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
             + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
     };
     let d = if det(&u) * det(&v) < 0.0 { -1.0 } else { 1.0 };
     let diag = [1.0, 1.0, d];
-    let rotation: [[f64; 3]; 3] =
-        std::array::from_fn(|i| std::array::from_fn(|j| (0..3).map(|k| u[i][k] * diag[k] * v[j][k]).sum()));
+    let rotation: [[f64; 3]; 3] = std::array::from_fn(|i| {
+        std::array::from_fn(|j| (0..3).map(|k| u[i][k] * diag[k] * v[j][k]).sum())
+    });
     let scale = match kind {
         Alignment::Similarity => (s[0] + s[1] + d * s[2]) / var_x,
         _ => 1.0,
     };
-    let rc = Transform { scale, rotation, translation: [0.0; 3] }.apply(cx);
+    let rc = Transform {
+        scale,
+        rotation,
+        translation: [0.0; 3],
+    }
+    .apply(cx);
     let translation = std::array::from_fn(|i| cy[i] - rc[i]);
-    Ok(Transform { scale, rotation, translation })
+    Ok(Transform {
+        scale,
+        rotation,
+        translation,
+    })
 }
 
 /// Generalised Procrustes analysis (Gower 1975): aligns every shape to a common
@@ -164,17 +177,26 @@ pub fn generalised_procrustes(
     if kind == Alignment::None || shapes.is_empty() {
         return Ok(shapes.to_vec());
     }
-    let label = |i: usize| names.get(i).cloned().unwrap_or_else(|| format!("shape {i}"));
+    let label = |i: usize| {
+        names
+            .get(i)
+            .cloned()
+            .unwrap_or_else(|| format!("shape {i}"))
+    };
     let target_size = shapes.iter().map(|s| centroid_size(s)).sum::<f64>() / shapes.len() as f64;
     let c0 = centroid(&shapes[0]);
-    let mut reference: Vec<[f64; 3]> =
-        shapes[0].iter().map(|p| [p[0] - c0[0], p[1] - c0[1], p[2] - c0[2]]).collect();
+    let mut reference: Vec<[f64; 3]> = shapes[0]
+        .iter()
+        .map(|p| [p[0] - c0[0], p[1] - c0[1], p[2] - c0[2]])
+        .collect();
     if kind == Alignment::Similarity {
         let s0 = centroid_size(&reference);
         if !(s0 > 0.0) {
             return Err(BuildError::Degenerate { name: label(0) });
         }
-        reference.iter_mut().for_each(|p| *p = p.map(|x| x * target_size / s0));
+        reference
+            .iter_mut()
+            .for_each(|p| *p = p.map(|x| x * target_size / s0));
     }
     // GPA converges linearly and fast (a handful of iterations for shapes this
     // similar); the cap only guards against pathological input.
@@ -190,7 +212,8 @@ pub fn generalised_procrustes(
         if kind == Alignment::Similarity {
             let c = centroid(&mean);
             let s = centroid_size(&mean);
-            mean.iter_mut().for_each(|p| *p = std::array::from_fn(|k| (p[k] - c[k]) * target_size / s));
+            mean.iter_mut()
+                .for_each(|p| *p = std::array::from_fn(|k| (p[k] - c[k]) * target_size / s));
         }
         let change = mean
             .iter()

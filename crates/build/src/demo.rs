@@ -47,8 +47,14 @@ pub fn demo_model() -> Result<MorphableModel, BuildError> {
     };
     let (model, summary) = build_model(&set, &options)?;
     let round = |x: &f64| f64::from(*x as f32);
-    let mean = model.mean().iter().map(|p| [round(&p[0]), round(&p[1]), round(&p[2])]).collect();
-    let basis = (0..model.component_count()).flat_map(|i| model.component(i).iter().map(round)).collect();
+    let mean = model
+        .mean()
+        .iter()
+        .map(|p| [round(&p[0]), round(&p[1]), round(&p[2])])
+        .collect();
+    let basis = (0..model.component_count())
+        .flat_map(|i| model.component(i).iter().map(round))
+        .collect();
     let sigma = model.sigma().iter().map(round).collect();
     let description = format!(
         "cafm demo model: {DEMO_HEADS} procedural cat-like heads from cafm-synth (seed {DEMO_SEED}), \
@@ -60,7 +66,11 @@ pub fn demo_model() -> Result<MorphableModel, BuildError> {
         basis,
         sigma,
         model.triangles().to_vec(),
-        Provenance { description, path: None, sha256: None },
+        Provenance {
+            description,
+            path: None,
+            sha256: None,
+        },
     )?;
     let template = cafm_synth::Template::new();
     demo.add_scheme(LandmarkScheme {
@@ -68,7 +78,10 @@ pub fn demo_model() -> Result<MorphableModel, BuildError> {
         landmarks: template
             .cat9()
             .iter()
-            .map(|&(name, v)| Landmark { name: name.into(), weights: vec![(v, 1.0)] })
+            .map(|&(name, v)| Landmark {
+                name: name.into(),
+                weights: vec![(v, 1.0)],
+            })
             .collect(),
     })?;
     Ok(demo)
@@ -95,10 +108,12 @@ fn rotation(yaw: f64, pitch: f64, roll: f64) -> [[f64; 3]; 3] {
 /// N(0, 1 px²) noise per coordinate; every 20th row (from row 7) has one landmark
 /// missing (empty cells). Seeded with [`DEMO_SEED`], so the text is reproducible.
 pub fn demo_landmarks_csv(model: &MorphableModel) -> Result<String, BuildError> {
-    let scheme = model.scheme("cat9").ok_or_else(|| BuildError::InvalidOption {
-        option: "model",
-        message: "has no cat9 landmark scheme".into(),
-    })?;
+    let scheme = model
+        .scheme("cat9")
+        .ok_or_else(|| BuildError::InvalidOption {
+            option: "model",
+            message: "has no cat9 landmark scheme".into(),
+        })?;
     let mut rng = ChaCha8Rng::seed_from_u64(DEMO_SEED);
     let mut out = String::from("image,image_height");
     for l in &scheme.landmarks {
@@ -106,10 +121,12 @@ pub fn demo_landmarks_csv(model: &MorphableModel) -> Result<String, BuildError> 
     }
     out.push('\n');
     let deg = std::f64::consts::PI / 180.0;
-    let normal = |sd: f64| Normal::new(0.0, sd).map_err(|e| BuildError::InvalidOption {
-        option: "sigma",
-        message: e.to_string(),
-    });
+    let normal = |sd: f64| {
+        Normal::new(0.0, sd).map_err(|e| BuildError::InvalidOption {
+            option: "sigma",
+            message: e.to_string(),
+        })
+    };
     let (pitch_d, roll_d) = (normal(8.0 * deg)?, normal(10.0 * deg)?);
     for row in 0..DEMO_LANDMARK_ROWS {
         let alpha: Vec<f64> = model
@@ -134,11 +151,19 @@ pub fn demo_landmarks_csv(model: &MorphableModel) -> Result<String, BuildError> 
         let _ = write!(out, "demo_{row:03}.png,{height}");
         for (j, x) in points.iter().enumerate() {
             let u = [0, 1].map(|c| f * (r[c][0] * x[0] + r[c][1] * x[1] + r[c][2] * x[2]) + t[c]);
-            let noise: [f64; 2] = [StandardNormal.sample(&mut rng), StandardNormal.sample(&mut rng)];
+            let noise: [f64; 2] = [
+                StandardNormal.sample(&mut rng),
+                StandardNormal.sample(&mut rng),
+            ];
             if missing == Some(j) {
                 out.push_str(",,");
             } else {
-                let _ = write!(out, ",{:.2},{:.2}", u[0] + noise[0], height - (u[1] + noise[1]));
+                let _ = write!(
+                    out,
+                    ",{:.2},{:.2}",
+                    u[0] + noise[0],
+                    height - (u[1] + noise[1])
+                );
             }
         }
         out.push('\n');

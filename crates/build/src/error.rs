@@ -31,7 +31,9 @@ pub enum BuildError {
         needed: usize,
     },
     /// A mesh has a different vertex count than the first mesh.
-    #[error("{path}: {found} vertices, but {reference} has {expected} (meshes must be in dense correspondence)")]
+    #[error(
+        "{path}: {found} vertices, but {reference} has {expected} (meshes must be in dense correspondence)"
+    )]
     VertexCount {
         /// The offending mesh.
         path: PathBuf,
@@ -43,7 +45,9 @@ pub enum BuildError {
         expected: usize,
     },
     /// A mesh has a different number of triangles than the first mesh.
-    #[error("{path}: {found} triangles, but {reference} has {expected} (meshes must share one triangulation)")]
+    #[error(
+        "{path}: {found} triangles, but {reference} has {expected} (meshes must share one triangulation)"
+    )]
     TriangleCount {
         /// The offending mesh.
         path: PathBuf,
@@ -55,7 +59,9 @@ pub enum BuildError {
         expected: usize,
     },
     /// A mesh has a triangle that differs from the first mesh's.
-    #[error("{path}: triangle {index} is {found:?}, but in {reference} it is {expected:?} (meshes must share one triangulation)")]
+    #[error(
+        "{path}: triangle {index} is {found:?}, but in {reference} it is {expected:?} (meshes must share one triangulation)"
+    )]
     Triangle {
         /// The offending mesh.
         path: PathBuf,
@@ -89,7 +95,9 @@ pub enum BuildError {
         meshes: usize,
     },
     /// More components requested than the data has.
-    #[error("--components {requested}: the data has only {available} (at most meshes − 1, and numerically non-zero)")]
+    #[error(
+        "--components {requested}: the data has only {available} (at most meshes − 1, and numerically non-zero)"
+    )]
     TooManyComponents {
         /// Requested.
         requested: usize,

@@ -28,15 +28,25 @@ pub fn morph_targets(model: &MorphableModel, k: usize) -> Vec<MorphTarget> {
 /// Writes the mean mesh with the first `components` (all when `None`) morph targets
 /// as binary glTF, all weights 0; viewers such as Blender and three.js show one
 /// slider per target. Returns the number of targets written.
-pub fn export_gltf(model: &MorphableModel, path: &Path, components: Option<usize>) -> Result<usize, BuildError> {
+pub fn export_gltf(
+    model: &MorphableModel,
+    path: &Path,
+    components: Option<usize>,
+) -> Result<usize, BuildError> {
     let k = match components {
         Some(k) if k > model.component_count() => {
-            return Err(BuildError::TooManyComponents { requested: k, available: model.component_count() });
+            return Err(BuildError::TooManyComponents {
+                requested: k,
+                available: model.component_count(),
+            });
         }
         Some(k) => k,
         None => model.component_count(),
     };
-    let mesh = TriMesh { positions: model.mean().to_vec(), triangles: model.triangles().to_vec() };
+    let mesh = TriMesh {
+        positions: model.mean().to_vec(),
+        triangles: model.triangles().to_vec(),
+    };
     let targets = morph_targets(model, k);
     write_glb_with_morph_targets(path, &mesh, &targets, &vec![0.0; k])?;
     Ok(k)

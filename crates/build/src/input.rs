@@ -26,7 +26,10 @@ impl MeshSet {
     /// sorted by file name, and checks dense correspondence (see [`MeshSet::new`]).
     /// Other files are ignored.
     pub fn read_dir(dir: &Path) -> Result<Self, BuildError> {
-        let io = |source| BuildError::Io { path: dir.to_owned(), source };
+        let io = |source| BuildError::Io {
+            path: dir.to_owned(),
+            source,
+        };
         let mut paths = Vec::new();
         for entry in std::fs::read_dir(dir).map_err(io)? {
             let path = entry.map_err(io)?.path();
@@ -66,8 +69,15 @@ impl MeshSet {
         }
         let (ref_path, ref_mesh) = &meshes[0];
         for (path, mesh) in &meshes {
-            if let Some(vertex) = mesh.positions.iter().position(|p| p.iter().any(|x| !x.is_finite())) {
-                return Err(BuildError::NotFinite { path: path.clone(), vertex });
+            if let Some(vertex) = mesh
+                .positions
+                .iter()
+                .position(|p| p.iter().any(|x| !x.is_finite()))
+            {
+                return Err(BuildError::NotFinite {
+                    path: path.clone(),
+                    vertex,
+                });
             }
             if mesh.positions.len() != ref_mesh.positions.len() {
                 return Err(BuildError::VertexCount {
@@ -85,7 +95,12 @@ impl MeshSet {
                     expected: ref_mesh.triangles.len(),
                 });
             }
-            if let Some(index) = mesh.triangles.iter().zip(&ref_mesh.triangles).position(|(a, b)| a != b) {
+            if let Some(index) = mesh
+                .triangles
+                .iter()
+                .zip(&ref_mesh.triangles)
+                .position(|(a, b)| a != b)
+            {
                 return Err(BuildError::Triangle {
                     path: path.clone(),
                     index,
@@ -97,7 +112,11 @@ impl MeshSet {
         }
         let triangles = ref_mesh.triangles.clone();
         let (paths, shapes) = meshes.into_iter().map(|(p, m)| (p, m.positions)).unzip();
-        Ok(Self { paths, shapes, triangles })
+        Ok(Self {
+            paths,
+            shapes,
+            triangles,
+        })
     }
 
     /// Number of meshes m.

@@ -27,9 +27,13 @@ pub(crate) fn thin_svd_values_vt(
 }
 
 /// The full SVD `A = U·diag(s)·Vᵀ` of a 3×3 matrix, as `(U, s, V)`.
-pub(crate) fn svd3(a: [[f64; 3]; 3]) -> Result<([[f64; 3]; 3], [f64; 3], [[f64; 3]; 3]), BuildError> {
+pub(crate) fn svd3(
+    a: [[f64; 3]; 3],
+) -> Result<([[f64; 3]; 3], [f64; 3], [[f64; 3]; 3]), BuildError> {
     let m = Mat::<f64>::from_fn(3, 3, |i, j| a[i][j]);
-    let svd = m.svd().map_err(|_| BuildError::Svd { what: "Procrustes 3×3" })?;
+    let svd = m.svd().map_err(|_| BuildError::Svd {
+        what: "Procrustes 3×3",
+    })?;
     let (u, s, v) = (svd.U(), svd.S().column_vector(), svd.V());
     Ok((
         std::array::from_fn(|i| std::array::from_fn(|j| u[(i, j)])),
@@ -63,7 +67,11 @@ pub fn principal_angles(a: &[f64], b: &[f64], dim: usize) -> Result<Vec<f64>, Bu
     let (cos, _) = thin_svd_values_vt(&c, kb, ka, "principal angles (cosines)")?;
     // Sines: singular values of the part of Qb outside span(Qa), ascending after
     // reversal; with kb ≤ ka the k smallest pair with the k largest cosines.
-    let (small, big, kbig) = if kb <= ka { (&qb, &qa, ka) } else { (&qa, &qb, kb) };
+    let (small, big, kbig) = if kb <= ka {
+        (&qb, &qa, ka)
+    } else {
+        (&qa, &qb, kb)
+    };
     let ksmall = k;
     let mut r = small.clone();
     for i in 0..ksmall {

@@ -38,7 +38,12 @@ impl BuildSummary {
             "built by cafm-build from meshes in dense correspondence (basis rows: unit principal \
              directions; sigma_i = s_i/sqrt(m-1), so alpha ~ N(0, sigma^2) gives plausible shapes); \
              meshes={}; vertices={}; align={}; components={}; variance_kept={:.6}; total_variance={:e}",
-            self.meshes, self.vertices, self.alignment, self.components, self.variance_kept, self.total_variance
+            self.meshes,
+            self.vertices,
+            self.alignment,
+            self.components,
+            self.variance_kept,
+            self.total_variance
         )
     }
 
@@ -64,20 +69,30 @@ impl BuildSummary {
 /// Builds the morphable model (eq. 2) of a mesh set: [`generalised_procrustes`], then
 /// [`Pca::new`]; the model's mean, basis and σ are the PCA's (see the crate docs for
 /// the convention), its triangles the set's, and its provenance says how it was built.
-pub fn build_model(set: &MeshSet, options: &BuildOptions) -> Result<(MorphableModel, BuildSummary), BuildError> {
+pub fn build_model(
+    set: &MeshSet,
+    options: &BuildOptions,
+) -> Result<(MorphableModel, BuildSummary), BuildError> {
     let (pca, summary) = build_pca(set, options)?;
     let model = MorphableModel::new(
         pca.mean,
         pca.basis,
         pca.sigma,
         set.triangles.clone(),
-        Provenance { description: summary.description(), path: None, sha256: None },
+        Provenance {
+            description: summary.description(),
+            path: None,
+            sha256: None,
+        },
     )?;
     Ok((model, summary))
 }
 
 /// Alignment and PCA of a set, without packaging (used by leave-one-out too).
-pub(crate) fn build_pca(set: &MeshSet, options: &BuildOptions) -> Result<(Pca, BuildSummary), BuildError> {
+pub(crate) fn build_pca(
+    set: &MeshSet,
+    options: &BuildOptions,
+) -> Result<(Pca, BuildSummary), BuildError> {
     let aligned = generalised_procrustes(&set.shapes, options.alignment, &set.names())?;
     let pca = Pca::new(&aligned, options.components)?;
     let summary = BuildSummary {

@@ -51,7 +51,11 @@ impl Pca {
     pub fn new(shapes: &[Vec<[f64; 3]>], components: Components) -> Result<Self, BuildError> {
         let m = shapes.len();
         if m < 2 {
-            return Err(BuildError::TooFewMeshes { source_name: "PCA".into(), found: m, needed: 2 });
+            return Err(BuildError::TooFewMeshes {
+                source_name: "PCA".into(),
+                found: m,
+                needed: 2,
+            });
         }
         match components {
             Components::Count(0) => {
@@ -94,14 +98,23 @@ impl Pca {
         let total = cumulative[rank - 1];
         let k = match components {
             Components::Count(k) if k > rank => {
-                return Err(BuildError::TooManyComponents { requested: k, available: rank });
+                return Err(BuildError::TooManyComponents {
+                    requested: k,
+                    available: rank,
+                });
             }
             Components::Count(k) => k,
-            Components::Variance(v) => cumulative.iter().position(|&c| c >= v * total).map_or(rank, |i| i + 1),
+            Components::Variance(v) => cumulative
+                .iter()
+                .position(|&c| c >= v * total)
+                .map_or(rank, |i| i + 1),
         };
         vt.truncate(k * cols);
         for row in vt.chunks_mut(cols) {
-            let big = row.iter().copied().fold(0.0f64, |a, x| if x.abs() > a.abs() { x } else { a });
+            let big = row
+                .iter()
+                .copied()
+                .fold(0.0f64, |a, x| if x.abs() > a.abs() { x } else { a });
             if big < 0.0 {
                 row.iter_mut().for_each(|x| *x = -*x);
             }
@@ -141,7 +154,11 @@ pub(crate) fn project(mean: &[[f64; 3]], basis: &[f64], shape: &[[f64; 3]], k: u
         .flat_map(|(p, q)| [p[0] - q[0], p[1] - q[1], p[2] - q[2]])
         .collect();
     let cols = centred.len();
-    basis.chunks(cols.max(1)).take(k).map(|row| dot(row, &centred)).collect()
+    basis
+        .chunks(cols.max(1))
+        .take(k)
+        .map(|row| dot(row, &centred))
+        .collect()
 }
 
 /// `mean + Σ αᵢ·rowᵢ` (eq. 2).

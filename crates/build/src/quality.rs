@@ -10,7 +10,10 @@ use rand_distr::{Distribution, StandardNormal};
 
 use crate::model::build_pca;
 use crate::pca::reconstruct;
-use crate::{Alignment, BuildError, BuildOptions, BuildSummary, Components, MeshSet, Pca, generalised_procrustes, procrustes};
+use crate::{
+    Alignment, BuildError, BuildOptions, BuildSummary, Components, MeshSet, Pca,
+    generalised_procrustes, procrustes,
+};
 
 /// Options of [`quality_report`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -26,7 +29,11 @@ pub struct QualityOptions {
 
 impl Default for QualityOptions {
     fn default() -> Self {
-        Self { alignment: None, samples: 200, seed: 1 }
+        Self {
+            alignment: None,
+            samples: 200,
+            seed: 1,
+        }
     }
 }
 
@@ -67,18 +74,31 @@ impl QualityReport {
     pub fn table(&self) -> String {
         let mut t = String::new();
         let _ = writeln!(t, "model: {}", self.description);
-        let _ = writeln!(t, "vertices {}, components {}", self.vertices, self.components);
+        let _ = writeln!(
+            t,
+            "vertices {}, components {}",
+            self.vertices, self.components
+        );
         for n in &self.notes {
             let _ = writeln!(t, "note: {n}");
         }
         let _ = writeln!(t, "compactness relative to {}", self.compactness_of);
-        let _ = writeln!(t, "{:>4} {:>12} {:>15} {:>12}", "k", "compactness", "generalisation", "specificity");
+        let _ = writeln!(
+            t,
+            "{:>4} {:>12} {:>15} {:>12}",
+            "k", "compactness", "generalisation", "specificity"
+        );
         let rows = self.components + 1;
         let cell = |v: Option<&Vec<f64>>, k: usize| {
-            v.and_then(|v| v.get(k)).map_or_else(|| "-".to_owned(), |x| format!("{x:.6}"))
+            v.and_then(|v| v.get(k))
+                .map_or_else(|| "-".to_owned(), |x| format!("{x:.6}"))
         };
         for k in 0..rows {
-            let c = if k == 0 { "0".to_owned() } else { format!("{:.6}", self.compactness[k - 1]) };
+            let c = if k == 0 {
+                "0".to_owned()
+            } else {
+                format!("{:.6}", self.compactness[k - 1])
+            };
             let _ = writeln!(
                 t,
                 "{k:>4} {c:>12} {:>15} {:>12}",
@@ -95,7 +115,9 @@ pub fn mean_vertex_distance(a: &[[f64; 3]], b: &[[f64; 3]]) -> f64 {
     let sum: f64 = a
         .iter()
         .zip(b)
-        .map(|(p, q)| ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt())
+        .map(|(p, q)| {
+            ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt()
+        })
         .sum();
     sum / a.len().max(1) as f64
 }
@@ -119,15 +141,26 @@ pub fn compactness(model: &MorphableModel, total: Option<f64>) -> Vec<f64> {
 /// components and measure the mean per-vertex error of the reconstruction; the
 /// result's entry k (0..=max_k) is the average over i. The leave-one-out models
 /// have at most m − 2 components; larger k use all of them.
-pub fn generalisation(set: &MeshSet, alignment: Alignment, max_k: usize) -> Result<Vec<f64>, BuildError> {
+pub fn generalisation(
+    set: &MeshSet,
+    alignment: Alignment,
+    max_k: usize,
+) -> Result<Vec<f64>, BuildError> {
     let m = set.len();
     if m < 3 {
-        return Err(BuildError::TooFewMeshes { source_name: "generalisation".into(), found: m, needed: 3 });
+        return Err(BuildError::TooFewMeshes {
+            source_name: "generalisation".into(),
+            found: m,
+            needed: 3,
+        });
     }
     let names = set.names();
     let mut sum = vec![0.0; max_k + 1];
     for i in 0..m {
-        let options = BuildOptions { alignment, components: Components::Variance(1.0) };
+        let options = BuildOptions {
+            alignment,
+            components: Components::Variance(1.0),
+        };
         let (pca, _) = build_pca(&set.without(i), &options)?;
         let t = procrustes(&set.shapes[i], &pca.mean, alignment, &names[i])?;
         let held_out = t.apply_all(&set.shapes[i]);
@@ -173,7 +206,10 @@ pub fn specificity(
                 }
             }
             let pts: Vec<[f64; 3]> = shape.chunks(3).map(|c| [c[0], c[1], c[2]]).collect();
-            let nearest = training.iter().map(|t| mean_vertex_distance(&pts, t)).fold(f64::INFINITY, f64::min);
+            let nearest = training
+                .iter()
+                .map(|t| mean_vertex_distance(&pts, t))
+                .fold(f64::INFINITY, f64::min);
             *s += nearest;
         }
     }
@@ -189,18 +225,30 @@ pub fn quality_report(
     options: &QualityOptions,
 ) -> Result<QualityReport, BuildError> {
     let recorded = BuildSummary::parse(&model.provenance().description);
-    let alignment = options.alignment.or(recorded.as_ref().map(|s| s.alignment)).unwrap_or_default();
+    let alignment = options
+        .alignment
+        .or(recorded.as_ref().map(|s| s.alignment))
+        .unwrap_or_default();
     let mut notes = Vec::new();
     let (total, compactness_of) = match (meshes, &recorded) {
         (Some(set), _) => {
             let aligned = generalised_procrustes(&set.shapes, alignment, &set.names())?;
             let pca = Pca::new(&aligned, Components::Variance(1.0))?;
-            (Some(pca.total_variance), format!("the total variance of the {} given meshes", set.len()))
+            (
+                Some(pca.total_variance),
+                format!("the total variance of the {} given meshes", set.len()),
+            )
         }
-        (None, Some(s)) => (Some(s.total_variance), "the total variance recorded when the model was built".into()),
+        (None, Some(s)) => (
+            Some(s.total_variance),
+            "the total variance recorded when the model was built".into(),
+        ),
         (None, None) => (
             None,
-            format!("the {} retained components (the model records no total variance)", model.component_count()),
+            format!(
+                "the {} retained components (the model records no total variance)",
+                model.component_count()
+            ),
         ),
     };
     let compactness = compactness(model, total);
@@ -225,7 +273,13 @@ pub fn quality_report(
             }
             (
                 Some(generalisation(set, alignment, max_k)?),
-                Some(specificity(model, set, alignment, options.samples, options.seed)?),
+                Some(specificity(
+                    model,
+                    set,
+                    alignment,
+                    options.samples,
+                    options.seed,
+                )?),
             )
         }
         None => {
