@@ -1,5 +1,6 @@
 //! Writes a few generated heads as OBJ for a quick look:
-//! `cargo run -p cafm-synth --example heads_obj -- OUT_DIR [COUNT] [SEED]`.
+//! `cargo run -p cafm-synth --example heads_obj -- OUT_DIR [COUNT] [SEED]`
+//! (`OUT_DIR 50 2008` gives the demo model's training meshes).
 
 use std::fmt::Write as _;
 
