@@ -126,7 +126,8 @@ pub fn procrustes(
             }
         }
     }
-    if !(var_x > 0.0) {
+    // Also catches NaN sums.
+    if var_x.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
         return Err(BuildError::Degenerate {
             name: name.to_owned(),
         });
@@ -191,7 +192,7 @@ pub fn generalised_procrustes(
         .collect();
     if kind == Alignment::Similarity {
         let s0 = centroid_size(&reference);
-        if !(s0 > 0.0) {
+        if s0.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
             return Err(BuildError::Degenerate { name: label(0) });
         }
         reference

@@ -26,10 +26,11 @@ pub(crate) fn thin_svd_values_vt(
     Ok((values, vt))
 }
 
+/// A 3×3 matrix, row-major.
+pub(crate) type M3 = [[f64; 3]; 3];
+
 /// The full SVD `A = U·diag(s)·Vᵀ` of a 3×3 matrix, as `(U, s, V)`.
-pub(crate) fn svd3(
-    a: [[f64; 3]; 3],
-) -> Result<([[f64; 3]; 3], [f64; 3], [[f64; 3]; 3]), BuildError> {
+pub(crate) fn svd3(a: [[f64; 3]; 3]) -> Result<(M3, [f64; 3], M3), BuildError> {
     let m = Mat::<f64>::from_fn(3, 3, |i, j| a[i][j]);
     let svd = m.svd().map_err(|_| BuildError::Svd {
         what: "Procrustes 3×3",

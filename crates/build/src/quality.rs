@@ -156,14 +156,14 @@ pub fn generalisation(
     }
     let names = set.names();
     let mut sum = vec![0.0; max_k + 1];
-    for i in 0..m {
+    for (i, (shape, name)) in set.shapes.iter().zip(&names).enumerate() {
         let options = BuildOptions {
             alignment,
             components: Components::Variance(1.0),
         };
         let (pca, _) = build_pca(&set.without(i), &options)?;
-        let t = procrustes(&set.shapes[i], &pca.mean, alignment, &names[i])?;
-        let held_out = t.apply_all(&set.shapes[i]);
+        let t = procrustes(shape, &pca.mean, alignment, name)?;
+        let held_out = t.apply_all(shape);
         let alpha = pca.project(&held_out, max_k.min(pca.component_count()));
         for (k, s) in sum.iter_mut().enumerate() {
             let recon = reconstruct(&pca.mean, &pca.basis, &alpha[..k.min(alpha.len())]);

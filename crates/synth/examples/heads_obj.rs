@@ -13,13 +13,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let count: usize = args.next().map_or(Ok(4), |s| s.parse())?;
     let seed: u64 = args.next().map_or(Ok(1), |s| s.parse())?;
     std::fs::create_dir_all(&out)?;
-    let template = cafm_synth::Template::new();
-    let mut all = vec![cafm_synth::head(
-        &template,
-        &cafm_synth::HeadParams::average(),
-    )];
-    all.extend(cafm_synth::heads(seed, count));
-    for (i, mesh) in all.iter().enumerate() {
+    // The same heads, names and order as cafm-build's demo set for the same seed.
+    for (i, mesh) in cafm_synth::heads(seed, count).iter().enumerate() {
         let mut text = String::new();
         for p in &mesh.positions {
             writeln!(text, "v {} {} {}", p[0], p[1], p[2])?;
