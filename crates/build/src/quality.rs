@@ -122,11 +122,31 @@ pub fn mean_vertex_distance(a: &[[f64; 3]], b: &[[f64; 3]]) -> f64 {
     sum / a.len().max(1) as f64
 }
 
-/// Compactness `C(k) = Σ_{i≤k} σᵢ² / total` for k = 1..K. `total` is the training
-/// data's total variance when known; `None` uses the model's retained variance
-/// `Σ_{i≤K} σᵢ²` (the last entry is then 1 by construction).
+/// True if the basis rows are orthonormal to a tolerance covering `f32`-rounded
+/// storage (1e-6), as for every model built by this crate.
+fn has_orthonormal_rows(model: &MorphableModel) -> bool {
+    let k = model.component_count();
+    (0..k).all(|i| {
+        (i..k).all(|j| {
+            let d: f64 = model
+                .component(i)
+                .iter()
+                .zip(model.component(j))
+                .map(|(a, b)| a * b)
+                .sum();
+            (d - if i == j { 1.0 } else { 0.0 }).abs() < 1e-6
+        })
+    })
+}
+
+/// Compactness `C(k) = Σ_{i≤k} σᵢ²‖sᵢ‖² / total` for k = 1..K: the variance of
+/// `αᵢsᵢ` with `αᵢ ~ N(0, σᵢ²)` (for models built here ‖sᵢ‖ = 1, so this is Σ σᵢ²).
+/// `total` is the training data's total variance when known; `None` uses the
+/// model's retained variance (the last entry is then 1 by construction).
 pub fn compactness(model: &MorphableModel, total: Option<f64>) -> Vec<f64> {
-    let var: Vec<f64> = model.sigma().iter().map(|s| s * s).collect();
+    let var: Vec<f64> = (0..model.component_count())
+        .map(|i| model.sigma()[i].powi(2) * model.component(i).iter().map(|x| x * x).sum::<f64>())
+        .collect();
     let total = total.unwrap_or_else(|| var.iter().sum());
     var.iter()
         .scan(0.0, |acc, v| {
@@ -252,6 +272,13 @@ pub fn quality_report(
         ),
     };
     let compactness = compactness(model, total);
+    if !has_orthonormal_rows(model) {
+        notes.push(
+            "basis rows are not orthonormal (not built by cafm-build): compactness uses σᵢ²·‖sᵢ‖², \
+             meaningful only if σ is the coefficients' spread"
+                .into(),
+        );
+    }
     let (generalisation, specificity) = match meshes {
         Some(set) => {
             if set.vertex_count() != model.vertex_count() {
