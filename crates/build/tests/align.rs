@@ -115,3 +115,22 @@ fn no_alignment_changes_nothing_and_degenerate_shapes_are_named() {
         generalised_procrustes(&bad, Alignment::Similarity, &names(3)).expect_err("degenerate");
     assert!(err.to_string().contains("shape 2"), "{err}");
 }
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig { cases: 64, rng_seed: proptest::test_runner::RngSeed::Fixed(7), ..Default::default() })]
+
+    /// Any similarity (scale 0.5–2, any rotation, translation up to ±15) applied to
+    /// a generic cloud is recovered exactly by one Procrustes step.
+    #[test]
+    fn procrustes_inverts_any_similarity(seed in 0u64..u64::MAX, n in 4usize..60) {
+        let mut r = rng(seed);
+        let x = random_shape(&mut r, n);
+        let t = random_transform(&mut r, false);
+        let y = t.apply_all(&x);
+        let est = procrustes(&x, &y, Alignment::Similarity, "x").expect("procrustes");
+        // Coordinates are O(10): absolute error of a few hundred ulps at most.
+        proptest::prop_assert!(max_dist(&est.apply_all(&x), &y) < 1e-11);
+        let rigid = procrustes(&x, &y, Alignment::Rigid, "x").expect("procrustes");
+        proptest::prop_assert!(rigid.scale == 1.0);
+    }
+}

@@ -193,3 +193,31 @@ fn built_model_reproduces_training_meshes_through_the_model_api() {
         assert!(max_dist(&shape.vertices, s) < 1e-12 * scale * ((3 * n) as f64).sqrt());
     }
 }
+
+#[test]
+fn principal_angles_match_a_closed_form() {
+    // span(e1, e2) against span(cos a·e1 + sin a·e3, cos b·e2 + sin b·e4) in R⁵ has
+    // principal angles exactly a and b, also when one is tiny (where acos of the
+    // cosine alone would lose half the digits). Rows are scaled and mixed so the
+    // function must orthonormalise them itself.
+    for (a, b) in [
+        (0.3f64, 1.1f64),
+        (1e-9, 0.7),
+        (0.0, std::f64::consts::FRAC_PI_2),
+    ] {
+        let p = [2.0, 1.0, 0.0, 0.0, 0.0, 0.0, 3.0, 0.0, 0.0, 0.0];
+        let u = [a.cos(), 0.0, a.sin(), 0.0, 0.0];
+        let w = [0.0, b.cos(), 0.0, b.sin(), 0.0];
+        let q: Vec<f64> = (0..5)
+            .map(|j| u[j] + w[j])
+            .chain((0..5).map(|j| 5.0 * w[j]))
+            .collect();
+        let angles = principal_angles(&p, &q, 5).expect("angles");
+        let mut want = [a, b];
+        want.sort_by(f64::total_cmp);
+        for (g, w) in angles.iter().zip(want) {
+            // Backward-stable SVDs: errors of a few ulps, relative even for tiny angles.
+            assert!((g - w).abs() <= 1e-14 + 1e-12 * w, "{angles:?} vs {want:?}");
+        }
+    }
+}
