@@ -442,6 +442,7 @@ impl<'m> Job<'m> {
         let scheme_from = match (&self.scheme_file, &o.scheme) {
             (Some(f), _) => format!("from {}", f.display()),
             (None, SchemeChoice::Named(_)) => "chosen".to_string(),
+            _ if self.format == InputFormat::Csv => "the one the header names".to_string(),
             _ => "the format's default".to_string(),
         };
         let mut scheme_line = format!(

@@ -213,7 +213,7 @@ fn cat9_folder_is_searched_recursively_in_sorted_order_with_jpeg_heights() {
     let line = |k: i32| {
         let mut s = "9".to_string();
         for p in 0..9 {
-            s.push_str(&format!(" {} {}", 100 * k + p, -(p as i32) + k));
+            s.push_str(&format!(" {} {}", 100 * k + p, -p + k));
         }
         s + " \n"
     };

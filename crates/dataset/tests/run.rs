@@ -182,12 +182,10 @@ fn csv_run_recovers_the_synthetic_truth_in_every_output() {
             "row {i}"
         );
         let r = truth.camera.rotation.rows();
-        for a in 0..3 {
-            for b in 0..3 {
-                assert!(
-                    (f(p, &format!("r{a}{b}")) - r[a][b]).abs() < 1e-6,
-                    "row {i} r{a}{b}"
-                );
+        for (a, row) in r.iter().enumerate() {
+            for (b, want) in row.iter().enumerate() {
+                let got = f(p, &format!("r{a}{b}"));
+                assert!((got - want).abs() < 1e-6, "row {i} r{a}{b}");
             }
         }
         assert!((f(p, "tx") - truth.camera.translation[0]).abs() < tol);
@@ -199,9 +197,12 @@ fn csv_run_recovers_the_synthetic_truth_in_every_output() {
             roll: f(p, "roll"),
         };
         let from_angles = Rotation::from_angles(angles).rows();
-        for a in 0..3 {
-            for b in 0..3 {
-                assert!((from_angles[a][b] - f(p, &format!("r{a}{b}"))).abs() < 1e-9);
+        for (a, row) in from_angles.iter().enumerate() {
+            for (b, want) in row.iter().enumerate() {
+                assert!(
+                    (f(p, &format!("r{a}{b}")) - want).abs() < 1e-9,
+                    "row {i} r{a}{b}"
+                );
             }
         }
         // Every vertex of the true shape, projected and flipped to pixels.
