@@ -2,8 +2,10 @@
 //! behind `cargo xtask fit-dataset`.
 //!
 //! A run ([`Job::prepare`] then [`Job::run`], or [`run`]) reads a landmark input in chunks,
-//! fits every row with eq. 8 (`cafm_fit::Fitter`, in parallel on a local rayon pool), and
-//! writes the outputs in input order. Memory stays bounded by the chunk (4096 rows, or 256
+//! fits every row with eq. 8 (`cafm_fit::Fitter`, in parallel on a local rayon pool of
+//! `threads` workers), and writes the outputs in input order. The calling thread reads the
+//! next chunk and writes the previous one while the pool fits, so at most two chunks are in
+//! flight. Memory stays bounded by the chunk (4096 rows, or 256
 //! when per-vertex outputs are written) plus a few bytes per row for the summary (the RMSE of
 //! each fitted row for the percentile, the failures, mesh names).
 //!
@@ -15,7 +17,8 @@
 //!   image heights: y is flipped as `H − y` with `--image-height H`, else about 0.
 //! - `cat9`: a folder, searched recursively and sorted by path, of CAT `NAME.jpg.cat` files
 //!   (`9 x1 y1 … x9 y9`), fitted with `cat9`. H is read from the SOF header of `NAME.jpg`
-//!   beside the file when present, else `--image-height`, else y flips about 0.
+//!   beside the file when present, else `--image-height`, else y flips about 0. An unreadable
+//!   `.cat` file, or a file beside it that is not a JPEG, makes that row fail.
 //! - `csv`: `image,<name>_x,<name>_y,…` with the scheme's landmark names in any order and an
 //!   optional `image_height` column (which wins over `--image-height`); an empty cell pair is a
 //!   missing landmark. Unknown, duplicate or missing columns are fatal errors naming the column.

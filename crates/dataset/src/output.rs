@@ -22,7 +22,7 @@ pub const PROJECTED_FILE: &str = "projected.npy";
 pub const LANDMARKS_FILE: &str = "fitted_landmarks.csv";
 /// The folder of per-row meshes.
 pub const MESHES_DIR: &str = "meshes";
-/// The reference's arrays, in the order [`CafmRow`] fills them.
+/// The file names of the reference's arrays (`cafm` output), in this order.
 pub const CAFM_FILES: [&str; 6] = [
     "Scaler.npy",
     "Rotation.npy",
