@@ -67,7 +67,8 @@
 //! input, a bad header or bad options is a [`DatasetError`] before any output. Every output is
 //! written under a temporary name (`.NAME.*.partial`) in the output folder and renamed into
 //! place only at the end (`summary.json` last; `meshes/` swapped as a whole), so an interrupted
-//! run leaves the previous outputs or none, never a half-written file. The command exits with
+//! run leaves the previous outputs or none, never a half-written file (only hidden
+//! `.*.partial` leftovers, safe to delete). The command exits with
 //! [`Summary::exit_code`]: 0 when every row was fitted, 2 when some failed, and 1 on a fatal
 //! error.
 

@@ -67,10 +67,27 @@ pub(crate) struct CafmRow {
 
 type TempWriter = BufWriter<NamedTempFile>;
 
+/// tempfile creates 0600 files and 0700 folders; outputs should be readable like any file.
+fn builder<'a>(prefix: &'a str, folder: bool) -> tempfile::Builder<'a, 'static> {
+    let mut b = tempfile::Builder::new();
+    b.prefix(prefix).suffix(".partial");
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        b.permissions(std::fs::Permissions::from_mode(if folder {
+            0o755
+        } else {
+            0o644
+        }));
+    }
+    #[cfg(not(unix))]
+    let _ = folder;
+    b
+}
+
 fn temp_in(dir: &Path, name: &str) -> Result<TempWriter, DatasetError> {
-    let file = tempfile::Builder::new()
-        .prefix(&format!(".{name}."))
-        .suffix(".partial")
+    let prefix = format!(".{name}.");
+    let file = builder(&prefix, false)
         .tempfile_in(dir)
         .map_err(|e| DatasetError::io(dir, e))?;
     Ok(BufWriter::with_capacity(1 << 16, file))
@@ -137,9 +154,7 @@ impl Writers {
         };
         let meshes = match spec.meshes {
             Some(format) => {
-                let dir = tempfile::Builder::new()
-                    .prefix(".meshes.")
-                    .suffix(".partial")
+                let dir = builder(".meshes.", true)
                     .tempdir_in(out)
                     .map_err(|e| DatasetError::io(out, e))?;
                 Some((dir, format))

@@ -245,6 +245,15 @@ fn csv_run_recovers_the_synthetic_truth_in_every_output() {
         assert_eq!(mesh.positions.len(), n);
         assert_eq!(mesh.triangles, model.triangles());
     }
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        let mode = |p: &str| std::fs::metadata(out.join(p)).unwrap().permissions().mode() & 0o777;
+        assert_eq!(
+            (mode("params.csv"), mode("Scaler.npy"), mode("meshes")),
+            (0o644, 0o644, 0o755)
+        );
+    }
     let entries: Vec<String> = std::fs::read_dir(&out)
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
