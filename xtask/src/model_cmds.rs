@@ -71,8 +71,8 @@ pub struct ExportArgs {
 #[allow(dead_code)]
 #[derive(clap::Args)]
 pub struct DemoArgs {
-    /// Folder to write `model.cafm` and `landmarks.csv` to.
-    #[arg(long, default_value = "fixtures/demo")]
+    /// Folder to write `model.cafm` and `landmarks.csv` to [default: the repository's fixtures/demo].
+    #[arg(long, default_value = concat!(env!("CARGO_MANIFEST_DIR"), "/../fixtures/demo"), hide_default_value = true)]
     out: PathBuf,
 }
 
