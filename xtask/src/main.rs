@@ -28,6 +28,8 @@ enum Command {
     ModelReport(model_cmds::ReportArgs),
     /// The mean mesh with one glTF morph target per component.
     ExportGltf(model_cmds::ExportArgs),
+    /// Regenerate the demo model and landmarks (fixtures/demo) from the procedural generator.
+    BuildDemo(model_cmds::DemoArgs),
 }
 
 fn main() -> ExitCode {
@@ -38,6 +40,7 @@ fn main() -> ExitCode {
         Command::BuildModel(args) => model_cmds::build(args),
         Command::ModelReport(args) => model_cmds::report(args),
         Command::ExportGltf(args) => model_cmds::export(args),
+        Command::BuildDemo(args) => model_cmds::build_demo(args),
     };
     match result {
         Ok(code) => code,

@@ -68,7 +68,6 @@ pub struct ExportArgs {
 }
 
 /// Arguments of build-demo.
-#[allow(dead_code)]
 #[derive(clap::Args)]
 pub struct DemoArgs {
     /// Folder to write `model.cafm` and `landmarks.csv` to [default: the repository's fixtures/demo].
@@ -145,7 +144,6 @@ pub fn export(args: ExportArgs) -> anyhow::Result<ExitCode> {
 
 /// build-demo: regenerates the demo model and landmark file (`fixtures/demo`).
 // Dispatched from main.rs by the coordinator (`build-demo`); until then unused.
-#[allow(dead_code)]
 pub fn build_demo(args: DemoArgs) -> anyhow::Result<ExitCode> {
     let model = build::demo_model()?;
     std::fs::create_dir_all(&args.out)
