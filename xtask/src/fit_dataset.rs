@@ -7,7 +7,7 @@ use std::process::ExitCode;
 use anyhow::Context;
 use cafm::dataset::{InputFormat, Job, Outputs, Progress, RunOptions, SchemeChoice};
 use cafm::fit::{FitOptions, Method};
-use cafm::model::MorphableModel;
+use cafm::model::{MorphableModel, SigmaMeaning};
 
 /// The demo model and landmarks that `cafm-build` ships.
 const DEMO_DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../fixtures/demo");
@@ -45,9 +45,11 @@ pub struct Args {
     /// Minimiser of eq. 8: exact (a stationary point) or paper (Algorithm 1 as published).
     #[arg(long, default_value = "exact", value_parser = ["exact", "paper"])]
     method: String,
-    /// Regularisation weight λ of eq. 8.
-    #[arg(long, default_value_t = 3000.0, value_name = "L")]
-    lambda: f64,
+    /// Regularisation weight λ of eq. 8 [default: the paper's 3000 for the CAFM release,
+    /// whose σ only scales the regulariser; 1 (= σ_noise² for 1 px noise) for models built
+    /// by cafm, whose σ is the data's spread].
+    #[arg(long, value_name = "L")]
+    lambda: Option<f64>,
     /// Algorithm 1 iterations.
     #[arg(long, default_value_t = 10, value_name = "N")]
     iterations: usize,
@@ -65,6 +67,8 @@ pub struct Args {
 
 fn demo(file: &str, what: &str, flag: &str) -> anyhow::Result<PathBuf> {
     let path = Path::new(DEMO_DIR).join(file);
+    // Print `…/fixtures/demo/…` rather than `…/xtask/../fixtures/…`.
+    let path = path.canonicalize().unwrap_or(path);
     anyhow::ensure!(
         path.exists(),
         "no {flag} given and the demo {what} {} does not exist; pass {flag}",
@@ -96,6 +100,17 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         model.vertex_count(),
         model.component_count()
     );
+    let lambda_default = FitOptions::for_model(&model).lambda;
+    if args.lambda.is_none() {
+        eprintln!(
+            "λ = {lambda_default} ({})",
+            match model.sigma_meaning() {
+                SigmaMeaning::RegulariserScale =>
+                    "the paper's, for a model whose σ only scales the regulariser",
+                _ => "σ is the data's spread: λ = σ_noise² for 1 px landmark noise",
+            }
+        );
+    }
     let out_given = args.out.is_some();
     let options = RunOptions {
         landmarks,
@@ -115,9 +130,9 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             } else {
                 Method::Exact
             },
-            lambda: args.lambda,
+            lambda: args.lambda.unwrap_or(lambda_default),
             iterations: args.iterations,
-            ..FitOptions::default()
+            ..FitOptions::for_model(&model)
         },
         threads: args.threads,
         outputs: args.outputs.parse::<Outputs>()?,

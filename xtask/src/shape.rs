@@ -25,8 +25,8 @@ pub struct Args {
     #[arg(long)]
     sample: Option<u64>,
     /// Spread of --sample: `sigma` (αᵢ ~ N(0, σᵢ²)) or a number s (αᵢ ~ N(0, s²)).
-    /// Default: `sigma` for models built by cafm, 1/√50 for the CAFM release, whose σ are
-    /// only the regulariser scale of eq. 8.
+    /// Default: the model's plausible spread: `sigma` for models built by cafm, 1/√50 for
+    /// the CAFM release, whose σ only scales the regulariser of eq. 8.
     #[arg(long)]
     spread: Option<String>,
     /// Output file: .obj, .ply (binary; .ascii.ply for ASCII) or .glb.
@@ -67,9 +67,6 @@ fn spread_for(model: &MorphableModel, spread: Option<&str>) -> anyhow::Result<Sp
             Ok(v) if v.is_finite() && v >= 0.0 => Spread::Isotropic(v),
             _ => bail!("--spread must be `sigma` or a non-negative number, got {s:?}"),
         },
-        None if model.provenance().description.starts_with("CAFM release") => {
-            Spread::Isotropic(cafm::model::CAFM_PLAUSIBLE_SPREAD)
-        }
-        None => Spread::Sigma,
+        None => model.plausible_spread(),
     })
 }

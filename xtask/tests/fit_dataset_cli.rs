@@ -202,7 +202,9 @@ fn fits_a_csv_with_every_output() {
         (Some(50), Some(50))
     );
     assert_eq!(sum["options"]["method"], "exact");
-    assert_eq!(sum["options"]["lambda"], 3000.0);
+    // A model made with `MorphableModel::new` has σ = the data's spread, so λ defaults to
+    // σ_noise² for 1 px noise rather than the paper's 3000 (tuned to the release's σ).
+    assert_eq!(sum["options"]["lambda"], cafm::fit::DATA_SPREAD_LAMBDA);
     assert_eq!(sum["timing"]["threads"], 2);
 }
 

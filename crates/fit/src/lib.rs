@@ -168,11 +168,34 @@ pub struct FitOptions {
     pub gradient_tolerance: f64,
 }
 
+/// The paper's λ (§2.3, used with the released model's σ).
+pub const PAPER_LAMBDA: f64 = 3000.0;
+
+/// λ for models whose σ is the training data's spread: eq. 8 is then the maximum-a-posteriori
+/// objective for Gaussian landmark noise of variance λ (pixels²), and this is 1 px noise.
+pub const DATA_SPREAD_LAMBDA: f64 = 1.0;
+
+impl FitOptions {
+    /// The default options with the λ that suits `model`'s σ: [`PAPER_LAMBDA`] for the CAFM
+    /// release (σ only scales the regulariser), [`DATA_SPREAD_LAMBDA`] for models built by
+    /// cafm (σ is the data's spread; see [`cafm_model::SigmaMeaning`]).
+    pub fn for_model(model: &MorphableModel) -> Self {
+        let lambda = match model.sigma_meaning() {
+            cafm_model::SigmaMeaning::RegulariserScale => PAPER_LAMBDA,
+            _ => DATA_SPREAD_LAMBDA,
+        };
+        Self {
+            lambda,
+            ..Self::default()
+        }
+    }
+}
+
 impl Default for FitOptions {
     fn default() -> Self {
         Self {
             method: Method::Exact,
-            lambda: 3000.0,
+            lambda: PAPER_LAMBDA,
             iterations: 10,
             max_refinement_iterations: 100,
             relative_tolerance: 1e-12,

@@ -6,7 +6,7 @@ use std::path::Path;
 use sha2::{Digest, Sha256};
 
 use crate::release::hex;
-use crate::{LandmarkScheme, ModelError, MorphableModel, Provenance};
+use crate::{LandmarkScheme, ModelError, MorphableModel, Provenance, SigmaMeaning};
 
 /// The magic bytes that open a project model file.
 ///
@@ -18,7 +18,7 @@ use crate::{LandmarkScheme, ModelError, MorphableModel, Provenance};
 /// | 4 | format version (u32), currently [`MODEL_FILE_VERSION`] |
 /// | 8 | body length in bytes (u64) |
 /// | 32 | SHA-256 of the body |
-/// | body | bincode 2 (standard config, serde) of mean, basis, σ, triangles, schemes, provenance |
+/// | body | bincode 2 (standard config, serde) of mean, basis, σ, triangles, schemes, provenance, σ's meaning |
 ///
 /// Nothing may follow the body. Floats are stored as their IEEE bits, so a round trip is
 /// bit-exact.
@@ -36,6 +36,7 @@ struct Body {
     triangles: Vec<[u32; 3]>,
     schemes: Vec<LandmarkScheme>,
     provenance: Provenance,
+    sigma_meaning: SigmaMeaning,
 }
 
 fn file_err(path: &Path, message: impl Into<String>) -> ModelError {
@@ -151,7 +152,8 @@ impl MorphableModel {
             decoded.triangles,
             provenance,
         )
-        .map_err(|e| file_err(path, format!("invalid model arrays: {e}")))?;
+        .map_err(|e| file_err(path, format!("invalid model arrays: {e}")))?
+        .with_sigma_meaning(decoded.sigma_meaning);
         for scheme in decoded.schemes {
             model
                 .add_scheme(scheme)
@@ -169,6 +171,7 @@ impl MorphableModel {
             triangles: self.triangles.clone(),
             schemes: self.schemes.clone(),
             provenance: self.provenance.clone(),
+            sigma_meaning: self.sigma_meaning,
         };
         let body =
             bincode::serde::encode_to_vec(&body, bincode::config::standard()).map_err(|e| {

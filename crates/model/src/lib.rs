@@ -29,7 +29,7 @@ mod scheme;
 pub use cafm_mesh::TriMesh;
 pub use error::ModelError;
 pub use file::{MODEL_FILE_MAGIC, MODEL_FILE_VERSION};
-pub use model::{LandmarkBasis, MorphableModel, Provenance, Shape};
+pub use model::{LandmarkBasis, MorphableModel, Provenance, Shape, SigmaMeaning};
 pub use release::{CAFM_RELEASE_FILES, CAFM_VERTEX_COUNT};
 pub use sample::{CAFM_PLAUSIBLE_SPREAD, Spread};
 pub use scheme::{Landmark, LandmarkScheme, WEIGHT_SUM_TOLERANCE};

@@ -49,6 +49,23 @@ pub struct MorphableModel {
     pub(crate) triangles: Vec<[u32; 3]>,
     pub(crate) schemes: Vec<LandmarkScheme>,
     pub(crate) provenance: Provenance,
+    pub(crate) sigma_meaning: SigmaMeaning,
+}
+
+/// What a model's σ means. Both the sampler's plausible spread and the natural λ of eq. 8
+/// depend on it, so the model says which it is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[non_exhaustive]
+pub enum SigmaMeaning {
+    /// σᵢ is the standard deviation of αᵢ over the training shapes (models built by
+    /// cafm-build): `αᵢ ~ N(0, σᵢ²)` gives plausible shapes, and eq. 8 with λ = σ_noise²
+    /// (pixels²) is the maximum-a-posteriori fit under Gaussian landmark noise.
+    #[default]
+    DataSpread,
+    /// σᵢ only scales eq. 8's regulariser (the CAFM release, whose `shapeEV.npy` is not the
+    /// data's spread): sample with [`crate::CAFM_PLAUSIBLE_SPREAD`] instead, and use the
+    /// paper's λ = 3000.
+    RegulariserScale,
 }
 
 fn shape_err(message: String) -> ModelError {
@@ -105,6 +122,7 @@ impl MorphableModel {
             triangles,
             schemes: Vec::new(),
             provenance,
+            sigma_meaning: SigmaMeaning::DataSpread,
         })
     }
 
@@ -154,6 +172,26 @@ impl MorphableModel {
     /// Where the model came from.
     pub fn provenance(&self) -> &Provenance {
         &self.provenance
+    }
+    /// What σ means for this model ([`MorphableModel::new`] assumes the data's spread).
+    pub fn sigma_meaning(&self) -> SigmaMeaning {
+        self.sigma_meaning
+    }
+    /// The model with σ declared to mean `meaning`.
+    pub fn with_sigma_meaning(mut self, meaning: SigmaMeaning) -> Self {
+        self.sigma_meaning = meaning;
+        self
+    }
+    /// The spread under which [`MorphableModel::sample`] gives plausible shapes:
+    /// [`Spread::Sigma`] when σ is the data's spread, [`crate::CAFM_PLAUSIBLE_SPREAD`]
+    /// (isotropic) when σ is only a regulariser scale.
+    pub fn plausible_spread(&self) -> crate::Spread {
+        match self.sigma_meaning {
+            SigmaMeaning::DataSpread => crate::Spread::Sigma,
+            SigmaMeaning::RegulariserScale => {
+                crate::Spread::Isotropic(crate::CAFM_PLAUSIBLE_SPREAD)
+            }
+        }
     }
     /// The landmark schemes the model carries.
     pub fn schemes(&self) -> &[LandmarkScheme] {

@@ -5,7 +5,7 @@ use std::path::Path;
 use sha2::{Digest, Sha256};
 
 use crate::npy::{check_finite, read_f64, read_int};
-use crate::{LandmarkScheme, ModelError, MorphableModel, Provenance};
+use crate::{LandmarkScheme, ModelError, MorphableModel, Provenance, SigmaMeaning};
 
 /// The release files, in the order they are hashed for [`Provenance::sha256`].
 pub const CAFM_RELEASE_FILES: [&str; 4] = ["meanFace.npy", "PCA.npy", "shapeEV.npy", "mesh.npy"];
@@ -141,7 +141,8 @@ impl MorphableModel {
             .chunks_exact(3)
             .map(|c| [c[0], c[1], c[2]])
             .collect();
-        let mut model = MorphableModel::new(mean_v, pca.data, ev.data, triangles, provenance)?;
+        let mut model = MorphableModel::new(mean_v, pca.data, ev.data, triangles, provenance)?
+            .with_sigma_meaning(SigmaMeaning::RegulariserScale);
         if model.vertex_count() == CAFM_VERTEX_COUNT {
             for scheme in [LandmarkScheme::cafm13(), LandmarkScheme::cat9()] {
                 model.add_scheme(scheme)?;
