@@ -29,7 +29,9 @@ pub(crate) fn stride(n: usize) -> usize {
 }
 
 /// In-place Cholesky `A = Uᵀ·U` of the `n × n` row-major symmetric matrix `a`; reads and
-/// writes the upper triangle only (U upper). Right-looking, so every update is an axpy on
+/// writes the upper triangle only (U upper), storing `1/Uₖₖ` on the diagonal so the
+/// triangular solves multiply instead of divide (a division's latency would sit on their
+/// dependency chain once per row). Right-looking, so every update is an axpy on
 /// contiguous row tails (no reductions, one division per row). Returns false if `A` is
 /// not (numerically) positive definite, leaving `a` partly overwritten.
 pub(crate) fn cholesky(a: &mut [f64], n: usize) -> bool {
@@ -41,9 +43,8 @@ pub(crate) fn cholesky(a: &mut [f64], n: usize) -> bool {
         if !(d > 0.0 && d.is_finite()) {
             return false;
         }
-        let ukk = d.sqrt();
-        let inv = 1.0 / ukk;
-        row_k[k] = ukk;
+        let inv = 1.0 / d.sqrt();
+        row_k[k] = inv;
         for v in &mut row_k[k + 1..] {
             *v *= inv;
         }
@@ -71,7 +72,7 @@ pub(crate) fn forward(
     let s = stride(n);
     for i in 0..n {
         let row = &u[i * s..i * s + n];
-        let inv = 1.0 / row[i];
+        let inv = row[i];
         let (head, tail) = y.split_at_mut((i + 1) * width);
         let yi = &mut head[i * width + cols.start..i * width + cols.end];
         for v in yi.iter_mut() {
@@ -92,7 +93,7 @@ pub(crate) fn forward8(u: &[f64], n: usize, y: &mut [f64]) {
     let s = stride(n);
     for i in 0..n {
         let row = &u[i * s..i * s + n];
-        let inv = 1.0 / row[i];
+        let inv = row[i];
         let (head, tail) = y.split_at_mut((i + 1) * 8);
         let yi: &mut [f64; 8] = (&mut head[i * 8..]).try_into().expect("8 columns");
         for v in yi.iter_mut() {
@@ -112,7 +113,7 @@ pub(crate) fn forward1(u: &[f64], n: usize, y: &mut [f64]) {
     let s = stride(n);
     for i in 0..n {
         let row = &u[i * s..i * s + n];
-        let yi = y[i] / row[i];
+        let yi = y[i] * row[i];
         y[i] = yi;
         for (a, b) in y[i + 1..n].iter_mut().zip(&row[i + 1..]) {
             *a -= yi * b;
@@ -125,8 +126,14 @@ pub(crate) fn backward(u: &[f64], n: usize, y: &mut [f64]) {
     let s = stride(n);
     for i in (0..n).rev() {
         let row = &u[i * s..i * s + n];
-        let v = y[i] - dot(&row[i + 1..], &y[i + 1..n]);
-        y[i] = v / row[i];
+        // The term of the just-solved x_{i+1} goes last: the rest of the dot does not wait
+        // for it, which shortens the row-to-row dependency chain.
+        let v = if i + 1 < n {
+            (y[i] - dot(&row[i + 2..], &y[i + 2..n])) - row[i + 1] * y[i + 1]
+        } else {
+            y[i]
+        };
+        y[i] = v * row[i];
     }
 }
 
