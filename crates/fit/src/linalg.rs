@@ -36,26 +36,75 @@ pub(crate) fn stride(n: usize) -> usize {
 /// not (numerically) positive definite, leaving `a` partly overwritten.
 pub(crate) fn cholesky(a: &mut [f64], n: usize) -> bool {
     let s = stride(n);
-    for k in 0..n {
-        let (head, tail) = a.split_at_mut((k + 1) * s);
-        let row_k = &mut head[k * s..];
-        let d = row_k[k];
-        if !(d > 0.0 && d.is_finite()) {
-            return false;
-        }
-        let inv = 1.0 / d.sqrt();
-        row_k[k] = inv;
-        for v in &mut row_k[k + 1..] {
-            *v *= inv;
-        }
-        let row_k = &row_k[..];
-        for (off, row_i) in tail.chunks_exact_mut(s).take(n - k - 1).enumerate() {
-            let i = k + 1 + off;
-            let uki = row_k[i];
-            for (x, u) in row_i[i..].iter_mut().zip(&row_k[i..]) {
-                *x -= uki * u;
+    // Pivots in blocks of 4: each trailing row is read and written once per four rank-1
+    // updates (the memory traffic dominates at this size). `((x − a·u) − b·v) − …` is the
+    // same arithmetic, in the same order, as the single updates.
+    let mut k = 0;
+    while k < n {
+        let bs = (n - k).min(4);
+        let (head, tail) = a.split_at_mut((k + bs) * s);
+        let block = &mut head[k * s..];
+        // The block's own rows, one pivot at a time.
+        for p in 0..bs {
+            let (done, rest) = block.split_at_mut((p + 1) * s);
+            let row_p = &mut done[p * s..];
+            if !pivot(row_p, k + p) {
+                return false;
+            }
+            for (q, row_q) in rest.chunks_exact_mut(s).enumerate() {
+                let j = k + p + 1 + q;
+                let u = row_p[j];
+                for (x, v) in row_q[j..].iter_mut().zip(&row_p[j..]) {
+                    *x -= u * v;
+                }
             }
         }
+        let rows = tail.chunks_exact_mut(s).take(n - k - bs);
+        if bs == 4 {
+            let (r0, r) = block.split_at(s);
+            let (r1, r) = r.split_at(s);
+            let (r2, r3) = r.split_at(s);
+            for (off, row_i) in rows.enumerate() {
+                let i = k + 4 + off;
+                let (a0, a1, a2, a3) = (r0[i], r1[i], r2[i], r3[i]);
+                for ((((x, u0), u1), u2), u3) in row_i[i..]
+                    .iter_mut()
+                    .zip(&r0[i..])
+                    .zip(&r1[i..])
+                    .zip(&r2[i..])
+                    .zip(&r3[i..])
+                {
+                    *x = (((*x - a0 * u0) - a1 * u1) - a2 * u2) - a3 * u3;
+                }
+            }
+        } else {
+            for (off, row_i) in rows.enumerate() {
+                let i = k + bs + off;
+                for row_p in block.chunks_exact(s).take(bs) {
+                    let u = row_p[i];
+                    for (x, v) in row_i[i..].iter_mut().zip(&row_p[i..]) {
+                        *x -= u * v;
+                    }
+                }
+            }
+        }
+        k += bs;
+    }
+    true
+}
+
+/// Pivot step of [`cholesky`] on row `k`: checks `Aₖₖ > 0`, stores `1/Uₖₖ` and scales the
+/// rest of the row to `Uₖⱼ`.
+#[inline(always)]
+fn pivot(row: &mut [f64], k: usize) -> bool {
+    let d = row[k];
+    if !(d > 0.0 && d.is_finite()) {
+        return false;
+    }
+    let inv = 1.0 / d.sqrt();
+    row[k] = inv;
+    for v in &mut row[k + 1..] {
+        *v *= inv;
     }
     true
 }
