@@ -39,7 +39,9 @@
 //! rescales by 1/(1+μ)), the pose block by `μ·diag(JpᵀJp)`; μ follows Nielsen's gain-ratio
 //! rule. A step is accepted only if L decreases, so `Exact`'s objective is never above the
 //! start's, which is never above `Paper`'s. It stops, `converged = true`, when an accepted
-//! step decreases L by less than `relative_tolerance·L` or the scaled gradient
+//! step decreases L by less than `relative_tolerance·L` (or, once successive decreases
+//! shrink by a steady ratio ρ ≤ 0.1, when the whole remaining decrease they extrapolate
+//! to, `rel·ρ/(1−ρ)`, is below a third of that) or the scaled gradient
 //! `(Σₖ gₖ²/Hₖₖ)^½` (H the Gauss–Newton diagonal for pose, Λ for α) is below
 //! `gradient_tolerance·√L`, or when a rejected step's linear model predicts a decrease
 //! below `relative_tolerance·L` (the rounding floor); `iterations` counts Algorithm 1

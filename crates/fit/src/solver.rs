@@ -482,6 +482,14 @@ fn scaled_gradient2(
     }
 }
 
+/// Initial LM damping: Algorithm 1's iterate is often far enough from the minimum that a
+/// smaller μ overshoots (a rejected first step on most sets with 1e-3; 1e-2 measured fewest
+/// trials on the released model).
+const MU0: f64 = 1e-2;
+/// Largest ratio of successive relative decreases for which the linear-rate stop applies
+/// (a steady, fast linear convergence; slower or erratic progress uses the plain test).
+const MAX_RATE: f64 = 0.1;
+
 /// Levenberg–Marquardt on (ω, log f, t, α) from `start` with coefficients in `b.coef`.
 pub(crate) fn refine(
     p: &Problem,
@@ -495,8 +503,10 @@ pub(crate) fn refine(
     let mut x = std::mem::take(&mut b.x);
     let mut l = p.objective(&pose, &b.coef, &mut x);
     b.x = x;
-    let mut mu = 1e-3;
+    let mut mu = MU0;
     let mut nu = 2.0;
+    // Relative decrease of the previous accepted step (for the linear-rate stop).
+    let mut prev_rel = f64::INFINITY;
     let mut fresh = true;
     let mut diag = [0.0; NP];
     let mut iterations = 0;
@@ -527,10 +537,18 @@ pub(crate) fn refine(
                 mu *= (1.0 - (2.0 * rho - 1.0).powi(3)).max(1.0 / 3.0);
                 nu = 2.0;
                 fresh = true;
-                if rel <= rel_tol {
+                // Near the minimum Gauss–Newton converges linearly (the residual curvature
+                // it ignores): successive decreases shrink by a steady ratio ρ, and the
+                // whole remaining decrease is about rel·ρ/(1−ρ). Stopping when that is
+                // below a third of the tolerance (margin for the rate's drift) saves the
+                // step that would only confirm it.
+                let rate = rel / prev_rel;
+                let settled = prev_rel.is_finite() && rate <= MAX_RATE;
+                if rel <= rel_tol || (settled && 3.0 * rel * rate / (1.0 - rate) <= rel_tol) {
                     converged = true;
                     break;
                 }
+                prev_rel = rel;
                 true
             }
             // At the rounding floor the model itself predicts no useful decrease: done.
