@@ -5,7 +5,9 @@
 //! f ∈ [100, 300] px, t ∈ [0, 500]² px, 1 px Gaussian noise).
 //!
 //! Run: `cargo bench -p cafm-benches` (criterion, about 2 minutes; prints µs per fit and
-//! ratios to the baselines first) and `python3 benches/eos/compare.py [COUNT]` (needs
+//! ratios to the baselines first), `cargo run --release -p cafm-benches --example
+//! fit_timing -- [SECONDS] [DUMP.csv]` (a quick µs per fit, and every result dumped to
+//! compare two builds) and `python3 benches/eos/compare.py [COUNT]` (needs
 //! `pip install eos-py numpy`; compares with eos on the same inputs).
 
 use cafm_camera::{EulerAngles, Rotation, WeakPerspective};
