@@ -64,8 +64,30 @@ pub(crate) fn cholesky(a: &mut [f64], n: usize) -> bool {
             let (r0, r) = block.split_at(s);
             let (r1, r) = r.split_at(s);
             let (r2, r3) = r.split_at(s);
-            for (off, row_i) in rows.enumerate() {
-                let i = k + 4 + off;
+            // Trailing rows in pairs (i, i+1), sharing the loads of the four pivot rows.
+            let trailing = &mut tail[..(n - k - 4) * s];
+            let mut pairs = trailing.chunks_exact_mut(2 * s);
+            let mut i = k + 4;
+            for pair in &mut pairs {
+                let (ri, rj) = pair.split_at_mut(s);
+                let a = [r0[i], r1[i], r2[i], r3[i]];
+                let c = [r0[i + 1], r1[i + 1], r2[i + 1], r3[i + 1]];
+                ri[i] = (((ri[i] - a[0] * r0[i]) - a[1] * r1[i]) - a[2] * r2[i]) - a[3] * r3[i];
+                let j = i + 1;
+                for (((((x, y), u0), u1), u2), u3) in ri[j..n]
+                    .iter_mut()
+                    .zip(&mut rj[j..n])
+                    .zip(&r0[j..n])
+                    .zip(&r1[j..n])
+                    .zip(&r2[j..n])
+                    .zip(&r3[j..n])
+                {
+                    *x = (((*x - a[0] * u0) - a[1] * u1) - a[2] * u2) - a[3] * u3;
+                    *y = (((*y - c[0] * u0) - c[1] * u1) - c[2] * u2) - c[3] * u3;
+                }
+                i += 2;
+            }
+            if let Some(row_i) = pairs.into_remainder().get_mut(..s) {
                 let (a0, a1, a2, a3) = (r0[i], r1[i], r2[i], r3[i]);
                 for ((((x, u0), u1), u2), u3) in row_i[i..]
                     .iter_mut()
