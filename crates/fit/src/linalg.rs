@@ -29,32 +29,104 @@ pub(crate) fn stride(n: usize) -> usize {
 }
 
 /// In-place Cholesky `A = Uᵀ·U` of the `n × n` row-major symmetric matrix `a`; reads and
-/// writes the upper triangle only (U upper). Right-looking, so every update is an axpy on
+/// writes the upper triangle only (U upper), storing `1/Uₖₖ` on the diagonal so the
+/// triangular solves multiply instead of divide (a division's latency would sit on their
+/// dependency chain once per row). Right-looking, so every update is an axpy on
 /// contiguous row tails (no reductions, one division per row). Returns false if `A` is
 /// not (numerically) positive definite, leaving `a` partly overwritten.
 pub(crate) fn cholesky(a: &mut [f64], n: usize) -> bool {
     let s = stride(n);
-    for k in 0..n {
-        let (head, tail) = a.split_at_mut((k + 1) * s);
-        let row_k = &mut head[k * s..];
-        let d = row_k[k];
-        if !(d > 0.0 && d.is_finite()) {
-            return false;
-        }
-        let ukk = d.sqrt();
-        let inv = 1.0 / ukk;
-        row_k[k] = ukk;
-        for v in &mut row_k[k + 1..] {
-            *v *= inv;
-        }
-        let row_k = &row_k[..];
-        for (off, row_i) in tail.chunks_exact_mut(s).take(n - k - 1).enumerate() {
-            let i = k + 1 + off;
-            let uki = row_k[i];
-            for (x, u) in row_i[i..].iter_mut().zip(&row_k[i..]) {
-                *x -= uki * u;
+    // Pivots in blocks of 4: each trailing row is read and written once per four rank-1
+    // updates (the memory traffic dominates at this size). `((x − a·u) − b·v) − …` is the
+    // same arithmetic, in the same order, as the single updates.
+    let mut k = 0;
+    while k < n {
+        let bs = (n - k).min(4);
+        let (head, tail) = a.split_at_mut((k + bs) * s);
+        let block = &mut head[k * s..];
+        // The block's own rows, one pivot at a time.
+        for p in 0..bs {
+            let (done, rest) = block.split_at_mut((p + 1) * s);
+            let row_p = &mut done[p * s..];
+            if !pivot(row_p, k + p) {
+                return false;
+            }
+            for (q, row_q) in rest.chunks_exact_mut(s).enumerate() {
+                let j = k + p + 1 + q;
+                let u = row_p[j];
+                for (x, v) in row_q[j..].iter_mut().zip(&row_p[j..]) {
+                    *x -= u * v;
+                }
             }
         }
+        let rows = tail.chunks_exact_mut(s).take(n - k - bs);
+        if bs == 4 {
+            let (r0, r) = block.split_at(s);
+            let (r1, r) = r.split_at(s);
+            let (r2, r3) = r.split_at(s);
+            // Trailing rows in pairs (i, i+1), sharing the loads of the four pivot rows.
+            let trailing = &mut tail[..(n - k - 4) * s];
+            let mut pairs = trailing.chunks_exact_mut(2 * s);
+            let mut i = k + 4;
+            for pair in &mut pairs {
+                let (ri, rj) = pair.split_at_mut(s);
+                let a = [r0[i], r1[i], r2[i], r3[i]];
+                let c = [r0[i + 1], r1[i + 1], r2[i + 1], r3[i + 1]];
+                ri[i] = (((ri[i] - a[0] * r0[i]) - a[1] * r1[i]) - a[2] * r2[i]) - a[3] * r3[i];
+                let j = i + 1;
+                for (((((x, y), u0), u1), u2), u3) in ri[j..n]
+                    .iter_mut()
+                    .zip(&mut rj[j..n])
+                    .zip(&r0[j..n])
+                    .zip(&r1[j..n])
+                    .zip(&r2[j..n])
+                    .zip(&r3[j..n])
+                {
+                    *x = (((*x - a[0] * u0) - a[1] * u1) - a[2] * u2) - a[3] * u3;
+                    *y = (((*y - c[0] * u0) - c[1] * u1) - c[2] * u2) - c[3] * u3;
+                }
+                i += 2;
+            }
+            if let Some(row_i) = pairs.into_remainder().get_mut(..s) {
+                let (a0, a1, a2, a3) = (r0[i], r1[i], r2[i], r3[i]);
+                for ((((x, u0), u1), u2), u3) in row_i[i..]
+                    .iter_mut()
+                    .zip(&r0[i..])
+                    .zip(&r1[i..])
+                    .zip(&r2[i..])
+                    .zip(&r3[i..])
+                {
+                    *x = (((*x - a0 * u0) - a1 * u1) - a2 * u2) - a3 * u3;
+                }
+            }
+        } else {
+            for (off, row_i) in rows.enumerate() {
+                let i = k + bs + off;
+                for row_p in block.chunks_exact(s).take(bs) {
+                    let u = row_p[i];
+                    for (x, v) in row_i[i..].iter_mut().zip(&row_p[i..]) {
+                        *x -= u * v;
+                    }
+                }
+            }
+        }
+        k += bs;
+    }
+    true
+}
+
+/// Pivot step of [`cholesky`] on row `k`: checks `Aₖₖ > 0`, stores `1/Uₖₖ` and scales the
+/// rest of the row to `Uₖⱼ`.
+#[inline(always)]
+fn pivot(row: &mut [f64], k: usize) -> bool {
+    let d = row[k];
+    if !(d > 0.0 && d.is_finite()) {
+        return false;
+    }
+    let inv = 1.0 / d.sqrt();
+    row[k] = inv;
+    for v in &mut row[k + 1..] {
+        *v *= inv;
     }
     true
 }
@@ -71,7 +143,7 @@ pub(crate) fn forward(
     let s = stride(n);
     for i in 0..n {
         let row = &u[i * s..i * s + n];
-        let inv = 1.0 / row[i];
+        let inv = row[i];
         let (head, tail) = y.split_at_mut((i + 1) * width);
         let yi = &mut head[i * width + cols.start..i * width + cols.end];
         for v in yi.iter_mut() {
@@ -92,7 +164,7 @@ pub(crate) fn forward8(u: &[f64], n: usize, y: &mut [f64]) {
     let s = stride(n);
     for i in 0..n {
         let row = &u[i * s..i * s + n];
-        let inv = 1.0 / row[i];
+        let inv = row[i];
         let (head, tail) = y.split_at_mut((i + 1) * 8);
         let yi: &mut [f64; 8] = (&mut head[i * 8..]).try_into().expect("8 columns");
         for v in yi.iter_mut() {
@@ -112,7 +184,7 @@ pub(crate) fn forward1(u: &[f64], n: usize, y: &mut [f64]) {
     let s = stride(n);
     for i in 0..n {
         let row = &u[i * s..i * s + n];
-        let yi = y[i] / row[i];
+        let yi = y[i] * row[i];
         y[i] = yi;
         for (a, b) in y[i + 1..n].iter_mut().zip(&row[i + 1..]) {
             *a -= yi * b;
@@ -125,8 +197,14 @@ pub(crate) fn backward(u: &[f64], n: usize, y: &mut [f64]) {
     let s = stride(n);
     for i in (0..n).rev() {
         let row = &u[i * s..i * s + n];
-        let v = y[i] - dot(&row[i + 1..], &y[i + 1..n]);
-        y[i] = v / row[i];
+        // The term of the just-solved x_{i+1} goes last: the rest of the dot does not wait
+        // for it, which shortens the row-to-row dependency chain.
+        let v = if i + 1 < n {
+            (y[i] - dot(&row[i + 2..], &y[i + 2..n])) - row[i + 1] * y[i + 1]
+        } else {
+            y[i]
+        };
+        y[i] = v * row[i];
     }
 }
 
