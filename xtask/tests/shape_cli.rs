@@ -14,6 +14,19 @@ fn model_dir() -> Option<PathBuf> {
     }
 }
 
+/// Runs `xtask shape --model MODEL ARGS… --out OUT` and returns whether it succeeded.
+fn shape(model: &Path, args: &[&str], out: &Path) -> bool {
+    Command::new(env!("CARGO_BIN_EXE_xtask"))
+        .args(["shape", "--model"])
+        .arg(model)
+        .args(args)
+        .arg("--out")
+        .arg(out)
+        .status()
+        .unwrap()
+        .success()
+}
+
 /// Parses `v` and `f` lines of an OBJ independently of cafm-mesh's reader.
 fn parse_obj(path: &Path) -> (Vec<[f64; 3]>, Vec<[u32; 3]>) {
     let text = std::fs::read_to_string(path).unwrap();
@@ -43,14 +56,7 @@ fn mean_obj_equals_the_release_obj() {
     let Some(dir) = model_dir() else { return };
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("mean.obj");
-    let status = Command::new(env!("CARGO_BIN_EXE_xtask"))
-        .args(["shape", "--model"])
-        .arg(&dir)
-        .arg("--out")
-        .arg(&out)
-        .status()
-        .unwrap();
-    assert!(status.success());
+    assert!(shape(&dir, &[], &out));
     let (v, f) = parse_obj(&out);
     let (v_ref, f_ref) = parse_obj(&dir.join("meanFace.obj"));
     assert_eq!(v.len(), 1256);
@@ -66,28 +72,14 @@ fn sampled_and_explicit_shapes_in_every_format() {
     let tmp = tempfile::tempdir().unwrap();
     for name in ["s.obj", "s.ply", "s.ascii.ply", "s.glb"] {
         let out = tmp.path().join(name);
-        let status = Command::new(env!("CARGO_BIN_EXE_xtask"))
-            .args(["shape", "--sample", "7", "--model"])
-            .arg(&dir)
-            .arg("--out")
-            .arg(&out)
-            .status()
-            .unwrap();
-        assert!(status.success(), "{name}");
+        assert!(shape(&dir, &["--sample", "7"], &out), "{name}");
         let mesh = cafm::mesh::read(&out).unwrap();
         assert_eq!(mesh.positions.len(), 1256, "{name}");
         assert_eq!(mesh.triangles.len(), 2484, "{name}");
     }
     // α = e₀ moves the mean by exactly the first component.
     let out = tmp.path().join("e0.ply");
-    let status = Command::new(env!("CARGO_BIN_EXE_xtask"))
-        .args(["shape", "--alpha", "1", "--model"])
-        .arg(&dir)
-        .arg("--out")
-        .arg(&out)
-        .status()
-        .unwrap();
-    assert!(status.success());
+    assert!(shape(&dir, &["--alpha", "1"], &out));
     let model = cafm::model::MorphableModel::load(&dir).unwrap();
     let mesh = cafm::mesh::read(&out).unwrap();
     let s0 = model.component(0);
