@@ -183,7 +183,7 @@ impl MorphableModel {
         self
     }
     /// The spread under which [`MorphableModel::sample`] gives plausible shapes:
-    /// [`Spread::Sigma`] when σ is the data's spread, [`crate::CAFM_PLAUSIBLE_SPREAD`]
+    /// [`Spread::Sigma`](crate::Spread::Sigma) when σ is the data's spread, [`crate::CAFM_PLAUSIBLE_SPREAD`]
     /// (isotropic) when σ is only a regulariser scale.
     pub fn plausible_spread(&self) -> crate::Spread {
         match self.sigma_meaning {
