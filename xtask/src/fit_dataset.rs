@@ -9,7 +9,7 @@ use cafm::dataset::{InputFormat, Job, Outputs, Progress, RunOptions, SchemeChoic
 use cafm::fit::{FitOptions, Method};
 use cafm::model::{MorphableModel, SigmaMeaning};
 
-/// The demo model and landmarks that `cafm-build` ships.
+/// The demo model and landmarks that `cafm-learn` ships.
 const DEMO_DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../fixtures/demo");
 
 /// Arguments of `fit-dataset`.

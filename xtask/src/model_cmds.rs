@@ -1,11 +1,11 @@
 //! `build-model`, `model-report`, `export-gltf` and `build-demo`: thin wrappers over
-//! cafm-build (paper §2.1–2.2).
+//! cafm-learn (paper §2.1–2.2).
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::Context as _;
-use cafm::build::{
+use cafm::learn::{
     self, Alignment, BuildOptions, Components, MeshSet, QualityOptions, build_model, quality_report,
 };
 use cafm::model::MorphableModel;
@@ -134,7 +134,7 @@ pub fn report(args: ReportArgs) -> anyhow::Result<ExitCode> {
 /// export-gltf: the mean mesh with one morph target (+1σ) per component.
 pub fn export(args: ExportArgs) -> anyhow::Result<ExitCode> {
     let model = MorphableModel::load(&args.model)?;
-    let k = build::export_gltf(&model, &args.out, args.components)?;
+    let k = learn::export_gltf(&model, &args.out, args.components)?;
     println!(
         "{}: mean mesh with {k} morph targets (PC01 … = +1σ of each component)",
         args.out.display()
@@ -145,13 +145,13 @@ pub fn export(args: ExportArgs) -> anyhow::Result<ExitCode> {
 /// build-demo: regenerates the demo model and landmark file (`fixtures/demo`).
 // Dispatched from main.rs by the coordinator (`build-demo`); until then unused.
 pub fn build_demo(args: DemoArgs) -> anyhow::Result<ExitCode> {
-    let model = build::demo_model()?;
+    let model = learn::demo_model()?;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
     let model_path = args.out.join("model.cafm");
     model.write_model_file(&model_path)?;
     let csv_path = args.out.join("landmarks.csv");
-    std::fs::write(&csv_path, build::demo_landmarks_csv(&model)?)
+    std::fs::write(&csv_path, learn::demo_landmarks_csv(&model)?)
         .with_context(|| format!("writing {}", csv_path.display()))?;
     println!(
         "{}: {} vertices, {} components; {}: {} rows",
@@ -159,7 +159,7 @@ pub fn build_demo(args: DemoArgs) -> anyhow::Result<ExitCode> {
         model.vertex_count(),
         model.component_count(),
         csv_path.display(),
-        build::DEMO_LANDMARK_ROWS
+        learn::DEMO_LANDMARK_ROWS
     );
     Ok(ExitCode::SUCCESS)
 }

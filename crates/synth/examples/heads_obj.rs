@@ -13,7 +13,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let count: usize = args.next().map_or(Ok(4), |s| s.parse())?;
     let seed: u64 = args.next().map_or(Ok(1), |s| s.parse())?;
     std::fs::create_dir_all(&out)?;
-    // The same heads, names and order as cafm-build's demo set for the same seed.
+    // The same heads, names and order as cafm-learn's demo set for the same seed.
     for (i, mesh) in cafm_synth::heads(seed, count).iter().enumerate() {
         let mut text = String::new();
         for p in &mesh.positions {

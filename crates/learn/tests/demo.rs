@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use cafm_build::{DEMO_COMPONENTS, DEMO_LANDMARK_ROWS, demo_landmarks_csv, demo_model};
+use cafm_learn::{DEMO_COMPONENTS, DEMO_LANDMARK_ROWS, demo_landmarks_csv, demo_model};
 use cafm_model::MorphableModel;
 
 fn fixture(name: &str) -> PathBuf {

@@ -2,7 +2,7 @@
 //! follows the documented basis/σ convention.
 
 mod common;
-use cafm_build::{
+use cafm_learn::{
     Alignment, BuildOptions, Components, MeshSet, Pca, build_model, principal_angles,
 };
 use cafm_mesh::TriMesh;
@@ -111,7 +111,7 @@ fn component_selection_by_count_and_variance() {
     let (shapes, _) = low_rank(12, 20, 30, 5);
     assert!(matches!(
         Pca::new(&shapes, Components::Count(6)),
-        Err(cafm_build::BuildError::TooManyComponents {
+        Err(cafm_learn::BuildError::TooManyComponents {
             requested: 6,
             available: 5
         })
@@ -164,7 +164,7 @@ fn built_model_reproduces_training_meshes_through_the_model_api() {
     );
     assert!((summary.variance_kept - 1.0).abs() < 1e-12);
     assert_eq!(
-        cafm_build::BuildSummary::parse(&model.provenance().description).map(|s| s.components),
+        cafm_learn::BuildSummary::parse(&model.provenance().description).map(|s| s.components),
         Some(r)
     );
     let scale = shapes

@@ -1,7 +1,7 @@
 //! A model built from samples of the released CAFM model spans the release's leading
 //! directions (needs `CAFM_MODEL_DIR`).
 
-use cafm_build::{Alignment, BuildOptions, Components, MeshSet, build_model, principal_angles};
+use cafm_learn::{Alignment, BuildOptions, Components, MeshSet, build_model, principal_angles};
 use cafm_mesh::TriMesh;
 use cafm_model::{MorphableModel, Spread};
 use faer::Mat;

@@ -1,7 +1,7 @@
 //! Generalised Procrustes removes the pose it is asked to remove, and only that.
 
 mod common;
-use cafm_build::{Alignment, Transform, generalised_procrustes, procrustes};
+use cafm_learn::{Alignment, Transform, generalised_procrustes, procrustes};
 use common::*;
 
 fn names(m: usize) -> Vec<String> {

@@ -1,7 +1,7 @@
 //! Shared helpers of the build tests: seeded random shapes and transforms.
 #![allow(dead_code)]
 
-use cafm_build::Transform;
+use cafm_learn::Transform;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};

@@ -1,6 +1,6 @@
 //! The exported morph targets reproduce the model's shapes, and the file is valid glTF.
 
-use cafm_build::{Alignment, BuildOptions, Components, MeshSet, build_model, export_gltf};
+use cafm_learn::{Alignment, BuildOptions, Components, MeshSet, build_model, export_gltf};
 use cafm_model::MorphableModel;
 
 fn model() -> MorphableModel {

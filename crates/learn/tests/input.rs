@@ -1,7 +1,7 @@
 //! A folder of meshes must be in dense correspondence; a mismatch names the file.
 
 mod common;
-use cafm_build::{BuildError, MeshSet};
+use cafm_learn::{BuildError, MeshSet};
 use cafm_mesh::{MeshFormat, TriMesh, write};
 use common::*;
 

@@ -1,6 +1,6 @@
 //! Compactness, generalisation and specificity behave as the measures must.
 
-use cafm_build::{
+use cafm_learn::{
     Alignment, BuildOptions, Components, MeshSet, QualityOptions, build_model, compactness,
     generalisation, mean_vertex_distance, quality_report, specificity,
 };
@@ -58,7 +58,7 @@ fn compactness_and_specificity_of_a_synth_model() {
         .iter()
         .map(|t| {
             let tr =
-                cafm_build::procrustes(t, model.mean(), Alignment::Similarity, "t").expect("align");
+                cafm_learn::procrustes(t, model.mean(), Alignment::Similarity, "t").expect("align");
             mean_vertex_distance(model.mean(), &tr.apply_all(t))
         })
         .fold(f64::INFINITY, f64::min);
