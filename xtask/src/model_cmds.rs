@@ -145,21 +145,20 @@ pub fn export(args: ExportArgs) -> anyhow::Result<ExitCode> {
 /// build-demo: regenerates the demo model and landmark file (`fixtures/demo`).
 // Dispatched from main.rs by the coordinator (`build-demo`); until then unused.
 pub fn build_demo(args: DemoArgs) -> anyhow::Result<ExitCode> {
-    let model = learn::demo_model()?;
+    let model = cafm::demo::demo_model()?;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
     let model_path = args.out.join("model.cafm");
     model.write_model_file(&model_path)?;
     let csv_path = args.out.join("landmarks.csv");
-    std::fs::write(&csv_path, learn::demo_landmarks_csv(&model)?)
-        .with_context(|| format!("writing {}", csv_path.display()))?;
+    cafm::demo::write_demo_landmarks(&model, &csv_path)?;
     println!(
         "{}: {} vertices, {} components; {}: {} rows",
         model_path.display(),
         model.vertex_count(),
         model.component_count(),
         csv_path.display(),
-        learn::DEMO_LANDMARK_ROWS
+        cafm::demo::DEMO_LANDMARK_ROWS
     );
     Ok(ExitCode::SUCCESS)
 }

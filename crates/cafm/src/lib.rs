@@ -7,7 +7,7 @@
 //! # fn main() -> Result<(), Box<dyn std::error::Error>> {
 //! // A model: the CAFM release (`MorphableModel::load(path_to_release)`) or, as here,
 //! // the project's own demo model, generated procedurally (same frame and cat9 scheme).
-//! let model = cafm::learn::demo_model()?;
+//! let model = cafm::demo::demo_model()?;
 //! let scheme = model.scheme("cat9").ok_or("the demo model carries cat9")?;
 //!
 //! // The 9 points of a real CAT-dataset photo (375 × 500 px, y down): left eye, right
@@ -42,7 +42,8 @@
 //! pixel conventions), [`affine`] (the Gold Standard affine camera), [`fit`] (eq. 8:
 //! Algorithm 1 and the exact minimiser), [`mesh`] (OBJ, PLY, glTF), [`dataset`] (whole
 //! landmark files in, parameters and meshes out), [`learn`] (models from meshes, quality
-//! measures, glTF morph targets) and [`synth`] (procedural heads). The everyday types are
+//! measures, glTF morph targets), [`synth`] (procedural heads) and [`demo`] (the project's
+//! own demo model and landmarks, built from those heads). The everyday types are
 //! in [`prelude`] and at the crate root.
 //!
 //! The paper's Algorithm 1 does not minimise its own objective (eq. 8); it is kept as
@@ -53,6 +54,7 @@
 pub use cafm_affine as affine;
 pub use cafm_camera as camera;
 pub use cafm_dataset as dataset;
+pub use cafm_demo as demo;
 pub use cafm_fit as fit;
 pub use cafm_learn as learn;
 pub use cafm_mesh as mesh;

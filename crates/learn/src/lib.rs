@@ -1,5 +1,5 @@
 //! Building a morphable model from meshes in dense correspondence (CAFM §2.1–2.2),
-//! measuring it, exporting it, and the project's own demo model.
+//! measuring it and exporting it (the project's demo model is built with it in `cafm-demo`).
 //!
 //! The pipeline of `cargo xtask build-model`:
 //! 1. [`MeshSet::read_dir`]: every OBJ/PLY/glTF mesh of a folder (sorted by name),
@@ -23,7 +23,6 @@
 //! et al. (2016): compactness, generalisation (leave-one-out) and specificity.
 
 mod align;
-mod demo;
 mod error;
 mod export;
 mod input;
@@ -33,10 +32,6 @@ mod pca;
 mod quality;
 
 pub use align::{Alignment, Transform, generalised_procrustes, procrustes};
-pub use demo::{
-    DEMO_COMPONENTS, DEMO_HEADS, DEMO_LANDMARK_ROWS, DEMO_SEED, demo_landmarks_csv, demo_mesh_set,
-    demo_model,
-};
 pub use error::BuildError;
 pub use export::{export_gltf, morph_targets};
 pub use input::MeshSet;

@@ -35,7 +35,7 @@ impl BuildSummary {
     /// `"; "` that [`BuildSummary::parse`] reads back.
     pub fn description(&self) -> String {
         format!(
-            "built by cafm-build from meshes in dense correspondence (basis rows: unit principal \
+            "built by cafm-learn from meshes in dense correspondence (basis rows: unit principal \
              directions; sigma_i = s_i/sqrt(m-1), so alpha ~ N(0, sigma^2) gives plausible shapes); \
              meshes={}; vertices={}; align={}; components={}; variance_kept={:.6}; total_variance={:e}",
             self.meshes,

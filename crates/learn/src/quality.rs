@@ -274,7 +274,7 @@ pub fn quality_report(
     let compactness = compactness(model, total);
     if !has_orthonormal_rows(model) {
         notes.push(
-            "basis rows are not orthonormal (not built by cafm-build): compactness uses σᵢ²·‖sᵢ‖², \
+            "basis rows are not orthonormal (not built by cafm-learn): compactness uses σᵢ²·‖sᵢ‖², \
              meaningful only if σ is the coefficients' spread"
                 .into(),
         );

@@ -3,7 +3,10 @@
 
 use std::path::PathBuf;
 
-use cafm_learn::{DEMO_COMPONENTS, DEMO_LANDMARK_ROWS, demo_landmarks_csv, demo_model};
+use cafm_dataset::{InputFormat, LandmarkReader};
+use cafm_demo::{
+    DEMO_COMPONENTS, DEMO_IMAGE_HEIGHT, DEMO_LANDMARK_ROWS, demo_model, write_demo_landmarks,
+};
 use cafm_model::MorphableModel;
 
 fn fixture(name: &str) -> PathBuf {
@@ -24,12 +27,15 @@ fn committed_demo_fixture_is_reproduced_bit_for_bit() {
         fresh == committed,
         "fixtures/demo/model.cafm differs from demo_model(): regenerate with `cargo xtask build-demo`"
     );
-    let csv = demo_landmarks_csv(&model).expect("csv");
+    let csv_path = dir.path().join("landmarks.csv");
+    let rows = write_demo_landmarks(&model, &csv_path).expect("write landmarks");
+    assert_eq!(rows, DEMO_LANDMARK_ROWS as u64);
+    let csv = std::fs::read_to_string(&csv_path).expect("read fresh landmarks");
     let committed_csv = std::fs::read_to_string(fixture("landmarks.csv"))
         .expect("read fixtures/demo/landmarks.csv");
     assert!(
         csv == committed_csv,
-        "fixtures/demo/landmarks.csv differs from demo_landmarks_csv()"
+        "fixtures/demo/landmarks.csv differs from write_demo_landmarks(): regenerate with `cargo xtask build-demo`"
     );
     // Small enough to commit.
     assert!(committed.len() + committed_csv.len() < 500_000);
@@ -70,28 +76,41 @@ fn demo_model_follows_the_build_convention_and_carries_cat9() {
 
 #[test]
 fn demo_landmarks_have_the_documented_shape() {
-    let text = std::fs::read_to_string(fixture("landmarks.csv")).expect("read fixture");
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().expect("header").split(',').collect();
-    assert_eq!(header.len(), 2 + 18);
+    let model = MorphableModel::read_model_file(&fixture("model.cafm")).expect("read fixture");
+    let scheme = model.scheme("cat9").expect("cat9 scheme");
+    let path = fixture("landmarks.csv");
     assert_eq!(
-        &header[..4],
-        ["image", "image_height", "left_eye_x", "left_eye_y"]
+        InputFormat::detect(&path).expect("detect"),
+        InputFormat::Csv
     );
-    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    let rows: Vec<_> = LandmarkReader::open(&path, InputFormat::Csv, scheme, None)
+        .expect("open with the dataset reader")
+        .map(|r| r.expect("row"))
+        .collect();
     assert_eq!(rows.len(), DEMO_LANDMARK_ROWS);
-    let missing = rows
-        .iter()
-        .filter(|r| r.iter().any(|c| c.is_empty()))
-        .count();
-    assert_eq!(missing, DEMO_LANDMARK_ROWS / 20);
-    for r in &rows {
-        assert_eq!(r.len(), 20);
-        let h: f64 = r[1].parse().expect("height");
-        // Every given point lies in the (4:3) image, with the ears above the eyes (y down).
-        for c in r[2..].iter().filter(|c| !c.is_empty()) {
-            let v: f64 = c.parse().expect("number");
-            assert!(v > 0.0 && v < h * 4.0 / 3.0, "{r:?}");
+    let mut missing = 0;
+    for (i, row) in rows.iter().enumerate() {
+        assert_eq!(row.image, format!("demo_{i:03}.png"));
+        assert_eq!(row.height, Some(DEMO_IMAGE_HEIGHT));
+        let points = row.points.as_ref().expect("well-formed row");
+        assert_eq!(points.len(), 9);
+        // At least 5 points stay present (the generator's promise); every given point
+        // lies in the square image, at 0.01 px resolution.
+        assert!(points.iter().flatten().count() >= 5, "{row:?}");
+        missing += points.iter().filter(|p| p.is_none()).count();
+        for p in points.iter().flatten() {
+            for v in p {
+                assert!(*v > 0.0 && *v < DEMO_IMAGE_HEIGHT, "{row:?}");
+                assert_eq!((v * 100.0).round() / 100.0, *v);
+            }
         }
+        // Ears above the eyes (y down) for these moderate poses.
+        assert!(
+            points[4]
+                .zip(points[0])
+                .is_none_or(|(ear, eye)| ear[1] < eye[1])
+        );
     }
+    // 1 % of 900 points, give or take: some rows exercise missing landmarks.
+    assert!((1..=30).contains(&missing), "{missing} missing points");
 }
