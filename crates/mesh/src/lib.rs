@@ -9,7 +9,6 @@
 
 mod atomic;
 mod glb;
-mod normals;
 mod obj;
 mod ply;
 
@@ -19,7 +18,6 @@ pub use crate::glb::{
     MorphTarget, write_glb, write_glb_to, write_glb_with_morph_targets,
     write_glb_with_morph_targets_to,
 };
-pub use crate::normals::vertex_normals;
 pub use crate::obj::{write_obj, write_obj_to};
 pub use crate::ply::{write_ply, write_ply_to};
 
@@ -163,38 +161,16 @@ impl MeshError {
     }
 }
 
-/// A triangle mesh: vertex positions and counter-clockwise triangles (0-based).
-#[derive(Debug, Clone, PartialEq, Default)]
-pub struct TriMesh {
-    /// Vertex positions.
-    pub positions: Vec<[f64; 3]>,
-    /// Triangles as 0-based vertex indices, counter-clockwise seen from outside.
-    pub triangles: Vec<[u32; 3]>,
-}
+// The mesh type is pure geometry and lives in cafm-trimesh, so pure crates use it
+// without compiling file formats; it is re-exported here so `cafm_mesh::TriMesh` works.
+pub use cafm_trimesh::{InvalidMesh, InvalidMeshKind, TriMesh, vertex_normals};
 
-impl TriMesh {
-    /// Checks that every triangle index is below the vertex count and every position
-    /// is finite; every writer calls this before touching its output.
-    pub fn validate(&self) -> Result<(), MeshError> {
-        let n = self.positions.len();
-        if let Some((v, p)) = self
-            .positions
-            .iter()
-            .enumerate()
-            .find(|(_, p)| !p.iter().all(|c| c.is_finite()))
-        {
-            return Err(MeshError::invalid(format!(
-                "vertex {v} has a non-finite coordinate {p:?}"
-            )));
+impl From<InvalidMesh> for MeshError {
+    fn from(e: InvalidMesh) -> Self {
+        MeshError::InvalidMesh {
+            path: e.path,
+            message: e.kind.to_string(),
         }
-        for (t, tri) in self.triangles.iter().enumerate() {
-            if let Some(&i) = tri.iter().find(|&&i| i as usize >= n) {
-                return Err(MeshError::invalid(format!(
-                    "triangle {t} {tri:?} has vertex index {i}, but the mesh has {n} vertices"
-                )));
-            }
-        }
-        Ok(())
     }
 }
 

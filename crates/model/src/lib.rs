@@ -26,7 +26,7 @@ mod release;
 mod sample;
 mod scheme;
 
-pub use cafm_mesh::TriMesh;
+pub use cafm_trimesh::TriMesh;
 pub use error::ModelError;
 pub use file::{MODEL_FILE_MAGIC, MODEL_FILE_VERSION};
 pub use model::{LandmarkBasis, MorphableModel, Provenance, Shape, SigmaMeaning};

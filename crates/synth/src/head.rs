@@ -1,6 +1,6 @@
 //! Head parameters and the deformation that turns the template into a cat-like head.
 
-use cafm_mesh::TriMesh;
+use cafm_trimesh::TriMesh;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal, StandardNormal};

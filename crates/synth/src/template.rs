@@ -2,7 +2,7 @@
 
 use std::collections::HashMap;
 
-use cafm_mesh::TriMesh;
+use cafm_trimesh::TriMesh;
 
 use crate::geometry::{V3, add, angle, cross, dot, normalize, scale, sub};
 
