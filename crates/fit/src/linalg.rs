@@ -15,16 +15,10 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
         acc[2] += x[2] * y[2];
         acc[3] += x[3] * y[3];
     }
-    let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    let mut n = (acc[0] + acc[1]) + (acc[2] + acc[3]);
     for (x, y) in ca.remainder().iter().zip(cb.remainder()) {
-        s += x * y;
+        n += x * y;
     }
-    s
-}
-
-/// Row stride of the stored factors (kept as a function so a padded layout can be tried
-/// without touching callers; padding to multiples of 4 measured slower here).
-pub(crate) fn stride(n: usize) -> usize {
     n
 }
 
@@ -35,23 +29,22 @@ pub(crate) fn stride(n: usize) -> usize {
 /// contiguous row tails (no reductions, one division per row). Returns false if `A` is
 /// not (numerically) positive definite, leaving `a` partly overwritten.
 pub(crate) fn cholesky(a: &mut [f64], n: usize) -> bool {
-    let s = stride(n);
     // Pivots in blocks of 4: each trailing row is read and written once per four rank-1
     // updates (the memory traffic dominates at this size). `((x − a·u) − b·v) − …` is the
     // same arithmetic, in the same order, as the single updates.
     let mut k = 0;
     while k < n {
         let bs = (n - k).min(4);
-        let (head, tail) = a.split_at_mut((k + bs) * s);
-        let block = &mut head[k * s..];
+        let (head, tail) = a.split_at_mut((k + bs) * n);
+        let block = &mut head[k * n..];
         // The block's own rows, one pivot at a time.
         for p in 0..bs {
-            let (done, rest) = block.split_at_mut((p + 1) * s);
-            let row_p = &mut done[p * s..];
+            let (done, rest) = block.split_at_mut((p + 1) * n);
+            let row_p = &mut done[p * n..];
             if !pivot(row_p, k + p) {
                 return false;
             }
-            for (q, row_q) in rest.chunks_exact_mut(s).enumerate() {
+            for (q, row_q) in rest.chunks_exact_mut(n).enumerate() {
                 let j = k + p + 1 + q;
                 let u = row_p[j];
                 for (x, v) in row_q[j..].iter_mut().zip(&row_p[j..]) {
@@ -59,17 +52,17 @@ pub(crate) fn cholesky(a: &mut [f64], n: usize) -> bool {
                 }
             }
         }
-        let rows = tail.chunks_exact_mut(s).take(n - k - bs);
+        let rows = tail.chunks_exact_mut(n).take(n - k - bs);
         if bs == 4 {
-            let (r0, r) = block.split_at(s);
-            let (r1, r) = r.split_at(s);
-            let (r2, r3) = r.split_at(s);
+            let (r0, r) = block.split_at(n);
+            let (r1, r) = r.split_at(n);
+            let (r2, r3) = r.split_at(n);
             // Trailing rows in pairs (i, i+1), sharing the loads of the four pivot rows.
-            let trailing = &mut tail[..(n - k - 4) * s];
-            let mut pairs = trailing.chunks_exact_mut(2 * s);
+            let trailing = &mut tail[..(n - k - 4) * n];
+            let mut pairs = trailing.chunks_exact_mut(2 * n);
             let mut i = k + 4;
             for pair in &mut pairs {
-                let (ri, rj) = pair.split_at_mut(s);
+                let (ri, rj) = pair.split_at_mut(n);
                 let a = [r0[i], r1[i], r2[i], r3[i]];
                 let c = [r0[i + 1], r1[i + 1], r2[i + 1], r3[i + 1]];
                 ri[i] = (((ri[i] - a[0] * r0[i]) - a[1] * r1[i]) - a[2] * r2[i]) - a[3] * r3[i];
@@ -87,7 +80,7 @@ pub(crate) fn cholesky(a: &mut [f64], n: usize) -> bool {
                 }
                 i += 2;
             }
-            if let Some(row_i) = pairs.into_remainder().get_mut(..s) {
+            if let Some(row_i) = pairs.into_remainder().get_mut(..n) {
                 let (a0, a1, a2, a3) = (r0[i], r1[i], r2[i], r3[i]);
                 for ((((x, u0), u1), u2), u3) in row_i[i..]
                     .iter_mut()
@@ -102,7 +95,7 @@ pub(crate) fn cholesky(a: &mut [f64], n: usize) -> bool {
         } else {
             for (off, row_i) in rows.enumerate() {
                 let i = k + bs + off;
-                for row_p in block.chunks_exact(s).take(bs) {
+                for row_p in block.chunks_exact(n).take(bs) {
                     let u = row_p[i];
                     for (x, v) in row_i[i..].iter_mut().zip(&row_p[i..]) {
                         *x -= u * v;
@@ -140,9 +133,8 @@ pub(crate) fn forward(
     width: usize,
     cols: std::ops::Range<usize>,
 ) {
-    let s = stride(n);
     for i in 0..n {
-        let row = &u[i * s..i * s + n];
+        let row = &u[i * n..(i + 1) * n];
         let inv = row[i];
         let (head, tail) = y.split_at_mut((i + 1) * width);
         let yi = &mut head[i * width + cols.start..i * width + cols.end];
@@ -161,9 +153,8 @@ pub(crate) fn forward(
 /// [`forward`] for all 8 columns of a row-major `n × 8` matrix (fixed width, so each row
 /// update is four 2-wide vector operations).
 pub(crate) fn forward8(u: &[f64], n: usize, y: &mut [f64]) {
-    let s = stride(n);
     for i in 0..n {
-        let row = &u[i * s..i * s + n];
+        let row = &u[i * n..(i + 1) * n];
         let inv = row[i];
         let (head, tail) = y.split_at_mut((i + 1) * 8);
         let yi: &mut [f64; 8] = (&mut head[i * 8..]).try_into().expect("8 columns");
@@ -181,9 +172,8 @@ pub(crate) fn forward8(u: &[f64], n: usize, y: &mut [f64]) {
 
 /// Solves `Uᵀ·y = b` in place for one contiguous vector (axpy form on rows of U).
 pub(crate) fn forward1(u: &[f64], n: usize, y: &mut [f64]) {
-    let s = stride(n);
     for i in 0..n {
-        let row = &u[i * s..i * s + n];
+        let row = &u[i * n..(i + 1) * n];
         let yi = y[i] * row[i];
         y[i] = yi;
         for (a, b) in y[i + 1..n].iter_mut().zip(&row[i + 1..]) {
@@ -194,9 +184,8 @@ pub(crate) fn forward1(u: &[f64], n: usize, y: &mut [f64]) {
 
 /// Solves `U·x = y` in place (`y` becomes x), U from [`cholesky`].
 pub(crate) fn backward(u: &[f64], n: usize, y: &mut [f64]) {
-    let s = stride(n);
     for i in (0..n).rev() {
-        let row = &u[i * s..i * s + n];
+        let row = &u[i * n..(i + 1) * n];
         // The term of the just-solved x_{i+1} goes last: the rest of the dot does not wait
         // for it, which shortens the row-to-row dependency chain.
         let v = if i + 1 < n {
@@ -208,135 +197,373 @@ pub(crate) fn backward(u: &[f64], n: usize, y: &mut [f64]) {
     }
 }
 
+/// The hand-tuned kernels against plain textbook versions, for every size the fitter
+/// can meet (n = 1…64 covers the 6 pose unknowns, every coefficient count up to 58 and
+/// every remainder of the 4-pivot blocking and the row pairing).
+///
+/// Test matrices are `A = Q·D·Qᵀ` with Q a product of Householder reflections and D
+/// log-spaced from 1 down to 1/κ, so the 2-norm condition number κ(A) is known exactly.
+/// Tolerances are the textbook error bounds (Higham, *Accuracy and Stability of
+/// Numerical Algorithms*, 2nd ed.), with `γₖ = k·u/(1 − k·u)` and `u = ε/2`:
+/// - Cholesky (Thm 10.3): `‖ÛᵀÛ − A‖_F ≤ γ_{n+1}·‖|Ûᵀ|·|Û|‖_F ≤ γ_{n+1}·tr(A)`; two more
+///   roundings for the stored reciprocal pivot, and `γₙ·tr(A)` for forming ÛᵀÛ here.
+/// - Solving `A·x = b` (Thm 10.4: backward error `γ_{3n+1}·|Ûᵀ||Û|`): relative forward
+///   error `≤ κ·η/(1 − κ·η)` with `η = γ_{3n+1}·tr(A)/‖A‖₂`.
+/// - Triangular solves (Thm 8.5: backward error `γₙ·|T|`): relative forward error
+///   `≤ κ(T)·η/(1 − κ(T)·η)`, `η = γₙ·√n`, and κ(Û) = √κ(A).
+///
+/// Both the kernel and the reference obey these bounds, so they differ by at most twice.
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::prelude::*;
+    use proptest::test_runner::{Config, RngAlgorithm, TestCaseError, TestRng, TestRunner};
 
-    /// Copies a dense n × n matrix into the strided layout of [`cholesky`].
-    pub(super) fn padded(a: &[f64], n: usize) -> Vec<f64> {
-        let s = stride(n);
-        let mut p = vec![0.0; n * s];
-        for i in 0..n {
-            p[i * s..i * s + n].copy_from_slice(&a[i * n..(i + 1) * n]);
-        }
-        p
+    const MAX_N: usize = 64;
+
+    fn gamma(k: usize) -> f64 {
+        let ku = k as f64 * f64::EPSILON / 2.0;
+        ku / (1.0 - ku)
     }
 
-    #[test]
-    fn cholesky_solves_a_spd_system() {
-        // A = Mᵀ M + I for a fixed M; check A·x = b by multiplying back.
-        let n = 7;
-        let m: Vec<f64> = (0..n * n)
-            .map(|k| ((k * 37 % 11) as f64 - 5.0) / 3.0)
-            .collect();
+    /// `η·κ/(1 − η·κ)`: the relative forward error of a backward-stable solve; infinite
+    /// when the bound says nothing (the strategies keep κ far below that).
+    fn forward_bound(kappa: f64, eta: f64) -> f64 {
+        let e = kappa * eta;
+        if e < 1.0 {
+            e / (1.0 - e)
+        } else {
+            f64::INFINITY
+        }
+    }
+
+    fn norm(v: &[f64]) -> f64 {
+        v.iter().map(|x| x * x).sum::<f64>().sqrt()
+    }
+
+    fn rel_diff(a: &[f64], b: &[f64]) -> f64 {
+        let d: Vec<f64> = a.iter().zip(b).map(|(x, y)| x - y).collect();
+        norm(&d) / norm(b).max(f64::MIN_POSITIVE)
+    }
+
+    /// A deterministic runner: the same cases on every machine and every run.
+    fn runner(cases: u32) -> TestRunner {
+        let config = Config {
+            cases,
+            failure_persistence: None,
+            ..Config::default()
+        };
+        TestRunner::new_with_rng(config, TestRng::deterministic_rng(RngAlgorithm::ChaCha))
+    }
+
+    /// An SPD test problem of size n with known condition number.
+    #[derive(Debug, Clone)]
+    struct Spd {
+        n: usize,
+        /// Row-major `Q·D·Qᵀ`, symmetric.
+        a: Vec<f64>,
+        /// Its eigenvalues (D's diagonal), largest first.
+        eig: Vec<f64>,
+        /// A right-hand side / true solution, unit entries at most.
+        x: Vec<f64>,
+    }
+
+    impl Spd {
+        fn kappa(&self) -> f64 {
+            self.eig[0] / self.eig[self.n - 1]
+        }
+        fn trace(&self) -> f64 {
+            self.eig.iter().sum()
+        }
+    }
+
+    /// `Q·D·Qᵀ` with `Q = H₁·…·H_h` (Householder reflections of the given vectors).
+    fn q_d_qt(n: usize, eig: &[f64], reflectors: &[Vec<f64>]) -> Vec<f64> {
+        // Start from D and apply each reflection on both sides, A ← H·A·H with
+        // H = I − 2vvᵀ/(vᵀv).
         let mut a = vec![0.0; n * n];
         for i in 0..n {
-            for j in 0..n {
-                a[i * n + j] = (0..n).map(|k| m[k * n + i] * m[k * n + j]).sum::<f64>()
-                    + if i == j { 1.0 } else { 0.0 };
+            a[i * n + i] = eig[i];
+        }
+        for v in reflectors {
+            let vv: f64 = v.iter().map(|x| x * x).sum();
+            if vv < 1e-3 {
+                continue;
+            }
+            // A·H, then H·(A·H).
+            for r in 0..n {
+                let d: f64 = (0..n).map(|c| a[r * n + c] * v[c]).sum::<f64>() * 2.0 / vv;
+                for c in 0..n {
+                    a[r * n + c] -= d * v[c];
+                }
+            }
+            for c in 0..n {
+                let d: f64 = (0..n).map(|r| v[r] * a[r * n + c]).sum::<f64>() * 2.0 / vv;
+                for r in 0..n {
+                    a[r * n + c] -= d * v[r];
+                }
             }
         }
-        let b: Vec<f64> = (0..n).map(|i| i as f64 - 2.5).collect();
-        let mut l = padded(&a, n);
-        assert!(cholesky(&mut l, n));
-        let mut x = b.clone();
-        forward(&l, n, &mut x, 1, 0..1);
-        backward(&l, n, &mut x);
-        let mut x1 = b.clone();
-        forward1(&l, n, &mut x1);
-        backward(&l, n, &mut x1);
-        for (a, b) in x.iter().zip(&x1) {
-            assert!((a - b).abs() <= 1e-14 * a.abs().max(1.0));
-        }
+        // Exact symmetry (the kernel reads the upper triangle, the reference the lower).
         for i in 0..n {
-            let ax: f64 = (0..n).map(|j| a[i * n + j] * x[j]).sum();
-            assert!(
-                (ax - b[i]).abs() < 1e-12 * 50.0,
-                "row {i}: {ax} vs {}",
-                b[i]
-            );
+            for j in 0..i {
+                let m = 0.5 * (a[i * n + j] + a[j * n + i]);
+                a[i * n + j] = m;
+                a[j * n + i] = m;
+            }
+        }
+        a
+    }
+
+    /// SPD matrices of size n, κ log-uniform in [1, 10⁸], scale log-uniform in [10⁻³, 10³].
+    fn spd(n: usize) -> impl Strategy<Value = Spd> {
+        let h = n.min(4);
+        (
+            0.0f64..8.0,
+            -3.0f64..3.0,
+            prop::collection::vec(prop::collection::vec(-1.0f64..1.0, n), h),
+            prop::collection::vec(-1.0f64..1.0, n),
+        )
+            .prop_map(move |(log_kappa, log_scale, reflectors, x)| {
+                let scale = 10f64.powf(log_scale);
+                let eig: Vec<f64> = (0..n)
+                    .map(|i| {
+                        let t = if n > 1 {
+                            i as f64 / (n - 1) as f64
+                        } else {
+                            0.0
+                        };
+                        scale * 10f64.powf(-log_kappa * t)
+                    })
+                    .collect();
+                let a = q_d_qt(n, &eig, &reflectors);
+                Spd { n, a, eig, x }
+            })
+    }
+
+    /// Textbook Cholesky–Banachiewicz, `A = L·Lᵀ` from the lower triangle, dividing.
+    fn reference_cholesky(a: &[f64], n: usize) -> Option<Vec<f64>> {
+        let mut l = vec![0.0; n * n];
+        for i in 0..n {
+            for j in 0..=i {
+                let s: f64 = (0..j).map(|k| l[i * n + k] * l[j * n + k]).sum();
+                if i == j {
+                    let d = a[i * n + i] - s;
+                    if !(d > 0.0) {
+                        return None;
+                    }
+                    l[i * n + i] = d.sqrt();
+                } else {
+                    l[i * n + j] = (a[i * n + j] - s) / l[j * n + j];
+                }
+            }
+        }
+        Some(l)
+    }
+
+    /// Textbook substitution `L·y = b`, L lower triangular, dividing by the pivots.
+    fn reference_lower_solve(l: &[f64], n: usize, b: &[f64]) -> Vec<f64> {
+        let mut y = vec![0.0; n];
+        for i in 0..n {
+            let s: f64 = (0..i).map(|k| l[i * n + k] * y[k]).sum();
+            y[i] = (b[i] - s) / l[i * n + i];
+        }
+        y
+    }
+
+    /// Textbook substitution `Lᵀ·x = y`.
+    fn reference_upper_solve(l: &[f64], n: usize, y: &[f64]) -> Vec<f64> {
+        let mut x = vec![0.0; n];
+        for i in (0..n).rev() {
+            let s: f64 = (i + 1..n).map(|k| l[k * n + i] * x[k]).sum();
+            x[i] = (y[i] - s) / l[i * n + i];
+        }
+        x
+    }
+
+    /// The kernel's factor as a plain lower-triangular L = Ûᵀ (true pivots on the diagonal).
+    fn kernel_factor_as_lower(u: &[f64], n: usize) -> Vec<f64> {
+        let mut l = vec![0.0; n * n];
+        for i in 0..n {
+            l[i * n + i] = 1.0 / u[i * n + i];
+            for j in i + 1..n {
+                l[j * n + i] = u[i * n + j];
+            }
+        }
+        l
+    }
+
+    fn factor(p: &Spd) -> Result<Vec<f64>, TestCaseError> {
+        let mut u = p.a.clone();
+        prop_assert!(
+            cholesky(&mut u, p.n),
+            "SPD matrix rejected, κ = {:e}",
+            p.kappa()
+        );
+        Ok(u)
+    }
+
+    #[test]
+    fn cholesky_reproduces_a_within_its_backward_error_for_n_1_to_64() {
+        for n in 1..=MAX_N {
+            runner(16)
+                .run(&spd(n), |p| {
+                    let u = factor(&p)?;
+                    let l = kernel_factor_as_lower(&u, n);
+                    let mut err = 0.0;
+                    for i in 0..n {
+                        for j in 0..n {
+                            let llt: f64 =
+                                (0..=i.min(j)).map(|k| l[i * n + k] * l[j * n + k]).sum();
+                            err += (llt - p.a[i * n + j]).powi(2);
+                        }
+                    }
+                    let bound = (gamma(n + 3) + gamma(n)) * p.trace();
+                    prop_assert!(
+                        err.sqrt() <= bound,
+                        "n = {n}: ‖ÛᵀÛ − A‖ = {:e} > {bound:e}",
+                        err.sqrt()
+                    );
+                    // The same factor as the textbook algorithm's: both are exact factors of
+                    // A + ΔA with ‖ΔA‖_F within the bound above, and a factor moves by at
+                    // most κ·‖ΔA‖_F/‖A‖₂ relative to ‖L‖₂ ≤ ‖L‖_F (Sun 1991).
+                    let r = reference_cholesky(&p.a, n).expect("reference factor");
+                    let tol = forward_bound(p.kappa(), 2.0 * bound / p.eig[0]);
+                    prop_assert!(
+                        rel_diff(&l, &r) <= tol,
+                        "n = {n}: factor differs by {:e} > {tol:e}",
+                        rel_diff(&l, &r)
+                    );
+                    Ok(())
+                })
+                .unwrap();
         }
     }
 
     #[test]
-    fn cholesky_rejects_indefinite() {
-        let mut a = padded(&[1.0, 2.0, 2.0, 1.0], 2);
-        assert!(!cholesky(&mut a, 2));
-        let mut z = vec![f64::NAN; 4];
-        assert!(!cholesky(&mut z, 1));
+    fn solves_match_the_truth_and_the_textbook_solve_for_n_1_to_64() {
+        for n in 1..=MAX_N {
+            runner(16)
+                .run(&spd(n), |p| {
+                    let u = factor(&p)?;
+                    // b = A·x_true, rounded: ‖δb‖ ≤ γₙ·‖|A|‖₂·‖x‖ ≤ γₙ·√n·‖A‖₂·‖x‖.
+                    let b: Vec<f64> = (0..n)
+                        .map(|i| (0..n).map(|j| p.a[i * n + j] * p.x[j]).sum())
+                        .collect();
+                    let eta_a = gamma(3 * n + 1) * p.trace() / p.eig[0];
+                    let eta_b = gamma(n) * (n as f64).sqrt();
+                    let tol = forward_bound(p.kappa(), eta_a + eta_b);
+                    // forward1 + backward, and forward on a 1-column matrix + backward.
+                    let mut x1 = b.clone();
+                    forward1(&u, n, &mut x1);
+                    backward(&u, n, &mut x1);
+                    let mut xw = b.clone();
+                    forward(&u, n, &mut xw, 1, 0..1);
+                    backward(&u, n, &mut xw);
+                    let l = reference_cholesky(&p.a, n).expect("reference factor");
+                    let xr = reference_upper_solve(&l, n, &reference_lower_solve(&l, n, &b));
+                    for (what, x) in [("forward1", &x1), ("forward", &xw), ("reference", &xr)] {
+                        let e = rel_diff(x, &p.x);
+                        prop_assert!(
+                            e <= tol,
+                            "n = {n}, {what}: error {e:e} > {tol:e}, κ = {:e}",
+                            p.kappa()
+                        );
+                    }
+                    prop_assert!(rel_diff(&x1, &xr) <= 2.0 * tol);
+                    Ok(())
+                })
+                .unwrap();
+        }
     }
-}
 
-#[cfg(test)]
-mod timing {
-    use super::*;
+    /// The factor's triangular solves for many right-hand sides at once: `forward8` (all 8
+    /// columns) and `forward` on any column range of any width, against the textbook
+    /// substitution with the same factor, column by column; other columns untouched.
     #[test]
-    #[ignore]
-    fn time_kernels() {
-        let n = 26;
-        let mut a = vec![0.0; n * n];
-        for i in 0..n {
-            for j in 0..n {
-                a[i * n + j] =
-                    1.0 / (1.0 + (i as f64 - j as f64).abs()) + if i == j { n as f64 } else { 0.0 };
-            }
+    fn multi_column_forward_solves_match_column_by_column_substitution() {
+        let cases = (1..=MAX_N).prop_flat_map(|n| {
+            (
+                spd(n),
+                1usize..=12,
+                prop::collection::vec(-1.0f64..1.0, n * 12),
+                any::<(usize, usize)>(),
+            )
+        });
+        runner(512)
+            .run(&cases, |(p, width, b, (c0, c1))| {
+                let n = p.n;
+                let u = factor(&p)?;
+                let l = kernel_factor_as_lower(&u, n);
+                let column = |y: &[f64], w: usize, c: usize| -> Vec<f64> {
+                    (0..n).map(|i| y[i * w + c]).collect()
+                };
+                // One more rounding than Thm 8.5 counts: the kernel multiplies by the stored
+                // reciprocal pivot, the reference divides by its reciprocal.
+                let tol = 2.0 * forward_bound(p.kappa().sqrt(), gamma(n + 2) * (n as f64).sqrt());
+                // forward8.
+                let b8 = &b[..n * 8];
+                let mut y8 = b8.to_vec();
+                forward8(&u, n, &mut y8);
+                for c in 0..8 {
+                    let want = reference_lower_solve(&l, n, &column(b8, 8, c));
+                    let e = rel_diff(&column(&y8, 8, c), &want);
+                    prop_assert!(e <= tol, "forward8 n = {n}, column {c}: {e:e} > {tol:e}");
+                }
+                // forward on columns start..end of a width-`width` matrix.
+                let start = c0 % width;
+                let end = start + 1 + c1 % (width - start);
+                let bw = &b[..n * width];
+                let mut yw = bw.to_vec();
+                forward(&u, n, &mut yw, width, start..end);
+                for c in 0..width {
+                    let got = column(&yw, width, c);
+                    if (start..end).contains(&c) {
+                        let want = reference_lower_solve(&l, n, &column(bw, width, c));
+                        let e = rel_diff(&got, &want);
+                        prop_assert!(
+                            e <= tol,
+                            "forward n = {n}, width {width}, column {c}: {e:e} > {tol:e}"
+                        );
+                    } else {
+                        prop_assert_eq!(
+                            got,
+                            column(bw, width, c),
+                            "column {} outside {}..{}",
+                            c,
+                            start,
+                            end
+                        );
+                    }
+                }
+                Ok(())
+            })
+            .unwrap();
+    }
+
+    /// A clearly indefinite matrix (one eigenvalue −λ_max/10) and non-finite input are
+    /// rejected, for every n.
+    #[test]
+    fn cholesky_rejects_indefinite_and_non_finite_matrices() {
+        for n in 1..=MAX_N {
+            runner(4)
+                .run(&spd(n), |p| {
+                    let mut eig = p.eig.clone();
+                    let last = n - 1;
+                    eig[last] = -0.1 * eig[0];
+                    // One reflector built from x is enough to make the matrix dense.
+                    let v: Vec<f64> = p.x.iter().map(|x| x + 1.5).collect();
+                    let mut a = q_d_qt(n, &eig, &[v]);
+                    prop_assert!(!cholesky(&mut a, n), "indefinite n = {n} accepted");
+                    let mut a = p.a.clone();
+                    a[last * n + last] = f64::NAN;
+                    prop_assert!(!cholesky(&mut a, n), "NaN pivot n = {n} accepted");
+                    let mut a = p.a.clone();
+                    a[0] = f64::INFINITY;
+                    prop_assert!(!cholesky(&mut a, n), "infinite pivot n = {n} accepted");
+                    Ok(())
+                })
+                .unwrap();
         }
-        let a = super::tests::padded(&a, n);
-        let reps = 200_000;
-        let t = std::time::Instant::now();
-        let mut s = 0.0;
-        for _ in 0..reps {
-            let mut l = a.clone();
-            cholesky(std::hint::black_box(&mut l), n);
-            s += l[n * n - 1];
-        }
-        eprintln!(
-            "cholesky 26: {:.1} ns ({s})",
-            t.elapsed().as_nanos() as f64 / reps as f64
-        );
-        let mut l = a.clone();
-        cholesky(&mut l, n);
-        let mut y = vec![1.0; n * 8];
-        let t = std::time::Instant::now();
-        for _ in 0..reps {
-            forward(std::hint::black_box(&l), n, &mut y, 8, 0..7);
-        }
-        eprintln!(
-            "forward 26x7: {:.1} ns",
-            t.elapsed().as_nanos() as f64 / reps as f64
-        );
-        let t = std::time::Instant::now();
-        for _ in 0..reps {
-            forward8(std::hint::black_box(&l), n, &mut y);
-        }
-        eprintln!(
-            "forward8 26: {:.1} ns",
-            t.elapsed().as_nanos() as f64 / reps as f64
-        );
-        let t = std::time::Instant::now();
-        for _ in 0..reps {
-            forward(std::hint::black_box(&l), n, &mut y, 8, 6..7);
-        }
-        eprintln!(
-            "forward 26x1: {:.1} ns",
-            t.elapsed().as_nanos() as f64 / reps as f64
-        );
-        let mut z = vec![1.0; n];
-        let t = std::time::Instant::now();
-        for _ in 0..reps {
-            forward1(std::hint::black_box(&l), n, &mut z);
-        }
-        eprintln!(
-            "forward1 26: {:.1} ns",
-            t.elapsed().as_nanos() as f64 / reps as f64
-        );
-        let t = std::time::Instant::now();
-        for _ in 0..reps {
-            backward(std::hint::black_box(&l), n, &mut z);
-        }
-        eprintln!(
-            "backward 26: {:.1} ns",
-            t.elapsed().as_nanos() as f64 / reps as f64
-        );
     }
 }
