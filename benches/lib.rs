@@ -141,7 +141,10 @@ pub fn synthetic_model(seed: u64) -> Result<MorphableModel, ModelError> {
             path: None,
             sha256: None,
         },
-    )?;
+    )?
+    // A stand-in for the release: its σ, like the release's, only scales the regulariser,
+    // so fits use the release's λ = 3000.
+    .with_sigma_meaning(cafm_model::SigmaMeaning::RegulariserScale);
     model.add_scheme(LandmarkScheme::cafm13())?;
     Ok(model)
 }

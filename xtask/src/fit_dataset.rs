@@ -100,7 +100,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         model.vertex_count(),
         model.component_count()
     );
-    let lambda_default = FitOptions::for_model(&model).lambda;
+    let lambda_default = FitOptions::model_lambda(&model);
     if args.lambda.is_none() {
         eprintln!(
             "λ = {lambda_default} ({})",
@@ -130,7 +130,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             } else {
                 Method::Exact
             },
-            lambda: args.lambda.unwrap_or(lambda_default),
+            lambda: args.lambda,
             iterations: args.iterations,
             ..FitOptions::for_model(&model)
         },

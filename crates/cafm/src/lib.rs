@@ -23,7 +23,7 @@
 //! // Minimise eq. 8 (Method::Exact by default; λ suited to the model's σ).
 //! let fitter = Fitter::new(&model, scheme, FitOptions::for_model(&model))?;
 //! let fit = fitter.fit(&landmarks)?;
-//! assert!(fit.converged && fit.rmse < 10.0 && fit.angles.yaw.abs() < 45.0); // a frontal cat
+//! assert!(fit.converged() && fit.rmse < 10.0 && fit.angles.yaw.abs() < 45.0); // a frontal cat
 //! println!("scale {:.1} px/unit, yaw {:.1}°, RMSE {:.2} px", fit.camera.scale, fit.angles.yaw, fit.rmse);
 //!
 //! // Export the fitted shape S(α) (eq. 2) as binary glTF; OBJ and PLY work the same way.

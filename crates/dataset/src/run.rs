@@ -179,7 +179,7 @@ pub struct RunOptions {
 
 impl RunOptions {
     /// The defaults of `cargo xtask fit-dataset` for `landmarks`: detected format, the format's
-    /// scheme, `out/`, `Exact` with λ = 3000, every core, `params,cafm`.
+    /// scheme, `out/`, `Exact` with the model's λ, every core, `params,cafm`.
     pub fn new(landmarks: impl Into<PathBuf>) -> Self {
         Self {
             landmarks: landmarks.into(),
@@ -474,7 +474,7 @@ impl<'m> Job<'m> {
         lines.push(format!(
             "fit: method {}, λ = {}, {} iterations, {} threads",
             method_name(o.fit.method),
-            o.fit.lambda,
+            self.fitter.lambda(&o.fit),
             o.fit.iterations,
             self.threads()
         ));
@@ -591,7 +591,7 @@ impl<'m> Job<'m> {
                 scheme: self.scheme.name.clone(),
                 scheme_file: self.scheme_file.clone(),
                 method: method_name(o.fit.method).to_string(),
-                lambda: o.fit.lambda,
+                lambda: self.fitter.lambda(&o.fit),
                 iterations: o.fit.iterations,
                 outputs: o.outputs.to_string(),
                 image_height: o.image_height,
@@ -942,7 +942,7 @@ fn params_line(row: &InputRow, r: &FitResult) -> String {
     }
     line.push_str(&r.iterations.to_string());
     line.push(',');
-    line.push_str(if r.converged { "true" } else { "false" });
+    line.push_str(r.convergence.as_str());
     line.push(',');
     push_height(&mut line, row);
     line.push(',');

@@ -84,7 +84,7 @@ fn exact_spec(rows: usize, seed: u64) -> SyntheticSpec {
 /// λ → 0 so the noise-free truth is the minimum of eq. 8.
 fn tiny_lambda() -> FitOptions {
     FitOptions {
-        lambda: 1e-9,
+        lambda: Some(1e-9),
         ..FitOptions::default()
     }
 }
@@ -645,6 +645,6 @@ fn real_cat9_annotations_fit_with_the_real_model() {
 fn outputs_default_is_params_and_cafm() {
     assert_eq!(RunOptions::new("x").outputs, Outputs::default());
     assert_eq!(Outputs::default().to_string(), "params,cafm");
-    assert_eq!(RunOptions::new("x").fit.lambda, 3000.0);
+    assert_eq!(RunOptions::new("x").fit.lambda, None);
     assert_eq!(RunOptions::new("x").out, PathBuf::from("out"));
 }

@@ -14,7 +14,7 @@
 // Index-heavy numeric kernels read clearer (and match the formulas) with explicit indices.
 #![allow(clippy::needless_range_loop)]
 
-use crate::ModelData;
+use crate::model_data::{ModelData, Pose};
 
 /// How the shape coefficients are represented and the shape block is solved.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -187,7 +187,7 @@ impl Problem {
     }
 
     /// The data term `Σ wᵢ‖f·R₁₂·Xᵢ + t − uᵢ‖²`.
-    pub fn data(&self, pose: &crate::solver::Pose, x: &[[f64; 3]]) -> f64 {
+    pub fn data(&self, pose: &Pose, x: &[[f64; 3]]) -> f64 {
         let r = &pose.r;
         let mut s = 0.0;
         for i in 0..self.n {
@@ -202,7 +202,7 @@ impl Problem {
     }
 
     /// Eq. 8 at (pose, coef); writes the shape into `x`.
-    pub fn objective(&self, pose: &crate::solver::Pose, coef: &[f64], x: &mut [[f64; 3]]) -> f64 {
+    pub fn objective(&self, pose: &Pose, coef: &[f64], x: &mut [[f64; 3]]) -> f64 {
         self.shape(coef, x);
         self.data(pose, x) + self.prior(coef, x)
     }

@@ -19,49 +19,9 @@
 // Index-heavy numeric kernels read clearer (and match the formulas) with explicit indices.
 #![allow(clippy::needless_range_loop)]
 
-use cafm_camera::{Rotation, WeakPerspective};
-
 use crate::linalg::{backward, cholesky, dot, forward, forward1, forward8};
+use crate::model_data::Pose;
 use crate::problem::{Mode, Problem, zeroed};
-
-/// Camera parameters during the iterations, with the rotation's rows cached.
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct Pose {
-    pub f: f64,
-    pub rot: Rotation,
-    pub r: [[f64; 3]; 3],
-    pub t: [f64; 2],
-}
-
-impl Pose {
-    pub fn from_camera(c: &WeakPerspective) -> Self {
-        Self {
-            f: c.scale,
-            rot: c.rotation,
-            r: c.rotation.rows(),
-            t: c.translation,
-        }
-    }
-
-    pub fn camera(&self) -> WeakPerspective {
-        WeakPerspective {
-            scale: self.f,
-            rotation: self.rot,
-            translation: self.t,
-        }
-    }
-
-    /// `R ← R·exp([ω]×)`, `f ← f·exp(δ log f)`, `t ← t + δt`.
-    fn step(&self, d: &[f64; 6]) -> Self {
-        let rot = self.rot.perturbed([d[0], d[1], d[2]]);
-        Self {
-            f: self.f * d[3].exp(),
-            rot,
-            r: rot.rows(),
-            t: [self.t[0] + d[4], self.t[1] + d[5]],
-        }
-    }
-}
 
 /// Number of pose parameters: ω (3), log f, t (2).
 const NP: usize = 6;
@@ -351,6 +311,11 @@ pub(crate) struct Outcome {
 
 /// Algorithm 1 from α = 0. Returns the last iterate (coefficients in `b.coef`) and the
 /// best-objective iterate (coefficients in `b.coefb`).
+///
+/// A failure in a later iteration (the affine camera of a degenerate configuration, a
+/// non-finite objective) ends the loop without losing what came before: the last iterate
+/// is then the last good one, and the best is the best finite one. Only when the very first
+/// iteration fails is the fit an error.
 pub(crate) fn paper(
     p: &Problem,
     b: &mut Bufs,
@@ -364,13 +329,28 @@ pub(crate) fn paper(
     let mut prev = f64::INFINITY;
     for it in 1..=iterations {
         // (a) affine camera from the current 3D landmarks, decomposed into f, R, t.
-        let cam = cafm_affine::estimate(&b.x, &p.u, Some(&p.w))?.to_weak_perspective()?;
+        let cam = match cafm_affine::estimate(&b.x, &p.u, Some(&p.w))
+            .and_then(|a| a.to_weak_perspective())
+        {
+            Ok(cam) => cam,
+            Err(e) if last.is_none() => return Err(e.into()),
+            // b.coef still holds the last good iterate's coefficients.
+            Err(_) => break,
+        };
         let pose = Pose::from_camera(&cam);
-        // (b) shape with that camera.
+        // (b) shape with that camera, kept aside so a non-finite step can be undone.
+        b.coeft.copy_from_slice(&b.coef);
         shape_step(p, b, &pose);
         let mut x = std::mem::take(&mut b.x);
         let l = p.objective(&pose, &b.coef, &mut x);
         b.x = x;
+        if !l.is_finite() {
+            b.coef.copy_from_slice(&b.coeft);
+            match last {
+                None => return Err(crate::FitError::NotFinite),
+                Some(_) => break,
+            }
+        }
         let out = Outcome {
             pose,
             objective: l,
@@ -385,8 +365,8 @@ pub(crate) fn paper(
         last = Some(out);
     }
     match (last, best) {
-        (Some(l), Some(bst)) if l.objective.is_finite() => Ok((l, bst)),
-        // Only reachable with iterations = 0 (rejected by validation) or non-finite data.
+        (Some(l), Some(bst)) => Ok((l, bst)),
+        // Only reachable with iterations = 0, which validation rejects.
         _ => Err(crate::FitError::NotFinite),
     }
 }
@@ -485,6 +465,14 @@ fn scaled_gradient2(
 /// Initial LM damping: Algorithm 1's iterate is often far enough from the minimum that a
 /// smaller μ overshoots (a rejected first step on most sets with 1e-3; 1e-2 measured fewest
 /// trials on the released model).
+/// Damping at which `Exact` gives up on further trials: a step damped by μ·diag is shorter
+/// than the undamped one by a factor of about μ, so at 1e16 it is below f64 resolution of
+/// the parameters and no trial can change L.
+const MAX_DAMPING: f64 = 1e16;
+/// Added to each pivot of the 6 × 6 pose system so that a pose column that is identically
+/// zero (e.g. a translation row with all weights zero) gives a zero step instead of a 0/0
+/// pivot; far below any real curvature, so it changes no other step.
+const PIVOT_FLOOR: f64 = 1e-300;
 const MU0: f64 = 1e-2;
 /// Largest ratio of successive relative decreases for which the linear-rate stop applies
 /// (a steady, fast linear convergence; slower or erratic progress uses the plain test).
@@ -561,7 +549,7 @@ pub(crate) fn refine(
         if !accepted {
             mu *= nu;
             nu *= 2.0;
-            if mu >= 1e16 || mu.is_nan() {
+            if mu >= MAX_DAMPING || mu.is_nan() {
                 break;
             }
         }
@@ -606,7 +594,7 @@ fn trial(
         for c in 0..=a {
             s[c * NP + a] = g[a][c];
         }
-        s[a * NP + a] += mu * diag[a] + 1e-300;
+        s[a * NP + a] += mu * diag[a] + PIVOT_FLOOR;
         rhs[a] = -g[QCOL][a];
     }
     if !cholesky(&mut s, NP) {

@@ -68,7 +68,7 @@ fn thousand_sets_exact_vs_paper() {
         );
         let truth = objective(&model, &scheme, &lm, &alpha, &cam, 3000.0);
         below_truth += usize::from(e.objective <= truth);
-        converged += usize::from(e.converged);
+        converged += usize::from(e.converged());
         iters += e.iterations;
         for r in [&e, &p] {
             let (orth, det) = rotation_stats(&r.camera.rotation);
@@ -146,7 +146,7 @@ fn real_round_trip_many_landmarks() {
     let Some(model) = real_model() else { return };
     let scheme = random_scheme(3, model.vertex_count(), 300);
     let opts = FitOptions {
-        lambda: 1e-6,
+        lambda: Some(1e-6),
         ..FitOptions::default()
     };
     let fitter = Fitter::new(&model, &scheme, opts).unwrap();

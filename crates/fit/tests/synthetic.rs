@@ -2,7 +2,7 @@
 
 mod common;
 
-use cafm_fit::{FitError, FitOptions, FitResult, Fitter, Landmarks, Method};
+use cafm_fit::{FitError, FitOptions, FitResult, Fitter, Landmarks, Method, PAPER_LAMBDA};
 use cafm_model::{LandmarkScheme, MorphableModel};
 use common::*;
 use proptest::prelude::*;
@@ -10,10 +10,19 @@ use proptest::test_runner::{Config, RngSeed};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
+/// `Exact` at the paper's λ: the synthetic models here stand in for the CAFM release, whose
+/// σ only scales the regulariser (the tests' objectives are computed at λ = 3000).
+fn exact() -> FitOptions {
+    FitOptions {
+        lambda: Some(PAPER_LAMBDA),
+        ..FitOptions::default()
+    }
+}
+
 fn paper() -> FitOptions {
     FitOptions {
         method: Method::Paper,
-        ..FitOptions::default()
+        ..exact()
     }
 }
 
@@ -59,7 +68,7 @@ proptest! {
     #[test]
     fn exact_never_above_paper(seed in any::<u64>(), big in any::<bool>()) {
         let (model, scheme) = thirteen(if big { 49 } else { 10 });
-        let fitter = Fitter::new(&model, &scheme, FitOptions::default()).unwrap();
+        let fitter = Fitter::new(&model, &scheme, exact()).unwrap();
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let k = model.component_count();
         let alpha = random_alpha(&mut rng, k, CAFM_SPREAD);
@@ -68,10 +77,12 @@ proptest! {
         let e = fitter.fit(&lm).unwrap();
         let p = fitter.fit_with(&lm, &paper()).unwrap();
         assert_exact_not_above(&e, &p);
-        prop_assert!(e.converged);
+        prop_assert!(e.converged());
         prop_assert_eq!(e.method, Method::Exact);
         prop_assert_eq!(p.method, Method::Paper);
         prop_assert_eq!(p.iterations, 10);
+        // Algorithm 1 has no convergence test: it says so rather than `false`.
+        prop_assert_eq!(p.convergence, cafm_fit::Convergence::FixedIterations);
         assert_proper(&e);
         assert_proper(&p);
         // The reported objective is eq. 8 at the reported parameters.
@@ -86,7 +97,7 @@ proptest! {
 fn exact_below_truth_in_99_percent() {
     for k in [49, 10] {
         let (model, scheme) = thirteen(k);
-        let fitter = Fitter::new(&model, &scheme, FitOptions::default()).unwrap();
+        let fitter = Fitter::new(&model, &scheme, exact()).unwrap();
         let mut rng = ChaCha8Rng::seed_from_u64(99 + k as u64);
         let cases = 200;
         let mut below = 0;
@@ -116,7 +127,7 @@ proptest! {
         let model = synthetic_model(21, 400, 49);
         let scheme = random_scheme(22, 400, 300);
         let lambda = 1e-6;
-        let opts = FitOptions { lambda, ..FitOptions::default() };
+        let opts = FitOptions { lambda: Some(lambda), ..exact() };
         let fitter = Fitter::new(&model, &scheme, opts).unwrap();
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let alpha = random_alpha(&mut rng, 49, CAFM_SPREAD);
@@ -146,7 +157,7 @@ proptest! {
 #[test]
 fn exact_is_stationary() {
     let (model, scheme) = thirteen(49);
-    let fitter = Fitter::new(&model, &scheme, FitOptions::default()).unwrap();
+    let fitter = Fitter::new(&model, &scheme, exact()).unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(5);
     let mut paper_far = 0;
     let cases = 20;
@@ -175,7 +186,7 @@ fn exact_is_stationary() {
 fn missing_landmarks_equal_subscheme() {
     for k in [49, 10] {
         let (model, scheme) = thirteen(k);
-        let fitter = Fitter::new(&model, &scheme, FitOptions::default()).unwrap();
+        let fitter = Fitter::new(&model, &scheme, exact()).unwrap();
         let mut rng = ChaCha8Rng::seed_from_u64(17);
         for missing in [vec![0], vec![2, 5, 11], vec![0, 1, 2, 3, 4, 5, 6, 7, 8]] {
             let alpha = random_alpha(&mut rng, k, CAFM_SPREAD);
@@ -190,8 +201,8 @@ fn missing_landmarks_equal_subscheme() {
                 landmarks: keep.iter().map(|&i| scheme.landmarks[i].clone()).collect(),
             };
             let sub_lm = Landmarks::new(keep.iter().map(|&i| lm.points[i]).collect());
-            let sub_fitter = Fitter::new(&model, &sub, FitOptions::default()).unwrap();
-            for opts in [FitOptions::default(), paper()] {
+            let sub_fitter = Fitter::new(&model, &sub, exact()).unwrap();
+            for opts in [exact(), paper()] {
                 let a = fitter.fit_with(&lm, &opts).unwrap();
                 let b = sub_fitter.fit_with(&sub_lm, &opts).unwrap();
                 assert!((a.objective - b.objective).abs() <= 1e-9 * b.objective);
@@ -218,8 +229,8 @@ fn weights_equal_duplicates() {
     let mut dup = scheme.clone();
     dup.landmarks.push(scheme.landmarks[3].clone());
     dup.landmarks[13].name = "dup".into();
-    let f1 = Fitter::new(&model, &scheme, FitOptions::default()).unwrap();
-    let f2 = Fitter::new(&model, &dup, FitOptions::default()).unwrap();
+    let f1 = Fitter::new(&model, &scheme, exact()).unwrap();
+    let f2 = Fitter::new(&model, &dup, exact()).unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(23);
     for _ in 0..5 {
         let alpha = random_alpha(&mut rng, 49, CAFM_SPREAD);
@@ -229,7 +240,7 @@ fn weights_equal_duplicates() {
         lm2.points.push(lm.points[3]);
         lm2.weights.push(1.0);
         lm.weights[3] = 2.0;
-        for opts in [FitOptions::default(), paper()] {
+        for opts in [exact(), paper()] {
             let a = f1.fit_with(&lm, &opts).unwrap();
             let b = f2.fit_with(&lm2, &opts).unwrap();
             assert!(
@@ -262,7 +273,7 @@ fn weights_equal_duplicates() {
 #[test]
 fn invalid_input_gives_typed_errors() {
     let (model, scheme) = thirteen(49);
-    let fitter = Fitter::new(&model, &scheme, FitOptions::default()).unwrap();
+    let fitter = Fitter::new(&model, &scheme, exact()).unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(29);
     let alpha = random_alpha(&mut rng, 49, CAFM_SPREAD);
     let cam = random_camera(&mut rng);
@@ -331,28 +342,33 @@ fn invalid_input_gives_typed_errors() {
 
     for opts in [
         FitOptions {
-            lambda: 0.0,
-            ..FitOptions::default()
+            lambda: Some(0.0),
+            ..exact()
         },
         FitOptions {
-            lambda: -1.0,
-            ..FitOptions::default()
+            lambda: Some(-1.0),
+            ..exact()
         },
         FitOptions {
-            lambda: f64::NAN,
-            ..FitOptions::default()
+            lambda: Some(f64::NAN),
+            ..exact()
+        },
+        // Subnormal: accepted once, it failed every row; refused up front now.
+        FitOptions {
+            lambda: Some(1e-320),
+            ..exact()
         },
         FitOptions {
             iterations: 0,
-            ..FitOptions::default()
+            ..exact()
         },
         FitOptions {
             relative_tolerance: f64::NAN,
-            ..FitOptions::default()
+            ..exact()
         },
         FitOptions {
             gradient_tolerance: -1.0,
-            ..FitOptions::default()
+            ..exact()
         },
     ] {
         assert!(matches!(
@@ -374,7 +390,7 @@ fn fitter_is_send_sync_and_workspace_reuse_matches() {
     fn assert_send_sync<T: Send + Sync>() {}
     assert_send_sync::<Fitter>();
     let (model, scheme) = thirteen(49);
-    let fitter = Fitter::new(&model, &scheme, FitOptions::default()).unwrap();
+    let fitter = Fitter::new(&model, &scheme, exact()).unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(31);
     let mut ws = cafm_fit::FitWorkspace::new();
     let mut out = FitResult::empty();
@@ -402,7 +418,7 @@ fn gradient_tolerance_stops_at_that_gradient() {
     let opts = FitOptions {
         relative_tolerance: 0.0,
         gradient_tolerance: tol,
-        ..FitOptions::default()
+        ..exact()
     };
     let fitter = Fitter::new(&model, &scheme, opts).unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(41);
@@ -411,12 +427,48 @@ fn gradient_tolerance_stops_at_that_gradient() {
         let cam = random_camera(&mut rng);
         let lm = observe(&model, &scheme, &alpha, &cam, 1.0, &mut rng);
         let loose = fitter.fit(&lm).unwrap();
-        let tight = fitter.fit_with(&lm, &FitOptions::default()).unwrap();
-        assert!(loose.converged);
+        let tight = fitter.fit_with(&lm, &exact()).unwrap();
+        assert!(loose.converged());
         assert!(loose.iterations <= tight.iterations);
         assert!(tight.objective <= loose.objective * (1.0 + 1e-12));
         let (g, h) = fd_gradient(&model, &scheme, &lm, &loose.alpha, &loose.camera, 3000.0);
         let s = scaled_gradient(&g, &h, loose.objective);
         assert!(s <= 2f64.sqrt() * tol * 1.01, "scaled gradient {s:e}");
+    }
+}
+
+/// `FitOptions::default()` leaves λ to the model: 1 for a model whose σ is the data's
+/// spread, the paper's 3000 for one whose σ only scales the regulariser; the fit reports
+/// the value it used, and its objective is eq. 8 at that λ.
+#[test]
+fn default_lambda_is_the_models() {
+    let (model, scheme) = thirteen(10);
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let alpha = random_alpha(&mut rng, 10, CAFM_SPREAD);
+    let cam = random_camera(&mut rng);
+    let lm = observe(&model, &scheme, &alpha, &cam, 1.0, &mut rng);
+    for (meaning, lambda) in [
+        (
+            cafm_model::SigmaMeaning::DataSpread,
+            cafm_fit::DATA_SPREAD_LAMBDA,
+        ),
+        (cafm_model::SigmaMeaning::RegulariserScale, PAPER_LAMBDA),
+    ] {
+        let m = model.clone().with_sigma_meaning(meaning);
+        let fitter = Fitter::new(&m, &scheme, FitOptions::default()).unwrap();
+        let e = fitter.fit(&lm).unwrap();
+        assert_eq!(e.lambda, lambda, "{meaning:?}");
+        let l = objective(&m, &scheme, &lm, &e.alpha, &e.camera, lambda);
+        assert!(
+            (l - e.objective).abs() <= 1e-10 * l,
+            "{meaning:?}: {l} vs {}",
+            e.objective
+        );
+        // An explicit λ wins over the model's.
+        let explicit = FitOptions {
+            lambda: Some(7.0),
+            ..FitOptions::default()
+        };
+        assert_eq!(fitter.fit_with(&lm, &explicit).unwrap().lambda, 7.0);
     }
 }

@@ -1,0 +1,58 @@
+//! The errors of fitting.
+
+use cafm_model::ModelError;
+
+/// Errors of fitting.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum FitError {
+    /// Fewer usable landmarks than the camera needs.
+    #[error("too few landmarks: {got} present, at least {needed} needed")]
+    TooFewLandmarks {
+        /// Present landmarks (finite, positive weight).
+        got: usize,
+        /// Needed.
+        needed: usize,
+    },
+    /// The observation count differs from the scheme's landmark count.
+    #[error("{got} landmarks given, the scheme {scheme} has {expected}")]
+    LandmarkCount {
+        /// Scheme name.
+        scheme: String,
+        /// Landmarks in the scheme.
+        expected: usize,
+        /// Landmarks given.
+        got: usize,
+    },
+    /// A landmark coordinate or weight is not finite, or a weight is negative.
+    #[error("landmark {index}: {message}")]
+    BadLandmark {
+        /// Landmark index in the scheme.
+        index: usize,
+        /// What is wrong.
+        message: String,
+    },
+    /// Options out of range (λ < 0, zero iterations, …).
+    #[error("invalid fit options: {message}")]
+    Options {
+        /// What is wrong.
+        message: String,
+    },
+    /// `weights` has a different length than `points`.
+    #[error("{got} weights given, the scheme has {expected} landmarks")]
+    WeightCount {
+        /// Landmarks in the scheme.
+        expected: usize,
+        /// Weights given.
+        got: usize,
+    },
+    /// The minimiser produced a non-finite value (numerically degenerate input).
+    #[error("the fit produced non-finite values (degenerate landmark configuration)")]
+    NotFinite,
+    /// The camera could not be estimated (degenerate configuration).
+    #[error("camera estimation failed: {0}")]
+    Camera(#[from] cafm_affine::AffineError),
+    /// The model or scheme is unusable.
+    #[error(transparent)]
+    Model(#[from] ModelError),
+}

@@ -1,0 +1,356 @@
+//! The fitter: a model and scheme prepared once, fitted to many landmark sets.
+
+use cafm_model::{LandmarkScheme, MorphableModel};
+
+use crate::model_data::ModelData;
+use crate::options::validate_options;
+use crate::problem::{self, Problem};
+use crate::solver::{self, Bufs};
+use crate::{Convergence, FitError, FitOptions, FitResult, Landmarks, Method, linalg};
+
+/// (`Send + Sync`, immutable during fits).
+#[derive(Debug, Clone)]
+pub struct Fitter {
+    data: ModelData,
+    scheme: String,
+    options: FitOptions,
+    /// The model's own λ, used when the options leave `lambda` unset.
+    model_lambda: f64,
+}
+
+/// Reusable scratch memory for [`Fitter::fit_into`]: one per thread makes batch fitting
+/// allocation-free after the first fit (except inside `cafm_affine::estimate`).
+#[derive(Debug, Clone, Default)]
+pub struct FitWorkspace {
+    problem: Problem,
+    bufs: Bufs,
+}
+
+impl FitWorkspace {
+    /// An empty workspace; it grows to the problem size on first use.
+    pub fn new() -> Self {
+        Self::default()
+    }
+}
+
+/// Smallest number of present, positively weighted landmarks a fit accepts (the affine
+/// camera of Algorithm 1 step (a) needs 4 non-coplanar points).
+pub const MIN_LANDMARKS: usize = cafm_affine::MIN_POINTS;
+
+impl Fitter {
+    /// Prepares fitting `model` with `scheme` and `options`: extracts the scheme's landmark
+    /// basis and precomputes `G₀ = B·diag(σ²)·Bᵀ` (3N × 3N) for the dual shape solve.
+    pub fn new(
+        model: &MorphableModel,
+        scheme: &LandmarkScheme,
+        options: FitOptions,
+    ) -> Result<Self, FitError> {
+        let model_lambda = FitOptions::model_lambda(model);
+        validate_options(&options, options.lambda.unwrap_or(model_lambda))?;
+        let lb = model.landmark_basis(scheme)?;
+        let data = ModelData::new(lb);
+        if data.sigma.iter().any(|s| !(s.is_finite() && *s > 0.0)) {
+            return Err(FitError::Options {
+                message: "every component σ must be finite and positive (eq. 8 divides by it)"
+                    .into(),
+            });
+        }
+        Ok(Self {
+            data,
+            scheme: scheme.name.clone(),
+            options,
+            model_lambda,
+        })
+    }
+
+    /// The λ a fit with `options` uses: theirs, or the model's own when they leave it unset.
+    pub fn lambda(&self, options: &FitOptions) -> f64 {
+        options.lambda.unwrap_or(self.model_lambda)
+    }
+
+    /// The options given to [`Fitter::new`].
+    pub fn options(&self) -> &FitOptions {
+        &self.options
+    }
+
+    /// Number of landmarks of the scheme (the length [`Landmarks`] must have).
+    pub fn landmark_count(&self) -> usize {
+        self.data.n
+    }
+
+    /// Number of shape components K.
+    pub fn component_count(&self) -> usize {
+        self.data.k
+    }
+
+    /// Fits with the options given to [`Fitter::new`].
+    pub fn fit(&self, landmarks: &Landmarks) -> Result<FitResult, FitError> {
+        self.fit_with(landmarks, &self.options)
+    }
+
+    /// Fits with other options (same model and scheme).
+    pub fn fit_with(
+        &self,
+        landmarks: &Landmarks,
+        options: &FitOptions,
+    ) -> Result<FitResult, FitError> {
+        let mut ws = FitWorkspace::new();
+        let mut out = FitResult::empty();
+        self.fit_into(landmarks, options, &mut ws, &mut out)?;
+        Ok(out)
+    }
+
+    /// Fits into `out`, reusing its vectors and the scratch memory of `workspace`, for
+    /// allocation-free batch fitting (one workspace per thread).
+    pub fn fit_into(
+        &self,
+        landmarks: &Landmarks,
+        options: &FitOptions,
+        workspace: &mut FitWorkspace,
+        out: &mut FitResult,
+    ) -> Result<(), FitError> {
+        self.fit_mode(landmarks, options, workspace, out, None)
+    }
+
+    pub(crate) fn fit_mode(
+        &self,
+        landmarks: &Landmarks,
+        options: &FitOptions,
+        ws: &mut FitWorkspace,
+        out: &mut FitResult,
+        mode: Option<problem::Mode>,
+    ) -> Result<(), FitError> {
+        let lambda = self.lambda(options);
+        validate_options(options, lambda)?;
+        self.validate_landmarks(landmarks)?;
+        let FitWorkspace {
+            problem: p,
+            bufs: b,
+        } = ws;
+        p.setup(
+            &self.data,
+            &landmarks.points,
+            &landmarks.weights,
+            lambda,
+            mode,
+        );
+        b.resize(p);
+        let (last, best) = solver::paper(p, b, options.iterations, options.relative_tolerance)?;
+        let outcome = match options.method {
+            Method::Paper => last,
+            Method::Exact => {
+                b.coef.copy_from_slice(&b.coefb);
+                let mut o = solver::refine(
+                    p,
+                    b,
+                    &best,
+                    options.max_refinement_iterations,
+                    options.relative_tolerance,
+                    options.gradient_tolerance,
+                );
+                o.iterations += best.iterations;
+                o
+            }
+        };
+        p.alpha(&self.data, &b.coef, &mut out.alpha);
+        self.finish(landmarks, options, &outcome, out)
+    }
+
+    /// Fills residuals, RMSE and the objective of `out` from its α and the outcome's camera.
+    fn finish(
+        &self,
+        landmarks: &Landmarks,
+        options: &FitOptions,
+        o: &solver::Outcome,
+        out: &mut FitResult,
+    ) -> Result<(), FitError> {
+        let camera = o.pose.camera();
+        let k = self.data.k;
+        let mut data = 0.0;
+        let mut sq = 0.0;
+        let mut count = 0usize;
+        out.residuals.clear();
+        for (j, (p, &w)) in landmarks.points.iter().zip(&landmarks.weights).enumerate() {
+            let Some(u) = p else {
+                out.residuals.push(None);
+                continue;
+            };
+            let mut x = self.data.mean[j];
+            for (a, xa) in x.iter_mut().enumerate() {
+                *xa += linalg::dot(
+                    &self.data.basis[(3 * j + a) * k..(3 * j + a + 1) * k],
+                    &out.alpha,
+                );
+            }
+            let q = camera.project(x);
+            let r = [q[0] - u[0], q[1] - u[1]];
+            let d2 = r[0] * r[0] + r[1] * r[1];
+            data += w * d2;
+            sq += d2;
+            count += 1;
+            out.residuals.push(Some(r));
+        }
+        let prior: f64 = out
+            .alpha
+            .iter()
+            .zip(&self.data.sigma)
+            .map(|(a, s)| (a / s) * (a / s))
+            .sum();
+        let lambda = self.lambda(options);
+        out.objective = data + lambda * prior;
+        out.lambda = lambda;
+        out.rmse = (sq / count.max(1) as f64).sqrt();
+        out.camera = camera;
+        out.angles = camera.rotation.to_angles();
+        out.iterations = o.iterations;
+        out.convergence = match (options.method, o.converged) {
+            (Method::Paper, _) => Convergence::FixedIterations,
+            (_, true) => Convergence::Converged,
+            (_, false) => Convergence::NotConverged,
+        };
+        out.method = options.method;
+        let finite = out.objective.is_finite()
+            && out.alpha.iter().all(|a| a.is_finite())
+            && camera.scale.is_finite()
+            && camera.translation.iter().all(|t| t.is_finite());
+        if finite {
+            Ok(())
+        } else {
+            Err(FitError::NotFinite)
+        }
+    }
+
+    fn validate_landmarks(&self, l: &Landmarks) -> Result<(), FitError> {
+        let expected = self.data.n;
+        if l.points.len() != expected {
+            return Err(FitError::LandmarkCount {
+                scheme: self.scheme.clone(),
+                expected,
+                got: l.points.len(),
+            });
+        }
+        if l.weights.len() != expected {
+            return Err(FitError::WeightCount {
+                expected,
+                got: l.weights.len(),
+            });
+        }
+        let mut usable = 0;
+        for (index, (p, &w)) in l.points.iter().zip(&l.weights).enumerate() {
+            if !w.is_finite() || w < 0.0 {
+                return Err(FitError::BadLandmark {
+                    index,
+                    message: format!("weight {w} is not finite and non-negative"),
+                });
+            }
+            if let Some(p) = p {
+                if !(p[0].is_finite() && p[1].is_finite()) {
+                    return Err(FitError::BadLandmark {
+                        index,
+                        message: format!("coordinates ({}, {}) are not finite", p[0], p[1]),
+                    });
+                }
+                if w > 0.0 {
+                    usable += 1;
+                }
+            }
+        }
+        if usable < MIN_LANDMARKS {
+            return Err(FitError::TooFewLandmarks {
+                got: usable,
+                needed: MIN_LANDMARKS,
+            });
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use cafm_camera::{EulerAngles, WeakPerspective};
+    use cafm_model::{Landmark, Provenance};
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// The dual (2n × 2n) and primal (K × K) shape solves are the same mathematics
+    /// (Woodbury); forcing each on the same problem must give the same fit.
+    #[test]
+    fn dual_and_primal_agree() {
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let (nv, k) = (60, 30);
+        let mean = (0..nv)
+            .map(|_| std::array::from_fn(|_| rng.random_range(-1.0..1.0)))
+            .collect();
+        let basis = (0..nv * 3 * k)
+            .map(|_| rng.random_range(-0.5..0.5))
+            .collect();
+        let sigma = (0..k).map(|_| rng.random_range(0.5..0.8)).collect();
+        let prov = Provenance {
+            description: "unit test".into(),
+            path: None,
+            sha256: None,
+        };
+        let model = MorphableModel::new(mean, basis, sigma, vec![], prov).unwrap();
+        let scheme = LandmarkScheme {
+            name: "t".into(),
+            landmarks: (0..12)
+                .map(|i| Landmark {
+                    name: format!("l{i}"),
+                    weights: vec![(5 * i as u32, 1.0)],
+                })
+                .collect(),
+        };
+        let fitter = Fitter::new(&model, &scheme, FitOptions::default()).unwrap();
+        let alpha: Vec<f64> = (0..k).map(|_| rng.random_range(-0.2..0.2)).collect();
+        let rot = cafm_camera::Rotation::from_angles(EulerAngles {
+            pitch: 10.0,
+            yaw: -35.0,
+            roll: 5.0,
+        });
+        let cam = WeakPerspective {
+            scale: 150.0,
+            rotation: rot,
+            translation: [200.0, 250.0],
+        };
+        let pts = model.landmarks(&scheme, &alpha).unwrap();
+        let mut lm = Landmarks::new(
+            pts.iter()
+                .map(|&x| {
+                    let p = cam.project(x);
+                    Some([
+                        p[0] + rng.random_range(-1.0..1.0),
+                        p[1] + rng.random_range(-1.0..1.0),
+                    ])
+                })
+                .collect(),
+        );
+        lm.points[3] = None;
+        lm.weights[5] = 2.5;
+        for method in [Method::Paper, Method::Exact] {
+            let opts = FitOptions {
+                method,
+                ..FitOptions::default()
+            };
+            let mut res = Vec::new();
+            for mode in [problem::Mode::Dual, problem::Mode::Primal] {
+                let mut ws = FitWorkspace::new();
+                let mut out = FitResult::empty();
+                fitter
+                    .fit_mode(&lm, &opts, &mut ws, &mut out, Some(mode))
+                    .unwrap();
+                assert_eq!(ws.problem.mode, mode);
+                res.push(out);
+            }
+            let (d, p) = (&res[0], &res[1]);
+            assert!((d.objective - p.objective).abs() <= 1e-9 * p.objective);
+            let da = d
+                .alpha
+                .iter()
+                .zip(&p.alpha)
+                .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+            assert!(da < 1e-7, "{method:?}: α differs by {da:e}");
+            assert!((d.camera.scale - p.camera.scale).abs() < 1e-7 * p.camera.scale);
+        }
+    }
+}

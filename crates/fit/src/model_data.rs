@@ -1,0 +1,99 @@
+//! The fitter's view of the model and of the camera, shared by the problem set-up and the
+//! minimisers: the landmark part of the model ([`ModelData`]) and the camera being
+//! optimised ([`Pose`]). Nothing here depends on the other modules of the crate, so they
+//! form a chain: `model_data` ← `problem` ← `solver` ← `fitter`.
+
+use cafm_camera::{Rotation, WeakPerspective};
+
+use crate::linalg;
+
+/// `G₀ = B·diag(σ²)·Bᵀ` precomputed for the dual solve.
+#[derive(Debug, Clone)]
+pub(crate) struct ModelData {
+    /// Landmarks N in the scheme.
+    pub n: usize,
+    /// Components K.
+    pub k: usize,
+    pub mean: Vec<[f64; 3]>,
+    /// Row-major 3N × K.
+    pub basis: Vec<f64>,
+    pub sigma: Vec<f64>,
+    pub sigma2: Vec<f64>,
+    /// Row-major 3N × 3N; only for schemes small enough for the dual (N ≤ 2K).
+    pub g0: Option<Vec<f64>>,
+}
+
+impl ModelData {
+    pub(crate) fn new(lb: cafm_model::LandmarkBasis) -> Self {
+        let n = lb.mean.len();
+        let k = lb.components;
+        let sigma2: Vec<f64> = lb.sigma.iter().map(|s| s * s).collect();
+        let g0 = (n <= 2 * k).then(|| {
+            let n3 = 3 * n;
+            let scaled: Vec<f64> = lb
+                .basis
+                .chunks_exact(k)
+                .flat_map(|row| row.iter().zip(&sigma2).map(|(b, s2)| b * s2))
+                .collect();
+            let mut g = vec![0.0; n3 * n3];
+            for r in 0..n3 {
+                for c in 0..=r {
+                    let v = linalg::dot(&scaled[r * k..(r + 1) * k], &lb.basis[c * k..(c + 1) * k]);
+                    g[r * n3 + c] = v;
+                    g[c * n3 + r] = v;
+                }
+            }
+            g
+        });
+        Self {
+            n,
+            k,
+            mean: lb.mean,
+            basis: lb.basis,
+            sigma: lb.sigma,
+            sigma2,
+            g0,
+        }
+    }
+}
+
+/// Precomputed fitting state for one model and scheme; cheap to share across threads
+
+/// Camera parameters during the iterations, with the rotation's rows cached.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Pose {
+    pub f: f64,
+    pub rot: Rotation,
+    pub r: [[f64; 3]; 3],
+    pub t: [f64; 2],
+}
+
+impl Pose {
+    pub fn from_camera(c: &WeakPerspective) -> Self {
+        Self {
+            f: c.scale,
+            rot: c.rotation,
+            r: c.rotation.rows(),
+            t: c.translation,
+        }
+    }
+
+    pub fn camera(&self) -> WeakPerspective {
+        WeakPerspective {
+            scale: self.f,
+            rotation: self.rot,
+            translation: self.t,
+        }
+    }
+
+    /// `R ← R·exp([ω]×)`, `f ← f·exp(δ log f)`, `t ← t + δt`.
+    pub(crate) fn step(&self, d: &[f64; 6]) -> Self {
+        let rot = self.rot.perturbed([d[0], d[1], d[2]]);
+        Self {
+            f: self.f * d[3].exp(),
+            rot,
+            r: rot.rows(),
+            t: [self.t[0] + d[4], self.t[1] + d[5]],
+        }
+    }
+}

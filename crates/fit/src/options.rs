@@ -1,0 +1,107 @@
+//! Fitting options: the minimiser, λ of eq. 8 and the stopping rules.
+
+use cafm_model::MorphableModel;
+
+use crate::FitError;
+
+/// Which minimiser to run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[non_exhaustive]
+pub enum Method {
+    /// A stationary point of eq. 8 over (f, R ∈ SO(3), t2d, α); never above `Paper`.
+    #[default]
+    Exact,
+    /// Algorithm 1 as the paper states it (with a proper rotation).
+    Paper,
+}
+
+/// Fitting options. [`FitOptions::default`] is `Exact`, 10 Algorithm 1 iterations and
+/// `lambda: None`, which means the λ that suits the model being fitted
+/// ([`FitOptions::model_lambda`]); set `lambda` to override it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FitOptions {
+    /// Minimiser.
+    pub method: Method,
+    /// Regularisation weight λ of eq. 8; `None`: the model's own ([`FitOptions::model_lambda`]).
+    pub lambda: Option<f64>,
+    /// Algorithm 1 iterations (for `Paper`, and as `Exact`'s start).
+    pub iterations: usize,
+    /// Most refinement iterations of `Exact`.
+    pub max_refinement_iterations: usize,
+    /// Convergence: relative decrease of L below this …
+    pub relative_tolerance: f64,
+    /// … or gradient norm (relative to L) below this.
+    pub gradient_tolerance: f64,
+}
+
+/// The paper's λ (§2.3, used with the released model's σ).
+pub const PAPER_LAMBDA: f64 = 3000.0;
+
+/// λ for models whose σ is the training data's spread: eq. 8 is then the maximum-a-posteriori
+/// objective for Gaussian landmark noise of variance λ (pixels²), and this is 1 px noise.
+pub const DATA_SPREAD_LAMBDA: f64 = 1.0;
+
+/// Smallest λ accepted. Below it the regulariser is lost in rounding next to the data term
+/// of any realistic fit (pixel residuals, σ of order one), the shape block of eq. 8 is
+/// numerically singular whenever components outnumber landmark coordinates, and every row
+/// would fail; such options are refused up front instead.
+pub const MIN_LAMBDA: f64 = 1e-12;
+
+impl FitOptions {
+    /// The default options with the model's λ written out (`lambda: Some(…)`).
+    pub fn for_model(model: &MorphableModel) -> Self {
+        Self {
+            lambda: Some(Self::model_lambda(model)),
+            ..Self::default()
+        }
+    }
+
+    /// The λ that suits `model`'s σ: [`PAPER_LAMBDA`] for the CAFM release (σ only scales
+    /// the regulariser), [`DATA_SPREAD_LAMBDA`] for models whose σ is the data's spread
+    /// (models built by cafm; see [`cafm_model::SigmaMeaning`]).
+    pub fn model_lambda(model: &MorphableModel) -> f64 {
+        match model.sigma_meaning() {
+            cafm_model::SigmaMeaning::RegulariserScale => PAPER_LAMBDA,
+            _ => DATA_SPREAD_LAMBDA,
+        }
+    }
+}
+
+impl Default for FitOptions {
+    fn default() -> Self {
+        Self {
+            method: Method::Exact,
+            lambda: None,
+            iterations: 10,
+            max_refinement_iterations: 100,
+            relative_tolerance: 1e-12,
+            gradient_tolerance: 1e-9,
+        }
+    }
+}
+
+/// Checks `o`, with `lambda` the λ it resolves to.
+pub(crate) fn validate_options(o: &FitOptions, lambda: f64) -> Result<(), FitError> {
+    let bad = |message: String| Err(FitError::Options { message });
+    if !(lambda.is_finite() && lambda >= MIN_LAMBDA) {
+        return bad(format!(
+            "λ = {lambda} must be finite and at least {MIN_LAMBDA:e}"
+        ));
+    }
+    if o.iterations == 0 {
+        return bad("iterations must be at least 1".into());
+    }
+    if !(o.relative_tolerance.is_finite() && o.relative_tolerance >= 0.0) {
+        return bad(format!(
+            "relative_tolerance = {} must be finite and non-negative",
+            o.relative_tolerance
+        ));
+    }
+    if !(o.gradient_tolerance.is_finite() && o.gradient_tolerance >= 0.0) {
+        return bad(format!(
+            "gradient_tolerance = {} must be finite and non-negative",
+            o.gradient_tolerance
+        ));
+    }
+    Ok(())
+}
