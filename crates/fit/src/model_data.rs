@@ -57,8 +57,6 @@ impl ModelData {
     }
 }
 
-/// Precomputed fitting state for one model and scheme; cheap to share across threads
-
 /// Camera parameters during the iterations, with the rotation's rows cached.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Pose {
