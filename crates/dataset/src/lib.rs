@@ -74,10 +74,13 @@
 
 mod error;
 mod input;
+mod job;
 mod jpeg;
 mod npy;
+mod options;
 mod output;
-mod run;
+mod row;
+mod summary;
 mod synthetic;
 
 pub use error::{DatasetError, RowFailure};
@@ -85,12 +88,13 @@ pub use input::{
     CAFM15_PAIRS, CAT9_POINTS, HeightSource, InputFormat, InputRow, LandmarkReader,
     csv_landmark_columns, csv_scheme_from_header,
 };
+pub use job::{Job, run};
 pub use jpeg::jpeg_size;
+pub use options::{Outputs, Progress, RunOptions, SchemeChoice};
 pub use output::{
     CAFM_FILES, LANDMARKS_FILE, MESHES_DIR, PARAMS_FILE, PROJECTED_FILE, SUMMARY_FILE,
 };
-pub use run::{
-    FailureRecord, HeightCounts, Job, ModelRecord, OptionsRecord, Outputs, Progress, RmseStats,
-    RunOptions, SchemeChoice, Summary, Timing, run,
+pub use summary::{
+    FailureRecord, HeightCounts, ModelRecord, OptionsRecord, RmseStats, Summary, Timing,
 };
 pub use synthetic::{SyntheticRow, SyntheticSpec, synthetic_rows, write_synthetic};

@@ -1,0 +1,364 @@
+//! A whole run: read a landmark input in chunks, fit each chunk in parallel, write the outputs
+//! in input order, rename them into place, and summarise.
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+use std::sync::mpsc;
+use std::time::Instant;
+
+use cafm_fit::{FitResult, FitWorkspace, Fitter};
+use cafm_model::{LandmarkScheme, MorphableModel};
+use rayon::prelude::*;
+use sha2::Digest;
+
+use crate::error::DatasetError;
+use crate::input::{InputFormat, InputRow, LandmarkReader, csv_scheme_from_header};
+use crate::options::{Progress, RunOptions, SchemeChoice, method_name};
+use crate::output::{MeshNamer, WriterSpec, Writers};
+use crate::row::{RowContext, RowOutput, landmarks_header, params_header};
+use crate::summary::{ModelRecord, OptionsRecord, Summary, Tally, Timing, rmse_stats};
+
+/// Rows per chunk when only small per-row outputs are written.
+const CHUNK_ROWS: usize = 4096;
+/// Rows per chunk when a per-vertex output is written (about 80 kB per row for CAFM).
+const CHUNK_ROWS_SHAPES: usize = 256;
+
+/// A prepared run: the input is open, the scheme chosen and the fitter built; nothing has been
+/// written yet. [`Job::describe`] says what will be used, [`Job::run`] does it.
+pub struct Job<'m> {
+    model: &'m MorphableModel,
+    options: RunOptions,
+    format: InputFormat,
+    scheme: LandmarkScheme,
+    scheme_file: Option<PathBuf>,
+    reader: LandmarkReader,
+    fitter: Fitter,
+    pool: rayon::ThreadPool,
+    total_bytes: Option<u64>,
+    started: Instant,
+}
+
+impl fmt::Debug for Job<'_> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("Job")
+            .field("options", &self.options)
+            .field("format", &self.format)
+            .field("scheme", &self.scheme.name)
+            .finish_non_exhaustive()
+    }
+}
+
+impl<'m> Job<'m> {
+    /// Opens the input and prepares the fit. Every fatal input problem (unreadable file, bad
+    /// header, unknown scheme, bad options) is reported here, before any output exists.
+    pub fn prepare(model: &'m MorphableModel, options: RunOptions) -> Result<Self, DatasetError> {
+        let started = Instant::now();
+        let path = &options.landmarks;
+        let format = match options.format {
+            Some(f) => f,
+            None => InputFormat::detect(path)?,
+        };
+        let (scheme, scheme_file) = match &options.scheme {
+            SchemeChoice::File(file) => (
+                LandmarkScheme::read(file, model.vertex_count())?,
+                Some(file.clone()),
+            ),
+            SchemeChoice::Named(name) => (named_scheme(model, name)?, None),
+            SchemeChoice::Default => match format.default_scheme() {
+                Some(name) => (named_scheme(model, name)?, None),
+                None => (csv_scheme_from_header(path, model.schemes())?.clone(), None),
+            },
+        };
+        let reader = LandmarkReader::open(path, format, &scheme, options.image_height)?;
+        let fitter = Fitter::new(model, &scheme, options.fit)?;
+        if options.threads == Some(0) {
+            return Err(DatasetError::Options {
+                message: "--threads must be at least 1".into(),
+            });
+        }
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(options.threads.unwrap_or(0))
+            .thread_name(|i| format!("fit-dataset-{i}"))
+            .build()
+            .map_err(|e| DatasetError::Options {
+                message: format!("cannot start worker threads: {e}"),
+            })?;
+        let total_bytes = match format {
+            InputFormat::Cat9 => None,
+            _ => std::fs::metadata(path).ok().map(|m| m.len()),
+        };
+        Ok(Self {
+            model,
+            options,
+            format,
+            scheme,
+            scheme_file,
+            reader,
+            fitter,
+            pool,
+            total_bytes,
+            started,
+        })
+    }
+
+    /// The input format used.
+    pub fn format(&self) -> InputFormat {
+        self.format
+    }
+
+    /// The landmark input.
+    pub fn landmarks(&self) -> &Path {
+        &self.options.landmarks
+    }
+
+    /// The scheme used.
+    pub fn scheme(&self) -> &LandmarkScheme {
+        &self.scheme
+    }
+
+    /// Worker threads.
+    pub fn threads(&self) -> usize {
+        self.pool.current_num_threads()
+    }
+
+    /// Rows in the input, when known before reading.
+    pub fn total_rows(&self) -> Option<u64> {
+        self.reader.total_rows()
+    }
+
+    /// Human-readable lines saying what the run uses: input, format, scheme, y-flip, fit, outputs.
+    pub fn describe(&self) -> Vec<String> {
+        let o = &self.options;
+        let mut lines = vec![format!(
+            "landmarks: {} (format {}{})",
+            o.landmarks.display(),
+            self.format,
+            if o.format.is_none() { ", detected" } else { "" }
+        )];
+        let scheme_from = match (&self.scheme_file, &o.scheme) {
+            (Some(f), _) => format!("from {}", f.display()),
+            (None, SchemeChoice::Named(_)) => "chosen".to_string(),
+            _ if self.format == InputFormat::Csv => "the one the header names".to_string(),
+            _ => "the format's default".to_string(),
+        };
+        let mut scheme_line = format!(
+            "scheme: {} ({} landmarks, {scheme_from})",
+            self.scheme.name,
+            self.scheme.len()
+        );
+        if self.format == InputFormat::Cafm15 {
+            scheme_line.push_str(&format!(
+                "; fitting the last {} of the {} pairs per row",
+                self.scheme.len(),
+                crate::input::CAFM15_PAIRS
+            ));
+        }
+        lines.push(scheme_line);
+        let fallback = match o.image_height {
+            Some(h) => format!("y flipped as H − y with --image-height H = {h}"),
+            None => "y flipped about 0 (no --image-height)".to_string(),
+        };
+        lines.push(match self.format {
+            InputFormat::Cafm15 => format!("image height: {fallback}"),
+            InputFormat::Cat9 => format!(
+                "image height: from the JPEG beside each .cat file when present, else {fallback}"
+            ),
+            InputFormat::Csv => {
+                format!("image height: from the image_height column when given, else {fallback}")
+            }
+        });
+        lines.push(format!(
+            "fit: method {}, λ = {}, {} iterations, {} threads",
+            method_name(o.fit.method),
+            self.fitter.lambda(&o.fit),
+            o.fit.iterations,
+            self.threads()
+        ));
+        lines.push(format!("outputs: {} in {}", o.outputs, o.out.display()));
+        lines
+    }
+
+    /// Runs: reads in chunks, fits each chunk on the pool, writes rows in input order, renames
+    /// the outputs into place and writes `summary.json`. `progress` is called after every chunk.
+    pub fn run(mut self, progress: &mut dyn FnMut(&Progress)) -> Result<Summary, DatasetError> {
+        let model = self.model;
+        let n = model.vertex_count();
+        let k = model.component_count();
+        let outputs = self.options.outputs;
+        let params_header = params_header(k);
+        let landmarks_header = landmarks_header(&self.scheme);
+        let spec = WriterSpec {
+            params_header: &params_header,
+            projected_vertices: outputs.projected.then_some(n),
+            landmarks_header: outputs.landmarks.then_some(landmarks_header.as_str()),
+            cafm_vertices: outputs.cafm.then_some(n),
+            meshes: outputs.meshes,
+        };
+        let mut writers = Writers::create(&self.options.out, &spec)?;
+        let chunk_rows = if outputs.needs_shape() {
+            CHUNK_ROWS_SHAPES
+        } else {
+            CHUNK_ROWS
+        };
+        let ctx = RowContext {
+            model,
+            scheme: &self.scheme,
+            fitter: &self.fitter,
+            outputs,
+            mesh_dir: writers.mesh_dir().map(|(d, f)| (d.to_path_buf(), f)),
+        };
+        let mut namer = outputs.meshes.map(|_| MeshNamer::default());
+        let mut tally = Tally::default();
+        let mut read: u64 = 0;
+        let reader = &mut self.reader;
+        let total_bytes = self.total_bytes;
+        let ctx = &ctx;
+        // A two-stage pipeline: while the pool fits chunk k, this thread reads chunk k + 1 and
+        // then writes chunk k, so reading and writing do not leave the workers idle. At most
+        // two chunks are in flight.
+        self.pool
+            .in_place_scope(|scope| -> Result<(), DatasetError> {
+                let mut in_flight: Option<mpsc::Receiver<FittedChunk>> = None;
+                loop {
+                    let mut chunk: Vec<(InputRow, Option<String>)> = Vec::with_capacity(chunk_rows);
+                    for row in reader.by_ref().take(chunk_rows) {
+                        let row = row?;
+                        let name = namer.as_mut().map(|nm| nm.name(&row.image, read));
+                        read += 1;
+                        chunk.push((row, name));
+                    }
+                    let next = (!chunk.is_empty()).then(|| {
+                        let (tx, rx) = mpsc::channel();
+                        scope.spawn(move |_| {
+                            // One scratch workspace per worker: fits allocate nothing after the first.
+                            let results = chunk
+                                .par_iter()
+                                .map_init(
+                                    || (FitWorkspace::new(), FitResult::empty()),
+                                    |(ws, result), (row, name)| {
+                                        ctx.process(row, name.as_deref(), ws, result)
+                                    },
+                                )
+                                .collect();
+                            // The receiver only goes away when the run already failed.
+                            let _ = tx.send((chunk, results));
+                        });
+                        rx
+                    });
+                    if let Some(rx) = in_flight.take() {
+                        let (chunk, results) = rx.recv().map_err(|_| DatasetError::Options {
+                            message: "a worker thread stopped".into(),
+                        })?;
+                        for ((row, _), result) in chunk.iter().zip(results) {
+                            tally.add(&mut writers, row, result?)?;
+                        }
+                        progress(&Progress {
+                            rows: tally.rows,
+                            total_rows: reader.total_rows(),
+                            bytes: reader.byte_progress(),
+                            total_bytes,
+                        });
+                    }
+                    match next {
+                        Some(rx) => in_flight = Some(rx),
+                        None => return Ok(()),
+                    }
+                }
+            })?;
+        let Tally {
+            rows,
+            failures,
+            mut rmse,
+            heights,
+        } = tally;
+
+        let o = &self.options;
+        let provenance = model.provenance();
+        let mut summary = Summary {
+            rows,
+            fitted: rmse.len() as u64,
+            failed: failures.len() as u64,
+            failures,
+            height_sources: heights,
+            rmse_px: rmse_stats(&mut rmse),
+            options: OptionsRecord {
+                landmarks: o.landmarks.clone(),
+                format: self.format.to_string(),
+                scheme: self.scheme.name.clone(),
+                scheme_file: self.scheme_file.clone(),
+                method: method_name(o.fit.method).to_string(),
+                lambda: self.fitter.lambda(&o.fit),
+                iterations: o.fit.iterations,
+                outputs: o.outputs.to_string(),
+                image_height: o.image_height,
+            },
+            model: ModelRecord {
+                path: provenance.path.clone(),
+                sha256: provenance
+                    .sha256
+                    .clone()
+                    .or_else(|| provenance.path.as_deref().and_then(file_sha256)),
+                description: provenance.description.clone(),
+                vertices: n,
+                components: k,
+            },
+            files: Vec::new(),
+            timing: Timing {
+                wall_seconds: 0.0,
+                fits_per_second: 0.0,
+                threads: self.threads(),
+            },
+        };
+        let started = self.started;
+        let files = writers.commit(|names| {
+            summary.files = names.to_vec();
+            let wall = started.elapsed().as_secs_f64();
+            summary.timing.wall_seconds = wall;
+            summary.timing.fits_per_second = if wall > 0.0 { rows as f64 / wall } else { 0.0 };
+            let mut bytes = serde_json::to_vec_pretty(&summary).unwrap_or_default();
+            bytes.push(b'\n');
+            bytes
+        })?;
+        summary.files = files;
+        Ok(summary)
+    }
+}
+
+/// Prepares and runs in one call (see [`Job::prepare`] and [`Job::run`]).
+pub fn run(
+    model: &MorphableModel,
+    options: RunOptions,
+    progress: &mut dyn FnMut(&Progress),
+) -> Result<Summary, DatasetError> {
+    Job::prepare(model, options)?.run(progress)
+}
+
+pub(crate) fn named_scheme(
+    model: &MorphableModel,
+    name: &str,
+) -> Result<LandmarkScheme, DatasetError> {
+    model.scheme(name).cloned().ok_or_else(|| {
+        let names: Vec<&str> = model.schemes().iter().map(|s| s.name.as_str()).collect();
+        DatasetError::Options {
+            message: format!(
+                "the model has no landmark scheme {name:?} (it has: {})",
+                names.join(", ")
+            ),
+        }
+    })
+}
+
+fn file_sha256(path: &Path) -> Option<String> {
+    if !path.is_file() {
+        return None;
+    }
+    let bytes = std::fs::read(path).ok()?;
+    let digest = sha2::Sha256::digest(&bytes);
+    Some(digest.iter().map(|b| format!("{b:02x}")).collect())
+}
+
+/// A fitted chunk: its rows and what each contributes.
+pub(crate) type FittedChunk = (
+    Vec<(InputRow, Option<String>)>,
+    Vec<Result<RowOutput, DatasetError>>,
+);

@@ -1,0 +1,235 @@
+//! What a run is asked to do: the optional outputs, the scheme choice and the options, and
+//! the progress it reports.
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+use std::str::FromStr;
+
+use cafm_fit::{FitOptions, Method};
+use cafm_mesh::MeshFormat;
+
+use crate::error::DatasetError;
+use crate::input::InputFormat;
+
+/// The optional outputs of a run; `params.csv` and `summary.json` are always written.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Outputs {
+    /// `projected.npy`: every vertex of the fitted shape in image pixels.
+    pub projected: bool,
+    /// `fitted_landmarks.csv`: every scheme landmark's fitted position in pixels.
+    pub landmarks: bool,
+    /// The reference's arrays (`Scaler.npy`, …, `transformed_Shape.npy`).
+    pub cafm: bool,
+    /// One mesh per fitted row in `meshes/`, in this format.
+    pub meshes: Option<MeshFormat>,
+}
+
+impl Default for Outputs {
+    /// `params,cafm`.
+    fn default() -> Self {
+        Self {
+            projected: false,
+            landmarks: false,
+            cafm: true,
+            meshes: None,
+        }
+    }
+}
+
+impl Outputs {
+    /// Only `params.csv` and `summary.json`.
+    pub const PARAMS_ONLY: Outputs = Outputs {
+        projected: false,
+        landmarks: false,
+        cafm: false,
+        meshes: None,
+    };
+
+    pub(crate) fn needs_shape(&self) -> bool {
+        self.projected || self.cafm || self.meshes.is_some()
+    }
+}
+
+impl FromStr for Outputs {
+    type Err = DatasetError;
+    /// A comma list of `params`, `projected`, `landmarks`, `cafm`, `meshes-obj`, `meshes-ply`,
+    /// `meshes-glb` (`params` is implied).
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        let mut o = Outputs::PARAMS_ONLY;
+        for item in s.split(',').map(str::trim).filter(|i| !i.is_empty()) {
+            let mesh = |f| {
+                if o.meshes.is_some_and(|m| m != f) {
+                    Err(DatasetError::Options {
+                        message: "only one meshes-* output may be chosen".into(),
+                    })
+                } else {
+                    Ok(Some(f))
+                }
+            };
+            match item {
+                "params" => {}
+                "projected" => o.projected = true,
+                "landmarks" => o.landmarks = true,
+                "cafm" => o.cafm = true,
+                "meshes-obj" => o.meshes = mesh(MeshFormat::Obj)?,
+                "meshes-ply" => o.meshes = mesh(MeshFormat::PlyBinary)?,
+                "meshes-glb" => o.meshes = mesh(MeshFormat::Glb)?,
+                _ => {
+                    return Err(DatasetError::Options {
+                        message: format!(
+                            "unknown output {item:?} (expected params, projected, landmarks, \
+                             cafm, meshes-obj, meshes-ply or meshes-glb)"
+                        ),
+                    });
+                }
+            }
+        }
+        Ok(o)
+    }
+}
+
+impl fmt::Display for Outputs {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str("params")?;
+        for (on, name) in [
+            (self.projected, "projected"),
+            (self.landmarks, "landmarks"),
+            (self.cafm, "cafm"),
+        ] {
+            if on {
+                write!(f, ",{name}")?;
+            }
+        }
+        match self.meshes {
+            Some(MeshFormat::Obj) => f.write_str(",meshes-obj"),
+            Some(MeshFormat::Glb) => f.write_str(",meshes-glb"),
+            Some(_) => f.write_str(",meshes-ply"),
+            None => Ok(()),
+        }
+    }
+}
+
+pub(crate) fn mesh_extension(format: MeshFormat) -> &'static str {
+    match format {
+        MeshFormat::Obj => "obj",
+        MeshFormat::Glb => "glb",
+        _ => "ply",
+    }
+}
+
+/// Which landmark scheme to fit with.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub enum SchemeChoice {
+    /// The input format's default (`cafm13` for cafm15, `cat9` for cat9, the header's for csv).
+    #[default]
+    Default,
+    /// A scheme the model carries, by name.
+    Named(String),
+    /// A scheme file (JSON or TOML, see `LandmarkScheme::read`).
+    File(PathBuf),
+}
+
+impl SchemeChoice {
+    /// `cafm13`/`cat9`/any bare name is a model scheme; anything with a path separator or a
+    /// `.json`/`.toml` extension is a file.
+    pub fn parse(s: &str) -> Self {
+        let p = Path::new(s);
+        let is_file =
+            s.contains(['/', '\\']) || p.extension().is_some_and(|e| e == "json" || e == "toml");
+        if is_file {
+            Self::File(p.to_path_buf())
+        } else {
+            Self::Named(s.to_string())
+        }
+    }
+}
+
+/// Everything a run needs besides the model.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunOptions {
+    /// The landmark file or folder.
+    pub landmarks: PathBuf,
+    /// Its format; `None` detects it ([`InputFormat::detect`]).
+    pub format: Option<InputFormat>,
+    /// The scheme.
+    pub scheme: SchemeChoice,
+    /// The output folder (created if needed).
+    pub out: PathBuf,
+    /// Fitting options (method, λ, iterations).
+    pub fit: FitOptions,
+    /// Worker threads; `None` uses every core.
+    pub threads: Option<usize>,
+    /// Optional outputs.
+    pub outputs: Outputs,
+    /// Fallback image height in pixels for the y flip.
+    pub image_height: Option<f64>,
+}
+
+impl RunOptions {
+    /// The defaults of `cargo xtask fit-dataset` for `landmarks`: detected format, the format's
+    /// scheme, `out/`, `Exact` with the model's λ, every core, `params,cafm`.
+    pub fn new(landmarks: impl Into<PathBuf>) -> Self {
+        Self {
+            landmarks: landmarks.into(),
+            format: None,
+            scheme: SchemeChoice::Default,
+            out: PathBuf::from("out"),
+            fit: FitOptions::default(),
+            threads: None,
+            outputs: Outputs::default(),
+            image_height: None,
+        }
+    }
+}
+
+/// How far a run has got, reported after every chunk.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Progress {
+    /// Rows processed so far.
+    pub rows: u64,
+    /// All rows, when known in advance (a cat9 folder).
+    pub total_rows: Option<u64>,
+    /// Bytes of a CSV input read so far.
+    pub bytes: Option<u64>,
+    /// Size of a CSV input.
+    pub total_bytes: Option<u64>,
+}
+
+pub(crate) fn method_name(m: Method) -> &'static str {
+    match m {
+        Method::Paper => "paper",
+        _ => "exact",
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn outputs_parse_and_print_round_trip() {
+        let o: Outputs = "params,projected,landmarks,cafm,meshes-glb"
+            .parse()
+            .unwrap();
+        assert!(o.projected && o.landmarks && o.cafm);
+        assert_eq!(o.meshes, Some(MeshFormat::Glb));
+        assert_eq!(o.to_string(), "params,projected,landmarks,cafm,meshes-glb");
+        assert_eq!(Outputs::default().to_string(), "params,cafm");
+        assert_eq!("params".parse::<Outputs>().unwrap(), Outputs::PARAMS_ONLY);
+        assert!("params,bogus".parse::<Outputs>().is_err());
+        assert!("meshes-obj,meshes-ply".parse::<Outputs>().is_err());
+    }
+
+    #[test]
+    fn scheme_choice_tells_names_from_files() {
+        assert_eq!(
+            SchemeChoice::parse("cat9"),
+            SchemeChoice::Named("cat9".into())
+        );
+        assert_eq!(
+            SchemeChoice::parse("my.toml"),
+            SchemeChoice::File("my.toml".into())
+        );
+        assert_eq!(SchemeChoice::parse("a/b"), SchemeChoice::File("a/b".into()));
+    }
+}

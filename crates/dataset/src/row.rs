@@ -1,0 +1,292 @@
+//! One row's work, done in parallel: fit it and format everything it contributes to the
+//! outputs (a `params.csv` line, fitted landmarks, projected vertices, the reference's arrays,
+//! its mesh).
+
+use std::path::PathBuf;
+
+use cafm_camera::ImageFrame;
+use cafm_fit::{FitResult, FitWorkspace, Fitter, Landmarks};
+use cafm_mesh::{MeshFormat, TriMesh};
+use cafm_model::{LandmarkScheme, MorphableModel};
+
+use crate::error::{DatasetError, RowFailure};
+use crate::input::InputRow;
+use crate::options::Outputs;
+use crate::options::mesh_extension;
+use crate::output::{CafmRow, push_field, push_num};
+
+/// The numeric columns of `params.csv` between `reason` and `alpha_0`.
+const PARAM_COLUMNS: [&str; 20] = [
+    "scale",
+    "pitch",
+    "yaw",
+    "roll",
+    "r00",
+    "r01",
+    "r02",
+    "r10",
+    "r11",
+    "r12",
+    "r20",
+    "r21",
+    "r22",
+    "tx",
+    "ty",
+    "rmse_px",
+    "objective",
+    "iterations",
+    "converged",
+    "image_height",
+];
+
+pub(crate) fn params_header(k: usize) -> String {
+    let mut h = String::from("image,status,reason,");
+    h.push_str(&PARAM_COLUMNS.join(","));
+    h.push_str(",height_source");
+    for j in 0..k {
+        h.push_str(&format!(",alpha_{j}"));
+    }
+    h.push('\n');
+    h
+}
+
+pub(crate) fn landmarks_header(scheme: &LandmarkScheme) -> String {
+    let mut h = String::from("image");
+    for c in crate::input::csv_landmark_columns(scheme) {
+        h.push(',');
+        push_field(&mut h, &c);
+    }
+    h.push_str(",image_height\n");
+    h
+}
+
+/// Everything one row contributes to the outputs, computed in parallel.
+pub(crate) struct RowOutput {
+    pub(crate) params: String,
+    pub(crate) landmarks: String,
+    pub(crate) projected: Option<Vec<f64>>,
+    pub(crate) cafm: Option<CafmRow>,
+    pub(crate) failure: Option<String>,
+    pub(crate) rmse: f64,
+}
+
+pub(crate) struct RowContext<'a> {
+    pub(crate) model: &'a MorphableModel,
+    pub(crate) scheme: &'a LandmarkScheme,
+    pub(crate) fitter: &'a Fitter,
+    pub(crate) outputs: Outputs,
+    pub(crate) mesh_dir: Option<(PathBuf, MeshFormat)>,
+}
+
+pub(crate) fn push_height(line: &mut String, row: &InputRow) {
+    if let Some(h) = row.height {
+        push_num(line, h);
+    }
+}
+
+impl RowContext<'_> {
+    pub(crate) fn failure_output(&self, row: &InputRow, reason: String) -> RowOutput {
+        let mut params = String::with_capacity(128);
+        push_field(&mut params, &row.image);
+        params.push_str(",failed,");
+        push_field(&mut params, &reason);
+        // Empty numeric cells up to image_height, then the height, its source and empty α.
+        params.push_str(&",".repeat(PARAM_COLUMNS.len()));
+        push_height(&mut params, row);
+        params.push(',');
+        params.push_str(row.height_source.as_str());
+        params.push_str(&",".repeat(self.model.component_count()));
+        params.push('\n');
+        let mut landmarks = String::new();
+        if self.outputs.landmarks {
+            push_field(&mut landmarks, &row.image);
+            landmarks.push_str(&",".repeat(2 * self.scheme.len() + 1));
+            push_height(&mut landmarks, row);
+            landmarks.push('\n');
+        }
+        RowOutput {
+            params,
+            landmarks,
+            projected: None,
+            cafm: None,
+            failure: Some(reason),
+            rmse: f64::NAN,
+        }
+    }
+
+    pub(crate) fn process(
+        &self,
+        row: &InputRow,
+        mesh_name: Option<&str>,
+        workspace: &mut FitWorkspace,
+        result: &mut FitResult,
+    ) -> Result<RowOutput, DatasetError> {
+        let fail = |message: String| RowFailure {
+            file: row.file.to_path_buf(),
+            line: row.line,
+            field: None,
+            message,
+        };
+        let points = match &row.points {
+            Ok(p) => p,
+            Err(f) => return Ok(self.failure_output(row, f.to_string())),
+        };
+        let frame = ImageFrame { height: row.height };
+        let observed = Landmarks::new(
+            points
+                .iter()
+                .map(|p| p.map(|q| frame.from_pixel(q)))
+                .collect(),
+        );
+        let options = self.fitter.options();
+        if let Err(e) = self.fitter.fit_into(&observed, options, workspace, result) {
+            return Ok(self.failure_output(row, fail(format!("fit failed: {e}")).to_string()));
+        }
+        let result = &*result;
+        if !fit_is_finite(result) {
+            let reason = fail("degenerate: the fit has a non-finite or non-positive scale".into());
+            return Ok(self.failure_output(row, reason.to_string()));
+        }
+        let shape = if self.outputs.needs_shape() {
+            match self.model.shape(&result.alpha) {
+                Ok(s) => Some(s),
+                Err(e) => return Ok(self.failure_output(row, fail(e.to_string()).to_string())),
+            }
+        } else {
+            None
+        };
+        let landmarks = if self.outputs.landmarks {
+            match result.landmarks(self.model, self.scheme) {
+                Ok(l) => {
+                    let mut line = String::with_capacity(32 * l.len());
+                    push_field(&mut line, &row.image);
+                    for p in l {
+                        let px = frame.to_pixel(p);
+                        line.push(',');
+                        push_num(&mut line, px[0]);
+                        line.push(',');
+                        push_num(&mut line, px[1]);
+                    }
+                    line.push(',');
+                    push_height(&mut line, row);
+                    line.push('\n');
+                    line
+                }
+                Err(e) => return Ok(self.failure_output(row, fail(e.to_string()).to_string())),
+            }
+        } else {
+            String::new()
+        };
+        let cam = &result.camera;
+        let projected = match (&shape, self.outputs.projected) {
+            (Some(s), true) => Some(
+                s.vertices
+                    .iter()
+                    .flat_map(|&v| frame.to_pixel(cam.project(v)))
+                    .collect(),
+            ),
+            _ => None,
+        };
+        let cafm = match (&shape, self.outputs.cafm) {
+            (Some(s), true) => Some(cafm_row(result, s)),
+            _ => None,
+        };
+        if let (Some(s), Some((dir, format)), Some(name)) = (&shape, &self.mesh_dir, mesh_name) {
+            let mesh = TriMesh {
+                positions: s.vertices.clone(),
+                triangles: self.model.triangles().to_vec(),
+            };
+            let path = dir.join(format!("{name}.{}", mesh_extension(*format)));
+            cafm_mesh::write(&path, &mesh, *format)?;
+        }
+        Ok(RowOutput {
+            params: params_line(row, result),
+            landmarks,
+            projected,
+            cafm,
+            failure: None,
+            rmse: result.rmse,
+        })
+    }
+}
+
+fn fit_is_finite(r: &FitResult) -> bool {
+    let c = &r.camera;
+    c.scale.is_finite()
+        && c.scale > 0.0
+        && c.translation.iter().all(|t| t.is_finite())
+        && c.rotation.rows().iter().flatten().all(|v| v.is_finite())
+        && r.alpha.iter().all(|a| a.is_finite())
+        && r.rmse.is_finite()
+        && r.objective.is_finite()
+}
+
+fn params_line(row: &InputRow, r: &FitResult) -> String {
+    let mut line = String::with_capacity(64 + 24 * (20 + r.alpha.len()));
+    push_field(&mut line, &row.image);
+    line.push_str(",ok,,");
+    let c = &r.camera;
+    let a = &r.angles;
+    let mut values = vec![c.scale, a.pitch, a.yaw, a.roll];
+    values.extend(c.rotation.rows().iter().flatten());
+    values.extend([c.translation[0], c.translation[1], r.rmse, r.objective]);
+    for v in values {
+        push_num(&mut line, v);
+        line.push(',');
+    }
+    line.push_str(&r.iterations.to_string());
+    line.push(',');
+    line.push_str(r.convergence.as_str());
+    line.push(',');
+    push_height(&mut line, row);
+    line.push(',');
+    line.push_str(row.height_source.as_str());
+    for &alpha in &r.alpha {
+        line.push(',');
+        push_num(&mut line, alpha);
+    }
+    line.push('\n');
+    line
+}
+
+/// The reference's per-image arrays: f, R, angles, `t = (tx, ty, 1)`, `S(α)` as a column,
+/// and `f·R·X + t` with z shifted so its minimum is 0.
+fn cafm_row(r: &FitResult, shape: &cafm_model::Shape) -> CafmRow {
+    let c = &r.camera;
+    let rows = c.rotation.rows();
+    let mut rotation = [0.0; 9];
+    for (dst, src) in rotation.iter_mut().zip(rows.iter().flatten()) {
+        *dst = *src;
+    }
+    let generated: Vec<f64> = shape.vertices.iter().flatten().copied().collect();
+    let posed: Vec<[f64; 3]> = shape.vertices.iter().map(|&v| c.posed(v)).collect();
+    let zmin = posed.iter().map(|p| p[2]).fold(f64::INFINITY, f64::min);
+    let transformed = posed
+        .iter()
+        .flat_map(|p| [p[0], p[1], p[2] - zmin])
+        .collect();
+    CafmRow {
+        scale: c.scale,
+        rotation,
+        angles: [r.angles.pitch, r.angles.yaw, r.angles.roll],
+        translation: [c.translation[0], c.translation[1], 1.0],
+        generated,
+        transformed,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn params_header_has_the_stated_columns() {
+        let h = params_header(3);
+        assert_eq!(
+            h,
+            "image,status,reason,scale,pitch,yaw,roll,r00,r01,r02,r10,r11,r12,r20,r21,r22,tx,ty,\
+             rmse_px,objective,iterations,converged,image_height,height_source,alpha_0,alpha_1,\
+             alpha_2\n"
+        );
+    }
+}
