@@ -434,11 +434,10 @@ fn a_killed_run_leaves_the_old_outputs_and_no_partial_file() {
 
 #[test]
 fn real_model_on_the_real_cat_annotations() {
-    let (Some(model), Some(cat9)) = (
-        std::env::var_os("CAFM_MODEL_DIR"),
-        std::env::var_os("CAFM_CAT9_DIR"),
+    let Some([model, cat9]) = cafm_testdata::dirs(
+        [cafm_testdata::Data::Model, cafm_testdata::Data::Cat9],
+        "real_model_on_the_real_cat_annotations",
     ) else {
-        eprintln!("skipping: CAFM_MODEL_DIR or CAFM_CAT9_DIR not set");
         return;
     };
     let tmp = Tmp::new("real");

@@ -284,7 +284,9 @@ fn scheme_sizes_that_the_format_cannot_give_are_fatal() {
 
 #[test]
 fn real_cat9_annotations_all_parse() {
-    let Some(dir) = common::cat9_dir() else {
+    let Some(dir) =
+        cafm_testdata::dir(cafm_testdata::Data::Cat9, "real_cat9_annotations_all_parse")
+    else {
         return;
     };
     let reader = LandmarkReader::open(&dir, InputFormat::Cat9, &scheme9(), None).unwrap();

@@ -558,7 +558,10 @@ fn a_fatal_error_leaves_old_outputs_untouched() {
 
 #[test]
 fn real_model_fits_synthetic_rows_in_csv_and_cafm15() {
-    let Some(dir) = common::model_dir() else {
+    let Some(dir) = cafm_testdata::dir(
+        cafm_testdata::Data::Model,
+        "real_model_fits_synthetic_rows_in_csv_and_cafm15",
+    ) else {
         return;
     };
     let model = MorphableModel::load(&dir).unwrap();
@@ -599,7 +602,10 @@ fn real_model_fits_synthetic_rows_in_csv_and_cafm15() {
 
 #[test]
 fn real_cat9_annotations_fit_with_the_real_model() {
-    let (Some(model_dir), Some(cat9)) = (common::model_dir(), common::cat9_dir()) else {
+    let Some([model_dir, cat9]) = cafm_testdata::dirs(
+        [cafm_testdata::Data::Model, cafm_testdata::Data::Cat9],
+        "real_cat9_annotations_fit_with_the_real_model",
+    ) else {
         return;
     };
     let model = MorphableModel::load(&model_dir).unwrap();

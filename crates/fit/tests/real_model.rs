@@ -45,7 +45,9 @@ fn rms3(a: &[[f64; 3]], b: &[[f64; 3]]) -> f64 {
 /// proper to 1e-12; prints the means and the mesh errors against the truth.
 #[test]
 fn thousand_sets_exact_vs_paper() {
-    let Some(model) = real_model() else { return };
+    let Some(model) = real_model("thousand_sets_exact_vs_paper") else {
+        return;
+    };
     let scheme = cafm13(&model);
     let fitter = Fitter::new(&model, &scheme, FitOptions::default()).unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(2024);
@@ -123,7 +125,9 @@ fn thousand_sets_exact_vs_paper() {
 /// Exact is a stationary point on the real model too (central-difference gradient).
 #[test]
 fn real_exact_is_stationary() {
-    let Some(model) = real_model() else { return };
+    let Some(model) = real_model("real_exact_is_stationary") else {
+        return;
+    };
     let scheme = cafm13(&model);
     let fitter = Fitter::new(&model, &scheme, FitOptions::default()).unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(7);
@@ -143,7 +147,9 @@ fn real_exact_is_stationary() {
 /// recovered (the real basis is not orthogonal, so this also exercises its conditioning).
 #[test]
 fn real_round_trip_many_landmarks() {
-    let Some(model) = real_model() else { return };
+    let Some(model) = real_model("real_round_trip_many_landmarks") else {
+        return;
+    };
     let scheme = random_scheme(3, model.vertex_count(), 300);
     let opts = FitOptions {
         lambda: Some(1e-6),

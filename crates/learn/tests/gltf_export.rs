@@ -84,8 +84,10 @@ fn weighted_morph_targets_reproduce_the_model_shapes() {
 /// `CAFM_GLTF_VALIDATOR_DIR` is a folder with `npm install gltf-validator` done.
 #[test]
 fn export_passes_the_khronos_validator() {
-    let Some(dir) = std::env::var_os("CAFM_GLTF_VALIDATOR_DIR") else {
-        eprintln!("skipping: CAFM_GLTF_VALIDATOR_DIR not set");
+    let Some(dir) = cafm_testdata::dir(
+        cafm_testdata::Data::GltfValidator,
+        "export_passes_the_khronos_validator",
+    ) else {
         return;
     };
     let script =

@@ -11,8 +11,10 @@ const K: usize = 20;
 
 #[test]
 fn built_model_spans_the_released_leading_directions() {
-    let Some(dir) = std::env::var_os("CAFM_MODEL_DIR") else {
-        eprintln!("skipping: CAFM_MODEL_DIR not set");
+    let Some(dir) = cafm_testdata::dir(
+        cafm_testdata::Data::Model,
+        "built_model_spans_the_released_leading_directions",
+    ) else {
         return;
     };
     let release = MorphableModel::load_cafm_release(std::path::Path::new(&dir)).expect("release");

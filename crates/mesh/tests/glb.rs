@@ -168,8 +168,10 @@ fn validator_inputs(dir: &Path) -> Vec<std::path::PathBuf> {
 /// `CAFM_GLTF_VALIDATOR_DIR` names a directory where `npm install gltf-validator` ran.
 #[test]
 fn khronos_validator_accepts_our_glbs() {
-    let Some(vdir) = std::env::var_os("CAFM_GLTF_VALIDATOR_DIR") else {
-        eprintln!("skipping: CAFM_GLTF_VALIDATOR_DIR not set");
+    let Some(vdir) = cafm_testdata::dir(
+        cafm_testdata::Data::GltfValidator,
+        "khronos_validator_accepts_our_glbs",
+    ) else {
         return;
     };
     let dir = tempfile::tempdir().unwrap();

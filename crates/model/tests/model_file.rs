@@ -69,7 +69,7 @@ fn round_trip_is_bit_exact() {
 
 #[test]
 fn real_model_round_trip() {
-    let Some(dir) = common::model_dir() else {
+    let Some(dir) = cafm_testdata::dir(cafm_testdata::Data::Model, "real_model_round_trip") else {
         return;
     };
     let m = MorphableModel::load(&dir).unwrap();

@@ -7,15 +7,18 @@ use std::collections::{HashMap, HashSet, VecDeque};
 
 use cafm_model::{CAFM_VERTEX_COUNT, LandmarkScheme, MorphableModel};
 
-fn real() -> Option<(MorphableModel, std::path::PathBuf)> {
-    let dir = common::model_dir()?;
+/// The release and its folder, or None after `test`'s visible skip line.
+fn real(test: &str) -> Option<(MorphableModel, std::path::PathBuf)> {
+    let dir = cafm_testdata::dir(cafm_testdata::Data::Model, test)?;
     let m = MorphableModel::load(&dir).expect("the real release loads");
     Some((m, dir))
 }
 
 #[test]
 fn sizes_and_hash_match_the_readme() {
-    let Some((m, _)) = real() else { return };
+    let Some((m, _)) = real("sizes_and_hash_match_the_readme") else {
+        return;
+    };
     assert_eq!(m.vertex_count(), CAFM_VERTEX_COUNT);
     assert_eq!(m.component_count(), 49);
     assert_eq!(m.triangles().len(), 2484);
@@ -36,7 +39,9 @@ fn sizes_and_hash_match_the_readme() {
 fn mesh_matches_the_obj_faces() {
     // meanFace.obj lists the same faces 1-based (README); read it as an independent check of
     // the mesh.npy decoding (which is stored in Fortran order).
-    let Some((m, dir)) = real() else { return };
+    let Some((m, dir)) = real("mesh_matches_the_obj_faces") else {
+        return;
+    };
     let text = std::fs::read_to_string(dir.join("meanFace.obj")).unwrap();
     let faces: Vec<[u32; 3]> = text
         .lines()
@@ -54,7 +59,9 @@ fn mesh_matches_the_obj_faces() {
 
 #[test]
 fn zero_coefficients_give_the_mean_bit_for_bit() {
-    let Some((m, dir)) = real() else { return };
+    let Some((m, dir)) = real("zero_coefficients_give_the_mean_bit_for_bit") else {
+        return;
+    };
     let (shape, mean) = common::read_f64(&dir.join("meanFace.npy"));
     assert_eq!(shape, vec![1, 3 * m.vertex_count() as u64]);
     for alpha in [vec![], vec![0.0; 49], vec![0.0; 7]] {
@@ -72,7 +79,9 @@ fn zero_coefficients_give_the_mean_bit_for_bit() {
 
 #[test]
 fn unit_coefficient_adds_one_pca_row() {
-    let Some((m, dir)) = real() else { return };
+    let Some((m, dir)) = real("unit_coefficient_adds_one_pca_row") else {
+        return;
+    };
     let (_, mean) = common::read_f64(&dir.join("meanFace.npy"));
     let (shape, pca) = common::read_f64(&dir.join("PCA.npy"));
     let (k, n3) = (shape[0] as usize, shape[1] as usize);
@@ -99,7 +108,9 @@ fn unit_coefficient_adds_one_pca_row() {
 
 #[test]
 fn alpha_is_validated() {
-    let Some((m, _)) = real() else { return };
+    let Some((m, _)) = real("alpha_is_validated") else {
+        return;
+    };
     assert!(matches!(
         m.shape(&[0.0; 50]),
         Err(cafm_model::ModelError::Coefficients { .. })
@@ -119,7 +130,9 @@ const CAFM13: [u32; 13] = [
 
 #[test]
 fn cafm13_landmarks_are_the_reference_vertices() {
-    let Some((m, _)) = real() else { return };
+    let Some((m, _)) = real("cafm13_landmarks_are_the_reference_vertices") else {
+        return;
+    };
     let s = m.scheme("cafm13").expect("cafm13 ships with the release");
     let lm = m.landmarks(s, &[]).unwrap();
     for (j, &v) in CAFM13.iter().enumerate() {
@@ -134,7 +147,9 @@ fn mirror_error(a: [f64; 3], b: [f64; 3]) -> f64 {
 
 #[test]
 fn cafm13_is_bilaterally_symmetric_on_the_mean() {
-    let Some((m, _)) = real() else { return };
+    let Some((m, _)) = real("cafm13_is_bilaterally_symmetric_on_the_mean") else {
+        return;
+    };
     let s = m.scheme("cafm13").unwrap();
     let p = |name: &str| m.landmarks(s, &[]).unwrap()[s.position(name).unwrap()];
     // README: five left/right pairs mirror within 0.09, midline |x| < 0.01.
@@ -163,7 +178,9 @@ fn cafm13_is_bilaterally_symmetric_on_the_mean() {
 
 #[test]
 fn cat9_matches_cafm13_and_eye_centres_sit_in_the_eyes() {
-    let Some((m, _)) = real() else { return };
+    let Some((m, _)) = real("cat9_matches_cafm13_and_eye_centres_sit_in_the_eyes") else {
+        return;
+    };
     let c13 = m.scheme("cafm13").unwrap();
     let c9 = m.scheme("cat9").unwrap();
     let names: Vec<&str> = c9.landmarks.iter().map(|l| l.name.as_str()).collect();
@@ -261,7 +278,9 @@ fn eye_patch(m: &MorphableModel, seed: (u32, u32), threshold_deg: f64) -> Vec<u3
 
 #[test]
 fn cat9_eye_vertices_are_the_crease_bounded_eye_patches() {
-    let Some((m, _)) = real() else { return };
+    let Some((m, _)) = real("cat9_eye_vertices_are_the_crease_bounded_eye_patches") else {
+        return;
+    };
     let c9 = m.scheme("cat9").unwrap();
     for (eye, seed, count) in [(0, (1104, 1094), 34), (1, (463, 453), 35)] {
         let mut stored: Vec<u32> = c9.landmarks[eye].weights.iter().map(|w| w.0).collect();
@@ -283,7 +302,9 @@ fn cat9_eye_vertices_are_the_crease_bounded_eye_patches() {
 // The index loops mirror the documented row `3j + c`, column `i` layout.
 #[allow(clippy::needless_range_loop)]
 fn landmark_basis_agrees_with_shape_differences() {
-    let Some((m, _)) = real() else { return };
+    let Some((m, _)) = real("landmark_basis_agrees_with_shape_differences") else {
+        return;
+    };
     for s in [m.scheme("cafm13").unwrap(), m.scheme("cat9").unwrap()] {
         let lb = m.landmark_basis(s).unwrap();
         let k = lb.components;

@@ -98,7 +98,10 @@ fn flipped(m: &MorphableModel, alpha: &[f64]) -> f64 {
 
 #[test]
 fn real_model_spreads_and_the_readme_claim() {
-    let Some(dir) = common::model_dir() else {
+    let Some(dir) = cafm_testdata::dir(
+        cafm_testdata::Data::Model,
+        "real_model_spreads_and_the_readme_claim",
+    ) else {
         return;
     };
     let m = MorphableModel::load(&dir).unwrap();

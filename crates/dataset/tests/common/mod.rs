@@ -128,28 +128,6 @@ pub fn temp_dir(tag: &str) -> tempfile::TempDir {
         .unwrap()
 }
 
-/// `CAFM_MODEL_DIR`, or `None` after printing why the test is skipped.
-pub fn model_dir() -> Option<PathBuf> {
-    match std::env::var_os("CAFM_MODEL_DIR") {
-        Some(d) => Some(PathBuf::from(d)),
-        None => {
-            eprintln!("skipping: CAFM_MODEL_DIR not set");
-            None
-        }
-    }
-}
-
-/// `CAFM_CAT9_DIR`, or `None` after printing why the test is skipped.
-pub fn cat9_dir() -> Option<PathBuf> {
-    match std::env::var_os("CAFM_CAT9_DIR") {
-        Some(d) => Some(PathBuf::from(d)),
-        None => {
-            eprintln!("skipping: CAFM_CAT9_DIR not set");
-            None
-        }
-    }
-}
-
 /// Writes `text` to `dir/name` and returns the path.
 pub fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
     let p = dir.join(name);

@@ -63,15 +63,10 @@ pub fn random_scheme(seed: u64, vertices: usize, count: usize) -> LandmarkScheme
     }
 }
 
-/// The real model from `CAFM_MODEL_DIR`, or None (printing why).
-pub fn real_model() -> Option<MorphableModel> {
-    match std::env::var_os("CAFM_MODEL_DIR") {
-        Some(dir) => Some(MorphableModel::load_cafm_release(std::path::Path::new(&dir)).unwrap()),
-        None => {
-            eprintln!("skipping: CAFM_MODEL_DIR not set");
-            None
-        }
-    }
+/// The real model from `CAFM_MODEL_DIR`, or None after `test`'s visible skip line.
+pub fn real_model(test: &str) -> Option<MorphableModel> {
+    let dir = cafm_testdata::dir(cafm_testdata::Data::Model, test)?;
+    Some(MorphableModel::load_cafm_release(&dir).unwrap())
 }
 
 /// yaw ±60°, pitch ±30°, roll ±30°, f ∈ [100, 300] px, t ∈ [0, 500]² px.

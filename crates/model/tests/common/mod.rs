@@ -2,8 +2,6 @@
 //! real model (through `CAFM_MODEL_DIR`).
 #![allow(dead_code)]
 
-use std::path::PathBuf;
-
 use npyz::WriterBuilder;
 
 /// `.npy` bytes for `data` with the given dtype string, shape and order.
@@ -66,17 +64,6 @@ impl Release {
             std::fs::write(dir.path().join(name), bytes).expect("write npy");
         }
         dir
-    }
-}
-
-/// The real model folder, or `None` (with the reason printed) when `CAFM_MODEL_DIR` is unset.
-pub fn model_dir() -> Option<PathBuf> {
-    match std::env::var_os("CAFM_MODEL_DIR") {
-        Some(d) => Some(PathBuf::from(d)),
-        None => {
-            eprintln!("skipping: CAFM_MODEL_DIR not set");
-            None
-        }
     }
 }
 
