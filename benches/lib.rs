@@ -10,9 +10,9 @@
 //! compare two builds) and `python3 benches/eos/compare.py [COUNT]` (needs
 //! `pip install eos-py numpy`; compares with eos on the same inputs).
 
-use cafm_camera::{EulerAngles, Rotation, WeakPerspective};
-use cafm_fit::Landmarks;
-use cafm_model::{LandmarkScheme, ModelError, MorphableModel, Provenance};
+use cafm::camera::{EulerAngles, Rotation, WeakPerspective};
+use cafm::fit::Landmarks;
+use cafm::model::{LandmarkScheme, ModelError, MorphableModel, Provenance};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
@@ -144,7 +144,7 @@ pub fn synthetic_model(seed: u64) -> Result<MorphableModel, ModelError> {
     )?
     // A stand-in for the release: its σ, like the release's, only scales the regulariser,
     // so fits use the release's λ = 3000.
-    .with_sigma_meaning(cafm_model::SigmaMeaning::RegulariserScale);
+    .with_sigma_meaning(cafm::model::SigmaMeaning::RegulariserScale);
     model.add_scheme(LandmarkScheme::cafm13())?;
     Ok(model)
 }
@@ -153,8 +153,8 @@ pub fn synthetic_model(seed: u64) -> Result<MorphableModel, ModelError> {
 /// K × K normal equations `(AᵀA + Λ)·α = Aᵀb` of step (b) with fresh allocations each
 /// iteration, the way a direct transcription of the paper would.
 pub mod naive {
-    use cafm_fit::Landmarks;
-    use cafm_model::{LandmarkScheme, MorphableModel};
+    use cafm::fit::Landmarks;
+    use cafm::model::{LandmarkScheme, MorphableModel};
 
     /// Baseline fitter (all landmarks must be present, weights 1).
     pub struct NaivePaper {
@@ -193,7 +193,7 @@ pub mod naive {
                     })
                     .collect();
                 let Ok(cam) =
-                    cafm_affine::estimate(&x, &u, None).and_then(|a| a.to_weak_perspective())
+                    cafm::affine::estimate(&x, &u, None).and_then(|a| a.to_weak_perspective())
                 else {
                     return Vec::new();
                 };

@@ -10,8 +10,8 @@
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 
+use cafm::fit::{FitOptions, FitResult, FitWorkspace, Fitter, Landmarks, Method};
 use cafm_benches::Setup;
-use cafm_fit::{FitOptions, FitResult, FitWorkspace, Fitter, Landmarks, Method};
 use criterion::{BatchSize, Criterion, Throughput};
 use rayon::prelude::*;
 

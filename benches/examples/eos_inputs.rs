@@ -10,8 +10,8 @@
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
+use cafm::fit::{FitOptions, FitResult, FitWorkspace, Fitter, Landmarks, Method};
 use cafm_benches::Setup;
-use cafm_fit::{FitOptions, FitResult, FitWorkspace, Fitter, Landmarks, Method};
 
 type Error = Box<dyn std::error::Error>;
 

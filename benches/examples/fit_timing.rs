@@ -5,8 +5,8 @@
 use std::io::Write;
 use std::time::{Duration, Instant};
 
+use cafm::fit::{FitOptions, FitResult, FitWorkspace, Fitter, Method};
 use cafm_benches::Setup;
-use cafm_fit::{FitOptions, FitResult, FitWorkspace, Fitter, Method};
 
 fn main() {
     let mut args = std::env::args().skip(1);
