@@ -349,7 +349,7 @@ mod tests {
                 let s: f64 = (0..j).map(|k| l[i * n + k] * l[j * n + k]).sum();
                 if i == j {
                     let d = a[i * n + i] - s;
-                    if !(d > 0.0) {
+                    if d.is_nan() || d <= 0.0 {
                         return None;
                     }
                     l[i * n + i] = d.sqrt();
