@@ -8,6 +8,9 @@ use crate::problem::{self, Problem};
 use crate::solver::{self, Bufs};
 use crate::{Convergence, FitError, FitOptions, FitResult, Landmarks, Method, linalg};
 
+mod batch;
+pub use batch::BatchWorkspace;
+
 /// Precomputed fitting state for one model and scheme; cheap to share across threads
 /// (`Send + Sync`, immutable during fits).
 #[derive(Debug, Clone)]

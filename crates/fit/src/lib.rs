@@ -67,7 +67,9 @@
 
 mod error;
 mod fitter;
+mod isa;
 mod landmarks;
+mod lanes;
 mod linalg;
 mod model_data;
 mod options;
@@ -76,7 +78,9 @@ mod result;
 mod solver;
 
 pub use error::FitError;
+pub use fitter::BatchWorkspace;
 pub use fitter::{FitWorkspace, Fitter, MIN_LANDMARKS};
+pub use isa::InstructionSet;
 pub use landmarks::Landmarks;
 pub use options::{DATA_SPREAD_LAMBDA, FitOptions, MIN_LAMBDA, Method, PAPER_LAMBDA};
 pub use result::{Convergence, FitResult};

@@ -468,15 +468,15 @@ fn scaled_gradient2(
 /// Damping at which `Exact` gives up on further trials: a step damped by μ·diag is shorter
 /// than the undamped one by a factor of about μ, so at 1e16 it is below f64 resolution of
 /// the parameters and no trial can change L.
-const MAX_DAMPING: f64 = 1e16;
+pub(crate) const MAX_DAMPING: f64 = 1e16;
 /// Added to each pivot of the 6 × 6 pose system so that a pose column that is identically
 /// zero (e.g. a translation row with all weights zero) gives a zero step instead of a 0/0
 /// pivot; far below any real curvature, so it changes no other step.
-const PIVOT_FLOOR: f64 = 1e-300;
-const MU0: f64 = 1e-2;
+pub(crate) const PIVOT_FLOOR: f64 = 1e-300;
+pub(crate) const MU0: f64 = 1e-2;
 /// Largest ratio of successive relative decreases for which the linear-rate stop applies
 /// (a steady, fast linear convergence; slower or erratic progress uses the plain test).
-const MAX_RATE: f64 = 0.1;
+pub(crate) const MAX_RATE: f64 = 0.1;
 
 /// Levenberg–Marquardt on (ω, log f, t, α) from `start` with coefficients in `b.coef`.
 pub(crate) fn refine(

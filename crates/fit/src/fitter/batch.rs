@@ -1,0 +1,169 @@
+//! Many fits at once: [`Fitter::fit_many`] groups the rows by landmark mask and fits each
+//! group eight rows at a time, one row per SIMD lane ([`crate::lanes`]), with results
+//! bit-identical to [`Fitter::fit_into`] row by row.
+
+use super::{FitWorkspace, Fitter};
+use crate::isa::{self, InstructionSet};
+use crate::lanes::{LANES, LaneBufs, LaneProblem, Settings, Tolerances};
+use crate::options::validate_options;
+use crate::problem::{Mode, Problem};
+use crate::{FitError, FitOptions, FitResult, Landmarks, Method};
+
+/// Reusable scratch memory of [`Fitter::fit_many_into`] (one per thread), and the
+/// instruction set its lane kernels run with.
+#[derive(Debug, Clone)]
+pub struct BatchWorkspace {
+    isa: InstructionSet,
+    scalar: FitWorkspace,
+    problem: Problem,
+    lanes: LaneProblem,
+    bufs: LaneBufs,
+    /// Row indices of the lane-batched rows, sorted by mask.
+    order: Vec<usize>,
+    /// Each row's mask of present landmarks, `words` u64s per row.
+    masks: Vec<u64>,
+    coef: Vec<f64>,
+}
+
+impl Default for BatchWorkspace {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl BatchWorkspace {
+    /// A workspace using the widest instruction set of this CPU
+    /// ([`InstructionSet::detect`]).
+    pub fn new() -> Self {
+        Self {
+            isa: InstructionSet::detect(),
+            scalar: FitWorkspace::new(),
+            problem: Problem::default(),
+            lanes: LaneProblem::default(),
+            bufs: LaneBufs::default(),
+            order: Vec::new(),
+            masks: Vec::new(),
+            coef: Vec::new(),
+        }
+    }
+
+    /// A workspace forced to `isa` (for tests and benches); `None` if this CPU lacks it.
+    pub fn with_instruction_set(isa: InstructionSet) -> Option<Self> {
+        InstructionSet::available()
+            .contains(&isa)
+            .then(|| Self { isa, ..Self::new() })
+    }
+
+    /// The instruction set the lane kernels run with.
+    pub fn instruction_set(&self) -> InstructionSet {
+        self.isa
+    }
+}
+
+impl Fitter {
+    /// Fits every row with `options`; element i is what [`Fitter::fit_with`] returns for
+    /// `rows[i]`, bit for bit, computed eight rows at a time in SIMD lanes (rows with the
+    /// same landmark mask share a batch).
+    pub fn fit_many(
+        &self,
+        rows: &[Landmarks],
+        options: &FitOptions,
+    ) -> Vec<Result<FitResult, FitError>> {
+        let mut out = Vec::new();
+        self.fit_many_into(rows, options, &mut BatchWorkspace::new(), &mut out);
+        out
+    }
+
+    /// [`Fitter::fit_many`] into `out` (resized to `rows.len()`; the vectors of its `Ok`
+    /// results are reused), with the scratch memory of `workspace`.
+    ///
+    /// Rows the lanes do not cover (invalid rows, which get their error, and rows with so
+    /// many landmarks that the primal K × K solve applies) are fitted one by one.
+    pub fn fit_many_into(
+        &self,
+        rows: &[Landmarks],
+        options: &FitOptions,
+        workspace: &mut BatchWorkspace,
+        out: &mut Vec<Result<FitResult, FitError>>,
+    ) {
+        out.truncate(rows.len());
+        while out.len() < rows.len() {
+            out.push(Ok(FitResult::empty()));
+        }
+        let take = |slot: &mut Result<FitResult, FitError>| match std::mem::replace(
+            slot,
+            Err(FitError::NotFinite),
+        ) {
+            Ok(r) => r,
+            Err(_) => FitResult::empty(),
+        };
+        let lambda = self.lambda(options);
+        let ws = workspace;
+        let n_all = self.data.n;
+        let words = n_all.div_ceil(64).max(1);
+        ws.order.clear();
+        ws.masks.clear();
+        ws.masks.resize(words * rows.len(), 0);
+        let options_ok = validate_options(options, lambda).is_ok();
+        for (r, lm) in rows.iter().enumerate() {
+            let dual = options_ok && self.data.g0.is_some() && self.validate_landmarks(lm).is_ok();
+            let mask = &mut ws.masks[r * words..(r + 1) * words];
+            let mut n = 0;
+            for (i, (p, &w)) in lm.points.iter().zip(&lm.weights).enumerate() {
+                if p.is_some() && w > 0.0 {
+                    mask[i / 64] |= 1 << (i % 64);
+                    n += 1;
+                }
+            }
+            if dual && 2 * n <= self.data.k {
+                ws.order.push(r);
+            } else {
+                // Errors and primal-mode rows: the single-row path.
+                let mut res = take(&mut out[r]);
+                out[r] = self
+                    .fit_into(lm, options, &mut ws.scalar, &mut res)
+                    .map(|()| res);
+            }
+        }
+        let masks = std::mem::take(&mut ws.masks);
+        let key = |r: usize| &masks[r * words..(r + 1) * words];
+        ws.order
+            .sort_by(|&a, &b| key(a).cmp(key(b)).then(a.cmp(&b)));
+        let settings = Settings {
+            exact: options.method == Method::Exact,
+            iterations: options.iterations,
+            tol: Tolerances {
+                max_iter: options.max_refinement_iterations,
+                rel_tol: options.relative_tolerance,
+                grad_tol: options.gradient_tolerance,
+            },
+        };
+        let order = std::mem::take(&mut ws.order);
+        for group in order.chunk_by(|&a, &b| key(a) == key(b)) {
+            let first = &rows[group[0]];
+            ws.problem
+                .setup(&self.data, &first.points, &first.weights, lambda, None);
+            debug_assert_eq!(ws.problem.mode, Mode::Dual);
+            for chunk in group.chunks(LANES) {
+                // Short chunks repeat their first row in the idle lanes.
+                let lane_rows: [(&[Option<[f64; 2]>], &[f64]); LANES] = std::array::from_fn(|l| {
+                    let lm = &rows[chunk[if l < chunk.len() { l } else { 0 }]];
+                    (lm.points.as_slice(), lm.weights.as_slice())
+                });
+                ws.lanes.setup(&ws.problem, &lane_rows);
+                let outcomes =
+                    isa::fit_lanes(ws.isa, &ws.problem, &ws.lanes, &mut ws.bufs, settings);
+                for ((l, &r), outcome) in chunk.iter().enumerate().zip(outcomes) {
+                    let mut res = take(&mut out[r]);
+                    out[r] = outcome.and_then(|o| {
+                        ws.bufs.coef_lane(l, &mut ws.coef);
+                        ws.problem.alpha(&self.data, &ws.coef, &mut res.alpha);
+                        self.finish(&rows[r], options, &o, &mut res).map(|()| res)
+                    });
+                }
+            }
+        }
+        ws.order = order;
+        ws.masks = masks;
+    }
+}

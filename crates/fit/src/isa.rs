@@ -1,0 +1,94 @@
+//! Runtime choice of the instruction set the lane kernels ([`crate::lanes`]) run with,
+//! made once per batch workspace, without `unsafe` in this crate: `pulp` checks the CPU
+//! and calls our kernel inside a function compiled with that set's target features; the
+//! kernel is plain fixed-width `[f64; 8]` loops, which the compiler vectorises for it.
+//! Binaries stay portable (no `target-cpu`): the baseline copy runs anywhere.
+
+use crate::FitError;
+use crate::lanes::{self, LANES, LaneBufs, LaneProblem, Settings};
+use crate::problem::Problem;
+use crate::solver::Outcome;
+
+/// The instruction set of [`Fitter::fit_many`](crate::Fitter::fit_many)'s lane kernels.
+/// Every set gives the same bytes; they differ only in speed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[non_exhaustive]
+pub enum InstructionSet {
+    /// The target's baseline vectors (SSE2 on x86-64, NEON on aarch64): always available.
+    Baseline,
+    /// x86-64-v3: AVX2 (and FMA, which the kernels never use: no contraction).
+    Avx2,
+}
+
+impl InstructionSet {
+    /// The widest set this CPU supports.
+    pub fn detect() -> Self {
+        Self::available().last().copied().unwrap_or(Self::Baseline)
+    }
+
+    /// Every set this CPU supports, narrowest first.
+    pub fn available() -> Vec<Self> {
+        let mut v = vec![Self::Baseline];
+        #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
+        if pulp::x86::V3::try_new().is_some() {
+            v.push(Self::Avx2);
+        }
+        v
+    }
+
+    /// A short name for reports (`baseline`, `avx2`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Baseline => "baseline",
+            Self::Avx2 => "avx2",
+        }
+    }
+}
+
+impl std::fmt::Display for InstructionSet {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// One batch's arguments, for `pulp`'s dispatch.
+struct Kernel<'a> {
+    p: &'a Problem,
+    lp: &'a LaneProblem,
+    b: &'a mut LaneBufs,
+    s: Settings,
+}
+
+impl pulp::WithSimd for Kernel<'_> {
+    type Output = [Result<Outcome, FitError>; LANES];
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) -> Self::Output {
+        lanes::fit_lanes(self.p, self.lp, self.b, self.s)
+    }
+}
+
+/// [`lanes::fit_lanes`] compiled for `isa` (the baseline copy if the CPU lacks it).
+pub(crate) fn fit_lanes(
+    isa: InstructionSet,
+    p: &Problem,
+    lp: &LaneProblem,
+    b: &mut LaneBufs,
+    s: Settings,
+) -> [Result<Outcome, FitError>; LANES] {
+    let k = Kernel { p, lp, b, s };
+    match isa {
+        #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
+        InstructionSet::Avx2 => match pulp::x86::V3::try_new() {
+            Some(simd) => pulp::Simd::vectorize(simd, k),
+            None => baseline(k),
+        },
+        _ => baseline(k),
+    }
+}
+
+/// The baseline copy, kept out of line so that it is one function like the others.
+#[inline(never)]
+fn baseline(k: Kernel<'_>) -> [Result<Outcome, FitError>; LANES] {
+    lanes::fit_lanes(k.p, k.lp, k.b, k.s)
+}

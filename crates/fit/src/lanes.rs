@@ -1,0 +1,955 @@
+//! Eight fits side by side: the dual (2n ≤ K) path of both minimisers on eight problems
+//! that share one landmark mask, one problem per SIMD lane (structure of arrays: element
+//! (i, j) of the eight matrices is one [`F8`]).
+//!
+//! Every function here is the lane form of the scalar one of the same name in
+//! `solver.rs`/`problem.rs`/`linalg.rs`: the same IEEE operations in the same order per
+//! lane (no fused multiply-add: Rust never contracts `a·b + c`), so each lane's result is
+//! bit-identical to the scalar fit of its row, whatever the instruction set. The steps
+//! that are not data-parallel (the affine camera of Algorithm 1 step (a), `exp` of the
+//! pose update, the accept/reject and stopping rules of Levenberg–Marquardt) run per
+//! lane with the scalar code itself; damping, acceptance and convergence are per lane,
+//! and a finished lane idles until its seven mates are done.
+//!
+//! Everything is `#[inline(always)]` so that it is compiled inside the dispatched entry
+//! point ([`crate::isa`]) with that instruction set's features.
+
+// Index-heavy numeric kernels read clearer (and match the formulas) with explicit indices.
+#![allow(clippy::needless_range_loop)]
+
+use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
+
+use crate::FitError;
+use crate::model_data::Pose;
+use crate::problem::Problem;
+use crate::solver::{MAX_DAMPING, MAX_RATE, MU0, Outcome, PIVOT_FLOOR};
+
+/// Problems per batch: one AVX-512 register, two AVX2 or four SSE2/NEON registers.
+pub(crate) const LANES: usize = 8;
+/// Pose parameters: ω (3), log f, t (2).
+const NP: usize = 6;
+/// Column of the right-hand side next to the six pose-Jacobian columns.
+const QCOL: usize = 6;
+
+/// One f64 per lane.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub(crate) struct F8(pub [f64; LANES]);
+
+macro_rules! lane_op {
+    ($tr:ident, $f:ident, $atr:ident, $af:ident, $op:tt) => {
+        impl $tr for F8 {
+            type Output = F8;
+            #[inline(always)]
+            fn $f(self, o: F8) -> F8 {
+                let mut r = [0.0; LANES];
+                for l in 0..LANES {
+                    r[l] = self.0[l] $op o.0[l];
+                }
+                F8(r)
+            }
+        }
+        impl $atr for F8 {
+            #[inline(always)]
+            fn $af(&mut self, o: F8) {
+                *self = *self $op o;
+            }
+        }
+    };
+}
+lane_op!(Add, add, AddAssign, add_assign, +);
+lane_op!(Sub, sub, SubAssign, sub_assign, -);
+lane_op!(Mul, mul, MulAssign, mul_assign, *);
+
+impl Div for F8 {
+    type Output = F8;
+    #[inline(always)]
+    fn div(self, o: F8) -> F8 {
+        let mut r = [0.0; LANES];
+        for l in 0..LANES {
+            r[l] = self.0[l] / o.0[l];
+        }
+        F8(r)
+    }
+}
+
+impl Neg for F8 {
+    type Output = F8;
+    #[inline(always)]
+    fn neg(self) -> F8 {
+        let mut r = [0.0; LANES];
+        for l in 0..LANES {
+            r[l] = -self.0[l];
+        }
+        F8(r)
+    }
+}
+
+/// A lane mask.
+type Mask = [bool; LANES];
+
+impl F8 {
+    /// The same value in every lane.
+    #[inline(always)]
+    pub fn splat(v: f64) -> Self {
+        F8([v; LANES])
+    }
+
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        let mut r = [0.0; LANES];
+        for l in 0..LANES {
+            r[l] = self.0[l].sqrt();
+        }
+        F8(r)
+    }
+
+    /// Per lane: `if m { a } else { b }`.
+    #[inline(always)]
+    fn select(m: Mask, a: F8, b: F8) -> F8 {
+        let mut r = [0.0; LANES];
+        for l in 0..LANES {
+            r[l] = if m[l] { a.0[l] } else { b.0[l] };
+        }
+        F8(r)
+    }
+
+    /// Per lane: `v > 0 && v` finite (the Cholesky pivot test).
+    #[inline(always)]
+    fn positive_finite(self) -> Mask {
+        std::array::from_fn(|l| self.0[l] > 0.0 && self.0[l].is_finite())
+    }
+}
+
+#[inline(always)]
+fn and(a: Mask, b: Mask) -> Mask {
+    std::array::from_fn(|l| a[l] && b[l])
+}
+
+/// [`crate::linalg::dot`] with the same four accumulators; `a` shared by all lanes.
+#[inline(always)]
+fn dot_s(a: &[f64], b: &[F8]) -> F8 {
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut acc = [F8::default(); 4];
+    let mut ca = a.chunks_exact(4);
+    let mut cb = b.chunks_exact(4);
+    for (x, y) in (&mut ca).zip(&mut cb) {
+        for j in 0..4 {
+            acc[j] += F8::splat(x[j]) * y[j];
+        }
+    }
+    let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    for (x, y) in ca.remainder().iter().zip(cb.remainder()) {
+        s += F8::splat(*x) * *y;
+    }
+    s
+}
+
+/// [`crate::linalg::dot`] of two lane vectors.
+#[inline(always)]
+fn dot_l(a: &[F8], b: &[F8]) -> F8 {
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut acc = [F8::default(); 4];
+    let mut ca = a.chunks_exact(4);
+    let mut cb = b.chunks_exact(4);
+    for (x, y) in (&mut ca).zip(&mut cb) {
+        for j in 0..4 {
+            acc[j] += x[j] * y[j];
+        }
+    }
+    let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    for (x, y) in ca.remainder().iter().zip(cb.remainder()) {
+        s += *x * *y;
+    }
+    s
+}
+
+/// [`crate::linalg::cholesky`] (its blocking changes no operation's order, so the plain
+/// right-looking loop is the same arithmetic); the mask says which lanes were positive
+/// definite (a failed lane goes on computing garbage that is then discarded).
+#[inline(always)]
+fn cholesky(a: &mut [F8], n: usize) -> Mask {
+    let mut ok = [true; LANES];
+    for k in 0..n {
+        let d = a[k * n + k];
+        ok = and(ok, d.positive_finite());
+        let inv = F8::splat(1.0) / d.sqrt();
+        a[k * n + k] = inv;
+        for v in &mut a[k * n + k + 1..(k + 1) * n] {
+            *v *= inv;
+        }
+        let (head, tail) = a.split_at_mut((k + 1) * n);
+        let row_k = &head[k * n..];
+        for (q, row_q) in tail.chunks_exact_mut(n).enumerate() {
+            let j = k + 1 + q;
+            let u = row_k[j];
+            for (x, v) in row_q[j..].iter_mut().zip(&row_k[j..]) {
+                *x -= u * *v;
+            }
+        }
+    }
+    ok
+}
+
+/// [`crate::linalg::forward1`].
+#[inline(always)]
+fn forward1(u: &[F8], n: usize, y: &mut [F8]) {
+    for i in 0..n {
+        let row = &u[i * n..(i + 1) * n];
+        let yi = y[i] * row[i];
+        y[i] = yi;
+        for (a, b) in y[i + 1..n].iter_mut().zip(&row[i + 1..]) {
+            *a -= yi * *b;
+        }
+    }
+}
+
+/// [`crate::linalg::forward8`] on the seven used columns (the eighth is zero padding).
+#[inline(always)]
+fn forward7(u: &[F8], n: usize, y: &mut [[F8; 7]]) {
+    for i in 0..n {
+        let row = &u[i * n..(i + 1) * n];
+        let inv = row[i];
+        for v in y[i].iter_mut() {
+            *v *= inv;
+        }
+        let yi = y[i];
+        for (yj, &uij) in y[i + 1..n].iter_mut().zip(&row[i + 1..]) {
+            for (a, b) in yj.iter_mut().zip(&yi) {
+                *a -= uij * *b;
+            }
+        }
+    }
+}
+
+/// [`crate::linalg::backward`].
+#[inline(always)]
+fn backward(u: &[F8], n: usize, y: &mut [F8]) {
+    for i in (0..n).rev() {
+        let row = &u[i * n..(i + 1) * n];
+        let v = if i + 1 < n {
+            (y[i] - dot_l(&row[i + 2..], &y[i + 2..n])) - row[i + 1] * y[i + 1]
+        } else {
+            y[i]
+        };
+        y[i] = v * row[i];
+    }
+}
+
+/// Eight cameras, one per lane.
+#[derive(Debug, Clone, Copy, Default)]
+struct Poses {
+    f: F8,
+    r: [[F8; 3]; 3],
+    t: [F8; 2],
+}
+
+impl Poses {
+    #[inline(always)]
+    fn new(p: &[Pose; LANES]) -> Self {
+        let mut o = Poses::default();
+        for l in 0..LANES {
+            o.f.0[l] = p[l].f;
+            for a in 0..3 {
+                for c in 0..3 {
+                    o.r[a][c].0[l] = p[l].r[a][c];
+                }
+            }
+            o.t[0].0[l] = p[l].t[0];
+            o.t[1].0[l] = p[l].t[1];
+        }
+        o
+    }
+}
+
+/// The eight rows of one batch: the shared part of the problem (mask, G₀, mean, λ) and
+/// each lane's observations.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct LaneProblem {
+    n: usize,
+    /// uᵢ per lane.
+    u: Vec<[F8; 2]>,
+    w: Vec<F8>,
+    sw: Vec<F8>,
+    /// The same per lane, for the scalar affine step.
+    ul: [Vec<[f64; 2]>; LANES],
+    wl: [Vec<f64>; LANES],
+}
+
+impl LaneProblem {
+    /// Gathers each lane's present landmarks with the mask of `p` (every lane's row has
+    /// exactly `p.idx` present); `rows[l]` is (points, weights) of lane l.
+    pub fn setup(&mut self, p: &Problem, rows: &[(&[Option<[f64; 2]>], &[f64]); LANES]) {
+        let n = p.n;
+        self.n = n;
+        self.u.clear();
+        self.u.resize(n, [F8::default(); 2]);
+        self.w.clear();
+        self.w.resize(n, F8::default());
+        self.sw.clear();
+        self.sw.resize(n, F8::default());
+        for (l, (pts, ws)) in rows.iter().enumerate() {
+            self.ul[l].clear();
+            self.wl[l].clear();
+            for (i, &ia) in p.idx.iter().enumerate() {
+                // The caller grouped the rows by mask, so the point is present.
+                let u = pts[ia].unwrap_or([f64::NAN; 2]);
+                let w = ws[ia];
+                self.ul[l].push(u);
+                self.wl[l].push(w);
+                self.u[i][0].0[l] = u[0];
+                self.u[i][1].0[l] = u[1];
+                self.w[i].0[l] = w;
+                self.sw[i].0[l] = w.sqrt();
+            }
+        }
+    }
+}
+
+/// Scratch of one batch, reused across batches (the lane form of `solver::Bufs`).
+#[derive(Debug, Clone, Default)]
+pub(crate) struct LaneBufs {
+    x: Vec<[F8; 3]>,
+    xt: Vec<[F8; 3]>,
+    /// Dual coefficient state c (3n) per lane; the result of a fit.
+    pub coef: Vec<F8>,
+    coeft: Vec<F8>,
+    coefb: Vec<F8>,
+    base: Vec<F8>,
+    chol: Vec<F8>,
+    h: Vec<F8>,
+    r: Vec<F8>,
+    v: Vec<[F8; 7]>,
+    y: Vec<[F8; 7]>,
+    z: Vec<F8>,
+    e: Vec<F8>,
+    /// One lane's landmark positions, for the scalar affine step.
+    xs: Vec<[f64; 3]>,
+}
+
+fn zeroed<T: Clone + Default>(v: &mut Vec<T>, len: usize) {
+    v.clear();
+    v.resize(len, T::default());
+}
+
+impl LaneBufs {
+    fn resize(&mut self, n: usize) {
+        let (n2, n3) = (2 * n, 3 * n);
+        zeroed(&mut self.x, n);
+        zeroed(&mut self.xt, n);
+        for (v, len) in [
+            (&mut self.coef, n3),
+            (&mut self.coeft, n3),
+            (&mut self.coefb, n3),
+            (&mut self.base, n2 * n2),
+            (&mut self.chol, n2 * n2),
+            (&mut self.h, 2 * n3),
+            (&mut self.r, n2),
+            (&mut self.z, n2),
+            (&mut self.e, n3),
+        ] {
+            zeroed(v, len);
+        }
+        zeroed(&mut self.v, n2);
+        zeroed(&mut self.y, n2);
+        zeroed(&mut self.xs, n);
+    }
+
+    /// Lane `l` of the coefficient state, into `out`.
+    pub fn coef_lane(&self, l: usize, out: &mut Vec<f64>) {
+        out.clear();
+        out.extend(self.coef.iter().map(|c| c.0[l]));
+    }
+}
+
+/// `solver::build_base`, dual: the upper triangle of M.
+#[inline(always)]
+fn build_base(p: &Problem, lp: &LaneProblem, b: &mut LaneBufs, pose: &Poses) {
+    let n = p.n;
+    let (n2, n3) = (2 * n, 3 * n);
+    let r = &pose.r;
+    let scale = pose.f * pose.f / F8::splat(p.lambda);
+    for i in 0..n {
+        let lo = 3 * i;
+        let g = &p.g0[3 * i * n3..(3 * i + 3) * n3];
+        let (g0, rest) = g.split_at(n3);
+        let (g1, g2) = rest.split_at(n3);
+        for k in 0..2 {
+            let rk = r[k];
+            for c in lo..n3 {
+                b.h[k * n3 + c] =
+                    rk[0] * F8::splat(g0[c]) + rk[1] * F8::splat(g1[c]) + rk[2] * F8::splat(g2[c]);
+            }
+        }
+        for j in i..n {
+            let sij = scale * lp.sw[i] * lp.sw[j];
+            for k in 0..2 {
+                let hk = &b.h[k * n3 + 3 * j..k * n3 + 3 * j + 3];
+                for l in 0..2 {
+                    let rl = r[l];
+                    b.base[(2 * i + k) * n2 + 2 * j + l] =
+                        sij * (hk[0] * rl[0] + hk[1] * rl[1] + hk[2] * rl[2]);
+                }
+            }
+        }
+    }
+}
+
+/// `solver::factor`, dual.
+#[inline(always)]
+fn factor(p: &Problem, b: &mut LaneBufs, mu: F8) -> Mask {
+    let sl = 2 * p.n;
+    let d = F8::splat(1.0) / (F8::splat(1.0) + mu);
+    for i in 0..sl {
+        for j in i..sl {
+            b.chol[i * sl + j] = b.base[i * sl + j] * d;
+        }
+        b.chol[i * sl + i] += F8::splat(1.0);
+    }
+    cholesky(&mut b.chol, sl)
+}
+
+/// `solver::coef_delta`, dual: `b.e` from `b.z`.
+#[inline(always)]
+fn coef_delta(p: &Problem, lp: &LaneProblem, b: &mut LaneBufs, pose: &Poses, mu: F8) {
+    backward(&b.chol, 2 * p.n, &mut b.z);
+    let r = &pose.r;
+    let d = pose.f / ((F8::splat(1.0) + mu) * F8::splat(p.lambda));
+    for i in 0..p.n {
+        let s = d * lp.sw[i];
+        let (z0, z1) = (b.z[2 * i], b.z[2 * i + 1]);
+        for a in 0..3 {
+            b.e[3 * i + a] = s * (r[0][a] * z0 + r[1][a] * z1);
+        }
+    }
+}
+
+/// `solver::shape_step`, dual; a lane whose system is not positive definite gets NaN.
+#[inline(always)]
+fn shape_step(p: &Problem, lp: &LaneProblem, b: &mut LaneBufs, pose: &Poses) {
+    build_base(p, lp, b, pose);
+    let ok = factor(p, b, F8::default());
+    let r = &pose.r;
+    for i in 0..p.n {
+        let m = p.m[i];
+        for k in 0..2 {
+            let a =
+                r[k][0] * F8::splat(m[0]) + r[k][1] * F8::splat(m[1]) + r[k][2] * F8::splat(m[2]);
+            b.z[2 * i + k] = lp.sw[i] * (pose.f * a + pose.t[k] - lp.u[i][k]);
+        }
+    }
+    forward1(&b.chol, 2 * p.n, &mut b.z);
+    coef_delta(p, lp, b, pose, F8::default());
+    let nan = F8::splat(f64::NAN);
+    for (c, e) in b.coef.iter_mut().zip(&b.e) {
+        *c = F8::select(ok, -*e, nan);
+    }
+}
+
+/// `Problem::shape`, dual.
+#[inline(always)]
+fn shape(p: &Problem, coef: &[F8], x: &mut [[F8; 3]]) {
+    let n3 = 3 * p.n;
+    for (i, xi) in x.iter_mut().enumerate() {
+        for (a, xa) in xi.iter_mut().enumerate() {
+            let row = &p.g0[(3 * i + a) * n3..(3 * i + a + 1) * n3];
+            *xa = F8::splat(p.m[i][a]) + dot_s(row, coef);
+        }
+    }
+}
+
+/// `Problem::prior`, dual.
+#[inline(always)]
+fn prior(p: &Problem, coef: &[F8], x: &[[F8; 3]]) -> F8 {
+    let mut s = F8::default();
+    for i in 0..p.n {
+        for a in 0..3 {
+            s += coef[3 * i + a] * (x[i][a] - F8::splat(p.m[i][a]));
+        }
+    }
+    F8::splat(p.lambda) * s
+}
+
+/// `Problem::data`.
+#[inline(always)]
+fn data(lp: &LaneProblem, pose: &Poses, x: &[[F8; 3]]) -> F8 {
+    let r = &pose.r;
+    let mut s = F8::default();
+    for i in 0..lp.n {
+        let xi = x[i];
+        let dx =
+            pose.f * (r[0][0] * xi[0] + r[0][1] * xi[1] + r[0][2] * xi[2]) + pose.t[0] - lp.u[i][0];
+        let dy =
+            pose.f * (r[1][0] * xi[0] + r[1][1] * xi[1] + r[1][2] * xi[2]) + pose.t[1] - lp.u[i][1];
+        s += lp.w[i] * (dx * dx + dy * dy);
+    }
+    s
+}
+
+/// `Problem::objective`, dual; writes the shape into `x`.
+#[inline(always)]
+fn objective(p: &Problem, lp: &LaneProblem, pose: &Poses, coef: &[F8], x: &mut [[F8; 3]]) -> F8 {
+    shape(p, coef, x);
+    data(lp, pose, x) + prior(p, coef, x)
+}
+
+/// One lane's outcome of Algorithm 1: (last, best) as `solver::paper` returns them.
+type PaperOutcome = Result<(Outcome, Outcome), FitError>;
+
+/// `solver::paper` on eight lanes: (last, best) per lane, the last iterate's coefficients
+/// in `b.coef` and the best one's in `b.coefb`.
+#[inline(always)]
+fn paper(
+    p: &Problem,
+    lp: &LaneProblem,
+    b: &mut LaneBufs,
+    iterations: usize,
+    rel_tol: f64,
+) -> [PaperOutcome; LANES] {
+    b.coef.fill(F8::default());
+    for (x, m) in b.x.iter_mut().zip(&p.m) {
+        *x = [F8::splat(m[0]), F8::splat(m[1]), F8::splat(m[2])];
+    }
+    let mut best: [Option<Outcome>; LANES] = [None; LANES];
+    let mut last: [Option<Outcome>; LANES] = [None; LANES];
+    let mut err: [Option<FitError>; LANES] = Default::default();
+    let mut active = [true; LANES];
+    let mut prev = [f64::INFINITY; LANES];
+    let mut poses = [Pose::from_camera(&cafm_camera::WeakPerspective::default()); LANES];
+    for it in 1..=iterations {
+        // (a) per lane, the scalar affine camera.
+        for l in 0..LANES {
+            if !active[l] {
+                continue;
+            }
+            for (xs, x) in b.xs.iter_mut().zip(&b.x) {
+                *xs = [x[0].0[l], x[1].0[l], x[2].0[l]];
+            }
+            match cafm_affine::estimate(&b.xs, &lp.ul[l], Some(&lp.wl[l]))
+                .and_then(|a| a.to_weak_perspective())
+            {
+                Ok(cam) => poses[l] = Pose::from_camera(&cam),
+                Err(e) => {
+                    if last[l].is_none() {
+                        err[l] = Some(e.into());
+                    }
+                    active[l] = false;
+                }
+            }
+        }
+        if !active.contains(&true) {
+            break;
+        }
+        // (b) all lanes; an inactive lane keeps its coefficients.
+        let pose = Poses::new(&poses);
+        b.coeft.copy_from_slice(&b.coef);
+        shape_step(p, lp, b, &pose);
+        let l8 = objective(p, lp, &pose, &b.coef, &mut b.x);
+        for l in 0..LANES {
+            if !active[l] {
+                for (c, t) in b.coef.iter_mut().zip(&b.coeft) {
+                    c.0[l] = t.0[l];
+                }
+                continue;
+            }
+            let lv = l8.0[l];
+            if !lv.is_finite() {
+                for (c, t) in b.coef.iter_mut().zip(&b.coeft) {
+                    c.0[l] = t.0[l];
+                }
+                if last[l].is_none() {
+                    err[l] = Some(FitError::NotFinite);
+                }
+                active[l] = false;
+                continue;
+            }
+            let out = Outcome {
+                pose: poses[l],
+                objective: lv,
+                iterations: it,
+                converged: (prev[l] - lv).abs() <= rel_tol * lv,
+            };
+            prev[l] = lv;
+            if best[l].is_none_or(|bo| lv < bo.objective) {
+                best[l] = Some(out);
+                for (cb, c) in b.coefb.iter_mut().zip(&b.coef) {
+                    cb.0[l] = c.0[l];
+                }
+            }
+            last[l] = Some(out);
+        }
+    }
+    std::array::from_fn(|l| match (err[l].take(), last[l], best[l]) {
+        (Some(e), _, _) => Err(e),
+        (None, Some(la), Some(bo)) => Ok((la, bo)),
+        _ => Err(FitError::NotFinite),
+    })
+}
+
+/// `solver::linearize`.
+#[inline(always)]
+fn linearize(lp: &LaneProblem, b: &mut LaneBufs, pose: &Poses) {
+    let (f, r, t) = (pose.f, &pose.r, pose.t);
+    let zero = F8::default();
+    for i in 0..lp.n {
+        let x = b.x[i];
+        let s = lp.sw[i];
+        for k in 0..2 {
+            let rk = r[k];
+            let a = rk[0] * x[0] + rk[1] * x[1] + rk[2] * x[2];
+            let row = 2 * i + k;
+            b.r[row] = s * (f * a + t[k] - lp.u[i][k]);
+            let sf = s * f;
+            let v = &mut b.v[row];
+            v[0] = sf * (x[1] * rk[2] - x[2] * rk[1]);
+            v[1] = sf * (x[2] * rk[0] - x[0] * rk[2]);
+            v[2] = sf * (x[0] * rk[1] - x[1] * rk[0]);
+            v[3] = sf * a;
+            v[4] = if k == 0 { s } else { zero };
+            v[5] = if k == 1 { s } else { zero };
+        }
+    }
+}
+
+/// `solver::pose_gradient`.
+#[inline(always)]
+fn pose_gradient(b: &LaneBufs) -> ([F8; NP], [F8; NP]) {
+    let mut g = [F8::default(); NP];
+    let mut d = [F8::default(); NP];
+    for (v, &r) in b.v.iter().zip(&b.r) {
+        for a in 0..NP {
+            g[a] += v[a] * r;
+            d[a] += v[a] * v[a];
+        }
+    }
+    (g, d)
+}
+
+/// `solver::scaled_gradient2`, dual (both parts always computed, the pose part alone
+/// returned where it already exceeds `bound`, as the scalar early return does).
+#[inline(always)]
+fn scaled_gradient2(
+    p: &Problem,
+    lp: &LaneProblem,
+    b: &mut LaneBufs,
+    pose: &Poses,
+    g: &[F8; NP],
+    diag: &[F8; NP],
+    bound: F8,
+) -> F8 {
+    let mut s = F8::default();
+    for (&g, &d) in g.iter().zip(diag) {
+        s = F8::select(d.positive_or_nan_false(), s + g * g / d, s);
+    }
+    let n3 = 3 * p.n;
+    let r = &pose.r;
+    let lambda = F8::splat(p.lambda);
+    for i in 0..p.n {
+        let sf = pose.f * lp.sw[i];
+        for a in 0..3 {
+            b.e[3 * i + a] =
+                lambda * b.coef[3 * i + a] + sf * (r[0][a] * b.r[2 * i] + r[1][a] * b.r[2 * i + 1]);
+        }
+    }
+    let mut q = F8::default();
+    for row in 0..n3 {
+        q += b.e[row] * dot_s(&p.g0[row * n3..(row + 1) * n3], &b.e[..n3]);
+    }
+    let above: Mask = std::array::from_fn(|l| s.0[l] > bound.0[l]);
+    F8::select(above, s, s + q / lambda)
+}
+
+impl F8 {
+    /// Per lane: `v > 0` (false for NaN), the scalar `if d > 0.0`.
+    #[inline(always)]
+    fn positive_or_nan_false(self) -> Mask {
+        std::array::from_fn(|l| self.0[l] > 0.0)
+    }
+}
+
+/// `solver::trial` on all lanes: per lane whether the step exists (the systems were
+/// positive definite and δp finite), the trial poses, `L_trial` and `L_predicted`; trial
+/// coefficients in `b.coeft`, shape in `b.xt`.
+#[inline(always)]
+fn trial(
+    p: &Problem,
+    lp: &LaneProblem,
+    b: &mut LaneBufs,
+    poses: &[Pose; LANES],
+    pose: &Poses,
+    mu: F8,
+    diag: &[F8; NP],
+) -> (Mask, [Pose; LANES], F8, F8) {
+    let sl = 2 * p.n;
+    let mut ok = factor(p, b, mu);
+    let d = pose.f / (F8::splat(1.0) + mu);
+    let r = &pose.r;
+    for i in 0..p.n {
+        let (x, m) = (b.x[i], p.m[i]);
+        let dx = [
+            x[0] - F8::splat(m[0]),
+            x[1] - F8::splat(m[1]),
+            x[2] - F8::splat(m[2]),
+        ];
+        for k in 0..2 {
+            let a = r[k][0] * dx[0] + r[k][1] * dx[1] + r[k][2] * dx[2];
+            b.v[2 * i + k][QCOL] = b.r[2 * i + k] - d * lp.sw[i] * a;
+        }
+    }
+    b.y.copy_from_slice(&b.v);
+    forward7(&b.chol, sl, &mut b.y);
+    // gram_all: G[a][c] = v_aᵀ·P·v_c.
+    let mut g = [[F8::default(); 7]; 7];
+    for y in &b.y {
+        for a in 0..=QCOL {
+            for c in 0..=a {
+                g[a][c] += y[a] * y[c];
+            }
+        }
+    }
+    let mut s = [F8::default(); NP * NP];
+    let mut rhs = [F8::default(); NP];
+    for a in 0..NP {
+        for c in 0..=a {
+            s[c * NP + a] = g[a][c];
+        }
+        s[a * NP + a] += mu * diag[a] + F8::splat(PIVOT_FLOOR);
+        rhs[a] = -g[QCOL][a];
+    }
+    ok = and(ok, cholesky(&mut s, NP));
+    forward1(&s, NP, &mut rhs);
+    backward(&s, NP, &mut rhs);
+    let dp = rhs;
+    for l in 0..LANES {
+        ok[l] = ok[l] && dp.iter().all(|v| v.0[l].is_finite());
+    }
+    for (z, y) in b.z.iter_mut().zip(&b.y) {
+        let mut acc = y[QCOL];
+        for (ya, dpa) in y[..NP].iter().zip(&dp) {
+            acc += *ya * *dpa;
+        }
+        *z = acc;
+    }
+    coef_delta(p, lp, b, pose, mu);
+    let keep = mu / (F8::splat(1.0) + mu);
+    for ((ct, c), e) in b.coeft.iter_mut().zip(&b.coef).zip(&b.e) {
+        *ct = *c * keep - *e;
+    }
+    let new_poses: [Pose; LANES] = std::array::from_fn(|l| {
+        if ok[l] {
+            poses[l].step(&std::array::from_fn(|a| dp[a].0[l]))
+        } else {
+            poses[l]
+        }
+    });
+    let np = Poses::new(&new_poses);
+    let lt = objective(p, lp, &np, &b.coeft, &mut b.xt);
+    let mut pred = prior(p, &b.coeft, &b.xt);
+    for i in 0..p.n {
+        let dx = [
+            b.xt[i][0] - b.x[i][0],
+            b.xt[i][1] - b.x[i][1],
+            b.xt[i][2] - b.x[i][2],
+        ];
+        for k in 0..2 {
+            let row = 2 * i + k;
+            let mut v = b.r[row]
+                + pose.f * lp.sw[i] * (r[k][0] * dx[0] + r[k][1] * dx[1] + r[k][2] * dx[2]);
+            for (ja, dpa) in b.v[row][..NP].iter().zip(&dp) {
+                v += *ja * *dpa;
+            }
+            pred += v * v;
+        }
+    }
+    (ok, new_poses, lt, pred)
+}
+
+/// Per-lane state of `solver::refine`.
+#[derive(Debug, Clone, Copy)]
+struct LmState {
+    pose: Pose,
+    l: f64,
+    mu: f64,
+    nu: f64,
+    prev_rel: f64,
+    fresh: bool,
+    diag: [f64; NP],
+    iterations: usize,
+    converged: bool,
+    active: bool,
+}
+
+/// Stopping rules of `solver::refine`.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Tolerances {
+    pub max_iter: usize,
+    pub rel_tol: f64,
+    pub grad_tol: f64,
+}
+
+/// `solver::refine` on the lanes in `active`, from `start` with coefficients in `b.coef`.
+#[inline(always)]
+fn refine(
+    p: &Problem,
+    lp: &LaneProblem,
+    b: &mut LaneBufs,
+    start: &[Pose; LANES],
+    active: Mask,
+    tol: Tolerances,
+) -> [Outcome; LANES] {
+    let pose0 = Poses::new(start);
+    let l0 = objective(p, lp, &pose0, &b.coef, &mut b.x);
+    let mut st: [LmState; LANES] = std::array::from_fn(|l| LmState {
+        pose: start[l],
+        l: l0.0[l],
+        mu: MU0,
+        nu: 2.0,
+        prev_rel: f64::INFINITY,
+        fresh: true,
+        diag: [0.0; NP],
+        iterations: 0,
+        converged: false,
+        active: active[l],
+    });
+    loop {
+        for s in st.iter_mut() {
+            if s.iterations >= tol.max_iter {
+                s.active = false;
+            }
+        }
+        if st.iter().any(|s| s.active && s.fresh) {
+            let poses: [Pose; LANES] = std::array::from_fn(|l| st[l].pose);
+            let pose = Poses::new(&poses);
+            // Lanes that are not fresh recompute exactly what they computed at their
+            // linearisation point (same pose, same shape), so recomputing all is exact.
+            linearize(lp, b, &pose);
+            build_base(p, lp, b, &pose);
+            let (g, d) = pose_gradient(b);
+            let bound = F8(std::array::from_fn(|l| {
+                tol.grad_tol * tol.grad_tol * st[l].l
+            }));
+            let sg = scaled_gradient2(p, lp, b, &pose, &g, &d, bound);
+            for (l, s) in st.iter_mut().enumerate() {
+                if !(s.active && s.fresh) {
+                    continue;
+                }
+                s.diag = std::array::from_fn(|a| d[a].0[l]);
+                if s.l <= 0.0 || sg.0[l] <= bound.0[l] {
+                    s.converged = true;
+                    s.active = false;
+                } else {
+                    s.fresh = false;
+                }
+            }
+        }
+        if !st.iter().any(|s| s.active) {
+            break;
+        }
+        for s in st.iter_mut().filter(|s| s.active) {
+            s.iterations += 1;
+        }
+        let poses: [Pose; LANES] = std::array::from_fn(|l| st[l].pose);
+        let pose = Poses::new(&poses);
+        let mu = F8(std::array::from_fn(|l| st[l].mu));
+        let diag: [F8; NP] = std::array::from_fn(|a| F8(std::array::from_fn(|l| st[l].diag[a])));
+        let (ok, new_poses, lt, pred) = trial(p, lp, b, &poses, &pose, mu, &diag);
+        for (l, s) in st.iter_mut().enumerate() {
+            if !s.active {
+                continue;
+            }
+            let (lt, pred) = (lt.0[l], pred.0[l]);
+            let accepted = if ok[l] && lt < s.l {
+                let rho = if s.l > pred {
+                    (s.l - lt) / (s.l - pred)
+                } else {
+                    1.0
+                };
+                let rel = (s.l - lt) / s.l;
+                for (c, t) in b.coef.iter_mut().zip(&b.coeft) {
+                    c.0[l] = t.0[l];
+                }
+                for (x, t) in b.x.iter_mut().zip(&b.xt) {
+                    for a in 0..3 {
+                        x[a].0[l] = t[a].0[l];
+                    }
+                }
+                s.pose = new_poses[l];
+                s.l = lt;
+                s.mu *= (1.0 - (2.0 * rho - 1.0).powi(3)).max(1.0 / 3.0);
+                s.nu = 2.0;
+                s.fresh = true;
+                let rate = rel / s.prev_rel;
+                let settled = s.prev_rel.is_finite() && rate <= MAX_RATE;
+                if rel <= tol.rel_tol || (settled && 3.0 * rel * rate / (1.0 - rate) <= tol.rel_tol)
+                {
+                    s.converged = true;
+                    s.active = false;
+                    continue;
+                }
+                s.prev_rel = rel;
+                true
+            } else if ok[l] && s.l - pred <= tol.rel_tol * s.l {
+                s.converged = true;
+                s.active = false;
+                continue;
+            } else {
+                false
+            };
+            if !accepted {
+                s.mu *= s.nu;
+                s.nu *= 2.0;
+                if s.mu >= MAX_DAMPING || s.mu.is_nan() {
+                    s.active = false;
+                }
+            }
+        }
+    }
+    std::array::from_fn(|l| Outcome {
+        pose: st[l].pose,
+        objective: st[l].l,
+        iterations: st[l].iterations,
+        converged: st[l].converged,
+    })
+}
+
+/// What a batch fits: the method's settings.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Settings {
+    pub exact: bool,
+    pub iterations: usize,
+    pub tol: Tolerances,
+}
+
+/// Fits the eight lanes of `lp` (mask and shared data in `p`, dual mode): per lane the
+/// outcome the scalar `fit_mode` would reach, the coefficients in `b.coef`.
+#[inline(always)]
+pub(crate) fn fit_lanes(
+    p: &Problem,
+    lp: &LaneProblem,
+    b: &mut LaneBufs,
+    s: Settings,
+) -> [Result<Outcome, FitError>; LANES] {
+    b.resize(p.n);
+    let paper_out = paper(p, lp, b, s.iterations, s.tol.rel_tol);
+    if !s.exact {
+        return paper_out.map(|r| r.map(|(last, _)| last));
+    }
+    b.coef.copy_from_slice(&b.coefb);
+    let ok: Mask = std::array::from_fn(|l| paper_out[l].is_ok());
+    let start: [Pose; LANES] = std::array::from_fn(|l| match &paper_out[l] {
+        Ok((_, best)) => best.pose,
+        // A failed lane idles; any finite pose keeps its arithmetic harmless.
+        Err(_) => Pose::from_camera(&cafm_camera::WeakPerspective::default()),
+    });
+    let refined = refine(p, lp, b, &start, ok, s.tol);
+    let mut i = 0;
+    paper_out.map(|r| {
+        let o = refined[i];
+        i += 1;
+        r.map(|(_, best)| Outcome {
+            iterations: o.iterations + best.iterations,
+            ..o
+        })
+    })
+}

@@ -1,0 +1,192 @@
+//! The lane-batched path (`Fitter::fit_many`) against the single-row path, bit for bit:
+//! every result (α, camera, residuals, objective, iterations, convergence, or the error)
+//! of every row must be what `Fitter::fit_with` returns for that row alone, for both
+//! methods and for every instruction set this CPU has (forced through the dispatcher).
+//! The scalar path is the oracle; `{:?}` of an f64 is its shortest round-trip form, so
+//! equal strings mean equal bits (NaN aside, which no successful fit contains).
+
+mod common;
+
+use cafm_fit::{
+    BatchWorkspace, FitError, FitOptions, FitResult, Fitter, InstructionSet, Landmarks, Method,
+};
+use cafm_model::{LandmarkScheme, MorphableModel};
+use common::*;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+fn opts(method: Method) -> FitOptions {
+    FitOptions {
+        method,
+        ..FitOptions::default()
+    }
+}
+
+fn thirteen(k: usize) -> (MorphableModel, LandmarkScheme) {
+    (
+        synthetic_model(11 + k as u64, 400, k),
+        random_scheme(5, 400, 13),
+    )
+}
+
+/// `count` noisy observations of random shapes and cameras.
+fn rows(
+    model: &MorphableModel,
+    scheme: &LandmarkScheme,
+    count: usize,
+    seed: u64,
+) -> Vec<Landmarks> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    (0..count)
+        .map(|_| {
+            let alpha = random_alpha(&mut rng, model.component_count(), CAFM_SPREAD);
+            let cam = random_camera(&mut rng);
+            observe(model, scheme, &alpha, &cam, 1.0, &mut rng)
+        })
+        .collect()
+}
+
+/// Every instruction set with its workspace.
+fn workspaces() -> Vec<BatchWorkspace> {
+    let sets = InstructionSet::available();
+    assert_eq!(sets[0], InstructionSet::Baseline);
+    assert_eq!(*sets.last().unwrap(), InstructionSet::detect());
+    sets.into_iter()
+        .map(|isa| BatchWorkspace::with_instruction_set(isa).expect("available"))
+        .collect()
+}
+
+fn show(r: &Result<FitResult, FitError>) -> String {
+    format!("{r:?}")
+}
+
+/// Asserts that the batch results equal the single fits, row by row, for every set.
+fn check(fitter: &Fitter, rows: &[Landmarks], o: &FitOptions) {
+    let single: Vec<String> = rows
+        .iter()
+        .map(|lm| show(&fitter.fit_with(lm, o)))
+        .collect();
+    for mut ws in workspaces() {
+        let mut out = Vec::new();
+        // Twice through the same workspace and output: reuse must not leak state.
+        for pass in 0..2 {
+            fitter.fit_many_into(rows, o, &mut ws, &mut out);
+            assert_eq!(out.len(), rows.len());
+            for (i, (s, b)) in single.iter().zip(&out).enumerate() {
+                assert_eq!(
+                    s,
+                    &show(b),
+                    "row {i} of {}, {:?}, {}, pass {pass}",
+                    rows.len(),
+                    o.method,
+                    ws.instruction_set()
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn random_missing_landmarks_both_methods() {
+    let (model, scheme) = thirteen(49);
+    let fitter = Fitter::new(&model, &scheme, FitOptions::default()).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(99);
+    let mut lms = rows(&model, &scheme, 400, 3);
+    // A few masks shared by many rows (so lanes fill up), and some rows with masks of
+    // their own; random weights (0 included: a weight-0 point counts as missing).
+    let shared: Vec<Vec<bool>> = (0..4)
+        .map(|_| (0..13).map(|_| rng.random_bool(0.2)).collect())
+        .collect();
+    for lm in &mut lms {
+        let missing: Vec<bool> = if rng.random_bool(0.8) {
+            shared[rng.random_range(0..shared.len())].clone()
+        } else {
+            (0..13).map(|_| rng.random_bool(0.15)).collect()
+        };
+        for (j, m) in missing.into_iter().enumerate() {
+            if m {
+                lm.points[j] = None;
+            }
+        }
+        if rng.random_bool(0.3) {
+            for w in &mut lm.weights {
+                *w = rng.random_range(0.5..2.0);
+            }
+        }
+        if rng.random_bool(0.1) {
+            lm.weights[rng.random_range(0..13)] = 0.0;
+        }
+    }
+    for method in [Method::Paper, Method::Exact] {
+        check(&fitter, &lms, &opts(method));
+    }
+}
+
+#[test]
+fn batch_sizes_around_the_lane_count() {
+    let (model, scheme) = thirteen(49);
+    let fitter = Fitter::new(&model, &scheme, FitOptions::default()).unwrap();
+    let all = rows(&model, &scheme, 1000, 8);
+    for count in [0, 1, 7, 8, 9, 1000] {
+        for method in [Method::Paper, Method::Exact] {
+            check(&fitter, &all[..count], &opts(method));
+        }
+    }
+}
+
+#[test]
+fn a_failing_row_does_not_disturb_its_lane_mates() {
+    let (model, scheme) = thirteen(49);
+    let fitter = Fitter::new(&model, &scheme, FitOptions::default()).unwrap();
+    let mut lms = rows(&model, &scheme, 16, 21);
+    // All points equal: the affine camera of the first iteration is degenerate.
+    lms[2] = Landmarks::new(vec![Some([100.0, 100.0]); 13]);
+    // Collinear points: degenerate as well.
+    lms[5] = Landmarks::new((0..13).map(|i| Some([i as f64, 2.0 * i as f64])).collect());
+    // Invalid rows: the single-row path's typed errors.
+    lms[9].points[0] = Some([f64::NAN, 1.0]);
+    lms[11] = Landmarks::new(vec![None; 13]);
+    for method in [Method::Paper, Method::Exact] {
+        let o = opts(method);
+        let out = fitter.fit_many(&lms, &o);
+        for i in [2, 5, 9, 11] {
+            assert!(out[i].is_err(), "row {i}: {:?}", out[i]);
+        }
+        assert!(out[0].is_ok() && out[15].is_ok());
+        check(&fitter, &lms, &o);
+    }
+}
+
+#[test]
+fn primal_rows_and_bad_options_take_the_single_path() {
+    // K = 10 < 2·13: the primal solve, fitted row by row inside the batch.
+    let (model, scheme) = thirteen(10);
+    let fitter = Fitter::new(&model, &scheme, FitOptions::default()).unwrap();
+    let lms = rows(&model, &scheme, 20, 4);
+    check(&fitter, &lms, &opts(Method::Exact));
+    let bad = FitOptions {
+        iterations: 0,
+        ..FitOptions::default()
+    };
+    let out = fitter.fit_many(&lms, &bad);
+    assert!(
+        out.iter()
+            .all(|r| matches!(r, Err(FitError::Options { .. })))
+    );
+}
+
+#[test]
+fn released_model_rows() {
+    let Some(model) = real_model("released_model_rows") else {
+        return;
+    };
+    let scheme = model.scheme("cafm13").unwrap().clone();
+    let fitter = Fitter::new(&model, &scheme, FitOptions::default()).unwrap();
+    let mut lms = rows(&model, &scheme, 200, 17);
+    for lm in lms.iter_mut().skip(3).step_by(5) {
+        lm.points[7] = None;
+    }
+    for method in [Method::Paper, Method::Exact] {
+        check(&fitter, &lms, &opts(method));
+    }
+}
