@@ -5,12 +5,17 @@
 //! size (printed at start). Before criterion runs, a short same-run calibration prints
 //! µs per fit and the ratios to the baselines: Algorithm 1 (`Paper`) for `Exact`, and a
 //! naive Algorithm 1 whose shape step solves the primal K × K normal equations
-//! (`AᵀA + Λ`, 49 × 49) instead of the 2n × 2n dual.
+//! (`AᵀA + Λ`, 49 × 49) instead of the 2n × 2n dual; and the lane-batched
+//! `Fitter::fit_many` (8 rows per SIMD lane) on the 10,000 rows, one thread, with the
+//! instruction set the dispatcher chose and forced to each narrower one, as µs per fit
+//! and as the ratio to the single-row path measured in the same run.
 
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 
-use cafm::fit::{FitOptions, FitResult, FitWorkspace, Fitter, Landmarks, Method};
+use cafm::fit::{
+    BatchWorkspace, FitOptions, FitResult, FitWorkspace, Fitter, InstructionSet, Landmarks, Method,
+};
 use cafm_benches::Setup;
 use criterion::{BatchSize, Criterion, Throughput};
 use rayon::prelude::*;
@@ -82,6 +87,38 @@ fn main() {
         naive_us / us[0]
     );
 
+    // Lane-batched fits of the 10,000 rows, one thread, per instruction set.
+    println!(
+        "dispatcher: {} (available: {:?})",
+        InstructionSet::detect(),
+        InstructionSet::available()
+    );
+    let mut many = Vec::new();
+    for (m, method) in [Method::Paper, Method::Exact].into_iter().enumerate() {
+        let o = opts(method);
+        let single = time_per_fit(budget, &batch, |lm| {
+            fitter.fit_into(lm, &o, &mut ws, &mut out).expect("fit");
+        });
+        for isa in InstructionSet::available().into_iter().rev() {
+            let mut bws = BatchWorkspace::with_instruction_set(isa).expect("available");
+            let mut res = Vec::new();
+            let start = Instant::now();
+            let mut reps = 0;
+            while start.elapsed() < budget || reps == 0 {
+                fitter.fit_many_into(&batch, &o, &mut bws, &mut res);
+                reps += 1;
+            }
+            let per = start.elapsed().as_secs_f64() * 1e6 / (reps * batch.len()) as f64;
+            println!(
+                "calibration: fit_many/{method:?}/{isa}: {per:.2} µs/fit, single-row \
+                 fit_into {single:.2} µs/fit (single/lanes = {:.2}; fit_one {:.2} µs)",
+                single / per,
+                us[m]
+            );
+            many.push((method, isa));
+        }
+    }
+
     let mut c = Criterion::default()
         .warm_up_time(Duration::from_millis(500))
         .measurement_time(Duration::from_secs(2))
@@ -145,6 +182,22 @@ fn main() {
                 },
                 BatchSize::PerIteration,
             )
+        });
+    }
+    g.finish();
+
+    let mut g = c.benchmark_group("fit_many_10000");
+    g.sample_size(10);
+    g.throughput(Throughput::Elements(batch.len() as u64));
+    for (method, isa) in many {
+        let o = opts(method);
+        let mut bws = BatchWorkspace::with_instruction_set(isa).expect("available");
+        let mut res = Vec::new();
+        g.bench_function(format!("{method:?}/{isa}"), |b| {
+            b.iter(|| {
+                fitter.fit_many_into(black_box(&batch), &o, &mut bws, &mut res);
+                res.len()
+            })
         });
     }
     g.finish();

@@ -19,10 +19,10 @@
 
 use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
 
-use crate::FitError;
 use crate::model_data::Pose;
 use crate::problem::Problem;
 use crate::solver::{MAX_DAMPING, MAX_RATE, MU0, Outcome, PIVOT_FLOOR};
+use crate::{FitError, Landmarks};
 
 /// Problems per batch: one AVX-512 register, two AVX2 or four SSE2/NEON registers.
 pub(crate) const LANES: usize = 8;
@@ -279,8 +279,8 @@ pub(crate) struct LaneProblem {
 
 impl LaneProblem {
     /// Gathers each lane's present landmarks with the mask of `p` (every lane's row has
-    /// exactly `p.idx` present); `rows[l]` is (points, weights) of lane l.
-    pub fn setup(&mut self, p: &Problem, rows: &[(&[Option<[f64; 2]>], &[f64]); LANES]) {
+    /// exactly `p.idx` present); `rows[l]` is lane l's row.
+    pub fn setup(&mut self, p: &Problem, rows: [&Landmarks; LANES]) {
         let n = p.n;
         self.n = n;
         self.u.clear();
@@ -289,7 +289,8 @@ impl LaneProblem {
         self.w.resize(n, F8::default());
         self.sw.clear();
         self.sw.resize(n, F8::default());
-        for (l, (pts, ws)) in rows.iter().enumerate() {
+        for (l, row) in rows.iter().enumerate() {
+            let (pts, ws) = (&row.points, &row.weights);
             self.ul[l].clear();
             self.wl[l].clear();
             for (i, &ia) in p.idx.iter().enumerate() {

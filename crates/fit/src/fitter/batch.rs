@@ -146,11 +146,9 @@ impl Fitter {
             debug_assert_eq!(ws.problem.mode, Mode::Dual);
             for chunk in group.chunks(LANES) {
                 // Short chunks repeat their first row in the idle lanes.
-                let lane_rows: [(&[Option<[f64; 2]>], &[f64]); LANES] = std::array::from_fn(|l| {
-                    let lm = &rows[chunk[if l < chunk.len() { l } else { 0 }]];
-                    (lm.points.as_slice(), lm.weights.as_slice())
-                });
-                ws.lanes.setup(&ws.problem, &lane_rows);
+                let lane_rows: [&Landmarks; LANES] =
+                    std::array::from_fn(|l| &rows[chunk[if l < chunk.len() { l } else { 0 }]]);
+                ws.lanes.setup(&ws.problem, lane_rows);
                 let outcomes =
                     isa::fit_lanes(ws.isa, &ws.problem, &ws.lanes, &mut ws.bufs, settings);
                 for ((l, &r), outcome) in chunk.iter().enumerate().zip(outcomes) {
