@@ -627,9 +627,14 @@ fn pose_gradient(b: &LaneBufs) -> ([F8; NP], [F8; NP]) {
     (g, d)
 }
 
-/// `solver::scaled_gradient2`, dual (both parts always computed, the pose part alone
-/// returned where it already exceeds `bound`, as the scalar early return does).
+/// `solver::scaled_gradient2`, dual: the pose part alone where it already exceeds
+/// `bound` (the scalar early return); the α part, for all lanes, only when a lane in
+/// `need` can pass the test.
 #[inline(always)]
+#[allow(
+    clippy::too_many_arguments,
+    reason = "the scalar function's arguments, plus the lane mask"
+)]
 fn scaled_gradient2(
     p: &Problem,
     lp: &LaneProblem,
@@ -638,10 +643,14 @@ fn scaled_gradient2(
     g: &[F8; NP],
     diag: &[F8; NP],
     bound: F8,
+    need: Mask,
 ) -> F8 {
     let mut s = F8::default();
     for (&g, &d) in g.iter().zip(diag) {
         s = F8::select(d.positive_or_nan_false(), s + g * g / d, s);
+    }
+    if (0..LANES).all(|l| !need[l] || s.0[l] > bound.0[l]) {
+        return s;
     }
     let n3 = 3 * p.n;
     let r = &pose.r;
@@ -830,7 +839,8 @@ fn refine(
             let bound = F8(std::array::from_fn(|l| {
                 tol.grad_tol * tol.grad_tol * st[l].l
             }));
-            let sg = scaled_gradient2(p, lp, b, &pose, &g, &d, bound);
+            let need: Mask = std::array::from_fn(|l| st[l].active && st[l].fresh);
+            let sg = scaled_gradient2(p, lp, b, &pose, &g, &d, bound, need);
             for (l, s) in st.iter_mut().enumerate() {
                 if !(s.active && s.fresh) {
                     continue;
