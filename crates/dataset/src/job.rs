@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use std::sync::mpsc;
 use std::time::Instant;
 
-use cafm_fit::{FitResult, FitWorkspace, Fitter};
+use cafm_fit::{BatchWorkspace, Fitter, Landmarks};
 use cafm_model::{LandmarkScheme, MorphableModel};
 use rayon::prelude::*;
 use sha2::Digest;
@@ -22,6 +22,9 @@ use crate::summary::{ModelRecord, OptionsRecord, Summary, Tally, Timing, rmse_st
 const CHUNK_ROWS: usize = 4096;
 /// Rows per chunk when a per-vertex output is written (about 80 kB per row for CAFM).
 const CHUNK_ROWS_SHAPES: usize = 256;
+/// Rows per lane-batched fit call (a worker's unit of work; rows with the same landmark
+/// mask within it share SIMD batches of eight).
+const LANE_ROWS: usize = 64;
 
 /// A prepared run: the input is open, the scheme chosen and the fitter built; nothing has been
 /// written yet. [`Job::describe`] says what will be used, [`Job::run`] does it.
@@ -230,15 +233,29 @@ impl<'m> Job<'m> {
                     let next = (!chunk.is_empty()).then(|| {
                         let (tx, rx) = mpsc::channel();
                         scope.spawn(move |_| {
-                            // One scratch workspace per worker: fits allocate nothing after the first.
+                            // Parts of LANE_ROWS rows fitted by the lane-batched path (results
+                            // bit-identical to one by one); one scratch workspace per worker.
                             let results = chunk
-                                .par_iter()
+                                .par_chunks(LANE_ROWS)
                                 .map_init(
-                                    || (FitWorkspace::new(), FitResult::empty()),
-                                    |(ws, result), (row, name)| {
-                                        ctx.process(row, name.as_deref(), ws, result)
+                                    || (BatchWorkspace::new(), Vec::new(), Vec::new()),
+                                    |(ws, observed, fits), part| {
+                                        observed.clear();
+                                        observed.extend(part.iter().map(|(row, _)| {
+                                            ctx.observed(row)
+                                                .unwrap_or_else(|| Landmarks::new(Vec::new()))
+                                        }));
+                                        let options = ctx.fitter.options();
+                                        ctx.fitter.fit_many_into(observed, options, ws, fits);
+                                        part.iter()
+                                            .zip(fits.iter())
+                                            .map(|((row, name), fit)| {
+                                                ctx.output(row, name.as_deref(), fit.as_ref())
+                                            })
+                                            .collect::<Vec<_>>()
                                     },
                                 )
+                                .flatten_iter()
                                 .collect();
                             // The receiver only goes away when the run already failed.
                             let _ = tx.send((chunk, results));

@@ -5,7 +5,7 @@
 use std::path::PathBuf;
 
 use cafm_camera::ImageFrame;
-use cafm_fit::{FitResult, FitWorkspace, Fitter, Landmarks};
+use cafm_fit::{FitError, FitResult, Fitter, Landmarks};
 use cafm_mesh::{MeshFormat, TriMesh};
 use cafm_model::{LandmarkScheme, MorphableModel};
 
@@ -114,12 +114,26 @@ impl RowContext<'_> {
         }
     }
 
-    pub(crate) fn process(
+    /// The row's landmarks in the y-up image frame, for the fitter; `None` when its points
+    /// did not parse ([`RowContext::output`] then writes the failure).
+    pub(crate) fn observed(&self, row: &InputRow) -> Option<Landmarks> {
+        let points = row.points.as_ref().ok()?;
+        let frame = ImageFrame { height: row.height };
+        Some(Landmarks::new(
+            points
+                .iter()
+                .map(|p| p.map(|q| frame.from_pixel(q)))
+                .collect(),
+        ))
+    }
+
+    /// Formats everything a row contributes from its fit (`fit` is not looked at for a row
+    /// whose points did not parse).
+    pub(crate) fn output(
         &self,
         row: &InputRow,
         mesh_name: Option<&str>,
-        workspace: &mut FitWorkspace,
-        result: &mut FitResult,
+        fit: Result<&FitResult, &FitError>,
     ) -> Result<RowOutput, DatasetError> {
         let fail = |message: String| RowFailure {
             file: row.file.to_path_buf(),
@@ -127,22 +141,16 @@ impl RowContext<'_> {
             field: None,
             message,
         };
-        let points = match &row.points {
-            Ok(p) => p,
-            Err(f) => return Ok(self.failure_output(row, f.to_string())),
-        };
-        let frame = ImageFrame { height: row.height };
-        let observed = Landmarks::new(
-            points
-                .iter()
-                .map(|p| p.map(|q| frame.from_pixel(q)))
-                .collect(),
-        );
-        let options = self.fitter.options();
-        if let Err(e) = self.fitter.fit_into(&observed, options, workspace, result) {
-            return Ok(self.failure_output(row, fail(format!("fit failed: {e}")).to_string()));
+        if let Err(f) = &row.points {
+            return Ok(self.failure_output(row, f.to_string()));
         }
-        let result = &*result;
+        let frame = ImageFrame { height: row.height };
+        let result = match fit {
+            Ok(r) => r,
+            Err(e) => {
+                return Ok(self.failure_output(row, fail(format!("fit failed: {e}")).to_string()));
+            }
+        };
         if !fit_is_finite(result) {
             let reason = fail("degenerate: the fit has a non-finite or non-positive scale".into());
             return Ok(self.failure_output(row, reason.to_string()));
