@@ -108,6 +108,21 @@ impl AtomicError {
         }
     }
 
+    /// The target and an `io::Error` whose message does not repeat the path: for crates whose
+    /// error type has an `Io { path, source }` variant of its own.
+    pub fn into_parts(self) -> (PathBuf, io::Error) {
+        match self {
+            AtomicError::Io { path, source } => (path, source),
+            AtomicError::NotRegular { path, kind } => (
+                path,
+                io::Error::new(
+                    io::ErrorKind::InvalidInput,
+                    format!("is a {kind}; cafm writes only regular files and will not replace it"),
+                ),
+            ),
+        }
+    }
+
     fn io(path: &Path, source: io::Error) -> Self {
         AtomicError::Io {
             path: path.to_path_buf(),

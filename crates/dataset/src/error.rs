@@ -54,6 +54,13 @@ impl DatasetError {
     }
 }
 
+impl From<cafm_atomic::AtomicError> for DatasetError {
+    fn from(e: cafm_atomic::AtomicError) -> Self {
+        let (path, source) = e.into_parts();
+        Self::Io { path, source }
+    }
+}
+
 /// Why one row could not be fitted: the file, the 1-based line, the field (when one is to blame)
 /// and what is wrong. Its `Display` is the `reason` written to `params.csv` and `summary.json`.
 #[derive(Debug, Clone, PartialEq, Eq)]

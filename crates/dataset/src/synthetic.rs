@@ -3,7 +3,7 @@
 //! (`y_pixel = H − y`) and perturbed with Gaussian noise.
 
 use std::fmt::Write as _;
-use std::io::{BufWriter, Write};
+use std::io::Write;
 use std::path::Path;
 
 use cafm_camera::{EulerAngles, ImageFrame, Rotation, WeakPerspective};
@@ -166,7 +166,8 @@ pub fn write_synthetic(
             });
         }
     }
-    let mut w = BufWriter::with_capacity(1 << 16, std::fs::File::create(path).map_err(io)?);
+    // Atomic like every output: a failed or interrupted write leaves the old file.
+    let mut w = cafm_atomic::AtomicFile::create(path)?;
     writeln!(w, "{header}").map_err(io)?;
     let mut count = 0;
     let mut line = String::new();
@@ -197,6 +198,6 @@ pub fn write_synthetic(
         w.write_all(line.as_bytes()).map_err(io)?;
         count += 1;
     }
-    w.flush().map_err(io)?;
+    w.commit()?;
     Ok(count)
 }

@@ -1,6 +1,5 @@
 //! The project's own model file (layout documented on [`MODEL_FILE_MAGIC`]).
 
-use std::io::Write;
 use std::path::Path;
 
 use sha2::{Digest, Sha256};
@@ -189,23 +188,17 @@ impl MorphableModel {
         Ok(out)
     }
 
-    /// Writes the project's model file atomically: into a temporary file in the target's
-    /// folder, then renamed over `path`, so readers never see a partial file.
+    /// Writes the project's model file atomically (`cafm-atomic`): into a temporary file in
+    /// the target's folder, then renamed over `path`, so readers never see a partial file; a
+    /// symlink, device, FIFO or folder at `path` is refused.
     pub fn write_model_file(&self, path: &Path) -> Result<(), ModelError> {
         let bytes = self.to_model_file_bytes().map_err(|e| match e {
             ModelError::ModelFile { message, .. } => file_err(path, message),
             other => other,
         })?;
-        let dir = match path.parent() {
-            Some(p) if !p.as_os_str().is_empty() => p,
-            _ => Path::new("."),
-        };
-        let mut tmp = tempfile::NamedTempFile::new_in(dir).map_err(|e| ModelError::io(path, e))?;
-        tmp.write_all(&bytes)
-            .and_then(|()| tmp.as_file().sync_all())
-            .map_err(|e| ModelError::io(path, e))?;
-        tmp.persist(path)
-            .map_err(|e| ModelError::io(path, e.error))?;
-        Ok(())
+        cafm_atomic::write(path, &bytes).map_err(|e| {
+            let (path, source) = e.into_parts();
+            ModelError::Io { path, source }
+        })
     }
 }
