@@ -34,6 +34,49 @@ pub enum DatasetError {
         /// What is wrong.
         message: String,
     },
+    /// Another run holds the output folder's lock (`.cafm.lock`); this run refuses rather than
+    /// wait, so the two never mix their outputs.
+    #[error(
+        "{path}: another fit-dataset run is writing to this folder (it holds {path}/.cafm.lock); \
+         wait for it to finish or choose another --out"
+    )]
+    Locked {
+        /// The output folder.
+        path: PathBuf,
+    },
+    /// Something that is not one of cafm's outputs sits where an output goes.
+    #[error("{path}: {message}; refusing to replace it")]
+    OutputOccupied {
+        /// The path in the output folder.
+        path: PathBuf,
+        /// What is there and what was expected.
+        message: String,
+    },
+    /// The output folder is, or would overwrite, one of the run's inputs.
+    #[error("--out {out}: {input}: {message}; choose another output folder")]
+    OutputIsInput {
+        /// The output folder.
+        out: PathBuf,
+        /// The input.
+        input: PathBuf,
+        /// Which input and how it collides.
+        message: String,
+    },
+    /// The disk holding the output folder has less free space than the outputs need.
+    #[error(
+        "{path}: the outputs need about {needed} bytes ({needed_h}) but only {available} bytes \
+         ({available_h}) are free; nothing was written",
+        needed_h = human_bytes(*needed),
+        available_h = human_bytes(*available)
+    )]
+    DiskSpace {
+        /// The output folder.
+        path: PathBuf,
+        /// The estimated size of the outputs.
+        needed: u64,
+        /// Free space for this user, plus what leftovers of a killed run would free.
+        available: u64,
+    },
     /// The model or a scheme is unusable.
     #[error(transparent)]
     Model(#[from] ModelError),
@@ -59,6 +102,21 @@ impl From<cafm_atomic::AtomicError> for DatasetError {
         let (path, source) = e.into_parts();
         Self::Io { path, source }
     }
+}
+
+/// `1.4 GB`, `512 kB`, `12 B` (decimal units).
+pub fn human_bytes(n: u64) -> String {
+    const UNITS: [&str; 5] = ["kB", "MB", "GB", "TB", "PB"];
+    if n < 1000 {
+        return format!("{n} B");
+    }
+    let mut x = n as f64 / 1000.0;
+    let mut unit = 0;
+    while x >= 1000.0 && unit + 1 < UNITS.len() {
+        x /= 1000.0;
+        unit += 1;
+    }
+    format!("{x:.1} {}", UNITS[unit])
 }
 
 /// Why one row could not be fitted: the file, the 1-based line, the field (when one is to blame)

@@ -73,6 +73,8 @@
 //! error.
 
 mod error;
+mod estimate;
+mod generation;
 mod input;
 mod jpeg;
 mod npy;
@@ -80,7 +82,11 @@ mod output;
 mod run;
 mod synthetic;
 
-pub use error::{DatasetError, RowFailure};
+pub use error::{DatasetError, RowFailure, human_bytes};
+pub use estimate::{FileEstimate, OutputEstimate};
+pub use generation::{
+    CURRENT_LINK, FAILPOINT_EXIT, FAILPOINT_VAR, GENERATION_PREFIX, LOCK_FILE,
+};
 pub use input::{
     CAFM15_PAIRS, CAT9_POINTS, HeightSource, InputFormat, InputRow, LandmarkReader,
     csv_landmark_columns, csv_scheme_from_header,

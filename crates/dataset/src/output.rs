@@ -1,15 +1,17 @@
-//! Output files of a run, each written under a temporary name in the output folder and renamed
-//! into place by [`Writers::commit`] only once the whole run has succeeded.
+//! Output files of a run, each written under a temporary name in the run's generation folder
+//! and renamed into place by [`Writers::commit`] only once the whole run has succeeded; the
+//! generation then becomes visible as a whole (`generation.rs`).
 
 use std::collections::HashSet;
 use std::fmt::Write as _;
-use std::io::{BufWriter, Write};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 
+use cafm_atomic::AtomicFile;
 use cafm_mesh::MeshFormat;
-use tempfile::{NamedTempFile, TempDir};
 
 use crate::error::DatasetError;
+use crate::generation::Failpoint;
 use crate::npy::NpyWriter;
 
 /// `params.csv`.
@@ -65,42 +67,20 @@ pub(crate) struct CafmRow {
     pub transformed: Vec<f64>,
 }
 
-type TempWriter = BufWriter<NamedTempFile>;
-
-/// tempfile creates 0600 files and 0700 folders; outputs should be readable like any file.
-fn builder<'a>(prefix: &'a str, folder: bool) -> tempfile::Builder<'a, 'static> {
-    let mut b = tempfile::Builder::new();
-    b.prefix(prefix).suffix(".partial");
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::PermissionsExt;
-        b.permissions(std::fs::Permissions::from_mode(if folder {
-            0o755
-        } else {
-            0o644
-        }));
-    }
-    #[cfg(not(unix))]
-    let _ = folder;
-    b
-}
+type TempWriter = AtomicFile;
 
 fn temp_in(dir: &Path, name: &str) -> Result<TempWriter, DatasetError> {
-    let prefix = format!(".{name}.");
-    let file = builder(&prefix, false)
-        .tempfile_in(dir)
-        .map_err(|e| DatasetError::io(dir, e))?;
-    Ok(BufWriter::with_capacity(1 << 16, file))
+    Ok(AtomicFile::create(&dir.join(name))?)
 }
 
-/// All open outputs of one run.
+/// All open outputs of one run, written into its generation folder (see `generation.rs`).
 pub(crate) struct Writers {
     out: PathBuf,
     params: TempWriter,
     projected: Option<NpyWriter<TempWriter>>,
     landmarks: Option<TempWriter>,
     cafm: Option<Vec<NpyWriter<TempWriter>>>,
-    meshes: Option<(TempDir, MeshFormat)>,
+    meshes: Option<(PathBuf, MeshFormat)>,
 }
 
 /// Which optional outputs to open and the array sizes they need.
@@ -112,13 +92,36 @@ pub(crate) struct WriterSpec<'a> {
     pub meshes: Option<MeshFormat>,
 }
 
+impl WriterSpec<'_> {
+    /// The top-level names the run will publish (a folder with a trailing `/`), `summary.json`
+    /// last.
+    pub(crate) fn names(&self) -> Vec<String> {
+        let mut names = vec![PARAMS_FILE.to_string()];
+        if self.projected_vertices.is_some() {
+            names.push(PROJECTED_FILE.into());
+        }
+        if self.landmarks_header.is_some() {
+            names.push(LANDMARKS_FILE.into());
+        }
+        if self.cafm_vertices.is_some() {
+            names.extend(CAFM_FILES.iter().map(|n| n.to_string()));
+        }
+        if self.meshes.is_some() {
+            names.push(format!("{MESHES_DIR}/"));
+        }
+        names.push(SUMMARY_FILE.into());
+        names
+    }
+}
+
 impl Writers {
-    pub(crate) fn create(out: &Path, spec: &WriterSpec<'_>) -> Result<Self, DatasetError> {
-        std::fs::create_dir_all(out).map_err(|e| DatasetError::io(out, e))?;
+    /// Opens every output in `dir` (a fresh generation folder).
+    pub(crate) fn create(dir: &Path, spec: &WriterSpec<'_>) -> Result<Self, DatasetError> {
         let io = |path: &Path| {
             let path = path.to_path_buf();
             move |e| DatasetError::io(path, e)
         };
+        let out = dir;
         let mut params = temp_in(out, PARAMS_FILE)?;
         params
             .write_all(spec.params_header.as_bytes())
@@ -154,10 +157,9 @@ impl Writers {
         };
         let meshes = match spec.meshes {
             Some(format) => {
-                let dir = builder(".meshes.", true)
-                    .tempdir_in(out)
-                    .map_err(|e| DatasetError::io(out, e))?;
-                Some((dir, format))
+                let d = out.join(MESHES_DIR);
+                std::fs::create_dir(&d).map_err(|e| DatasetError::io(&d, e))?;
+                Some((d, format))
             }
             None => None,
         };
@@ -171,9 +173,9 @@ impl Writers {
         })
     }
 
-    /// The temporary folder meshes go to, and their format.
+    /// The folder meshes go to, and their format.
     pub(crate) fn mesh_dir(&self) -> Option<(&Path, MeshFormat)> {
-        self.meshes.as_ref().map(|(d, f)| (d.path(), *f))
+        self.meshes.as_ref().map(|(d, f)| (d.as_path(), *f))
     }
 
     pub(crate) fn write_params(&mut self, line: &str) -> Result<(), DatasetError> {
@@ -225,90 +227,50 @@ impl Writers {
         Ok(())
     }
 
-    /// Finishes every file and renames them into place, `summary` last; returns the final names
-    /// (relative to the output folder).
+    /// Finishes every file inside the generation folder (each an atomic rename, counted by
+    /// `fp`), `summary.json` last; returns the top-level names (a folder with a trailing `/`).
     pub(crate) fn commit(
         self,
         summary: impl FnOnce(&[String]) -> Vec<u8>,
+        fp: &mut Failpoint,
     ) -> Result<Vec<String>, DatasetError> {
         let out = self.out;
-        let mut staged: Vec<(NamedTempFile, &str)> = Vec::new();
-        let finish_buf = |w: TempWriter, name: &str| -> Result<NamedTempFile, DatasetError> {
-            let path = out.join(name);
-            let file = w
-                .into_inner()
-                .map_err(|e| DatasetError::io(&path, e.into_error()))?;
-            file.as_file()
-                .sync_data()
-                .map_err(|e| DatasetError::io(&path, e))?;
-            Ok(file)
-        };
-        let finish_npy =
-            |w: NpyWriter<TempWriter>, name: &str| -> Result<NamedTempFile, DatasetError> {
-                let path = out.join(name);
-                let buf = w.finish().map_err(|e| DatasetError::io(&path, e))?;
-                finish_buf(buf, name)
-            };
-        staged.push((finish_buf(self.params, PARAMS_FILE)?, PARAMS_FILE));
+        let mut staged: Vec<TempWriter> = vec![self.params];
         if let Some(w) = self.projected {
-            staged.push((finish_npy(w, PROJECTED_FILE)?, PROJECTED_FILE));
+            staged.push(w.finish().map_err(|e| DatasetError::io(out.join(PROJECTED_FILE), e))?);
         }
         if let Some(w) = self.landmarks {
-            staged.push((finish_buf(w, LANDMARKS_FILE)?, LANDMARKS_FILE));
+            staged.push(w);
         }
         if let Some(ws) = self.cafm {
             for (w, name) in ws.into_iter().zip(CAFM_FILES) {
-                staged.push((finish_npy(w, name)?, name));
+                staged.push(w.finish().map_err(|e| DatasetError::io(out.join(name), e))?);
             }
         }
-        let mut names: Vec<String> = staged.iter().map(|(_, n)| n.to_string()).collect();
+        let mut names: Vec<String> = staged
+            .iter()
+            .map(|f| {
+                f.target()
+                    .file_name()
+                    .map(|n| n.to_string_lossy().into_owned())
+                    .unwrap_or_default()
+            })
+            .collect();
         if self.meshes.is_some() {
             names.push(format!("{MESHES_DIR}/"));
         }
         names.push(SUMMARY_FILE.to_string());
-
         let mut summary_file = temp_in(&out, SUMMARY_FILE)?;
         summary_file
             .write_all(&summary(&names))
             .map_err(|e| DatasetError::io(out.join(SUMMARY_FILE), e))?;
-        let summary_file = finish_buf(summary_file, SUMMARY_FILE)?;
-
-        for (file, name) in staged {
-            let path = out.join(name);
-            file.persist(&path)
-                .map_err(|e| DatasetError::io(&path, e.error))?;
+        staged.push(summary_file);
+        for file in staged {
+            fp.step(file.target());
+            file.commit()?;
         }
-        if let Some((dir, _)) = self.meshes {
-            replace_dir(dir, &out.join(MESHES_DIR))?;
-        }
-        let path = out.join(SUMMARY_FILE);
-        summary_file
-            .persist(&path)
-            .map_err(|e| DatasetError::io(&path, e.error))?;
         Ok(names)
     }
-}
-
-/// Puts the finished `new` folder at `target`, moving an old one aside first and deleting it
-/// after, so `target` is always either the old or the new complete folder.
-fn replace_dir(new: TempDir, target: &Path) -> Result<(), DatasetError> {
-    let parent = target.parent().unwrap_or(Path::new("."));
-    let new_path = new.keep();
-    let io = |e| DatasetError::io(target, e);
-    if target.exists() {
-        let old = tempfile::Builder::new()
-            .prefix(".meshes.")
-            .suffix(".old")
-            .tempdir_in(parent)
-            .map_err(io)?;
-        // Rename onto the (empty) placeholder folder, then delete it with its contents.
-        std::fs::rename(target, old.path()).map_err(io)?;
-        std::fs::rename(&new_path, target).map_err(io)?;
-        drop(old);
-    } else {
-        std::fs::rename(&new_path, target).map_err(io)?;
-    }
-    Ok(())
 }
 
 /// Gives each row a distinct, safe mesh file name derived from its image name.
