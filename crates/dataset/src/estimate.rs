@@ -7,7 +7,7 @@ use std::path::Path;
 use cafm_mesh::{MeshFormat, TriMesh};
 use cafm_model::MorphableModel;
 
-use crate::error::human_bytes;
+use crate::error::{DatasetError, human_bytes};
 use crate::output::{CAFM_FILES, LANDMARKS_FILE, MESHES_DIR, PARAMS_FILE, PROJECTED_FILE, SUMMARY_FILE};
 
 /// Bytes of a float in the CSV outputs: Rust's shortest round-trip text is at most 24
@@ -169,4 +169,33 @@ pub(crate) fn available_space(dir: &Path) -> std::io::Result<u64> {
             _ => return fs4::available_space("."),
         }
     }
+}
+
+/// Estimates the outputs of a run (`rows` when known, else from the landmark file's size) and
+/// fails with [`DatasetError::DiskSpace`] when the disk holding `out` has less free space,
+/// counting what the leftovers of killed runs in `out` would free.
+pub(crate) fn check_space(
+    model: &MorphableModel,
+    scheme_len: usize,
+    outputs: &crate::Outputs,
+    rows: Option<u64>,
+    landmarks: &Path,
+    out: &Path,
+) -> Result<OutputEstimate, DatasetError> {
+    let (rows, exact) = match rows {
+        Some(r) => (r, true),
+        None => (estimate_csv_rows(landmarks).unwrap_or(0), false),
+    };
+    let expected = estimate(model, scheme_len, outputs, rows, exact);
+    let free = available_space(out).map_err(|e| DatasetError::io(out, e))?;
+    let reclaimable: u64 = crate::generation::leftovers(out).iter().map(|(_, b)| b).sum();
+    let available = free.saturating_add(reclaimable);
+    if available < expected.total {
+        return Err(DatasetError::DiskSpace {
+            path: out.to_path_buf(),
+            needed: expected.total,
+            available,
+        });
+    }
+    Ok(expected)
 }

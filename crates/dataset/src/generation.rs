@@ -368,7 +368,7 @@ impl Generation {
     /// outputs this run did not write, the replacement of earlier-layout outputs and the
     /// deletion of older generations. An error before the flip leaves the previous outputs
     /// as they were and deletes nothing old.
-    pub(crate) fn publish(mut self, names: &[String], fp: &mut Failpoint) -> Result<(), DatasetError> {
+    pub(crate) fn publish(&mut self, names: &[String], fp: &mut Failpoint) -> Result<(), DatasetError> {
         let out = self.out.clone();
         cafm_atomic::sync_dir(&self.dir).map_err(|e| DatasetError::io(&self.dir, e))?;
         let names: Vec<(&str, bool)> = names
@@ -540,5 +540,58 @@ mod tests {
         assert!(generation_run(OsStr::new(".cafm-gen-x y")).is_none());
         assert!(generation_run(OsStr::new("cafm-gen-1")).is_none());
         assert!(is_run_id(&new_run_id()));
+    }
+}
+
+/// One run's hold on its output folder, from the lock to the flip: [`Commit::begin`] before
+/// the first byte, [`Commit::finish`] after the last row.
+#[derive(Debug)]
+pub(crate) struct Commit {
+    run: String,
+    generation: Generation,
+    failpoint: Failpoint,
+    // Declared last: released after the generation is published or removed.
+    _lock: OutLock,
+}
+
+impl Commit {
+    /// Locks `out` (refusing if another run holds it), checks that each of `names` (the
+    /// outputs this run publishes) can go there, removes what killed runs left, and creates
+    /// this run's generation folder.
+    pub(crate) fn begin(out: &Path, names: &[String]) -> Result<Self, DatasetError> {
+        let lock = lock(out)?;
+        let plain: Vec<&str> = names.iter().map(|n| n.trim_end_matches('/')).collect();
+        check_layout(out, &plain)?;
+        clean_leftovers(out)?;
+        let run = new_run_id();
+        let generation = Generation::create(out, &run)?;
+        Ok(Self {
+            run,
+            generation,
+            failpoint: Failpoint::from_env(),
+            _lock: lock,
+        })
+    }
+
+    /// The run id (`summary.json`'s `run`; the generation is `.cafm-gen-RUN`).
+    pub(crate) fn run(&self) -> &str {
+        &self.run
+    }
+
+    /// The folder the outputs are written to.
+    pub(crate) fn dir(&self) -> &Path {
+        self.generation.dir()
+    }
+
+    /// Finishes the files (`summary` gets the published names and returns `summary.json`'s
+    /// bytes) and publishes the generation; returns the names.
+    pub(crate) fn finish(
+        mut self,
+        writers: crate::output::Writers,
+        summary: impl FnOnce(&[String]) -> Vec<u8>,
+    ) -> Result<Vec<String>, DatasetError> {
+        let names = writers.commit(summary, &mut self.failpoint)?;
+        self.generation.publish(&names, &mut self.failpoint)?;
+        Ok(names)
     }
 }

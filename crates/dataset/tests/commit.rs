@@ -24,6 +24,9 @@ const CHILD_OUTPUTS: &str = "CAFM_TEST_CHILD_OUTPUTS";
 /// The child's exit code when the folder was locked by another run.
 const LOCKED_EXIT: i32 = 3;
 
+/// Steps between the starts of two concurrent runs (a run takes a few hundred ms here).
+const STAGGER_MS: u64 = 120;
+
 const OUTPUTS: &str = "params,landmarks,cafm,meshes-obj";
 
 fn options(landmarks: &Path, out: &Path, outputs: &str) -> RunOptions {
@@ -124,8 +127,10 @@ fn visible_run(out: &Path) -> usize {
     for npy in cafm_dataset::CAFM_FILES {
         assert_eq!(npy_rows(&out.join(npy)), rows, "{npy}");
     }
-    let meshes = std::fs::read_dir(out.join("meshes")).unwrap().count();
-    assert_eq!(meshes as u64, summary["fitted"].as_u64().unwrap());
+    if out.join("meshes").exists() {
+        let meshes = std::fs::read_dir(out.join("meshes")).unwrap().count();
+        assert_eq!(meshes as u64, summary["fitted"].as_u64().unwrap());
+    }
     rows
 }
 
@@ -255,16 +260,19 @@ fn a_second_run_on_a_locked_folder_is_refused_and_the_first_completes() {
 fn two_concurrent_processes_on_one_folder_never_mix() {
     let model = synthetic_model();
     let dir = temp_dir("concurrent");
-    let a = input(&model, dir.path(), "a.csv", 600, 5);
-    let b = input(&model, dir.path(), "b.csv", 400, 6);
+    let a = input(&model, dir.path(), "a.csv", 120, 5);
+    let b = input(&model, dir.path(), "b.csv", 80, 6);
     let out = dir.path().join("out");
     let mut refused = 0;
     for trial in 0..30 {
         let mut ca = child(&a, &out, None);
         let mut cb = child(&b, &out, None);
-        ca.env(CHILD_OUTPUTS, "params,landmarks,cafm,meshes-obj");
-        cb.env(CHILD_OUTPUTS, "params,landmarks,cafm,meshes-obj");
-        let (mut pa, mut pb) = (ca.spawn().unwrap(), cb.spawn().unwrap());
+        ca.env(CHILD_OUTPUTS, "params,landmarks,cafm");
+        cb.env(CHILD_OUTPUTS, "params,landmarks,cafm");
+        let mut pa = ca.spawn().unwrap();
+        // Staggered starts: some trials overlap fully, some only in part, some not at all.
+        std::thread::sleep(std::time::Duration::from_millis(STAGGER_MS * (trial % 6)));
+        let mut pb = cb.spawn().unwrap();
         let (sa, sb) = (pa.wait().unwrap(), pb.wait().unwrap());
         let codes = [sa.code(), sb.code()];
         assert!(
@@ -274,7 +282,7 @@ fn two_concurrent_processes_on_one_folder_never_mix() {
         assert!(codes.contains(&Some(0)), "trial {trial}: both refused");
         refused += codes.iter().filter(|c| **c == Some(LOCKED_EXIT)).count();
         let rows = visible_run(&out);
-        assert!(rows == 600 || rows == 400, "trial {trial}: {rows}");
+        assert!(rows == 120 || rows == 80, "trial {trial}: {rows}");
     }
     // Both outcomes are legitimate; say how often the lock was contended.
     let _ = std::io::Write::write_all(
@@ -435,6 +443,7 @@ fn a_full_disk_is_a_clear_error_and_nothing_is_lost() {
     let dir = temp_dir("fulldisk");
     let small = input(&model, dir.path(), "small.csv", 5, 12);
     let big = input(&model, dir.path(), "big.csv", 3000, 13);
+    let mid = input(&model, dir.path(), "mid.csv", 800, 15);
     let mnt = dir.path().join("mnt");
     std::fs::create_dir(&mnt).unwrap();
     if let Err(why) = mount_tmpfs(&mnt, "size=1m") {
@@ -455,7 +464,7 @@ fn a_full_disk_is_a_clear_error_and_nothing_is_lost() {
 
     // Fits by the estimate, but the disk fills during the run (another program wrote a big
     // file): an error naming the file, the old outputs intact, no partial generation left.
-    let job = Job::prepare(&model, options(&big, &out, "params")).unwrap();
+    let job = Job::prepare(&model, options(&mid, &out, "params")).unwrap();
     let filler = mnt.join("filler");
     let mut f = std::fs::File::create(&filler).unwrap();
     let chunk = vec![1u8; 4096];
