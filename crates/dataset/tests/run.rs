@@ -254,12 +254,21 @@ fn csv_run_recovers_the_synthetic_truth_in_every_output() {
             (0o644, 0o644, 0o755)
         );
     }
-    let entries: Vec<String> = std::fs::read_dir(&out)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .filter(|n| n.starts_with('.'))
-        .collect();
-    assert!(entries.is_empty(), "temporary files left: {entries:?}");
+    // Hidden: only the lock and the one generation `current` names; nothing inside it.
+    let generation = std::fs::read_link(out.join("current")).unwrap();
+    let hidden = |dir: &Path| -> Vec<String> {
+        std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .filter(|n| n.starts_with('.'))
+            .collect()
+    };
+    let mut entries = hidden(&out);
+    entries.sort();
+    let mut expected = vec![".cafm.lock".to_string(), generation.display().to_string()];
+    expected.sort();
+    assert_eq!(entries, expected, "temporary files left");
+    assert!(hidden(&out.join(&generation)).is_empty());
 }
 
 #[test]
@@ -483,7 +492,9 @@ fn tree(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
 
 fn without_timing(summary: &[u8]) -> serde_json::Value {
     let mut v: serde_json::Value = serde_json::from_slice(summary).unwrap();
+    // The run id names the generation; it differs between any two runs by design.
     v.as_object_mut().unwrap().remove("timing").unwrap();
+    v.as_object_mut().unwrap().remove("run").unwrap();
     v
 }
 
@@ -514,7 +525,22 @@ fn one_and_two_threads_write_identical_bytes() {
         let s = run(&model, o);
         assert_eq!(s.timing.threads, threads);
         assert_eq!(s.fitted, 700);
-        trees.push(tree(&out));
+        // Honest counts: Algorithm 1 has no convergence test; every row says so.
+        let converged: Vec<String> = read_params(&out)
+            .iter()
+            .map(|r| r["converged"].clone())
+            .collect();
+        if method == Method::Paper {
+            assert_eq!((s.fixed_iterations, s.not_converged), (700, 0));
+            assert!(converged.iter().all(|c| c == "fixed"), "{converged:?}");
+        } else {
+            assert_eq!(s.fixed_iterations, 0);
+            let falses = converged.iter().filter(|c| *c == "false").count() as u64;
+            assert_eq!(s.not_converged, falses);
+            assert!(converged.iter().all(|c| c == "true" || c == "false"));
+        }
+        // The generation `current` names: the outputs, without the links and the lock.
+        trees.push(tree(&out.join("current")));
     }
     for pair in [(0, 1), (2, 3)] {
         let (a, b) = (&trees[pair.0], &trees[pair.1]);
