@@ -8,7 +8,9 @@ use cafm_mesh::{MeshFormat, TriMesh};
 use cafm_model::MorphableModel;
 
 use crate::error::{DatasetError, human_bytes};
-use crate::output::{CAFM_FILES, LANDMARKS_FILE, MESHES_DIR, PARAMS_FILE, PROJECTED_FILE, SUMMARY_FILE};
+use crate::output::{
+    CAFM_FILES, LANDMARKS_FILE, MESHES_DIR, PARAMS_FILE, PROJECTED_FILE, SUMMARY_FILE,
+};
 
 /// Bytes of a float in the CSV outputs: Rust's shortest round-trip text is at most 24
 /// characters (`-1.2345678901234567e-300`), typically about 19; plus the comma.
@@ -49,9 +51,12 @@ pub struct OutputEstimate {
 impl OutputEstimate {
     /// One line for the user: `expected output size: about 2.7 GB for 44800 rows (…)`.
     pub fn describe(&self) -> String {
-        let mut parts: Vec<(u64, &str)> =
-            self.files.iter().map(|f| (f.bytes, f.name.as_str())).collect();
-        parts.sort_by(|a, b| b.0.cmp(&a.0));
+        let mut parts: Vec<(u64, &str)> = self
+            .files
+            .iter()
+            .map(|f| (f.bytes, f.name.as_str()))
+            .collect();
+        parts.sort_by_key(|p| std::cmp::Reverse(p.0));
         let largest: Vec<String> = parts
             .iter()
             .take(3)
@@ -99,7 +104,10 @@ pub(crate) fn estimate(
     let k = model.component_count() as u64;
     let mut files = Vec::new();
     // image, status, reason, 21 numeric columns and image_height/height_source, K alphas.
-    files.push((PARAMS_FILE.to_string(), rows * (CSV_NAME + (23 + k) * CSV_FLOAT)));
+    files.push((
+        PARAMS_FILE.to_string(),
+        rows * (CSV_NAME + (23 + k) * CSV_FLOAT),
+    ));
     if outputs.projected {
         files.push((PROJECTED_FILE.to_string(), rows * 16 * n));
     }
@@ -188,7 +196,10 @@ pub(crate) fn check_space(
     };
     let expected = estimate(model, scheme_len, outputs, rows, exact);
     let free = available_space(out).map_err(|e| DatasetError::io(out, e))?;
-    let reclaimable: u64 = crate::generation::leftovers(out).iter().map(|(_, b)| b).sum();
+    let reclaimable: u64 = crate::generation::leftovers(out)
+        .iter()
+        .map(|(_, b)| b)
+        .sum();
     let available = free.saturating_add(reclaimable);
     if available < expected.total {
         return Err(DatasetError::DiskSpace {

@@ -184,8 +184,7 @@ pub(crate) fn leftovers(out: &Path) -> Vec<(PathBuf, u64)> {
         let ours = if let Some(_run) = generation_run(&name) {
             meta.is_dir() && current.as_deref() != Some(name.as_os_str())
         } else {
-            cafm_atomic::is_temp_name(&name)
-                || name.to_str().is_some_and(is_legacy_temp_name)
+            cafm_atomic::is_temp_name(&name) || name.to_str().is_some_and(is_legacy_temp_name)
         };
         if ours {
             found.push((entry.path(), tree_size(&entry.path())));
@@ -368,7 +367,11 @@ impl Generation {
     /// outputs this run did not write, the replacement of earlier-layout outputs and the
     /// deletion of older generations. An error before the flip leaves the previous outputs
     /// as they were and deletes nothing old.
-    pub(crate) fn publish(&mut self, names: &[String], fp: &mut Failpoint) -> Result<(), DatasetError> {
+    pub(crate) fn publish(
+        &mut self,
+        names: &[String],
+        fp: &mut Failpoint,
+    ) -> Result<(), DatasetError> {
         let out = self.out.clone();
         cafm_atomic::sync_dir(&self.dir).map_err(|e| DatasetError::io(&self.dir, e))?;
         let names: Vec<(&str, bool)> = names
@@ -484,10 +487,10 @@ pub(crate) fn check_not_inputs(out: &Path, inputs: &[(&str, &Path)]) -> Result<(
         for e in entries.flatten() {
             let name = e.file_name();
             let n = name.to_str().unwrap_or("");
-            if is_output_name(n) || n == CURRENT_LINK || generation_run(&name).is_some() {
-                if let Ok(m) = fs::metadata(e.path()) {
-                    outputs.push(m);
-                }
+            if (is_output_name(n) || n == CURRENT_LINK || generation_run(&name).is_some())
+                && let Ok(m) = fs::metadata(e.path())
+            {
+                outputs.push(m);
             }
         }
     }
@@ -501,23 +504,23 @@ pub(crate) fn check_not_inputs(out: &Path, inputs: &[(&str, &Path)]) -> Result<(
         if input_c == out_c {
             return Err(refuse("is the output folder"));
         }
-        if let Ok(rel) = input_c.strip_prefix(&out_c) {
-            if let Some(Component::Normal(first)) = rel.components().next() {
-                let f = first.to_str().unwrap_or("");
-                if is_output_name(f)
-                    || f == CURRENT_LINK
-                    || f == LOCK_FILE
-                    || generation_run(first).is_some()
-                    || cafm_atomic::is_temp_name(first)
-                {
-                    return Err(refuse("is one of the outputs, which the run replaces"));
-                }
+        if let Ok(rel) = input_c.strip_prefix(&out_c)
+            && let Some(Component::Normal(first)) = rel.components().next()
+        {
+            let f = first.to_str().unwrap_or("");
+            if is_output_name(f)
+                || f == CURRENT_LINK
+                || f == LOCK_FILE
+                || generation_run(first).is_some()
+                || cafm_atomic::is_temp_name(first)
+            {
+                return Err(refuse("is one of the outputs, which the run replaces"));
             }
         }
-        if let Ok(m) = fs::metadata(input) {
-            if outputs.iter().any(|o| same_file(o, &m)) {
-                return Err(refuse("is the same file as one of the outputs"));
-            }
+        if let Ok(m) = fs::metadata(input)
+            && outputs.iter().any(|o| same_file(o, &m))
+        {
+            return Err(refuse("is the same file as one of the outputs"));
         }
     }
     Ok(())

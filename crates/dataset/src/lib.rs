@@ -36,11 +36,15 @@
 //!   frame (`y_pixel = H − y`); angles are degrees with `R = Rz(roll)·Ry(yaw)·Rx(pitch)`.
 //!   `height_source` is `jpeg`, `column`, `option` or `none`. Floats use Rust's shortest
 //!   round-trip text; a failed row has empty numeric cells.
-//! - `summary.json` (always): `rows`, `fitted`, `failed`, `failures` (`row` 0-based index of the
-//!   output row, `file`, `line`, `image`, `reason`), `height_sources` counts, `rmse_px`
-//!   (`mean`, nearest-rank `p95`), `options`, `model` (`path`, `sha256`, …), `files` and
-//!   `timing` (`wall_seconds`, `fits_per_second`, `threads`). Only `timing` depends on the
-//!   machine or thread count: every other byte of every output is identical for any `--threads`.
+//! - `summary.json` (always): `run` (the run's id), `rows`, `fitted`, `not_converged` (fitted
+//!   rows of `Exact` whose convergence test did not pass: `converged = false`),
+//!   `fixed_iterations` (fitted rows of `Paper`, which runs a fixed number of iterations:
+//!   `converged = fixed`), `failed`, `failures` (`row` 0-based index of the output row, `file`,
+//!   `line`, `image`, `reason`), `height_sources` counts, `rmse_px` (`mean`, nearest-rank
+//!   `p95`), `options`, `model` (`path`, `sha256`, …), `files`, `expected_output` (the estimate
+//!   checked before writing) and `timing` (`wall_seconds`, `fits_per_second`, `threads`). Only
+//!   `run` and `timing` differ between two runs of the same input: every other byte of every
+//!   output is identical for any `--threads`.
 //! - `projected.npy` (`projected`): `<f8`, shape `(rows, n, 2)`: every vertex of the fitted
 //!   shape projected by eq. 3, in image pixels (y down).
 //! - `fitted_landmarks.csv` (`landmarks`): `image,<name>_x,<name>_y,…,image_height`, the fitted
@@ -64,13 +68,27 @@
 //!
 //! A malformed row (wrong column count, not a number, not finite, too few landmarks, or a
 //! degenerate fit) is a failed row and the rest is fitted. An unreadable model or landmark
-//! input, a bad header or bad options is a [`DatasetError`] before any output. Every output is
-//! written under a temporary name (`.NAME.*.partial`) in the output folder and renamed into
-//! place only at the end (`summary.json` last; `meshes/` swapped as a whole), so an interrupted
-//! run leaves the previous outputs or none, never a half-written file (only hidden
-//! `.*.partial` leftovers, safe to delete). The command exits with
+//! input, a bad header, bad options, an output folder that is or would overwrite an input
+//! ([`DatasetError::OutputIsInput`]), or too little free disk space for the expected outputs
+//! ([`DatasetError::DiskSpace`], [`Job::expected_output`]) is a [`DatasetError`] from
+//! [`Job::prepare`], before anything is written. The command exits with
 //! [`Summary::exit_code`]: 0 when every row was fitted, 2 when some failed, and 1 on a fatal
 //! error.
+//!
+//! # How outputs are committed
+//!
+//! A run's outputs become visible as one set. The run locks the output folder (`.cafm.lock`;
+//! a second run on the same folder is refused with [`DatasetError::Locked`], it does not
+//! wait), writes everything into a fresh generation folder `.cafm-gen-RUN`, and then flips
+//! the symlink `current` to it with one rename. The documented names (`params.csv`,
+//! `summary.json`, `meshes`, …) are symlinks `NAME -> current/NAME`, so they all change at
+//! that one rename. Killed at any point, the folder shows the previous run complete, or the
+//! new one; a failed run deletes its generation and leaves the previous outputs as they were.
+//! The next run on the folder removes what killed runs left (dead generations and
+//! `.NAME.XXXXXX.cafm-partial` temporaries) and nothing else. A reader that must not see a
+//! commit happen between two files it opens resolves `current` once and reads below it.
+//! Every file goes through `cafm-atomic` (temporary name, fsync, rename); symlinks, devices,
+//! FIFOs and folders where a file goes are refused.
 
 mod error;
 mod estimate;
@@ -84,9 +102,7 @@ mod synthetic;
 
 pub use error::{DatasetError, RowFailure, human_bytes};
 pub use estimate::{FileEstimate, OutputEstimate};
-pub use generation::{
-    CURRENT_LINK, FAILPOINT_EXIT, FAILPOINT_VAR, GENERATION_PREFIX, LOCK_FILE,
-};
+pub use generation::{CURRENT_LINK, FAILPOINT_EXIT, FAILPOINT_VAR, GENERATION_PREFIX, LOCK_FILE};
 pub use input::{
     CAFM15_PAIRS, CAT9_POINTS, HeightSource, InputFormat, InputRow, LandmarkReader,
     csv_landmark_columns, csv_scheme_from_header,

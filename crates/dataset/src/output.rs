@@ -237,14 +237,20 @@ impl Writers {
         let out = self.out;
         let mut staged: Vec<TempWriter> = vec![self.params];
         if let Some(w) = self.projected {
-            staged.push(w.finish().map_err(|e| DatasetError::io(out.join(PROJECTED_FILE), e))?);
+            staged.push(
+                w.finish()
+                    .map_err(|e| DatasetError::io(out.join(PROJECTED_FILE), e))?,
+            );
         }
         if let Some(w) = self.landmarks {
             staged.push(w);
         }
         if let Some(ws) = self.cafm {
             for (w, name) in ws.into_iter().zip(CAFM_FILES) {
-                staged.push(w.finish().map_err(|e| DatasetError::io(out.join(name), e))?);
+                staged.push(
+                    w.finish()
+                        .map_err(|e| DatasetError::io(out.join(name), e))?,
+                );
             }
         }
         let mut names: Vec<String> = staged
