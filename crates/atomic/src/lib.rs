@@ -273,6 +273,16 @@ impl AtomicFile {
     /// over it and fsyncs the folder. On error the target is unchanged and the temporary file
     /// is deleted.
     pub fn commit(self) -> Result<(), AtomicError> {
+        let dir = parent_of(&self.target).to_path_buf();
+        let path = self.target.clone();
+        self.commit_without_dir_sync()?;
+        sync_dir(&dir).map_err(|e| AtomicError::io(&path, e))
+    }
+
+    /// As [`AtomicFile::commit`] but without the folder's fsync, for many files written into
+    /// one folder that the caller syncs once with [`sync_dir`] before relying on them (a
+    /// folder fsync costs as much as a file's: 4 ms here, per mesh of a 44,800-row run).
+    pub fn commit_without_dir_sync(self) -> Result<(), AtomicError> {
         let path = self.target;
         let io = |e| AtomicError::io(&path, e);
         let tmp = self.tmp.into_inner().map_err(|e| io(e.into_error()))?;
@@ -280,7 +290,7 @@ impl AtomicFile {
         // Narrows the window in which a node created after `create` would be replaced.
         check_target(&path)?;
         tmp.persist(&path).map_err(|e| io(e.error))?;
-        sync_dir(parent_of(&path)).map_err(io)
+        Ok(())
     }
 }
 

@@ -373,6 +373,11 @@ impl Generation {
         fp: &mut Failpoint,
     ) -> Result<(), DatasetError> {
         let out = self.out.clone();
+        // Files in sub-folders (meshes) were renamed without a folder fsync each: one here.
+        for n in names.iter().filter_map(|n| n.strip_suffix('/')) {
+            let sub = self.dir.join(n);
+            cafm_atomic::sync_dir(&sub).map_err(|e| DatasetError::io(&sub, e))?;
+        }
         cafm_atomic::sync_dir(&self.dir).map_err(|e| DatasetError::io(&self.dir, e))?;
         let names: Vec<(&str, bool)> = names
             .iter()

@@ -8,7 +8,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use cafm_atomic::AtomicFile;
-use cafm_mesh::MeshFormat;
+use cafm_mesh::{MeshFormat, TriMesh};
 
 use crate::error::DatasetError;
 use crate::generation::Failpoint;
@@ -277,6 +277,29 @@ impl Writers {
         }
         Ok(names)
     }
+}
+
+/// Writes one row's mesh into the generation's `meshes/` folder: atomically (`cafm-atomic`),
+/// its content fsynced, the folder fsynced once for all meshes when the run is published.
+pub(crate) fn write_mesh(
+    path: &Path,
+    mesh: &TriMesh,
+    format: MeshFormat,
+) -> Result<(), DatasetError> {
+    let mut f = AtomicFile::create(path)?;
+    let written = match format {
+        MeshFormat::Obj => cafm_mesh::write_obj_to(&mut f, mesh),
+        MeshFormat::PlyAscii => cafm_mesh::write_ply_to(&mut f, mesh, false),
+        MeshFormat::PlyBinary => cafm_mesh::write_ply_to(&mut f, mesh, true),
+        MeshFormat::Glb => cafm_mesh::write_glb_to(&mut f, mesh),
+        #[allow(unreachable_patterns, reason = "MeshFormat may gain variants")]
+        _ => return Ok(cafm_mesh::write(path, mesh, format)?),
+    };
+    written.map_err(|e| match e {
+        cafm_mesh::MeshError::Io { source, .. } => DatasetError::io(path, source),
+        other => DatasetError::Mesh(other),
+    })?;
+    Ok(f.commit_without_dir_sync()?)
 }
 
 /// Gives each row a distinct, safe mesh file name derived from its image name.
