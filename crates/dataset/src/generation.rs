@@ -4,7 +4,8 @@
 //!
 //! ```text
 //! OUT/.cafm.lock                 held (flock) by the run writing OUT; never deleted
-//! OUT/.cafm-gen-RUN/             one generation: every output of run RUN
+//! OUT/.cafm-gen-RUN/             one generation: every output of run RUN (named
+//!                                .cafm-gen-RUN.cafm-partial while it is written)
 //! OUT/current -> .cafm-gen-RUN   the one thing a commit flips
 //! OUT/params.csv -> current/params.csv      one link per output name, so the documented
 //! OUT/summary.json -> current/summary.json  paths keep working; they never change target,
@@ -61,26 +62,30 @@ fn is_output_name(name: &str) -> bool {
         || CAFM_FILES.contains(&name)
 }
 
-/// A run id: seconds since 1970, process id and 32 random bits. Only `[0-9a-f-]`.
-pub(crate) fn new_run_id() -> String {
-    let secs = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.as_secs())
+/// The next run id of `out`: one more than the largest generation there (1 in a fresh
+/// folder). Called under the lock after the clean-up, so it is unique in the folder; it does
+/// not depend on the clock, so two runs of one input in fresh folders write identical bytes.
+pub(crate) fn next_run_id(out: &Path) -> String {
+    let last = fs::read_dir(out)
+        .map(|es| {
+            es.flatten()
+                .filter_map(|e| generation_run(&e.file_name()).and_then(|r| r.parse::<u64>().ok()))
+                .max()
+                .unwrap_or(0)
+        })
         .unwrap_or(0);
-    format!(
-        "{secs}-{}-{:08x}",
-        std::process::id(),
-        rand::random::<u32>()
-    )
+    (last + 1).to_string()
 }
 
 fn is_run_id(s: &str) -> bool {
-    !s.is_empty() && s.bytes().all(|b| b.is_ascii_hexdigit() || b == b'-')
+    !s.is_empty() && s.len() <= 20 && s.bytes().all(|b| b.is_ascii_digit())
 }
 
-/// The run id of a generation folder's name, if it is one.
+/// The run id of a generation folder's name (complete, or `….cafm-partial` while being
+/// written), if it is one.
 fn generation_run(name: &OsStr) -> Option<&str> {
     let run = name.to_str()?.strip_prefix(GENERATION_PREFIX)?;
+    let run = run.strip_suffix(cafm_atomic::TEMP_SUFFIX).unwrap_or(run);
     is_run_id(run).then_some(run)
 }
 
@@ -339,14 +344,19 @@ fn place_link(
 pub(crate) struct Generation {
     out: PathBuf,
     run: String,
+    /// Where the outputs are written: `.cafm-gen-RUN.cafm-partial` until it is complete.
     dir: PathBuf,
     published: bool,
 }
 
 impl Generation {
-    /// Creates `out/.cafm-gen-RUN` for run `run` (`out` must exist and be locked).
+    /// Creates `out/.cafm-gen-RUN.cafm-partial` for run `run` (`out` must exist and be
+    /// locked); [`Generation::publish`] renames it to `.cafm-gen-RUN` when complete.
     pub(crate) fn create(out: &Path, run: &str) -> Result<Self, DatasetError> {
-        let dir = out.join(format!("{GENERATION_PREFIX}{run}"));
+        let dir = out.join(format!(
+            "{GENERATION_PREFIX}{run}{}",
+            cafm_atomic::TEMP_SUFFIX
+        ));
         fs::create_dir(&dir).map_err(|e| DatasetError::io(&dir, e))?;
         Ok(Self {
             out: out.to_path_buf(),
@@ -379,6 +389,12 @@ impl Generation {
             cafm_atomic::sync_dir(&sub).map_err(|e| DatasetError::io(&sub, e))?;
         }
         cafm_atomic::sync_dir(&self.dir).map_err(|e| DatasetError::io(&self.dir, e))?;
+        // Complete: the folder loses its temporary suffix.
+        let gen_name = format!("{GENERATION_PREFIX}{}", self.run);
+        let complete = out.join(&gen_name);
+        fp.step(&complete);
+        fs::rename(&self.dir, &complete).map_err(|e| DatasetError::io(&complete, e))?;
+        self.dir = complete;
         let names: Vec<(&str, bool)> = names
             .iter()
             .map(|n| match n.strip_suffix('/') {
@@ -394,7 +410,6 @@ impl Generation {
                 Slot::Legacy => legacy.push((name, dir)),
             }
         }
-        let gen_name = format!("{GENERATION_PREFIX}{}", self.run);
         place_link(&out, CURRENT_LINK, Path::new(&gen_name), true, fp)?;
         self.published = true;
         cafm_atomic::sync_dir(&out).map_err(|e| DatasetError::io(&out, e))?;
@@ -543,11 +558,16 @@ mod tests {
         assert!(!is_legacy_temp_name(".notes.txt.AbC123.partial"));
         assert!(!is_legacy_temp_name(".params.csv.AbC12.partial"));
         assert!(!is_legacy_temp_name("params.csv"));
-        assert!(generation_run(OsStr::new(".cafm-gen-1765800000-42-0badf00d")).is_some());
+        assert_eq!(generation_run(OsStr::new(".cafm-gen-17")), Some("17"));
+        assert_eq!(
+            generation_run(OsStr::new(".cafm-gen-3.cafm-partial")),
+            Some("3")
+        );
+        assert!(generation_run(OsStr::new(".cafm-gen-3.partial")).is_none());
+        assert!(generation_run(OsStr::new(".cafm-gen-1a")).is_none());
         assert!(generation_run(OsStr::new(".cafm-gen-")).is_none());
         assert!(generation_run(OsStr::new(".cafm-gen-x y")).is_none());
         assert!(generation_run(OsStr::new("cafm-gen-1")).is_none());
-        assert!(is_run_id(&new_run_id()));
     }
 }
 
@@ -571,7 +591,7 @@ impl Commit {
         let plain: Vec<&str> = names.iter().map(|n| n.trim_end_matches('/')).collect();
         check_layout(out, &plain)?;
         clean_leftovers(out)?;
-        let run = new_run_id();
+        let run = next_run_id(out);
         let generation = Generation::create(out, &run)?;
         Ok(Self {
             run,

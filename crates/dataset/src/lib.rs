@@ -36,15 +36,16 @@
 //!   frame (`y_pixel = H − y`); angles are degrees with `R = Rz(roll)·Ry(yaw)·Rx(pitch)`.
 //!   `height_source` is `jpeg`, `column`, `option` or `none`. Floats use Rust's shortest
 //!   round-trip text; a failed row has empty numeric cells.
-//! - `summary.json` (always): `run` (the run's id), `rows`, `fitted`, `not_converged` (fitted
+//! - `summary.json` (always): `run` (the run's number in this output folder: 1, 2, …; its
+//!   outputs are in `.cafm-gen-RUN`), `rows`, `fitted`, `not_converged` (fitted
 //!   rows of `Exact` whose convergence test did not pass: `converged = false`),
 //!   `fixed_iterations` (fitted rows of `Paper`, which runs a fixed number of iterations:
 //!   `converged = fixed`), `failed`, `failures` (`row` 0-based index of the output row, `file`,
 //!   `line`, `image`, `reason`), `height_sources` counts, `rmse_px` (`mean`, nearest-rank
 //!   `p95`), `options`, `model` (`path`, `sha256`, …), `files`, `expected_output` (the estimate
 //!   checked before writing) and `timing` (`wall_seconds`, `fits_per_second`, `threads`). Only
-//!   `run` and `timing` differ between two runs of the same input: every other byte of every
-//!   output is identical for any `--threads`.
+//!   `timing` depends on the machine or thread count: every other byte of every output is
+//!   identical for any `--threads`.
 //! - `projected.npy` (`projected`): `<f8`, shape `(rows, n, 2)`: every vertex of the fitted
 //!   shape projected by eq. 3, in image pixels (y down).
 //! - `fitted_landmarks.csv` (`landmarks`): `image,<name>_x,<name>_y,…,image_height`, the fitted

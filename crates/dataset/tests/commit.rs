@@ -12,8 +12,8 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
 use cafm_dataset::{
-    CURRENT_LINK, DatasetError, FAILPOINT_EXIT, FAILPOINT_VAR, GENERATION_PREFIX, InputFormat,
-    Job, LOCK_FILE, RunOptions, SyntheticSpec, synthetic_rows, write_synthetic,
+    CURRENT_LINK, DatasetError, FAILPOINT_EXIT, FAILPOINT_VAR, GENERATION_PREFIX, InputFormat, Job,
+    LOCK_FILE, RunOptions, SyntheticSpec, synthetic_rows, write_synthetic,
 };
 use cafm_model::{MorphableModel, Spread};
 use common::{synthetic_model, temp_dir};
@@ -216,6 +216,16 @@ fn a_kill_at_any_step_of_the_commit_leaves_one_complete_run() {
     }
     // Kills before the flip show A, kills after it B.
     assert!(saw_a >= 8 && saw_b >= 2, "A {saw_a} times, B {saw_b} times");
+    let _ = std::io::Write::write_all(
+        &mut std::io::stderr(),
+        format!(
+            "commit kill points: {first_steps} in a first run (nothing or all), {} replacing a \
+             run (old run seen {saw_a} times, new run {} times, never a mix)\n",
+            saw_a + saw_b - 1,
+            saw_b - 1
+        )
+        .as_bytes(),
+    );
 }
 
 #[test]
@@ -276,7 +286,9 @@ fn two_concurrent_processes_on_one_folder_never_mix() {
         let (sa, sb) = (pa.wait().unwrap(), pb.wait().unwrap());
         let codes = [sa.code(), sb.code()];
         assert!(
-            codes.iter().all(|c| *c == Some(0) || *c == Some(LOCKED_EXIT)),
+            codes
+                .iter()
+                .all(|c| *c == Some(0) || *c == Some(LOCKED_EXIT)),
             "trial {trial}: {codes:?}"
         );
         assert!(codes.contains(&Some(0)), "trial {trial}: both refused");
@@ -309,7 +321,11 @@ fn leftovers_of_killed_runs_are_removed_and_nothing_else() {
     for f in ours {
         std::fs::write(out.join(f), vec![0u8; 1000]).unwrap();
     }
-    let ours_dirs = [".cafm-gen-1765800000-42-0badf00d", ".meshes.XyZ789.old", ".meshes.q1w2e3.partial"];
+    let ours_dirs = [
+        ".cafm-gen-17",
+        ".meshes.XyZ789.old",
+        ".meshes.q1w2e3.partial",
+    ];
     for d in ours_dirs {
         std::fs::create_dir_all(out.join(d).join("inner")).unwrap();
         std::fs::write(out.join(d).join("inner/x.obj"), b"v 0 0 0\n").unwrap();
@@ -387,7 +403,10 @@ fn something_else_at_an_output_name_is_refused_before_writing() {
     std::fs::write(&elsewhere, b"keep").unwrap();
     std::os::unix::fs::symlink(&elsewhere, out.join("params.csv")).unwrap();
     let err = cafm_dataset::run(&model, options(&a, &out, OUTPUTS), &mut |_| {}).unwrap_err();
-    assert!(matches!(err, DatasetError::OutputOccupied { .. }), "{err:?}");
+    assert!(
+        matches!(err, DatasetError::OutputOccupied { .. }),
+        "{err:?}"
+    );
     assert!(err.to_string().contains("params.csv"), "{err}");
     assert_eq!(std::fs::read(&elsewhere).unwrap(), b"keep");
     let left: Vec<String> = entries(&out)
@@ -459,7 +478,10 @@ fn a_full_disk_is_a_clear_error_and_nothing_is_lost() {
     let err = Job::prepare(&model, options(&big, &out, OUTPUTS)).unwrap_err();
     assert!(matches!(err, DatasetError::DiskSpace { .. }), "{err:?}");
     let msg = err.to_string();
-    assert!(msg.contains("nothing was written") && msg.contains("free"), "{msg}");
+    assert!(
+        msg.contains("nothing was written") && msg.contains("free"),
+        "{msg}"
+    );
     assert_eq!(snapshot(&out), before);
 
     // Fits by the estimate, but the disk fills during the run (another program wrote a big

@@ -492,9 +492,7 @@ fn tree(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
 
 fn without_timing(summary: &[u8]) -> serde_json::Value {
     let mut v: serde_json::Value = serde_json::from_slice(summary).unwrap();
-    // The run id names the generation; it differs between any two runs by design.
     v.as_object_mut().unwrap().remove("timing").unwrap();
-    v.as_object_mut().unwrap().remove("run").unwrap();
     v
 }
 
