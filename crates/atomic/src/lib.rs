@@ -14,7 +14,7 @@
 //! New files get the mode `File::create` gives (`0o666` less the umask, so `0o644` under the
 //! usual `022`), not tempfile's private `0o600`.
 //!
-//! Temporary names are `.NAME.XXXXXX.cafm-partial` ([`is_temp_name`] recognises them), so a
+//! Temporary names are `.NAME.XXXXXX.cafm.partial` ([`is_temp_name`] recognises them), so a
 //! later run can remove what a killed one left behind, and only that.
 //!
 //! ```
@@ -38,7 +38,7 @@ use std::path::{Path, PathBuf};
 use tempfile::NamedTempFile;
 
 /// The suffix of every temporary file or folder cafm creates while writing.
-pub const TEMP_SUFFIX: &str = ".cafm-partial";
+pub const TEMP_SUFFIX: &str = ".cafm.partial";
 
 /// Length of the random part of a temporary name (tempfile's default).
 const RANDOM_LEN: usize = 6;
@@ -195,7 +195,7 @@ fn parent_of(path: &Path) -> &Path {
     }
 }
 
-/// A tempfile builder for a temporary sibling of `name`: `.NAME.XXXXXX.cafm-partial`, created
+/// A tempfile builder for a temporary sibling of `name`: `.NAME.XXXXXX.cafm.partial`, created
 /// with the umask-honouring default mode.
 fn temp_builder(prefix: &str) -> tempfile::Builder<'_, 'static> {
     let mut b = tempfile::Builder::new();
@@ -210,7 +210,7 @@ fn temp_builder(prefix: &str) -> tempfile::Builder<'_, 'static> {
 }
 
 /// Whether `name` (a file name, not a path) has the shape of a temporary name cafm creates:
-/// `.NAME.XXXXXX.cafm-partial` with six random alphanumeric characters.
+/// `.NAME.XXXXXX.cafm.partial` with six random alphanumeric characters.
 pub fn is_temp_name(name: &OsStr) -> bool {
     let Some(name) = name.to_str() else {
         return false;
@@ -352,16 +352,16 @@ mod tests {
 
     #[test]
     fn temp_names_are_recognised_and_nothing_else() {
-        assert!(is_temp_name(OsStr::new(".params.csv.a1B2c3.cafm-partial")));
-        assert!(is_temp_name(OsStr::new(".x.000000.cafm-partial")));
+        assert!(is_temp_name(OsStr::new(".params.csv.a1B2c3.cafm.partial")));
+        assert!(is_temp_name(OsStr::new(".x.000000.cafm.partial")));
         for other in [
             "params.csv",
             ".params.csv.a1B2c3.partial",
-            "params.csv.a1B2c3.cafm-partial",
-            ".params.csv.a1B2c.cafm-partial",
-            ".params.csv.a1B2c!.cafm-partial",
-            "..a1B2c3.cafm-partial",
-            ".cafm-partial",
+            "params.csv.a1B2c3.cafm.partial",
+            ".params.csv.a1B2c.cafm.partial",
+            ".params.csv.a1B2c!.cafm.partial",
+            "..a1B2c3.cafm.partial",
+            ".cafm.partial",
         ] {
             assert!(!is_temp_name(OsStr::new(other)), "{other}");
         }

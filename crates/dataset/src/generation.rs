@@ -5,7 +5,7 @@
 //! ```text
 //! OUT/.cafm.lock                 held (flock) by the run writing OUT; never deleted
 //! OUT/.cafm-gen-RUN/             one generation: every output of run RUN (named
-//!                                .cafm-gen-RUN.cafm-partial while it is written)
+//!                                .cafm-gen-RUN.cafm.partial while it is written)
 //! OUT/current -> .cafm-gen-RUN   the one thing a commit flips
 //! OUT/params.csv -> current/params.csv      one link per output name, so the documented
 //! OUT/summary.json -> current/summary.json  paths keep working; they never change target,
@@ -23,7 +23,7 @@
 //! reads below the folder it names.
 //!
 //! The next run on a folder deletes what a killed run left ([`clean_leftovers`]): temporary
-//! names of `cafm-atomic` (`.NAME.XXXXXX.cafm-partial`), generations other than the current
+//! names of `cafm-atomic` (`.NAME.XXXXXX.cafm.partial`), generations other than the current
 //! one (`.cafm-gen-RUN`), and the temporary names of cafm's earlier layout
 //! (`.params.csv.XXXXXX.partial`, `.meshes.XXXXXX.old`, …). Nothing else is touched.
 
@@ -81,7 +81,7 @@ fn is_run_id(s: &str) -> bool {
     !s.is_empty() && s.len() <= 20 && s.bytes().all(|b| b.is_ascii_digit())
 }
 
-/// The run id of a generation folder's name (complete, or `….cafm-partial` while being
+/// The run id of a generation folder's name (complete, or `….cafm.partial` while being
 /// written), if it is one.
 fn generation_run(name: &OsStr) -> Option<&str> {
     let run = name.to_str()?.strip_prefix(GENERATION_PREFIX)?;
@@ -291,7 +291,7 @@ pub(crate) fn check_layout(out: &Path, names: &[&str]) -> Result<(), DatasetErro
     Ok(())
 }
 
-/// A random `.NAME.XXXXXX.cafm-partial` path in `dir` that does not exist yet.
+/// A random `.NAME.XXXXXX.cafm.partial` path in `dir` that does not exist yet.
 fn temp_path(dir: &Path, name: &str) -> PathBuf {
     const ALNUM: &[u8] = b"abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789";
     loop {
@@ -344,13 +344,13 @@ fn place_link(
 pub(crate) struct Generation {
     out: PathBuf,
     run: String,
-    /// Where the outputs are written: `.cafm-gen-RUN.cafm-partial` until it is complete.
+    /// Where the outputs are written: `.cafm-gen-RUN.cafm.partial` until it is complete.
     dir: PathBuf,
     published: bool,
 }
 
 impl Generation {
-    /// Creates `out/.cafm-gen-RUN.cafm-partial` for run `run` (`out` must exist and be
+    /// Creates `out/.cafm-gen-RUN.cafm.partial` for run `run` (`out` must exist and be
     /// locked); [`Generation::publish`] renames it to `.cafm-gen-RUN` when complete.
     pub(crate) fn create(out: &Path, run: &str) -> Result<Self, DatasetError> {
         let dir = out.join(format!(
@@ -560,7 +560,7 @@ mod tests {
         assert!(!is_legacy_temp_name("params.csv"));
         assert_eq!(generation_run(OsStr::new(".cafm-gen-17")), Some("17"));
         assert_eq!(
-            generation_run(OsStr::new(".cafm-gen-3.cafm-partial")),
+            generation_run(OsStr::new(".cafm-gen-3.cafm.partial")),
             Some("3")
         );
         assert!(generation_run(OsStr::new(".cafm-gen-3.partial")).is_none());

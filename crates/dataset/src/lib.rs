@@ -86,7 +86,7 @@
 //! that one rename. Killed at any point, the folder shows the previous run complete, or the
 //! new one; a failed run deletes its generation and leaves the previous outputs as they were.
 //! The next run on the folder removes what killed runs left (dead generations and
-//! `.NAME.XXXXXX.cafm-partial` temporaries) and nothing else. A reader that must not see a
+//! `.NAME.XXXXXX.cafm.partial` temporaries) and nothing else. A reader that must not see a
 //! commit happen between two files it opens resolves `current` once and reads below it.
 //! Every file goes through `cafm-atomic` (temporary name, fsync, rename); symlinks, devices,
 //! FIFOs and folders where a file goes are refused.

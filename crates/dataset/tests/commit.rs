@@ -313,8 +313,8 @@ fn leftovers_of_killed_runs_are_removed_and_nothing_else() {
     // What killed runs leave: atomic temporaries, a dead generation, the old layout's
     // temporaries (files and folders).
     let ours = [
-        ".params.csv.Ab3dE9.cafm-partial",
-        ".current.000000.cafm-partial",
+        ".params.csv.Ab3dE9.cafm.partial",
+        ".current.000000.cafm.partial",
         ".params.csv.AbC123.partial",
         ".Scaler.npy.zzzzzz.partial",
     ];
@@ -336,7 +336,7 @@ fn leftovers_of_killed_runs_are_removed_and_nothing_else() {
         ".hidden",
         ".params.csv.partial",
         ".notes.txt.AbC123.partial",
-        ".params.csv.AbC1234.cafm-partial",
+        ".params.csv.AbC1234.cafm.partial",
         "cafm-gen-1",
         ".cafm-gen-not ours",
     ];
