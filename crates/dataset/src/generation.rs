@@ -499,7 +499,18 @@ fn same_file(_: &fs::Metadata, _: &fs::Metadata) -> bool {
 /// Refuses an output folder that is one of the run's inputs or would replace one: `out`
 /// itself, any output path (through links, generations, `current`, the lock file), or the
 /// same file (device and inode) as an existing output.
+///
+/// Also refuses an `out` that exists and is not a folder (a file, a device such as
+/// `/dev/full`, a FIFO): `--out` names the output folder.
 pub(crate) fn check_not_inputs(out: &Path, inputs: &[(&str, &Path)]) -> Result<(), DatasetError> {
+    if let Ok(meta) = fs::metadata(out)
+        && !meta.is_dir()
+    {
+        return Err(DatasetError::OutputOccupied {
+            path: out.to_path_buf(),
+            message: "is not a folder (--out names the folder the outputs go to)".into(),
+        });
+    }
     let out_c = canonical_lenient(out);
     // Existing outputs, resolved (a hard link to an input is the same inode).
     let mut outputs: Vec<fs::Metadata> = Vec::new();

@@ -556,3 +556,30 @@ fn an_unwritable_folder_is_a_clear_error() {
         "{msg}"
     );
 }
+
+#[test]
+fn an_output_folder_that_is_a_file_or_device_is_refused() {
+    let model = synthetic_model();
+    let dir = temp_dir("notdir");
+    let a = input(&model, dir.path(), "a.csv", 4, 16);
+    let file = dir.path().join("file.txt");
+    std::fs::write(&file, b"keep").unwrap();
+    let mut targets = vec![file.clone()];
+    #[cfg(unix)]
+    targets.push(PathBuf::from("/dev/full"));
+    for out in targets {
+        let err = Job::prepare(&model, options(&a, &out, OUTPUTS)).unwrap_err();
+        assert!(
+            matches!(err, DatasetError::OutputOccupied { .. }),
+            "{err:?}"
+        );
+        assert!(err.to_string().contains("is not a folder"), "{err}");
+    }
+    assert_eq!(std::fs::read(&file).unwrap(), b"keep");
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt;
+        let t = std::fs::symlink_metadata("/dev/full").unwrap().file_type();
+        assert!(t.is_char_device());
+    }
+}
