@@ -412,7 +412,8 @@ impl Generation {
         }
         place_link(&out, CURRENT_LINK, Path::new(&gen_name), true, fp)?;
         self.published = true;
-        cafm_atomic::sync_dir(&out).map_err(|e| DatasetError::io(&out, e))?;
+        // The flip happened: a failed folder fsync now must not report the run as failed.
+        let _ = cafm_atomic::sync_dir(&out);
 
         // The new set is visible. What follows only tidies up; a failure leaves work for the
         // next run's clean-up, not a wrong set.

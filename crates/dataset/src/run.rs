@@ -8,13 +8,15 @@ use std::sync::mpsc;
 use std::time::Instant;
 
 use cafm_camera::ImageFrame;
-use cafm_fit::{FitOptions, FitResult, FitWorkspace, Fitter, Landmarks, Method};
+use cafm_fit::{Convergence, FitOptions, FitResult, FitWorkspace, Fitter, Landmarks, Method};
 use cafm_mesh::{MeshFormat, TriMesh};
 use cafm_model::{LandmarkScheme, MorphableModel};
 use rayon::prelude::*;
 use sha2::Digest;
 
 use crate::error::{DatasetError, RowFailure};
+use crate::estimate::OutputEstimate;
+use crate::generation::Commit;
 use crate::input::{HeightSource, InputFormat, InputRow, LandmarkReader, csv_scheme_from_header};
 use crate::output::{CafmRow, MeshNamer, WriterSpec, Writers, push_field, push_num};
 
@@ -297,10 +299,19 @@ pub struct Timing {
 /// What `summary.json` holds.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Summary {
+    /// The run's number in its output folder (1, 2, …): the generation folder `.cafm-gen-RUN`
+    /// holds exactly this run's outputs, and `current` points to it.
+    pub run: String,
     /// Rows read.
     pub rows: u64,
     /// Rows fitted (`status = ok`).
     pub fitted: u64,
+    /// Fitted rows whose convergence test did not pass (`converged = false`; `Exact` only): the
+    /// result is the best point found within the iteration limit.
+    pub not_converged: u64,
+    /// Fitted rows of `Paper`, which runs a fixed number of iterations with no convergence test
+    /// (`converged = fixed`).
+    pub fixed_iterations: u64,
     /// Rows failed.
     pub failed: u64,
     /// Every failure, in row order.
@@ -315,6 +326,8 @@ pub struct Summary {
     pub model: ModelRecord,
     /// The files written, relative to the output folder.
     pub files: Vec<String>,
+    /// The size expected before the run (printed before writing).
+    pub expected_output: OutputEstimate,
     /// Wall time, speed and threads (machine-dependent).
     pub timing: Timing,
 }
@@ -339,6 +352,7 @@ pub struct Job<'m> {
     fitter: Fitter,
     pool: rayon::ThreadPool,
     total_bytes: Option<u64>,
+    expected: OutputEstimate,
     started: Instant,
 }
 
@@ -391,6 +405,23 @@ impl<'m> Job<'m> {
             InputFormat::Cat9 => None,
             _ => std::fs::metadata(path).ok().map(|m| m.len()),
         };
+        let model_path = model.provenance().path.clone();
+        let mut inputs: Vec<(&str, &Path)> = vec![("landmark input", path.as_path())];
+        if let Some(p) = &model_path {
+            inputs.push(("model", p.as_path()));
+        }
+        if let Some(p) = &scheme_file {
+            inputs.push(("scheme file", p.as_path()));
+        }
+        crate::generation::check_not_inputs(&options.out, &inputs)?;
+        let expected = crate::estimate::check_space(
+            model,
+            scheme.len(),
+            &options.outputs,
+            reader.total_rows(),
+            path,
+            &options.out,
+        )?;
         Ok(Self {
             model,
             options,
@@ -401,6 +432,7 @@ impl<'m> Job<'m> {
             fitter,
             pool,
             total_bytes,
+            expected,
             started,
         })
     }
@@ -428,6 +460,12 @@ impl<'m> Job<'m> {
     /// Rows in the input, when known before reading.
     pub fn total_rows(&self) -> Option<u64> {
         self.reader.total_rows()
+    }
+
+    /// The expected size of the outputs, checked against the free space by [`Job::prepare`];
+    /// [`OutputEstimate::describe`] is the line to print before running.
+    pub fn expected_output(&self) -> &OutputEstimate {
+        &self.expected
     }
 
     /// Human-readable lines saying what the run uses: input, format, scheme, y-flip, fit, outputs.
@@ -498,7 +536,8 @@ impl<'m> Job<'m> {
             cafm_vertices: outputs.cafm.then_some(n),
             meshes: outputs.meshes,
         };
-        let mut writers = Writers::create(&self.options.out, &spec)?;
+        let commit = Commit::begin(&self.options.out, &spec.names())?;
+        let mut writers = Writers::create(commit.dir(), &spec)?;
         let chunk_rows = if outputs.needs_shape() {
             CHUNK_ROWS_SHAPES
         } else {
@@ -574,13 +613,18 @@ impl<'m> Job<'m> {
             failures,
             mut rmse,
             heights,
+            not_converged,
+            fixed_iterations,
         } = tally;
 
         let o = &self.options;
         let provenance = model.provenance();
         let mut summary = Summary {
+            run: commit.run().to_string(),
             rows,
             fitted: rmse.len() as u64,
+            not_converged,
+            fixed_iterations,
             failed: failures.len() as u64,
             failures,
             height_sources: heights,
@@ -607,6 +651,7 @@ impl<'m> Job<'m> {
                 components: k,
             },
             files: Vec::new(),
+            expected_output: self.expected.clone(),
             timing: Timing {
                 wall_seconds: 0.0,
                 fits_per_second: 0.0,
@@ -614,7 +659,7 @@ impl<'m> Job<'m> {
             },
         };
         let started = self.started;
-        let files = writers.commit(|names| {
+        let files = commit.finish(writers, |names| {
             summary.files = names.to_vec();
             let wall = started.elapsed().as_secs_f64();
             summary.timing.wall_seconds = wall;
@@ -736,6 +781,8 @@ struct Tally {
     failures: Vec<FailureRecord>,
     rmse: Vec<f64>,
     heights: HeightCounts,
+    not_converged: u64,
+    fixed_iterations: u64,
 }
 
 impl Tally {
@@ -759,7 +806,14 @@ impl Tally {
                 image: row.image.clone(),
                 reason,
             }),
-            None => self.rmse.push(out.rmse),
+            None => {
+                self.rmse.push(out.rmse);
+                match out.convergence {
+                    Some(Convergence::NotConverged) => self.not_converged += 1,
+                    Some(Convergence::FixedIterations) => self.fixed_iterations += 1,
+                    _ => {}
+                }
+            }
         }
         self.rows += 1;
         Ok(())
@@ -774,6 +828,7 @@ struct RowOutput {
     cafm: Option<CafmRow>,
     failure: Option<String>,
     rmse: f64,
+    convergence: Option<Convergence>,
 }
 
 struct RowContext<'a> {
@@ -817,6 +872,7 @@ impl RowContext<'_> {
             cafm: None,
             failure: Some(reason),
             rmse: f64::NAN,
+            convergence: None,
         }
     }
 
@@ -903,7 +959,7 @@ impl RowContext<'_> {
                 triangles: self.model.triangles().to_vec(),
             };
             let path = dir.join(format!("{name}.{}", mesh_extension(*format)));
-            cafm_mesh::write(&path, &mesh, *format)?;
+            crate::output::write_mesh(&path, &mesh, *format)?;
         }
         Ok(RowOutput {
             params: params_line(row, result),
@@ -912,6 +968,7 @@ impl RowContext<'_> {
             cafm,
             failure: None,
             rmse: result.rmse,
+            convergence: Some(result.convergence),
         })
     }
 }
