@@ -504,14 +504,6 @@ fn same_file(_: &fs::Metadata, _: &fs::Metadata) -> bool {
 /// Also refuses an `out` that exists and is not a folder (a file, a device such as
 /// `/dev/full`, a FIFO): `--out` names the output folder.
 pub(crate) fn check_not_inputs(out: &Path, inputs: &[(&str, &Path)]) -> Result<(), DatasetError> {
-    if let Ok(meta) = fs::metadata(out)
-        && !meta.is_dir()
-    {
-        return Err(DatasetError::OutputOccupied {
-            path: out.to_path_buf(),
-            message: "is not a folder (--out names the folder the outputs go to)".into(),
-        });
-    }
     let out_c = canonical_lenient(out);
     // Existing outputs, resolved (a hard link to an input is the same inode).
     let mut outputs: Vec<fs::Metadata> = Vec::new();
@@ -554,6 +546,15 @@ pub(crate) fn check_not_inputs(out: &Path, inputs: &[(&str, &Path)]) -> Result<(
         {
             return Err(refuse("is the same file as one of the outputs"));
         }
+    }
+    // After the input checks: `--out` at an input is better said as such.
+    if let Ok(meta) = fs::metadata(out)
+        && !meta.is_dir()
+    {
+        return Err(DatasetError::OutputOccupied {
+            path: out.to_path_buf(),
+            message: "is not a folder (--out names the folder the outputs go to)".into(),
+        });
     }
     Ok(())
 }

@@ -1,7 +1,7 @@
 //! A model built from samples of the released CAFM model spans the release's leading
 //! directions (needs `CAFM_MODEL_DIR`).
 
-use cafm_build::{Alignment, BuildOptions, Components, MeshSet, build_model, principal_angles};
+use cafm_learn::{Alignment, BuildOptions, Components, MeshSet, build_model, principal_angles};
 use cafm_mesh::TriMesh;
 use cafm_model::{MorphableModel, Spread};
 use faer::Mat;
@@ -11,8 +11,10 @@ const K: usize = 20;
 
 #[test]
 fn built_model_spans_the_released_leading_directions() {
-    let Some(dir) = std::env::var_os("CAFM_MODEL_DIR") else {
-        eprintln!("skipping: CAFM_MODEL_DIR not set");
+    let Some(dir) = cafm_testdata::dir(
+        cafm_testdata::Data::Model,
+        "built_model_spans_the_released_leading_directions",
+    ) else {
         return;
     };
     let release = MorphableModel::load_cafm_release(std::path::Path::new(&dir)).expect("release");
