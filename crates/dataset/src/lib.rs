@@ -89,7 +89,9 @@
 //! `.NAME.XXXXXX.cafm.partial` temporaries) and nothing else. A reader that must not see a
 //! commit happen between two files it opens resolves `current` once and reads below it.
 //! Every file goes through `cafm-atomic` (temporary name, fsync, rename); symlinks, devices,
-//! FIFOs and folders where a file goes are refused.
+//! FIFOs and folders where a file goes are refused. Outputs of cafm's earlier layout (regular
+//! files at the top level) are replaced by links after the flip, one by one: that one-time
+//! migration is atomic per file, not as a set.
 
 mod error;
 mod estimate;
