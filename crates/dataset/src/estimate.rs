@@ -20,8 +20,10 @@ const CSV_FLOAT: u64 = 22;
 const CSV_NAME: u64 = 48;
 /// Space a file takes at least on a typical file system (one 4 KiB block).
 const BLOCK: u64 = 4096;
-/// `summary.json` without failures, and the `.npy` headers (128 bytes each).
+/// `summary.json` without failures.
 const FIXED: u64 = 16 * 1024;
+/// The fixed-length header of every `.npy` file written.
+const NPY_HEADER: u64 = crate::npy::HEADER_LEN as u64;
 
 /// The expected size of one output.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -109,7 +111,7 @@ pub(crate) fn estimate(
         rows * (CSV_NAME + (23 + k) * CSV_FLOAT),
     ));
     if outputs.projected {
-        files.push((PROJECTED_FILE.to_string(), rows * 16 * n));
+        files.push((PROJECTED_FILE.to_string(), NPY_HEADER + rows * 16 * n));
     }
     if outputs.landmarks {
         files.push((
@@ -120,7 +122,7 @@ pub(crate) fn estimate(
     if outputs.cafm {
         let per_row = [8, 72, 24, 24, 24 * n, 24 * n];
         for (name, b) in CAFM_FILES.iter().zip(per_row) {
-            files.push((name.to_string(), rows * b));
+            files.push((name.to_string(), NPY_HEADER + rows * b));
         }
     }
     if let Some(format) = outputs.meshes {

@@ -8,7 +8,7 @@
 use std::io::{self, Seek, SeekFrom, Write};
 
 /// Total header length (magic, version, length field, dict, padding, newline); a multiple of 64.
-const HEADER_LEN: usize = 128;
+pub(crate) const HEADER_LEN: usize = 128;
 
 /// The header for a `<f8` C-order array of `shape`, padded to [`HEADER_LEN`] bytes.
 pub(crate) fn header(shape: &[usize]) -> Vec<u8> {

@@ -583,3 +583,67 @@ fn an_output_folder_that_is_a_file_or_device_is_refused() {
         assert!(t.is_char_device());
     }
 }
+
+#[test]
+fn the_expected_size_matches_what_is_written() {
+    let model = synthetic_model();
+    let dir = temp_dir("estimate");
+    let a = input(&model, dir.path(), "a.csv", 300, 17);
+    let out = dir.path().join("out");
+    let job = Job::prepare(
+        &model,
+        options(&a, &out, "params,projected,landmarks,cafm,meshes-ply"),
+    )
+    .unwrap();
+    let expected = job.expected_output().clone();
+    assert!(
+        expected
+            .describe()
+            .starts_with("expected output size: about "),
+        "{}",
+        expected.describe()
+    );
+    // The landmark file's size and first lines give the row count to within the header.
+    assert!(
+        !expected.rows_exact && (300..=301).contains(&expected.rows),
+        "{}",
+        expected.rows
+    );
+    let summary = job.run(&mut |_| {}).unwrap();
+    assert_eq!(summary.expected_output, expected);
+    let size = |name: &str| -> u64 {
+        let p = out.join(name.trim_end_matches('/'));
+        if p.is_dir() {
+            std::fs::read_dir(&p)
+                .unwrap()
+                .map(|e| e.unwrap().metadata().unwrap().len())
+                .sum()
+        } else {
+            std::fs::metadata(&p).unwrap().len()
+        }
+    };
+    let per_row = |bytes: u64| bytes as f64 / expected.rows as f64;
+    for f in &expected.files {
+        let actual = size(&f.name);
+        if f.name.ends_with(".npy") {
+            // Exact but for the estimated row count.
+            let rows = 300.0;
+            let expected_rows = expected.rows as f64;
+            let header = 128.0;
+            let predicted = header + (f.bytes as f64 - header) * rows / expected_rows;
+            assert!(
+                (predicted - actual as f64).abs() < 1.0,
+                "{}: {predicted} vs {actual}",
+                f.name
+            );
+        } else if f.name != "summary.json" {
+            // CSV text and meshes: an upper estimate, within a factor of 2.
+            let ratio = per_row(f.bytes) / (actual as f64 / 300.0);
+            assert!(
+                (1.0..2.0).contains(&ratio),
+                "{}: estimate/actual per row {ratio}",
+                f.name
+            );
+        }
+    }
+}
