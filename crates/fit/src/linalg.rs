@@ -126,6 +126,9 @@ fn pivot(row: &mut [f64], k: usize) -> bool {
 
 /// Solves `Uᵀ·Y = B` in place for the columns `cols` of the row-major `n × width` matrix
 /// `y` (B on entry, Y on exit), U from [`cholesky`]. Several right-hand sides at once.
+/// The general form of [`forward8`]/[`forward1`], which the solver uses; the tests check
+/// the kernels against it.
+#[cfg(test)]
 pub(crate) fn forward(
     u: &[f64],
     n: usize,

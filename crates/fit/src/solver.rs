@@ -19,7 +19,7 @@
 // Index-heavy numeric kernels read clearer (and match the formulas) with explicit indices.
 #![allow(clippy::needless_range_loop)]
 
-use crate::linalg::{backward, cholesky, dot, forward, forward1, forward8};
+use crate::linalg::{backward, cholesky, dot, forward1, forward8};
 use crate::model_data::Pose;
 use crate::problem::{Mode, Problem, zeroed};
 
@@ -203,12 +203,8 @@ fn project(p: &Problem, b: &mut Bufs, cols: std::ops::Range<usize>) {
             }
         }
     }
-    if cols == (0..W - 1) {
-        // All used columns (the padding column is zero and stays zero).
-        forward8(&b.chol, sl, &mut b.y);
-    } else {
-        forward(&b.chol, sl, &mut b.y, W, cols);
-    }
+    // All used columns (the padding column is zero and stays zero).
+    forward8(&b.chol, sl, &mut b.y);
 }
 
 /// `G[a][c] = v_aᵀ·P·v_c` for the 7 columns (lower triangle filled).
@@ -571,7 +567,6 @@ fn trial(
     mu: f64,
     diag: &[f64; NP],
 ) -> Option<(Pose, f64, f64)> {
-    let sl = p.sys_len();
     if !factor(p, b, mu) {
         return None;
     }
@@ -614,7 +609,6 @@ fn trial(
         }
         *z = acc;
     }
-    let _ = sl;
     coef_delta(p, b, pose, mu);
     let keep = mu / (1.0 + mu);
     let cl = p.coef_len();
