@@ -32,7 +32,11 @@ pub struct Landmark {
 ///
 /// Vertex indices are 0-based. Each landmark has a non-empty unique `name` and either
 /// `vertex` or `weights` (not both); weights are finite, non-negative, sum to 1 within
-/// 1e-9, and name each vertex at most once. Unknown fields are errors. The same in JSON:
+/// 1e-9, and name each vertex at most once. Optional: a per-landmark `noise` σⱼ (finite,
+/// > 0; given for every landmark or for none; see [`LandmarkNoise`], read by
+/// [`LandmarkScheme::read_with_noise`]) and a top-level `calibration` record of any shape
+/// (written by `calibrate-scheme`, not read). Other unknown fields are errors. The same in
+/// JSON:
 ///
 /// ```
 /// let json = r#"{ "name": "my_scheme", "landmarks": [
@@ -58,6 +62,11 @@ pub const WEIGHT_SUM_TOLERANCE: f64 = 1e-9;
 struct RawScheme {
     name: String,
     landmarks: Vec<RawLandmark>,
+    /// How a calibrated scheme was made (written by `calibrate-scheme`); kept for people,
+    /// not read.
+    #[serde(default)]
+    #[allow(dead_code, reason = "parsed only to accept and skip the record")]
+    calibration: Option<serde::de::IgnoredAny>,
 }
 
 #[derive(Deserialize)]
@@ -68,10 +77,59 @@ struct RawLandmark {
     vertex: Option<i64>,
     #[serde(default)]
     weights: Option<Vec<(i64, f64)>>,
+    #[serde(default)]
+    noise: Option<f64>,
 }
 
 const CAFM13_JSON: &str = include_str!("schemes/cafm13.json");
 const CAT9_JSON: &str = include_str!("schemes/cat9.json");
+const CAT9_VERTEX_JSON: &str = include_str!("schemes/cat9-vertex.json");
+
+/// Names of the built-in schemes, for [`LandmarkScheme::builtin`].
+pub const BUILTIN_SCHEMES: [&str; 3] = ["cafm13", "cat9", "cat9-vertex"];
+
+/// Per-landmark annotation noise σⱼ of a scheme (the optional `noise` field of a scheme
+/// file): how far annotations of landmark j scatter around the model's point, relative to
+/// the other landmarks. A fit weighs landmark j by `1/σⱼ²`, multiplying the row's own
+/// weights, so eq. 8 becomes `Σⱼ (wⱼ/σⱼ²)‖…‖² + λ Σ (α/σ)²`. `calibrate-scheme` writes σ
+/// normalised so that the mean of `1/σⱼ²` is 1, which keeps λ's meaning.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct LandmarkNoise {
+    /// σⱼ for every landmark of the scheme, in its order (finite, > 0).
+    pub sigma: Vec<f64>,
+}
+
+impl LandmarkNoise {
+    /// The fit weights `1/σⱼ²`.
+    pub fn weights(&self) -> Vec<f64> {
+        self.sigma.iter().map(|s| 1.0 / (s * s)).collect()
+    }
+
+    /// Checks there is one σ per landmark of `scheme`, each finite and > 0.
+    pub fn validate(&self, scheme: &LandmarkScheme) -> Result<(), ModelError> {
+        let err = |message: String| ModelError::Scheme {
+            scheme: scheme.name.clone(),
+            path: None,
+            message,
+        };
+        if self.sigma.len() != scheme.len() {
+            return Err(err(format!(
+                "{} noise values for {} landmarks",
+                self.sigma.len(),
+                scheme.len()
+            )));
+        }
+        for (l, &s) in scheme.landmarks.iter().zip(&self.sigma) {
+            if !(s.is_finite() && s > 0.0) {
+                return Err(err(format!(
+                    "landmark {:?}: noise {s}, expected finite and > 0",
+                    l.name
+                )));
+            }
+        }
+        Ok(())
+    }
+}
 
 impl LandmarkScheme {
     /// The 13 landmarks of the released CAFM fitting script, as 0-based vertex indices
@@ -86,7 +144,7 @@ impl LandmarkScheme {
     /// `bridge` (between the eyes). Left/right are as seen in an image of the face.
     pub fn cafm13() -> Self {
         // The embedded file is tested; failing here would be a build defect, not user input.
-        Self::builtin(CAFM13_JSON, "cafm13.json")
+        Self::embedded(CAFM13_JSON, "cafm13.json").0
     }
 
     /// The 9 landmarks of the CAT dataset (Zhang et al. 2008) in its order: `left_eye`,
@@ -106,19 +164,46 @@ impl LandmarkScheme {
     /// equal weights keep the scheme pure vertex indices (no numbers taken from the
     /// model). The test suite re-derives both patches from the mesh and compares.
     pub fn cat9() -> Self {
-        Self::builtin(CAT9_JSON, "cat9.json")
+        Self::embedded(CAT9_JSON, "cat9.json").0
     }
 
-    fn builtin(json: &str, file: &str) -> Self {
-        match Self::from_json_str(json, usize::MAX) {
+    fn embedded(json: &str, file: &str) -> (Self, Option<LandmarkNoise>) {
+        match Self::from_json_str_with_noise(json, usize::MAX) {
             Ok(s) => s,
             Err(e) => panic!("built-in landmark scheme {file} is invalid: {e}"),
         }
     }
 
+    /// The built-in scheme named `name` (one of [`BUILTIN_SCHEMES`]), with its noise if it
+    /// has any.
+    pub fn builtin_with_noise(name: &str) -> Option<(Self, Option<LandmarkNoise>)> {
+        let (json, file) = match name {
+            "cafm13" => (CAFM13_JSON, "cafm13.json"),
+            "cat9" => (CAT9_JSON, "cat9.json"),
+            "cat9-vertex" => (CAT9_VERTEX_JSON, "cat9-vertex.json"),
+            _ => return None,
+        };
+        Some(Self::embedded(json, file))
+    }
+
+    /// The built-in scheme named `name` (one of [`BUILTIN_SCHEMES`]).
+    pub fn builtin(name: &str) -> Option<Self> {
+        Self::builtin_with_noise(name).map(|(s, _)| s)
+    }
+
     /// Reads a scheme from JSON or TOML (by extension) and validates it for `vertex_count`.
-    /// The format is described on [`LandmarkScheme`].
+    /// The format is described on [`LandmarkScheme`]; a `noise` field is validated and
+    /// dropped (use [`LandmarkScheme::read_with_noise`] to keep it).
     pub fn read(path: &Path, vertex_count: usize) -> Result<Self, ModelError> {
+        Ok(Self::read_with_noise(path, vertex_count)?.0)
+    }
+
+    /// Like [`LandmarkScheme::read`], also returning the per-landmark noise when the file
+    /// gives one.
+    pub fn read_with_noise(
+        path: &Path,
+        vertex_count: usize,
+    ) -> Result<(Self, Option<LandmarkNoise>), ModelError> {
         let text = std::fs::read_to_string(path).map_err(|e| ModelError::io(path, e))?;
         let ext = path
             .extension()
@@ -143,6 +228,15 @@ impl LandmarkScheme {
 
     /// Parses a scheme from JSON text (the file format) and validates it for `vertex_count`.
     pub fn from_json_str(text: &str, vertex_count: usize) -> Result<Self, ModelError> {
+        Ok(Self::from_json_str_with_noise(text, vertex_count)?.0)
+    }
+
+    /// Like [`LandmarkScheme::from_json_str`], also returning the per-landmark noise when
+    /// the text gives one.
+    pub fn from_json_str_with_noise(
+        text: &str,
+        vertex_count: usize,
+    ) -> Result<(Self, Option<LandmarkNoise>), ModelError> {
         let raw: RawScheme = serde_json::from_str(text).map_err(|e| ModelError::Scheme {
             scheme: String::new(),
             path: None,
@@ -158,14 +252,14 @@ impl LandmarkScheme {
             path: None,
             message: e.to_string(),
         })?;
-        Self::from_raw(raw, vertex_count, None)
+        Ok(Self::from_raw(raw, vertex_count, None)?.0)
     }
 
     fn from_raw(
         raw: RawScheme,
         vertex_count: usize,
         path: Option<&Path>,
-    ) -> Result<Self, ModelError> {
+    ) -> Result<(Self, Option<LandmarkNoise>), ModelError> {
         let err = |message: String| ModelError::Scheme {
             scheme: raw.name.clone(),
             path: path.map(Path::to_path_buf),
@@ -204,11 +298,23 @@ impl LandmarkScheme {
                 weights,
             });
         }
+        let with_noise = raw.landmarks.iter().filter(|l| l.noise.is_some()).count();
+        if with_noise != 0 && with_noise != raw.landmarks.len() {
+            let j = raw.landmarks.iter().position(|l| l.noise.is_none());
+            let j = j.unwrap_or_default();
+            return Err(err(format!(
+                "landmark {j} ({:?}): no `noise`, which other landmarks give (give it for all or none)",
+                raw.landmarks[j].name
+            )));
+        }
         let scheme = LandmarkScheme {
             name: raw.name.clone(),
             landmarks,
         };
-        scheme.validate(vertex_count).map_err(|e| match e {
+        let noise = (with_noise != 0).then(|| LandmarkNoise {
+            sigma: raw.landmarks.iter().map(|l| l.noise.unwrap_or(1.0)).collect(),
+        });
+        let relocate = |e: ModelError| match e {
             ModelError::Scheme {
                 scheme, message, ..
             } => ModelError::Scheme {
@@ -217,8 +323,12 @@ impl LandmarkScheme {
                 message,
             },
             other => other,
-        })?;
-        Ok(scheme)
+        };
+        scheme.validate(vertex_count).map_err(relocate)?;
+        if let Some(n) = &noise {
+            n.validate(&scheme).map_err(relocate)?;
+        }
+        Ok((scheme, noise))
     }
 
     /// Checks names are unique and non-empty, weights finite, non-negative and summing to 1
