@@ -4,6 +4,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+mod evaluate;
 mod fit_dataset;
 mod model_cmds;
 mod shape;
@@ -30,6 +31,10 @@ enum Command {
     ExportGltf(model_cmds::ExportArgs),
     /// Regenerate the demo model and landmarks (fixtures/demo) from the procedural generator.
     BuildDemo(model_cmds::DemoArgs),
+    /// Leave-one-landmark-out error of fits on a landmark dataset, and annotation QC.
+    Evaluate(evaluate::EvaluateArgs),
+    /// Learn where a dataset's annotations sit on the mesh surface: a calibrated scheme.
+    CalibrateScheme(evaluate::CalibrateArgs),
 }
 
 fn main() -> ExitCode {
@@ -41,6 +46,8 @@ fn main() -> ExitCode {
         Command::ModelReport(args) => model_cmds::report(args),
         Command::ExportGltf(args) => model_cmds::export(args),
         Command::BuildDemo(args) => model_cmds::build_demo(args),
+        Command::Evaluate(args) => evaluate::run_evaluate(args),
+        Command::CalibrateScheme(args) => evaluate::run_calibrate(args),
     };
     match result {
         Ok(code) => code,

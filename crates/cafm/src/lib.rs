@@ -41,7 +41,8 @@
 //! release loader, model files, landmark schemes), [`camera`] (eq. 3 and the angle and
 //! pixel conventions), [`affine`] (the Gold Standard affine camera), [`fit`] (eq. 8:
 //! Algorithm 1 and the exact minimiser), [`mesh`] (OBJ, PLY, glTF), [`dataset`] (whole
-//! landmark files in, parameters and meshes out), [`build`] (models from meshes, quality
+//! landmark files in, parameters and meshes out), [`eval`] (leave-one-landmark-out
+//! evaluation and scheme calibration), [`build`] (models from meshes, quality
 //! measures, glTF morph targets) and [`synth`] (procedural heads). The everyday types are
 //! in [`prelude`] and at the crate root.
 //!
@@ -54,6 +55,7 @@ pub use cafm_affine as affine;
 pub use cafm_build as build;
 pub use cafm_camera as camera;
 pub use cafm_dataset as dataset;
+pub use cafm_eval as eval;
 pub use cafm_fit as fit;
 pub use cafm_mesh as mesh;
 pub use cafm_model as model;
