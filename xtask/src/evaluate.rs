@@ -271,7 +271,8 @@ fn describe(r: &EvalReport, wall: f64) -> String {
 #[command(after_help = "\
 For each landmark of --scheme, learns the point on the mesh surface (a triangle and barycentric \
 weights) that best predicts the annotations of --landmarks when that landmark is left out, \
-alternating leave-one-out fits and least-squares moves until the training error stops falling. \
+alternating leave-one-out fits and least-squares moves (one point at a time, the most helpful \
+significant move first) until the training error stops falling. \
 The output is a scheme file (usable with --scheme) with a `calibration` record: training set, \
 size, options, training error before and after. With --folds K it cross-validates instead \
 (calibrate on K−1 parts, evaluate the held-out part) and writes nothing unless --json is given.")]
@@ -295,9 +296,13 @@ pub struct CalibrateArgs {
     /// Candidate λ values (comma list), chosen by the training error [default: --lambda].
     #[arg(long, value_name = "L1,L2,…", value_delimiter = ',')]
     lambdas: Vec<f64>,
-    /// Most alternation sweeps.
+    /// Most moves, in multiples of the number of landmarks.
     #[arg(long, default_value_t = 10, value_name = "N")]
     max_sweeps: usize,
+    /// A point moves only if its training cost falls by more than S × (cost / rows), the
+    /// average decrease two free parameters buy on pure noise.
+    #[arg(long, default_value_t = cafm::eval::DEFAULT_SIGNIFICANCE, value_name = "S")]
+    significance: f64,
     /// Cross-validate over K folds instead of writing a scheme.
     #[arg(long, value_name = "K")]
     folds: Option<usize>,
@@ -328,6 +333,7 @@ pub fn run_calibrate(args: CalibrateArgs) -> anyhow::Result<ExitCode> {
         noise: args.noise,
         lambdas: args.lambdas.clone(),
         max_sweeps: args.max_sweeps,
+        significance: args.significance,
         threads: args.input.threads,
     };
     let start = Instant::now();

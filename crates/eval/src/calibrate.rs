@@ -5,6 +5,7 @@ use std::collections::BTreeMap;
 use cafm_camera::ImageFrame;
 use cafm_fit::FitOptions;
 use cafm_model::{LandmarkNoise, LandmarkScheme, MorphableModel};
+
 use rayon::prelude::*;
 
 use crate::lolo::{Engine, EvalOptions, LeftOut, Normaliser, RowEval, Sample, with_threads};
@@ -13,6 +14,9 @@ use crate::{EvalError, EvalReport};
 
 /// Default move limit, in vertex spacings (median edge lengths of the mean mesh).
 pub const DEFAULT_MAX_MOVE_SPACINGS: f64 = 4.0;
+
+/// Default [`CalibrateOptions::significance`].
+pub const DEFAULT_SIGNIFICANCE: f64 = 10.0;
 
 /// Options of [`calibrate`].
 #[derive(Debug, Clone, PartialEq)]
@@ -39,6 +43,11 @@ pub struct CalibrateOptions {
     pub lambdas: Vec<f64>,
     /// Most alternation sweeps per λ (each: one leave-one-out pass, then every point moved).
     pub max_sweeps: usize,
+    /// A point moves only if its training cost falls by more than this many times what
+    /// fitting two free parameters to pure noise removes on average (`cost / rows`). The
+    /// leave-one-out error is nearly unchanged when *all* points drift together (the
+    /// camera absorbs it), so without this test right points wander along with wrong ones.
+    pub significance: f64,
     /// Worker threads (`None`: the current rayon pool).
     pub threads: Option<usize>,
 }
@@ -53,6 +62,7 @@ impl Default for CalibrateOptions {
             noise: false,
             lambdas: Vec::new(),
             max_sweeps: 10,
+            significance: DEFAULT_SIGNIFICANCE,
             threads: None,
         }
     }
@@ -165,6 +175,14 @@ fn prepare<'m>(
     if model.triangles().is_empty() {
         return Err(EvalError::Options {
             message: "the model has no triangles: no surface to move points on".into(),
+        });
+    }
+    if !(options.significance.is_finite() && options.significance >= 0.0) {
+        return Err(EvalError::Options {
+            message: format!(
+                "significance must be finite and ≥ 0, got {}",
+                options.significance
+            ),
         });
     }
     if options.max_sweeps == 0 {
@@ -368,7 +386,8 @@ fn update_group(
     scheme: &LandmarkScheme,
     group: &[(usize, Role)],
     obs: &[Observations<'_>],
-) -> Vec<Vec<(u32, f64)>> {
+    significance: f64,
+) -> Move {
     let lead = group[0].0;
     let patch = &prep.patches[lead];
     // Every vertex any candidate of any member needs.
@@ -389,11 +408,13 @@ fn update_group(
         .map(|&(j, _)| projector.table(&obs[j], &need))
         .collect();
     // The current definition is a candidate too: a point stays unless a move helps.
-    let mut best_cost: f64 = group
+    let current: f64 = group
         .iter()
         .zip(&tables)
         .map(|(&(j, _), tab)| fixed_cost(&scheme.landmarks[j].weights, &obs[j], tab))
         .sum();
+    let count: usize = group.iter().map(|&(j, _)| obs[j].rows.len()).sum();
+    let mut best_cost = current;
     let mut best: Vec<Vec<(u32, f64)>> = group
         .iter()
         .map(|&(j, _)| scheme.landmarks[j].weights.clone())
@@ -422,7 +443,21 @@ fn update_group(
             best = member_corners.iter().map(|cs| merge(cs, b)).collect();
         }
     }
-    best
+    let gain = current - best_cost;
+    Move {
+        defs: best,
+        gain: gain / current.max(f64::MIN_POSITIVE),
+        significant: gain > significance * current / count.max(1) as f64,
+    }
+}
+
+/// The best move of one group and whether it is worth making.
+struct Move {
+    defs: Vec<Vec<(u32, f64)>>,
+    /// Relative decrease of the group's training cost.
+    gain: f64,
+    /// Whether the decrease passes the significance test.
+    significant: bool,
 }
 
 /// The groups of landmarks that move together.
@@ -509,50 +544,61 @@ fn run_lambda(
     let mut noise = start_noise;
     let mut sweeps = Vec::new();
     let mut best: Option<(LandmarkScheme, Option<LandmarkNoise>, f64)> = None;
-    let mut noise_rounds = 0;
-    loop {
+    for round in 0..3 {
         let opts = eval_opts(noise.clone());
-        let engine = Engine::new(prep.model, &scheme, &opts)?;
-        let pass = engine.rows(samples, true);
-        let mean = summary_mean(&pass);
-        sweeps.push(mean);
-        let improved = best
-            .as_ref()
-            .is_none_or(|b| mean < b.2 * (1.0 - 1e-9));
-        if improved {
-            best = Some((scheme.clone(), noise.clone(), mean));
-        }
-        let sweeps_done = sweeps.len();
-        if !improved || sweeps_done >= options.max_sweeps * (noise_rounds + 1) {
-            // Points have settled for this noise; try re-estimating the noise once more.
-            if options.noise && noise_rounds < 2 {
-                let (bs, _, _) = best.clone().unwrap_or((scheme.clone(), None, mean));
-                let b_eng = Engine::new(prep.model, &bs, &opts)?;
-                let b_pass = b_eng.rows(samples, false);
-                match estimate_noise(&b_pass, n) {
-                    Some(nz) if Some(&nz) != noise.as_ref() => {
-                        noise_rounds += 1;
-                        scheme = bs;
-                        noise = Some(nz);
-                        continue;
-                    }
-                    _ => break,
+        let mut stale = 0;
+        for _ in 0..options.max_sweeps * groups.len() {
+            // One leave-one-out pass of the current scheme: its training error, and the
+            // fits every move is computed from.
+            let pass = Engine::new(prep.model, &scheme, &opts)?.rows(samples, true);
+            let mean = summary_mean(&pass);
+            sweeps.push(mean);
+            if best.as_ref().is_none_or(|b| mean < b.2 * (1.0 - 1e-9)) {
+                best = Some((scheme.clone(), noise.clone(), mean));
+                stale = 0;
+            } else {
+                stale += 1;
+                if stale == 3 {
+                    break;
                 }
             }
-            break;
-        }
-        let obs: Vec<Observations<'_>> = (0..n).map(|j| observations(j, samples, &pass)).collect();
-        let updates: Vec<(Vec<(usize, Role)>, Vec<Vec<(u32, f64)>>)> = groups
-            .par_iter()
-            .map(|g| (g.clone(), update_group(prep, &scheme, g, &obs)))
-            .collect();
-        let mut next = scheme.clone();
-        for (g, defs) in updates {
-            for ((j, _), w) in g.into_iter().zip(defs) {
-                next.landmarks[j].weights = w;
+            // Greedy: only the group whose move helps most (relatively) moves, then
+            // everything is refitted. The leave-one-out error hardly changes when all
+            // points drift together (the camera absorbs it), and wrong points spoil the
+            // fits that predict right ones; moving one point at a time, wrong ones first,
+            // keeps right points where they are.
+            let obs: Vec<Observations<'_>> =
+                (0..n).map(|j| observations(j, samples, &pass)).collect();
+            let moves: Vec<Move> = groups
+                .par_iter()
+                .map(|g| update_group(prep, &scheme, g, &obs, options.significance))
+                .collect();
+            let Some((g, m)) = groups
+                .iter()
+                .zip(moves)
+                .filter(|(_, m)| m.significant)
+                .max_by(|a, b| a.1.gain.total_cmp(&b.1.gain))
+            else {
+                break;
+            };
+            for (&(j, _), w) in g.iter().zip(m.defs) {
+                scheme.landmarks[j].weights = w;
             }
         }
-        scheme = next;
+        if !options.noise || round == 2 {
+            break;
+        }
+        // The points have settled for this noise: estimate it from the best scheme's
+        // residuals and alternate again with it.
+        let Some((bs, _, _)) = best.clone() else { break };
+        let b_pass = Engine::new(prep.model, &bs, &opts)?.rows(samples, false);
+        match estimate_noise(&b_pass, n) {
+            Some(nz) if Some(&nz) != noise.as_ref() => {
+                scheme = bs;
+                noise = Some(nz);
+            }
+            _ => break,
+        }
     }
     let (scheme, noise, mean) = best.unwrap_or((start.clone(), None, f64::NAN));
     Ok(Run {
@@ -720,6 +766,7 @@ impl Calibration {
                 "vertex_spacing": self.vertex_spacing,
                 "noise": options.noise,
                 "max_sweeps": options.max_sweeps,
+                "significance": options.significance,
                 "normaliser": format!("{:?}", options.normaliser),
             },
             "lolo_before": self.before,

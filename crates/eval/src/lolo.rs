@@ -429,13 +429,15 @@ impl<'a> Engine<'a> {
         x
     }
 
-    /// The leave-one-out pass over one row; with `keep`, also each fit's camera and α.
+    /// The leave-one-out pass over one row (only the landmarks in `only`, if given); with
+    /// `keep`, also each fit's camera and α.
     pub fn row(
         &self,
         s: &Sample,
         ws: &mut FitWorkspace,
         out: &mut FitResult,
         keep: bool,
+        only: Option<&[usize]>,
     ) -> (RowEval, Vec<Option<LeftOut>>) {
         let n = self.scheme.len();
         let mut row = RowEval {
@@ -479,6 +481,9 @@ impl<'a> Engine<'a> {
         };
         for j in 0..n {
             let Some(u) = up[j] else { continue };
+            if only.is_some_and(|o| !o.contains(&j)) {
+                continue;
+            }
             lm.points[j] = None;
             match self.fitter.fit_into(&lm, &self.options, ws, out) {
                 Ok(()) => {
@@ -510,11 +515,21 @@ impl<'a> Engine<'a> {
 
     /// The pass over many rows, in parallel, results in input order.
     pub fn rows(&self, samples: &[Sample], keep: bool) -> Vec<(RowEval, Vec<Option<LeftOut>>)> {
+        self.rows_only(samples, keep, None)
+    }
+
+    /// [`Engine::rows`] for the landmarks in `only`.
+    pub fn rows_only(
+        &self,
+        samples: &[Sample],
+        keep: bool,
+        only: Option<&[usize]>,
+    ) -> Vec<(RowEval, Vec<Option<LeftOut>>)> {
         samples
             .par_iter()
             .map_init(
                 || (FitWorkspace::new(), FitResult::empty()),
-                |(ws, out), s| self.row(s, ws, out, keep),
+                |(ws, out), s| self.row(s, ws, out, keep, only),
             )
             .collect()
     }

@@ -1,0 +1,226 @@
+//! Scheme calibration: synthetic recovery of moved points with known truth, symmetry,
+//! noise, options, and the shipped cat9 scheme.
+
+use std::path::PathBuf;
+
+use cafm_dataset::{SyntheticSpec, synthetic_rows};
+use cafm_eval::{CalibrateOptions, EvalError, Sample, calibrate, mirror_map, vertex_spacing};
+use cafm_fit::FitOptions;
+use cafm_model::{Landmark, LandmarkScheme, MorphableModel};
+
+fn rows(model: &MorphableModel, truth: &LandmarkScheme, n: usize, noise_px: f64) -> Vec<Sample> {
+    let spec = SyntheticSpec {
+        rows: n,
+        seed: 5,
+        noise_px,
+        spread: model.plausible_spread(),
+        ..SyntheticSpec::default()
+    };
+    synthetic_rows(model, truth, spec)
+        .unwrap()
+        .enumerate()
+        .map(|(i, r)| {
+            let r = r.unwrap();
+            Sample {
+                image: r.image,
+                file: PathBuf::from("synthetic"),
+                line: i as u64 + 1,
+                height: Some(r.image_height),
+                points: Ok(r.pixels),
+            }
+        })
+        .collect()
+}
+
+fn position(model: &MorphableModel, w: &[(u32, f64)]) -> [f64; 3] {
+    let mut p = [0.0; 3];
+    for &(v, x) in w {
+        for c in 0..3 {
+            p[c] += x * model.mean()[v as usize][c];
+        }
+    }
+    p
+}
+
+fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
+    (0..3).map(|c| (a[c] - b[c]).powi(2)).sum::<f64>().sqrt()
+}
+
+/// The vertex nearest to `target_spacings` vertex spacings from `v`, on the face's side
+/// (similar z), so a moved point is still on the visible surface.
+fn vertex_at(model: &MorphableModel, v: u32, distance: f64) -> u32 {
+    let p = model.mean()[v as usize];
+    (0..model.vertex_count() as u32)
+        .min_by(|&a, &b| {
+            let da = (dist(model.mean()[a as usize], p) - distance).abs()
+                + (model.mean()[a as usize][2] - p[2]).abs();
+            let db = (dist(model.mean()[b as usize], p) - distance).abs()
+                + (model.mean()[b as usize][2] - p[2]).abs();
+            da.total_cmp(&db)
+        })
+        .unwrap()
+}
+
+/// Truth scheme `truth` generates the data; the calibration starts from a copy whose
+/// landmarks `moved` sit 2.5–3 vertex spacings off. It must bring every point to within
+/// a fraction of a spacing of the truth (the points that predict best need not be exactly
+/// the generating ones: λ = 3000 biases the fits, and the calibrated training error ends
+/// slightly *below* the truth's), and leave most right points exactly where they were.
+fn recovers(model: &MorphableModel, truth: &LandmarkScheme, moved: &[usize], fit: FitOptions) {
+    let spacing = vertex_spacing(model.mean(), model.triangles());
+    let mut start = truth.clone();
+    for &j in moved {
+        let v = truth.landmarks[j].weights[0].0;
+        start.landmarks[j].weights = vec![(vertex_at(model, v, 2.5 * spacing), 1.0)];
+    }
+    let data = rows(model, truth, 300, 1.0);
+    let options = CalibrateOptions {
+        fit,
+        max_move: Some(4.0 * spacing),
+        ..CalibrateOptions::default()
+    };
+    let cal = calibrate(model, &start, None, &data, &options).unwrap();
+    let at_truth = cafm_eval::evaluate_samples(
+        model,
+        truth,
+        &data,
+        &cafm_eval::EvalOptions {
+            fit,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    eprintln!(
+        "training LOLO {:.4} → {:.4} (truth {:.4}), sweeps {:?}",
+        cal.before.mean, cal.after.mean, at_truth.mean, cal.trials[0].sweeps
+    );
+    let mut worst: (f64, String) = (0.0, String::new());
+    let mut unmoved = 0;
+    for (j, l) in cal.scheme.landmarks.iter().enumerate() {
+        let got = position(model, &l.weights);
+        let want = position(model, &truth.landmarks[j].weights);
+        let from = position(model, &start.landmarks[j].weights);
+        let off = dist(got, want) / spacing;
+        eprintln!(
+            "{:<12} start {:.2} spacings off, calibrated {off:.3} off",
+            l.name,
+            dist(from, want) / spacing
+        );
+        if !moved.contains(&j) && l.weights == truth.landmarks[j].weights {
+            unmoved += 1;
+        }
+        if off > worst.0 {
+            worst = (off, l.name.clone());
+        }
+    }
+    assert!(worst.0 < 0.7, "{}: {:.3} spacings from the truth", worst.1, worst.0);
+    let right = truth.len() - moved.len();
+    assert!(2 * unmoved >= right, "only {unmoved} of {right} right points stayed exactly");
+    assert!(cal.after.mean < cal.before.mean);
+}
+
+#[test]
+fn recovers_moved_points_on_the_real_model() {
+    let Some(dir) = cafm_testdata::dir(
+        cafm_testdata::Data::Model,
+        "recovers_moved_points_on_the_real_model",
+    ) else {
+        return;
+    };
+    let model = MorphableModel::load(&dir).unwrap();
+    // cafm13's vertices for the cat9 points, the eyes at one of cafm13's eye vertices.
+    let truth = LandmarkScheme {
+        name: "truth".into(),
+        landmarks: [1104u32, 463, 589, 775, 780, 716, 73, 136, 120]
+            .iter()
+            .zip(["left_eye", "right_eye", "mouth", "l1", "l2", "l3", "r1", "r2", "r3"])
+            .map(|(&v, n)| Landmark {
+                name: n.into(),
+                weights: vec![(v, 1.0)],
+            })
+            .collect(),
+    };
+    recovers(&model, &truth, &[2, 4, 8], FitOptions::for_model(&model));
+}
+
+#[test]
+fn symmetric_calibration_keeps_mirror_pairs_mirrored() {
+    let model = cafm_build::demo_model().unwrap();
+    let truth = model.scheme("cat9").unwrap().clone();
+    let (mirror, worst) = mirror_map(model.mean());
+    let spacing = vertex_spacing(model.mean(), model.triangles());
+    eprintln!("demo mesh mirror error {:.3} spacings", worst / spacing);
+    let data = rows(&model, &truth, 120, 1.0);
+    let options = CalibrateOptions {
+        fit: FitOptions::for_model(&model),
+        symmetric: true,
+        max_sweeps: 3,
+        ..CalibrateOptions::default()
+    };
+    let cal = calibrate(&model, &truth, None, &data, &options).unwrap();
+    // left_eye ↔ right_eye: the right eye's weights are the left's with the vertex map.
+    let s = &cal.scheme.landmarks;
+    let mut mapped: Vec<(u32, f64)> = s[0].weights.iter().map(|&(v, w)| (mirror[v as usize], w)).collect();
+    mapped.sort_by_key(|x| x.0);
+    assert_eq!(mapped, s[1].weights, "{:?} vs {:?}", s[0].weights, s[1].weights);
+}
+
+#[test]
+fn noise_and_lambda_choice_are_recorded() {
+    let model = cafm_build::demo_model().unwrap();
+    let truth = model.scheme("cat9").unwrap().clone();
+    let data = rows(&model, &truth, 80, 1.0);
+    let base = FitOptions::for_model(&model);
+    let options = CalibrateOptions {
+        fit: base,
+        noise: true,
+        lambdas: vec![base.lambda * 0.5, base.lambda, base.lambda * 2.0],
+        max_sweeps: 2,
+        ..CalibrateOptions::default()
+    };
+    let cal = calibrate(&model, &truth, None, &data, &options).unwrap();
+    assert_eq!(cal.trials.len(), 3);
+    let best = cal
+        .trials
+        .iter()
+        .min_by(|a, b| a.after.total_cmp(&b.after))
+        .unwrap();
+    assert_eq!(best.lambda, cal.lambda);
+    if let Some(n) = &cal.noise {
+        n.validate(&cal.scheme).unwrap();
+        let mean_w = n.weights().iter().sum::<f64>() / n.sigma.len() as f64;
+        assert!((mean_w - 1.0).abs() < 1e-12, "{mean_w}");
+    }
+    // The written file reads back as the same scheme and noise.
+    let record = cal.record("synthetic", &options);
+    let text = cafm_eval::scheme_json(&cal.scheme, cal.noise.as_ref(), Some(&record));
+    let (back, noise) = LandmarkScheme::from_json_str_with_noise(&text, model.vertex_count()).unwrap();
+    assert_eq!(back, cal.scheme);
+    assert_eq!(noise, cal.noise);
+    assert_eq!(record["rows"], 80);
+    assert!(record["lolo_before"]["mean"].as_f64().unwrap() >= record["lolo_after"]["mean"].as_f64().unwrap());
+}
+
+#[test]
+fn bad_options_are_errors() {
+    let model = cafm_build::demo_model().unwrap();
+    let truth = model.scheme("cat9").unwrap().clone();
+    let data = rows(&model, &truth, 10, 1.0);
+    for options in [
+        CalibrateOptions {
+            max_move: Some(-1.0),
+            ..CalibrateOptions::default()
+        },
+        CalibrateOptions {
+            lambdas: vec![0.0],
+            ..CalibrateOptions::default()
+        },
+        CalibrateOptions {
+            max_sweeps: 0,
+            ..CalibrateOptions::default()
+        },
+    ] {
+        let e = calibrate(&model, &truth, None, &data, &options).unwrap_err();
+        assert!(matches!(e, EvalError::Options { .. }), "{e}");
+    }
+}
