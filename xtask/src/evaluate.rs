@@ -104,7 +104,7 @@ fn load(input: &Input) -> anyhow::Result<Loaded> {
     };
     if let Some(l) = input.lambda {
         anyhow::ensure!(l.is_finite() && l > 0.0, "--lambda must be > 0, got {l}");
-        fit.lambda = l;
+        fit.lambda = Some(l);
     }
     let normaliser = Normaliser::parse(&input.normalise)?;
     Ok(Loaded {

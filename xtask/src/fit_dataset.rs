@@ -9,7 +9,7 @@ use cafm::dataset::{InputFormat, Job, Outputs, Progress, RunOptions, SchemeChoic
 use cafm::fit::{FitOptions, Method};
 use cafm::model::{MorphableModel, SigmaMeaning};
 
-/// The demo model and landmarks that `cafm-build` ships.
+/// The demo model and landmarks that `cafm-learn` ships.
 const DEMO_DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../fixtures/demo");
 
 /// Arguments of `fit-dataset`.
@@ -100,7 +100,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         model.vertex_count(),
         model.component_count()
     );
-    let lambda_default = FitOptions::for_model(&model).lambda;
+    let lambda_default = FitOptions::model_lambda(&model);
     if args.lambda.is_none() {
         eprintln!(
             "λ = {lambda_default} ({})",
@@ -130,7 +130,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             } else {
                 Method::Exact
             },
-            lambda: args.lambda.unwrap_or(lambda_default),
+            lambda: args.lambda,
             iterations: args.iterations,
             ..FitOptions::for_model(&model)
         },

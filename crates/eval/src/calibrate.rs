@@ -21,8 +21,8 @@ pub const DEFAULT_SIGNIFICANCE: f64 = 10.0;
 /// Options of [`calibrate`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct CalibrateOptions {
-    /// Fitting options of the leave-one-out fits; `fit.lambda` is the λ used when
-    /// `lambdas` is empty.
+    /// Fitting options of the leave-one-out fits; `fit.lambda` (or the model's own λ) is
+    /// the λ used when `lambdas` is empty.
     pub fit: FitOptions,
     /// The size training errors are divided by (each row's squared error is weighted by
     /// 1/normaliser², so large images do not dominate).
@@ -531,7 +531,7 @@ fn run_lambda(
 ) -> Result<Run, EvalError> {
     let eval_opts = |noise: Option<LandmarkNoise>| EvalOptions {
         fit: FitOptions {
-            lambda,
+            lambda: Some(lambda),
             ..options.fit
         },
         normaliser: options.normaliser.clone(),
@@ -651,7 +651,12 @@ fn calibrate_inner(
     };
     let before = crate::evaluate_samples(model, scheme, samples, &base)?;
     let lambdas = if options.lambdas.is_empty() {
-        vec![options.fit.lambda]
+        vec![
+            options
+                .fit
+                .lambda
+                .unwrap_or_else(|| FitOptions::model_lambda(model)),
+        ]
     } else {
         options.lambdas.clone()
     };
@@ -676,7 +681,7 @@ fn calibrate_inner(
     };
     let after_opts = EvalOptions {
         fit: FitOptions {
-            lambda,
+            lambda: Some(lambda),
             ..options.fit
         },
         noise: run.noise.clone(),
@@ -860,7 +865,7 @@ pub fn cross_validate(
         before.push(crate::evaluate_samples(model, scheme, &test, &base)?);
         let opts = EvalOptions {
             fit: FitOptions {
-                lambda: cal.lambda,
+                lambda: Some(cal.lambda),
                 ..options.fit
             },
             noise: cal.noise.clone(),

@@ -399,15 +399,13 @@ impl<'a> Engine<'a> {
         options: &EvalOptions,
     ) -> Result<Self, EvalError> {
         let norm = options.normaliser.resolve(scheme)?;
-        let fitter = Fitter::new(model, scheme, options.fit)?;
+        let mut fitter = Fitter::new(model, scheme, options.fit)?;
+        if let Some(n) = &options.noise {
+            n.validate(scheme)?;
+            fitter = fitter.with_landmark_noise(n)?;
+        }
         let basis = model.landmark_basis(scheme)?;
-        let weights = match &options.noise {
-            Some(n) => {
-                n.validate(scheme)?;
-                n.weights()
-            }
-            None => vec![1.0; scheme.len()],
-        };
+        let weights = vec![1.0; scheme.len()];
         Ok(Self {
             scheme,
             fitter,
@@ -560,7 +558,7 @@ impl<'a> Engine<'a> {
             landmarks: self.scheme.landmarks.iter().map(|l| l.name.clone()).collect(),
             normaliser: self.norm.describe(self.scheme),
             method: format!("{:?}", self.options.method).to_lowercase(),
-            lambda: self.options.lambda,
+            lambda: self.fitter.lambda(&self.options),
             evaluated: all.len(),
             not_evaluated,
             mean: overall.mean,

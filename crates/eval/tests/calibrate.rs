@@ -145,7 +145,7 @@ fn recovers_moved_points_on_the_real_model() {
 
 #[test]
 fn symmetric_calibration_keeps_mirror_pairs_mirrored() {
-    let model = cafm_build::demo_model().unwrap();
+    let model = cafm_demo::demo_model().unwrap();
     let truth = model.scheme("cat9").unwrap().clone();
     let (mirror, worst) = mirror_map(model.mean());
     let spacing = vertex_spacing(model.mean(), model.triangles());
@@ -167,14 +167,14 @@ fn symmetric_calibration_keeps_mirror_pairs_mirrored() {
 
 #[test]
 fn noise_and_lambda_choice_are_recorded() {
-    let model = cafm_build::demo_model().unwrap();
+    let model = cafm_demo::demo_model().unwrap();
     let truth = model.scheme("cat9").unwrap().clone();
     let data = rows(&model, &truth, 80, 1.0);
     let base = FitOptions::for_model(&model);
     let options = CalibrateOptions {
         fit: base,
         noise: true,
-        lambdas: vec![base.lambda * 0.5, base.lambda, base.lambda * 2.0],
+        lambdas: [0.5, 1.0, 2.0].map(|x| x * FitOptions::model_lambda(&model)).to_vec(),
         max_sweeps: 2,
         ..CalibrateOptions::default()
     };
@@ -203,7 +203,7 @@ fn noise_and_lambda_choice_are_recorded() {
 
 #[test]
 fn bad_options_are_errors() {
-    let model = cafm_build::demo_model().unwrap();
+    let model = cafm_demo::demo_model().unwrap();
     let truth = model.scheme("cat9").unwrap().clone();
     let data = rows(&model, &truth, 10, 1.0);
     for options in [

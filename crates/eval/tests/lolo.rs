@@ -10,7 +10,7 @@ use cafm_fit::{FitOptions, Fitter, Landmarks};
 use cafm_model::{LandmarkScheme, MorphableModel};
 
 fn demo() -> (MorphableModel, LandmarkScheme) {
-    let model = cafm_build::demo_model().unwrap();
+    let model = cafm_demo::demo_model().unwrap();
     let scheme = model.scheme("cat9").unwrap().clone();
     (model, scheme)
 }
@@ -284,4 +284,50 @@ fn flags_find_a_swapped_annotation() {
     let csv = cafm_eval::EvalReport::flags_csv(&flags);
     assert!(csv.starts_with("image,landmark,error,predicted_x,predicted_y\n"), "{csv}");
     assert_eq!(csv.lines().count(), flags.len() + 1);
+}
+
+/// `Fitter::with_landmark_noise` weighs landmark j by `wⱼ/σⱼ²`: the same fit as row
+/// weights `1/σⱼ²`, and a uniform σ = c is eq. 8 with λ·c² (the objective divided by c²).
+#[test]
+fn landmark_noise_is_a_weight_of_one_over_sigma_squared() {
+    let (model, scheme) = demo();
+    let rows = samples(&model, &scheme, 5);
+    let frame = ImageFrame { height: rows[0].height };
+    let points: Vec<Option<[f64; 2]>> = rows[0]
+        .points
+        .as_ref()
+        .unwrap()
+        .iter()
+        .map(|p| p.map(|p| frame.from_pixel(p)))
+        .collect();
+    let fit = FitOptions::for_model(&model);
+    let sigma: Vec<f64> = (0..scheme.len()).map(|j| 0.5 + 0.2 * j as f64).collect();
+    let noise = cafm_model::LandmarkNoise { sigma: sigma.clone() };
+    let noisy = Fitter::new(&model, &scheme, fit).unwrap().with_landmark_noise(&noise).unwrap();
+    let plain = Fitter::new(&model, &scheme, fit).unwrap();
+    let a = noisy.fit(&Landmarks::new(points.clone())).unwrap();
+    let b = plain
+        .fit(&Landmarks {
+            points: points.clone(),
+            weights: sigma.iter().map(|s| 1.0 / (s * s)).collect(),
+        })
+        .unwrap();
+    assert_eq!(a, b);
+
+    let c = 2.0;
+    let uniform = cafm_model::LandmarkNoise { sigma: vec![c; scheme.len()] };
+    let lambda = fit.lambda.unwrap();
+    let u = Fitter::new(&model, &scheme, fit).unwrap().with_landmark_noise(&uniform).unwrap();
+    let a = u.fit(&Landmarks::new(points.clone())).unwrap();
+    let scaled = FitOptions { lambda: Some(lambda * c * c), ..fit };
+    let b = plain.fit_with(&Landmarks::new(points), &scaled).unwrap();
+    let da = a.alpha.iter().zip(&b.alpha).fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+    assert!(da < 1e-6, "α differs by {da:e}");
+    assert!((a.objective * c * c - b.objective).abs() < 1e-8 * b.objective);
+
+    // Bad noise is refused.
+    for bad in [vec![1.0; scheme.len() - 1], vec![0.0; scheme.len()], vec![f64::NAN; scheme.len()]] {
+        let n = cafm_model::LandmarkNoise { sigma: bad };
+        assert!(Fitter::new(&model, &scheme, fit).unwrap().with_landmark_noise(&n).is_err());
+    }
 }
