@@ -372,7 +372,13 @@ pub fn run_calibrate(args: CalibrateArgs) -> anyhow::Result<ExitCode> {
     if let Some(name) = &args.name {
         scheme.name = name.clone();
     }
-    let record = cal.record(&args.input.landmarks.display().to_string(), &options);
+    // The set's name, not its path: a committed scheme must not carry a local path.
+    let training = args
+        .input
+        .landmarks
+        .file_name()
+        .map_or_else(|| args.input.landmarks.display().to_string(), |n| n.to_string_lossy().into_owned());
+    let record = cal.record(&training, &options);
     let text = scheme_json(&scheme, cal.noise.as_ref(), Some(&record));
     let out = args.out.as_ref().context("--out is required")?;
     write_out(out, &text)?;

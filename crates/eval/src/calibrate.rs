@@ -760,6 +760,7 @@ impl Calibration {
             .collect();
         serde_json::json!({
             "training_set": training,
+            "start_scheme": self.scheme.name,
             "rows": self.rows,
             "evaluated_rows": self.evaluated_rows,
             "options": {

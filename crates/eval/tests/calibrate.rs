@@ -224,3 +224,49 @@ fn bad_options_are_errors() {
         assert!(matches!(e, EvalError::Options { .. }), "{e}");
     }
 }
+
+/// The shipped `cat9` is what `calibrate-scheme --scheme cat9-vertex --symmetric` makes of
+/// the CAT annotations (the command calls `calibrate` with these options), and its
+/// leave-one-out error on them is the recorded one.
+#[test]
+fn shipped_cat9_is_the_calibration_of_the_cat_annotations() {
+    let Some([model_dir, cat9]) = cafm_testdata::dirs(
+        [cafm_testdata::Data::Model, cafm_testdata::Data::Cat9],
+        "shipped_cat9_is_the_calibration_of_the_cat_annotations",
+    ) else {
+        return;
+    };
+    let model = MorphableModel::load(&model_dir).unwrap();
+    let start = LandmarkScheme::builtin("cat9-vertex").unwrap();
+    let reader = cafm_dataset::LandmarkReader::open(
+        &cat9,
+        cafm_dataset::InputFormat::Cat9,
+        &start,
+        None,
+    )
+    .unwrap();
+    let samples = cafm_eval::read_samples(reader).unwrap();
+    assert_eq!(samples.len(), 224, "the shipped scheme was calibrated on 224 rows");
+    let options = CalibrateOptions {
+        fit: FitOptions::for_model(&model),
+        symmetric: true,
+        ..CalibrateOptions::default()
+    };
+    let cal = calibrate(&model, &start, None, &samples, &options).unwrap();
+    let shipped = LandmarkScheme::cat9();
+    for (got, want) in cal.scheme.landmarks.iter().zip(&shipped.landmarks) {
+        assert_eq!(got.name, want.name);
+        let gv: Vec<u32> = got.weights.iter().map(|w| w.0).collect();
+        let wv: Vec<u32> = want.weights.iter().map(|w| w.0).collect();
+        assert_eq!(gv, wv, "{}: vertices", got.name);
+        for (g, w) in got.weights.iter().zip(&want.weights) {
+            assert!((g.1 - w.1).abs() < 1e-9, "{}: weight {} vs {}", got.name, g.1, w.1);
+        }
+    }
+    eprintln!(
+        "cat9 calibration: training LOLO {:.4} → {:.4}",
+        cal.before.mean, cal.after.mean
+    );
+    assert!((cal.before.mean - 0.1883).abs() < 5e-4, "{}", cal.before.mean);
+    assert!(cal.after.mean < 0.160, "{}", cal.after.mean);
+}

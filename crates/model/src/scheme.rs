@@ -149,20 +149,23 @@ impl LandmarkScheme {
 
     /// The 9 landmarks of the CAT dataset (Zhang et al. 2008) in its order: `left_eye`,
     /// `right_eye`, `mouth`, `left_ear_1..3`, `right_ear_1..3` (ears listed left to right
-    /// in the image). Mouth and ears are the matching `cafm13` vertices.
+    /// in the image), **calibrated** on the 224 annotations of the CAT sample used by the
+    /// project's tests: each point is where on the mean surface (a triangle and
+    /// barycentric weights) the annotations sit, learned from the vertex definition
+    /// `cat9-vertex` by `cargo xtask calibrate-scheme --scheme cat9-vertex --symmetric`
+    /// (mirror pairs mirrored, the mouth on the midline; release model, `Exact`, λ = 3000).
+    /// Leave-one-landmark-out error on those annotations falls from 0.188 to 0.158 IOD
+    /// (5-fold cross-validated: 0.159); the file's `calibration` record has the numbers.
+    /// A test recalibrates when the data is configured and compares. The file holds only
+    /// vertex indices and weights.
     ///
-    /// The eye centres are not mesh vertices. Each is the plain mean (equal weights) of the
-    /// vertices of that eye's closed surface, the *eye patch*: the faces reached from the
-    /// edge joining the eye's two `cafm13` vertices without crossing an edge whose dihedral
-    /// angle on the mean face is ≥ 20°. The patch is a disk (34 vertices on the left eye,
-    /// 35 on the right) fenced by the eyelid crease, whose edges fold by 54° (median); the
-    /// same patch results for thresholds 16°–22°, while at 25° the growth leaks onto the
-    /// whole face. Why not the midpoint of the two `cafm13` eye vertices: those two sit
-    /// off-centre on the eye's upper and lower rims; the patch mean is the middle of the
-    /// whole visible eye, which is what CAT annotators click. On the mean face the patch
-    /// mean is 0.03 from that midpoint and within 0.03 of the patch's area centroid;
-    /// equal weights keep the scheme pure vertex indices (no numbers taken from the
-    /// model). The test suite re-derives both patches from the mesh and compares.
+    /// `cat9-vertex` ([`LandmarkScheme::builtin`]) keeps the earlier definition: mouth and
+    /// ears are the matching `cafm13` vertices, and each eye centre is the plain mean
+    /// (equal weights) of the vertices of that eye's closed surface, the *eye patch*: the
+    /// faces reached from the edge joining the eye's two `cafm13` vertices without
+    /// crossing an edge whose dihedral angle on the mean face is ≥ 20° (34 vertices on the
+    /// left eye, 35 on the right, fenced by the eyelid crease; the same patch results for
+    /// thresholds 16°–22°).
     pub fn cat9() -> Self {
         Self::embedded(CAT9_JSON, "cat9.json").0
     }

@@ -165,7 +165,8 @@ fn cafm13_is_bilaterally_symmetric_on_the_mean() {
 fn cat9_matches_cafm13_and_eye_centres_sit_in_the_eyes() {
     let Some((m, _)) = real() else { return };
     let c13 = m.scheme("cafm13").unwrap();
-    let c9 = m.scheme("cat9").unwrap();
+    // The vertex definition; the shipped cat9 is calibrated (tested in cafm-eval).
+    let c9 = &LandmarkScheme::builtin("cat9-vertex").unwrap();
     let names: Vec<&str> = c9.landmarks.iter().map(|l| l.name.as_str()).collect();
     assert_eq!(
         names,
@@ -262,7 +263,7 @@ fn eye_patch(m: &MorphableModel, seed: (u32, u32), threshold_deg: f64) -> Vec<u3
 #[test]
 fn cat9_eye_vertices_are_the_crease_bounded_eye_patches() {
     let Some((m, _)) = real() else { return };
-    let c9 = m.scheme("cat9").unwrap();
+    let c9 = &LandmarkScheme::builtin("cat9-vertex").unwrap();
     for (eye, seed, count) in [(0, (1104, 1094), 34), (1, (463, 453), 35)] {
         let mut stored: Vec<u32> = c9.landmarks[eye].weights.iter().map(|w| w.0).collect();
         stored.sort_unstable();

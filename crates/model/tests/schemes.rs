@@ -196,3 +196,66 @@ fn validate_catches_in_memory_mistakes() {
         other => panic!("{other:?}"),
     }
 }
+
+#[test]
+fn noise_is_read_validated_and_optional() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = write(
+        dir.path(),
+        "n.json",
+        r#"{"name": "n", "landmarks": [
+            {"name": "a", "vertex": 1, "noise": 0.5},
+            {"name": "b", "weights": [[2, 0.5], [3, 0.5]], "noise": 2.0}],
+            "calibration": {"training_set": "x", "rows": 3, "anything": [1, {"b": null}]}}"#,
+    );
+    let (s, noise) = LandmarkScheme::read_with_noise(&p, 10).unwrap();
+    let noise = noise.unwrap();
+    assert_eq!(noise.sigma, vec![0.5, 2.0]);
+    assert_eq!(noise.weights(), vec![4.0, 0.25]);
+    // `read` drops the noise but reads the same scheme.
+    assert_eq!(LandmarkScheme::read(&p, 10).unwrap(), s);
+    let toml = write(
+        dir.path(),
+        "n.toml",
+        "name = \"n\"\nlandmarks = [{ name = \"a\", vertex = 1, noise = 0.5 }, { name = \"b\", weights = [[2, 0.5], [3, 0.5]], noise = 2.0 }]",
+    );
+    assert_eq!(LandmarkScheme::read(&toml, 10).unwrap(), s);
+    // Without noise: None.
+    let (_, none) = LandmarkScheme::from_json_str_with_noise(
+        r#"{"name": "n", "landmarks": [{"name": "a", "vertex": 1}]}"#,
+        10,
+    )
+    .unwrap();
+    assert!(none.is_none());
+    for (noise, expect) in [
+        ("0", "noise 0"),
+        ("-1", "noise -1"),
+        ("inf", "noise inf"),
+        ("nan", "noise NaN"),
+    ] {
+        let m = rejects(
+            "s.toml",
+            &format!("name = \"s\"\nlandmarks = [{{ name = \"eye\", vertex = 1, noise = {noise} }}]"),
+        );
+        assert!(m.contains(expect) && m.contains("\"eye\""), "{noise}: {m}");
+    }
+    let m = rejects(
+        "s.json",
+        r#"{"name":"s","landmarks":[{"name":"a","vertex":1,"noise":1.0},{"name":"b","vertex":2}]}"#,
+    );
+    assert!(m.contains("\"b\"") && m.contains("all or none"), "{m}");
+}
+
+#[test]
+fn builtin_schemes_by_name() {
+    for name in cafm_model::BUILTIN_SCHEMES {
+        let s = LandmarkScheme::builtin(name).unwrap();
+        assert_eq!(s.name, name);
+        s.validate(cafm_model::CAFM_VERTEX_COUNT).unwrap();
+    }
+    assert!(LandmarkScheme::builtin("cat10").is_none());
+    assert_eq!(LandmarkScheme::builtin("cat9").unwrap(), LandmarkScheme::cat9());
+    let vertex = LandmarkScheme::builtin("cat9-vertex").unwrap();
+    let names = |s: &LandmarkScheme| s.landmarks.iter().map(|l| l.name.clone()).collect::<Vec<_>>();
+    assert_eq!(names(&vertex), names(&LandmarkScheme::cat9()));
+}
