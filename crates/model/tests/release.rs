@@ -302,8 +302,19 @@ fn landmark_basis_agrees_with_shape_differences() {
                 for c in 0..3 {
                     let col = lb.basis[(3 * j + c) * k + i];
                     let diff = x[j][c] - lb.mean[j][c];
-                    let bound =
-                        4.0 * f64::EPSILON * (x[j][c].abs() + lb.mean[j][c].abs() + col.abs());
+                    // Σ|terms|: a weighted point between mirrored vertices (a midline
+                    // point of the calibrated cat9) has x ≈ 0 from large cancelling terms.
+                    let terms: f64 = s.landmarks[j]
+                        .weights
+                        .iter()
+                        .map(|&(v, w)| {
+                            let v = v as usize;
+                            w * (m.mean()[v][c].abs() + m.component(i)[3 * v + c].abs())
+                        })
+                        .sum();
+                    let bound = 4.0
+                        * f64::EPSILON
+                        * (x[j][c].abs() + lb.mean[j][c].abs() + col.abs() + terms);
                     assert!(
                         (diff - col).abs() <= bound,
                         "{} landmark {j} c{c} comp {i}",
