@@ -82,7 +82,8 @@ fn load(input: &Input) -> anyhow::Result<Loaded> {
                     (b, noise)
                 }
                 (None, None) => {
-                    let names: Vec<&str> = model.schemes().iter().map(|s| s.name.as_str()).collect();
+                    let names: Vec<&str> =
+                        model.schemes().iter().map(|s| s.name.as_str()).collect();
                     anyhow::bail!(
                         "no scheme named {name:?}: the model has {}; built-in: {}; or pass a .json/.toml file",
                         names.join(", "),
@@ -188,11 +189,17 @@ pub struct EvaluateArgs {
 
 /// Runs `evaluate`.
 pub fn run_evaluate(args: EvaluateArgs) -> anyhow::Result<ExitCode> {
-    let stdout_used = [args.json.as_deref(), args.flag.map(|_| args.flag_out.as_path())]
-        .iter()
-        .filter(|p| **p == Some(Path::new("-")))
-        .count();
-    anyhow::ensure!(stdout_used <= 1, "only one of --json and --flag-out can be `-`");
+    let stdout_used = [
+        args.json.as_deref(),
+        args.flag.map(|_| args.flag_out.as_path()),
+    ]
+    .iter()
+    .filter(|p| **p == Some(Path::new("-")))
+    .count();
+    anyhow::ensure!(
+        stdout_used <= 1,
+        "only one of --json and --flag-out can be `-`"
+    );
     if let Some(k) = args.flag {
         anyhow::ensure!(k.is_finite() && k > 0.0, "--flag must be > 0, got {k}");
     }
@@ -240,8 +247,11 @@ pub fn run_evaluate(args: EvaluateArgs) -> anyhow::Result<ExitCode> {
 }
 
 fn describe(r: &EvalReport, wall: f64) -> String {
-    let skipped: Vec<&cafm::eval::RowEval> =
-        r.per_row.iter().filter(|row| row.reason.is_some()).collect();
+    let skipped: Vec<&cafm::eval::RowEval> = r
+        .per_row
+        .iter()
+        .filter(|row| row.reason.is_some())
+        .collect();
     let mut s = format!(
         "scheme {}, {} rows ({} evaluated), {} fits, λ = {}, errors / {}\n",
         r.scheme, r.rows, r.evaluated_rows, r.method, r.lambda, r.normaliser
@@ -373,11 +383,10 @@ pub fn run_calibrate(args: CalibrateArgs) -> anyhow::Result<ExitCode> {
         scheme.name = name.clone();
     }
     // The set's name, not its path: a committed scheme must not carry a local path.
-    let training = args
-        .input
-        .landmarks
-        .file_name()
-        .map_or_else(|| args.input.landmarks.display().to_string(), |n| n.to_string_lossy().into_owned());
+    let training = args.input.landmarks.file_name().map_or_else(
+        || args.input.landmarks.display().to_string(),
+        |n| n.to_string_lossy().into_owned(),
+    );
     let record = cal.record(&training, &options);
     let text = scheme_json(&scheme, cal.noise.as_ref(), Some(&record));
     let out = args.out.as_ref().context("--out is required")?;
@@ -391,7 +400,10 @@ pub fn run_calibrate(args: CalibrateArgs) -> anyhow::Result<ExitCode> {
         cal.lambda,
         out.display()
     );
-    println!("{:<16} {:>8} {:>8} {:>8}", "landmark", "before", "after", "moved");
+    println!(
+        "{:<16} {:>8} {:>8} {:>8}",
+        "landmark", "before", "after", "moved"
+    );
     for (((name, b), (_, a)), m) in cal
         .before
         .per_landmark

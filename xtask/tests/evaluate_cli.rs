@@ -56,17 +56,39 @@ fn evaluate_writes_the_report_and_flags() {
     let (out, err) = (text(&o.stdout), text(&o.stderr));
     // Two demo rows miss an eye (no inter-ocular distance): reported, exit status 2.
     assert_eq!(o.status.code(), Some(2), "{out}{err}");
-    assert!(out.contains("(98 evaluated)") && out.contains("not evaluated: 2 rows"), "{out}");
-    assert!(out.contains("overall") && out.contains("left_eye–right_eye"), "{out}");
-    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
-    for key in ["rows", "landmarks", "normaliser", "mean", "median", "p90", "per_landmark", "per_row"] {
+    assert!(
+        out.contains("(98 evaluated)") && out.contains("not evaluated: 2 rows"),
+        "{out}"
+    );
+    assert!(
+        out.contains("overall") && out.contains("left_eye–right_eye"),
+        "{out}"
+    );
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    for key in [
+        "rows",
+        "landmarks",
+        "normaliser",
+        "mean",
+        "median",
+        "p90",
+        "per_landmark",
+        "per_row",
+    ] {
         assert!(v.get(key).is_some(), "missing {key}");
     }
     assert_eq!(v["rows"], 100);
     assert_eq!(v["per_row"].as_array().unwrap().len(), 100);
-    assert_eq!(v["per_landmark"]["mouth"]["count"].as_u64().unwrap() > 90, true);
+    assert_eq!(
+        v["per_landmark"]["mouth"]["count"].as_u64().unwrap() > 90,
+        true
+    );
     let csv = std::fs::read_to_string(&flags).unwrap();
-    assert!(csv.starts_with("image,landmark,error,predicted_x,predicted_y\n"), "{csv}");
+    assert!(
+        csv.starts_with("image,landmark,error,predicted_x,predicted_y\n"),
+        "{csv}"
+    );
     // No temporary file is left behind.
     let names: Vec<String> = std::fs::read_dir(dir.path())
         .unwrap()
@@ -125,7 +147,8 @@ fn rows_with_too_few_points_are_reported_and_exit_2() {
     let (out, err) = (text(&o.stdout), text(&o.stderr));
     assert_eq!(o.status.code(), Some(2), "{out}{err}");
     assert!(out.contains("(9 evaluated)"), "{out}");
-    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     let reason = v["per_row"][0]["reason"].as_str().unwrap();
     assert!(reason.contains("too few landmarks"), "{reason}");
     assert_eq!(v["rows"], 10);
@@ -149,8 +172,15 @@ fn calibrate_scheme_writes_a_scheme_that_evaluate_reads() {
         "--out",
         out.to_str().unwrap(),
     ]);
-    assert_eq!(o.status.code(), Some(0), "{}{}", text(&o.stdout), text(&o.stderr));
-    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}{}",
+        text(&o.stdout),
+        text(&o.stderr)
+    );
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
     assert_eq!(v["calibration"]["rows"], 60);
     assert_eq!(v["calibration"]["training_set"], "l.csv");
     let before = v["calibration"]["lolo_before"]["mean"].as_f64().unwrap();
@@ -166,7 +196,11 @@ fn calibrate_scheme_writes_a_scheme_that_evaluate_reads() {
         out.to_str().unwrap(),
     ]);
     let text_out = text(&o.stdout);
-    assert!(matches!(o.status.code(), Some(0 | 2)), "{text_out}{}", text(&o.stderr));
+    assert!(
+        matches!(o.status.code(), Some(0 | 2)),
+        "{text_out}{}",
+        text(&o.stderr)
+    );
     let overall = text_out.lines().find(|l| l.starts_with("overall")).unwrap();
     let mean: f64 = overall.split_whitespace().nth(2).unwrap().parse().unwrap();
     assert!((mean - after).abs() < 1e-4, "{mean} vs {after}");
@@ -184,6 +218,10 @@ fn calibrate_scheme_writes_a_scheme_that_evaluate_reads() {
         out.to_str().unwrap(),
     ]);
     assert_eq!(o.status.code(), Some(1));
-    assert!(text(&o.stderr).contains("move limit"), "{}", text(&o.stderr));
+    assert!(
+        text(&o.stderr).contains("move limit"),
+        "{}",
+        text(&o.stderr)
+    );
     assert_eq!(std::fs::read_to_string(&out).unwrap(), before_text);
 }

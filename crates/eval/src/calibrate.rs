@@ -367,7 +367,11 @@ fn corners(t: [u32; 3], role: Role, mirror: &[u32]) -> [Corner; 3] {
 }
 
 /// The cost `Σ w·|proj(weights) − u|²` of a fixed weight list.
-fn fixed_cost(weights: &[(u32, f64)], obs: &Observations<'_>, table: &[BTreeMap<u32, [f64; 2]>]) -> f64 {
+fn fixed_cost(
+    weights: &[(u32, f64)],
+    obs: &Observations<'_>,
+    table: &[BTreeMap<u32, [f64; 2]>],
+) -> f64 {
     let corner: Corner = weights.to_vec();
     obs.rows
         .iter()
@@ -501,7 +505,11 @@ fn estimate_noise(rows: &[(RowEval, Vec<Option<LeftOut>>)], n: usize) -> Option<
     if c.contains(&0) {
         return None;
     }
-    let sigma: Vec<f64> = s2.iter().zip(&c).map(|(s, &k)| (s / k as f64).sqrt()).collect();
+    let sigma: Vec<f64> = s2
+        .iter()
+        .zip(&c)
+        .map(|(s, &k)| (s / k as f64).sqrt())
+        .collect();
     if sigma.iter().any(|s| !(s.is_finite() && *s > 0.0)) {
         return None;
     }
@@ -590,7 +598,9 @@ fn run_lambda(
         }
         // The points have settled for this noise: estimate it from the best scheme's
         // residuals and alternate again with it.
-        let Some((bs, _, _)) = best.clone() else { break };
+        let Some((bs, _, _)) = best.clone() else {
+            break;
+        };
         let b_pass = Engine::new(prep.model, &bs, &opts)?.rows(samples, false);
         match estimate_noise(&b_pass, n) {
             Some(nz) if Some(&nz) != noise.as_ref() => {

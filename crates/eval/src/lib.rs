@@ -39,8 +39,8 @@ mod lolo;
 mod surface;
 
 pub use calibrate::{
-    CalibrateOptions, Calibration, CrossValidation, DEFAULT_MAX_MOVE_SPACINGS, DEFAULT_SIGNIFICANCE, ErrorSummary,
-    LambdaTrial, calibrate, cross_validate, scheme_json,
+    CalibrateOptions, Calibration, CrossValidation, DEFAULT_MAX_MOVE_SPACINGS,
+    DEFAULT_SIGNIFICANCE, ErrorSummary, LambdaTrial, calibrate, cross_validate, scheme_json,
 };
 pub use error::EvalError;
 pub use lolo::{

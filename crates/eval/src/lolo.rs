@@ -555,7 +555,12 @@ impl<'a> Engine<'a> {
             scheme: self.scheme.name.clone(),
             rows: per_row.len(),
             evaluated_rows,
-            landmarks: self.scheme.landmarks.iter().map(|l| l.name.clone()).collect(),
+            landmarks: self
+                .scheme
+                .landmarks
+                .iter()
+                .map(|l| l.name.clone())
+                .collect(),
             normaliser: self.norm.describe(self.scheme),
             method: format!("{:?}", self.options.method).to_lowercase(),
             lambda: self.fitter.lambda(&self.options),

@@ -97,7 +97,11 @@ impl Quadratic {
             if s >= -1e-12 && t >= -1e-12 && s + t <= 1.0 + 1e-12 {
                 let (s, t) = (s.max(0.0), t.max(0.0));
                 let sum = s + t;
-                let (s, t) = if sum > 1.0 { (s / sum, t / sum) } else { (s, t) };
+                let (s, t) = if sum > 1.0 {
+                    (s / sum, t / sum)
+                } else {
+                    (s, t)
+                };
                 let v = self.value([s, t]);
                 if v < best.0 {
                     best = (v, s, t);

@@ -113,9 +113,17 @@ fn recovers(model: &MorphableModel, truth: &LandmarkScheme, moved: &[usize], fit
             worst = (off, l.name.clone());
         }
     }
-    assert!(worst.0 < 0.7, "{}: {:.3} spacings from the truth", worst.1, worst.0);
+    assert!(
+        worst.0 < 0.7,
+        "{}: {:.3} spacings from the truth",
+        worst.1,
+        worst.0
+    );
     let right = truth.len() - moved.len();
-    assert!(2 * unmoved >= right, "only {unmoved} of {right} right points stayed exactly");
+    assert!(
+        2 * unmoved >= right,
+        "only {unmoved} of {right} right points stayed exactly"
+    );
     assert!(cal.after.mean < cal.before.mean);
 }
 
@@ -133,7 +141,17 @@ fn recovers_moved_points_on_the_real_model() {
         name: "truth".into(),
         landmarks: [1104u32, 463, 589, 775, 780, 716, 73, 136, 120]
             .iter()
-            .zip(["left_eye", "right_eye", "mouth", "l1", "l2", "l3", "r1", "r2", "r3"])
+            .zip([
+                "left_eye",
+                "right_eye",
+                "mouth",
+                "l1",
+                "l2",
+                "l3",
+                "r1",
+                "r2",
+                "r3",
+            ])
             .map(|(&v, n)| Landmark {
                 name: n.into(),
                 weights: vec![(v, 1.0)],
@@ -160,9 +178,17 @@ fn symmetric_calibration_keeps_mirror_pairs_mirrored() {
     let cal = calibrate(&model, &truth, None, &data, &options).unwrap();
     // left_eye ↔ right_eye: the right eye's weights are the left's with the vertex map.
     let s = &cal.scheme.landmarks;
-    let mut mapped: Vec<(u32, f64)> = s[0].weights.iter().map(|&(v, w)| (mirror[v as usize], w)).collect();
+    let mut mapped: Vec<(u32, f64)> = s[0]
+        .weights
+        .iter()
+        .map(|&(v, w)| (mirror[v as usize], w))
+        .collect();
     mapped.sort_by_key(|x| x.0);
-    assert_eq!(mapped, s[1].weights, "{:?} vs {:?}", s[0].weights, s[1].weights);
+    assert_eq!(
+        mapped, s[1].weights,
+        "{:?} vs {:?}",
+        s[0].weights, s[1].weights
+    );
 }
 
 #[test]
@@ -174,7 +200,9 @@ fn noise_and_lambda_choice_are_recorded() {
     let options = CalibrateOptions {
         fit: base,
         noise: true,
-        lambdas: [0.5, 1.0, 2.0].map(|x| x * FitOptions::model_lambda(&model)).to_vec(),
+        lambdas: [0.5, 1.0, 2.0]
+            .map(|x| x * FitOptions::model_lambda(&model))
+            .to_vec(),
         max_sweeps: 2,
         ..CalibrateOptions::default()
     };
@@ -194,11 +222,15 @@ fn noise_and_lambda_choice_are_recorded() {
     // The written file reads back as the same scheme and noise.
     let record = cal.record("synthetic", &options);
     let text = cafm_eval::scheme_json(&cal.scheme, cal.noise.as_ref(), Some(&record));
-    let (back, noise) = LandmarkScheme::from_json_str_with_noise(&text, model.vertex_count()).unwrap();
+    let (back, noise) =
+        LandmarkScheme::from_json_str_with_noise(&text, model.vertex_count()).unwrap();
     assert_eq!(back, cal.scheme);
     assert_eq!(noise, cal.noise);
     assert_eq!(record["rows"], 80);
-    assert!(record["lolo_before"]["mean"].as_f64().unwrap() >= record["lolo_after"]["mean"].as_f64().unwrap());
+    assert!(
+        record["lolo_before"]["mean"].as_f64().unwrap()
+            >= record["lolo_after"]["mean"].as_f64().unwrap()
+    );
 }
 
 #[test]
@@ -238,15 +270,15 @@ fn shipped_cat9_is_the_calibration_of_the_cat_annotations() {
     };
     let model = MorphableModel::load(&model_dir).unwrap();
     let start = LandmarkScheme::builtin("cat9-vertex").unwrap();
-    let reader = cafm_dataset::LandmarkReader::open(
-        &cat9,
-        cafm_dataset::InputFormat::Cat9,
-        &start,
-        None,
-    )
-    .unwrap();
+    let reader =
+        cafm_dataset::LandmarkReader::open(&cat9, cafm_dataset::InputFormat::Cat9, &start, None)
+            .unwrap();
     let samples = cafm_eval::read_samples(reader).unwrap();
-    assert_eq!(samples.len(), 224, "the shipped scheme was calibrated on 224 rows");
+    assert_eq!(
+        samples.len(),
+        224,
+        "the shipped scheme was calibrated on 224 rows"
+    );
     let options = CalibrateOptions {
         fit: FitOptions::for_model(&model),
         symmetric: true,
@@ -260,13 +292,23 @@ fn shipped_cat9_is_the_calibration_of_the_cat_annotations() {
         let wv: Vec<u32> = want.weights.iter().map(|w| w.0).collect();
         assert_eq!(gv, wv, "{}: vertices", got.name);
         for (g, w) in got.weights.iter().zip(&want.weights) {
-            assert!((g.1 - w.1).abs() < 1e-9, "{}: weight {} vs {}", got.name, g.1, w.1);
+            assert!(
+                (g.1 - w.1).abs() < 1e-9,
+                "{}: weight {} vs {}",
+                got.name,
+                g.1,
+                w.1
+            );
         }
     }
     eprintln!(
         "cat9 calibration: training LOLO {:.4} → {:.4}",
         cal.before.mean, cal.after.mean
     );
-    assert!((cal.before.mean - 0.1883).abs() < 5e-4, "{}", cal.before.mean);
+    assert!(
+        (cal.before.mean - 0.1883).abs() < 5e-4,
+        "{}",
+        cal.before.mean
+    );
     assert!(cal.after.mean < 0.160, "{}", cal.after.mean);
 }

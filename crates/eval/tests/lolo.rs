@@ -55,8 +55,10 @@ fn direct(
     let (a, b) = (points[0]?, points[1]?);
     let iod = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
     let frame = ImageFrame { height: s.height };
-    let mut up: Vec<Option<[f64; 2]>> =
-        points.iter().map(|p| p.map(|p| frame.from_pixel(p))).collect();
+    let mut up: Vec<Option<[f64; 2]>> = points
+        .iter()
+        .map(|p| p.map(|p| frame.from_pixel(p)))
+        .collect();
     up[j] = None;
     let fitter = Fitter::new(model, scheme, fit).unwrap();
     let r = fitter.fit(&Landmarks::new(up)).ok()?;
@@ -107,11 +109,27 @@ fn evaluate_agrees_with_fitter_directly_on_the_demo_model() {
     assert_eq!(report.normaliser, "distance left_eye–right_eye");
     assert_agrees(&model, &scheme, fit, &rows, &report);
     // Overall statistics are those of the per-row errors.
-    let all: Vec<f64> = report.per_row.iter().flat_map(|r| r.errors.iter().flatten().copied()).collect();
+    let all: Vec<f64> = report
+        .per_row
+        .iter()
+        .flat_map(|r| r.errors.iter().flatten().copied())
+        .collect();
     let st = Stats::of(&all);
-    assert_eq!((st.count, st.mean, st.median, st.p90), (report.evaluated, report.mean, report.median, report.p90));
+    assert_eq!(
+        (st.count, st.mean, st.median, st.p90),
+        (report.evaluated, report.mean, report.median, report.p90)
+    );
     // Thread count does not change a bit.
-    let one = evaluate_samples(&model, &scheme, &rows, &EvalOptions { threads: Some(1), ..opts.clone() }).unwrap();
+    let one = evaluate_samples(
+        &model,
+        &scheme,
+        &rows,
+        &EvalOptions {
+            threads: Some(1),
+            ..opts.clone()
+        },
+    )
+    .unwrap();
     assert_eq!(one, report);
 }
 
@@ -209,7 +227,13 @@ fn rows_that_cannot_be_evaluated_are_reported() {
     assert_eq!(few.not_evaluated.len(), 4);
     let why = few.reason.as_deref().unwrap();
     assert!(why.contains("too few landmarks"), "{why}");
-    assert!(r.per_row[2].reason.as_deref().unwrap().contains("right_eye"));
+    assert!(
+        r.per_row[2]
+            .reason
+            .as_deref()
+            .unwrap()
+            .contains("right_eye")
+    );
     assert!(r.per_row[3].reason.as_deref().unwrap().contains("mouth_x"));
     assert_eq!(r.not_evaluated, 4);
 
@@ -238,19 +262,34 @@ fn normaliser_errors_name_the_landmark() {
     match evaluate_samples(&model, &scheme, &rows, &opts) {
         Err(EvalError::Normaliser { scheme: s, message }) => {
             assert_eq!(s, "cat9");
-            assert!(message.contains("\"nose\"") && message.contains("left_ear_1"), "{message}");
+            assert!(
+                message.contains("\"nose\"") && message.contains("left_ear_1"),
+                "{message}"
+            );
         }
         other => panic!("{other:?}"),
     }
     for bad in ["nose", "a,a", ",b", "a,b,c"] {
-        assert!(matches!(Normaliser::parse(bad), Err(EvalError::Options { .. })), "{bad}");
+        assert!(
+            matches!(Normaliser::parse(bad), Err(EvalError::Options { .. })),
+            "{bad}"
+        );
     }
     // A scheme without eyes falls back to the bounding box under `auto`.
     let mut noeyes = scheme.clone();
     for l in &mut noeyes.landmarks {
         l.name = format!("p_{}", l.name);
     }
-    let r = evaluate_samples(&model, &noeyes, &rows, &EvalOptions { normaliser: Normaliser::Auto, ..opts }).unwrap();
+    let r = evaluate_samples(
+        &model,
+        &noeyes,
+        &rows,
+        &EvalOptions {
+            normaliser: Normaliser::Auto,
+            ..opts
+        },
+    )
+    .unwrap();
     assert!(r.normaliser.starts_with("bounding-box"), "{}", r.normaliser);
 }
 
@@ -261,7 +300,11 @@ fn flags_find_a_swapped_annotation() {
     // Swap the mouth and the first ear point of a row: both must be flagged.
     let k = rows
         .iter()
-        .position(|r| r.points.as_ref().is_ok_and(|p| p.iter().all(Option::is_some)))
+        .position(|r| {
+            r.points
+                .as_ref()
+                .is_ok_and(|p| p.iter().all(Option::is_some))
+        })
         .unwrap();
     if let Ok(p) = &mut rows[k].points {
         p.swap(2, 3);
@@ -280,9 +323,15 @@ fn flags_find_a_swapped_annotation() {
         .filter(|f| f.image == rows[k].image)
         .map(|f| f.landmark.as_str())
         .collect();
-    assert!(names.contains(&"mouth") && names.contains(&"left_ear_1"), "{names:?}");
+    assert!(
+        names.contains(&"mouth") && names.contains(&"left_ear_1"),
+        "{names:?}"
+    );
     let csv = cafm_eval::EvalReport::flags_csv(&flags);
-    assert!(csv.starts_with("image,landmark,error,predicted_x,predicted_y\n"), "{csv}");
+    assert!(
+        csv.starts_with("image,landmark,error,predicted_x,predicted_y\n"),
+        "{csv}"
+    );
     assert_eq!(csv.lines().count(), flags.len() + 1);
 }
 
@@ -292,7 +341,9 @@ fn flags_find_a_swapped_annotation() {
 fn landmark_noise_is_a_weight_of_one_over_sigma_squared() {
     let (model, scheme) = demo();
     let rows = samples(&model, &scheme, 5);
-    let frame = ImageFrame { height: rows[0].height };
+    let frame = ImageFrame {
+        height: rows[0].height,
+    };
     let points: Vec<Option<[f64; 2]>> = rows[0]
         .points
         .as_ref()
@@ -302,8 +353,13 @@ fn landmark_noise_is_a_weight_of_one_over_sigma_squared() {
         .collect();
     let fit = FitOptions::for_model(&model);
     let sigma: Vec<f64> = (0..scheme.len()).map(|j| 0.5 + 0.2 * j as f64).collect();
-    let noise = cafm_model::LandmarkNoise { sigma: sigma.clone() };
-    let noisy = Fitter::new(&model, &scheme, fit).unwrap().with_landmark_noise(&noise).unwrap();
+    let noise = cafm_model::LandmarkNoise {
+        sigma: sigma.clone(),
+    };
+    let noisy = Fitter::new(&model, &scheme, fit)
+        .unwrap()
+        .with_landmark_noise(&noise)
+        .unwrap();
     let plain = Fitter::new(&model, &scheme, fit).unwrap();
     let a = noisy.fit(&Landmarks::new(points.clone())).unwrap();
     let b = plain
@@ -315,19 +371,40 @@ fn landmark_noise_is_a_weight_of_one_over_sigma_squared() {
     assert_eq!(a, b);
 
     let c = 2.0;
-    let uniform = cafm_model::LandmarkNoise { sigma: vec![c; scheme.len()] };
+    let uniform = cafm_model::LandmarkNoise {
+        sigma: vec![c; scheme.len()],
+    };
     let lambda = fit.lambda.unwrap();
-    let u = Fitter::new(&model, &scheme, fit).unwrap().with_landmark_noise(&uniform).unwrap();
+    let u = Fitter::new(&model, &scheme, fit)
+        .unwrap()
+        .with_landmark_noise(&uniform)
+        .unwrap();
     let a = u.fit(&Landmarks::new(points.clone())).unwrap();
-    let scaled = FitOptions { lambda: Some(lambda * c * c), ..fit };
+    let scaled = FitOptions {
+        lambda: Some(lambda * c * c),
+        ..fit
+    };
     let b = plain.fit_with(&Landmarks::new(points), &scaled).unwrap();
-    let da = a.alpha.iter().zip(&b.alpha).fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+    let da = a
+        .alpha
+        .iter()
+        .zip(&b.alpha)
+        .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
     assert!(da < 1e-6, "α differs by {da:e}");
     assert!((a.objective * c * c - b.objective).abs() < 1e-8 * b.objective);
 
     // Bad noise is refused.
-    for bad in [vec![1.0; scheme.len() - 1], vec![0.0; scheme.len()], vec![f64::NAN; scheme.len()]] {
+    for bad in [
+        vec![1.0; scheme.len() - 1],
+        vec![0.0; scheme.len()],
+        vec![f64::NAN; scheme.len()],
+    ] {
         let n = cafm_model::LandmarkNoise { sigma: bad };
-        assert!(Fitter::new(&model, &scheme, fit).unwrap().with_landmark_noise(&n).is_err());
+        assert!(
+            Fitter::new(&model, &scheme, fit)
+                .unwrap()
+                .with_landmark_noise(&n)
+                .is_err()
+        );
     }
 }

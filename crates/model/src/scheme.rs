@@ -315,7 +315,11 @@ impl LandmarkScheme {
             landmarks,
         };
         let noise = (with_noise != 0).then(|| LandmarkNoise {
-            sigma: raw.landmarks.iter().map(|l| l.noise.unwrap_or(1.0)).collect(),
+            sigma: raw
+                .landmarks
+                .iter()
+                .map(|l| l.noise.unwrap_or(1.0))
+                .collect(),
         });
         let relocate = |e: ModelError| match e {
             ModelError::Scheme {

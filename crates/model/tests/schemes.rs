@@ -235,7 +235,9 @@ fn noise_is_read_validated_and_optional() {
     ] {
         let m = rejects(
             "s.toml",
-            &format!("name = \"s\"\nlandmarks = [{{ name = \"eye\", vertex = 1, noise = {noise} }}]"),
+            &format!(
+                "name = \"s\"\nlandmarks = [{{ name = \"eye\", vertex = 1, noise = {noise} }}]"
+            ),
         );
         assert!(m.contains(expect) && m.contains("\"eye\""), "{noise}: {m}");
     }
@@ -254,8 +256,16 @@ fn builtin_schemes_by_name() {
         s.validate(cafm_model::CAFM_VERTEX_COUNT).unwrap();
     }
     assert!(LandmarkScheme::builtin("cat10").is_none());
-    assert_eq!(LandmarkScheme::builtin("cat9").unwrap(), LandmarkScheme::cat9());
+    assert_eq!(
+        LandmarkScheme::builtin("cat9").unwrap(),
+        LandmarkScheme::cat9()
+    );
     let vertex = LandmarkScheme::builtin("cat9-vertex").unwrap();
-    let names = |s: &LandmarkScheme| s.landmarks.iter().map(|l| l.name.clone()).collect::<Vec<_>>();
+    let names = |s: &LandmarkScheme| {
+        s.landmarks
+            .iter()
+            .map(|l| l.name.clone())
+            .collect::<Vec<_>>()
+    };
     assert_eq!(names(&vertex), names(&LandmarkScheme::cat9()));
 }
