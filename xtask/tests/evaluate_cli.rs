@@ -80,10 +80,7 @@ fn evaluate_writes_the_report_and_flags() {
     }
     assert_eq!(v["rows"], 100);
     assert_eq!(v["per_row"].as_array().unwrap().len(), 100);
-    assert_eq!(
-        v["per_landmark"]["mouth"]["count"].as_u64().unwrap() > 90,
-        true
-    );
+    assert!(v["per_landmark"]["mouth"]["count"].as_u64().unwrap() > 90);
     let csv = std::fs::read_to_string(&flags).unwrap();
     assert!(
         csv.starts_with("image,landmark,error,predicted_x,predicted_y\n"),

@@ -35,8 +35,8 @@ fn rows(model: &MorphableModel, truth: &LandmarkScheme, n: usize, noise_px: f64)
 fn position(model: &MorphableModel, w: &[(u32, f64)]) -> [f64; 3] {
     let mut p = [0.0; 3];
     for &(v, x) in w {
-        for c in 0..3 {
-            p[c] += x * model.mean()[v as usize][c];
+        for (pc, m) in p.iter_mut().zip(model.mean()[v as usize]) {
+            *pc += x * m;
         }
     }
     p

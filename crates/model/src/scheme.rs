@@ -32,8 +32,8 @@ pub struct Landmark {
 ///
 /// Vertex indices are 0-based. Each landmark has a non-empty unique `name` and either
 /// `vertex` or `weights` (not both); weights are finite, non-negative, sum to 1 within
-/// 1e-9, and name each vertex at most once. Optional: a per-landmark `noise` σⱼ (finite,
-/// > 0; given for every landmark or for none; see [`LandmarkNoise`], read by
+/// 1e-9, and name each vertex at most once. Optional: a per-landmark `noise` σⱼ (finite
+/// and positive; given for every landmark or for none; see [`LandmarkNoise`], read by
 /// [`LandmarkScheme::read_with_noise`]) and a top-level `calibration` record of any shape
 /// (written by `calibrate-scheme`, not read). Other unknown fields are errors. The same in
 /// JSON:
