@@ -330,21 +330,28 @@ impl EvalReport {
         out
     }
 
-    /// The flags as CSV text: `image,landmark,error,predicted_x,predicted_y`.
+    /// The flags as CSV text: `image,landmark,error,predicted_x,predicted_y` (RFC 4180
+    /// quoting for names with commas, quotes or line breaks; shortest round-trip floats).
     pub fn flags_csv(flags: &[Flag]) -> String {
-        let mut w = csv::Writer::from_writer(Vec::new());
-        // Writing to a Vec cannot fail.
-        let _ = w.write_record(["image", "landmark", "error", "predicted_x", "predicted_y"]);
-        for f in flags {
-            let _ = w.write_record([
-                f.image.clone(),
-                f.landmark.clone(),
-                f.error.to_string(),
-                f.predicted[0].to_string(),
-                f.predicted[1].to_string(),
-            ]);
+        fn field(s: &str) -> String {
+            if s.contains([',', '"', '\n', '\r']) {
+                format!("\"{}\"", s.replace('"', "\"\""))
+            } else {
+                s.to_string()
+            }
         }
-        String::from_utf8(w.into_inner().unwrap_or_default()).unwrap_or_default()
+        let mut out = String::from("image,landmark,error,predicted_x,predicted_y\n");
+        for f in flags {
+            out += &format!(
+                "{},{},{:?},{:?},{:?}\n",
+                field(&f.image),
+                field(&f.landmark),
+                f.error,
+                f.predicted[0],
+                f.predicted[1]
+            );
+        }
+        out
     }
 
     /// A plain-text table: one line per landmark (n, mean, median, p90) and the overall.
