@@ -304,10 +304,10 @@ impl MorphableModel {
 
 /// `Σ w·p(v)`; a single weight-1 vertex is returned exactly.
 fn combine(weights: &[(u32, f64)], p: impl Fn(usize) -> [f64; 3]) -> [f64; 3] {
-    if let [(v, w)] = weights {
-        if *w == 1.0 {
-            return p(*v as usize);
-        }
+    if let [(v, w)] = weights
+        && *w == 1.0
+    {
+        return p(*v as usize);
     }
     let mut out = [0.0; 3];
     for &(v, w) in weights {
