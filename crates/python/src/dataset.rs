@@ -1,0 +1,205 @@
+//! Module functions: whole datasets (`fit_dataset`), landmark files (`read_landmarks`) and
+//! meshes (`write_mesh`).
+
+use std::path::PathBuf;
+
+use cafm::dataset::{InputFormat, LandmarkReader, Outputs, RunOptions, SchemeChoice};
+use cafm::mesh::{MeshFormat, TriMesh};
+use cafm::model::{LandmarkScheme, MorphableModel};
+use numpy::PyArrayDyn;
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+
+use crate::convert::{array, dataset_error, floats, integers, mesh_error, model_error};
+use crate::model::{Model, fit_options};
+
+/// `cargo xtask fit-dataset` from Python: fits every row of a landmark input (a ``cafm15``
+/// CSV, a folder of CAT ``*.jpg.cat`` files, or cafm's CSV) with ``model`` (a
+/// :class:`Model` or a path) and writes ``params.csv``, ``summary.json`` and the chosen
+/// ``outputs`` in ``out``, each under a temporary name renamed when complete. Returns the
+/// summary (``summary.json``) as a dict; failed rows are in ``summary["failures"]``.
+///
+/// Options are the CLI's: ``format`` (``"cafm15"``, ``"cat9"``, ``"csv"``; None detects),
+/// ``scheme`` (a model scheme name or a ``.json``/``.toml`` file; None: the format's),
+/// ``method``, ``lam`` (None: the model's own λ), ``iterations``, ``threads`` (None: every
+/// core), ``outputs`` (comma list of ``params``, ``projected``, ``landmarks``, ``cafm``,
+/// ``meshes-obj|ply|glb``) and ``image_height`` (fallback H). The GIL is released while it
+/// runs. Raises OSError for unreadable or unwritable files and ValueError for bad headers or
+/// options; nothing is written then.
+#[pyfunction]
+#[pyo3(signature = (model, landmarks, out, *, format=None, scheme=None, method="exact", lam=None, iterations=None, threads=None, outputs="params,cafm", image_height=None))]
+#[allow(clippy::too_many_arguments, reason = "the CLI's options as keyword arguments")]
+pub fn fit_dataset<'py>(
+    py: Python<'py>,
+    model: &Bound<'py, PyAny>,
+    landmarks: PathBuf,
+    out: PathBuf,
+    format: Option<&str>,
+    scheme: Option<&str>,
+    method: &str,
+    lam: Option<f64>,
+    iterations: Option<usize>,
+    threads: Option<usize>,
+    outputs: &str,
+    image_height: Option<f64>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let owned;
+    let model: &MorphableModel = match model.cast::<Model>() {
+        Ok(m) => {
+            owned = m.get().inner.clone();
+            &owned
+        }
+        Err(_) => {
+            let path: PathBuf = model.extract().map_err(|_| {
+                PyValueError::new_err("model must be a cafm.Model or a path to one")
+            })?;
+            owned = std::sync::Arc::new(
+                py.detach(|| MorphableModel::load(&path))
+                    .map_err(model_error)?,
+            );
+            &owned
+        }
+    };
+    let options = RunOptions {
+        landmarks,
+        format: format
+            .map(str::parse::<InputFormat>)
+            .transpose()
+            .map_err(dataset_error)?,
+        scheme: scheme.map_or(SchemeChoice::Default, SchemeChoice::parse),
+        out,
+        fit: fit_options(model, method, lam, iterations)?,
+        threads,
+        outputs: outputs.parse::<Outputs>().map_err(dataset_error)?,
+        image_height,
+    };
+    let summary = py
+        .detach(|| cafm::dataset::run(model, options, &mut |_| {}))
+        .map_err(dataset_error)?;
+    let json = serde_json::to_string(&summary)
+        .map_err(|e| PyValueError::new_err(format!("cannot encode the summary: {e}")))?;
+    py.import("json")?.call_method1("loads", (json,))
+}
+
+/// Reads a landmark input without fitting: returns ``(images, points, image_heights)``,
+/// the image names (list of str), float64 ``(rows, N, 2)`` pixel points (NaN = missing;
+/// a row that cannot be read is all NaN) and float64 ``(rows,)`` heights (NaN = unknown).
+/// ``format`` and ``scheme`` are as for :func:`fit_dataset` (``cafm13``/``cat9`` built in);
+/// ``image_height`` is the fallback H.
+#[pyfunction]
+#[pyo3(signature = (path, format=None, scheme=None, image_height=None))]
+#[allow(clippy::type_complexity, reason = "the Python tuple it returns")]
+pub fn read_landmarks<'py>(
+    py: Python<'py>,
+    path: PathBuf,
+    format: Option<&str>,
+    scheme: Option<&str>,
+    image_height: Option<f64>,
+) -> PyResult<(
+    Vec<String>,
+    Bound<'py, PyArrayDyn<f64>>,
+    Bound<'py, PyArrayDyn<f64>>,
+)> {
+    let builtin = [LandmarkScheme::cafm13(), LandmarkScheme::cat9()];
+    let format = match format {
+        Some(f) => f.parse::<InputFormat>().map_err(dataset_error)?,
+        None => InputFormat::detect(&path).map_err(dataset_error)?,
+    };
+    let named = |name: &str| {
+        builtin
+            .iter()
+            .find(|s| s.name == name)
+            .cloned()
+            .ok_or_else(|| {
+                PyValueError::new_err(format!(
+                    "unknown scheme {name:?} (built in: cafm13, cat9; or a .json/.toml file)"
+                ))
+            })
+    };
+    let scheme = match scheme.map(SchemeChoice::parse) {
+        Some(SchemeChoice::File(f)) => {
+            LandmarkScheme::read(&f, usize::MAX).map_err(model_error)?
+        }
+        Some(SchemeChoice::Named(n)) => named(&n)?,
+        _ => match format.default_scheme() {
+            Some(n) => named(n)?,
+            None => cafm::dataset::csv_scheme_from_header(&path, &builtin)
+                .map_err(dataset_error)?
+                .clone(),
+        },
+    };
+    let n = scheme.len();
+    let (names, points, heights) = py
+        .detach(|| -> Result<_, cafm::dataset::DatasetError> {
+            let reader = LandmarkReader::open(&path, format, &scheme, image_height)?;
+            let (mut names, mut points, mut heights) = (Vec::new(), Vec::new(), Vec::new());
+            for row in reader {
+                let row = row?;
+                match &row.points {
+                    Ok(p) => points.extend(p.iter().flat_map(|q| q.unwrap_or([f64::NAN; 2]))),
+                    Err(_) => points.extend(std::iter::repeat_n(f64::NAN, 2 * n)),
+                }
+                heights.push(row.height.unwrap_or(f64::NAN));
+                names.push(row.image);
+            }
+            Ok((names, points, heights))
+        })
+        .map_err(dataset_error)?;
+    let rows = names.len();
+    Ok((
+        names,
+        array(py, points, &[rows, n, 2])?,
+        array(py, heights, &[rows])?,
+    ))
+}
+
+/// Writes a triangle mesh: ``vertices`` float ``(n, 3)``, ``triangles`` integer ``(m, 3)``
+/// (0-based, counter-clockwise). The format follows the extension (``.obj``, ``.ply``
+/// binary, ``.glb``); the file is written under a temporary name and renamed when complete.
+/// Raises ValueError for bad arrays or an unknown extension, OSError when it cannot write.
+#[pyfunction]
+pub fn write_mesh(
+    py: Python<'_>,
+    path: PathBuf,
+    vertices: &Bound<'_, PyAny>,
+    triangles: &Bound<'_, PyAny>,
+) -> PyResult<()> {
+    let v = floats(vertices, "vertices")?;
+    if !matches!(v.shape.as_slice(), [_, 3]) {
+        return Err(PyValueError::new_err(format!(
+            "vertices must have shape (n, 3), got {}",
+            v.shape_text()
+        )));
+    }
+    let t = integers(triangles, "triangles")?;
+    let t_ok = matches!(t.shape.as_slice(), [_, 3]) || t.shape == [0];
+    if !t_ok {
+        return Err(PyValueError::new_err(format!(
+            "triangles must have shape (m, 3), got {}",
+            t.shape_text()
+        )));
+    }
+    let triangles = t
+        .data
+        .chunks_exact(3)
+        .enumerate()
+        .map(|(i, c)| {
+            let idx = |j: usize| {
+                u32::try_from(c[j]).map_err(|_| {
+                    PyValueError::new_err(format!(
+                        "triangles[{i}] = {c:?}: indices must be between 0 and {}",
+                        u32::MAX
+                    ))
+                })
+            };
+            Ok([idx(0)?, idx(1)?, idx(2)?])
+        })
+        .collect::<PyResult<Vec<_>>>()?;
+    let mesh = TriMesh {
+        positions: v.data.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect(),
+        triangles,
+    };
+    let format = MeshFormat::from_path(&path).map_err(mesh_error)?;
+    py.detach(|| cafm::mesh::write(&path, &mesh, format))
+        .map_err(mesh_error)
+}
