@@ -1,0 +1,140 @@
+#!/usr/bin/env python3
+"""cafm's Python package against eos-py (https://github.com/patrikhuber/eos) on the same inputs,
+in the same run.
+
+    pip install ./crates/python eos-py numpy
+    CAFM_MODEL_DIR=/path/to/CAFM python3 benches/python/bench_fit.py [SETS] [BATCH_ROWS]
+
+SETS (default 1000) seeded landmark sets of the released model's 13 cafm13 vertices (known α,
+random pose, 1 px noise, pixels with y down in a 500 × 500 image) are fitted one call at a time
+by `cafm.Model.fit` and by eos's `fit_shape_and_pose` (the same full model: 1256 vertices, 49
+components, the mesh's triangles; an identity landmark mapper on vertex-index names, eos's
+default 5 iterations). Then BATCH_ROWS (default 10,000) rows are fitted by one
+`Model.fit_batch` call (all cores) and by a Python loop of eos-py. Times are wall-clock
+medians of repeated passes (`time.perf_counter`), reported as ratios.
+
+eos's model: the mean, the basis B·diag(σ) as its "orthonormal" basis with unit eigenvalues
+(so eos's coefficients c are α/σ, as in benches/eos/compare.py) and the release's triangles.
+eos computes in float32. The landmark RMSE of both, evaluated here in float64 (eos's through
+its 3 × 4 affine camera), shows both fits are sane; the objectives are not comparable one to
+one (eos's iteration also fits expression blendshapes and scales λ by its detector variance).
+"""
+import os
+import statistics
+import sys
+import time
+
+import numpy as np
+
+import cafm
+import eos
+
+LAMBDA = 3000.0
+SIZE = 500  # image width and height in pixels
+CAFM13 = [589, 775, 780, 716, 73, 136, 120, 1104, 1094, 463, 453, 561, 581]
+
+
+def rotation(pitch, yaw, roll):
+    """R = Rz(roll)·Ry(yaw)·Rx(pitch), degrees."""
+    p, y, r = np.radians([pitch, yaw, roll])
+    rx = np.array([[1, 0, 0], [0, np.cos(p), -np.sin(p)], [0, np.sin(p), np.cos(p)]])
+    ry = np.array([[np.cos(y), 0, np.sin(y)], [0, 1, 0], [-np.sin(y), 0, np.cos(y)]])
+    rz = np.array([[np.cos(r), -np.sin(r), 0], [np.sin(r), np.cos(r), 0], [0, 0, 1]])
+    return rz @ ry @ rx
+
+
+def make_sets(model, count, seed):
+    """`count` pixel landmark sets (y down) from known α and pose, 1 px noise."""
+    rng = np.random.default_rng(seed)
+    sets = np.empty((count, 13, 2))
+    for i in range(count):
+        x = model.landmarks("cafm13", model.sample(seed * 1_000_000 + i))
+        rot = rotation(*rng.uniform(-30, 30, 3))
+        up = rng.uniform(100, 160) * x @ rot[:2].T + rng.uniform(200, 300, 2)
+        sets[i] = np.column_stack([up[:, 0], SIZE - up[:, 1]]) + rng.normal(0, 1, (13, 2))
+    return sets
+
+
+def eos_model(model):
+    k = model.n_components
+    basis = (model.basis.reshape(k, -1).T * model.sigma).astype(np.float32)  # (3n, K)
+    shape = eos.morphablemodel.PcaModel(
+        model.mean.reshape(-1).astype(np.float32), basis, np.ones(k, dtype=np.float32),
+        model.triangles.tolist())
+    return eos.morphablemodel.MorphableModel(shape, eos.morphablemodel.PcaModel())
+
+
+def eos_fit(em, mapper, pixels):
+    landmarks = [eos.core.Landmark(str(v), np.asarray(p, dtype=np.float32))
+                 for v, p in zip(CAFM13, pixels)]
+    return eos.fitting.fit_shape_and_pose(em, landmarks, mapper, SIZE, SIZE,
+                                          lambda_identity=LAMBDA)
+
+
+def eos_rmse(model, result, pixels):
+    mesh, params, coeffs, _ = result
+    alpha = model.sigma * np.asarray(coeffs, dtype=np.float64)
+    x = model.shape(alpha)[CAFM13]
+    cam = np.asarray(eos.fitting.get_3x4_affine_camera_matrix(params, SIZE, SIZE), dtype=np.float64)
+    proj = (np.c_[x, np.ones(len(x))] @ cam.T)[:, :2]
+    return float(np.sqrt(np.mean(np.sum((proj - pixels) ** 2, axis=1))))
+
+
+def timed(fn, repeats):
+    """Median wall time of `repeats` calls of fn()."""
+    times = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t)
+    return statistics.median(times)
+
+
+def main():
+    sets_count = int(sys.argv[1]) if len(sys.argv) > 1 else 1000
+    rows = int(sys.argv[2]) if len(sys.argv) > 2 else 10_000
+    model_dir = os.environ.get("CAFM_MODEL_DIR")
+    if not model_dir:
+        sys.exit("set CAFM_MODEL_DIR to the released CAFM model folder")
+    model = cafm.Model.load(model_dir)
+    em = eos_model(model)
+    mapper = eos.core.LandmarkMapper()
+    sets = make_sets(model, sets_count, seed=1)
+    print(f"released model: {model.n_vertices} vertices, {model.n_components} components; "
+          f"{sets_count} sets of 13 landmarks; lambda = {LAMBDA}; {os.cpu_count()} cores")
+
+    # Per call, one set at a time, both from Python.
+    per = {}
+    for method in ("exact", "paper"):
+        s = timed(lambda: [model.fit(p, method=method, image_height=SIZE) for p in sets], 3)
+        per[method] = s / sets_count * 1e6
+    s = timed(lambda: [eos_fit(em, mapper, p) for p in sets], 3)
+    per["eos"] = s / sets_count * 1e6
+    cafm_rmse = np.mean([model.fit(p, image_height=SIZE).rmse for p in sets])
+    eos_rmse_mean = np.mean([eos_rmse(model, eos_fit(em, mapper, p), p) for p in sets])
+    print("per call (median of 3 passes):")
+    print(f"  cafm Model.fit exact      {per['exact']:9.1f} us   landmark RMSE {cafm_rmse:.2f} px")
+    print(f"  cafm Model.fit paper      {per['paper']:9.1f} us")
+    print(f"  eos fit_shape_and_pose    {per['eos']:9.1f} us   landmark RMSE {eos_rmse_mean:.2f} px")
+    print(f"  ratio eos / cafm exact = {per['eos'] / per['exact']:.1f}x, "
+          f"eos / cafm paper = {per['eos'] / per['paper']:.1f}x")
+
+    # A batch: one fit_batch call against a Python loop of eos over the same rows.
+    batch_sets = make_sets(model, rows, seed=2)
+    batch = {}
+    for method in ("exact", "paper"):
+        batch[method] = timed(
+            lambda: model.fit_batch(batch_sets, method=method, image_height=SIZE), 3)
+    result = model.fit_batch(batch_sets, image_height=SIZE)
+    assert result.ok.all(), [r for r in result.reasons if r][:3]
+    eos_loop = timed(lambda: [eos_fit(em, mapper, p) for p in batch_sets], 1)
+    print(f"{rows} rows:")
+    print(f"  cafm Model.fit_batch exact  {batch['exact']:8.3f} s (median of 3)")
+    print(f"  cafm Model.fit_batch paper  {batch['paper']:8.3f} s (median of 3)")
+    print(f"  Python loop of eos          {eos_loop:8.3f} s")
+    print(f"  ratio eos loop / fit_batch exact = {eos_loop / batch['exact']:.0f}x, "
+          f"paper = {eos_loop / batch['paper']:.0f}x")
+
+
+if __name__ == "__main__":
+    main()
