@@ -28,7 +28,10 @@ use crate::model::{Model, fit_options};
 /// options; nothing is written then.
 #[pyfunction]
 #[pyo3(signature = (model, landmarks, out, *, format=None, scheme=None, method="exact", lam=None, iterations=None, threads=None, outputs="params,cafm", image_height=None))]
-#[allow(clippy::too_many_arguments, reason = "the CLI's options as keyword arguments")]
+#[allow(
+    clippy::too_many_arguments,
+    reason = "the CLI's options as keyword arguments"
+)]
 pub fn fit_dataset<'py>(
     py: Python<'py>,
     model: &Bound<'py, PyAny>,
@@ -117,9 +120,7 @@ pub fn read_landmarks<'py>(
             })
     };
     let scheme = match scheme.map(SchemeChoice::parse) {
-        Some(SchemeChoice::File(f)) => {
-            LandmarkScheme::read(&f, usize::MAX).map_err(model_error)?
-        }
+        Some(SchemeChoice::File(f)) => LandmarkScheme::read(&f, usize::MAX).map_err(model_error)?,
         Some(SchemeChoice::Named(n)) => named(&n)?,
         _ => match format.default_scheme() {
             Some(n) => named(n)?,

@@ -109,8 +109,8 @@ impl Model {
                 ))
             })?,
         };
-        let fitter = Fitter::new(model, &scheme_value, FitOptions::for_model(model))
-            .map_err(fit_error)?;
+        let fitter =
+            Fitter::new(model, &scheme_value, FitOptions::for_model(model)).map_err(fit_error)?;
         let p = Arc::new(Prepared {
             scheme: scheme_value,
             fitter,
@@ -386,7 +386,10 @@ impl Model {
     /// Raises ValueError for a wrong shape or dtype, too few landmarks (fewer than 4
     /// present) or bad options, with the reason.
     #[pyo3(signature = (points, scheme="cafm13", method="exact", lam=None, weights=None, image_height=None, iterations=None))]
-    #[allow(clippy::too_many_arguments, reason = "the keyword arguments of the Python call")]
+    #[allow(
+        clippy::too_many_arguments,
+        reason = "the keyword arguments of the Python call"
+    )]
     fn fit(
         &self,
         py: Python<'_>,
@@ -419,7 +422,10 @@ impl Model {
     /// Returns a :class:`BatchFit` of arrays with one row per input row; a row that cannot
     /// be fitted is NaN, ``ok[row]`` is False and ``reasons[row]`` says why.
     #[pyo3(signature = (points, scheme="cafm13", method="exact", lam=None, weights=None, image_height=None, iterations=None, threads=None))]
-    #[allow(clippy::too_many_arguments, reason = "the keyword arguments of the Python call")]
+    #[allow(
+        clippy::too_many_arguments,
+        reason = "the keyword arguments of the Python call"
+    )]
     fn fit_batch(
         &self,
         py: Python<'_>,
