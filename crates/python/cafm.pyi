@@ -129,7 +129,14 @@ class Fit:
         """Algorithm 1 steps plus Levenberg-Marquardt trials."""
     @property
     def converged(self) -> bool:
-        """Whether the minimiser met its stopping rule."""
+        """Whether a convergence test passed; always False for "paper"."""
+    @property
+    def convergence(self) -> str:
+        """How the fit stopped: "converged", "not_converged" ("exact" hit its iteration
+        limit; still the best point found) or "fixed_iterations" ("paper")."""
+    @property
+    def lam(self) -> float:
+        """The lambda of eq. 8 the fit used (the one given, or the model's own)."""
     @property
     def method(self) -> str:
         """"exact" or "paper"."""
@@ -167,7 +174,9 @@ class BatchFit:
     iterations: npt.NDArray[np.int64]
     """(rows,), -1 for failed rows"""
     converged: npt.NDArray[np.bool_]
-    """(rows,)"""
+    """(rows,): a convergence test passed (False for "paper")"""
+    convergence: List[Optional[str]]
+    """Fit.convergence of each row; None for failed rows"""
     ok: npt.NDArray[np.bool_]
     """(rows,)"""
     reasons: List[Optional[str]]

@@ -3,7 +3,7 @@
 use std::sync::Arc;
 
 use cafm::camera::ImageFrame;
-use cafm::fit::{FitResult, Method};
+use cafm::fit::{Convergence, FitResult, Method};
 use cafm::model::MorphableModel;
 use numpy::PyArrayDyn;
 use pyo3::prelude::*;
@@ -47,6 +47,14 @@ impl Fit {
             .flat_map(|p| self.frame.to_pixel(p))
             .collect();
         array(py, data, &[n, 2])
+    }
+}
+
+fn convergence_name(c: Convergence) -> &'static str {
+    match c {
+        Convergence::Converged => "converged",
+        Convergence::FixedIterations => "fixed_iterations",
+        _ => "not_converged",
     }
 }
 
@@ -111,10 +119,24 @@ impl Fit {
         self.result.iterations
     }
 
-    /// Whether the minimiser met its stopping rule.
+    /// Whether a convergence test passed (a stationary point of eq. 8 to the tolerances);
+    /// always False for ``"paper"``, which runs a fixed number of iterations.
     #[getter]
     fn converged(&self) -> bool {
-        self.result.converged
+        self.result.converged()
+    }
+
+    /// How the fit stopped: ``"converged"``, ``"not_converged"`` (``"exact"`` hit its
+    /// iteration limit; still the best point found) or ``"fixed_iterations"`` (``"paper"``).
+    #[getter]
+    fn convergence(&self) -> &'static str {
+        convergence_name(self.result.convergence)
+    }
+
+    /// The λ of eq. 8 the fit used (the one given, or the model's own).
+    #[getter]
+    fn lam(&self) -> f64 {
+        self.result.lambda
     }
 
     /// ``"exact"`` or ``"paper"``.
@@ -165,7 +187,7 @@ impl Fit {
         let r = &self.result;
         format!(
             "<cafm.Fit {} scale {:.4}, pitch {:.2}°, yaw {:.2}°, roll {:.2}°, RMSE {:.3} px, \
-             objective {:.6}, {} iterations, converged {}>",
+             objective {:.6}, {} iterations, {}>",
             method_name(r.method),
             r.camera.scale,
             r.angles.pitch,
@@ -174,7 +196,7 @@ impl Fit {
             r.rmse,
             r.objective,
             r.iterations,
-            r.converged
+            convergence_name(r.convergence)
         )
     }
 }
@@ -199,8 +221,10 @@ pub struct BatchFit {
     objective: Py<PyArrayDyn<f64>>,
     /// Iterations, int64 ``(rows,)``, −1 for failed rows.
     iterations: Py<PyArrayDyn<i64>>,
-    /// Whether the stopping rule was met, bool ``(rows,)``.
+    /// Whether a convergence test passed, bool ``(rows,)`` (False for ``"paper"``).
     converged: Py<PyArrayDyn<bool>>,
+    /// How each fit stopped (``Fit.convergence``); None for failed rows.
+    convergence: Vec<Option<&'static str>>,
     /// Whether the row was fitted, bool ``(rows,)``.
     ok: Py<PyArrayDyn<bool>>,
     /// None for fitted rows, else why the row failed.
@@ -224,6 +248,7 @@ impl BatchFit {
         let mut objective = Vec::with_capacity(rows);
         let mut iterations = Vec::with_capacity(rows);
         let mut converged = Vec::with_capacity(rows);
+        let mut convergence = Vec::with_capacity(rows);
         let mut ok = Vec::with_capacity(rows);
         let mut reasons = Vec::with_capacity(rows);
         for r in results {
@@ -237,7 +262,8 @@ impl BatchFit {
                     rmse.push(f.rmse);
                     objective.push(f.objective);
                     iterations.push(i64::try_from(f.iterations).unwrap_or(i64::MAX));
-                    converged.push(f.converged);
+                    converged.push(f.converged());
+                    convergence.push(Some(convergence_name(f.convergence)));
                     ok.push(true);
                     reasons.push(None);
                 }
@@ -251,6 +277,7 @@ impl BatchFit {
                     objective.push(nan);
                     iterations.push(-1);
                     converged.push(false);
+                    convergence.push(None);
                     ok.push(false);
                     reasons.push(Some(format!("fit failed: {reason}")));
                 }
@@ -266,6 +293,7 @@ impl BatchFit {
             objective: array(py, objective, &[rows])?.unbind(),
             iterations: array(py, iterations, &[rows])?.unbind(),
             converged: array(py, converged, &[rows])?.unbind(),
+            convergence,
             ok: array(py, ok, &[rows])?.unbind(),
             reasons,
         })

@@ -48,8 +48,8 @@ pub fn parse_method(method: &str) -> PyResult<Method> {
     }
 }
 
-/// The fit options of `cargo xtask fit-dataset`: the model's own λ unless given
-/// (`FitOptions::for_model`), 10 Algorithm 1 iterations unless given.
+/// The fit options of `cargo xtask fit-dataset`: λ `None` is the model's own
+/// (`FitOptions::model_lambda`), 10 Algorithm 1 iterations unless given.
 pub fn fit_options(
     model: &MorphableModel,
     method: &str,
@@ -59,7 +59,7 @@ pub fn fit_options(
     let base = FitOptions::for_model(model);
     Ok(FitOptions {
         method: parse_method(method)?,
-        lambda: lam.unwrap_or(base.lambda),
+        lambda: lam,
         iterations: iterations.unwrap_or(base.iterations),
         ..base
     })
@@ -293,7 +293,7 @@ impl Model {
     /// models built by cafm.
     #[getter]
     fn default_lam(&self) -> f64 {
-        FitOptions::for_model(&self.inner).lambda
+        FitOptions::model_lambda(&self.inner)
     }
 
     /// The landmark names of ``scheme``, in order (the rows of ``points`` for :meth:`fit`).

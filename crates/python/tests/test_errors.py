@@ -88,7 +88,7 @@ def test_bad_options(demo, points, tmp_path):
         demo.fit(points, scheme="nope")
     with pytest.raises(ValueError, match='method must be "exact" or "paper"'):
         demo.fit(points, scheme="cat9", method="fast")
-    with pytest.raises(ValueError, match="lambda"):
+    with pytest.raises(ValueError, match="λ = -1 must be finite"):
         demo.fit(points, scheme="cat9", lam=-1.0)
     with pytest.raises(ValueError, match="image_height must be a positive number"):
         demo.fit(points, scheme="cat9", image_height=-5.0)

@@ -17,6 +17,8 @@ from conftest import REPO, data_dir, project_pixels, rotation
 
 # params.csv columns and the Fit attribute each one holds.
 ANGLE = {"pitch": 0, "yaw": 1, "roll": 2}
+# params.csv's `converged` words for Fit.convergence.
+CONVERGED = {"converged": "true", "not_converged": "false", "fixed_iterations": "fixed"}
 
 
 def fit_columns(fit):
@@ -49,7 +51,7 @@ def assert_same_bits(rows, release, scheme):
             # Rust writes shortest round-trip text: float() gives back the exact bits.
             assert float(row[column]) == value, (row["image"], column, row[column], value)
         assert int(row["iterations"]) == fit.iterations
-        assert row["converged"] == ("true" if fit.converged else "false")
+        assert row["converged"] == CONVERGED[fit.convergence]
 
 
 def cat_rows(release, folder, params):
@@ -78,15 +80,13 @@ def test_cat9_photos_with_jpeg_heights_equal_fit_dataset(release, tmp_path):
 
 
 def xtask_command():
-    """The CLI as CI and users run it: the built binary if present, else `cargo xtask`."""
-    built = REPO / "target" / "release" / "xtask"
+    """The CLI as users run it: `cargo xtask` (rebuilt when stale), else a built binary."""
     if os.environ.get("CAFM_XTASK"):
         return [os.environ["CAFM_XTASK"]]
-    if built.exists():
-        return [str(built)]
     if shutil.which("cargo"):
         return ["cargo", "xtask"]
-    return None
+    built = REPO / "target" / "release" / "xtask"
+    return [str(built)] if built.exists() else None
 
 
 def test_cat9_equals_the_cli(release, model_dir, tmp_path):
@@ -150,6 +150,8 @@ def test_cafm13_fit_is_at_least_as_good_as_the_truth(release):
             rtol=1e-9)
         paper = release.fit(pixels, image_height=400.0, method="paper")
         assert paper.method == "paper" and fit.objective <= paper.objective
+        assert paper.convergence == "fixed_iterations" and not paper.converged
+        assert fit.lam == 3000.0 and release.fit(pixels, lam=10.0).lam == 10.0
 
 
 def test_image_height_only_moves_ty(release):
@@ -192,6 +194,7 @@ def test_fit_batch_equals_a_loop_of_fit(release):
             assert "too few landmarks" in batch.reasons[i]
             assert np.isnan(batch.alpha[i]).all() and np.isnan(batch.rotation[i]).all()
             assert batch.iterations[i] == -1 and not batch.converged[i]
+            assert batch.convergence[i] is None
         for i in range(60):
             if not batch.ok[i]:
                 with pytest.raises(ValueError, match="too few landmarks"):
@@ -207,6 +210,7 @@ def test_fit_batch_equals_a_loop_of_fit(release):
             assert batch.scale[i] == fit.scale and batch.rmse[i] == fit.rmse
             assert batch.objective[i] == fit.objective
             assert batch.iterations[i] == fit.iterations and batch.converged[i] == fit.converged
+            assert batch.convergence[i] == fit.convergence
     # Any thread count, the same bits.
     one = release.fit_batch(points, threads=1)
     two = release.fit_batch(points, threads=2)

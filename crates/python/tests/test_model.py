@@ -82,13 +82,21 @@ def test_write_mesh_obj_round_trip(demo, tmp_path):
         assert (tmp_path / f"head.{ext}").stat().st_size > vertices.size * 4
 
 
-def test_read_landmarks_csv(demo):
+def test_read_landmarks_csv_equals_the_file():
+    """Every cell of the demo CSV, read by Python's csv module, is where read_landmarks puts
+    it (pixels as written, heights from the image_height column)."""
+    import csv
+
     from conftest import DEMO_LANDMARKS
 
     names, points, heights = cafm.read_landmarks(DEMO_LANDMARKS)
-    assert points.shape == (len(names), 9, 2) == (100, 9, 2)
-    assert heights.shape == (100,)
-    assert names[:2] == ["demo_000.png", "demo_001.png"]
-    assert heights[:2].tolist() == [480.0, 360.0]  # from the image_height column
-    assert points[0, 0].tolist() == [281.82, 242.81]  # left_eye, pixels as written
-    assert points[1, 8].tolist() == [263.11, 130.15]  # right_ear_3
+    with open(DEMO_LANDMARKS, newline="") as f:
+        rows = list(csv.DictReader(f))
+    order = cafm.Model.load(DEMO_MODEL).landmark_names("cat9")
+    assert points.shape == (len(rows), 9, 2) and heights.shape == (len(rows),)
+    assert names == [r["image"] for r in rows]
+    assert heights.tolist() == [float(r["image_height"]) for r in rows]
+    cell = lambda text: float(text) if text else np.nan  # an empty cell is a missing landmark
+    expected = [[[cell(r[f"{n}_x"]), cell(r[f"{n}_y"])] for n in order] for r in rows]
+    assert np.isnan(expected).any()  # the demo rows have missing landmarks
+    assert np.array_equal(points, expected, equal_nan=True)
