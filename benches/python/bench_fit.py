@@ -14,7 +14,8 @@ default 5 iterations). Then BATCH_ROWS (default 10,000) rows are fitted by one
 medians of repeated passes (`time.perf_counter`), reported as ratios.
 
 eos's model: the mean, the basis B·diag(σ) as its "orthonormal" basis with unit eigenvalues
-(so eos's coefficients c are α/σ, as in benches/eos/compare.py) and the release's triangles.
+(so eos's coefficients c are α/σ, as in benches/eos/compare.py), the release's triangles, and
+a one-component zero expression model (eos needs one).
 eos computes in float32. The landmark RMSE of both, evaluated here in float64 (eos's through
 its 3 × 4 affine camera), shows both fits are sane; the objectives are not comparable one to
 one (eos's iteration also fits expression blendshapes and scales λ by its detector variance).
@@ -61,7 +62,13 @@ def eos_model(model):
     shape = eos.morphablemodel.PcaModel(
         model.mean.reshape(-1).astype(np.float32), basis, np.ones(k, dtype=np.float32),
         model.triangles.tolist())
-    return eos.morphablemodel.MorphableModel(shape, eos.morphablemodel.PcaModel())
+    # fit_shape_and_pose needs an expression model (without one it fails on an empty
+    # optional, with an empty blendshape list it crashes): one zero component changes nothing.
+    n3 = 3 * model.n_vertices
+    expression = eos.morphablemodel.PcaModel(
+        np.zeros(n3, dtype=np.float32), np.zeros((n3, 1), dtype=np.float32),
+        np.ones(1, dtype=np.float32), model.triangles.tolist())
+    return eos.morphablemodel.MorphableModel(shape, expression, eos.morphablemodel.PcaModel())
 
 
 def eos_fit(em, mapper, pixels):
