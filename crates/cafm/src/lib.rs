@@ -41,7 +41,8 @@
 //! release loader, model files, landmark schemes), [`camera`] (eq. 3 and the angle and
 //! pixel conventions), [`affine`] (the Gold Standard affine camera), [`fit`] (eq. 8:
 //! Algorithm 1 and the exact minimiser), [`mesh`] (OBJ, PLY, glTF), [`dataset`] (whole
-//! landmark files in, parameters and meshes out), [`learn`] (models from meshes, quality
+//! landmark files in, parameters and meshes out), [`eval`] (leave-one-landmark-out
+//! evaluation and scheme calibration), [`learn`] (models from meshes, quality
 //! measures, glTF morph targets), [`synth`] (procedural heads) and [`demo`] (the project's
 //! own demo model and landmarks, built from those heads). The everyday types are
 //! in [`prelude`] and at the crate root.
@@ -55,6 +56,7 @@ pub use cafm_affine as affine;
 pub use cafm_camera as camera;
 pub use cafm_dataset as dataset;
 pub use cafm_demo as demo;
+pub use cafm_eval as eval;
 pub use cafm_fit as fit;
 pub use cafm_learn as learn;
 pub use cafm_mesh as mesh;
