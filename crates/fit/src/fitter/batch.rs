@@ -99,6 +99,22 @@ impl Fitter {
         };
         let lambda = self.lambda(options);
         let ws = workspace;
+        // With per-landmark noise weights the solver sees `w·noise` (as `fit_mode` does);
+        // validation and the reported residuals use the rows as given.
+        let scaled: Vec<Landmarks>;
+        let solver_rows: &[Landmarks] = match &self.noise_weights {
+            Some(nw) => {
+                scaled = rows
+                    .iter()
+                    .map(|lm| Landmarks {
+                        points: lm.points.clone(),
+                        weights: lm.weights.iter().zip(nw).map(|(w, n)| w * n).collect(),
+                    })
+                    .collect();
+                &scaled
+            }
+            None => rows,
+        };
         let n_all = self.data.n;
         let words = n_all.div_ceil(64).max(1);
         ws.order.clear();
@@ -109,7 +125,8 @@ impl Fitter {
             let dual = options_ok && self.data.g0.is_some() && self.validate_landmarks(lm).is_ok();
             let mask = &mut ws.masks[r * words..(r + 1) * words];
             let mut n = 0;
-            for (i, (p, &w)) in lm.points.iter().zip(&lm.weights).enumerate() {
+            let sw = &solver_rows[r].weights;
+            for (i, (p, &w)) in lm.points.iter().zip(sw).enumerate() {
                 if p.is_some() && w > 0.0 {
                     mask[i / 64] |= 1 << (i % 64);
                     n += 1;
@@ -140,14 +157,15 @@ impl Fitter {
         };
         let order = std::mem::take(&mut ws.order);
         for group in order.chunk_by(|&a, &b| key(a) == key(b)) {
-            let first = &rows[group[0]];
+            let first = &solver_rows[group[0]];
             ws.problem
                 .setup(&self.data, &first.points, &first.weights, lambda, None);
             debug_assert_eq!(ws.problem.mode, Mode::Dual);
             for chunk in group.chunks(LANES) {
                 // Short chunks repeat their first row in the idle lanes.
-                let lane_rows: [&Landmarks; LANES] =
-                    std::array::from_fn(|l| &rows[chunk[if l < chunk.len() { l } else { 0 }]]);
+                let lane_rows: [&Landmarks; LANES] = std::array::from_fn(|l| {
+                    &solver_rows[chunk[if l < chunk.len() { l } else { 0 }]]
+                });
                 ws.lanes.setup(&ws.problem, lane_rows);
                 let outcomes =
                     isa::fit_lanes(ws.isa, &ws.problem, &ws.lanes, &mut ws.bufs, settings);
@@ -156,7 +174,8 @@ impl Fitter {
                     out[r] = outcome.and_then(|o| {
                         ws.bufs.coef_lane(l, &mut ws.coef);
                         ws.problem.alpha(&self.data, &ws.coef, &mut res.alpha);
-                        self.finish(&rows[r], options, &o, &mut res).map(|()| res)
+                        self.finish(&rows[r], &solver_rows[r].weights, options, &o, &mut res)
+                            .map(|()| res)
                     });
                 }
             }
