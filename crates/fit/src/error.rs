@@ -52,6 +52,17 @@ pub enum FitError {
     /// The camera could not be estimated (degenerate configuration).
     #[error("camera estimation failed: {0}")]
     Camera(#[from] cafm_affine::AffineError),
+    /// [`crate::Fitter::fit_group`] was given no landmark sets.
+    #[error("a group fit needs at least one landmark set")]
+    EmptyGroup,
+    /// One image of a group could not be fitted.
+    #[error("group image {image}: {source}")]
+    GroupImage {
+        /// Index of the image in the group.
+        image: usize,
+        /// Why.
+        source: Box<FitError>,
+    },
     /// The model or scheme is unusable.
     #[error(transparent)]
     Model(#[from] ModelError),

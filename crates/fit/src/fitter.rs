@@ -84,6 +84,10 @@ impl Fitter {
         self.data.k
     }
 
+    pub(crate) fn model_data(&self) -> &ModelData {
+        &self.data
+    }
+
     /// Fits with the options given to [`Fitter::new`].
     pub fn fit(&self, landmarks: &Landmarks) -> Result<FitResult, FitError> {
         self.fit_with(landmarks, &self.options)
@@ -149,6 +153,17 @@ impl Fitter {
                     options.relative_tolerance,
                     options.gradient_tolerance,
                 );
+                if !options.loss.is_squared() {
+                    o = crate::robust::irls(
+                        p,
+                        b,
+                        o,
+                        options.loss,
+                        options.max_refinement_iterations,
+                        options.relative_tolerance,
+                        options.gradient_tolerance,
+                    );
+                }
                 o.iterations += best.iterations;
                 o
             }
@@ -158,7 +173,7 @@ impl Fitter {
     }
 
     /// Fills residuals, RMSE and the objective of `out` from its α and the outcome's camera.
-    fn finish(
+    pub(crate) fn finish(
         &self,
         landmarks: &Landmarks,
         options: &FitOptions,
@@ -170,10 +185,13 @@ impl Fitter {
         let mut data = 0.0;
         let mut sq = 0.0;
         let mut count = 0usize;
+        let mut robust = 0.0;
         out.residuals.clear();
+        out.robust_weights.clear();
         for (j, (p, &w)) in landmarks.points.iter().zip(&landmarks.weights).enumerate() {
             let Some(u) = p else {
                 out.residuals.push(None);
+                out.robust_weights.push(None);
                 continue;
             };
             let mut x = self.data.mean[j];
@@ -187,6 +205,8 @@ impl Fitter {
             let r = [q[0] - u[0], q[1] - u[1]];
             let d2 = r[0] * r[0] + r[1] * r[1];
             data += w * d2;
+            robust += w * options.loss.rho(d2.sqrt());
+            out.robust_weights.push(Some(options.loss.weight(d2.sqrt())));
             sq += d2;
             count += 1;
             out.residuals.push(Some(r));
@@ -199,6 +219,11 @@ impl Fitter {
             .sum();
         let lambda = self.lambda(options);
         out.objective = data + lambda * prior;
+        out.loss_objective = if options.loss.is_squared() {
+            out.objective
+        } else {
+            robust + lambda * prior
+        };
         out.lambda = lambda;
         out.rmse = (sq / count.max(1) as f64).sqrt();
         out.camera = camera;

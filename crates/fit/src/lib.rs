@@ -65,18 +65,27 @@
 //! `residuals` is `projected − observed` for every observed landmark (weight 0 included),
 //! `rmse` is their root mean square (unweighted) over the observed landmarks.
 
+mod dense;
 mod error;
 mod fitter;
+mod group;
 mod landmarks;
 mod linalg;
+mod loss;
 mod model_data;
 mod options;
+mod posterior;
 mod problem;
 mod result;
+mod robust;
 mod solver;
+mod uncertainty;
 
 pub use error::FitError;
 pub use fitter::{FitWorkspace, Fitter, MIN_LANDMARKS};
+pub use group::GroupFit;
 pub use landmarks::Landmarks;
+pub use loss::{DEFAULT_LOSS_SCALE, Loss};
+pub use posterior::{CameraSd, Covariance, LandmarkNoise, NoiseSource, Posterior};
 pub use options::{DATA_SPREAD_LAMBDA, FitOptions, MIN_LAMBDA, Method, PAPER_LAMBDA};
 pub use result::{Convergence, FitResult};

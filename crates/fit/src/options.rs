@@ -2,7 +2,7 @@
 
 use cafm_model::MorphableModel;
 
-use crate::FitError;
+use crate::{FitError, Loss};
 
 /// Which minimiser to run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -32,6 +32,9 @@ pub struct FitOptions {
     pub relative_tolerance: f64,
     /// … or gradient norm (relative to L) below this.
     pub gradient_tolerance: f64,
+    /// Loss on each landmark's residual distance ([`Loss::Squared`]: eq. 8 as written);
+    /// a robust loss is minimised by IRLS inside `Exact` (`Paper` refuses it).
+    pub loss: Loss,
 }
 
 /// The paper's λ (§2.3, used with the released model's σ).
@@ -76,6 +79,7 @@ impl Default for FitOptions {
             max_refinement_iterations: 100,
             relative_tolerance: 1e-12,
             gradient_tolerance: 1e-9,
+            loss: Loss::Squared,
         }
     }
 }
@@ -102,6 +106,16 @@ pub(crate) fn validate_options(o: &FitOptions, lambda: f64) -> Result<(), FitErr
             "gradient_tolerance = {} must be finite and non-negative",
             o.gradient_tolerance
         ));
+    }
+    if let Some(c) = o.loss.scale()
+        && !(c.is_finite() && c > 0.0)
+    {
+        return bad(format!("loss scale = {c} px must be finite and positive"));
+    }
+    if o.method == Method::Paper && !o.loss.is_squared() {
+        return bad(
+            "a robust loss needs Method::Exact (Algorithm 1 is kept as published)".into(),
+        );
     }
     Ok(())
 }

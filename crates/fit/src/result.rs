@@ -54,6 +54,13 @@ pub struct FitResult {
     pub convergence: Convergence,
     /// The method that produced this.
     pub method: Method,
+    /// Per landmark, the robust loss's final IRLS weight `ρ'(e)/(2e)` at its residual
+    /// distance e (1 for the squared loss; near 0 for points the fit distrusted; None for
+    /// missing landmarks). The fit's effective weight is this times the landmark weight.
+    pub robust_weights: Vec<Option<f64>>,
+    /// The objective actually minimised: `Σ wᵢ·ρ(eᵢ) + λ Σ (αⱼ/σⱼ)²` (equal to
+    /// `objective` for the squared loss).
+    pub loss_objective: f64,
 }
 
 impl FitResult {
@@ -74,6 +81,8 @@ impl FitResult {
             iterations: 0,
             convergence: Convergence::NotConverged,
             method: Method::Exact,
+            robust_weights: Vec::new(),
+            loss_objective: 0.0,
         }
     }
 
