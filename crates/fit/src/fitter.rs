@@ -206,7 +206,8 @@ impl Fitter {
             let d2 = r[0] * r[0] + r[1] * r[1];
             data += w * d2;
             robust += w * options.loss.rho(d2.sqrt());
-            out.robust_weights.push(Some(options.loss.weight(d2.sqrt())));
+            out.robust_weights
+                .push(Some(options.loss.weight(d2.sqrt())));
             sq += d2;
             count += 1;
             out.residuals.push(Some(r));

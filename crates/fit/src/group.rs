@@ -122,13 +122,7 @@ impl Fitter {
             }
         }
         let (iterations, converged) = refine_group(
-            self,
-            &images,
-            &mut poses,
-            &mut alpha,
-            &mut l,
-            lambda,
-            options,
+            self, &images, &mut poses, &mut alpha, &mut l, lambda, options,
         );
         let mut out = Vec::with_capacity(sets.len());
         for (lm, pose) in sets.iter().zip(&poses) {
@@ -143,10 +137,7 @@ impl Fitter {
             self.finish(lm, options, &o, &mut r)?;
             out.push(r);
         }
-        let objective = out
-            .iter()
-            .map(|r| r.objective)
-            .sum::<f64>()
+        let objective = out.iter().map(|r| r.objective).sum::<f64>()
             - (out.len() - 1) as f64 * dense::prior(md, lambda, &alpha);
         Ok(GroupFit {
             alpha,
@@ -352,7 +343,11 @@ fn step(
         }
         dps.push(dp);
     }
-    if da.iter().chain(dps.iter().flatten()).any(|v| !v.is_finite()) {
+    if da
+        .iter()
+        .chain(dps.iter().flatten())
+        .any(|v| !v.is_finite())
+    {
         return None;
     }
     Some((dps, da))

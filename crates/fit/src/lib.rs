@@ -86,6 +86,6 @@ pub use fitter::{FitWorkspace, Fitter, MIN_LANDMARKS};
 pub use group::GroupFit;
 pub use landmarks::Landmarks;
 pub use loss::{DEFAULT_LOSS_SCALE, Loss};
-pub use posterior::{CameraSd, Covariance, LandmarkNoise, NoiseSource, Posterior};
 pub use options::{DATA_SPREAD_LAMBDA, FitOptions, MIN_LAMBDA, Method, PAPER_LAMBDA};
+pub use posterior::{CameraSd, Covariance, LandmarkNoise, NoiseSource, Posterior};
 pub use result::{Convergence, FitResult};

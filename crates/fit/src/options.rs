@@ -113,9 +113,7 @@ pub(crate) fn validate_options(o: &FitOptions, lambda: f64) -> Result<(), FitErr
         return bad(format!("loss scale = {c} px must be finite and positive"));
     }
     if o.method == Method::Paper && !o.loss.is_squared() {
-        return bad(
-            "a robust loss needs Method::Exact (Algorithm 1 is kept as published)".into(),
-        );
+        return bad("a robust loss needs Method::Exact (Algorithm 1 is kept as published)".into());
     }
     Ok(())
 }

@@ -35,8 +35,7 @@ impl Fitter {
         let (k, d) = (md.k, NP + md.k);
         if fit.alpha.len() != k || landmarks.points.len() != md.n {
             return Err(FitError::Options {
-                message: "the fit result does not belong to these landmarks and this fitter"
-                    .into(),
+                message: "the fit result does not belong to these landmarks and this fitter".into(),
             });
         }
         let robust: Vec<f64> = fit
@@ -72,8 +71,8 @@ impl Fitter {
                         needed: NP / 2 + 1,
                     });
                 }
-                let l = r.iter().map(|v| v * v).sum::<f64>()
-                    + dense::prior(md, fit.lambda, &fit.alpha);
+                let l =
+                    r.iter().map(|v| v * v).sum::<f64>() + dense::prior(md, fit.lambda, &fit.alpha);
                 (
                     (l / dof as f64).sqrt(),
                     NoiseSource::Estimated {
