@@ -153,22 +153,25 @@ impl Fitter {
                     options.relative_tolerance,
                     options.gradient_tolerance,
                 );
-                if !options.loss.is_squared() {
-                    o = crate::robust::irls(
-                        p,
-                        b,
-                        o,
-                        options.loss,
-                        options.max_refinement_iterations,
-                        options.relative_tolerance,
-                        options.gradient_tolerance,
-                    );
-                }
                 o.iterations += best.iterations;
                 o
             }
         };
-        p.alpha(&self.data, &b.coef, &mut out.alpha);
+        let outcome = if options.method == Method::Exact && !options.loss.is_squared() {
+            crate::robust::fit(
+                &self.data,
+                p,
+                b,
+                landmarks,
+                options,
+                lambda,
+                outcome,
+                &mut out.alpha,
+            )
+        } else {
+            p.alpha(&self.data, &b.coef, &mut out.alpha);
+            outcome
+        };
         self.finish(landmarks, options, &outcome, out)
     }
 

@@ -1,23 +1,44 @@
 //! Iteratively reweighted least squares for the robust losses ([`crate::Loss`]), run
-//! after the plain `Exact` fit: each round freezes the weights `wᵢ·ρ'(eᵢ)/(2eᵢ)` at the
-//! current residual distances and runs the Levenberg–Marquardt refinement on that
-//! weighted eq. 8. At a fixed point (weights unchanged) the weighted problem's gradient
-//! is the robust objective's, so the refinement's stationary point is the robust one.
+//! after the plain `Exact` fit ([`fit`]), in two stages.
+//!
+//! 1. [`irls`]: a few rounds that freeze the weights `wᵢ·ρ'(eᵢ)/(2eᵢ)` at the current
+//!    residual distances and run the fast Levenberg–Marquardt refinement on that weighted
+//!    eq. 8. At a fixed point the weighted problem's gradient is the robust objective's,
+//!    but plain IRLS converges only linearly, slowly when a point sits where its weight
+//!    changes fast (hundreds of rounds for a Cauchy loss at 10 px on a 50 px outlier).
+//! 2. [`polish`]: the reweighted Gauss–Newton step with the second-order correction of
+//!    Triggs et al. (*Bundle adjustment — a modern synthesis*, 2000): with `sᵢ = eᵢ²` and
+//!    `φ(s) = ρ(√s)`, landmark i contributes `Jᵢᵀ(φ'·I + 2φ''·rᵢrᵢᵀ)Jᵢ` to the Hessian,
+//!    the exact Hessian of the robust term for the linearised residuals. It is indefinite
+//!    where the loss is concave (a Cauchy point beyond c); LM's damping `μ·|diag H|`
+//!    restores a positive definite system away from the minimum, and at a minimum the
+//!    full matrix is positive definite, so the steps become Newton steps (clamping the
+//!    concave curvature at 0 instead, as Ceres' `Corrector` does, measured linear
+//!    convergence: > 100 trials on the same sets). Dense LM over `(ω, log f, t, α)` with
+//!    the stopping rules of `Exact`.
 
-use crate::Loss;
+use crate::dense::{self, Image, NP, Spd};
+use crate::model_data::{ModelData, Pose};
 use crate::problem::Problem;
 use crate::solver::{self, Bufs, Outcome};
+use crate::{FitOptions, Landmarks, Loss};
 
-/// Most IRLS rounds.
-const MAX_ROUNDS: usize = 200;
-/// Rounds stop once no weight changes by more than this (weights are in (0, 1]; a change
-/// of 1e-10 moves the gradient far less than the refinement's own tolerance).
-const WEIGHT_TOL: f64 = 1e-10;
+/// IRLS rounds before the corrected Newton polish (each round is cheap; they bring the
+/// outliers' weights down from the plain fit's in the fast solver).
+const MAX_ROUNDS: usize = 3;
+/// IRLS rounds at each intermediate scale of the Cauchy schedule.
+const ROUNDS_PER_SCALE: usize = 2;
+/// Most halvings of the Cauchy scale (2⁸ = 256× the final scale).
+const MAX_STAGES: usize = 8;
 
 /// Runs IRLS from `start` (coefficients in `b.coef`), with `p`'s weights the landmark
-/// weights; leaves them scaled by the final robust weights. Returns the outcome
-/// (iterations summed over the rounds, converged if the weights settled and the last
-/// refinement converged).
+/// weights; leaves them scaled by the last robust weights. A Cauchy loss is approached by
+/// graduated non-convexity: the scale starts near the plain fit's largest residual
+/// distance (where Cauchy is nearly the squared loss) and halves down to the one asked
+/// for, [`ROUNDS_PER_SCALE`] rounds each, so the outliers are let go gradually instead of
+/// the non-convex loss locking onto the plain fit's compromise (measured on the released
+/// model: 1 in 10 sets with a moved point ended in such a compromise without it).
+/// Returns the outcome (iterations summed over the rounds).
 pub(crate) fn irls(
     p: &mut Problem,
     b: &mut Bufs,
@@ -28,14 +49,13 @@ pub(crate) fn irls(
     grad_tol: f64,
 ) -> Outcome {
     let base = p.w.clone();
-    let mut prev = vec![1.0; p.n];
     let mut o = start;
     let mut iterations = start.iterations;
     let mut x = std::mem::take(&mut b.x);
-    for round in 0..MAX_ROUNDS {
-        p.shape(&b.coef, &mut x);
+    let mut e = vec![0.0; p.n];
+    let distances = |p: &Problem, o: &Outcome, x: &mut [[f64; 3]], coef: &[f64], e: &mut [f64]| {
+        p.shape(coef, x);
         let r = &o.pose.r;
-        let mut change = 0.0f64;
         for i in 0..p.n {
             let xi = x[i];
             let mut e2 = 0.0;
@@ -45,30 +65,305 @@ pub(crate) fn irls(
                     - p.u[i][k];
                 e2 += q * q;
             }
-            let w = loss.weight(e2.sqrt());
-            change = change.max((w - prev[i]).abs());
-            prev[i] = w;
-            p.w[i] = base[i] * w;
-            p.sw[i] = p.w[i].sqrt();
+            e[i] = e2.sqrt();
         }
-        // Never settled before one weighted refinement.
-        if round > 0 && change <= WEIGHT_TOL {
-            b.x = x;
-            return Outcome {
-                iterations,
-                converged: o.converged,
-                ..o
-            };
+    };
+    distances(p, &o, &mut x, &b.coef, &mut e);
+    let mut schedule = Vec::new();
+    if let Loss::Cauchy { scale } = loss {
+        let emax = e.iter().fold(0.0f64, |m, &v| m.max(v));
+        let mut c = scale;
+        while c < emax && schedule.len() < MAX_STAGES {
+            c *= 2.0;
+            schedule.push(Loss::Cauchy { scale: c });
         }
-        b.x = std::mem::take(&mut x);
-        o = solver::refine(p, b, &o, max_iter, rel_tol, grad_tol);
-        iterations += o.iterations;
-        x = std::mem::take(&mut b.x);
+        schedule.reverse();
+    }
+    schedule.push(loss);
+    for (stage, &l) in schedule.iter().enumerate() {
+        let rounds = if stage + 1 == schedule.len() {
+            MAX_ROUNDS
+        } else {
+            ROUNDS_PER_SCALE
+        };
+        for _ in 0..rounds {
+            for i in 0..p.n {
+                p.w[i] = base[i] * l.weight(e[i]);
+                p.sw[i] = p.w[i].sqrt();
+            }
+            b.x = std::mem::take(&mut x);
+            o = solver::refine(p, b, &o, max_iter, rel_tol, grad_tol);
+            iterations += o.iterations;
+            x = std::mem::take(&mut b.x);
+            distances(p, &o, &mut x, &b.coef, &mut e);
+        }
     }
     b.x = x;
+    Outcome { iterations, ..o }
+}
+
+/// The robust stage after the plain `Exact` outcome `plain` (coefficients in `b.coef`):
+/// candidate starts are the plain fit, IRLS from it ([`irls`]), and the plain fit with its
+/// worst landmark (largest residual) weighted 10⁻⁶ (one bad point can drag a least-squares
+/// fit so far that every landmark looks equally wrong; measured on the released model,
+/// IRLS alone then settled in a worse robust minimum in ≈ 1 of 100 corrupted sets). The
+/// one with the lowest robust objective is polished ([`polish`]); the result is a
+/// stationary point of the robust objective, never above the plain fit's robust objective.
+/// Writes α into `alpha`.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn fit(
+    md: &ModelData,
+    p: &mut Problem,
+    b: &mut Bufs,
+    landmarks: &Landmarks,
+    options: &FitOptions,
+    lambda: f64,
+    plain: Outcome,
+    alpha: &mut Vec<f64>,
+) -> Outcome {
+    let loss = options.loss;
+    let im = Image::gather(&landmarks.points, &landmarks.weights, None);
+    let (mi, rel, grad) = (
+        options.max_refinement_iterations,
+        options.relative_tolerance,
+        options.gradient_tolerance,
+    );
+    let plain_coef = b.coef.clone();
+    let base = p.w.clone();
+    let mut iterations = plain.iterations;
+    let mut cands: Vec<(Pose, Vec<f64>)> = Vec::with_capacity(3);
+    let mut a = Vec::new();
+    p.alpha(md, &b.coef, &mut a);
+    cands.push((plain.pose, a.clone()));
+    // Worst landmark of the plain fit.
+    let mut worst = (0, -1.0);
+    for (j, &i) in im.idx.iter().enumerate() {
+        let x = dense::landmark(md, i, &a);
+        let mut e2 = 0.0;
+        for k in 0..2 {
+            let rk = plain.pose.r[k];
+            let q = plain.pose.f * (rk[0] * x[0] + rk[1] * x[1] + rk[2] * x[2]) + plain.pose.t[k]
+                - im.u[j][k];
+            e2 += q * q;
+        }
+        if e2 > worst.1 {
+            worst = (j, e2);
+        }
+    }
+    let o = irls(p, b, plain, loss, mi, rel, grad);
+    iterations += o.iterations - plain.iterations;
+    p.alpha(md, &b.coef, &mut a);
+    cands.push((o.pose, a.clone()));
+    p.w.copy_from_slice(&base);
+    p.w[worst.0] *= 1e-6;
+    for (sw, w) in p.sw.iter_mut().zip(&p.w) {
+        *sw = w.sqrt();
+    }
+    b.coef.copy_from_slice(&plain_coef);
+    let o = solver::refine(p, b, &plain, mi, rel, grad);
+    iterations += o.iterations;
+    p.alpha(md, &b.coef, &mut a);
+    cands.push((o.pose, a));
+    let (pose, best) = cands
+        .into_iter()
+        .map(|(pose, a)| (robust_objective(md, &im, &pose, &a, loss, lambda), pose, a))
+        .min_by(|x, y| x.0.total_cmp(&y.0))
+        .map(|(_, pose, a)| (pose, a))
+        .expect("three candidates");
+    *alpha = best;
+    let start = Outcome { pose, ..plain };
+    let mut o = polish(md, landmarks, options, lambda, start, alpha);
+    o.iterations += iterations;
+    o
+}
+
+/// `(φ'(s), φ''(s))` of `φ(s) = ρ(√s)`.
+fn phi_derivatives(loss: Loss, s: f64) -> (f64, f64) {
+    match loss {
+        Loss::Squared => (1.0, 0.0),
+        Loss::Huber { scale: c } => {
+            if s <= c * c {
+                (1.0, 0.0)
+            } else {
+                let e = s.sqrt();
+                (c / e, -c / (2.0 * s * e))
+            }
+        }
+        Loss::Cauchy { scale: c } => {
+            let q = 1.0 + s / (c * c);
+            (1.0 / q, -1.0 / (c * c * q * q))
+        }
+    }
+}
+
+/// The robust objective `Σ wᵢ·ρ(eᵢ) + λ Σ (αⱼ/σⱼ)²`.
+fn robust_objective(
+    md: &ModelData,
+    im: &Image,
+    pose: &Pose,
+    alpha: &[f64],
+    loss: Loss,
+    lambda: f64,
+) -> f64 {
+    let mut l = dense::prior(md, lambda, alpha);
+    for (j, &i) in im.idx.iter().enumerate() {
+        let x = dense::landmark(md, i, alpha);
+        let mut s = 0.0;
+        for k in 0..2 {
+            let rk = pose.r[k];
+            let d = pose.f * (rk[0] * x[0] + rk[1] * x[1] + rk[2] * x[2]) + pose.t[k] - im.u[j][k];
+            s += d * d;
+        }
+        l += im.w[j] * loss.rho(s.sqrt());
+    }
+    l
+}
+
+const MAX_DAMPING: f64 = 1e16;
+const MU0: f64 = 1e-3;
+
+/// Corrected Gauss–Newton LM on the robust objective from (`start.pose`, `alpha`); updates
+/// `alpha` and returns the outcome (iterations are this stage's trials).
+pub(crate) fn polish(
+    md: &ModelData,
+    landmarks: &Landmarks,
+    options: &FitOptions,
+    lambda: f64,
+    start: Outcome,
+    alpha: &mut Vec<f64>,
+) -> Outcome {
+    let loss = options.loss;
+    let im = Image::gather(&landmarks.points, &landmarks.weights, None);
+    let d = NP + md.k;
+    let mut pose = start.pose;
+    let mut l = robust_objective(md, &im, &pose, alpha, loss, lambda);
+    let (mut r, mut j) = (Vec::new(), Vec::new());
+    let mut h = vec![0.0; d * d];
+    let mut g = vec![0.0; d];
+    let (mut mu, mut nu) = (MU0, 2.0);
+    let mut fresh = true;
+    let mut iterations = 0;
+    let mut converged = false;
+    let mut a = vec![0.0; d * d];
+    while iterations < options.max_refinement_iterations {
+        if fresh {
+            // Half the Hessian and gradient of L (the scale of the plain solver's tests).
+            dense::jacobian(md, &im, &pose, alpha, &mut r, &mut j);
+            h.fill(0.0);
+            g.fill(0.0);
+            let mut row = vec![0.0; d];
+            for (l_i, w) in im.w.iter().enumerate() {
+                let (r0, r1) = (r[2 * l_i], r[2 * l_i + 1]);
+                // r, J are scaled by √w; s is the unweighted squared distance.
+                let s = (r0 * r0 + r1 * r1) / w;
+                let (p1, p2) = phi_derivatives(loss, s);
+                let (j0, j1) = (
+                    &j[2 * l_i * d..(2 * l_i + 1) * d],
+                    &j[(2 * l_i + 1) * d..(2 * l_i + 2) * d],
+                );
+                for q in 0..d {
+                    g[q] += p1 * (j0[q] * r0 + j1[q] * r1);
+                }
+                // φ'·JᵀJ …
+                for p in 0..d {
+                    let (a0, a1) = (p1 * j0[p], p1 * j1[p]);
+                    if a0 == 0.0 && a1 == 0.0 {
+                        continue;
+                    }
+                    let dst = &mut h[p * d..(p + 1) * d];
+                    for q in 0..d {
+                        dst[q] += a0 * j0[q] + a1 * j1[q];
+                    }
+                }
+                // … + c·(Jᵀr̂)(Jᵀr̂)ᵀ along the unit residual r̂, c = max(φ' + 2sφ'', 0) − φ'.
+                if s > 0.0 && p2 != 0.0 {
+                    let c = 2.0 * s * p2;
+                    let n = (r0 * r0 + r1 * r1).sqrt();
+                    for q in 0..d {
+                        row[q] = (j0[q] * r0 + j1[q] * r1) / n;
+                    }
+                    for p in 0..d {
+                        let cp = c * row[p];
+                        let dst = &mut h[p * d..(p + 1) * d];
+                        for q in 0..d {
+                            dst[q] += cp * row[q];
+                        }
+                    }
+                }
+            }
+            for (q, s2) in md.sigma2.iter().enumerate() {
+                let lq = lambda / s2;
+                g[NP + q] += lq * alpha[q];
+                h[(NP + q) * d + NP + q] += lq;
+            }
+            let scaled: f64 = (0..d)
+                .filter(|&q| h[q * d + q] != 0.0)
+                .map(|q| g[q] * g[q] / h[q * d + q].abs())
+                .sum();
+            let tol = options.gradient_tolerance;
+            if l <= 0.0 || scaled <= tol * tol * l {
+                converged = true;
+                break;
+            }
+            fresh = false;
+        }
+        iterations += 1;
+        a.copy_from_slice(&h);
+        for q in 0..d {
+            a[q * d + q] += mu * h[q * d + q].abs() + 1e-300;
+        }
+        let step = Spd::factor(&a, d).map(|f| {
+            let mut x: Vec<f64> = g.iter().map(|v| -v).collect();
+            f.solve(&mut x);
+            x
+        });
+        let Some(delta) = step.filter(|x| x.iter().all(|v| v.is_finite())) else {
+            mu *= nu;
+            nu *= 2.0;
+            if mu >= MAX_DAMPING {
+                break;
+            }
+            continue;
+        };
+        let mut dp = [0.0; NP];
+        dp.copy_from_slice(&delta[..NP]);
+        let new_pose = pose.step(&dp);
+        let new_alpha: Vec<f64> = alpha.iter().zip(&delta[NP..]).map(|(a, d)| a + d).collect();
+        let lt = robust_objective(md, &im, &new_pose, &new_alpha, loss, lambda);
+        // Model decrease of L: −2(gᵀδ + ½δᵀHδ), H undamped.
+        let mut quad = 0.0;
+        for p in 0..d {
+            quad += delta[p] * crate::linalg::dot(&h[p * d..(p + 1) * d], &delta);
+        }
+        let pred = -2.0 * (crate::linalg::dot(&g, &delta) + 0.5 * quad);
+        if lt < l {
+            let rel = (l - lt) / l;
+            pose = new_pose;
+            *alpha = new_alpha;
+            l = lt;
+            mu = (mu / 3.0).max(1e-15);
+            nu = 2.0;
+            fresh = true;
+            if rel <= options.relative_tolerance {
+                converged = true;
+                break;
+            }
+        } else {
+            if pred <= options.relative_tolerance * l {
+                converged = true;
+                break;
+            }
+            mu *= nu;
+            nu *= 2.0;
+            if mu >= MAX_DAMPING {
+                break;
+            }
+        }
+    }
     Outcome {
+        pose,
+        objective: l,
         iterations,
-        converged: false,
-        ..o
+        converged,
     }
 }

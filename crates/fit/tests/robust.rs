@@ -1,0 +1,335 @@
+//! Robust fitting (`FitOptions::loss`): IRLS inside `Exact` ends at a stationary point of
+//! the robust objective, reports per-landmark weights, and resists a moved landmark.
+
+mod common;
+
+use cafm_camera::{EulerAngles, Rotation, WeakPerspective};
+use cafm_fit::{FitError, FitOptions, FitResult, Fitter, Landmarks, Loss, Method};
+use cafm_model::{LandmarkScheme, MorphableModel};
+use common::*;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+
+fn with_loss(loss: Loss, lambda: f64) -> FitOptions {
+    FitOptions {
+        lambda: Some(lambda),
+        loss,
+        ..FitOptions::default()
+    }
+}
+
+/// `Σ wᵢ·ρ(eᵢ) + λ Σ (αⱼ/σⱼ)²`, evaluated through the model and camera crates.
+fn robust_objective(
+    model: &MorphableModel,
+    scheme: &LandmarkScheme,
+    lm: &Landmarks,
+    alpha: &[f64],
+    camera: &WeakPerspective,
+    lambda: f64,
+    loss: Loss,
+) -> f64 {
+    let pts = model.landmarks(scheme, alpha).unwrap();
+    let mut l = 0.0;
+    for ((x, u), w) in pts.iter().zip(&lm.points).zip(&lm.weights) {
+        if let Some(u) = u {
+            let p = camera.project(*x);
+            l += w * loss.rho(((p[0] - u[0]).powi(2) + (p[1] - u[1]).powi(2)).sqrt());
+        }
+    }
+    l + lambda
+        * alpha
+            .iter()
+            .zip(model.sigma())
+            .map(|(a, s)| (a / s).powi(2))
+            .sum::<f64>()
+}
+
+/// Moves landmark `i` by `dist` pixels in a random direction.
+fn corrupt(lm: &mut Landmarks, i: usize, dist: f64, rng: &mut impl Rng) {
+    let a: f64 = rng.random_range(0.0..std::f64::consts::TAU);
+    let p = lm.points[i].as_mut().unwrap();
+    p[0] += dist * a.cos();
+    p[1] += dist * a.sin();
+}
+
+/// At the result of IRLS the robust objective's central-difference gradient vanishes
+/// (scaled by the plain objective's Gauss–Newton curvature, as `exact_is_stationary` does
+/// for eq. 8), for Huber and Cauchy, with one landmark moved 50 px. λ = 3000: these
+/// random models are flexible enough that with a weak prior the shape absorbs the moved
+/// point outright (all weights near 1, also a robust minimum, but no test of the weights).
+#[test]
+fn irls_ends_at_a_stationary_point_of_the_robust_objective() {
+    let model = synthetic_model(21, 400, 49);
+    let scheme = random_scheme(22, 400, 13);
+    let lambda: f64 = 3000.0;
+    let mut rng = ChaCha8Rng::seed_from_u64(23);
+    for case in 0..20 {
+        // α from the prior eq. 8 implies for 1 px noise, so clean residuals are ≈ 1 px.
+        let alpha: Vec<f64> = model
+            .sigma()
+            .iter()
+            .map(|s| {
+                let z: f64 = StandardNormal.sample(&mut rng);
+                z * s / lambda.sqrt()
+            })
+            .collect();
+        let cam = random_camera(&mut rng);
+        let mut lm = observe(&model, &scheme, &alpha, &cam, 1.0, &mut rng);
+        corrupt(&mut lm, case % 13, 50.0, &mut rng);
+        lm.weights[(case + 3) % 13] = 2.0;
+        for loss in [Loss::HUBER, Loss::CAUCHY, Loss::Cauchy { scale: 10.0 }] {
+            let opts = with_loss(loss, lambda);
+            let fitter = Fitter::new(&model, &scheme, opts).unwrap();
+            let r = fitter.fit(&lm).unwrap();
+            assert!(
+                r.converged(),
+                "{loss:?}: {:?} after {} iterations, weights {:?}",
+                r.convergence,
+                r.iterations,
+                r.robust_weights
+            );
+            let lr = robust_objective(&model, &scheme, &lm, &r.alpha, &r.camera, lambda, loss);
+            assert!((lr - r.loss_objective).abs() <= 1e-9 * lr);
+            let (_, h) = fd_gradient(&model, &scheme, &lm, &r.alpha, &r.camera, lambda);
+            let np = NPOSE + 49;
+            let mut g = vec![0.0; np];
+            for k in 0..np {
+                let step = if k == 4 || k == 5 { 1e-3 } else { 1e-6 };
+                let mut th = vec![0.0; np];
+                th[k] = step;
+                let (cp, ap) = perturb(&r.camera, &r.alpha, &th);
+                th[k] = -step;
+                let (cm, am) = perturb(&r.camera, &r.alpha, &th);
+                g[k] = (robust_objective(&model, &scheme, &lm, &ap, &cp, lambda, loss)
+                    - robust_objective(&model, &scheme, &lm, &am, &cm, lambda, loss))
+                    / (2.0 * step);
+            }
+            let s = scaled_gradient(&g, &h, lr);
+            assert!(s < 1e-5, "{loss:?}: scaled gradient {s:e}");
+            // The plain fit is not stationary for the robust objective.
+            let p = fitter
+                .fit_with(&lm, &with_loss(Loss::Squared, lambda))
+                .unwrap();
+            assert!(robust_objective(&model, &scheme, &lm, &p.alpha, &p.camera, lambda, loss) > lr);
+            // The moved point is the one distrusted.
+            let w: Vec<f64> = r.robust_weights.iter().map(|w| w.unwrap()).collect();
+            let moved = case % 13;
+            let least = (0..13).min_by(|&a, &b| w[a].total_cmp(&w[b])).unwrap();
+            assert_eq!(least, moved, "{loss:?}: weights {w:?}");
+            // Each reported weight is the loss's weight at the reported residual.
+            for (rw, res) in r.robust_weights.iter().zip(&r.residuals) {
+                let e = res.map(|q| q[0].hypot(q[1])).unwrap();
+                assert!((rw.unwrap() - loss.weight(e)).abs() <= 1e-12);
+            }
+        }
+    }
+}
+
+/// The squared loss is eq. 8: weights 1, `loss_objective == objective`, and missing
+/// landmarks have no weight.
+#[test]
+fn squared_loss_reports_unit_weights() {
+    let model = synthetic_model(24, 300, 10);
+    let scheme = random_scheme(25, 300, 13);
+    let fitter = Fitter::new(&model, &scheme, FitOptions::default()).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(26);
+    let alpha = random_alpha(&mut rng, 10, 0.1);
+    let mut lm = observe(
+        &model,
+        &scheme,
+        &alpha,
+        &random_camera(&mut rng),
+        1.0,
+        &mut rng,
+    );
+    lm.points[4] = None;
+    for method in [Method::Exact, Method::Paper] {
+        let r = fitter
+            .fit_with(
+                &lm,
+                &FitOptions {
+                    method,
+                    ..FitOptions::default()
+                },
+            )
+            .unwrap();
+        assert_eq!(r.loss_objective, r.objective);
+        for (i, w) in r.robust_weights.iter().enumerate() {
+            assert_eq!(*w, if i == 4 { None } else { Some(1.0) });
+        }
+    }
+}
+
+#[test]
+fn bad_loss_options_are_refused() {
+    let model = synthetic_model(24, 300, 10);
+    let scheme = random_scheme(25, 300, 13);
+    for opts in [
+        FitOptions {
+            method: Method::Paper,
+            loss: Loss::CAUCHY,
+            ..FitOptions::default()
+        },
+        FitOptions {
+            loss: Loss::Huber { scale: 0.0 },
+            ..FitOptions::default()
+        },
+        FitOptions {
+            loss: Loss::Cauchy { scale: f64::NAN },
+            ..FitOptions::default()
+        },
+    ] {
+        let e = Fitter::new(&model, &scheme, opts).unwrap_err();
+        assert!(matches!(e, FitError::Options { .. }), "{e}");
+    }
+}
+
+fn projected_error(model: &MorphableModel, r: &FitResult, truth: &[[f64; 2]]) -> f64 {
+    let p = r.projected(model).unwrap();
+    let s: f64 = p
+        .iter()
+        .zip(truth)
+        .map(|(a, b)| (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2))
+        .sum();
+    (s / p.len() as f64).sqrt()
+}
+
+/// Mean projected-mesh errors (px) of one run of [`robust_losses_resist_a_moved_landmark`]:
+/// `[plain, Cauchy, Huber]` on the corrupted sets, the plain fit on the same sets
+/// uncorrupted, and `[plain, Cauchy, Huber]` on the clean sets.
+struct Errors {
+    corrupted: [f64; 3],
+    plain_uncorrupted: f64,
+    clean: [f64; 3],
+}
+
+fn moved_landmark_run(
+    model: &MorphableModel,
+    scheme: &LandmarkScheme,
+    lambda: f64,
+    seed: u64,
+) -> Errors {
+    let fitter = Fitter::new(model, scheme, with_loss(Loss::Squared, lambda)).unwrap();
+    let losses = [Loss::Squared, Loss::CAUCHY, Loss::HUBER];
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut corrupted = [0.0; 3];
+    let mut clean = [0.0; 3];
+    let mut plain_uncorrupted = 0.0;
+    let (mut nc, mut nk) = (0usize, 0usize);
+    let mut moved_least = [0usize; 3];
+    for set in 0..1000 {
+        let alpha: Vec<f64> = model
+            .sigma()
+            .iter()
+            .map(|s| {
+                let z: f64 = StandardNormal.sample(&mut rng);
+                z * s / lambda.sqrt()
+            })
+            .collect();
+        let cam = WeakPerspective {
+            scale: rng.random_range(100.0..300.0),
+            rotation: Rotation::from_angles(EulerAngles {
+                pitch: rng.random_range(-30.0..30.0),
+                yaw: rng.random_range(-60.0..60.0),
+                roll: rng.random_range(-30.0..30.0),
+            }),
+            translation: [rng.random_range(0.0..500.0), rng.random_range(0.0..500.0)],
+        };
+        let lm = observe(model, scheme, &alpha, &cam, 1.0, &mut rng);
+        let truth: Vec<[f64; 2]> = model
+            .shape(&alpha)
+            .unwrap()
+            .vertices
+            .iter()
+            .map(|&v| cam.project(v))
+            .collect();
+        let fit =
+            |lm: &Landmarks, loss: Loss| fitter.fit_with(lm, &with_loss(loss, lambda)).unwrap();
+        if set % 5 == 0 {
+            let mut bad = lm.clone();
+            let i = rng.random_range(0..13);
+            let dist = rng.random_range(30.0..80.0);
+            corrupt(&mut bad, i, dist, &mut rng);
+            plain_uncorrupted += projected_error(model, &fit(&lm, Loss::Squared), &truth);
+            for (l, &loss) in losses.iter().enumerate() {
+                let r = fit(&bad, loss);
+                corrupted[l] += projected_error(model, &r, &truth);
+                let w: Vec<f64> = r.robust_weights.iter().map(|w| w.unwrap()).collect();
+                if l > 0 && (0..13).all(|j| w[i] <= w[j]) {
+                    moved_least[l] += 1;
+                }
+            }
+            nc += 1;
+        } else {
+            for (l, &loss) in losses.iter().enumerate() {
+                clean[l] += projected_error(model, &fit(&lm, loss), &truth);
+            }
+            nk += 1;
+        }
+    }
+    let (ncf, nkf) = (nc as f64, nk as f64);
+    let e = Errors {
+        corrupted: corrupted.map(|v| v / ncf),
+        plain_uncorrupted: plain_uncorrupted / ncf,
+        clean: clean.map(|v| v / nkf),
+    };
+    let pu = e.plain_uncorrupted;
+    eprintln!(
+        "λ = {lambda}: corrupted sets ({nc}): plain on the uncorrupted data {pu:.2} px; on the \
+         corrupted: plain {:.2}, Cauchy(3 px) {:.2} ({:.2}×), Huber(3 px) {:.2} ({:.2}×) px; \
+         moved point given the least weight: Cauchy {}/{nc}, Huber {}/{nc}",
+        e.corrupted[0],
+        e.corrupted[1],
+        e.corrupted[1] / pu,
+        e.corrupted[2],
+        e.corrupted[2] / pu,
+        moved_least[1],
+        moved_least[2]
+    );
+    eprintln!(
+        "λ = {lambda}: clean sets ({nk}): plain {:.3}, Cauchy {:.3} ({:+.1} %), Huber {:.3} ({:+.1} %) px",
+        e.clean[0],
+        e.clean[1],
+        100.0 * (e.clean[1] / e.clean[0] - 1.0),
+        e.clean[2],
+        100.0 * (e.clean[2] / e.clean[0] - 1.0),
+    );
+    e
+}
+
+/// 1,000 synthetic sets on the released model (cafm13, α from the prior eq. 8 implies for
+/// 1 px noise, yaw ±60°), 20 % of them with one landmark moved 30–80 px, at the paper's
+/// λ = 3000: on the corrupted sets Cauchy (default scale) keeps the projected-mesh error
+/// within 1.3× the plain fit's on the same sets uncorrupted; on the clean sets robust and
+/// plain differ by < 5 %. Also at λ = 50 (shapes as varied as the model's plausible
+/// spread), where the robust optimum itself partly absorbs the moved point into the shape
+/// (its robust objective is below the truth's), so only the improvement over the plain
+/// fit (≥ 4×) and the clean-set agreement are asserted.
+#[test]
+fn robust_losses_resist_a_moved_landmark() {
+    let Some(dir) = cafm_testdata::dir(
+        cafm_testdata::Data::Model,
+        "robust_losses_resist_a_moved_landmark",
+    ) else {
+        return;
+    };
+    let model = MorphableModel::load_cafm_release(&dir).unwrap();
+    let scheme = model
+        .scheme("cafm13")
+        .cloned()
+        .unwrap_or_else(LandmarkScheme::cafm13);
+    let stiff = moved_landmark_run(&model, &scheme, 3000.0, 27);
+    assert!(stiff.corrupted[1] <= 1.3 * stiff.plain_uncorrupted);
+    let soft = moved_landmark_run(&model, &scheme, 50.0, 28);
+    assert!(4.0 * soft.corrupted[1] <= soft.corrupted[0]);
+    for e in [&stiff, &soft] {
+        for l in 1..3 {
+            assert!(
+                (e.clean[l] / e.clean[0] - 1.0).abs() < 0.05,
+                "{:?}",
+                e.clean
+            );
+        }
+    }
+}
