@@ -61,6 +61,24 @@
 //! exactly the factorisation Algorithm 1 already needs, and converges in a handful of
 //! steps from Algorithm 1's iterate (mean ≈ 6 on the released model).
 //!
+//! # Uncertainty, robust losses, several photos
+//! - [`Fitter::fit_with_uncertainty`] / [`Fitter::posterior`]: the Laplace posterior at the
+//!   `Exact` optimum ([`Posterior`]): eq. 8 is `2σ_n²` times the negative log posterior of
+//!   landmark noise σ_n² and the prior `αⱼ ~ N(0, σⱼ²σ_n²/λ)`, and the inverse Gauss–Newton
+//!   Hessian over `(ω, log f, t, α)` (the minimiser's own parametrisation) is its
+//!   covariance. σ_n is given or estimated with 2n − 6 degrees of freedom
+//!   ([`LandmarkNoise`]). It gives α's and the camera's covariances, sd of f and the angles
+//!   (delta method), and each vertex's 3 × 3 (model frame) and 2 × 2 (image) covariance.
+//!   Plain fits never form it.
+//! - [`FitOptions::loss`]: [`Loss::Huber`] or [`Loss::Cauchy`] on each landmark's residual
+//!   distance, minimised after the plain `Exact` fit by IRLS and a corrected Gauss–Newton
+//!   polish to a stationary point of `Σ wᵢρ(eᵢ) + λΣ(αⱼ/σⱼ)²`
+//!   ([`FitResult::loss_objective`]); the final per-landmark weights are
+//!   [`FitResult::robust_weights`]. `Paper` refuses a robust loss.
+//! - [`Fitter::fit_group`]: one α and a camera per image, eq. 8 summed over the images
+//!   with λ once, by a block-arrow Levenberg–Marquardt (cameras eliminated onto the α
+//!   block); a group of one is [`Fitter::fit_with`] ([`GroupFit`]).
+//!
 //! Reported values are recomputed from α and the camera: `objective` is eq. 8,
 //! `residuals` is `projected − observed` for every observed landmark (weight 0 included),
 //! `rmse` is their root mean square (unweighted) over the observed landmarks.

@@ -17,6 +17,9 @@
 //!    convergence: > 100 trials on the same sets). Dense LM over `(ω, log f, t, α)` with
 //!    the stopping rules of `Exact`.
 
+// Index-heavy numeric kernels read clearer (and match the formulas) with explicit indices.
+#![allow(clippy::needless_range_loop)]
+
 use crate::dense::{self, Image, NP, Spd};
 use crate::model_data::{ModelData, Pose};
 use crate::problem::Problem;

@@ -106,7 +106,7 @@ fn group_errors_are_typed() {
     let lm = observe(
         &model,
         &scheme,
-        &vec![0.0; 10],
+        &[0.0; 10],
         &random_camera(&mut rng),
         1.0,
         &mut rng,

@@ -2,10 +2,13 @@
 //! differences, the noise estimate's degrees of freedom, and calibration on data drawn
 //! from exactly the Gaussian model eq. 8 is the negative log posterior of.
 
+// Index-heavy numeric checks read clearer (and match the formulas) with explicit indices.
+#![allow(clippy::needless_range_loop)]
+
 mod common;
 
 use cafm_camera::{EulerAngles, Rotation, WeakPerspective};
-use cafm_fit::{FitOptions, Fitter, LandmarkNoise, NoiseSource, Posterior};
+use cafm_fit::{FitOptions, Fitter, LandmarkNoise, NoiseSource};
 use cafm_model::{LandmarkScheme, MorphableModel};
 use common::*;
 use rand::{Rng, SeedableRng};
