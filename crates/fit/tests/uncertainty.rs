@@ -471,3 +471,75 @@ fn sigma_grows_away_from_landmarks() {
         "{ratio:?}"
     );
 }
+
+/// Where the Laplace approximation is worst: 300 fits each under harder conditions than
+/// [`calibrated_on_release_model`] (same Gaussian model otherwise): yaw 60–85°, tiny faces
+/// (f 15–30 px and 5–10 px, a face a few pixels across, so 1 px noise is large against
+/// it and the camera's nonlinearity shows), and the 9-point CAT scheme. Prints coverage and z-score sd; asserts only that
+/// the 95 % intervals still cover at least 85 % (the approximation degrades, it does not
+/// break).
+#[test]
+fn laplace_under_stress() {
+    let Some((model, scheme13)) = release("laplace_under_stress") else {
+        return;
+    };
+    let cat9 = model
+        .scheme("cat9")
+        .cloned()
+        .unwrap_or_else(LandmarkScheme::cat9);
+    let (lambda, noise) = (50.0, 1.0);
+    let opts = FitOptions {
+        lambda: Some(lambda),
+        ..FitOptions::default()
+    };
+    type CamFn = fn(&mut ChaCha8Rng) -> WeakPerspective;
+    let high_yaw: CamFn = |rng| {
+        let mut c = camera(rng, 30.0);
+        let yaw = rng.random_range(60.0..85.0) * if rng.random_bool(0.5) { 1.0 } else { -1.0 };
+        let a = c.rotation.to_angles();
+        c.rotation = Rotation::from_angles(EulerAngles { yaw, ..a });
+        c
+    };
+    let tiny: CamFn = |rng| {
+        let mut c = camera(rng, 60.0);
+        c.scale = rng.random_range(15.0..30.0);
+        c
+    };
+    let very_tiny: CamFn = |rng| {
+        let mut c = camera(rng, 60.0);
+        c.scale = rng.random_range(5.0..10.0);
+        c
+    };
+    let normal: CamFn = |rng| camera(rng, 60.0);
+    for (name, scheme, cam_fn) in [
+        ("yaw 60–85°", &scheme13, high_yaw),
+        ("f 15–30 px", &scheme13, tiny),
+        ("f 5–10 px", &scheme13, very_tiny),
+        ("cat9 scheme", &cat9, normal),
+    ] {
+        let fitter = Fitter::new(&model, scheme, opts).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(13);
+        let (mut za, mut zv) = (Tally::default(), Tally::default());
+        for _ in 0..300 {
+            let alpha = prior_alpha(&mut rng, &model, noise, lambda);
+            let cam = cam_fn(&mut rng);
+            let lm = observe(&model, scheme, &alpha, &cam, noise, &mut rng);
+            let (fit, post) = fitter
+                .fit_with_uncertainty(&lm, &opts, LandmarkNoise::Fixed(noise))
+                .unwrap();
+            for (j, sd) in post.alpha_sd().iter().enumerate() {
+                za.add((fit.alpha[j] - alpha[j]) / sd);
+            }
+            let truth = model.shape(&alpha).unwrap();
+            let est = model.shape(&fit.alpha).unwrap();
+            for v in (0..model.vertex_count()).step_by(50) {
+                let c = post.vertex_covariance(&model, v).unwrap();
+                for a in 0..3 {
+                    zv.add((est.vertices[v][a] - truth.vertices[v][a]) / c[a][a].sqrt());
+                }
+            }
+        }
+        eprintln!("{name}: α {}; vertices {}", za.line(), zv.line());
+        assert!(za.coverage() > 0.85 && zv.coverage() > 0.85, "{name}");
+    }
+}
