@@ -10,8 +10,8 @@
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 
+use cafm::fit::{FitOptions, Fitter, LandmarkNoise, Landmarks, Loss};
 use cafm_benches::Setup;
-use cafm_fit::{FitOptions, Fitter, LandmarkNoise, Landmarks, Loss};
 use criterion::{Criterion, Throughput};
 
 fn with_loss(loss: Loss) -> FitOptions {

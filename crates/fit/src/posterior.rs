@@ -334,8 +334,9 @@ impl Posterior {
     pub fn vertex_rms_sd(&self, model: &MorphableModel) -> Result<Vec<f64>, FitError> {
         self.check(model, 0)?;
         let (k, d) = (self.alpha.len(), self.covariance.dim);
-        // tr(B_v Σ B_vᵀ) = Σ_a b_aᵀ Σ b_a with b_a the K-vector of coordinate a of vertex v;
-        // with Σ = LLᵀ it is ‖Lᵀb_a‖², K² per coordinate.
+        // With Σ_α = LLᵀ, tr(B_v Σ_α B_vᵀ) is the squared norm of vertex v's three columns of
+        // T = LᵀB (K × 3N). The basis is stored K × 3N row-major, so T is built from
+        // contiguous row axpys (row j = Σ_{i ≥ j} L_ij·row_i), K²/2 of length 3N.
         let mut s = vec![0.0; k * k];
         for i in 0..k {
             s[i * k..(i + 1) * k]
@@ -345,26 +346,26 @@ impl Posterior {
         let n = model.vertex_count();
         let n3 = 3 * n;
         let basis = model.basis();
-        let mut out = Vec::with_capacity(n);
-        let mut b = vec![0.0; k];
-        for v in 0..n {
-            let mut tr = 0.0;
-            for a in 0..3 {
-                for (c, bc) in b.iter_mut().enumerate() {
-                    *bc = basis[c * n3 + 3 * v + a];
-                }
-                // (Lᵀb)_j = Σ_{i ≥ j} L_ij b_i.
-                for jj in 0..k {
-                    let mut acc = 0.0;
-                    for i in jj..k {
-                        acc += l[i * k + jj] * b[i];
+        let mut acc = vec![0.0; n3];
+        let mut t = vec![0.0; n3];
+        for jj in 0..k {
+            t.fill(0.0);
+            for i in jj..k {
+                let lij = l[i * k + jj];
+                if lij != 0.0 {
+                    for (tv, b) in t.iter_mut().zip(&basis[i * n3..(i + 1) * n3]) {
+                        *tv += lij * b;
                     }
-                    tr += acc * acc;
                 }
             }
-            out.push((tr / 3.0).max(0.0).sqrt());
+            for (a, tv) in acc.iter_mut().zip(&t) {
+                *a += tv * tv;
+            }
         }
-        Ok(out)
+        Ok(acc
+            .chunks_exact(3)
+            .map(|c| ((c[0] + c[1] + c[2]) / 3.0).max(0.0).sqrt())
+            .collect())
     }
 }
 
