@@ -6,7 +6,7 @@ use std::process::ExitCode;
 
 use anyhow::Context;
 use cafm::dataset::{InputFormat, Job, Outputs, Progress, RunOptions, SchemeChoice};
-use cafm::fit::{FitOptions, Method};
+use cafm::fit::{DEFAULT_LOSS_SCALE, FitOptions, Loss, Method};
 use cafm::model::{MorphableModel, SigmaMeaning};
 
 /// The demo model and landmarks that `cafm-learn` ships.
@@ -56,9 +56,17 @@ pub struct Args {
     /// Worker threads [default: all cores].
     #[arg(long, value_name = "N")]
     threads: Option<usize>,
-    /// Comma list of params, projected, landmarks, cafm, meshes-obj|meshes-ply|meshes-glb.
+    /// Comma list of params, projected, landmarks, cafm, uncertainty (vertex_sigma.npy and
+    /// sd columns in params.csv), meshes-obj|meshes-ply|meshes-glb.
     #[arg(long, default_value = "params,cafm", value_name = "LIST")]
     outputs: String,
+    /// Loss on each landmark's residual: squared (eq. 8), or robust huber|cauchy (IRLS;
+    /// needs --method exact); the final weights go to fitted_landmarks.csv.
+    #[arg(long, default_value = "squared", value_parser = ["squared", "huber", "cauchy"])]
+    loss: String,
+    /// Scale of the robust loss in pixels.
+    #[arg(long, default_value_t = DEFAULT_LOSS_SCALE, value_name = "PX")]
+    loss_scale: f64,
     /// Image height H in pixels for the flip y ↦ H − y when the input gives none
     /// [default: flip about 0].
     #[arg(long, value_name = "H")]
@@ -132,6 +140,15 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             },
             lambda: args.lambda,
             iterations: args.iterations,
+            loss: match args.loss.as_str() {
+                "huber" => Loss::Huber {
+                    scale: args.loss_scale,
+                },
+                "cauchy" => Loss::Cauchy {
+                    scale: args.loss_scale,
+                },
+                _ => Loss::Squared,
+            },
             ..FitOptions::for_model(&model)
         },
         threads: args.threads,

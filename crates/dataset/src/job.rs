@@ -15,7 +15,10 @@ use crate::error::DatasetError;
 use crate::input::{InputFormat, InputRow, LandmarkReader, csv_scheme_from_header};
 use crate::options::{Progress, RunOptions, SchemeChoice, method_name};
 use crate::output::{MeshNamer, WriterSpec, Writers};
-use crate::row::{RowContext, RowOutput, landmarks_header, params_header};
+use crate::row::{
+    RowContext, RowOutput, UNCERTAINTY_COLUMNS, extend_line, landmarks_header, params_header,
+    weight_columns,
+};
 use crate::summary::{ModelRecord, OptionsRecord, Summary, Tally, Timing, rmse_stats};
 
 /// Rows per chunk when only small per-row outputs are written.
@@ -185,17 +188,28 @@ impl<'m> Job<'m> {
         let n = model.vertex_count();
         let k = model.component_count();
         let outputs = self.options.outputs;
-        let params_header = params_header(k);
-        let landmarks_header = landmarks_header(&self.scheme);
+        let mut params_header = params_header(k);
+        if outputs.uncertainty {
+            let cells: String = UNCERTAINTY_COLUMNS
+                .iter()
+                .map(|c| format!(",{c}"))
+                .collect();
+            extend_line(&mut params_header, &cells);
+        }
+        let mut landmarks_header = landmarks_header(&self.scheme);
+        if !self.options.fit.loss.is_squared() {
+            extend_line(&mut landmarks_header, &weight_columns(&self.scheme));
+        }
         let spec = WriterSpec {
             params_header: &params_header,
             projected_vertices: outputs.projected.then_some(n),
             landmarks_header: outputs.landmarks.then_some(landmarks_header.as_str()),
             cafm_vertices: outputs.cafm.then_some(n),
             meshes: outputs.meshes,
+            vertex_sigma_vertices: outputs.uncertainty.then_some(n),
         };
         let mut writers = Writers::create(&self.options.out, &spec)?;
-        let chunk_rows = if outputs.needs_shape() {
+        let chunk_rows = if outputs.needs_shape() || outputs.uncertainty {
             CHUNK_ROWS_SHAPES
         } else {
             CHUNK_ROWS

@@ -22,6 +22,9 @@ pub struct Outputs {
     pub cafm: bool,
     /// One mesh per fitted row in `meshes/`, in this format.
     pub meshes: Option<MeshFormat>,
+    /// `vertex_sigma.npy` (rows, n): each vertex's RMS posterior sd (model units, Laplace,
+    /// 1 px landmark noise), and sd columns of f and the angles in `params.csv`.
+    pub uncertainty: bool,
 }
 
 impl Default for Outputs {
@@ -32,6 +35,7 @@ impl Default for Outputs {
             landmarks: false,
             cafm: true,
             meshes: None,
+            uncertainty: false,
         }
     }
 }
@@ -43,6 +47,7 @@ impl Outputs {
         landmarks: false,
         cafm: false,
         meshes: None,
+        uncertainty: false,
     };
 
     pub(crate) fn needs_shape(&self) -> bool {
@@ -52,8 +57,8 @@ impl Outputs {
 
 impl FromStr for Outputs {
     type Err = DatasetError;
-    /// A comma list of `params`, `projected`, `landmarks`, `cafm`, `meshes-obj`, `meshes-ply`,
-    /// `meshes-glb` (`params` is implied).
+    /// A comma list of `params`, `projected`, `landmarks`, `cafm`, `uncertainty`, `meshes-obj`,
+    /// `meshes-ply`, `meshes-glb` (`params` is implied).
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         let mut o = Outputs::PARAMS_ONLY;
         for item in s.split(',').map(str::trim).filter(|i| !i.is_empty()) {
@@ -71,6 +76,7 @@ impl FromStr for Outputs {
                 "projected" => o.projected = true,
                 "landmarks" => o.landmarks = true,
                 "cafm" => o.cafm = true,
+                "uncertainty" => o.uncertainty = true,
                 "meshes-obj" => o.meshes = mesh(MeshFormat::Obj)?,
                 "meshes-ply" => o.meshes = mesh(MeshFormat::PlyBinary)?,
                 "meshes-glb" => o.meshes = mesh(MeshFormat::Glb)?,
@@ -78,7 +84,7 @@ impl FromStr for Outputs {
                     return Err(DatasetError::Options {
                         message: format!(
                             "unknown output {item:?} (expected params, projected, landmarks, \
-                             cafm, meshes-obj, meshes-ply or meshes-glb)"
+                             cafm, uncertainty, meshes-obj, meshes-ply or meshes-glb)"
                         ),
                     });
                 }
@@ -95,6 +101,7 @@ impl fmt::Display for Outputs {
             (self.projected, "projected"),
             (self.landmarks, "landmarks"),
             (self.cafm, "cafm"),
+            (self.uncertainty, "uncertainty"),
         ] {
             if on {
                 write!(f, ",{name}")?;

@@ -18,6 +18,8 @@ pub const PARAMS_FILE: &str = "params.csv";
 pub const SUMMARY_FILE: &str = "summary.json";
 /// `projected.npy`.
 pub const PROJECTED_FILE: &str = "projected.npy";
+/// `vertex_sigma.npy` (`uncertainty` output).
+pub(crate) const VERTEX_SIGMA_FILE: &str = "vertex_sigma.npy";
 /// `fitted_landmarks.csv`.
 pub const LANDMARKS_FILE: &str = "fitted_landmarks.csv";
 /// The folder of per-row meshes.
@@ -101,6 +103,7 @@ pub(crate) struct Writers {
     landmarks: Option<TempWriter>,
     cafm: Option<Vec<NpyWriter<TempWriter>>>,
     meshes: Option<(TempDir, MeshFormat)>,
+    vertex_sigma: Option<NpyWriter<TempWriter>>,
 }
 
 /// Which optional outputs to open and the array sizes they need.
@@ -110,6 +113,7 @@ pub(crate) struct WriterSpec<'a> {
     pub landmarks_header: Option<&'a str>,
     pub cafm_vertices: Option<usize>,
     pub meshes: Option<MeshFormat>,
+    pub vertex_sigma_vertices: Option<usize>,
 }
 
 impl Writers {
@@ -161,6 +165,13 @@ impl Writers {
             }
             None => None,
         };
+        let vertex_sigma = match spec.vertex_sigma_vertices {
+            Some(n) => Some(
+                NpyWriter::new(temp_in(out, VERTEX_SIGMA_FILE)?, &[n])
+                    .map_err(io(&out.join(VERTEX_SIGMA_FILE)))?,
+            ),
+            None => None,
+        };
         Ok(Self {
             out: out.to_path_buf(),
             params,
@@ -168,6 +179,7 @@ impl Writers {
             landmarks,
             cafm,
             meshes,
+            vertex_sigma,
         })
     }
 
@@ -199,6 +211,21 @@ impl Writers {
                 None => w.write_nan_row(),
             }
             .map_err(|e| DatasetError::io(self.out.join(PROJECTED_FILE), e))?;
+        }
+        Ok(())
+    }
+
+    /// Appends a `vertex_sigma.npy` row (NaN when `values` is `None`).
+    pub(crate) fn write_vertex_sigma(
+        &mut self,
+        values: Option<&[f64]>,
+    ) -> Result<(), DatasetError> {
+        if let Some(w) = &mut self.vertex_sigma {
+            match values {
+                Some(v) => w.write_row(v),
+                None => w.write_nan_row(),
+            }
+            .map_err(|e| DatasetError::io(self.out.join(VERTEX_SIGMA_FILE), e))?;
         }
         Ok(())
     }
@@ -260,6 +287,9 @@ impl Writers {
             for (w, name) in ws.into_iter().zip(CAFM_FILES) {
                 staged.push((finish_npy(w, name)?, name));
             }
+        }
+        if let Some(w) = self.vertex_sigma {
+            staged.push((finish_npy(w, VERTEX_SIGMA_FILE)?, VERTEX_SIGMA_FILE));
         }
         let mut names: Vec<String> = staged.iter().map(|(_, n)| n.to_string()).collect();
         if self.meshes.is_some() {

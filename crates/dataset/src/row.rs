@@ -5,7 +5,7 @@
 use std::path::PathBuf;
 
 use cafm_camera::ImageFrame;
-use cafm_fit::{FitResult, FitWorkspace, Fitter, Landmarks};
+use cafm_fit::{FitResult, FitWorkspace, Fitter, LandmarkNoise, Landmarks};
 use cafm_mesh::{MeshFormat, TriMesh};
 use cafm_model::{LandmarkScheme, MorphableModel};
 
@@ -50,6 +50,38 @@ pub(crate) fn params_header(k: usize) -> String {
     h
 }
 
+/// `params.csv` columns after the α's with the `uncertainty` output: Laplace posterior sd
+/// of f (pixels per model unit) and of the angles (degrees) at 1 px landmark noise.
+pub(crate) const UNCERTAINTY_COLUMNS: [&str; 5] = [
+    "sd_scale",
+    "sd_pitch",
+    "sd_yaw",
+    "sd_roll",
+    "noise_sigma_px",
+];
+
+/// Appends `extra` columns (each after a comma) before the line's final newline.
+pub(crate) fn extend_line(line: &mut String, extra: &str) {
+    let nl = line.ends_with('\n');
+    if nl {
+        line.pop();
+    }
+    line.push_str(extra);
+    if nl {
+        line.push('\n');
+    }
+}
+
+/// `,<name>_weight` for every landmark: the robust loss's final IRLS weight of each point.
+pub(crate) fn weight_columns(scheme: &LandmarkScheme) -> String {
+    let mut h = String::new();
+    for l in &scheme.landmarks {
+        h.push(',');
+        push_field(&mut h, &format!("{}_weight", l.name));
+    }
+    h
+}
+
 pub(crate) fn landmarks_header(scheme: &LandmarkScheme) -> String {
     let mut h = String::from("image");
     for c in crate::input::csv_landmark_columns(scheme) {
@@ -66,6 +98,7 @@ pub(crate) struct RowOutput {
     pub(crate) landmarks: String,
     pub(crate) projected: Option<Vec<f64>>,
     pub(crate) cafm: Option<CafmRow>,
+    pub(crate) vertex_sigma: Option<Vec<f64>>,
     pub(crate) failure: Option<String>,
     pub(crate) rmse: f64,
 }
@@ -96,12 +129,18 @@ impl RowContext<'_> {
         params.push(',');
         params.push_str(row.height_source.as_str());
         params.push_str(&",".repeat(self.model.component_count()));
+        if self.outputs.uncertainty {
+            params.push_str(&",".repeat(UNCERTAINTY_COLUMNS.len()));
+        }
         params.push('\n');
         let mut landmarks = String::new();
         if self.outputs.landmarks {
             push_field(&mut landmarks, &row.image);
             landmarks.push_str(&",".repeat(2 * self.scheme.len() + 1));
             push_height(&mut landmarks, row);
+            if !self.fitter.options().loss.is_squared() {
+                landmarks.push_str(&",".repeat(self.scheme.len()));
+            }
             landmarks.push('\n');
         }
         RowOutput {
@@ -109,6 +148,7 @@ impl RowContext<'_> {
             landmarks,
             projected: None,
             cafm: None,
+            vertex_sigma: None,
             failure: Some(reason),
             rmse: f64::NAN,
         }
@@ -169,6 +209,14 @@ impl RowContext<'_> {
                     }
                     line.push(',');
                     push_height(&mut line, row);
+                    if !options.loss.is_squared() {
+                        for w in &result.robust_weights {
+                            line.push(',');
+                            if let Some(w) = w {
+                                push_num(&mut line, *w);
+                            }
+                        }
+                    }
                     line.push('\n');
                     line
                 }
@@ -191,6 +239,37 @@ impl RowContext<'_> {
             (Some(s), true) => Some(cafm_row(result, s)),
             _ => None,
         };
+        let mut params = params_line(row, result);
+        let vertex_sigma = if self.outputs.uncertainty {
+            let posterior = self
+                .fitter
+                .posterior(&observed, result, LandmarkNoise::default())
+                .and_then(|p| Ok((p.vertex_rms_sd(self.model)?, p)));
+            match posterior {
+                Ok((sd, p)) => {
+                    let c = p.camera_sd();
+                    let mut cells = String::new();
+                    for v in [
+                        c.scale,
+                        c.angles.pitch,
+                        c.angles.yaw,
+                        c.angles.roll,
+                        p.noise_sigma(),
+                    ] {
+                        cells.push(',');
+                        push_num(&mut cells, v);
+                    }
+                    extend_line(&mut params, &cells);
+                    Some(sd)
+                }
+                Err(e) => {
+                    let reason = fail(format!("posterior failed: {e}"));
+                    return Ok(self.failure_output(row, reason.to_string()));
+                }
+            }
+        } else {
+            None
+        };
         if let (Some(s), Some((dir, format)), Some(name)) = (&shape, &self.mesh_dir, mesh_name) {
             let mesh = TriMesh {
                 positions: s.vertices.clone(),
@@ -200,10 +279,11 @@ impl RowContext<'_> {
             cafm_mesh::write(&path, &mesh, *format)?;
         }
         Ok(RowOutput {
-            params: params_line(row, result),
+            params,
             landmarks,
             projected,
             cafm,
+            vertex_sigma,
             failure: None,
             rmse: result.rmse,
         })
@@ -278,6 +358,53 @@ fn cafm_row(r: &FitResult, shape: &cafm_model::Shape) -> CafmRow {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The demo model and landmarks with `--outputs params,landmarks,uncertainty --loss
+    /// cauchy`: `vertex_sigma.npy` is (rows, n) of positive finite sds, params.csv has the sd
+    /// columns (matching a posterior computed here), fitted_landmarks.csv the weights.
+    #[test]
+    fn uncertainty_and_robust_weights_are_written() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/demo");
+        let model = MorphableModel::load(&root.join("model.cafm")).unwrap();
+        let out = tempfile::tempdir().unwrap();
+        let mut o = crate::RunOptions::new(root.join("landmarks.csv"));
+        o.out = out.path().to_path_buf();
+        o.outputs = "params,landmarks,uncertainty".parse().unwrap();
+        o.fit.loss = cafm_fit::Loss::CAUCHY;
+        let summary = crate::run(&model, o, &mut |_| {}).unwrap();
+        assert_eq!(summary.failed, 0);
+        assert!(summary.files.iter().any(|f| f == "vertex_sigma.npy"));
+        let bytes = std::fs::read(out.path().join("vertex_sigma.npy")).unwrap();
+        let header = format!("'shape': ({}, {}), }}", summary.rows, model.vertex_count());
+        assert!(String::from_utf8_lossy(&bytes[..128]).contains(&header));
+        let values: Vec<f64> = bytes[128..]
+            .chunks_exact(8)
+            .map(|c| f64::from_le_bytes(c.try_into().unwrap()))
+            .collect();
+        assert_eq!(
+            values.len() as u64,
+            summary.rows * model.vertex_count() as u64
+        );
+        assert!(values.iter().all(|v| v.is_finite() && *v > 0.0));
+        let params = std::fs::read_to_string(out.path().join("params.csv")).unwrap();
+        let mut lines = params.lines();
+        let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+        assert_eq!(head[head.len() - 5..], UNCERTAINTY_COLUMNS);
+        let first: Vec<&str> = lines.next().unwrap().split(',').collect();
+        assert_eq!(first.len(), head.len());
+        let sd_yaw: f64 = first[head.len() - 3].parse().unwrap();
+        assert!(sd_yaw > 0.0 && sd_yaw < 90.0);
+        let lm = std::fs::read_to_string(out.path().join("fitted_landmarks.csv")).unwrap();
+        let mut lines = lm.lines();
+        let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+        assert!(head.last().unwrap().ends_with("_weight"));
+        for line in lines {
+            let cells: Vec<&str> = line.split(',').collect();
+            assert_eq!(cells.len(), head.len());
+            let w: f64 = cells.last().unwrap().parse().unwrap();
+            assert!(w > 0.0 && w <= 1.0);
+        }
+    }
 
     #[test]
     fn params_header_has_the_stated_columns() {

@@ -167,6 +167,7 @@ impl Tally {
         w.write_landmarks(&out.landmarks)?;
         w.write_projected(out.projected.as_deref())?;
         w.write_cafm(out.cafm.as_ref())?;
+        w.write_vertex_sigma(out.vertex_sigma.as_deref())?;
         match out.failure {
             Some(reason) => self.failures.push(FailureRecord {
                 row: self.rows,
