@@ -5,7 +5,7 @@
 use std::path::PathBuf;
 
 use cafm_camera::ImageFrame;
-use cafm_fit::{FitResult, FitWorkspace, Fitter, LandmarkNoise, Landmarks};
+use cafm_fit::{Convergence, FitResult, FitWorkspace, Fitter, LandmarkNoise, Landmarks};
 use cafm_mesh::{MeshFormat, TriMesh};
 use cafm_model::{LandmarkScheme, MorphableModel};
 
@@ -101,6 +101,8 @@ pub(crate) struct RowOutput {
     pub(crate) vertex_sigma: Option<Vec<f64>>,
     pub(crate) failure: Option<String>,
     pub(crate) rmse: f64,
+    /// How the fit stopped (`None` for a failed row).
+    pub(crate) convergence: Option<Convergence>,
 }
 
 pub(crate) struct RowContext<'a> {
@@ -151,6 +153,7 @@ impl RowContext<'_> {
             vertex_sigma: None,
             failure: Some(reason),
             rmse: f64::NAN,
+            convergence: None,
         }
     }
 
@@ -276,7 +279,7 @@ impl RowContext<'_> {
                 triangles: self.model.triangles().to_vec(),
             };
             let path = dir.join(format!("{name}.{}", mesh_extension(*format)));
-            cafm_mesh::write(&path, &mesh, *format)?;
+            crate::output::write_mesh(&path, &mesh, *format)?;
         }
         Ok(RowOutput {
             params,
@@ -286,6 +289,7 @@ impl RowContext<'_> {
             vertex_sigma,
             failure: None,
             rmse: result.rmse,
+            convergence: Some(result.convergence),
         })
     }
 }
