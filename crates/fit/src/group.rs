@@ -91,7 +91,7 @@ impl Fitter {
         let k = md.k;
         let images: Vec<Image> = sets
             .iter()
-            .map(|s| Image::gather(&s.points, &s.weights, None))
+            .map(|s| Image::gather(&s.points, &self.effective_weights(s), None))
             .collect();
         let mut poses: Vec<Pose> = singles
             .iter()
@@ -134,7 +134,7 @@ impl Fitter {
                 iterations,
                 converged,
             };
-            self.finish(lm, options, &o, &mut r)?;
+            self.finish(lm, &self.effective_weights(lm), options, &o, &mut r)?;
             out.push(r);
         }
         let objective = out.iter().map(|r| r.objective).sum::<f64>()

@@ -24,7 +24,7 @@ use crate::dense::{self, Image, NP, Spd};
 use crate::model_data::{ModelData, Pose};
 use crate::problem::Problem;
 use crate::solver::{self, Bufs, Outcome};
-use crate::{FitOptions, Landmarks, Loss};
+use crate::{FitOptions, Loss};
 
 /// IRLS rounds before the corrected Newton polish (each round is cheap; they bring the
 /// outliers' weights down from the plain fit's in the fast solver).
@@ -118,14 +118,15 @@ pub(crate) fn fit(
     md: &ModelData,
     p: &mut Problem,
     b: &mut Bufs,
-    landmarks: &Landmarks,
+    points: &[Option<[f64; 2]>],
+    weights: &[f64],
     options: &FitOptions,
     lambda: f64,
     plain: Outcome,
     alpha: &mut Vec<f64>,
 ) -> Outcome {
     let loss = options.loss;
-    let im = Image::gather(&landmarks.points, &landmarks.weights, None);
+    let im = Image::gather(points, weights, None);
     let (mi, rel, grad) = (
         options.max_refinement_iterations,
         options.relative_tolerance,
@@ -175,7 +176,7 @@ pub(crate) fn fit(
         .expect("three candidates");
     *alpha = best;
     let start = Outcome { pose, ..plain };
-    let mut o = polish(md, landmarks, options, lambda, start, alpha);
+    let mut o = polish(md, &im, options, lambda, start, alpha);
     o.iterations += iterations;
     o
 }
@@ -229,14 +230,13 @@ const MU0: f64 = 1e-3;
 /// `alpha` and returns the outcome (iterations are this stage's trials).
 pub(crate) fn polish(
     md: &ModelData,
-    landmarks: &Landmarks,
+    im: &Image,
     options: &FitOptions,
     lambda: f64,
     start: Outcome,
     alpha: &mut Vec<f64>,
 ) -> Outcome {
     let loss = options.loss;
-    let im = Image::gather(&landmarks.points, &landmarks.weights, None);
     let d = NP + md.k;
     let mut pose = start.pose;
     let mut l = robust_objective(md, &im, &pose, alpha, loss, lambda);

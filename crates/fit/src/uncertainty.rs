@@ -45,7 +45,8 @@ impl Fitter {
             .chain(std::iter::repeat(1.0))
             .take(md.n)
             .collect();
-        let im = Image::gather(&landmarks.points, &landmarks.weights, Some(&robust));
+        let weights = self.effective_weights(landmarks);
+        let im = Image::gather(&landmarks.points, &weights, Some(&robust));
         let pose = Pose::from_camera(&fit.camera);
         let (mut r, mut j) = (Vec::new(), Vec::new());
         dense::jacobian(md, &im, &pose, &fit.alpha, &mut r, &mut j);
