@@ -239,7 +239,7 @@ pub(crate) fn polish(
     let loss = options.loss;
     let d = NP + md.k;
     let mut pose = start.pose;
-    let mut l = robust_objective(md, &im, &pose, alpha, loss, lambda);
+    let mut l = robust_objective(md, im, &pose, alpha, loss, lambda);
     let (mut r, mut j) = (Vec::new(), Vec::new());
     let mut h = vec![0.0; d * d];
     let mut g = vec![0.0; d];
@@ -251,7 +251,7 @@ pub(crate) fn polish(
     while iterations < options.max_refinement_iterations {
         if fresh {
             // Half the Hessian and gradient of L (the scale of the plain solver's tests).
-            dense::jacobian(md, &im, &pose, alpha, &mut r, &mut j);
+            dense::jacobian(md, im, &pose, alpha, &mut r, &mut j);
             h.fill(0.0);
             g.fill(0.0);
             let mut row = vec![0.0; d];
@@ -332,7 +332,7 @@ pub(crate) fn polish(
         dp.copy_from_slice(&delta[..NP]);
         let new_pose = pose.step(&dp);
         let new_alpha: Vec<f64> = alpha.iter().zip(&delta[NP..]).map(|(a, d)| a + d).collect();
-        let lt = robust_objective(md, &im, &new_pose, &new_alpha, loss, lambda);
+        let lt = robust_objective(md, im, &new_pose, &new_alpha, loss, lambda);
         // Model decrease of L: −2(gᵀδ + ½δᵀHδ), H undamped.
         let mut quad = 0.0;
         for p in 0..d {
