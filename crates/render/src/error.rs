@@ -1,0 +1,43 @@
+/// Errors of drawing, decoding and encoding.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum RenderError {
+    /// A picture of this size cannot be made (zero, or more than [`crate::MAX_PIXELS`]).
+    #[error("a {width}×{height} picture cannot be made (at most {max} pixels, none empty)", max = crate::MAX_PIXELS)]
+    Size {
+        /// Requested width.
+        width: u64,
+        /// Requested height.
+        height: u64,
+    },
+    /// A triangle names a vertex the mesh does not have.
+    #[error("triangle {triangle} has vertex index {index}, but the mesh has {vertices} vertices")]
+    TriangleIndex {
+        /// The triangle's position in the list.
+        triangle: usize,
+        /// The offending index.
+        index: u32,
+        /// The mesh's vertex count.
+        vertices: usize,
+    },
+    /// A vertex has a non-finite coordinate.
+    #[error("vertex {vertex} has a non-finite coordinate {position:?}")]
+    NonFinite {
+        /// The vertex.
+        vertex: usize,
+        /// Its coordinates.
+        position: [f64; 3],
+    },
+    /// The bytes are not a picture this crate decodes (JPEG or PNG), or are truncated.
+    #[error("not a readable JPEG or PNG picture: {message}")]
+    Decode {
+        /// The decoder's message.
+        message: String,
+    },
+    /// Encoding failed.
+    #[error("PNG encoding failed: {message}")]
+    Encode {
+        /// The encoder's message.
+        message: String,
+    },
+}

@@ -1,0 +1,157 @@
+use ::image::codecs::png::{CompressionType, FilterType, PngEncoder};
+use ::image::{ImageEncoder, RgbImage, imageops};
+
+use crate::RenderError;
+
+/// The largest picture this crate makes or decodes, in pixels (2²⁶, 8192 × 8192): larger
+/// requests are errors, not allocations that take the machine down.
+pub const MAX_PIXELS: u64 = 1 << 26;
+
+/// An 8-bit RGB colour.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct Rgb(pub [u8; 3]);
+
+impl Rgb {
+    /// Black.
+    pub const BLACK: Rgb = Rgb([0, 0, 0]);
+    /// White.
+    pub const WHITE: Rgb = Rgb([255, 255, 255]);
+
+    /// `self` blended over `dst` with opacity `alpha` in [0, 1] (integer arithmetic, so the
+    /// result is the same on every machine).
+    #[inline]
+    pub fn over(self, dst: Rgb, alpha: f64) -> Rgb {
+        let a = (alpha.clamp(0.0, 1.0) * 255.0).round() as u32;
+        let mix = |s: u8, d: u8| ((s as u32 * a + d as u32 * (255 - a) + 127) / 255) as u8;
+        Rgb([
+            mix(self.0[0], dst.0[0]),
+            mix(self.0[1], dst.0[1]),
+            mix(self.0[2], dst.0[2]),
+        ])
+    }
+}
+
+/// An RGB picture, 8 bits per channel, rows top to bottom.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Image {
+    inner: RgbImage,
+}
+
+fn check_size(width: u64, height: u64) -> Result<(), RenderError> {
+    if width == 0 || height == 0 || width.saturating_mul(height) > MAX_PIXELS {
+        return Err(RenderError::Size { width, height });
+    }
+    Ok(())
+}
+
+impl Image {
+    /// A `width × height` picture filled with `fill`.
+    pub fn new(width: u32, height: u32, fill: Rgb) -> Result<Image, RenderError> {
+        check_size(width.into(), height.into())?;
+        Ok(Image {
+            inner: RgbImage::from_pixel(width, height, ::image::Rgb(fill.0)),
+        })
+    }
+
+    /// Decodes a JPEG or PNG (the format is read from the bytes, not a name). Truncated or
+    /// corrupt data is an error, never a partial picture.
+    pub fn decode(bytes: &[u8]) -> Result<Image, RenderError> {
+        let decode_err = |e: ::image::ImageError| RenderError::Decode {
+            message: e.to_string(),
+        };
+        let mut reader = ::image::ImageReader::new(std::io::Cursor::new(bytes))
+            .with_guessed_format()
+            .map_err(|e| RenderError::Decode {
+                message: e.to_string(),
+            })?;
+        let mut limits = ::image::Limits::default();
+        limits.max_image_width = Some(1 << 16);
+        limits.max_image_height = Some(1 << 16);
+        limits.max_alloc = Some(MAX_PIXELS * 4);
+        reader.limits(limits);
+        let decoded = reader.decode().map_err(decode_err)?;
+        check_size(decoded.width().into(), decoded.height().into())?;
+        Ok(Image {
+            inner: decoded.into_rgb8(),
+        })
+    }
+
+    /// Width in pixels.
+    pub fn width(&self) -> u32 {
+        self.inner.width()
+    }
+
+    /// Height in pixels.
+    pub fn height(&self) -> u32 {
+        self.inner.height()
+    }
+
+    /// The colour at column `x`, row `y` (panics outside the picture, like slice indexing).
+    pub fn pixel(&self, x: u32, y: u32) -> Rgb {
+        Rgb(self.inner.get_pixel(x, y).0)
+    }
+
+    /// Sets one pixel; outside the picture nothing happens (drawing clips).
+    #[inline]
+    pub fn put(&mut self, x: i64, y: i64, c: Rgb) {
+        if x >= 0 && y >= 0 && x < self.width() as i64 && y < self.height() as i64 {
+            self.inner.put_pixel(x as u32, y as u32, ::image::Rgb(c.0));
+        }
+    }
+
+    /// Blends `c` over one pixel with opacity `alpha`; outside the picture nothing happens.
+    #[inline]
+    pub fn blend(&mut self, x: i64, y: i64, c: Rgb, alpha: f64) {
+        if x >= 0 && y >= 0 && x < self.width() as i64 && y < self.height() as i64 {
+            let p = self.inner.get_pixel_mut(x as u32, y as u32);
+            p.0 = c.over(Rgb(p.0), alpha).0;
+        }
+    }
+
+    /// Fills the rectangle `[x0, x1) × [y0, y1)` (clipped) with `c` at opacity `alpha`.
+    pub fn fill_rect(&mut self, x0: i64, y0: i64, x1: i64, y1: i64, c: Rgb, alpha: f64) {
+        let (w, h) = (self.width() as i64, self.height() as i64);
+        for y in y0.max(0)..y1.min(h) {
+            for x in x0.max(0)..x1.min(w) {
+                self.blend(x, y, c, alpha);
+            }
+        }
+    }
+
+    /// The picture scaled to `width × height` with a triangle (bilinear) filter.
+    pub fn resized(&self, width: u32, height: u32) -> Result<Image, RenderError> {
+        check_size(width.into(), height.into())?;
+        Ok(Image {
+            inner: imageops::resize(&self.inner, width, height, imageops::FilterType::Triangle),
+        })
+    }
+
+    /// Copies `src` with its top-left corner at `(x, y)` (clipped).
+    pub fn blit(&mut self, src: &Image, x: i64, y: i64) {
+        for (sx, sy, p) in src.inner.enumerate_pixels() {
+            self.put(x + sx as i64, y + sy as i64, Rgb(p.0));
+        }
+    }
+
+    /// The raw RGB bytes, row-major, 3 per pixel.
+    pub fn as_bytes(&self) -> &[u8] {
+        self.inner.as_raw()
+    }
+
+    /// The picture as PNG bytes (8-bit RGB, fast deflate, adaptive filter): the same
+    /// picture always gives the same bytes.
+    pub fn encode_png(&self) -> Result<Vec<u8>, RenderError> {
+        let mut out = Vec::with_capacity(self.inner.as_raw().len() / 2 + 1024);
+        PngEncoder::new_with_quality(&mut out, CompressionType::Fast, FilterType::Adaptive)
+            .write_image(
+                self.inner.as_raw(),
+                self.width(),
+                self.height(),
+                ::image::ExtendedColorType::Rgb8,
+            )
+            .map_err(|e| RenderError::Encode {
+                message: e.to_string(),
+            })?;
+        Ok(out)
+    }
+}

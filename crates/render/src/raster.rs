@@ -1,0 +1,358 @@
+//! Scan conversion and the z-buffer. Geometry is floating point; edge functions are
+//! evaluated exactly in integers on a 1/256-pixel grid, so the fill rule's ties are decided
+//! the same way by both triangles of a shared edge.
+
+use crate::{Image, RenderError, Rgb};
+
+/// Sub-pixel precision: vertices snap to 1/`SUB` of a pixel.
+const SUB: i64 = 256;
+/// Vertices farther than this from the origin (in pixels) make their triangle undrawn:
+/// it keeps the exact integer edge functions inside `i64`.
+const MAX_COORD: f64 = 1.0e6;
+
+/// A mesh in screen coordinates: `vertices[i] = [x_pixel, y_pixel, depth]` (y down, depth
+/// growing towards the viewer) and triangles counter-clockwise as seen from outside in the
+/// y-up frame, as `cafm-mesh` stores them (so a front face is counter-clockwise as the
+/// picture is seen).
+#[derive(Debug, Clone, Copy)]
+pub struct ScreenMesh<'a> {
+    /// Per-vertex `[x, y, depth]` in pixels.
+    pub vertices: &'a [[f64; 3]],
+    /// Triangles as 0-based vertex indices.
+    pub triangles: &'a [[u32; 3]],
+}
+
+/// How a mesh is drawn.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MeshStyle {
+    /// Surface colour under full light.
+    pub albedo: Rgb,
+    /// Light that reaches every surface regardless of its normal, in [0, 1]: the shade is
+    /// `albedo · (ambient + (1 − ambient)·max(0, n·l))` with `l` the head-on light (0, 0, 1).
+    pub ambient: f64,
+    /// Skip triangles that face away from the viewer.
+    pub cull_back_faces: bool,
+    /// Draw the visible triangles' edges in this colour.
+    pub wireframe: Option<Rgb>,
+}
+
+impl Default for MeshStyle {
+    /// A light grey surface, ambient 0.15, back faces culled, no wireframe.
+    fn default() -> Self {
+        MeshStyle {
+            albedo: Rgb([225, 225, 225]),
+            ambient: 0.15,
+            cull_back_faces: true,
+            wireframe: None,
+        }
+    }
+}
+
+/// A colour buffer with a depth buffer: what [`Layer::draw_mesh`] draws into, blended onto a
+/// picture by [`Layer::composite_over`]. Pixels no triangle covered stay transparent.
+#[derive(Debug, Clone)]
+pub struct Layer {
+    width: u32,
+    height: u32,
+    color: Vec<Rgb>,
+    depth: Vec<f64>,
+}
+
+#[derive(Clone, Copy)]
+struct Fixed {
+    x: i64,
+    y: i64,
+}
+
+#[inline]
+fn edge(a: Fixed, b: Fixed, px: i64, py: i64) -> i64 {
+    (b.x - a.x) * (py - a.y) - (b.y - a.y) * (px - a.x)
+}
+
+/// Top-left rule for the orientation with positive [`edge`] area (clockwise as the picture
+/// is seen): a top edge runs exactly horizontally to the right, a left edge runs upwards.
+#[inline]
+fn is_top_left(a: Fixed, b: Fixed) -> bool {
+    let (dx, dy) = (b.x - a.x, b.y - a.y);
+    (dy == 0 && dx > 0) || dy < 0
+}
+
+fn snap(p: [f64; 2]) -> Option<Fixed> {
+    if !(p[0].abs() <= MAX_COORD && p[1].abs() <= MAX_COORD) {
+        return None;
+    }
+    Some(Fixed {
+        x: (p[0] * SUB as f64).round() as i64,
+        y: (p[1] * SUB as f64).round() as i64,
+    })
+}
+
+/// Calls `visit(x, y, [w0, w1, w2])` for every pixel of a `width × height` image whose centre
+/// `(x + ½, y + ½)` lies inside the triangle `v` (pixel coordinates), with the barycentric
+/// weights of that centre. A centre exactly on an edge belongs to the triangle only when the
+/// edge is a top or left edge, so a mesh covers each pixel of its interior exactly once.
+/// Either orientation is scanned; degenerate (zero-area after snapping to 1/256 px) and
+/// far-off (beyond 10⁶ px) triangles visit nothing. Returns +1 for a front face
+/// (counter-clockwise as the picture is seen), −1 for a back face, 0 when nothing is drawn.
+pub fn scan_triangle(
+    v: [[f64; 2]; 3],
+    width: u32,
+    height: u32,
+    mut visit: impl FnMut(u32, u32, [f64; 3]),
+) -> i8 {
+    let (Some(a), Some(b), Some(c)) = (snap(v[0]), snap(v[1]), snap(v[2])) else {
+        return 0;
+    };
+    let area = edge(a, b, c.x, c.y);
+    if area == 0 {
+        return 0;
+    }
+    // Scan in the positive orientation; weights follow the caller's vertex order.
+    let (p, q, r, order) = if area > 0 {
+        (a, b, c, [0, 1, 2])
+    } else {
+        (a, c, b, [0, 2, 1])
+    };
+    let area_abs = area.abs();
+    let bias = |s: Fixed, t: Fixed| if is_top_left(s, t) { 0 } else { -1 };
+    let (b0, b1, b2) = (bias(q, r), bias(r, p), bias(p, q));
+    let min_x = p.x.min(q.x).min(r.x);
+    let max_x = p.x.max(q.x).max(r.x);
+    let min_y = p.y.min(q.y).min(r.y);
+    let max_y = p.y.max(q.y).max(r.y);
+    // Pixel i's centre is at i·SUB + SUB/2; keep the centres inside the bounding box.
+    let first = |m: i64| -(-(m - SUB / 2)).div_euclid(SUB);
+    let last = |m: i64, n: u32| ((m - SUB / 2).div_euclid(SUB)).min(n as i64 - 1);
+    let (x0, x1) = (first(min_x).max(0), last(max_x, width));
+    let (y0, y1) = (first(min_y).max(0), last(max_y, height));
+    if x0 > x1 || y0 > y1 {
+        return -area.signum() as i8;
+    }
+    let inv = 1.0 / area_abs as f64;
+    for y in y0..=y1 {
+        let py = y * SUB + SUB / 2;
+        let px0 = x0 * SUB + SUB / 2;
+        let mut e0 = edge(q, r, px0, py);
+        let mut e1 = edge(r, p, px0, py);
+        let mut e2 = edge(p, q, px0, py);
+        // Stepping one pixel right changes each edge function by −dy·SUB.
+        let (s0, s1, s2) = (-(r.y - q.y) * SUB, -(p.y - r.y) * SUB, -(q.y - p.y) * SUB);
+        for x in x0..=x1 {
+            if e0 + b0 >= 0 && e1 + b1 >= 0 && e2 + b2 >= 0 {
+                let w = [e0 as f64 * inv, e1 as f64 * inv, e2 as f64 * inv];
+                let mut out = [0.0; 3];
+                for (k, &o) in order.iter().enumerate() {
+                    out[o] = w[k];
+                }
+                visit(x as u32, y as u32, out);
+            }
+            e0 += s0;
+            e1 += s1;
+            e2 += s2;
+        }
+    }
+    -area.signum() as i8
+}
+
+/// +1 for a front face (counter-clockwise as the picture is seen, i.e. a negative [`edge`]
+/// area in y-down pixels), −1 for a back face, 0 when degenerate or far off.
+fn facing(xy: [[f64; 2]; 3]) -> i64 {
+    match xy.map(snap) {
+        [Some(a), Some(b), Some(c)] => -edge(a, b, c.x, c.y).signum(),
+        _ => 0,
+    }
+}
+
+/// Area-weighted vertex normals in the y-up frame `(x, −y_pixel, depth)`, outward for
+/// counter-clockwise triangles.
+fn vertex_normals(mesh: &ScreenMesh<'_>) -> Vec<[f64; 3]> {
+    let up = |i: u32| {
+        let v = mesh.vertices[i as usize];
+        [v[0], -v[1], v[2]]
+    };
+    let mut n = vec![[0.0f64; 3]; mesh.vertices.len()];
+    for t in mesh.triangles {
+        let (a, b, c) = (up(t[0]), up(t[1]), up(t[2]));
+        let u = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
+        let v = [c[0] - a[0], c[1] - a[1], c[2] - a[2]];
+        let f = [
+            u[1] * v[2] - u[2] * v[1],
+            u[2] * v[0] - u[0] * v[2],
+            u[0] * v[1] - u[1] * v[0],
+        ];
+        for &i in t {
+            for k in 0..3 {
+                n[i as usize][k] += f[k];
+            }
+        }
+    }
+    n
+}
+
+impl Layer {
+    /// An empty (fully transparent) layer.
+    pub fn new(width: u32, height: u32) -> Layer {
+        let n = width as usize * height as usize;
+        Layer {
+            width,
+            height,
+            color: vec![Rgb::BLACK; n],
+            depth: vec![f64::NEG_INFINITY; n],
+        }
+    }
+
+    /// Width in pixels.
+    pub fn width(&self) -> u32 {
+        self.width
+    }
+
+    /// Height in pixels.
+    pub fn height(&self) -> u32 {
+        self.height
+    }
+
+    /// The colour and depth at a pixel, `None` where nothing was drawn (or outside).
+    pub fn get(&self, x: u32, y: u32) -> Option<(Rgb, f64)> {
+        if x >= self.width || y >= self.height {
+            return None;
+        }
+        let i = y as usize * self.width as usize + x as usize;
+        (self.depth[i] > f64::NEG_INFINITY).then(|| (self.color[i], self.depth[i]))
+    }
+
+    /// The bounding box `[x0, y0, x1, y1]` (inclusive) of the drawn pixels, if any.
+    pub fn covered_box(&self) -> Option<[u32; 4]> {
+        let mut b: Option<[u32; 4]> = None;
+        for (i, d) in self.depth.iter().enumerate() {
+            if *d > f64::NEG_INFINITY {
+                let (x, y) = (
+                    (i % self.width as usize) as u32,
+                    (i / self.width as usize) as u32,
+                );
+                b = Some(match b {
+                    None => [x, y, x, y],
+                    Some([a, c, e, g]) => [a.min(x), c.min(y), e.max(x), g.max(y)],
+                });
+            }
+        }
+        b
+    }
+
+    /// Draws a mesh with the z-buffer: at every pixel the nearest (largest depth) surface
+    /// wins; equal depths keep what was drawn first. The mesh is checked first (indices in
+    /// range, coordinates finite) and nothing is drawn when it is invalid.
+    pub fn draw_mesh(
+        &mut self,
+        mesh: &ScreenMesh<'_>,
+        style: &MeshStyle,
+    ) -> Result<(), RenderError> {
+        let n = mesh.vertices.len();
+        if let Some((vertex, p)) = mesh
+            .vertices
+            .iter()
+            .enumerate()
+            .find(|(_, p)| !p.iter().all(|c| c.is_finite()))
+        {
+            return Err(RenderError::NonFinite {
+                vertex,
+                position: *p,
+            });
+        }
+        for (triangle, t) in mesh.triangles.iter().enumerate() {
+            if let Some(&index) = t.iter().find(|&&i| i as usize >= n) {
+                return Err(RenderError::TriangleIndex {
+                    triangle,
+                    index,
+                    vertices: n,
+                });
+            }
+        }
+        let normals = vertex_normals(mesh);
+        let (w, h) = (self.width, self.height);
+        let ambient = style.ambient.clamp(0.0, 1.0);
+        let albedo = style.albedo.0.map(f64::from);
+        let mut drawn = Vec::new();
+        for t in mesh.triangles {
+            let v = t.map(|i| mesh.vertices[i as usize]);
+            let xy = v.map(|p| [p[0], p[1]]);
+            // Decided from the snapped area, so culling agrees with the fill rule.
+            let facing = facing(xy);
+            if facing == 0 || (style.cull_back_faces && facing < 0) {
+                continue;
+            }
+            let flip = if facing < 0 { -1.0 } else { 1.0 };
+            let nv = t.map(|i| normals[i as usize]);
+            let (color, depth) = (&mut self.color, &mut self.depth);
+            scan_triangle(xy, w, h, |x, y, b| {
+                let z = b[0] * v[0][2] + b[1] * v[1][2] + b[2] * v[2][2];
+                let i = y as usize * w as usize + x as usize;
+                if z > depth[i] {
+                    depth[i] = z;
+                    let mut nn = [0.0; 3];
+                    for k in 0..3 {
+                        nn[k] = b[0] * nv[0][k] + b[1] * nv[1][k] + b[2] * nv[2][k];
+                    }
+                    let len = (nn[0] * nn[0] + nn[1] * nn[1] + nn[2] * nn[2]).sqrt();
+                    let cos = if len > 0.0 { flip * nn[2] / len } else { 0.0 };
+                    let shade = ambient + (1.0 - ambient) * cos.max(0.0);
+                    color[i] = Rgb(albedo.map(|a| (a * shade).round().clamp(0.0, 255.0) as u8));
+                }
+            });
+            if style.wireframe.is_some() {
+                drawn.push(v);
+            }
+        }
+        if let Some(wire) = style.wireframe {
+            self.draw_wireframe(&drawn, wire);
+        }
+        Ok(())
+    }
+
+    /// Edges of the drawn triangles, where they are on the visible surface (within a small
+    /// depth tolerance of the z-buffer).
+    fn draw_wireframe(&mut self, triangles: &[[[f64; 3]; 3]], wire: Rgb) {
+        let (zmin, zmax) = triangles
+            .iter()
+            .flatten()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+                (lo.min(p[2]), hi.max(p[2]))
+            });
+        let tol = 0.01 * (zmax - zmin).max(1e-12);
+        for v in triangles {
+            for (a, b) in [(v[0], v[1]), (v[1], v[2]), (v[2], v[0])] {
+                let steps = ((b[0] - a[0]).abs().max((b[1] - a[1]).abs()).ceil() as usize).max(1);
+                for s in 0..=steps {
+                    let t = s as f64 / steps as f64;
+                    let p = [
+                        a[0] + t * (b[0] - a[0]),
+                        a[1] + t * (b[1] - a[1]),
+                        a[2] + t * (b[2] - a[2]),
+                    ];
+                    let (x, y) = (p[0].floor(), p[1].floor());
+                    if x < 0.0 || y < 0.0 || x >= self.width as f64 || y >= self.height as f64 {
+                        continue;
+                    }
+                    let i = y as usize * self.width as usize + x as usize;
+                    if self.depth[i] > f64::NEG_INFINITY && p[2] >= self.depth[i] - tol {
+                        self.color[i] = wire;
+                    }
+                }
+            }
+        }
+    }
+
+    /// Blends the drawn pixels over `dst` (aligned at the top-left corner) with opacity
+    /// `opacity` in [0, 1]; transparent pixels leave `dst` as it is.
+    pub fn composite_over(&self, dst: &mut Image, opacity: f64) {
+        let w = self.width.min(dst.width());
+        let h = self.height.min(dst.height());
+        for y in 0..h {
+            for x in 0..w {
+                let i = y as usize * self.width as usize + x as usize;
+                if self.depth[i] > f64::NEG_INFINITY {
+                    dst.blend(x as i64, y as i64, self.color[i], opacity);
+                }
+            }
+        }
+    }
+}

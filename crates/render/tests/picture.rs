@@ -1,0 +1,99 @@
+//! Pictures in and out, marks and text.
+
+use cafm_render::{
+    Image, LandmarkStyle, MeshStyle, RenderError, Rgb, View, draw_caption, draw_landmarks,
+    draw_text, render_mesh, text_width,
+};
+
+#[test]
+fn png_round_trips_and_is_deterministic() {
+    let mut img = Image::new(37, 21, Rgb([10, 20, 30])).unwrap();
+    img.put(3, 4, Rgb([255, 0, 7]));
+    let png = img.encode_png().unwrap();
+    assert_eq!(png, img.encode_png().unwrap());
+    let back = Image::decode(&png).unwrap();
+    assert_eq!(back, img);
+}
+
+#[test]
+fn corrupt_and_truncated_pictures_are_errors() {
+    assert!(matches!(
+        Image::decode(b"not a picture at all"),
+        Err(RenderError::Decode { .. })
+    ));
+    let png = Image::new(50, 50, Rgb::WHITE)
+        .unwrap()
+        .encode_png()
+        .unwrap();
+    assert!(Image::decode(&png[..png.len() / 2]).is_err());
+    assert!(Image::decode(&[]).is_err());
+    assert!(matches!(
+        Image::new(0, 10, Rgb::BLACK),
+        Err(RenderError::Size { .. })
+    ));
+    assert!(Image::new(100_000, 100_000, Rgb::BLACK).is_err());
+}
+
+#[test]
+fn fitted_landmark_pixels_have_the_fitted_colour() {
+    let mut img = Image::new(100, 80, Rgb::BLACK).unwrap();
+    let style = LandmarkStyle::default();
+    let input = [
+        Some([10.2, 10.7]),
+        None,
+        Some([90.0, 70.0]),
+        Some([-5.0, 3.0]),
+    ];
+    let fitted = [[14.0, 12.0], [50.5, 40.5], [85.1, 66.3], [1.0, 3.0]];
+    draw_landmarks(&mut img, &input, &fitted, &style);
+    for f in fitted {
+        assert_eq!(img.pixel(f[0] as u32, f[1] as u32), style.fitted);
+    }
+    // Input rings are drawn in their own colour, centred on the input point.
+    assert_eq!(img.pixel(90 + 5, 70), style.input);
+    // The residual runs between input and fitted.
+    assert_eq!(img.pixel(88, 68), style.residual);
+}
+
+#[test]
+fn text_is_drawn_inside_its_advance() {
+    let mut img = Image::new(200, 40, Rgb::BLACK).unwrap();
+    let w = text_width("RMSE 1.25 px", 16.0);
+    assert!(w > 50.0 && w < 150.0, "{w}");
+    draw_text(&mut img, 10.0, 10.0, 16.0, "RMSE 1.25 px", Rgb::WHITE);
+    let lit: Vec<(u32, u32)> = (0..40)
+        .flat_map(|y| (0..200).map(move |x| (x, y)))
+        .filter(|&(x, y)| img.pixel(x, y) != Rgb::BLACK)
+        .collect();
+    assert!(lit.len() > 100);
+    assert!(
+        lit.iter()
+            .all(|&(x, y)| x >= 10 && (x as f64) <= 10.0 + w + 1.0 && (10..30).contains(&y))
+    );
+    let box_size = draw_caption(&mut img, 0.0, 0.0, 12.0, &["a", "two lines"]);
+    assert!(box_size[1] > 24.0);
+}
+
+#[test]
+fn views_render_the_mesh_inside_the_frame() {
+    // A tetrahedron, outward counter-clockwise.
+    let p = [
+        [0.0, 0.0, 1.0],
+        [1.0, 0.0, -1.0],
+        [-1.0, 0.0, -1.0],
+        [0.0, 1.5, 0.0],
+    ];
+    let t = [[0, 1, 3], [1, 2, 3], [2, 0, 3], [0, 2, 1]];
+    for name in ["front", "side", "top", "three-quarter"] {
+        let view = View::from_name(name).unwrap();
+        assert_eq!(view.name(), name);
+        let img = render_mesh(&p, &t, view, 64, 48, &MeshStyle::default(), Rgb::BLACK).unwrap();
+        let drawn = img.as_bytes().chunks(3).filter(|c| c != &[0, 0, 0]).count();
+        assert!(drawn > 200, "{name}: {drawn} pixels");
+        // 5 % margins stay empty.
+        for x in 0..64 {
+            assert_eq!(img.pixel(x, 0), Rgb::BLACK, "{name}");
+        }
+    }
+    assert!(View::from_name("back").is_none());
+}
