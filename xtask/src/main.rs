@@ -6,6 +6,7 @@ use clap::{Parser, Subcommand};
 
 mod fit_dataset;
 mod model_cmds;
+mod render;
 mod shape;
 
 /// CAFM project commands.
@@ -30,6 +31,12 @@ enum Command {
     ExportGltf(model_cmds::ExportArgs),
     /// Regenerate the demo model and landmarks (fixtures/demo) from the procedural generator.
     BuildDemo(model_cmds::DemoArgs),
+    /// The mean shape and ±kσ of the first components, front and side (paper Fig. 7), as PNG.
+    RenderModel(render::ModelArgs),
+    /// One picture of a mesh (OBJ, PLY, glTF/GLB) as PNG.
+    RenderMesh(render::MeshArgs),
+    /// Regenerate (or --check) the README's pictures in docs/ from the demo model.
+    RenderDocs(render::DocsArgs),
 }
 
 fn main() -> ExitCode {
@@ -41,6 +48,9 @@ fn main() -> ExitCode {
         Command::ModelReport(args) => model_cmds::report(args),
         Command::ExportGltf(args) => model_cmds::export(args),
         Command::BuildDemo(args) => model_cmds::build_demo(args),
+        Command::RenderModel(args) => render::model(args),
+        Command::RenderMesh(args) => render::mesh(args),
+        Command::RenderDocs(args) => render::docs(args),
     };
     match result {
         Ok(code) => code,

@@ -42,8 +42,9 @@
 //! pixel conventions), [`affine`] (the Gold Standard affine camera), [`fit`] (eq. 8:
 //! Algorithm 1 and the exact minimiser), [`mesh`] (OBJ, PLY, glTF), [`dataset`] (whole
 //! landmark files in, parameters and meshes out), [`build`] (models from meshes, quality
-//! measures, glTF morph targets) and [`synth`] (procedural heads). The everyday types are
-//! in [`prelude`] and at the crate root.
+//! measures, glTF morph targets) and [`synth`] (procedural heads); with the feature `render`,
+//! `render` (pictures of models and fits) and fit-dataset's `overlays` output. The everyday
+//! types are in [`prelude`] and at the crate root.
 //!
 //! The paper's Algorithm 1 does not minimise its own objective (eq. 8); it is kept as
 //! [`Method::Paper`] to reproduce the paper, while the default [`Method::Exact`] reaches a
@@ -57,6 +58,9 @@ pub use cafm_dataset as dataset;
 pub use cafm_fit as fit;
 pub use cafm_mesh as mesh;
 pub use cafm_model as model;
+/// Pictures: the rasteriser, landmarks and captions (feature `render`, off by default).
+#[cfg(feature = "render")]
+pub use cafm_render as render;
 pub use cafm_synth as synth;
 
 pub use prelude::*;

@@ -77,6 +77,8 @@ mod input;
 mod jpeg;
 mod npy;
 mod output;
+#[cfg(feature = "overlays")]
+mod overlay;
 mod run;
 mod synthetic;
 
@@ -88,6 +90,11 @@ pub use input::{
 pub use jpeg::jpeg_size;
 pub use output::{
     CAFM_FILES, LANDMARKS_FILE, MESHES_DIR, PARAMS_FILE, PROJECTED_FILE, SUMMARY_FILE,
+};
+#[cfg(feature = "overlays")]
+pub use overlay::{
+    CANVAS_COLOR, CONTACT_SHEET_FILE, CONTACT_SHEET_MAX, OVERLAYS_DIR, OverlayCaption,
+    OverlayScene, canvas_size, draw_overlay, overlay_vertices,
 };
 pub use run::{
     FailureRecord, HeightCounts, Job, ModelRecord, OptionsRecord, Outputs, Progress, RmseStats,

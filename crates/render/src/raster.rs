@@ -30,7 +30,9 @@ pub struct MeshStyle {
     /// Light that reaches every surface regardless of its normal, in [0, 1]: the shade is
     /// `albedo · (ambient + (1 − ambient)·max(0, n·l))` with `l` the head-on light (0, 0, 1).
     pub ambient: f64,
-    /// Skip triangles that face away from the viewer.
+    /// Skip triangles that face away from the viewer. When they are drawn (an open mesh such
+    /// as a face mask seen from the side) they are lit from their own side at 60 % of the
+    /// albedo, so the inside of a mask is told from its outside.
     pub cull_back_faces: bool,
     /// Draw the visible triangles' edges in this colour.
     pub wireframe: Option<Rgb>,
@@ -280,7 +282,7 @@ impl Layer {
             if facing == 0 || (style.cull_back_faces && facing < 0) {
                 continue;
             }
-            let flip = if facing < 0 { -1.0 } else { 1.0 };
+            let (flip, tint) = if facing < 0 { (-1.0, 0.6) } else { (1.0, 1.0) };
             let nv = t.map(|i| normals[i as usize]);
             let (color, depth) = (&mut self.color, &mut self.depth);
             scan_triangle(xy, w, h, |x, y, b| {
@@ -294,7 +296,7 @@ impl Layer {
                     }
                     let len = (nn[0] * nn[0] + nn[1] * nn[1] + nn[2] * nn[2]).sqrt();
                     let cos = if len > 0.0 { flip * nn[2] / len } else { 0.0 };
-                    let shade = ambient + (1.0 - ambient) * cos.max(0.0);
+                    let shade = tint * (ambient + (1.0 - ambient) * cos.max(0.0));
                     color[i] = Rgb(albedo.map(|a| (a * shade).round().clamp(0.0, 255.0) as u8));
                 }
             });

@@ -321,8 +321,8 @@ fn back_faces_are_culled() {
     let (c, _) = layer.get(10, 10).unwrap();
     assert_eq!(
         c,
-        Rgb::WHITE,
-        "a flat face square to the light is fully lit"
+        Rgb([153, 153, 153]),
+        "a back face square to the light, lit from its own side at the 60 % tint"
     );
     // Centres on the hypotenuse x + y = 45 belong to the other side (not a top-left edge).
     assert_eq!(layer.covered_box(), Some([5, 5, 38, 38]));
