@@ -56,13 +56,18 @@ pub struct Args {
     /// Worker threads [default: all cores].
     #[arg(long, value_name = "N")]
     threads: Option<usize>,
-    /// Comma list of params, projected, landmarks, cafm, meshes-obj|meshes-ply|meshes-glb.
+    /// Comma list of params, projected, landmarks, cafm, meshes-obj|meshes-ply|meshes-glb,
+    /// overlays (overlays/NAME.png per fitted row and overlays/contact_sheet.png).
     #[arg(long, default_value = "params,cafm", value_name = "LIST")]
     outputs: String,
     /// Image height H in pixels for the flip y ↦ H − y when the input gives none
     /// [default: flip about 0].
     #[arg(long, value_name = "H")]
     image_height: Option<f64>,
+    /// Photos for `overlays` of csv/cafm15 input: this folder joined with the image column
+    /// (cat9 photos are found beside their .jpg.cat files).
+    #[arg(long, value_name = "DIR")]
+    images: Option<PathBuf>,
 }
 
 fn demo(file: &str, what: &str, flag: &str) -> anyhow::Result<PathBuf> {
@@ -137,6 +142,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         threads: args.threads,
         outputs: args.outputs.parse::<Outputs>()?,
         image_height: args.image_height,
+        images: args.images,
     };
     let job = Job::prepare(&model, options)?;
     for line in job.describe() {

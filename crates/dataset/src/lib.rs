@@ -98,6 +98,6 @@ pub use overlay::{
 };
 pub use run::{
     FailureRecord, HeightCounts, Job, ModelRecord, OptionsRecord, Outputs, Progress, RmseStats,
-    RunOptions, SchemeChoice, Summary, Timing, run,
+    RunOptions, SchemeChoice, Summary, Timing, WarningRecord, run,
 };
 pub use synthetic::{SyntheticRow, SyntheticSpec, synthetic_rows, write_synthetic};

@@ -101,6 +101,7 @@ pub(crate) struct Writers {
     landmarks: Option<TempWriter>,
     cafm: Option<Vec<NpyWriter<TempWriter>>>,
     meshes: Option<(TempDir, MeshFormat)>,
+    overlays: Option<TempDir>,
 }
 
 /// Which optional outputs to open and the array sizes they need.
@@ -110,6 +111,7 @@ pub(crate) struct WriterSpec<'a> {
     pub landmarks_header: Option<&'a str>,
     pub cafm_vertices: Option<usize>,
     pub meshes: Option<MeshFormat>,
+    pub overlays: bool,
 }
 
 impl Writers {
@@ -161,6 +163,14 @@ impl Writers {
             }
             None => None,
         };
+        let overlays = match spec.overlays {
+            true => Some(
+                builder(".overlays.", true)
+                    .tempdir_in(out)
+                    .map_err(|e| DatasetError::io(out, e))?,
+            ),
+            false => None,
+        };
         Ok(Self {
             out: out.to_path_buf(),
             params,
@@ -168,7 +178,14 @@ impl Writers {
             landmarks,
             cafm,
             meshes,
+            overlays,
         })
+    }
+
+    /// The temporary folder overlays go to.
+    #[cfg(feature = "overlays")]
+    pub(crate) fn overlay_dir(&self) -> Option<&Path> {
+        self.overlays.as_ref().map(|d| d.path())
     }
 
     /// The temporary folder meshes go to, and their format.
@@ -265,6 +282,9 @@ impl Writers {
         if self.meshes.is_some() {
             names.push(format!("{MESHES_DIR}/"));
         }
+        if self.overlays.is_some() {
+            names.push("overlays/".to_string());
+        }
         names.push(SUMMARY_FILE.to_string());
 
         let mut summary_file = temp_in(&out, SUMMARY_FILE)?;
@@ -280,6 +300,9 @@ impl Writers {
         }
         if let Some((dir, _)) = self.meshes {
             replace_dir(dir, &out.join(MESHES_DIR))?;
+        }
+        if let Some(dir) = self.overlays {
+            replace_dir(dir, &out.join("overlays"))?;
         }
         let path = out.join(SUMMARY_FILE);
         summary_file

@@ -10,12 +10,12 @@
 //! ([`crate::RunOptions::images`]). A photo that is missing or unreadable gives a canvas and a
 //! warning, never a failed row.
 
-#![allow(dead_code, reason = "wired into the run loop once main's output rework lands")]
-
 use std::cmp::Ordering;
 use std::path::{Path, PathBuf};
 
 use cafm_camera::{EulerAngles, ImageFrame, WeakPerspective};
+use cafm_fit::FitResult;
+use cafm_model::{LandmarkScheme, MorphableModel};
 use cafm_render::{
     Image, LandmarkStyle, Layer, MeshStyle, RenderError, Rgb, ScreenMesh, draw_caption,
     draw_landmarks, draw_text,
@@ -208,8 +208,69 @@ pub(crate) fn load_photo(path: &Path, height: Option<f64>) -> Result<Image, Phot
 /// What one row's overlay leaves for the run: its thumbnail for the contact sheet and the
 /// photo problem, if any.
 pub(crate) struct RowOverlay {
+    pub(crate) name: String,
+    pub(crate) rmse: f64,
     pub(crate) thumbnail: Image,
     pub(crate) problem: Option<PhotoProblem>,
+}
+
+/// Where a run's overlays go and where their photos come from.
+pub(crate) struct OverlayTarget {
+    /// The run's temporary overlays folder.
+    pub(crate) dir: PathBuf,
+    pub(crate) format: InputFormat,
+    pub(crate) images: Option<PathBuf>,
+}
+
+impl OverlayTarget {
+    /// Draws and writes one fitted row's overlay.
+    #[allow(clippy::too_many_arguments, reason = "one call site, everything a row has")]
+    pub(crate) fn row(
+        &self,
+        row: &InputRow,
+        name: &str,
+        input: &[Option<[f64; 2]>],
+        fit: &FitResult,
+        shape: &[[f64; 3]],
+        model: &MorphableModel,
+        scheme: &LandmarkScheme,
+        frame: &ImageFrame,
+    ) -> Result<RowOverlay, DatasetError> {
+        let fitted: Vec<[f64; 2]> = fit
+            .landmarks(model, scheme)?
+            .into_iter()
+            .map(|p| frame.to_pixel(p))
+            .collect();
+        let vertices = overlay_vertices(shape, &fit.camera, frame);
+        let scene = OverlayScene {
+            caption: OverlayCaption {
+                image: &row.image,
+                scale: fit.camera.scale,
+                angles: fit.angles,
+                rmse: fit.rmse,
+            },
+            height: row.height,
+            input,
+            fitted: &fitted,
+            vertices: &vertices,
+            triangles: model.triangles(),
+        };
+        let photo = photo_path(row, self.format, self.images.as_deref());
+        let mut out = write_row_overlay(&self.dir, name, photo, &scene)?;
+        out.rmse = fit.rmse;
+        Ok(out)
+    }
+}
+
+/// Writes the contact sheet into the run's temporary overlays folder.
+pub(crate) fn write_contact_sheet(dir: &Path, sheet: ContactSheet) -> Result<(), DatasetError> {
+    let path = dir.join(CONTACT_SHEET_FILE);
+    let err = |e: RenderError| DatasetError::Input {
+        path: path.clone(),
+        message: format!("contact sheet not drawn: {e}"),
+    };
+    let png = sheet.render().map_err(err)?.encode_png().map_err(err)?;
+    std::fs::write(&path, png).map_err(|e| DatasetError::io(&path, e))
 }
 
 /// Draws a row's overlay and writes `dir/NAME.png` (`dir` is the run's temporary overlays
@@ -234,6 +295,8 @@ pub(crate) fn write_row_overlay(
     let png = img.encode_png().map_err(render_err)?;
     std::fs::write(&path, png).map_err(|e| DatasetError::io(&path, e))?;
     Ok(RowOverlay {
+        name: name.to_string(),
+        rmse: f64::NAN,
         thumbnail: thumbnail(&img).map_err(render_err)?,
         problem,
     })
@@ -266,17 +329,15 @@ fn worst_first(a: &SheetEntry, b: &SheetEntry) -> Ordering {
 }
 
 impl ContactSheet {
-    /// Offers one fitted row; only the [`CONTACT_SHEET_MAX`] worst are kept.
-    pub(crate) fn push(&mut self, row: u64, name: &str, rmse: f64, thumbnail: Image) {
+    /// Offers one fitted row (0-based output row `row`); only the [`CONTACT_SHEET_MAX`]
+    /// worst are kept.
+    pub(crate) fn push(&mut self, row: u64, overlay: RowOverlay) {
+        let rmse = overlay.rmse;
         self.entries.push(SheetEntry {
             row,
-            name: name.to_string(),
-            rmse: if rmse.is_nan() {
-                f64::NEG_INFINITY
-            } else {
-                rmse
-            },
-            thumbnail,
+            name: overlay.name,
+            rmse: if rmse.is_nan() { f64::NEG_INFINITY } else { rmse },
+            thumbnail: overlay.thumbnail,
         });
         if self.entries.len() >= 2 * CONTACT_SHEET_MAX {
             self.entries.sort_by(worst_first);

@@ -34,6 +34,8 @@ pub struct Outputs {
     pub cafm: bool,
     /// One mesh per fitted row in `meshes/`, in this format.
     pub meshes: Option<MeshFormat>,
+    /// `overlays/NAME.png` per fitted row and `overlays/contact_sheet.png` (feature `overlays`).
+    pub overlays: bool,
 }
 
 impl Default for Outputs {
@@ -44,6 +46,7 @@ impl Default for Outputs {
             landmarks: false,
             cafm: true,
             meshes: None,
+            overlays: false,
         }
     }
 }
@@ -55,17 +58,18 @@ impl Outputs {
         landmarks: false,
         cafm: false,
         meshes: None,
+        overlays: false,
     };
 
     fn needs_shape(&self) -> bool {
-        self.projected || self.cafm || self.meshes.is_some()
+        self.projected || self.cafm || self.meshes.is_some() || self.overlays
     }
 }
 
 impl FromStr for Outputs {
     type Err = DatasetError;
     /// A comma list of `params`, `projected`, `landmarks`, `cafm`, `meshes-obj`, `meshes-ply`,
-    /// `meshes-glb` (`params` is implied).
+    /// `meshes-glb`, `overlays` (`params` is implied).
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         let mut o = Outputs::PARAMS_ONLY;
         for item in s.split(',').map(str::trim).filter(|i| !i.is_empty()) {
@@ -86,11 +90,18 @@ impl FromStr for Outputs {
                 "meshes-obj" => o.meshes = mesh(MeshFormat::Obj)?,
                 "meshes-ply" => o.meshes = mesh(MeshFormat::PlyBinary)?,
                 "meshes-glb" => o.meshes = mesh(MeshFormat::Glb)?,
+                "overlays" if cfg!(feature = "overlays") => o.overlays = true,
+                "overlays" => {
+                    return Err(DatasetError::Options {
+                        message: "the overlays output needs cafm-dataset's feature `overlays`"
+                            .into(),
+                    });
+                }
                 _ => {
                     return Err(DatasetError::Options {
                         message: format!(
                             "unknown output {item:?} (expected params, projected, landmarks, \
-                             cafm, meshes-obj, meshes-ply or meshes-glb)"
+                             cafm, meshes-obj, meshes-ply, meshes-glb or overlays)"
                         ),
                     });
                 }
@@ -117,7 +128,11 @@ impl fmt::Display for Outputs {
             Some(MeshFormat::Glb) => f.write_str(",meshes-glb"),
             Some(_) => f.write_str(",meshes-ply"),
             None => Ok(()),
+        }?;
+        if self.overlays {
+            f.write_str(",overlays")?;
         }
+        Ok(())
     }
 }
 
@@ -175,6 +190,9 @@ pub struct RunOptions {
     pub outputs: Outputs,
     /// Fallback image height in pixels for the y flip.
     pub image_height: Option<f64>,
+    /// The folder of photos for `overlays` of `csv` and `cafm15` input (joined with the
+    /// `image` column); `cat9` photos are found beside their `.jpg.cat` files.
+    pub images: Option<PathBuf>,
 }
 
 impl RunOptions {
@@ -190,6 +208,7 @@ impl RunOptions {
             threads: None,
             outputs: Outputs::default(),
             image_height: None,
+            images: None,
         }
     }
 }
@@ -294,6 +313,19 @@ pub struct Timing {
     pub threads: usize,
 }
 
+/// A problem that did not fail its row, as `summary.json` lists it.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
+pub struct WarningRecord {
+    /// 0-based output row.
+    pub row: u64,
+    /// The file to blame (the photo).
+    pub file: PathBuf,
+    /// The row's image name.
+    pub image: String,
+    /// What is wrong.
+    pub reason: String,
+}
+
 /// What `summary.json` holds.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Summary {
@@ -305,6 +337,10 @@ pub struct Summary {
     pub failed: u64,
     /// Every failure, in row order.
     pub failures: Vec<FailureRecord>,
+    /// Problems that did not fail a row (a photo for `overlays` missing or unreadable), in row
+    /// order; absent from `summary.json` when there are none.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub warnings: Vec<WarningRecord>,
     /// Where the image heights came from.
     pub height_sources: HeightCounts,
     /// Landmark RMSE of the fitted rows.
@@ -497,6 +533,7 @@ impl<'m> Job<'m> {
             landmarks_header: outputs.landmarks.then_some(landmarks_header.as_str()),
             cafm_vertices: outputs.cafm.then_some(n),
             meshes: outputs.meshes,
+            overlays: outputs.overlays,
         };
         let mut writers = Writers::create(&self.options.out, &spec)?;
         let chunk_rows = if outputs.needs_shape() {
@@ -510,8 +547,14 @@ impl<'m> Job<'m> {
             fitter: &self.fitter,
             outputs,
             mesh_dir: writers.mesh_dir().map(|(d, f)| (d.to_path_buf(), f)),
+            #[cfg(feature = "overlays")]
+            overlay: writers.overlay_dir().map(|dir| crate::overlay::OverlayTarget {
+                dir: dir.to_path_buf(),
+                format: self.format,
+                images: self.options.images.clone(),
+            }),
         };
-        let mut namer = outputs.meshes.map(|_| MeshNamer::default());
+        let mut namer = (outputs.meshes.is_some() || outputs.overlays).then(MeshNamer::default);
         let mut tally = Tally::default();
         let mut read: u64 = 0;
         let reader = &mut self.reader;
@@ -569,11 +612,17 @@ impl<'m> Job<'m> {
                     }
                 }
             })?;
+        #[cfg(feature = "overlays")]
+        if let Some(dir) = writers.overlay_dir() {
+            crate::overlay::write_contact_sheet(dir, std::mem::take(&mut tally.sheet))?;
+        }
         let Tally {
             rows,
             failures,
+            warnings,
             mut rmse,
             heights,
+            ..
         } = tally;
 
         let o = &self.options;
@@ -583,6 +632,7 @@ impl<'m> Job<'m> {
             fitted: rmse.len() as u64,
             failed: failures.len() as u64,
             failures,
+            warnings,
             height_sources: heights,
             rmse_px: rmse_stats(&mut rmse),
             options: OptionsRecord {
@@ -734,6 +784,9 @@ type FittedChunk = (
 struct Tally {
     rows: u64,
     failures: Vec<FailureRecord>,
+    warnings: Vec<WarningRecord>,
+    #[cfg(feature = "overlays")]
+    sheet: crate::overlay::ContactSheet,
     rmse: Vec<f64>,
     heights: HeightCounts,
 }
@@ -751,6 +804,18 @@ impl Tally {
         w.write_landmarks(&out.landmarks)?;
         w.write_projected(out.projected.as_deref())?;
         w.write_cafm(out.cafm.as_ref())?;
+        #[cfg(feature = "overlays")]
+        if let Some(mut overlay) = out.overlay {
+            if let Some(p) = overlay.problem.take() {
+                self.warnings.push(WarningRecord {
+                    row: self.rows,
+                    file: p.file,
+                    image: row.image.clone(),
+                    reason: p.reason,
+                });
+            }
+            self.sheet.push(self.rows, overlay);
+        }
         match out.failure {
             Some(reason) => self.failures.push(FailureRecord {
                 row: self.rows,
@@ -772,6 +837,8 @@ struct RowOutput {
     landmarks: String,
     projected: Option<Vec<f64>>,
     cafm: Option<CafmRow>,
+    #[cfg(feature = "overlays")]
+    overlay: Option<crate::overlay::RowOverlay>,
     failure: Option<String>,
     rmse: f64,
 }
@@ -782,6 +849,8 @@ struct RowContext<'a> {
     fitter: &'a Fitter,
     outputs: Outputs,
     mesh_dir: Option<(PathBuf, MeshFormat)>,
+    #[cfg(feature = "overlays")]
+    overlay: Option<crate::overlay::OverlayTarget>,
 }
 
 fn push_height(line: &mut String, row: &InputRow) {
@@ -815,6 +884,8 @@ impl RowContext<'_> {
             landmarks,
             projected: None,
             cafm: None,
+            #[cfg(feature = "overlays")]
+            overlay: None,
             failure: Some(reason),
             rmse: f64::NAN,
         }
@@ -897,6 +968,20 @@ impl RowContext<'_> {
             (Some(s), true) => Some(cafm_row(result, s)),
             _ => None,
         };
+        #[cfg(feature = "overlays")]
+        let overlay = match (&shape, &self.overlay, mesh_name) {
+            (Some(s), Some(target), Some(name)) => Some(target.row(
+                row,
+                name,
+                points,
+                result,
+                &s.vertices,
+                self.model,
+                self.scheme,
+                &frame,
+            )?),
+            _ => None,
+        };
         if let (Some(s), Some((dir, format)), Some(name)) = (&shape, &self.mesh_dir, mesh_name) {
             let mesh = TriMesh {
                 positions: s.vertices.clone(),
@@ -910,6 +995,8 @@ impl RowContext<'_> {
             landmarks,
             projected,
             cafm,
+            #[cfg(feature = "overlays")]
+            overlay,
             failure: None,
             rmse: result.rmse,
         })
