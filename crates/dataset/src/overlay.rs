@@ -32,11 +32,13 @@ pub const CONTACT_SHEET_MAX: usize = 64;
 
 /// Opacity of the mesh over the photo.
 const MESH_OPACITY: f64 = 0.5;
-/// The mesh's surface colour: a pale blue that stands out on fur of any colour.
+/// The mesh's surface colour: a pale blue that stands out on fur of any colour. Back faces
+/// are drawn (darker): the CAFM mesh is an open mask, and under a large yaw its far side
+/// shows its inside; culling it would hide part of where the fit puts the mesh.
 const MESH_STYLE: MeshStyle = MeshStyle {
     albedo: Rgb([175, 215, 255]),
     ambient: 0.25,
-    cull_back_faces: true,
+    cull_back_faces: false,
     wireframe: None,
 };
 /// The canvas drawn where no photo is found.
@@ -224,7 +226,10 @@ pub(crate) struct OverlayTarget {
 
 impl OverlayTarget {
     /// Draws and writes one fitted row's overlay.
-    #[allow(clippy::too_many_arguments, reason = "one call site, everything a row has")]
+    #[allow(
+        clippy::too_many_arguments,
+        reason = "one call site, everything a row has"
+    )]
     pub(crate) fn row(
         &self,
         row: &InputRow,
@@ -336,7 +341,11 @@ impl ContactSheet {
         self.entries.push(SheetEntry {
             row,
             name: overlay.name,
-            rmse: if rmse.is_nan() { f64::NEG_INFINITY } else { rmse },
+            rmse: if rmse.is_nan() {
+                f64::NEG_INFINITY
+            } else {
+                rmse
+            },
             thumbnail: overlay.thumbnail,
         });
         if self.entries.len() >= 2 * CONTACT_SHEET_MAX {

@@ -548,11 +548,13 @@ impl<'m> Job<'m> {
             outputs,
             mesh_dir: writers.mesh_dir().map(|(d, f)| (d.to_path_buf(), f)),
             #[cfg(feature = "overlays")]
-            overlay: writers.overlay_dir().map(|dir| crate::overlay::OverlayTarget {
-                dir: dir.to_path_buf(),
-                format: self.format,
-                images: self.options.images.clone(),
-            }),
+            overlay: writers
+                .overlay_dir()
+                .map(|dir| crate::overlay::OverlayTarget {
+                    dir: dir.to_path_buf(),
+                    format: self.format,
+                    images: self.options.images.clone(),
+                }),
         };
         let mut namer = (outputs.meshes.is_some() || outputs.overlays).then(MeshNamer::default);
         let mut tally = Tally::default();

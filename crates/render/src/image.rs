@@ -31,6 +31,16 @@ impl Rgb {
     }
 }
 
+/// Whether an end-of-image marker (FF D9) follows the last start-of-scan marker (FF DA). In
+/// entropy-coded data every FF byte is followed by 00 or a restart marker, so neither marker
+/// occurs inside a scan; a file cut anywhere after its headers has no EOI after its last SOS.
+fn jpeg_is_complete(bytes: &[u8]) -> bool {
+    let Some(sos) = bytes.windows(2).rposition(|w| w == [0xFF, 0xDA]) else {
+        return false;
+    };
+    bytes[sos..].windows(2).any(|w| w == [0xFF, 0xD9])
+}
+
 /// An RGB picture, 8 bits per channel, rows top to bottom.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Image {
@@ -69,6 +79,13 @@ impl Image {
         limits.max_image_height = Some(1 << 16);
         limits.max_alloc = Some(MAX_PIXELS * 4);
         reader.limits(limits);
+        let is_jpeg = reader.format() == Some(::image::ImageFormat::Jpeg);
+        if is_jpeg && !jpeg_is_complete(bytes) {
+            // The decoder fills a truncated scan with grey; a photo cut short is an error.
+            return Err(RenderError::Decode {
+                message: "truncated JPEG: no end-of-image marker after the last scan".into(),
+            });
+        }
         let decoded = reader.decode().map_err(decode_err)?;
         check_size(decoded.width().into(), decoded.height().into())?;
         Ok(Image {

@@ -97,3 +97,30 @@ fn views_render_the_mesh_inside_the_frame() {
     }
     assert!(View::from_name("back").is_none());
 }
+
+/// A JPEG cut short after its headers decodes "successfully" in lenient decoders (grey
+/// fill); here it is an error.
+#[test]
+fn truncated_jpegs_are_errors() {
+    use image::ImageEncoder;
+    let mut rgb = Vec::new();
+    for y in 0..64u32 {
+        for x in 0..64u32 {
+            rgb.extend_from_slice(&[(x * 4) as u8, (y * 4) as u8, 90]);
+        }
+    }
+    let mut jpeg = Vec::new();
+    image::codecs::jpeg::JpegEncoder::new_with_quality(&mut jpeg, 90)
+        .write_image(&rgb, 64, 64, image::ExtendedColorType::Rgb8)
+        .unwrap();
+    let whole = Image::decode(&jpeg).unwrap();
+    assert_eq!((whole.width(), whole.height()), (64, 64));
+    // Trailing bytes after the end marker are tolerated.
+    let mut padded = jpeg.clone();
+    padded.extend_from_slice(b"trailing");
+    assert!(Image::decode(&padded).is_ok());
+    for cut in [jpeg.len() - 2, jpeg.len() * 2 / 3, jpeg.len() / 2] {
+        let e = Image::decode(&jpeg[..cut]).unwrap_err();
+        assert!(matches!(e, RenderError::Decode { .. }), "cut at {cut}: {e}");
+    }
+}
