@@ -101,7 +101,8 @@ pub fn overlay_vertices(
 
 /// The canvas size for a scene without a photo: the row's height (else the landmarks'
 /// lowest point plus a margin) and the landmarks' rightmost point plus a margin, each side
-/// between 64 and 4096 pixels.
+/// between 64 and 4096 pixels; the margin is a quarter of the landmarks' extent (at least
+/// 20 px), as a head reaches past its ears and cheeks.
 pub fn canvas_size(scene: &OverlayScene<'_>) -> (u32, u32) {
     let points = scene.input.iter().flatten().chain(scene.fitted.iter());
     let (mut max_x, mut max_y) = (0.0f64, 0.0f64);
@@ -112,7 +113,7 @@ pub fn canvas_size(scene: &OverlayScene<'_>) -> (u32, u32) {
         min_x = min_x.min(p[0]);
         min_y = min_y.min(p[1]);
     }
-    let margin = |lo: f64, hi: f64| (0.15 * (hi - lo.min(hi))).max(20.0);
+    let margin = |lo: f64, hi: f64| (0.25 * (hi - lo.min(hi))).max(20.0);
     let side = |v: f64| v.clamp(64.0, MAX_CANVAS_SIDE).ceil() as u32;
     let w = side(max_x + margin(min_x, max_x));
     let h = match scene.height {
