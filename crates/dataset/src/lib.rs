@@ -58,7 +58,14 @@
 //!   per fitted row, NAME from the image name (extension dropped, unsafe characters replaced by
 //!   `_`, made unique with `-2`, `-3`, …).
 //!
-//! Failed rows are NaN rows in every `.npy` and have no mesh.
+//! - `overlays/NAME.png` (`overlays`, feature `overlays`): per fitted row, the fit drawn over
+//!   its photo (`NAME.jpg` beside the `.jpg.cat` for `cat9`; the `image` column under
+//!   [`RunOptions::images`] for `csv` and `cafm15`) or, where none is found, over a canvas of
+//!   the image's size; and `overlays/contact_sheet.png`, the 64 worst-RMSE rows' thumbnails.
+//!   A missing or unreadable photo is a `warnings` entry in `summary.json` (`row`, `file`,
+//!   `image`, `reason`), never a failed row.
+//!
+//! Failed rows are NaN rows in every `.npy` and have no mesh or overlay.
 //!
 //! # Errors and exit codes
 //!

@@ -313,7 +313,7 @@ fn thumbnail(img: &Image) -> Result<Image, RenderError> {
     let s = (THUMB_W as f64 / img.width() as f64).min(THUMB_H as f64 / img.height() as f64);
     let w = ((img.width() as f64 * s).round() as u32).clamp(1, THUMB_W);
     let h = ((img.height() as f64 * s).round() as u32).clamp(1, THUMB_H);
-    img.resized(w, h)
+    img.downscaled(w, h)
 }
 
 struct SheetEntry {

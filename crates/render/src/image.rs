@@ -143,6 +143,43 @@ impl Image {
         })
     }
 
+    /// The picture shrunk to `width × height` (each at most the current size) by averaging
+    /// the source pixels that fall in each target pixel's box: a thumbnail in one pass, about
+    /// ten times cheaper than [`Image::resized`]'s filter.
+    pub fn downscaled(&self, width: u32, height: u32) -> Result<Image, RenderError> {
+        check_size(width.into(), height.into())?;
+        let (sw, sh) = (self.width() as usize, self.height() as usize);
+        let (w, h) = ((width as usize).min(sw), (height as usize).min(sh));
+        let src = self.inner.as_raw();
+        let mut out = Vec::with_capacity(w * h * 3);
+        let bounds =
+            |i: usize, n: usize, m: usize| (i * n / m, ((i + 1) * n / m).max(i * n / m + 1));
+        let mut acc = vec![[0u32; 3]; w];
+        for ty in 0..h {
+            let (y0, y1) = bounds(ty, sh, h);
+            acc.iter_mut().for_each(|a| *a = [0; 3]);
+            for y in y0..y1 {
+                let row = &src[y * sw * 3..(y + 1) * sw * 3];
+                for (tx, a) in acc.iter_mut().enumerate() {
+                    let (x0, x1) = bounds(tx, sw, w);
+                    for px in row[x0 * 3..x1 * 3].chunks_exact(3) {
+                        a[0] += px[0] as u32;
+                        a[1] += px[1] as u32;
+                        a[2] += px[2] as u32;
+                    }
+                }
+            }
+            for (tx, a) in acc.iter().enumerate() {
+                let (x0, x1) = bounds(tx, sw, w);
+                let n = ((x1 - x0) * (y1 - y0)) as u32;
+                out.extend(a.iter().map(|&c| ((c + n / 2) / n) as u8));
+            }
+        }
+        Ok(Image {
+            inner: RgbImage::from_raw(w as u32, h as u32, out).expect("w·h·3 bytes"),
+        })
+    }
+
     /// Copies `src` with its top-left corner at `(x, y)` (clipped).
     pub fn blit(&mut self, src: &Image, x: i64, y: i64) {
         for (sx, sy, p) in src.inner.enumerate_pixels() {

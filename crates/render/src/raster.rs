@@ -131,26 +131,44 @@ pub fn scan_triangle(
         return -area.signum() as i8;
     }
     let inv = 1.0 / area_abs as f64;
+    // Stepping one pixel right changes each edge function by −dy·SUB.
+    let steps = [-(r.y - q.y) * SUB, -(p.y - r.y) * SUB, -(q.y - p.y) * SUB];
+    let biases = [b0, b1, b2];
+    let px0 = x0 * SUB + SUB / 2;
     for y in y0..=y1 {
         let py = y * SUB + SUB / 2;
-        let px0 = x0 * SUB + SUB / 2;
-        let mut e0 = edge(q, r, px0, py);
-        let mut e1 = edge(r, p, px0, py);
-        let mut e2 = edge(p, q, px0, py);
-        // Stepping one pixel right changes each edge function by −dy·SUB.
-        let (s0, s1, s2) = (-(r.y - q.y) * SUB, -(p.y - r.y) * SUB, -(q.y - p.y) * SUB);
-        for x in x0..=x1 {
-            if e0 + b0 >= 0 && e1 + b1 >= 0 && e2 + b2 >= 0 {
-                let w = [e0 as f64 * inv, e1 as f64 * inv, e2 as f64 * inv];
-                let mut out = [0.0; 3];
-                for (k, &o) in order.iter().enumerate() {
-                    out[o] = w[k];
-                }
-                visit(x as u32, y as u32, out);
+        let e = [
+            edge(q, r, px0, py),
+            edge(r, p, px0, py),
+            edge(p, q, px0, py),
+        ];
+        // The span of x where every biased edge function is ≥ 0, solved exactly in integers:
+        // the same pixels a test at every x would find, without visiting the others.
+        let (mut lo, mut hi) = (x0, x1);
+        for k in 0..3 {
+            let (v, st) = (e[k] + biases[k], steps[k]);
+            if st > 0 {
+                // v + st·i ≥ 0  ⇔  i ≥ ⌈−v / st⌉
+                lo = lo.max(x0 + (-v).div_euclid(st) + ((-v).rem_euclid(st) != 0) as i64);
+            } else if st < 0 {
+                // v − |st|·i ≥ 0  ⇔  i ≤ ⌊v / |st|⌋
+                hi = hi.min(x0 + v.div_euclid(-st));
+            } else if v < 0 {
+                hi = lo - 1;
             }
-            e0 += s0;
-            e1 += s1;
-            e2 += s2;
+        }
+        for x in lo..=hi {
+            let i = x - x0;
+            let w = [
+                (e[0] + steps[0] * i) as f64 * inv,
+                (e[1] + steps[1] * i) as f64 * inv,
+                (e[2] + steps[2] * i) as f64 * inv,
+            ];
+            let mut out = [0.0; 3];
+            for (k, &o) in order.iter().enumerate() {
+                out[o] = w[k];
+            }
+            visit(x as u32, y as u32, out);
         }
     }
     -area.signum() as i8
@@ -297,7 +315,9 @@ impl Layer {
                     let len = (nn[0] * nn[0] + nn[1] * nn[1] + nn[2] * nn[2]).sqrt();
                     let cos = if len > 0.0 { flip * nn[2] / len } else { 0.0 };
                     let shade = tint * (ambient + (1.0 - ambient) * cos.max(0.0));
-                    color[i] = Rgb(albedo.map(|a| (a * shade).round().clamp(0.0, 255.0) as u8));
+                    // `as u8` saturates; shade·albedo ≥ 0, so + ½ rounds (f64::round is a
+                    // libm call on baseline x86-64).
+                    color[i] = Rgb(albedo.map(|a| (a * shade + 0.5) as u8));
                 }
             });
             if style.wireframe.is_some() {

@@ -124,3 +124,28 @@ fn truncated_jpegs_are_errors() {
         assert!(matches!(e, RenderError::Decode { .. }), "cut at {cut}: {e}");
     }
 }
+
+/// Box averaging: a 2×2 checkerboard of 0 and 255 per 2×2 block averages to 128 (rounded);
+/// a uniform picture stays uniform at any ratio.
+#[test]
+fn downscaling_averages_boxes() {
+    let mut img = Image::new(8, 6, Rgb::BLACK).unwrap();
+    for y in 0..6 {
+        for x in 0..8 {
+            if (x + y) % 2 == 0 {
+                img.put(x, y, Rgb::WHITE);
+            }
+        }
+    }
+    let small = img.downscaled(4, 3).unwrap();
+    assert_eq!((small.width(), small.height()), (4, 3));
+    assert!(small.as_bytes().iter().all(|&b| b == 128));
+    let flat = Image::new(37, 23, Rgb([9, 99, 199]))
+        .unwrap()
+        .downscaled(10, 7)
+        .unwrap();
+    assert!(flat.as_bytes().chunks(3).all(|c| c == [9, 99, 199]));
+    // Never larger than the source.
+    let same = flat.downscaled(100, 100).unwrap();
+    assert_eq!((same.width(), same.height()), (10, 7));
+}
