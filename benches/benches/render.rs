@@ -11,10 +11,12 @@ use std::hint::black_box;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-use cafm_camera::{EulerAngles, ImageFrame, Rotation, WeakPerspective};
-use cafm_dataset::{OverlayCaption, OverlayScene, RunOptions, draw_overlay, overlay_vertices, run};
-use cafm_model::MorphableModel;
-use cafm_render::{Image, Rgb};
+use cafm::camera::{EulerAngles, ImageFrame, Rotation, WeakPerspective};
+use cafm::dataset::{
+    OverlayCaption, OverlayScene, RunOptions, draw_overlay, overlay_vertices, run,
+};
+use cafm::model::MorphableModel;
+use cafm::render::{Image, Rgb};
 use criterion::Criterion;
 use rayon::prelude::*;
 

@@ -81,12 +81,15 @@
 
 mod error;
 mod input;
+mod job;
 mod jpeg;
 mod npy;
+mod options;
 mod output;
 #[cfg(feature = "overlays")]
 mod overlay;
-mod run;
+mod row;
+mod summary;
 mod synthetic;
 
 pub use error::{DatasetError, RowFailure};
@@ -94,7 +97,9 @@ pub use input::{
     CAFM15_PAIRS, CAT9_POINTS, HeightSource, InputFormat, InputRow, LandmarkReader,
     csv_landmark_columns, csv_scheme_from_header,
 };
+pub use job::{Job, run};
 pub use jpeg::jpeg_size;
+pub use options::{Outputs, Progress, RunOptions, SchemeChoice};
 pub use output::{
     CAFM_FILES, LANDMARKS_FILE, MESHES_DIR, PARAMS_FILE, PROJECTED_FILE, SUMMARY_FILE,
 };
@@ -103,8 +108,8 @@ pub use overlay::{
     CANVAS_COLOR, CONTACT_SHEET_FILE, CONTACT_SHEET_MAX, OVERLAYS_DIR, OverlayCaption,
     OverlayScene, canvas_size, draw_overlay, overlay_vertices,
 };
-pub use run::{
-    FailureRecord, HeightCounts, Job, ModelRecord, OptionsRecord, Outputs, Progress, RmseStats,
-    RunOptions, SchemeChoice, Summary, Timing, WarningRecord, run,
+pub use summary::{
+    FailureRecord, HeightCounts, ModelRecord, OptionsRecord, RmseStats, Summary, Timing,
+    WarningRecord,
 };
 pub use synthetic::{SyntheticRow, SyntheticSpec, synthetic_rows, write_synthetic};

@@ -84,7 +84,7 @@ fn exact_spec(rows: usize, seed: u64) -> SyntheticSpec {
 /// λ → 0 so the noise-free truth is the minimum of eq. 8.
 fn tiny_lambda() -> FitOptions {
     FitOptions {
-        lambda: 1e-9,
+        lambda: Some(1e-9),
         ..FitOptions::default()
     }
 }
@@ -558,7 +558,10 @@ fn a_fatal_error_leaves_old_outputs_untouched() {
 
 #[test]
 fn real_model_fits_synthetic_rows_in_csv_and_cafm15() {
-    let Some(dir) = common::model_dir() else {
+    let Some(dir) = cafm_testdata::dir(
+        cafm_testdata::Data::Model,
+        "real_model_fits_synthetic_rows_in_csv_and_cafm15",
+    ) else {
         return;
     };
     let model = MorphableModel::load(&dir).unwrap();
@@ -599,7 +602,10 @@ fn real_model_fits_synthetic_rows_in_csv_and_cafm15() {
 
 #[test]
 fn real_cat9_annotations_fit_with_the_real_model() {
-    let (Some(model_dir), Some(cat9)) = (common::model_dir(), common::cat9_dir()) else {
+    let Some([model_dir, cat9]) = cafm_testdata::dirs(
+        [cafm_testdata::Data::Model, cafm_testdata::Data::Cat9],
+        "real_cat9_annotations_fit_with_the_real_model",
+    ) else {
         return;
     };
     let model = MorphableModel::load(&model_dir).unwrap();
@@ -645,6 +651,6 @@ fn real_cat9_annotations_fit_with_the_real_model() {
 fn outputs_default_is_params_and_cafm() {
     assert_eq!(RunOptions::new("x").outputs, Outputs::default());
     assert_eq!(Outputs::default().to_string(), "params,cafm");
-    assert_eq!(RunOptions::new("x").fit.lambda, 3000.0);
+    assert_eq!(RunOptions::new("x").fit.lambda, None);
     assert_eq!(RunOptions::new("x").out, PathBuf::from("out"));
 }
