@@ -7,7 +7,7 @@
 //!   Back faces are culled; surfaces are Lambert-shaded under a head-on light from per-pixel
 //!   interpolated vertex normals; an optional wireframe is drawn on the visible surface.
 //!   [`Layer::composite_over`] blends the layer over a background with an opacity.
-//! - 2D marks on an [`Image`]: [`fill_disc`], [`ring`], [`line`] and [`draw_landmarks`]
+//! - 2D marks on an [`Image`]: [`fill_disc`], [`ring`], [`line()`] and [`draw_landmarks`]
 //!   (input points as rings, fitted points as discs, the residual between them as a segment).
 //! - Text: [`draw_text`] and [`draw_caption`] with an embedded DejaVu Sans Mono (its licence
 //!   is `fonts/LICENSE-DejaVu.txt` beside the font).
