@@ -23,9 +23,7 @@ use cafm_render::{
 
 use crate::{DatasetError, InputFormat, InputRow};
 
-/// The folder of overlays in the output folder.
-pub const OVERLAYS_DIR: &str = "overlays";
-/// The contact sheet's file name inside [`OVERLAYS_DIR`].
+/// The contact sheet's file name inside [`crate::OVERLAYS_DIR`].
 pub const CONTACT_SHEET_FILE: &str = "contact_sheet.png";
 /// At most this many thumbnails on the contact sheet (the worst RMSE first).
 pub const CONTACT_SHEET_MAX: usize = 64;
@@ -276,11 +274,20 @@ pub(crate) fn write_contact_sheet(dir: &Path, sheet: ContactSheet) -> Result<(),
         message: format!("contact sheet not drawn: {e}"),
     };
     let png = sheet.render().map_err(err)?.encode_png().map_err(err)?;
-    std::fs::write(&path, png).map_err(|e| DatasetError::io(&path, e))
+    write_png(&path, &png)
 }
 
-/// Draws a row's overlay and writes `dir/NAME.png` (`dir` is the run's temporary overlays
-/// folder, renamed into place as a whole at the end).
+/// Writes a PNG into the generation's overlays folder atomically (`cafm-atomic`), as meshes
+/// are; the folder is fsynced once when the run is published.
+fn write_png(path: &Path, png: &[u8]) -> Result<(), DatasetError> {
+    use std::io::Write as _;
+    let mut f = cafm_atomic::AtomicFile::create(path)?;
+    f.write_all(png).map_err(|e| DatasetError::io(path, e))?;
+    Ok(f.commit_without_dir_sync()?)
+}
+
+/// Draws a row's overlay and writes `dir/NAME.png` (`dir` is the overlays folder of the
+/// run's generation, published as a whole at the end).
 pub(crate) fn write_row_overlay(
     dir: &Path,
     name: &str,
@@ -299,7 +306,7 @@ pub(crate) fn write_row_overlay(
     };
     let img = draw_overlay(photo, scene).map_err(render_err)?;
     let png = img.encode_png().map_err(render_err)?;
-    std::fs::write(&path, png).map_err(|e| DatasetError::io(&path, e))?;
+    write_png(&path, &png)?;
     Ok(RowOverlay {
         name: name.to_string(),
         rmse: f64::NAN,

@@ -5,7 +5,7 @@
 use std::path::PathBuf;
 
 use cafm_camera::ImageFrame;
-use cafm_fit::{FitResult, FitWorkspace, Fitter, Landmarks};
+use cafm_fit::{Convergence, FitResult, FitWorkspace, Fitter, Landmarks};
 use cafm_mesh::{MeshFormat, TriMesh};
 use cafm_model::{LandmarkScheme, MorphableModel};
 
@@ -70,6 +70,8 @@ pub(crate) struct RowOutput {
     pub(crate) overlay: Option<crate::overlay::RowOverlay>,
     pub(crate) failure: Option<String>,
     pub(crate) rmse: f64,
+    /// How the fit stopped (`None` for a failed row).
+    pub(crate) convergence: Option<Convergence>,
 }
 
 pub(crate) struct RowContext<'a> {
@@ -117,6 +119,7 @@ impl RowContext<'_> {
             overlay: None,
             failure: Some(reason),
             rmse: f64::NAN,
+            convergence: None,
         }
     }
 
@@ -217,7 +220,7 @@ impl RowContext<'_> {
                 triangles: self.model.triangles().to_vec(),
             };
             let path = dir.join(format!("{name}.{}", mesh_extension(*format)));
-            cafm_mesh::write(&path, &mesh, *format)?;
+            crate::output::write_mesh(&path, &mesh, *format)?;
         }
         Ok(RowOutput {
             params: params_line(row, result),
@@ -228,6 +231,7 @@ impl RowContext<'_> {
             overlay,
             failure: None,
             rmse: result.rmse,
+            convergence: Some(result.convergence),
         })
     }
 }
