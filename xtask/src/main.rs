@@ -4,6 +4,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+mod evaluate;
 mod fit_dataset;
 mod model_cmds;
 mod render;
@@ -31,6 +32,10 @@ enum Command {
     ExportGltf(model_cmds::ExportArgs),
     /// Regenerate the demo model and landmarks (fixtures/demo) from the procedural generator.
     BuildDemo(model_cmds::DemoArgs),
+    /// Leave-one-landmark-out error of fits on a landmark dataset, and annotation QC.
+    Evaluate(evaluate::EvaluateArgs),
+    /// Learn where a dataset's annotations sit on the mesh surface: a calibrated scheme.
+    CalibrateScheme(evaluate::CalibrateArgs),
     /// The mean shape and ±kσ of the first components, front and side (paper Fig. 7), as PNG.
     RenderModel(render::ModelArgs),
     /// One picture of a mesh (OBJ, PLY, glTF/GLB) as PNG.
@@ -48,6 +53,8 @@ fn main() -> ExitCode {
         Command::ModelReport(args) => model_cmds::report(args),
         Command::ExportGltf(args) => model_cmds::export(args),
         Command::BuildDemo(args) => model_cmds::build_demo(args),
+        Command::Evaluate(args) => evaluate::run_evaluate(args),
+        Command::CalibrateScheme(args) => evaluate::run_calibrate(args),
         Command::RenderModel(args) => render::model(args),
         Command::RenderMesh(args) => render::mesh(args),
         Command::RenderDocs(args) => render::docs(args),

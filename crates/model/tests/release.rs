@@ -182,7 +182,8 @@ fn cat9_matches_cafm13_and_eye_centres_sit_in_the_eyes() {
         return;
     };
     let c13 = m.scheme("cafm13").unwrap();
-    let c9 = m.scheme("cat9").unwrap();
+    // The vertex definition; the shipped cat9 is calibrated (tested in cafm-eval).
+    let c9 = &LandmarkScheme::builtin("cat9-vertex").unwrap();
     let names: Vec<&str> = c9.landmarks.iter().map(|l| l.name.as_str()).collect();
     assert_eq!(
         names,
@@ -281,7 +282,7 @@ fn cat9_eye_vertices_are_the_crease_bounded_eye_patches() {
     let Some((m, _)) = real("cat9_eye_vertices_are_the_crease_bounded_eye_patches") else {
         return;
     };
-    let c9 = m.scheme("cat9").unwrap();
+    let c9 = &LandmarkScheme::builtin("cat9-vertex").unwrap();
     for (eye, seed, count) in [(0, (1104, 1094), 34), (1, (463, 453), 35)] {
         let mut stored: Vec<u32> = c9.landmarks[eye].weights.iter().map(|w| w.0).collect();
         stored.sort_unstable();
@@ -322,8 +323,19 @@ fn landmark_basis_agrees_with_shape_differences() {
                 for c in 0..3 {
                     let col = lb.basis[(3 * j + c) * k + i];
                     let diff = x[j][c] - lb.mean[j][c];
-                    let bound =
-                        4.0 * f64::EPSILON * (x[j][c].abs() + lb.mean[j][c].abs() + col.abs());
+                    // Σ|terms|: a weighted point between mirrored vertices (a midline
+                    // point of the calibrated cat9) has x ≈ 0 from large cancelling terms.
+                    let terms: f64 = s.landmarks[j]
+                        .weights
+                        .iter()
+                        .map(|&(v, w)| {
+                            let v = v as usize;
+                            w * (m.mean()[v][c].abs() + m.component(i)[3 * v + c].abs())
+                        })
+                        .sum();
+                    let bound = 4.0
+                        * f64::EPSILON
+                        * (x[j][c].abs() + lb.mean[j][c].abs() + col.abs() + terms);
                     assert!(
                         (diff - col).abs() <= bound,
                         "{} landmark {j} c{c} comp {i}",
