@@ -7,6 +7,7 @@ use clap::{Parser, Subcommand};
 mod evaluate;
 mod fit_dataset;
 mod model_cmds;
+mod render;
 mod shape;
 
 /// CAFM project commands.
@@ -35,6 +36,12 @@ enum Command {
     Evaluate(evaluate::EvaluateArgs),
     /// Learn where a dataset's annotations sit on the mesh surface: a calibrated scheme.
     CalibrateScheme(evaluate::CalibrateArgs),
+    /// The mean shape and ±kσ of the first components, front and side (paper Fig. 7), as PNG.
+    RenderModel(render::ModelArgs),
+    /// One picture of a mesh (OBJ, PLY, glTF/GLB) as PNG.
+    RenderMesh(render::MeshArgs),
+    /// Regenerate (or --check) the README's pictures in docs/ from the demo model.
+    RenderDocs(render::DocsArgs),
 }
 
 fn main() -> ExitCode {
@@ -48,6 +55,9 @@ fn main() -> ExitCode {
         Command::BuildDemo(args) => model_cmds::build_demo(args),
         Command::Evaluate(args) => evaluate::run_evaluate(args),
         Command::CalibrateScheme(args) => evaluate::run_calibrate(args),
+        Command::RenderModel(args) => render::model(args),
+        Command::RenderMesh(args) => render::mesh(args),
+        Command::RenderDocs(args) => render::docs(args),
     };
     match result {
         Ok(code) => code,

@@ -355,7 +355,9 @@ fn re_export_violations(text: &str) -> Vec<String> {
             continue;
         }
         let starts_use = l.starts_with("pub use ");
-        if !(in_use || starts_use || l == "pub mod prelude {" || l == "}") {
+        // A re-export behind a cargo feature (`render`) is still only a re-export.
+        let feature_gate = l.starts_with("#[cfg(feature = \"") && l.ends_with("\")]");
+        if !(in_use || starts_use || feature_gate || l == "pub mod prelude {" || l == "}") {
             bad.push(format!("line {}: {l}", i + 1));
         }
         if starts_use || in_use {
@@ -389,6 +391,11 @@ fn the_checks_catch_violations() {
     assert_eq!(short("cafm"), "cafm");
     let facade = "//! docs\npub use a as b;\npub use c::{\n    D, E,\n};\nfn logic() {}\npub mod prelude {\n    pub use x::Y;\n}\n";
     assert_eq!(re_export_violations(facade), ["line 6: fn logic() {}"]);
+    let gated = "#[cfg(feature = \"render\")]\npub use r as render;\n#[cfg(test)]\nmod t {}\n";
+    assert_eq!(
+        re_export_violations(gated),
+        ["line 3: #[cfg(test)]", "line 4: mod t {}"]
+    );
     let doc = "## Crates\n\n| a | b |\n| --- | --- |\n| `x` | 1 |\n| `y` | 2 |\n\nafter\n";
     assert_eq!(table(doc, "## Crates").len(), 2);
 }

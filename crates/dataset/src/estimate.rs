@@ -9,7 +9,8 @@ use cafm_model::MorphableModel;
 
 use crate::error::{DatasetError, human_bytes};
 use crate::output::{
-    CAFM_FILES, LANDMARKS_FILE, MESHES_DIR, PARAMS_FILE, PROJECTED_FILE, SUMMARY_FILE,
+    CAFM_FILES, LANDMARKS_FILE, MESHES_DIR, OVERLAYS_DIR, PARAMS_FILE, PROJECTED_FILE,
+    SUMMARY_FILE, VERTEX_SIGMA_FILE,
 };
 
 /// Bytes of a float in the CSV outputs: Rust's shortest round-trip text is at most 24
@@ -22,6 +23,8 @@ const CSV_NAME: u64 = 48;
 const BLOCK: u64 = 4096;
 /// `summary.json` without failures.
 const FIXED: u64 = 16 * 1024;
+/// One overlay PNG (the 200 CAT photos' overlays average 0.57 MB).
+const OVERLAY_BYTES: u64 = 600_000;
 /// The fixed-length header of every `.npy` file written.
 const NPY_HEADER: u64 = crate::npy::HEADER_LEN as u64;
 
@@ -125,9 +128,19 @@ pub(crate) fn estimate(
             files.push((name.to_string(), NPY_HEADER + rows * b));
         }
     }
+    if outputs.uncertainty {
+        // One f64 per vertex and row; five more numeric columns in params.csv.
+        files.push((VERTEX_SIGMA_FILE.to_string(), NPY_HEADER + rows * 8 * n));
+        files[0].1 += rows * 5 * CSV_FLOAT;
+    }
     if let Some(format) = outputs.meshes {
         let per_mesh = mesh_bytes(model, format).div_ceil(BLOCK) * BLOCK;
         files.push((format!("{MESHES_DIR}/"), rows * per_mesh));
+    }
+    if outputs.overlays {
+        // An overlay PNG of a CAT photo (about 500 × 375) is 0.57 MB on average, plus a
+        // contact sheet of at most 64 thumbnails.
+        files.push((format!("{OVERLAYS_DIR}/"), rows * OVERLAY_BYTES + (8 << 20)));
     }
     files.push((SUMMARY_FILE.to_string(), FIXED));
     let files: Vec<FileEstimate> = files

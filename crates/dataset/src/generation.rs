@@ -34,7 +34,8 @@ use std::path::{Component, Path, PathBuf};
 
 use crate::error::DatasetError;
 use crate::output::{
-    CAFM_FILES, LANDMARKS_FILE, MESHES_DIR, PARAMS_FILE, PROJECTED_FILE, SUMMARY_FILE,
+    CAFM_FILES, LANDMARKS_FILE, MESHES_DIR, OVERLAYS_DIR, PARAMS_FILE, PROJECTED_FILE,
+    SUMMARY_FILE, VERTEX_SIGMA_FILE,
 };
 
 /// The lock file in an output folder.
@@ -57,6 +58,8 @@ fn is_output_name(name: &str) -> bool {
         PROJECTED_FILE,
         LANDMARKS_FILE,
         MESHES_DIR,
+        OVERLAYS_DIR,
+        VERTEX_SIGMA_FILE,
     ]
     .contains(&name)
         || CAFM_FILES.contains(&name)
@@ -242,6 +245,11 @@ enum Slot {
     Legacy,
 }
 
+/// Outputs that are folders.
+fn is_dir_output(name: &str) -> bool {
+    name == MESHES_DIR || name == OVERLAYS_DIR
+}
+
 fn slot(out: &Path, name: &str) -> Result<Slot, DatasetError> {
     let path = out.join(name);
     let meta = match fs::symlink_metadata(&path) {
@@ -254,7 +262,7 @@ fn slot(out: &Path, name: &str) -> Result<Slot, DatasetError> {
         if fs::read_link(&path).is_ok_and(|l| l == link_target(name)) {
             return Ok(Slot::OurLink);
         }
-    } else if (name == MESHES_DIR && t.is_dir()) || (name != MESHES_DIR && t.is_file()) {
+    } else if (is_dir_output(name) && t.is_dir()) || (!is_dir_output(name) && t.is_file()) {
         return Ok(Slot::Legacy);
     }
     Err(DatasetError::OutputOccupied {
@@ -262,7 +270,11 @@ fn slot(out: &Path, name: &str) -> Result<Slot, DatasetError> {
         message: format!(
             "is not an output cafm made (expected absent, a symlink to {} or a regular {})",
             link_target(name).display(),
-            if name == MESHES_DIR { "folder" } else { "file" }
+            if is_dir_output(name) {
+                "folder"
+            } else {
+                "file"
+            }
         ),
     })
 }

@@ -234,6 +234,7 @@ impl<'m> Job<'m> {
             cafm_vertices: outputs.cafm.then_some(n),
             meshes: outputs.meshes,
             vertex_sigma_vertices: outputs.uncertainty.then_some(n),
+            overlays: outputs.overlays,
         };
         let commit = Commit::begin(&self.options.out, &spec.names())?;
         let mut writers = Writers::create(commit.dir(), &spec)?;
@@ -248,8 +249,16 @@ impl<'m> Job<'m> {
             fitter: &self.fitter,
             outputs,
             mesh_dir: writers.mesh_dir().map(|(d, f)| (d.to_path_buf(), f)),
+            #[cfg(feature = "overlays")]
+            overlay: writers
+                .overlay_dir()
+                .map(|dir| crate::overlay::OverlayTarget {
+                    dir: dir.to_path_buf(),
+                    format: self.format,
+                    images: self.options.images.clone(),
+                }),
         };
-        let mut namer = outputs.meshes.map(|_| MeshNamer::default());
+        let mut namer = (outputs.meshes.is_some() || outputs.overlays).then(MeshNamer::default);
         let mut tally = Tally::default();
         let mut read: u64 = 0;
         let reader = &mut self.reader;
@@ -307,13 +316,19 @@ impl<'m> Job<'m> {
                     }
                 }
             })?;
+        #[cfg(feature = "overlays")]
+        if let Some(dir) = writers.overlay_dir() {
+            crate::overlay::write_contact_sheet(dir, std::mem::take(&mut tally.sheet))?;
+        }
         let Tally {
             rows,
             failures,
+            warnings,
             mut rmse,
             heights,
             not_converged,
             fixed_iterations,
+            ..
         } = tally;
 
         let o = &self.options;
@@ -326,6 +341,7 @@ impl<'m> Job<'m> {
             fixed_iterations,
             failed: failures.len() as u64,
             failures,
+            warnings,
             height_sources: heights,
             rmse_px: rmse_stats(&mut rmse),
             options: OptionsRecord {

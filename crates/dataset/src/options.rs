@@ -25,6 +25,8 @@ pub struct Outputs {
     /// `vertex_sigma.npy` (rows, n): each vertex's RMS posterior sd (model units, Laplace,
     /// 1 px landmark noise), and sd columns of f and the angles in `params.csv`.
     pub uncertainty: bool,
+    /// `overlays/NAME.png` per fitted row and `overlays/contact_sheet.png` (feature `overlays`).
+    pub overlays: bool,
 }
 
 impl Default for Outputs {
@@ -36,6 +38,7 @@ impl Default for Outputs {
             cafm: true,
             meshes: None,
             uncertainty: false,
+            overlays: false,
         }
     }
 }
@@ -48,17 +51,18 @@ impl Outputs {
         cafm: false,
         meshes: None,
         uncertainty: false,
+        overlays: false,
     };
 
     pub(crate) fn needs_shape(&self) -> bool {
-        self.projected || self.cafm || self.meshes.is_some()
+        self.projected || self.cafm || self.meshes.is_some() || self.overlays
     }
 }
 
 impl FromStr for Outputs {
     type Err = DatasetError;
     /// A comma list of `params`, `projected`, `landmarks`, `cafm`, `uncertainty`, `meshes-obj`,
-    /// `meshes-ply`, `meshes-glb` (`params` is implied).
+    /// `meshes-ply`, `meshes-glb`, `overlays` (`params` is implied).
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         let mut o = Outputs::PARAMS_ONLY;
         for item in s.split(',').map(str::trim).filter(|i| !i.is_empty()) {
@@ -80,11 +84,18 @@ impl FromStr for Outputs {
                 "meshes-obj" => o.meshes = mesh(MeshFormat::Obj)?,
                 "meshes-ply" => o.meshes = mesh(MeshFormat::PlyBinary)?,
                 "meshes-glb" => o.meshes = mesh(MeshFormat::Glb)?,
+                "overlays" if cfg!(feature = "overlays") => o.overlays = true,
+                "overlays" => {
+                    return Err(DatasetError::Options {
+                        message: "the overlays output needs cafm-dataset's feature `overlays`"
+                            .into(),
+                    });
+                }
                 _ => {
                     return Err(DatasetError::Options {
                         message: format!(
                             "unknown output {item:?} (expected params, projected, landmarks, \
-                             cafm, uncertainty, meshes-obj, meshes-ply or meshes-glb)"
+                             cafm, uncertainty, meshes-obj, meshes-ply, meshes-glb or overlays)"
                         ),
                     });
                 }
@@ -112,7 +123,11 @@ impl fmt::Display for Outputs {
             Some(MeshFormat::Glb) => f.write_str(",meshes-glb"),
             Some(_) => f.write_str(",meshes-ply"),
             None => Ok(()),
+        }?;
+        if self.overlays {
+            f.write_str(",overlays")?;
         }
+        Ok(())
     }
 }
 
@@ -170,6 +185,9 @@ pub struct RunOptions {
     pub outputs: Outputs,
     /// Fallback image height in pixels for the y flip.
     pub image_height: Option<f64>,
+    /// The folder of photos for `overlays` of `csv` and `cafm15` input (joined with the
+    /// `image` column); `cat9` photos are found beside their `.jpg.cat` files.
+    pub images: Option<PathBuf>,
 }
 
 impl RunOptions {
@@ -185,6 +203,7 @@ impl RunOptions {
             threads: None,
             outputs: Outputs::default(),
             image_height: None,
+            images: None,
         }
     }
 }

@@ -26,6 +26,8 @@ pub(crate) const VERTEX_SIGMA_FILE: &str = "vertex_sigma.npy";
 pub const LANDMARKS_FILE: &str = "fitted_landmarks.csv";
 /// The folder of per-row meshes.
 pub const MESHES_DIR: &str = "meshes";
+/// The folder of per-row overlays and the contact sheet (`overlays`, feature `overlays`).
+pub const OVERLAYS_DIR: &str = "overlays";
 /// The file names of the reference's arrays (`cafm` output), in this order.
 pub const CAFM_FILES: [&str; 6] = [
     "Scaler.npy",
@@ -84,6 +86,7 @@ pub(crate) struct Writers {
     cafm: Option<Vec<NpyWriter<TempWriter>>>,
     meshes: Option<(PathBuf, MeshFormat)>,
     vertex_sigma: Option<NpyWriter<TempWriter>>,
+    overlays: Option<PathBuf>,
 }
 
 /// Which optional outputs to open and the array sizes they need.
@@ -94,6 +97,7 @@ pub(crate) struct WriterSpec<'a> {
     pub cafm_vertices: Option<usize>,
     pub meshes: Option<MeshFormat>,
     pub vertex_sigma_vertices: Option<usize>,
+    pub overlays: bool,
 }
 
 impl WriterSpec<'_> {
@@ -115,6 +119,9 @@ impl WriterSpec<'_> {
         }
         if self.meshes.is_some() {
             names.push(format!("{MESHES_DIR}/"));
+        }
+        if self.overlays {
+            names.push(format!("{OVERLAYS_DIR}/"));
         }
         names.push(SUMMARY_FILE.into());
         names
@@ -177,6 +184,13 @@ impl Writers {
             ),
             None => None,
         };
+        let overlays = if spec.overlays {
+            let d = out.join(OVERLAYS_DIR);
+            std::fs::create_dir(&d).map_err(|e| DatasetError::io(&d, e))?;
+            Some(d)
+        } else {
+            None
+        };
         Ok(Self {
             out: out.to_path_buf(),
             params,
@@ -185,7 +199,14 @@ impl Writers {
             cafm,
             meshes,
             vertex_sigma,
+            overlays,
         })
+    }
+
+    /// The folder overlays go to.
+    #[cfg(feature = "overlays")]
+    pub(crate) fn overlay_dir(&self) -> Option<&Path> {
+        self.overlays.as_deref()
     }
 
     /// The folder meshes go to, and their format.
@@ -300,6 +321,9 @@ impl Writers {
             .collect();
         if self.meshes.is_some() {
             names.push(format!("{MESHES_DIR}/"));
+        }
+        if self.overlays.is_some() {
+            names.push(format!("{OVERLAYS_DIR}/"));
         }
         names.push(SUMMARY_FILE.to_string());
         let mut summary_file = temp_in(&out, SUMMARY_FILE)?;

@@ -99,6 +99,8 @@ pub(crate) struct RowOutput {
     pub(crate) projected: Option<Vec<f64>>,
     pub(crate) cafm: Option<CafmRow>,
     pub(crate) vertex_sigma: Option<Vec<f64>>,
+    #[cfg(feature = "overlays")]
+    pub(crate) overlay: Option<crate::overlay::RowOverlay>,
     pub(crate) failure: Option<String>,
     pub(crate) rmse: f64,
     /// How the fit stopped (`None` for a failed row).
@@ -111,6 +113,8 @@ pub(crate) struct RowContext<'a> {
     pub(crate) fitter: &'a Fitter,
     pub(crate) outputs: Outputs,
     pub(crate) mesh_dir: Option<(PathBuf, MeshFormat)>,
+    #[cfg(feature = "overlays")]
+    pub(crate) overlay: Option<crate::overlay::OverlayTarget>,
 }
 
 pub(crate) fn push_height(line: &mut String, row: &InputRow) {
@@ -151,6 +155,8 @@ impl RowContext<'_> {
             projected: None,
             cafm: None,
             vertex_sigma: None,
+            #[cfg(feature = "overlays")]
+            overlay: None,
             failure: Some(reason),
             rmse: f64::NAN,
             convergence: None,
@@ -273,6 +279,20 @@ impl RowContext<'_> {
         } else {
             None
         };
+        #[cfg(feature = "overlays")]
+        let overlay = match (&shape, &self.overlay, mesh_name) {
+            (Some(s), Some(target), Some(name)) => Some(target.row(
+                row,
+                name,
+                points,
+                result,
+                &s.vertices,
+                self.model,
+                self.scheme,
+                &frame,
+            )?),
+            _ => None,
+        };
         if let (Some(s), Some((dir, format)), Some(name)) = (&shape, &self.mesh_dir, mesh_name) {
             let mesh = TriMesh {
                 positions: s.vertices.clone(),
@@ -287,6 +307,8 @@ impl RowContext<'_> {
             projected,
             cafm,
             vertex_sigma,
+            #[cfg(feature = "overlays")]
+            overlay,
             failure: None,
             rmse: result.rmse,
             convergence: Some(result.convergence),

@@ -25,6 +25,19 @@ pub struct FailureRecord {
     pub reason: String,
 }
 
+/// A problem that did not fail its row, as `summary.json` lists it.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
+pub struct WarningRecord {
+    /// 0-based output row.
+    pub row: u64,
+    /// The file to blame (the photo).
+    pub file: PathBuf,
+    /// The row's image name.
+    pub image: String,
+    /// What is wrong.
+    pub reason: String,
+}
+
 /// How many rows took their image height from where.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
 pub struct HeightCounts {
@@ -117,6 +130,10 @@ pub struct Summary {
     pub failed: u64,
     /// Every failure, in row order.
     pub failures: Vec<FailureRecord>,
+    /// Problems that did not fail a row (a photo for `overlays` missing or unreadable), in row
+    /// order; absent from `summary.json` when there are none.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub warnings: Vec<WarningRecord>,
     /// Where the image heights came from.
     pub height_sources: HeightCounts,
     /// Landmark RMSE of the fitted rows.
@@ -159,6 +176,9 @@ pub(crate) fn rmse_stats(values: &mut [f64]) -> RmseStats {
 pub(crate) struct Tally {
     pub(crate) rows: u64,
     pub(crate) failures: Vec<FailureRecord>,
+    pub(crate) warnings: Vec<WarningRecord>,
+    #[cfg(feature = "overlays")]
+    pub(crate) sheet: crate::overlay::ContactSheet,
     pub(crate) rmse: Vec<f64>,
     pub(crate) heights: HeightCounts,
     pub(crate) not_converged: u64,
@@ -184,6 +204,18 @@ impl Tally {
         w.write_projected(out.projected.as_deref())?;
         w.write_cafm(out.cafm.as_ref())?;
         w.write_vertex_sigma(out.vertex_sigma.as_deref())?;
+        #[cfg(feature = "overlays")]
+        if let Some(mut overlay) = out.overlay {
+            if let Some(p) = overlay.problem.take() {
+                self.warnings.push(WarningRecord {
+                    row: self.rows,
+                    file: p.file,
+                    image: row.image.clone(),
+                    reason: p.reason,
+                });
+            }
+            self.sheet.push(self.rows, overlay);
+        }
         match out.failure {
             Some(reason) => self.failures.push(FailureRecord {
                 row: self.rows,
