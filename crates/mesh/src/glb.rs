@@ -299,7 +299,16 @@ fn encode_glb(
 /// Reads a `.gltf` or `.glb` (the `gltf` crate tells them apart by content): all
 /// triangle primitives (lists, strips and fans) of all meshes, indexed or not, merged
 /// into one mesh, positions as stored (node transforms are not applied).
-pub(crate) fn parse_gltf(path: &Path, bytes: &[u8]) -> Result<TriMesh, MeshError> {
+///
+/// Buffers come from the GLB binary chunk, `data:` URIs, or (with a `folder`) relative
+/// paths inside that folder ([`load_buffers`]). Every accessor is checked against the
+/// bytes actually loaded before the gltf crate's readers see it, so no count in the JSON
+/// can make the reader allocate more than the file holds.
+pub(crate) fn parse_gltf(
+    path: &Path,
+    bytes: &[u8],
+    folder: Option<&Path>,
+) -> Result<TriMesh, MeshError> {
     let fmt = |m: String| MeshError::format(path, m);
     let gltf = match ::gltf::Gltf::from_slice(bytes) {
         Ok(g) => g,
@@ -315,9 +324,12 @@ pub(crate) fn parse_gltf(path: &Path, bytes: &[u8]) -> Result<TriMesh, MeshError
         }
         Err(e) => return Err(fmt(e.to_string())),
     };
-    let base = path.parent();
-    let buffers = ::gltf::import_buffers(&gltf.document, base, gltf.blob.clone())
-        .map_err(|e| fmt(format!("cannot load glTF buffers: {e}")))?;
+    let buffers = load_buffers(&gltf.document, gltf.blob.as_deref(), folder)
+        .map_err(|e| match e {
+            BufferError::Message(m) => fmt(format!("cannot load glTF buffers: {m}")),
+            BufferError::Mesh(e) => e,
+        })?;
+    let total: usize = buffers.iter().map(Vec::len).sum();
     let mut mesh = TriMesh::default();
     for gm in gltf.document.meshes() {
         for prim in gm.primitives() {
@@ -333,17 +345,19 @@ pub(crate) fn parse_gltf(path: &Path, bytes: &[u8]) -> Result<TriMesh, MeshError
             let pos_acc = prim
                 .get(&::gltf::Semantic::Positions)
                 .ok_or_else(|| fmt(format!("{} has no POSITION", what())))?;
-            check_accessor(&pos_acc, &[DataType::F32], Dimensions::Vec3)
+            check_accessor(&pos_acc, &[DataType::F32], Dimensions::Vec3, &buffers, total)
                 .map_err(|m| fmt(format!("{}: POSITION accessor: {m}", what())))?;
             if let Some(acc) = prim.indices() {
                 check_accessor(
                     &acc,
                     &[DataType::U8, DataType::U16, DataType::U32],
                     Dimensions::Scalar,
+                    &buffers,
+                    total,
                 )
                 .map_err(|m| fmt(format!("{}: index accessor: {m}", what())))?;
             }
-            let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
+            let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d[..]));
             let positions: Vec<[f32; 3]> = reader
                 .read_positions()
                 .ok_or_else(|| fmt(format!("{}: POSITION has no data", what())))?
@@ -356,9 +370,11 @@ pub(crate) fn parse_gltf(path: &Path, bytes: &[u8]) -> Result<TriMesh, MeshError
                     pos_acc.count()
                 )));
             }
+            let count32 = u32::try_from(count)
+                .map_err(|_| fmt(format!("{}: more than 2^32 vertices", what())))?;
             let indices: Vec<u32> = match reader.read_indices() {
                 Some(i) => i.into_u32().collect(),
-                None => (0..count as u32).collect(),
+                None => (0..count32).collect(),
             };
             if let Some(&bad) = indices.iter().find(|&&i| i as usize >= count) {
                 return Err(fmt(format!(
@@ -368,7 +384,7 @@ pub(crate) fn parse_gltf(path: &Path, bytes: &[u8]) -> Result<TriMesh, MeshError
             }
             let base = u32::try_from(mesh.positions.len())
                 .map_err(|_| fmt("more than 2^32 vertices".into()))?;
-            base.checked_add(count as u32)
+            base.checked_add(count32)
                 .ok_or_else(|| fmt("more than 2^32 vertices".into()))?;
             let tris = assemble(mode, &indices);
             mesh.positions
@@ -383,14 +399,150 @@ pub(crate) fn parse_gltf(path: &Path, bytes: &[u8]) -> Result<TriMesh, MeshError
     Ok(mesh)
 }
 
+/// Why a buffer could not be loaded: a message for the glTF file, or an error that
+/// names the buffer's own file.
+enum BufferError {
+    Message(String),
+    Mesh(MeshError),
+}
+
+impl From<String> for BufferError {
+    fn from(m: String) -> Self {
+        BufferError::Message(m)
+    }
+}
+
+/// The data of every buffer, each exactly its declared `byteLength` (a GLB's binary
+/// chunk may carry up to 3 padding bytes more, which are dropped).
+///
+/// A buffer without a URI is the GLB binary chunk. A `data:` URI must be base64. Any
+/// other URI must be a relative path (percent-decoded) with no `..` component and no
+/// scheme, whose canonical path lies inside the canonical `folder` (so a symlink
+/// cannot lead out) and is a regular file, of which only `byteLength` bytes are read.
+/// Without a `folder` (bytes read from memory) no external file is read at all.
+fn load_buffers(
+    doc: &::gltf::Document,
+    blob: Option<&[u8]>,
+    folder: Option<&Path>,
+) -> Result<Vec<Vec<u8>>, BufferError> {
+    use base64::Engine as _;
+    let mut out = Vec::new();
+    for buffer in doc.buffers() {
+        let i = buffer.index();
+        let len = buffer.length();
+        let (data, source) = match buffer.source() {
+            ::gltf::buffer::Source::Bin => {
+                let blob = blob.ok_or_else(|| {
+                    format!("buffer {i} has no URI and the file has no GLB binary chunk")
+                })?;
+                (blob.to_vec(), "the GLB binary chunk".to_string())
+            }
+            ::gltf::buffer::Source::Uri(uri) if uri.starts_with("data:") => {
+                let (head, payload) = uri.split_once(',').ok_or_else(|| {
+                    format!("buffer {i}: malformed data: URI (no comma)")
+                })?;
+                if !head.ends_with(";base64") {
+                    return Err(format!(
+                        "buffer {i}: only base64 data: URIs are supported, found {head:?}"
+                    )
+                    .into());
+                }
+                let data = base64::engine::general_purpose::STANDARD
+                    .decode(payload)
+                    .map_err(|e| format!("buffer {i}: bad base64 in its data: URI: {e}"))?;
+                (data, "its data: URI".to_string())
+            }
+            ::gltf::buffer::Source::Uri(uri) => {
+                let path = external_path(folder, uri).map_err(|m| format!("buffer {i}: {m}"))?;
+                let data = crate::read::read_regular_file(&path, Some(len as u64))
+                    .map_err(BufferError::Mesh)?;
+                (data, format!("{}", path.display()))
+            }
+        };
+        if data.len() < len {
+            return Err(format!(
+                "buffer {i} declares {len} bytes, {source} holds {}",
+                data.len()
+            )
+            .into());
+        }
+        let mut data = data;
+        data.truncate(len);
+        out.push(data);
+    }
+    Ok(out)
+}
+
+/// The file a buffer URI names, if it is a relative path that stays inside `folder`.
+fn external_path(folder: Option<&Path>, uri: &str) -> Result<std::path::PathBuf, String> {
+    let Some(folder) = folder else {
+        return Err(format!(
+            "external file {uri:?} is not read: the glTF was given as bytes, without a folder"
+        ));
+    };
+    let refuse = |why: &str| {
+        Err(format!(
+            "refusing buffer URI {uri:?}: {why}; only the GLB binary chunk, data: URIs and \
+             relative paths inside the glTF file's folder are read"
+        ))
+    };
+    // A scheme (`http:`, `file:`) or a drive letter (`C:`) before the first slash.
+    if uri
+        .split(['/', '\\'])
+        .next()
+        .is_some_and(|first| first.contains(':'))
+    {
+        return refuse("a URI scheme");
+    }
+    let decoded = match urlencoding::decode(uri) {
+        Ok(d) => d.into_owned(),
+        Err(_) => return refuse("its percent-encoding is not UTF-8"),
+    };
+    if decoded.contains('\0') {
+        return refuse("a NUL byte");
+    }
+    let rel = Path::new(&decoded);
+    if decoded.starts_with(['/', '\\']) || rel.is_absolute() || rel.has_root() {
+        return refuse("an absolute path");
+    }
+    if rel
+        .components()
+        .any(|c| !matches!(c, std::path::Component::Normal(_) | std::path::Component::CurDir))
+        || decoded.split(['/', '\\']).any(|c| c == "..")
+    {
+        return refuse("a path leaving the folder (`..`)");
+    }
+    let base = folder
+        .canonicalize()
+        .map_err(|e| format!("cannot resolve the folder {}: {e}", folder.display()))?;
+    let joined = folder.join(rel);
+    let target = joined
+        .canonicalize()
+        .map_err(|e| format!("cannot open {}: {e}", joined.display()))?;
+    if !target.starts_with(&base) {
+        return refuse(&format!(
+            "it resolves to {}, outside {} (a symlink)",
+            target.display(),
+            base.display()
+        ));
+    }
+    Ok(target)
+}
+
 /// Checks what the gltf crate's accessor readers assume without checking (they
-/// `debug_assert`, `unreachable!` or compute unchecked offsets): the component type and
-/// shape, a non-zero count, and byte ranges that fit in their buffer views. Keeps a
-/// malformed file an error rather than a panic.
+/// `debug_assert`, `unreachable!`, compute unchecked offsets or allocate `count`
+/// elements): the component type and shape, a non-zero count, byte ranges that fit in
+/// their buffer views, and views that fit in the bytes actually loaded (`buffers`).
+/// A sparse accessor without a view is all zeros plus its substitutions; its `count`
+/// is bounded by no data, so it must not describe more bytes than the file's buffers
+/// hold in all (`total`). Keeps a malformed file an error rather than a panic or an
+/// allocation of terabytes.
 fn check_accessor(
     acc: &::gltf::Accessor<'_>,
     types: &[DataType],
     dims: Dimensions,
+    buffers: &[Vec<u8>],
+    total: usize,
 ) -> Result<(), String> {
     if !types.contains(&acc.data_type()) || acc.dimensions() != dims {
         return Err(format!(
@@ -399,35 +551,54 @@ fn check_accessor(
             acc.data_type()
         ));
     }
-    if let Some(view) = acc.view() {
-        check_range(&view, acc.offset(), acc.count(), acc.size())?;
-    } else if acc.sparse().is_none() {
-        return Err("no buffer view and not sparse".into());
-    }
     if acc.count() == 0 {
         return Err("count is 0".into());
     }
+    if let Some(view) = acc.view() {
+        check_range(&view, acc.offset(), acc.count(), acc.size(), buffers)?;
+    } else if acc.sparse().is_some() {
+        let bytes = acc.count().checked_mul(acc.size());
+        if bytes.is_none_or(|b| b > total) {
+            return Err(format!(
+                "sparse accessor of {} elements without a buffer view describes more bytes \
+                 than the file's buffers hold ({total})",
+                acc.count()
+            ));
+        }
+    } else {
+        return Err("no buffer view and not sparse".into());
+    }
     if let Some(sp) = acc.sparse() {
+        if sp.count() == 0 || sp.count() > acc.count() {
+            return Err(format!(
+                "sparse count {} is not in 1..={}",
+                sp.count(),
+                acc.count()
+            ));
+        }
         let (idx, val) = (sp.indices(), sp.values());
         check_range(
             &idx.view(),
             idx.offset(),
             sp.count(),
             idx.index_type().size(),
+            buffers,
         )
         .map_err(|m| format!("sparse indices: {m}"))?;
-        check_range(&val.view(), val.offset(), sp.count(), acc.size())
+        check_range(&val.view(), val.offset(), sp.count(), acc.size(), buffers)
             .map_err(|m| format!("sparse values: {m}"))?;
     }
     Ok(())
 }
 
-/// `count` elements of `size` bytes from `offset` fit in `view`, and `view` in `u64`.
+/// `count` elements of `size` bytes from `offset` fit in `view`, and `view` in the
+/// bytes its buffer actually has.
 fn check_range(
     view: &::gltf::buffer::View<'_>,
     offset: usize,
     count: usize,
     size: usize,
+    buffers: &[Vec<u8>],
 ) -> Result<(), String> {
     let stride = view.stride().unwrap_or(size);
     if stride < size {
@@ -435,15 +606,25 @@ fn check_range(
             "byte stride {stride} below the element size {size}"
         ));
     }
+    let have = buffers.get(view.buffer().index()).map_or(0, Vec::len);
+    let view_end = view.offset().checked_add(view.length());
+    if view_end.is_none_or(|e| e > have) {
+        return Err(format!(
+            "buffer view {} (bytes {}..+{}) exceeds its buffer {} ({have} bytes)",
+            view.index(),
+            view.offset(),
+            view.length(),
+            view.buffer().index()
+        ));
+    }
     let end = count
         .checked_sub(1)
         .and_then(|c| c.checked_mul(stride))
         .and_then(|b| b.checked_add(offset))
         .and_then(|b| b.checked_add(size));
-    let view_end = view.offset().checked_add(view.length());
-    match (end, view_end) {
-        (Some(end), Some(_)) if end <= view.length() => Ok(()),
-        (None, _) if count == 0 => Err("count is 0".into()),
+    match end {
+        Some(end) if end <= view.length() => Ok(()),
+        None if count == 0 => Err("count is 0".into()),
         _ => Err(format!(
             "{count} elements from byte {offset} exceed buffer view {} ({} bytes)",
             view.index(),

@@ -12,6 +12,7 @@ mod glb;
 mod normals;
 mod obj;
 mod ply;
+mod read;
 
 use std::path::{Path, PathBuf};
 
@@ -22,6 +23,7 @@ pub use crate::glb::{
 pub use crate::normals::vertex_normals;
 pub use crate::obj::{write_obj, write_obj_to};
 pub use crate::ply::{write_ply, write_ply_to};
+pub use crate::read::read_bytes;
 
 /// Errors of mesh I/O; each names the file where one is involved.
 #[derive(Debug, thiserror::Error)]
@@ -42,6 +44,16 @@ pub enum MeshError {
         path: PathBuf,
         /// What is wrong, with the line or element where known.
         message: String,
+    },
+    /// The path names a folder, FIFO, device or socket: meshes (and glTF buffers) are
+    /// read from regular files only, so a FIFO cannot block a run and `/dev/zero`
+    /// cannot fill memory.
+    #[error("{path}: {kind}, not a regular file; meshes are read from regular files only", path = .path.display())]
+    NotRegularFile {
+        /// The path.
+        path: PathBuf,
+        /// What it is instead (`a folder`, `a FIFO`, `a device`, …).
+        kind: &'static str,
     },
     /// The extension does not name a supported format.
     #[error(
@@ -236,22 +248,13 @@ impl MeshFormat {
 
 /// Reads a mesh, choosing the reader by extension (`.obj`, `.ply`, `.gltf`, `.glb`,
 /// case-insensitive). glTF primitives are taken as stored, without node transforms.
+///
+/// Only regular files are read (symlinks followed), never more bytes than the file
+/// has. A glTF's buffers come from its GLB binary chunk, `data:` URIs, or relative
+/// paths that stay inside the glTF file's own folder once symlinks are resolved;
+/// absolute paths, other URI schemes, `..` and non-regular files are refused.
 pub fn read(path: &Path) -> Result<TriMesh, MeshError> {
-    let reader: fn(&Path, &[u8]) -> Result<TriMesh, MeshError> = match extension(path).as_deref() {
-        Some("obj") => obj::parse_obj,
-        Some("ply") => ply::parse_ply,
-        Some("gltf" | "glb") => glb::parse_gltf,
-        _ => {
-            return Err(MeshError::UnsupportedFormat {
-                path: path.to_path_buf(),
-            });
-        }
-    };
-    let bytes = std::fs::read(path).map_err(|source| MeshError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
-    reader(path, &bytes)
+    read::read_path(path)
 }
 
 /// Writes a mesh atomically in `format`.
