@@ -58,6 +58,51 @@ fn le_u64(b: &[u8]) -> u64 {
     u64::from_le_bytes(a)
 }
 
+/// Decodes the body with a byte limit a small multiple of its length: bincode allocates
+/// a string or vector of the length the body claims before reading it, so without a
+/// limit a forged length (behind a correct checksum, which anyone can compute) would
+/// allocate terabytes. Decoded data is at most 12 bytes per encoded byte (a `u32`
+/// triangle index can be one varint byte), so 16× leaves room for every real file.
+fn decode_body(body: &[u8]) -> Result<(Body, usize), bincode::error::DecodeError> {
+    fn with<const L: usize>(body: &[u8]) -> Result<(Body, usize), bincode::error::DecodeError> {
+        bincode::serde::decode_from_slice(body, bincode::config::standard().with_limit::<L>())
+    }
+    match body.len() {
+        n if n <= 1 << 20 => with::<{ 16 << 20 }>(body),
+        n if n <= 16 << 20 => with::<{ 256 << 20 }>(body),
+        n if n <= 256 << 20 => with::<{ 4 << 30 }>(body),
+        _ => with::<{ 64 << 30 }>(body),
+    }
+}
+
+/// What a bincode decode error means for a model file, in words (bincode's own
+/// `Display` prints Rust debug text such as `UnexpectedEnd { additional: 1 }`).
+fn describe_decode_error(e: &bincode::error::DecodeError) -> String {
+    use bincode::error::DecodeError as E;
+    match e {
+        E::UnexpectedEnd { additional } => format!(
+            "it ends {additional} byte(s) before its content does (truncated or forged)"
+        ),
+        E::LimitExceeded => {
+            "a length stored in it is larger than the file could hold (forged or corrupt)"
+                .to_string()
+        }
+        E::InvalidIntegerType { .. } | E::OutsideUsizeRange(_) => {
+            "an integer stored in it is out of range (corrupt)".to_string()
+        }
+        E::UnexpectedVariant { found, .. } => {
+            format!("an enumeration stored in it has no variant {found} (corrupt or newer)")
+        }
+        E::Utf8 { .. } | E::InvalidCharEncoding(_) => {
+            "a name or description stored in it is not valid UTF-8 (corrupt)".to_string()
+        }
+        E::InvalidBooleanValue(b) => format!("a flag stored in it is {b}, not 0 or 1 (corrupt)"),
+        E::OtherString(m) => format!("{m} (corrupt)"),
+        E::Other(m) => format!("{m} (corrupt)"),
+        other => format!("it does not decode ({other})"),
+    }
+}
+
 impl MorphableModel {
     /// Reads the project's model file (layout at [`MODEL_FILE_MAGIC`]: magic, version,
     /// body length, SHA-256, bincode body) and re-validates the arrays and schemes.
@@ -65,11 +110,15 @@ impl MorphableModel {
     /// The provenance keeps the stored description; `path` becomes this file and `sha256`
     /// the hash of this file's bytes (what was actually loaded).
     pub fn read_model_file(path: &Path) -> Result<Self, ModelError> {
-        let bytes = std::fs::read(path).map_err(|e| ModelError::io(path, e))?;
-        Self::decode(path, &bytes)
+        let bytes = crate::npy::read_bytes(path)?;
+        Self::from_model_file_bytes(path, &bytes)
     }
 
-    fn decode(path: &Path, bytes: &[u8]) -> Result<Self, ModelError> {
+    /// [`read_model_file`](Self::read_model_file) on a file's bytes held in memory;
+    /// `path` names the file in errors and in the provenance. Every check of the file
+    /// runs here, so no byte sequence makes it panic or allocate more than a small
+    /// multiple of its length. The entry point of the model-file fuzz target.
+    pub fn from_model_file_bytes(path: &Path, bytes: &[u8]) -> Result<Self, ModelError> {
         if bytes.len() < MODEL_FILE_MAGIC.len() && MODEL_FILE_MAGIC.starts_with(bytes) {
             return Err(file_err(
                 path,
@@ -131,9 +180,15 @@ impl MorphableModel {
                 ),
             ));
         }
-        let (decoded, used): (Body, usize) =
-            bincode::serde::decode_from_slice(body, bincode::config::standard())
-                .map_err(|e| file_err(path, format!("cannot decode the body: {e}")))?;
+        let (decoded, used) = decode_body(body).map_err(|e| {
+            file_err(
+                path,
+                format!(
+                    "the body (checksum correct) is not a cafm model: {}",
+                    describe_decode_error(&e)
+                ),
+            )
+        })?;
         if used != body.len() {
             return Err(file_err(
                 path,

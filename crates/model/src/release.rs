@@ -4,7 +4,7 @@ use std::path::Path;
 
 use sha2::{Digest, Sha256};
 
-use crate::npy::{check_finite, read_f64, read_int};
+use crate::npy::{check_finite, parse_f64, parse_int, read_bytes};
 use crate::{LandmarkScheme, ModelError, MorphableModel, Provenance, SigmaMeaning};
 
 /// The release files, in the order they are hashed for [`Provenance::sha256`].
@@ -31,37 +31,61 @@ impl MorphableModel {
     /// carries the built-in `cafm13` and `cat9` schemes ([`LandmarkScheme::cafm13`],
     /// [`LandmarkScheme::cat9`]); other vertex counts load without schemes.
     pub fn load_cafm_release(dir: &Path) -> Result<Self, ModelError> {
-        let mean_path = dir.join(CAFM_RELEASE_FILES[0]);
-        let pca_path = dir.join(CAFM_RELEASE_FILES[1]);
-        let ev_path = dir.join(CAFM_RELEASE_FILES[2]);
-        let mesh_path = dir.join(CAFM_RELEASE_FILES[3]);
+        let paths = CAFM_RELEASE_FILES.map(|f| dir.join(f));
+        let mut bytes: [Vec<u8>; 4] = Default::default();
+        for (b, p) in bytes.iter_mut().zip(&paths) {
+            *b = read_bytes(p)?;
+        }
+        let [mean, pca, ev, mesh] = &bytes;
+        Self::release_from_parts(Some(dir), &paths, [mean, pca, ev, mesh])
+    }
 
-        let mean = read_f64(&mean_path)?;
+    /// [`load_cafm_release`](Self::load_cafm_release) on the four files' bytes held in
+    /// memory (`meanFace.npy`, `PCA.npy`, `shapeEV.npy`, `mesh.npy`, in that order), with
+    /// the same checks; errors name the files by their release names. The entry point
+    /// of the `.npy` fuzz target.
+    pub fn from_cafm_release_bytes(
+        mean_face: &[u8],
+        pca: &[u8],
+        shape_ev: &[u8],
+        mesh: &[u8],
+    ) -> Result<Self, ModelError> {
+        let paths = CAFM_RELEASE_FILES.map(std::path::PathBuf::from);
+        Self::release_from_parts(None, &paths, [mean_face, pca, shape_ev, mesh])
+    }
+
+    fn release_from_parts(
+        dir: Option<&Path>,
+        paths: &[std::path::PathBuf; 4],
+        bytes: [&[u8]; 4],
+    ) -> Result<Self, ModelError> {
+        let [mean_path, pca_path, ev_path, mesh_path] = paths;
+        let mean = parse_f64(mean_path, bytes[0])?;
         let n3 = match mean.shape.as_slice() {
             [1, m] | [m] => *m,
             s => {
                 return Err(npy_err(
-                    &mean_path,
+                    mean_path,
                     format!("expected shape (1, 3n), found {s:?}"),
                 ));
             }
         };
         if n3 == 0 || n3 % 3 != 0 {
             return Err(npy_err(
-                &mean_path,
+                mean_path,
                 format!(
                     "expected 3n interleaved coordinates (a positive multiple of 3), found {n3}"
                 ),
             ));
         }
-        check_finite(&mean_path, &mean.data)?;
+        check_finite(mean_path, &mean.data)?;
 
-        let pca = read_f64(&pca_path)?;
+        let pca = parse_f64(pca_path, bytes[1])?;
         let k = match pca.shape.as_slice() {
             [k, m] if *m == n3 && *k > 0 => *k,
             s => {
                 return Err(npy_err(
-                    &pca_path,
+                    pca_path,
                     format!(
                         "expected shape (K, {n3}) with K ≥ 1 (one component per row, as many \
                          columns as {} has), found {s:?}",
@@ -70,14 +94,14 @@ impl MorphableModel {
                 ));
             }
         };
-        check_finite(&pca_path, &pca.data)?;
+        check_finite(pca_path, &pca.data)?;
 
-        let ev = read_f64(&ev_path)?;
+        let ev = parse_f64(ev_path, bytes[2])?;
         match ev.shape.as_slice() {
             [m, 1] | [m] if *m == k => {}
             s => {
                 return Err(npy_err(
-                    &ev_path,
+                    ev_path,
                     format!(
                         "expected shape ({k}, 1) or ({k},) (one σ per row of {}), found {s:?}",
                         CAFM_RELEASE_FILES[1]
@@ -85,20 +109,20 @@ impl MorphableModel {
                 ));
             }
         }
-        check_finite(&ev_path, &ev.data)?;
+        check_finite(ev_path, &ev.data)?;
         if let Some((i, s)) = ev.data.iter().enumerate().find(|(_, s)| **s <= 0.0) {
             return Err(npy_err(
-                &ev_path,
+                ev_path,
                 format!("expected σ > 0, found σ[{i}] = {s}"),
             ));
         }
 
-        let mesh = read_int(&mesh_path)?;
+        let mesh = parse_int(mesh_path, bytes[3])?;
         match mesh.shape.as_slice() {
             [t, 3] if *t > 0 => {}
             s => {
                 return Err(npy_err(
-                    &mesh_path,
+                    mesh_path,
                     format!("expected shape (T, 3) with T ≥ 1, found {s:?}"),
                 ));
             }
@@ -110,7 +134,7 @@ impl MorphableModel {
             for (o, &i) in out.iter_mut().zip(tri) {
                 if i < 0 {
                     return Err(npy_err(
-                        &mesh_path,
+                        mesh_path,
                         format!("triangle {t} has negative vertex index {i} (expected 0-based)"),
                     ));
                 }
@@ -128,12 +152,12 @@ impl MorphableModel {
         }
 
         let mut hasher = Sha256::new();
-        for bytes in [&mean.bytes, &pca.bytes, &ev.bytes, &mesh.bytes] {
-            hasher.update(bytes);
+        for b in bytes {
+            hasher.update(b);
         }
         let provenance = Provenance {
             description: "CAFM release".to_string(),
-            path: Some(dir.to_path_buf()),
+            path: dir.map(Path::to_path_buf),
             sha256: Some(hex(&hasher.finalize())),
         };
         let mean_v = mean

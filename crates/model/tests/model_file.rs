@@ -198,3 +198,70 @@ fn add_scheme_validates_and_replaces() {
     assert_eq!(m.schemes().len(), 1);
     assert_eq!(m.scheme("s"), Some(&good));
 }
+
+/// A model file around `body` with a correct length and checksum: what anyone can forge.
+fn forged(body: &[u8]) -> Vec<u8> {
+    use sha2::Digest;
+    let mut out = MODEL_FILE_MAGIC.to_vec();
+    out.extend_from_slice(&MODEL_FILE_VERSION.to_le_bytes());
+    out.extend_from_slice(&(body.len() as u64).to_le_bytes());
+    out.extend_from_slice(&sha2::Sha256::digest(body));
+    out.extend_from_slice(body);
+    out
+}
+
+#[test]
+fn forged_bodies_get_a_clear_message_not_debug_text() {
+    let (_d, p, bytes) = written();
+    let body = &bytes[52..];
+    // Cut short behind a correct checksum: bincode says `UnexpectedEnd { additional: … }`.
+    let m = rejects(&p, &forged(&body[..body.len() - 1]));
+    assert!(
+        m.contains("the body (checksum correct) is not a cafm model")
+            && m.contains("ends 1 byte(s) before its content does"),
+        "{m}"
+    );
+    assert!(!m.contains("UnexpectedEnd") && !m.contains('{'), "{m}");
+    // An empty body.
+    let m = rejects(&p, &forged(&[]));
+    assert!(m.contains("before its content does"), "{m}");
+    // Garbage.
+    let m = rejects(&p, &forged(&[0xFF; 64]));
+    assert!(m.contains("is not a cafm model"), "{m}");
+}
+
+#[test]
+fn a_forged_length_cannot_make_the_reader_allocate() {
+    // The body opens with the mean's length as a varint: 0xFD then a u64. A length of
+    // 2^40 vertices (24 TiB) must be refused, not allocated.
+    let mut body = vec![0xFD];
+    body.extend_from_slice(&(1u64 << 40).to_le_bytes());
+    body.extend_from_slice(&[0; 32]);
+    let (_d, p, _) = written();
+    let m = rejects(&p, &forged(&body));
+    assert!(m.contains("is not a cafm model"), "{m}");
+    // The same for a string: find the stored description and claim 2^40 bytes for it.
+    let (_d, p, bytes) = written();
+    let body = &bytes[52..];
+    let desc = tricky_model().provenance().description.clone();
+    let at = body
+        .windows(desc.len())
+        .position(|w| w == desc.as_bytes())
+        .expect("the description is stored verbatim");
+    assert_eq!(usize::from(body[at - 1]), desc.len(), "a one-byte varint length");
+    let mut forged_body = body[..at - 1].to_vec();
+    forged_body.push(0xFD);
+    forged_body.extend_from_slice(&(1u64 << 40).to_le_bytes());
+    forged_body.extend_from_slice(&body[at..]);
+    let m = rejects(&p, &forged(&forged_body));
+    assert!(m.contains("larger than the file could hold"), "{m}");
+}
+
+#[test]
+fn the_bytes_entry_point_is_the_file_reader() {
+    let (_d, p, bytes) = written();
+    let a = MorphableModel::read_model_file(&p).unwrap();
+    let b = MorphableModel::from_model_file_bytes(&p, &bytes).unwrap();
+    assert_same(&a, &b);
+    assert_eq!(a.provenance(), b.provenance());
+}

@@ -289,3 +289,122 @@ fn new_checks_arrays() {
         })
     ));
 }
+
+/// A `.npy` v1 file with a hand-written header dict and `data` after it.
+fn raw_npy(dict: &str, data: &[u8]) -> Vec<u8> {
+    let mut header = dict.as_bytes().to_vec();
+    // Padded with spaces and a newline so the data starts 64-byte aligned.
+    while (10 + header.len() + 1) % 64 != 0 {
+        header.push(b' ');
+    }
+    header.push(b'\n');
+    let mut out = b"\x93NUMPY\x01\x00".to_vec();
+    out.extend_from_slice(&(header.len() as u16).to_le_bytes());
+    out.extend_from_slice(&header);
+    out.extend_from_slice(data);
+    out
+}
+
+#[test]
+fn a_shape_whose_product_overflows_is_an_error_not_a_panic() {
+    // npyz multiplies the shape without overflow checks (a panic in debug builds).
+    let mut r = Release::valid();
+    r.mean = raw_npy(
+        "{'descr': '<f8', 'fortran_order': False, 'shape': (4294967296, 4294967296, 2), }",
+        &[0; 96],
+    );
+    let m = npy_error(&r, "meanFace.npy");
+    assert!(m.contains("overflows 64 bits"), "{m}");
+}
+
+#[test]
+fn a_shape_larger_than_the_data_is_refused_before_decoding() {
+    let mut r = Release::valid();
+    r.pca = raw_npy(
+        "{'descr': '<f8', 'fortran_order': False, 'shape': (1000000, 1000000), }",
+        &[0; 96],
+    );
+    let m = npy_error(&r, "PCA.npy");
+    assert!(
+        m.contains("truncated: shape [1000000, 1000000] has 1000000000000 elements"),
+        "{m}"
+    );
+}
+
+#[test]
+fn forged_headers_are_errors() {
+    let cases = [
+        // Nesting deep enough to overflow a recursive parser's stack.
+        (
+            format!(
+                "{{'descr': '<f8', 'fortran_order': False, 'shape': (1,), 'x': {}{} }}",
+                "(".repeat(100_000),
+                ")".repeat(100_000)
+            ),
+            "nests brackets more than",
+        ),
+        (
+            "{'descr': '<f8', 'fortran_order': False, 'shape': (1,), 'shape': (2,), }".into(),
+            "names 'shape' twice",
+        ),
+        ("{'descr': '<f8', 'fortran_order': False, }".into(), "no 'shape'"),
+        (
+            "{'descr': '<f8', 'fortran_order': False, 'shape': (-1,), }".into(),
+            "non-integer entry",
+        ),
+    ];
+    for (dict, want) in cases {
+        let mut r = Release::valid();
+        let mut bytes = b"\x93NUMPY\x02\x00".to_vec();
+        bytes.extend_from_slice(&(dict.len() as u32).to_le_bytes());
+        bytes.extend_from_slice(dict.as_bytes());
+        bytes.extend_from_slice(&[0; 8]);
+        r.ev = bytes;
+        let m = npy_error(&r, "shapeEV.npy");
+        assert!(m.contains(want), "{want}: {m}");
+    }
+    // A header longer than the file.
+    let mut r = Release::valid();
+    r.mesh = b"\x93NUMPY\x01\x00\xff\xff{'descr'".to_vec();
+    let m = npy_error(&r, "mesh.npy");
+    assert!(m.contains("the header announces 65535 bytes"), "{m}");
+}
+
+#[test]
+fn release_files_must_be_regular_files() {
+    let r = Release::valid();
+    let dir = r.write();
+    let mean = dir.path().join("meanFace.npy");
+    std::fs::remove_file(&mean).unwrap();
+    // A FIFO would block a reader forever; it must be refused without being opened.
+    let made = std::process::Command::new("mkfifo")
+        .arg(&mean)
+        .status()
+        .is_ok_and(|s| s.success());
+    if !made {
+        cafm_testdata::skip("release_files_must_be_regular_files", "mkfifo failed");
+        return;
+    }
+    match MorphableModel::load_cafm_release(dir.path()) {
+        Err(ModelError::Npy { path, message }) => {
+            assert_eq!(path, mean);
+            assert!(message.contains("not a regular file"), "{message}");
+        }
+        other => panic!("expected an Npy error, got {other:?}"),
+    }
+}
+
+#[test]
+fn the_bytes_entry_point_is_the_folder_loader() {
+    let r = Release::valid();
+    let a = load(&r).unwrap();
+    let b = MorphableModel::from_cafm_release_bytes(&r.mean, &r.pca, &r.ev, &r.mesh).unwrap();
+    assert_eq!(a.mean(), b.mean());
+    assert_eq!(a.basis(), b.basis());
+    assert_eq!(a.provenance().sha256, b.provenance().sha256);
+    assert_eq!(b.provenance().path, None);
+    let mut bad = r.ev.clone();
+    bad.truncate(bad.len() - 1);
+    let e = MorphableModel::from_cafm_release_bytes(&r.mean, &r.pca, &bad, &r.mesh).unwrap_err();
+    assert!(e.to_string().starts_with("shapeEV.npy: truncated"), "{e}");
+}
