@@ -7,7 +7,7 @@
 //! # fn main() -> Result<(), Box<dyn std::error::Error>> {
 //! // A model: the CAFM release (`MorphableModel::load(path_to_release)`) or, as here,
 //! // the project's own demo model, generated procedurally (same frame and cat9 scheme).
-//! let model = cafm::build::demo_model()?;
+//! let model = cafm::demo::demo_model()?;
 //! let scheme = model.scheme("cat9").ok_or("the demo model carries cat9")?;
 //!
 //! // The 9 points of a real CAT-dataset photo (375 × 500 px, y down): left eye, right
@@ -23,7 +23,7 @@
 //! // Minimise eq. 8 (Method::Exact by default; λ suited to the model's σ).
 //! let fitter = Fitter::new(&model, scheme, FitOptions::for_model(&model))?;
 //! let fit = fitter.fit(&landmarks)?;
-//! assert!(fit.converged && fit.rmse < 10.0 && fit.angles.yaw.abs() < 45.0); // a frontal cat
+//! assert!(fit.converged() && fit.rmse < 10.0 && fit.angles.yaw.abs() < 45.0); // a frontal cat
 //! println!("scale {:.1} px/unit, yaw {:.1}°, RMSE {:.2} px", fit.camera.scale, fit.angles.yaw, fit.rmse);
 //!
 //! // Export the fitted shape S(α) (eq. 2) as binary glTF; OBJ and PLY work the same way.
@@ -41,8 +41,9 @@
 //! release loader, model files, landmark schemes), [`camera`] (eq. 3 and the angle and
 //! pixel conventions), [`affine`] (the Gold Standard affine camera), [`fit`] (eq. 8:
 //! Algorithm 1 and the exact minimiser), [`mesh`] (OBJ, PLY, glTF), [`dataset`] (whole
-//! landmark files in, parameters and meshes out), [`build`] (models from meshes, quality
-//! measures, glTF morph targets) and [`synth`] (procedural heads). The everyday types are
+//! landmark files in, parameters and meshes out), [`learn`] (models from meshes, quality
+//! measures, glTF morph targets), [`synth`] (procedural heads) and [`demo`] (the project's
+//! own demo model and landmarks, built from those heads). The everyday types are
 //! in [`prelude`] and at the crate root.
 //!
 //! The paper's Algorithm 1 does not minimise its own objective (eq. 8); it is kept as
@@ -51,10 +52,11 @@
 //! faithful to a flaw.
 
 pub use cafm_affine as affine;
-pub use cafm_build as build;
 pub use cafm_camera as camera;
 pub use cafm_dataset as dataset;
+pub use cafm_demo as demo;
 pub use cafm_fit as fit;
+pub use cafm_learn as learn;
 pub use cafm_mesh as mesh;
 pub use cafm_model as model;
 pub use cafm_synth as synth;
