@@ -6,14 +6,15 @@
 use std::collections::HashMap;
 use std::fmt;
 use std::fs::File;
+use std::io::{self, Read};
 use std::path::{Path, PathBuf};
 use std::str::FromStr;
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
 use cafm_model::LandmarkScheme;
 
 use crate::error::{DatasetError, RowFailure};
-use crate::jpeg::jpeg_size;
+use crate::jpeg::{jpeg_size, jpeg_size_from};
 
 /// Number of landmark pairs in a row of the released dataset's CSV.
 pub const CAFM15_PAIRS: usize = 15;
@@ -48,15 +49,230 @@ impl InputFormat {
     }
 
     /// Guesses the format: a folder or a `.cat` file is `cat9`; a CSV whose header has an
-    /// `image` column and some `*_x` column is `csv`; any other file is `cafm15`.
+    /// `image` column and some `*_x` column is `csv`; a CSV whose first line has the 31
+    /// fields of `cafm15` (a header, or already a data row) is `cafm15`. Anything else (an
+    /// empty file, UTF-16, tab-separated or upper-case columns, …) is an error saying that
+    /// the header was not recognised and what was expected.
+    ///
+    /// On a pipe (`--landmarks <(cat f.csv)`) the bytes read here are kept and handed to
+    /// the next reader of the same path, so detection consumes nothing.
     pub fn detect(path: &Path) -> Result<Self, DatasetError> {
         let meta = std::fs::metadata(path).map_err(|e| DatasetError::io(path, e))?;
         if meta.is_dir() || path.extension().is_some_and(|e| e == "cat") {
             return Ok(Self::Cat9);
         }
-        let header = read_header(path)?;
-        let ours = header.iter().any(|h| h == "image") && header.iter().any(|h| h.ends_with("_x"));
-        Ok(if ours { Self::Csv } else { Self::Cafm15 })
+        let lines = peek_lines(path, 2)?;
+        classify(&lines).map_err(|m| not_recognised(path, &m))
+    }
+}
+
+/// What the readers expect, shown when a header is not recognised.
+const EXPECTED_HEADERS: &str = "expected a comma-separated UTF-8 header: \
+    `image,<landmark>_x,<landmark>_y,…[,image_height]` (format csv, lower-case landmark \
+    names of the scheme) or the 31 fields `image,x1,y1,…,x15,y15` of format cafm15 \
+    (a header line or directly the first row)";
+
+fn not_recognised(path: &Path, found: &str) -> DatasetError {
+    DatasetError::Input {
+        path: path.to_path_buf(),
+        message: format!("the header was not recognised ({found}); {EXPECTED_HEADERS}"),
+    }
+}
+
+/// The fields of a first line: UTF-8 (a BOM dropped), split at commas, trimmed, or why
+/// it cannot be a header.
+fn header_fields(line: &[u8]) -> Result<Vec<String>, String> {
+    if line.is_empty() {
+        return Err("the file is empty".into());
+    }
+    if line.starts_with(&[0xFF, 0xFE]) || line.starts_with(&[0xFE, 0xFF]) || line.contains(&0) {
+        return Err("the file looks like UTF-16; save it as UTF-8".into());
+    }
+    let line = line.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(line);
+    let text = std::str::from_utf8(line).map_err(|_| "the first line is not UTF-8".to_string())?;
+    let text = text.trim_end_matches(['\r', '\n']);
+    if text.trim().is_empty() {
+        return Err("the first line is empty".into());
+    }
+    Ok(text.split(',').map(|f| f.trim().to_string()).collect())
+}
+
+/// Whether header fields name the project's CSV columns.
+fn is_ours(fields: &[String]) -> bool {
+    fields.iter().any(|h| h == "image") && fields.iter().any(|h| h.ends_with("_x"))
+}
+
+/// Whether a cafm15 first line is a data row: 31 fields, all but the first numbers.
+fn is_cafm15_data(fields: &[String]) -> bool {
+    fields.len() == 1 + 2 * CAFM15_PAIRS && fields[1..].iter().all(|f| f.parse::<f64>().is_ok())
+}
+
+/// The format the first lines announce (see [`InputFormat::detect`]): the project's
+/// columns are `csv`; a first line of 31 fields, or a header of another width followed
+/// by a 31-field row of numbers, is `cafm15`.
+fn classify(prefix: &[u8]) -> Result<InputFormat, String> {
+    let mut lines = prefix.split_inclusive(|&b| b == b'\n');
+    let fields = header_fields(lines.next().unwrap_or_default())?;
+    if is_ours(&fields) {
+        return Ok(InputFormat::Csv);
+    }
+    if fields.len() == 1 + 2 * CAFM15_PAIRS {
+        return Ok(InputFormat::Cafm15);
+    }
+    if let Some(second) = lines.next()
+        && header_fields(second).is_ok_and(|f| is_cafm15_data(&f))
+    {
+        return Ok(InputFormat::Cafm15);
+    }
+    Err(describe_fields(&fields))
+}
+
+/// The first 120 characters of header fields, comma-joined.
+fn shown_fields(fields: &[String]) -> String {
+    fields.join(",").chars().take(120).collect()
+}
+
+/// What a first line holds, with a hint for the usual mistakes.
+fn describe_fields(fields: &[String]) -> String {
+    let hint = if fields.len() == 1 && fields[0].contains('\t') {
+        "; the fields are separated by tabs, not commas"
+    } else if fields.iter().any(|f| f.eq_ignore_ascii_case("image") && f != "image") {
+        "; column names are lower-case"
+    } else {
+        ""
+    };
+    format!(
+        "found {} field(s): {:?}{hint}",
+        fields.len(),
+        shown_fields(fields)
+    )
+}
+
+/// Longest first line read while looking for the header: a real header is a few hundred
+/// bytes, and `/dev/zero` has no newline at all.
+const MAX_HEADER_BYTES: usize = 1 << 20;
+
+/// Longest line any CSV reader accepts (a row is a few hundred bytes); longer is an error
+/// instead of a buffer growing without bound.
+const MAX_LINE_BYTES: usize = 16 << 20;
+
+/// Largest `.cat` file read (one is about 60 bytes).
+const MAX_CAT_BYTES: u64 = 64 << 10;
+
+/// A landmark input opened for reading.
+type Source = Box<dyn Read + Send>;
+
+/// Bytes already read from a pipe (by [`InputFormat::detect`] or
+/// [`csv_scheme_from_header`]) with the rest of the pipe, waiting for the next reader
+/// of the same path. Regular files are simply opened again; a pipe cannot be.
+struct Pending {
+    path: PathBuf,
+    prefix: Vec<u8>,
+    rest: File,
+}
+
+static PENDING: Mutex<Vec<Pending>> = Mutex::new(Vec::new());
+
+fn take_pending(path: &Path) -> Option<Pending> {
+    let mut list = PENDING.lock().unwrap_or_else(|e| e.into_inner());
+    let i = list.iter().position(|p| p.path == path)?;
+    Some(list.swap_remove(i))
+}
+
+fn put_pending(p: Pending) {
+    PENDING.lock().unwrap_or_else(|e| e.into_inner()).push(p);
+}
+
+/// Opens a CSV input: a regular file, or a pipe or device (with what detection already
+/// read from it in front). A folder is an error.
+fn open_source(path: &Path) -> Result<Source, DatasetError> {
+    let meta = std::fs::metadata(path).map_err(|e| DatasetError::io(path, e))?;
+    if meta.is_dir() {
+        return Err(DatasetError::Input {
+            path: path.to_path_buf(),
+            message: "is a folder; a folder is read as format cat9 (*.jpg.cat files)".into(),
+        });
+    }
+    if !meta.is_file()
+        && let Some(p) = take_pending(path)
+    {
+        return Ok(Box::new(io::Cursor::new(p.prefix).chain(p.rest)));
+    }
+    let file = File::open(path).map_err(|e| DatasetError::io(path, e))?;
+    Ok(Box::new(file))
+}
+
+/// The first `lines` lines of `path` (with their newlines; at most [`MAX_HEADER_BYTES`]).
+/// From a pipe, everything read is kept for the next reader ([`Pending`]).
+fn peek_lines(path: &Path, lines: usize) -> Result<Vec<u8>, DatasetError> {
+    let meta = std::fs::metadata(path).map_err(|e| DatasetError::io(path, e))?;
+    let regular = meta.is_file();
+    let (mut buf, mut src) = match (!regular).then(|| take_pending(path)).flatten() {
+        Some(p) => (p.prefix, p.rest),
+        None => (
+            Vec::new(),
+            File::open(path).map_err(|e| DatasetError::io(path, e))?,
+        ),
+    };
+    let newlines = |b: &[u8]| b.iter().filter(|&&c| c == b'\n').count();
+    let mut chunk = [0u8; 4096];
+    let mut result = Ok(());
+    while newlines(&buf) < lines && buf.len() < MAX_HEADER_BYTES {
+        match src.read(&mut chunk) {
+            Ok(0) => break,
+            Ok(n) => buf.extend_from_slice(&chunk[..n]),
+            Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
+            Err(e) => {
+                result = Err(DatasetError::io(path, e));
+                break;
+            }
+        }
+    }
+    let end = buf
+        .iter()
+        .enumerate()
+        .filter(|(_, c)| **c == b'\n')
+        .nth(lines - 1)
+        .map_or(buf.len(), |(i, _)| i + 1);
+    let head = buf[..end].to_vec();
+    if !regular {
+        put_pending(Pending {
+            path: path.to_path_buf(),
+            prefix: buf,
+            rest: src,
+        });
+    }
+    result?;
+    if !head.contains(&b'\n') && head.len() >= MAX_HEADER_BYTES {
+        return Err(not_recognised(
+            path,
+            &format!("no line break in the first {MAX_HEADER_BYTES} bytes"),
+        ));
+    }
+    Ok(head)
+}
+
+/// A reader that fails (rather than buffering without bound) when a line grows longer
+/// than [`MAX_LINE_BYTES`], as a file without newlines or `/dev/zero` would.
+struct LineCap<R> {
+    inner: R,
+    since_newline: usize,
+}
+
+impl<R: Read> Read for LineCap<R> {
+    fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
+        let n = self.inner.read(buf)?;
+        match buf[..n].iter().rposition(|&b| b == b'\n') {
+            Some(i) => self.since_newline = n - 1 - i,
+            None => self.since_newline += n,
+        }
+        if self.since_newline > MAX_LINE_BYTES {
+            return Err(io::Error::new(
+                io::ErrorKind::InvalidData,
+                format!("a line longer than {MAX_LINE_BYTES} bytes"),
+            ));
+        }
+        Ok(n)
     }
 }
 
@@ -133,22 +349,26 @@ pub struct LandmarkReader {
     path: PathBuf,
     kind: ReaderKind,
     total: Option<u64>,
+    header: bool,
 }
 
 enum ReaderKind {
     Cafm15 {
-        csv: csv::Reader<File>,
+        csv: csv::Reader<Source>,
         file: Arc<Path>,
         skip: usize,
         height: Option<f64>,
         record: csv::ByteRecord,
+        /// The first row, read at open time to prove the input is not empty.
+        pending: Option<csv::ByteRecord>,
     },
     Csv {
-        csv: csv::Reader<File>,
+        csv: csv::Reader<Source>,
         file: Arc<Path>,
         columns: CsvColumns,
         height: Option<f64>,
         record: csv::ByteRecord,
+        pending: Option<csv::ByteRecord>,
     },
     Cat9 {
         root: PathBuf,
@@ -176,33 +396,46 @@ impl fmt::Debug for LandmarkReader {
     }
 }
 
-fn csv_reader(path: &Path) -> Result<csv::Reader<File>, DatasetError> {
-    let file = File::open(path).map_err(|e| DatasetError::io(path, e))?;
-    Ok(csv::ReaderBuilder::new()
-        .has_headers(true)
+/// A CSV reader over `source`; the first line is read as a record like any other (the
+/// readers decide whether it is a header).
+fn csv_reader(source: Source) -> csv::Reader<Source> {
+    let capped: Source = Box::new(LineCap {
+        inner: source,
+        since_newline: 0,
+    });
+    csv::ReaderBuilder::new()
+        .has_headers(false)
         .flexible(true)
         .buffer_capacity(1 << 16)
-        .from_reader(file))
+        .from_reader(capped)
 }
 
 fn csv_error(path: &Path, e: csv::Error) -> DatasetError {
+    let line = e.position().map(|p| p.line());
     match e.into_kind() {
         csv::ErrorKind::Io(source) => DatasetError::io(path, source),
+        csv::ErrorKind::Utf8 { pos, err } => DatasetError::Input {
+            path: path.to_path_buf(),
+            message: format!(
+                "line {}: field {} is not UTF-8",
+                pos.map_or(0, |p| p.line()),
+                err.field() + 1
+            ),
+        },
         other => DatasetError::Input {
             path: path.to_path_buf(),
-            message: format!("{other:?}"),
+            message: match line {
+                Some(l) => format!("line {l}: malformed CSV ({other:?})"),
+                None => format!("malformed CSV ({other:?})"),
+            },
         },
     }
 }
 
-/// The header of a CSV file, trimmed.
+/// The header of a CSV file, trimmed, or "not recognised" when it is not one.
 fn read_header(path: &Path) -> Result<Vec<String>, DatasetError> {
-    let mut csv = csv_reader(path)?;
-    let header = csv.byte_headers().map_err(|e| csv_error(path, e))?;
-    Ok(header
-        .iter()
-        .map(|h| String::from_utf8_lossy(h).trim().to_string())
-        .collect())
+    let line = peek_lines(path, 1)?;
+    header_fields(&line).map_err(|m| not_recognised(path, &m))
 }
 
 /// The names of the columns the project's CSV has for `scheme`: `<name>_x`, `<name>_y`.
@@ -221,6 +454,12 @@ pub fn csv_scheme_from_header<'a>(
     schemes: &'a [LandmarkScheme],
 ) -> Result<&'a LandmarkScheme, DatasetError> {
     let header = read_header(path)?;
+    if !header.iter().any(|h| h == "image" || h.ends_with("_x")) {
+        return Err(not_recognised(
+            path,
+            &format!("no `image` column; {}", describe_fields(&header)),
+        ));
+    }
     let mut cols: Vec<&str> = header
         .iter()
         .map(String::as_str)
@@ -270,28 +509,91 @@ fn parse_height(bytes: &[u8]) -> Result<f64, String> {
 
 impl LandmarkReader {
     /// Opens `path` as `format` for fitting with `scheme`. Header problems (unknown, missing or
-    /// duplicate columns), a scheme that does not fit the format, or an unreadable file are
-    /// fatal here; problems of single rows are reported per row. `image_height` is the fallback
-    /// height (`--image-height`).
+    /// duplicate columns, a header that does not fit the format), a scheme that does not fit
+    /// the format, an empty input (no rows: an empty file, a header only, a folder without
+    /// `.cat` files) or an unreadable file are fatal here, before anything is written;
+    /// problems of single rows are reported per row. `image_height` is the fallback height
+    /// (`--image-height`).
+    ///
+    /// A `cafm15` file may or may not have a header line: the first line is a row when its
+    /// 30 coordinates are all numbers, else a header ([`Self::has_header`] says which).
     pub fn open(
         path: &Path,
         format: InputFormat,
         scheme: &LandmarkScheme,
         image_height: Option<f64>,
     ) -> Result<Self, DatasetError> {
-        if let Some(h) = image_height
-            && !(h.is_finite() && h > 0.0)
-        {
+        check_height(image_height)?;
+        match format {
+            InputFormat::Cafm15 | InputFormat::Csv => {
+                let source = open_source(path)?;
+                Self::from_source(path, source, format, scheme, image_height)
+            }
+            InputFormat::Cat9 => Self::open_cat9(path, scheme, image_height),
+        }
+    }
+
+    /// A `csv` or `cafm15` input held in memory, read exactly as [`Self::open`] reads a file
+    /// (`name` stands for the file in rows and errors). `format: None` detects it from the
+    /// first line as [`InputFormat::detect`] does. The entry point of the CSV fuzz targets.
+    pub fn from_bytes(
+        name: &Path,
+        bytes: Vec<u8>,
+        format: Option<InputFormat>,
+        scheme: &LandmarkScheme,
+        image_height: Option<f64>,
+    ) -> Result<Self, DatasetError> {
+        check_height(image_height)?;
+        let format = match format {
+            Some(f) => f,
+            None => {
+                classify(&bytes[..bytes.len().min(MAX_HEADER_BYTES)])
+                    .map_err(|m| not_recognised(name, &m))?
+            }
+        };
+        if format == InputFormat::Cat9 {
             return Err(DatasetError::Options {
-                message: format!("--image-height must be a positive number, got {h}"),
+                message: "format cat9 is a folder of .cat files, not one byte stream; use \
+                          InputRow::from_cat9_bytes"
+                    .into(),
             });
         }
+        Self::from_source(name, Box::new(io::Cursor::new(bytes)), format, scheme, image_height)
+    }
+
+    fn from_source(
+        path: &Path,
+        source: Source,
+        format: InputFormat,
+        scheme: &LandmarkScheme,
+        image_height: Option<f64>,
+    ) -> Result<Self, DatasetError> {
         let input_err = |message: String| DatasetError::Input {
             path: path.to_path_buf(),
             message,
         };
         let file: Arc<Path> = Arc::from(path);
-        let (kind, total) = match format {
+        let mut csv = csv_reader(source);
+        let mut first = csv::ByteRecord::new();
+        if !csv
+            .read_byte_record(&mut first)
+            .map_err(|e| csv_error(path, e))?
+        {
+            return Err(not_recognised(path, "the file is empty"));
+        }
+        let fields: Vec<String> = first.iter().map(field_text).collect();
+        // The first data row: read now, so an input without rows fails before any output.
+        let next_row = |csv: &mut csv::Reader<Source>| -> Result<csv::ByteRecord, DatasetError> {
+            let mut r = csv::ByteRecord::new();
+            if csv.read_byte_record(&mut r).map_err(|e| csv_error(path, e))? {
+                Ok(r)
+            } else {
+                Err(input_err(
+                    "has a header but no rows: nothing to fit".to_string(),
+                ))
+            }
+        };
+        let (kind, header) = match format {
             InputFormat::Cafm15 => {
                 if scheme.len() > CAFM15_PAIRS || scheme.is_empty() {
                     return Err(input_err(format!(
@@ -300,63 +602,120 @@ impl LandmarkReader {
                         scheme.len()
                     )));
                 }
-                let mut csv = csv_reader(path)?;
-                csv.byte_headers().map_err(|e| csv_error(path, e))?;
+                if is_ours(&fields) {
+                    return Err(input_err(format!(
+                        "the header names the project's csv columns ({}), which do not fit \
+                         the format cafm15 (31 fields: image and 15 x,y pairs); use --format \
+                         csv, or leave --format out to detect it",
+                        shown_fields(&fields)
+                    )));
+                }
+                // A first line of another width is a header (the released files' header
+                // is not specified); its rows are checked one by one.
+                let header = !is_cafm15_data(&fields);
+                let pending = if header { next_row(&mut csv)? } else { first };
                 let kind = ReaderKind::Cafm15 {
                     csv,
                     file,
                     skip: CAFM15_PAIRS - scheme.len(),
                     height: image_height,
                     record: csv::ByteRecord::new(),
+                    pending: Some(pending),
                 };
-                (kind, None)
+                (kind, header)
             }
             InputFormat::Csv => {
-                let mut csv = csv_reader(path)?;
-                let header = csv.byte_headers().map_err(|e| csv_error(path, e))?.clone();
-                let columns = CsvColumns::from_header(&header, scheme).map_err(input_err)?;
+                if !fields.iter().any(|f| f == "image" || f.ends_with("_x")) {
+                    return Err(not_recognised(
+                        path,
+                        &format!("no `image` column; {}", describe_fields(&fields)),
+                    ));
+                }
+                let columns = CsvColumns::from_header(&first, scheme).map_err(input_err)?;
+                let pending = next_row(&mut csv)?;
                 let kind = ReaderKind::Csv {
                     csv,
                     file,
                     columns,
                     height: image_height,
                     record: csv::ByteRecord::new(),
+                    pending: Some(pending),
                 };
-                (kind, None)
+                (kind, true)
             }
-            InputFormat::Cat9 => {
-                if scheme.len() != CAT9_POINTS {
-                    return Err(input_err(format!(
-                        "cat9 files give {CAT9_POINTS} landmarks; scheme {} has {}",
-                        scheme.name,
-                        scheme.len()
-                    )));
-                }
-                let meta = std::fs::metadata(path).map_err(|e| DatasetError::io(path, e))?;
-                let (root, files) = if meta.is_dir() {
-                    let mut files = Vec::new();
-                    collect_cat_files(path, &mut files)?;
-                    // Sorted by path so every run sees the same order.
-                    files.sort_unstable();
-                    (path.to_path_buf(), files)
-                } else {
-                    let root = path.parent().map(Path::to_path_buf).unwrap_or_default();
-                    (root, vec![path.to_path_buf()])
-                };
-                let total = files.len() as u64;
-                let kind = ReaderKind::Cat9 {
-                    root,
-                    files: files.into_iter(),
-                    height: image_height,
-                };
-                (kind, Some(total))
-            }
+            InputFormat::Cat9 => unreachable!("cat9 is opened by open_cat9"),
         };
         Ok(Self {
             path: path.to_path_buf(),
             kind,
-            total,
+            total: None,
+            header,
         })
+    }
+
+    fn open_cat9(
+        path: &Path,
+        scheme: &LandmarkScheme,
+        image_height: Option<f64>,
+    ) -> Result<Self, DatasetError> {
+        let input_err = |message: String| DatasetError::Input {
+            path: path.to_path_buf(),
+            message,
+        };
+        if scheme.len() != CAT9_POINTS {
+            return Err(input_err(format!(
+                "cat9 files give {CAT9_POINTS} landmarks; scheme {} has {}",
+                scheme.name,
+                scheme.len()
+            )));
+        }
+        let meta = std::fs::metadata(path).map_err(|e| DatasetError::io(path, e))?;
+        let (root, files) = if meta.is_dir() {
+            let mut files = Vec::new();
+            collect_cat_files(path, &mut files)?;
+            if files.is_empty() {
+                return Err(input_err(
+                    "the folder holds no .cat files (searched recursively): nothing to fit"
+                        .into(),
+                ));
+            }
+            // Sorted by path so every run sees the same order.
+            files.sort_unstable();
+            (path.to_path_buf(), files)
+        } else {
+            let root = path.parent().map(Path::to_path_buf).unwrap_or_default();
+            (root, vec![path.to_path_buf()])
+        };
+        let total = files.len() as u64;
+        Ok(Self {
+            path: path.to_path_buf(),
+            kind: ReaderKind::Cat9 {
+                root,
+                files: files.into_iter(),
+                height: image_height,
+            },
+            total: Some(total),
+            header: false,
+        })
+    }
+
+    /// Whether the input's first line is a header (`false` for a headerless `cafm15` file,
+    /// whose first line is already a row, and for `cat9`).
+    pub fn has_header(&self) -> bool {
+        self.header
+    }
+
+    /// One line for a run's description saying how the first line was taken, e.g.
+    /// `first line: a header` or `first line: a row (no header: its 30 coordinates are
+    /// numbers)`.
+    pub fn header_description(&self) -> String {
+        match (&self.kind, self.header) {
+            (ReaderKind::Cat9 { .. }, _) => "one .cat file per row, no header".to_string(),
+            (_, true) => "first line: a header".to_string(),
+            (_, false) => {
+                "first line: a row (no header: its 30 coordinates are numbers)".to_string()
+            }
+        }
     }
 
     /// The number of rows, when known before reading (a `cat9` folder).
@@ -380,6 +739,10 @@ impl LandmarkReader {
     }
 }
 
+/// Every `*.cat` entry under `dir`, recursively. Entries are listed whatever their type
+/// (symlinks are followed when the tree is walked, not when listed), so that a FIFO or
+/// device named `x.jpg.cat` becomes a failed row saying what it is, rather than being
+/// opened (which would block on a FIFO) or silently dropped.
 fn collect_cat_files(dir: &Path, out: &mut Vec<PathBuf>) -> Result<(), DatasetError> {
     let entries = std::fs::read_dir(dir).map_err(|e| DatasetError::io(dir, e))?;
     for entry in entries {
@@ -393,6 +756,52 @@ fn collect_cat_files(dir: &Path, out: &mut Vec<PathBuf>) -> Result<(), DatasetEr
         }
     }
     Ok(())
+}
+
+/// What a path that is not a regular file is, for messages.
+fn kind_name(meta: &std::fs::Metadata) -> &'static str {
+    let t = meta.file_type();
+    if t.is_dir() {
+        return "a folder";
+    }
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt;
+        if t.is_fifo() {
+            return "a FIFO";
+        }
+        if t.is_char_device() || t.is_block_device() {
+            return "a device";
+        }
+        if t.is_socket() {
+            return "a socket";
+        }
+    }
+    "not a regular file"
+}
+
+/// The bytes of the regular file `path`, at most `limit`; a FIFO, device or folder is
+/// refused without being opened.
+fn read_regular(path: &Path, limit: u64) -> Result<Vec<u8>, String> {
+    let meta = std::fs::metadata(path).map_err(|e| e.to_string())?;
+    if !meta.is_file() {
+        return Err(format!(
+            "{}, not a regular file: not read",
+            kind_name(&meta)
+        ));
+    }
+    if meta.len() > limit {
+        return Err(format!(
+            "{} bytes; a .cat file is one short line (at most {limit} bytes read)",
+            meta.len()
+        ));
+    }
+    let file = File::open(path).map_err(|e| e.to_string())?;
+    let mut bytes = Vec::new();
+    file.take(limit)
+        .read_to_end(&mut bytes)
+        .map_err(|e| e.to_string())?;
+    Ok(bytes)
 }
 
 impl CsvColumns {
@@ -452,7 +861,8 @@ impl Iterator for LandmarkReader {
                 skip,
                 height,
                 record,
-            } => match csv.read_byte_record(record) {
+                pending,
+            } => match next_record(csv, record, pending) {
                 Err(e) => Some(Err(csv_error(path, e))),
                 Ok(false) => None,
                 Ok(true) => Some(Ok(cafm15_row(record, file, *skip, *height))),
@@ -463,7 +873,8 @@ impl Iterator for LandmarkReader {
                 columns,
                 height,
                 record,
-            } => match csv.read_byte_record(record) {
+                pending,
+            } => match next_record(csv, record, pending) {
                 Err(e) => Some(Err(csv_error(path, e))),
                 Ok(false) => None,
                 Ok(true) => Some(Ok(csv_row(record, file, columns, *height))),
@@ -474,6 +885,30 @@ impl Iterator for LandmarkReader {
                 height,
             } => files.next().map(|f| Ok(cat9_row(root, &f, *height))),
         }
+    }
+}
+
+/// The row read at open time, then the CSV's next records.
+fn next_record(
+    csv: &mut csv::Reader<Source>,
+    record: &mut csv::ByteRecord,
+    pending: &mut Option<csv::ByteRecord>,
+) -> csv::Result<bool> {
+    match pending.take() {
+        Some(r) => {
+            *record = r;
+            Ok(true)
+        }
+        None => csv.read_byte_record(record),
+    }
+}
+
+fn check_height(image_height: Option<f64>) -> Result<(), DatasetError> {
+    match image_height {
+        Some(h) if !(h.is_finite() && h > 0.0) => Err(DatasetError::Options {
+            message: format!("--image-height must be a positive number, got {h}"),
+        }),
+        _ => Ok(()),
     }
 }
 
@@ -616,6 +1051,49 @@ fn cat9_row(root: &Path, cat: &Path, option_height: Option<f64>) -> InputRow {
         .map(|c| c.as_os_str().to_string_lossy())
         .collect::<Vec<_>>()
         .join("/");
+    // Only a regular file beside the `.cat` is read as its JPEG (`is_file` follows
+    // symlinks and is false for FIFOs and devices).
+    let jpeg = image_path.is_file().then(|| jpeg_size(&image_path));
+    let text = read_regular(cat, MAX_CAT_BYTES);
+    cat9_build(cat, image, &image_path, text, jpeg, option_height)
+}
+
+impl InputRow {
+    /// The row of a CAT `.cat` file held in memory (`cat` names it; the image name is `cat`
+    /// without its extension), with the bytes of the JPEG beside it if there is one, parsed
+    /// exactly as a `cat9` folder's files are. The entry point of the `.cat` and JPEG fuzz
+    /// targets.
+    pub fn from_cat9_bytes(
+        cat: &Path,
+        cat_bytes: &[u8],
+        jpeg: Option<&[u8]>,
+        image_height: Option<f64>,
+    ) -> InputRow {
+        let image_path = cat.with_extension("");
+        let image = image_path.to_string_lossy().into_owned();
+        let jpeg = jpeg.map(|b| jpeg_size_from(io::Cursor::new(b)));
+        let text = if cat_bytes.len() as u64 > MAX_CAT_BYTES {
+            Err(format!(
+                "{} bytes; a .cat file is one short line (at most {MAX_CAT_BYTES} bytes read)",
+                cat_bytes.len()
+            ))
+        } else {
+            Ok(cat_bytes.to_vec())
+        };
+        cat9_build(cat, image, &image_path, text, jpeg, image_height)
+    }
+}
+
+/// A `cat9` row from the `.cat` file's bytes (or why they could not be read) and the JPEG
+/// size read beside it (if a JPEG is there).
+fn cat9_build(
+    cat: &Path,
+    image: String,
+    image_path: &Path,
+    text: Result<Vec<u8>, String>,
+    jpeg: Option<io::Result<(u32, u32)>>,
+    option_height: Option<f64>,
+) -> InputRow {
     let fail = |field: Option<String>, message: String| RowFailure {
         file: cat.to_path_buf(),
         line: 1,
@@ -624,12 +1102,13 @@ fn cat9_row(root: &Path, cat: &Path, option_height: Option<f64>) -> InputRow {
     };
     let mut height = fallback_height(option_height);
     let points = (|| {
-        if image_path.is_file() {
-            let (_, h) = jpeg_size(&image_path)
-                .map_err(|e| fail(None, format!("image {}: {e}", image_path.display())))?;
+        if let Some(size) = jpeg {
+            let (_, h) =
+                size.map_err(|e| fail(None, format!("image {}: {e}", image_path.display())))?;
             height = (Some(f64::from(h)), HeightSource::Jpeg);
         }
-        let text = std::fs::read_to_string(cat).map_err(|e| fail(None, e.to_string()))?;
+        let bytes = text.map_err(|m| fail(None, m))?;
+        let text = std::str::from_utf8(&bytes).map_err(|_| fail(None, "not UTF-8 text".into()))?;
         let tokens: Vec<&str> = text.split_ascii_whitespace().collect();
         let count = tokens
             .first()
