@@ -1,8 +1,7 @@
-//! `.glb` bytes through the same entry point the replay test uses
-//! (`cafm_mesh::read_bytes`, chosen by the extension): any result but a panic,
-//! abort or huge allocation is fine.
+//! `.glb` bytes through `cafm_mesh::read_bytes` (`cafm_fuzz::mesh::read`, the entry
+//! point the replay test uses): any result but a panic, abort or huge allocation is fine.
 #![no_main]
 
 libfuzzer_sys::fuzz_target!(|data: &[u8]| {
-    let _ = cafm_mesh::read_bytes(std::path::Path::new("fuzz.glb"), data);
+    cafm_fuzz::mesh::read("glb", data);
 });

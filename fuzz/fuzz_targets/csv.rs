@@ -1,0 +1,7 @@
+//! Fuzz target `csv`: the bytes through `cafm_fuzz::dataset::csv`, the entry point the
+//! replay test (`crates/dataset/tests/fuzz_corpus.rs`) also uses.
+#![no_main]
+
+libfuzzer_sys::fuzz_target!(|data: &[u8]| {
+    cafm_fuzz::dataset::csv(data);
+});

@@ -1,0 +1,7 @@
+//! Landmark-scheme JSON through `LandmarkScheme::from_json_str` (vertex count 1256,
+//! the CAFM topology).
+#![no_main]
+
+libfuzzer_sys::fuzz_target!(|data: &[u8]| {
+    cafm_fuzz::model::scheme_json(data);
+});
