@@ -99,6 +99,15 @@ fn centroid_size(points: &[[f64; 3]]) -> f64 {
         .sqrt()
 }
 
+/// A Procrustes failure, naming the mesh (`BuildError` has no variant that carries a
+/// name for it, so the mesh crate's invalid-mesh error does).
+fn alignment_failed(name: &str, why: &str) -> BuildError {
+    BuildError::Mesh(cafm_mesh::MeshError::InvalidMesh {
+        path: Some(name.into()),
+        message: format!("cannot align it (Procrustes): {why}"),
+    })
+}
+
 /// The transform of the given kind that best maps `source` onto `target` in the
 /// least-squares sense, `min Σ‖s·R·xᵢ + t − yᵢ‖²` (Umeyama 1991: the SVD of the
 /// cross-covariance, with a sign fix so R is a rotation, never a reflection).
@@ -132,7 +141,17 @@ pub fn procrustes(
             name: name.to_owned(),
         });
     }
-    let (u, s, v) = svd3(h)?;
+    // Coordinates whose squares overflow make H infinite and the SVD fail; say so with
+    // the mesh's name instead of the SVD's.
+    if !var_x.is_finite() || h.iter().flatten().any(|x| !x.is_finite()) {
+        return Err(alignment_failed(
+            name,
+            "coordinates so large that their squares overflow",
+        ));
+    }
+    let (u, s, v) = svd3(h).map_err(|_| {
+        alignment_failed(name, "the 3×3 singular value decomposition did not converge")
+    })?;
     let det = |m: &[[f64; 3]; 3]| {
         m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
             - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])

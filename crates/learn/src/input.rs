@@ -18,6 +18,13 @@ pub struct MeshSet {
     pub triangles: Vec<[u32; 3]>,
 }
 
+/// Largest coordinate magnitude a training mesh may have. Procrustes squares and sums
+/// coordinates (the cross-covariance, the centroid size), which overflow to infinity
+/// near 1e154 and lose all precision long before; no real mesh, in any unit, comes near
+/// 1e12, so anything beyond is a corrupt or hostile file and is refused at read time,
+/// naming the file and the vertex.
+pub(crate) const MAX_ABS_COORDINATE: f64 = 1e12;
+
 /// Extensions [`MeshSet::read_dir`] picks up (compared case-insensitively).
 const MESH_EXTENSIONS: [&str; 4] = ["obj", "ply", "gltf", "glb"];
 
@@ -58,7 +65,8 @@ impl MeshSet {
 
     /// A set from meshes in memory, checking dense correspondence: every mesh has
     /// the first one's vertex count and exactly its triangles (same indices, same
-    /// order), and finite vertices. At least two meshes are needed for a model.
+    /// order), and finite vertices no larger than 1e12 in magnitude. At least two
+    /// meshes are needed for a model.
     pub fn new(meshes: Vec<(PathBuf, TriMesh)>) -> Result<Self, BuildError> {
         if meshes.len() < 2 {
             return Err(BuildError::TooFewMeshes {
@@ -78,6 +86,22 @@ impl MeshSet {
                     path: path.clone(),
                     vertex,
                 });
+            }
+            if let Some((vertex, p)) = mesh
+                .positions
+                .iter()
+                .enumerate()
+                .find(|(_, p)| p.iter().any(|x| x.abs() > MAX_ABS_COORDINATE))
+            {
+                // BuildError has no variant for this; the mesh crate's invalid-mesh error
+                // names the file and says what is wrong.
+                return Err(BuildError::Mesh(cafm_mesh::MeshError::InvalidMesh {
+                    path: Some(path.clone()),
+                    message: format!(
+                        "vertex {vertex} has coordinate {p:?}, beyond ±{MAX_ABS_COORDINATE:e} \
+                         (no real mesh is that large; the file is corrupt)"
+                    ),
+                }));
             }
             if mesh.positions.len() != ref_mesh.positions.len() {
                 return Err(BuildError::VertexCount {
