@@ -214,13 +214,17 @@ fn peek_lines(path: &Path, lines: usize) -> Result<Vec<u8>, DatasetError> {
             File::open(path).map_err(|e| DatasetError::io(path, e))?,
         ),
     };
-    let newlines = |b: &[u8]| b.iter().filter(|&&c| c == b'\n').count();
+    // Counted as bytes arrive, so a long first line costs one pass.
+    let mut newlines = buf.iter().filter(|&&c| c == b'\n').count();
     let mut chunk = [0u8; 4096];
     let mut result = Ok(());
-    while newlines(&buf) < lines && buf.len() < MAX_HEADER_BYTES {
+    while newlines < lines && buf.len() < MAX_HEADER_BYTES {
         match src.read(&mut chunk) {
             Ok(0) => break,
-            Ok(n) => buf.extend_from_slice(&chunk[..n]),
+            Ok(n) => {
+                newlines += chunk[..n].iter().filter(|&&c| c == b'\n').count();
+                buf.extend_from_slice(&chunk[..n]);
+            }
             Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
             Err(e) => {
                 result = Err(DatasetError::io(path, e));
