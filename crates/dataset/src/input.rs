@@ -136,7 +136,10 @@ fn shown_fields(fields: &[String]) -> String {
 fn describe_fields(fields: &[String]) -> String {
     let hint = if fields.len() == 1 && fields[0].contains('\t') {
         "; the fields are separated by tabs, not commas"
-    } else if fields.iter().any(|f| f.eq_ignore_ascii_case("image") && f != "image") {
+    } else if fields
+        .iter()
+        .any(|f| f.eq_ignore_ascii_case("image") && f != "image")
+    {
         "; column names are lower-case"
     } else {
         ""
@@ -550,10 +553,8 @@ impl LandmarkReader {
         check_height(image_height)?;
         let format = match format {
             Some(f) => f,
-            None => {
-                classify(&bytes[..bytes.len().min(MAX_HEADER_BYTES)])
-                    .map_err(|m| not_recognised(name, &m))?
-            }
+            None => classify(&bytes[..bytes.len().min(MAX_HEADER_BYTES)])
+                .map_err(|m| not_recognised(name, &m))?,
         };
         if format == InputFormat::Cat9 {
             return Err(DatasetError::Options {
@@ -562,7 +563,13 @@ impl LandmarkReader {
                     .into(),
             });
         }
-        Self::from_source(name, Box::new(io::Cursor::new(bytes)), format, scheme, image_height)
+        Self::from_source(
+            name,
+            Box::new(io::Cursor::new(bytes)),
+            format,
+            scheme,
+            image_height,
+        )
     }
 
     fn from_source(
@@ -589,7 +596,10 @@ impl LandmarkReader {
         // The first data row: read now, so an input without rows fails before any output.
         let next_row = |csv: &mut csv::Reader<Source>| -> Result<csv::ByteRecord, DatasetError> {
             let mut r = csv::ByteRecord::new();
-            if csv.read_byte_record(&mut r).map_err(|e| csv_error(path, e))? {
+            if csv
+                .read_byte_record(&mut r)
+                .map_err(|e| csv_error(path, e))?
+            {
                 Ok(r)
             } else {
                 Err(input_err(
@@ -679,8 +689,7 @@ impl LandmarkReader {
             collect_cat_files(path, &mut files)?;
             if files.is_empty() {
                 return Err(input_err(
-                    "the folder holds no .cat files (searched recursively): nothing to fit"
-                        .into(),
+                    "the folder holds no .cat files (searched recursively): nothing to fit".into(),
                 ));
             }
             // Sorted by path so every run sees the same order.

@@ -53,7 +53,11 @@ fn the_seeds_read_as_what_they_hold() {
     assert_eq!(row.height, Some(427.0));
     for (file, format, rows) in [
         ("csv/ours.csv", None, 3),
-        ("cafm15/with_header.csv", Some(cafm_dataset::InputFormat::Cafm15), 2),
+        (
+            "cafm15/with_header.csv",
+            Some(cafm_dataset::InputFormat::Cafm15),
+            2,
+        ),
         ("cafm15/headerless.csv", None, 3),
     ] {
         let scheme = if file.starts_with("csv") {
@@ -62,14 +66,9 @@ fn the_seeds_read_as_what_they_hold() {
             cafm_model::LandmarkScheme::cafm13()
         };
         let bytes = std::fs::read(corpus.join(file)).unwrap();
-        let reader = cafm_dataset::LandmarkReader::from_bytes(
-            Path::new(file),
-            bytes,
-            format,
-            &scheme,
-            None,
-        )
-        .unwrap();
+        let reader =
+            cafm_dataset::LandmarkReader::from_bytes(Path::new(file), bytes, format, &scheme, None)
+                .unwrap();
         let all: Vec<_> = reader.map(Result::unwrap).collect();
         assert_eq!(all.len(), rows, "{file}");
         assert!(all.iter().all(|r| r.points.is_ok()), "{file}: {all:?}");

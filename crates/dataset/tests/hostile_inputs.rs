@@ -67,7 +67,10 @@ fn input_message(e: DatasetError, path: &Path) -> String {
             assert!(e.to_string().starts_with(&path.display().to_string()));
             message.clone()
         }
-        other => panic!("expected an Input error for {}, got {other:?}", path.display()),
+        other => panic!(
+            "expected an Input error for {}, got {other:?}",
+            path.display()
+        ),
     }
 }
 
@@ -100,10 +103,15 @@ fn a_fifo_named_like_a_cat_file_is_refused_without_being_opened() {
     // Named directly as the input, too.
     let fifo2 = fifo.clone();
     let rows = within_timeout("reading a FIFO .cat file", move || {
-        LandmarkReader::open(&fifo2, InputFormat::detect(&fifo2).unwrap(), &scheme9(), None)
-            .unwrap()
-            .map(Result::unwrap)
-            .collect::<Vec<_>>()
+        LandmarkReader::open(
+            &fifo2,
+            InputFormat::detect(&fifo2).unwrap(),
+            &scheme9(),
+            None,
+        )
+        .unwrap()
+        .map(Result::unwrap)
+        .collect::<Vec<_>>()
     });
     assert!(rows[0].points.is_err());
 }
@@ -133,7 +141,11 @@ fn a_headerless_cafm15_file_keeps_its_first_row() {
     assert_eq!(rows[0].points.as_ref().unwrap()[0], Some([2.5, 7.0]));
     // With a header line the same rows come out, numbered one line later.
     let header = (1..=15).map(|i| format!(",x{i},y{i}")).collect::<String>();
-    let path = write(dir.path(), "with_header.csv", &format!("image{header}\n{text}"));
+    let path = write(
+        dir.path(),
+        "with_header.csv",
+        &format!("image{header}\n{text}"),
+    );
     let reader = LandmarkReader::open(&path, InputFormat::Cafm15, &scheme13(), None).unwrap();
     assert!(reader.has_header());
     assert_eq!(reader.header_description(), "first line: a header");
@@ -221,7 +233,10 @@ fn unrecognised_headers_say_so_name_the_file_and_show_what_is_expected() {
     let null = Path::new("/dev/null");
     if null.exists() {
         let m = input_message(InputFormat::detect(null).unwrap_err(), null);
-        assert!(m.contains("the header was not recognised (the file is empty)"), "{m}");
+        assert!(
+            m.contains("the header was not recognised (the file is empty)"),
+            "{m}"
+        );
     }
 }
 
@@ -233,12 +248,16 @@ fn empty_inputs_are_errors_at_open_time() {
     assert!(input_message(e, &header_only).contains("has a header but no rows"));
     let header15 = (1..=15).map(|i| format!(",x{i},y{i}")).collect::<String>();
     let header_only15 = write(dir.path(), "h15.csv", &format!("image{header15}\n"));
-    let e = LandmarkReader::open(&header_only15, InputFormat::Cafm15, &scheme13(), None)
-        .unwrap_err();
+    let e =
+        LandmarkReader::open(&header_only15, InputFormat::Cafm15, &scheme13(), None).unwrap_err();
     assert!(input_message(e, &header_only15).contains("has a header but no rows"));
     let empty = write(dir.path(), "e.csv", "");
     for format in [InputFormat::Csv, InputFormat::Cafm15] {
-        let scheme = if format == InputFormat::Csv { scheme9() } else { scheme13() };
+        let scheme = if format == InputFormat::Csv {
+            scheme9()
+        } else {
+            scheme13()
+        };
         let e = LandmarkReader::open(&empty, format, &scheme, None).unwrap_err();
         assert!(input_message(e, &empty).contains("the file is empty"));
     }

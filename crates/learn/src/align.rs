@@ -150,7 +150,10 @@ pub fn procrustes(
         ));
     }
     let (u, s, v) = svd3(h).map_err(|_| {
-        alignment_failed(name, "the 3×3 singular value decomposition did not converge")
+        alignment_failed(
+            name,
+            "the 3×3 singular value decomposition did not converge",
+        )
     })?;
     let det = |m: &[[f64; 3]; 3]| {
         m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])

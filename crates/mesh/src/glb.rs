@@ -324,8 +324,8 @@ pub(crate) fn parse_gltf(
         }
         Err(e) => return Err(fmt(e.to_string())),
     };
-    let buffers = load_buffers(&gltf.document, gltf.blob.as_deref(), folder)
-        .map_err(|e| match e {
+    let buffers =
+        load_buffers(&gltf.document, gltf.blob.as_deref(), folder).map_err(|e| match e {
             BufferError::Message(m) => fmt(format!("cannot load glTF buffers: {m}")),
             BufferError::Mesh(e) => e,
         })?;
@@ -345,8 +345,14 @@ pub(crate) fn parse_gltf(
             let pos_acc = prim
                 .get(&::gltf::Semantic::Positions)
                 .ok_or_else(|| fmt(format!("{} has no POSITION", what())))?;
-            check_accessor(&pos_acc, &[DataType::F32], Dimensions::Vec3, &buffers, total)
-                .map_err(|m| fmt(format!("{}: POSITION accessor: {m}", what())))?;
+            check_accessor(
+                &pos_acc,
+                &[DataType::F32],
+                Dimensions::Vec3,
+                &buffers,
+                total,
+            )
+            .map_err(|m| fmt(format!("{}: POSITION accessor: {m}", what())))?;
             if let Some(acc) = prim.indices() {
                 check_accessor(
                     &acc,
@@ -438,9 +444,9 @@ fn load_buffers(
                 (blob.to_vec(), "the GLB binary chunk".to_string())
             }
             ::gltf::buffer::Source::Uri(uri) if uri.starts_with("data:") => {
-                let (head, payload) = uri.split_once(',').ok_or_else(|| {
-                    format!("buffer {i}: malformed data: URI (no comma)")
-                })?;
+                let (head, payload) = uri
+                    .split_once(',')
+                    .ok_or_else(|| format!("buffer {i}: malformed data: URI (no comma)"))?;
                 if !head.ends_with(";base64") {
                     return Err(format!(
                         "buffer {i}: only base64 data: URIs are supported, found {head:?}"
@@ -505,10 +511,12 @@ fn external_path(folder: Option<&Path>, uri: &str) -> Result<std::path::PathBuf,
     if decoded.starts_with(['/', '\\']) || rel.is_absolute() || rel.has_root() {
         return refuse("an absolute path");
     }
-    if rel
-        .components()
-        .any(|c| !matches!(c, std::path::Component::Normal(_) | std::path::Component::CurDir))
-        || decoded.split(['/', '\\']).any(|c| c == "..")
+    if rel.components().any(|c| {
+        !matches!(
+            c,
+            std::path::Component::Normal(_) | std::path::Component::CurDir
+        )
+    }) || decoded.split(['/', '\\']).any(|c| c == "..")
     {
         return refuse("a path leaving the folder (`..`)");
     }

@@ -226,12 +226,21 @@ fn a_buffer_file_is_read_only_up_to_its_declared_length_and_must_have_it() {
     // A shorter file than declared.
     std::fs::write(dir.path().join("short.bin"), &bin[..10]).unwrap();
     let m = error_of(&gltf_with_uri(dir.path(), "short.bin", bin.len()));
-    assert!(m.contains("declares 42 bytes") && m.contains("holds 10"), "{m}");
+    assert!(
+        m.contains("declares 42 bytes") && m.contains("holds 10"),
+        "{m}"
+    );
     // A folder named as the buffer.
     std::fs::create_dir(dir.path().join("d.bin")).unwrap();
     let e = read(&gltf_with_uri(dir.path(), "d.bin", bin.len())).unwrap_err();
     assert!(
-        matches!(&e, MeshError::NotRegularFile { kind: "a folder", .. }),
+        matches!(
+            &e,
+            MeshError::NotRegularFile {
+                kind: "a folder",
+                ..
+            }
+        ),
         "{e:?}"
     );
 }
@@ -261,7 +270,10 @@ fn fifos_and_devices_are_refused_without_being_opened() {
         assert!(e.to_string().contains("not a regular file"), "{e}");
         // A glTF buffer that is a FIFO inside the folder.
         let fifo = dir.path().join("buf.bin");
-        assert!(mkfifo(&fifo, "fifos_and_devices_are_refused_without_being_opened"));
+        assert!(mkfifo(
+            &fifo,
+            "fifos_and_devices_are_refused_without_being_opened"
+        ));
         let e = read(&gltf_with_uri(dir.path(), "buf.bin", 44)).unwrap_err();
         assert!(
             matches!(&e, MeshError::NotRegularFile { kind: "a FIFO", .. }),
@@ -275,7 +287,13 @@ fn fifos_and_devices_are_refused_without_being_opened() {
         std::os::unix::fs::symlink("/dev/zero", &zero).unwrap();
         let e = read(&zero).unwrap_err();
         assert!(
-            matches!(&e, MeshError::NotRegularFile { kind: "a device", .. }),
+            matches!(
+                &e,
+                MeshError::NotRegularFile {
+                    kind: "a device",
+                    ..
+                }
+            ),
             "{e:?}"
         );
     }

@@ -80,9 +80,9 @@ fn decode_body(body: &[u8]) -> Result<(Body, usize), bincode::error::DecodeError
 fn describe_decode_error(e: &bincode::error::DecodeError) -> String {
     use bincode::error::DecodeError as E;
     match e {
-        E::UnexpectedEnd { additional } => format!(
-            "it ends {additional} byte(s) before its content does (truncated or forged)"
-        ),
+        E::UnexpectedEnd { additional } => {
+            format!("it ends {additional} byte(s) before its content does (truncated or forged)")
+        }
         E::LimitExceeded => {
             "a length stored in it is larger than the file could hold (forged or corrupt)"
                 .to_string()

@@ -246,7 +246,8 @@ fn parse_dims(text: &[u8], i: usize) -> Result<(Vec<u64>, usize), String> {
         .position(|&b| b == close)
         .map(|p| i + p)
         .ok_or("the header's shape is not closed")?;
-    let inner = std::str::from_utf8(&text[i + 1..end]).map_err(|_| "the header's shape is not text")?;
+    let inner =
+        std::str::from_utf8(&text[i + 1..end]).map_err(|_| "the header's shape is not text")?;
     let mut dims = Vec::new();
     let parts: Vec<&str> = inner.split(',').map(str::trim).collect();
     for (k, part) in parts.iter().enumerate() {

@@ -52,5 +52,8 @@ fn the_harness_release_and_forged_file_are_valid() {
     // A forged file around a real body reads back as the model it holds.
     let bytes = model.to_model_file_bytes().unwrap();
     assert!(harness::model_file(&bytes));
-    assert!(harness::model_file(&bytes[52..]), "the body wrapped by the harness");
+    assert!(
+        harness::model_file(&bytes[52..]),
+        "the body wrapped by the harness"
+    );
 }

@@ -248,7 +248,11 @@ fn a_forged_length_cannot_make_the_reader_allocate() {
         .windows(desc.len())
         .position(|w| w == desc.as_bytes())
         .expect("the description is stored verbatim");
-    assert_eq!(usize::from(body[at - 1]), desc.len(), "a one-byte varint length");
+    assert_eq!(
+        usize::from(body[at - 1]),
+        desc.len(),
+        "a one-byte varint length"
+    );
     let mut forged_body = body[..at - 1].to_vec();
     forged_body.push(0xFD);
     forged_body.extend_from_slice(&(1u64 << 40).to_le_bytes());

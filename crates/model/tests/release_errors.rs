@@ -347,7 +347,10 @@ fn forged_headers_are_errors() {
             "{'descr': '<f8', 'fortran_order': False, 'shape': (1,), 'shape': (2,), }".into(),
             "names 'shape' twice",
         ),
-        ("{'descr': '<f8', 'fortran_order': False, }".into(), "no 'shape'"),
+        (
+            "{'descr': '<f8', 'fortran_order': False, }".into(),
+            "no 'shape'",
+        ),
         (
             "{'descr': '<f8', 'fortran_order': False, 'shape': (-1,), }".into(),
             "non-integer entry",
