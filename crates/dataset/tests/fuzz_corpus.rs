@@ -21,9 +21,12 @@ fn inputs(target: &str) -> Vec<PathBuf> {
     out
 }
 
+/// A fuzz target's name and its entry point.
+type Target = (&'static str, fn(&[u8]));
+
 #[test]
 fn every_corpus_and_regression_file_replays_without_panic() {
-    let targets: [(&str, fn(&[u8])); 4] = [
+    let targets: [Target; 4] = [
         ("csv", harness::csv),
         ("cafm15", harness::cafm15),
         ("cat", harness::cat),

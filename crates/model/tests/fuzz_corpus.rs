@@ -19,9 +19,12 @@ fn inputs(target: &str) -> Vec<PathBuf> {
     out
 }
 
+/// A fuzz target's name and its entry point.
+type Target = (&'static str, fn(&[u8]) -> bool);
+
 #[test]
 fn every_corpus_and_regression_file_replays_without_panic() {
-    let targets: [(&str, fn(&[u8]) -> bool); 4] = [
+    let targets: [Target; 4] = [
         ("npy", harness::release_with),
         ("model_file", harness::model_file),
         ("scheme_json", |d| {
