@@ -310,6 +310,7 @@ pub(crate) fn parse_gltf(
     folder: Option<&Path>,
 ) -> Result<TriMesh, MeshError> {
     let fmt = |m: String| MeshError::format(path, m);
+    check_accessor_indices(bytes).map_err(fmt)?;
     let gltf = match ::gltf::Gltf::from_slice(bytes) {
         Ok(g) => g,
         // Many exporters omit POSITION min/max although the spec requires them; they
@@ -403,6 +404,33 @@ pub(crate) fn parse_gltf(
         return Err(fmt("no triangle primitives".into()));
     }
     Ok(mesh)
+}
+
+/// Checks that every primitive's attributes and indices name an accessor that exists,
+/// before the gltf crate validates the file: its validation of POSITION indexes the
+/// accessor list unchecked and panics on a dangling index (gltf-json 1.4.1,
+/// `mesh.rs:151`, found by the `glb` fuzz target).
+fn check_accessor_indices(bytes: &[u8]) -> Result<(), String> {
+    let Ok(unchecked) = ::gltf::Gltf::from_slice_without_validation(bytes) else {
+        // Not parseable at all: `from_slice` reports why.
+        return Ok(());
+    };
+    let root = unchecked.document.as_json();
+    let count = root.accessors.len();
+    for (m, mesh) in root.meshes.iter().enumerate() {
+        for (p, prim) in mesh.primitives.iter().enumerate() {
+            let attributes = prim.attributes.values().map(|i| i.value());
+            if let Some(bad) = attributes
+                .chain(prim.indices.iter().map(|i| i.value()))
+                .find(|&i| i >= count)
+            {
+                return Err(format!(
+                    "mesh {m} primitive {p} refers to accessor {bad}, but the file has {count}"
+                ));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Why a buffer could not be loaded: a message for the glTF file, or an error that
