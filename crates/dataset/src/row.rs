@@ -5,7 +5,7 @@
 use std::path::PathBuf;
 
 use cafm_camera::ImageFrame;
-use cafm_fit::{FitResult, FitWorkspace, Fitter, Landmarks};
+use cafm_fit::{Convergence, FitResult, FitWorkspace, Fitter, Landmarks};
 use cafm_mesh::{MeshFormat, TriMesh};
 use cafm_model::{LandmarkScheme, MorphableModel};
 
@@ -68,6 +68,8 @@ pub(crate) struct RowOutput {
     pub(crate) cafm: Option<CafmRow>,
     pub(crate) failure: Option<String>,
     pub(crate) rmse: f64,
+    /// How the fit stopped (`None` for a failed row).
+    pub(crate) convergence: Option<Convergence>,
 }
 
 pub(crate) struct RowContext<'a> {
@@ -111,6 +113,7 @@ impl RowContext<'_> {
             cafm: None,
             failure: Some(reason),
             rmse: f64::NAN,
+            convergence: None,
         }
     }
 
@@ -197,7 +200,7 @@ impl RowContext<'_> {
                 triangles: self.model.triangles().to_vec(),
             };
             let path = dir.join(format!("{name}.{}", mesh_extension(*format)));
-            cafm_mesh::write(&path, &mesh, *format)?;
+            crate::output::write_mesh(&path, &mesh, *format)?;
         }
         Ok(RowOutput {
             params: params_line(row, result),
@@ -206,6 +209,7 @@ impl RowContext<'_> {
             cafm,
             failure: None,
             rmse: result.rmse,
+            convergence: Some(result.convergence),
         })
     }
 }
