@@ -345,10 +345,10 @@ pub(crate) fn parse_ply(path: &Path, bytes: &[u8]) -> Result<TriMesh, MeshError>
                 .ok_or_else(|| {
                     fail("element face has no list property vertex_indices or vertex_index".into())
                 })?;
-            if let Property::List { item, .. } = el.props[p] {
-                if item.is_float() {
-                    return Err(fail("face vertex indices must be integers".into()));
-                }
+            if let Property::List { item, .. } = el.props[p]
+                && item.is_float()
+            {
+                return Err(fail("face vertex indices must be integers".into()));
             }
             Some(p)
         } else {
