@@ -5,9 +5,39 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::Context;
-use cafm::dataset::{InputFormat, Job, Outputs, Progress, RunOptions, SchemeChoice};
+use cafm::dataset::{
+    CAFM_FILES, InputFormat, Job, LANDMARKS_FILE, MESHES_DIR, Outputs, PARAMS_FILE, PROJECTED_FILE,
+    Progress, RunOptions, SUMMARY_FILE, SchemeChoice,
+};
 use cafm::fit::{FitOptions, Method};
 use cafm::model::{MorphableModel, SigmaMeaning};
+
+use crate::guard::Inputs;
+use crate::ui::{self, errln};
+
+/// The smallest λ accepted: 1e-6 = σ_noise² for 0.001 px landmark noise, far below any
+/// annotation. Below it the prior is lost to rounding and, with more components than
+/// landmark coordinates, the fit is indeterminate; subnormal λ (1e-320) fails every row.
+pub const LAMBDA_MIN: f64 = 1e-6;
+/// The largest λ accepted: at 1e9 the fitted α is 0 to rounding (the mean shape) for both
+/// the CAFM release and the demo model; larger values only hide a typo.
+pub const LAMBDA_MAX: f64 = 1e9;
+
+/// Parses `--lambda`: a number in [`LAMBDA_MIN`, `LAMBDA_MAX`].
+fn parse_lambda(s: &str) -> Result<f64, String> {
+    let v: f64 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("not a number: {s:?}"))?;
+    if (LAMBDA_MIN..=LAMBDA_MAX).contains(&v) {
+        Ok(v)
+    } else {
+        Err(format!(
+            "λ = {v:e} is outside [{LAMBDA_MIN:e}, {LAMBDA_MAX:e}] (below, the fit is \
+             indeterminate in floating point; above, α is 0)"
+        ))
+    }
+}
 
 /// The demo model and landmarks that `cafm-build` ships.
 const DEMO_DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../fixtures/demo");
@@ -47,8 +77,8 @@ pub struct Args {
     method: String,
     /// Regularisation weight λ of eq. 8 [default: the paper's 3000 for the CAFM release,
     /// whose σ only scales the regulariser; 1 (= σ_noise² for 1 px noise) for models built
-    /// by cafm, whose σ is the data's spread].
-    #[arg(long, value_name = "L")]
+    /// by cafm, whose σ is the data's spread]. Accepted range: 1e-6 to 1e9.
+    #[arg(long, value_name = "L", value_parser = parse_lambda)]
     lambda: Option<f64>,
     /// Algorithm 1 iterations.
     #[arg(long, default_value_t = 10, value_name = "N")]
@@ -88,28 +118,33 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
                 Some(l) => l,
                 None => demo("landmarks.csv", "landmarks", "--landmarks")?,
             };
-            eprintln!("using the demo model {}", m.display());
+            errln!("using the demo model {}", m.display())?;
             (m, l)
         }
     };
-    let model = MorphableModel::load(&model_path)
-        .with_context(|| format!("loading the model {}", model_path.display()))?;
-    eprintln!(
+    let scheme = args
+        .scheme
+        .as_deref()
+        .map_or(SchemeChoice::Default, SchemeChoice::parse);
+    let out = args.out.clone().unwrap_or_else(|| PathBuf::from("out"));
+    refuse_outputs_over_inputs(&model_path, &landmarks, &scheme, &out)?;
+    let model = MorphableModel::load(&model_path).context("loading the model")?;
+    errln!(
         "model: {} ({} vertices, {} components)",
         model_path.display(),
         model.vertex_count(),
         model.component_count()
-    );
+    )?;
     let lambda_default = FitOptions::for_model(&model).lambda;
     if args.lambda.is_none() {
-        eprintln!(
+        errln!(
             "λ = {lambda_default} ({})",
             match model.sigma_meaning() {
                 SigmaMeaning::RegulariserScale =>
                     "the paper's, for a model whose σ only scales the regulariser",
                 _ => "σ is the data's spread: λ = σ_noise² for 1 px landmark noise",
             }
-        );
+        )?;
     }
     let out_given = args.out.is_some();
     let options = RunOptions {
@@ -119,11 +154,8 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             .as_deref()
             .map(str::parse::<InputFormat>)
             .transpose()?,
-        scheme: args
-            .scheme
-            .as_deref()
-            .map_or(SchemeChoice::Default, SchemeChoice::parse),
-        out: args.out.unwrap_or_else(|| PathBuf::from("out")),
+        scheme,
+        out,
         fit: FitOptions {
             method: if args.method == "paper" {
                 Method::Paper
@@ -139,13 +171,18 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         image_height: args.image_height,
     };
     let job = Job::prepare(&model, options)?;
+    if job.total_rows() == Some(0) {
+        anyhow::bail!("{}: no landmark rows to fit", job.landmarks().display());
+    }
     for line in job.describe() {
-        eprintln!("{line}");
+        errln!("{line}")?;
     }
     if !out_given {
-        eprintln!("(no --out given: writing to out/)");
+        errln!("(no --out given: writing to out/)")?;
     }
 
+    // indicatif ignores failed draws in the calls made here (set_position, set_message,
+    // finish_and_clear); `suspend` and `set_tab_width` would panic on them and are not used.
     let bar = std::io::stderr().is_terminal().then(|| progress_bar(&job));
     let mut on_progress = |p: &Progress| {
         if let Some(bar) = &bar {
@@ -157,28 +194,74 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             bar.set_message(format!("{} rows", p.rows));
         }
     };
+    let job_landmarks = job.landmarks().to_owned();
     let summary = job.run(&mut on_progress);
     if let Some(bar) = &bar {
         bar.finish_and_clear();
     }
     let summary = summary?;
-    eprintln!(
-        "{} rows: {} fitted, {} failed; RMSE mean {} px, p95 {} px; {:.3} s, {:.0} fits/s",
-        summary.rows,
-        summary.fitted,
-        summary.failed,
-        fmt_opt(summary.rmse_px.mean),
-        fmt_opt(summary.rmse_px.p95),
-        summary.timing.wall_seconds,
-        summary.timing.fits_per_second
-    );
-    for f in summary.failures.iter().take(10) {
-        eprintln!("  failed row {} ({}): {}", f.row, f.image, f.reason);
+    let landmarks = job_landmarks;
+    if summary.rows == 0 {
+        anyhow::bail!("{}: no landmark rows to fit", landmarks.display());
     }
-    if summary.failures.len() > 10 {
-        eprintln!("  … {} more in summary.json", summary.failures.len() - 10);
+    // The outputs are committed: from here a closed pipe loses only these lines.
+    ui::after_work(ExitCode::from(summary.exit_code()), || {
+        errln!(
+            "{} rows: {} fitted, {} failed; RMSE mean {} px, p95 {} px; {:.3} s, {:.0} fits/s",
+            summary.rows,
+            summary.fitted,
+            summary.failed,
+            fmt_opt(summary.rmse_px.mean),
+            fmt_opt(summary.rmse_px.p95),
+            summary.timing.wall_seconds,
+            summary.timing.fits_per_second
+        )?;
+        for f in summary.failures.iter().take(10) {
+            errln!("  failed row {} ({}): {}", f.row, f.image, f.reason)?;
+        }
+        if summary.failures.len() > 10 {
+            errln!("  … {} more in summary.json", summary.failures.len() - 10)?;
+        }
+        Ok(())
+    })
+}
+
+/// Refuses a run whose outputs (the files in `out` and the `meshes/` folder it replaces)
+/// would replace one of its inputs: the model, the landmark file or the `.cat` files and
+/// JPEGs of a CAT folder, and a scheme file.
+fn refuse_outputs_over_inputs(
+    model: &Path,
+    landmarks: &Path,
+    scheme: &SchemeChoice,
+    out: &Path,
+) -> anyhow::Result<()> {
+    if out.exists() && !out.is_dir() {
+        anyhow::bail!("--out {}: is a file, not a folder", out.display());
     }
-    Ok(ExitCode::from(summary.exit_code()))
+    let mut inputs = Inputs::new();
+    inputs.model(model);
+    if landmarks.is_dir() {
+        inputs.dir(landmarks, true, &|p| {
+            p.extension().and_then(|e| e.to_str()).is_some_and(|e| {
+                ["cat", "jpg", "jpeg"]
+                    .iter()
+                    .any(|x| e.eq_ignore_ascii_case(x))
+            })
+        });
+    } else {
+        inputs.file(landmarks);
+    }
+    if let SchemeChoice::File(f) = scheme {
+        inputs.file(f);
+    }
+    let names = [PARAMS_FILE, SUMMARY_FILE, PROJECTED_FILE, LANDMARKS_FILE]
+        .into_iter()
+        .chain(CAFM_FILES);
+    for name in names {
+        inputs.check_output("--out", &out.join(name))?;
+    }
+    inputs.check_replaced_dir("--out", &out.join(MESHES_DIR))?;
+    Ok(())
 }
 
 fn fmt_opt(v: Option<f64>) -> String {

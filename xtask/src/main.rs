@@ -1,16 +1,27 @@
 //! Project commands, run as `cargo xtask COMMAND` (an alias that builds optimised).
 
+use std::io::Write as _;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
 mod fit_dataset;
+mod guard;
 mod model_cmds;
 mod shape;
+mod ui;
 
 /// CAFM project commands.
 #[derive(Parser)]
-#[command(name = "cargo xtask", version, about)]
+#[command(
+    name = "cargo xtask",
+    version,
+    about,
+    after_help = "Exit status: 0 on success; 1 on an error (bad option, unreadable input, an \
+output that would replace an input, a full disk); fit-dataset: 2 if some rows failed. When \
+a pipe's reader closes early (`| head`), a command stops quietly: status 0 if its work was \
+done, else 141."
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -33,7 +44,10 @@ enum Command {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(err) => return usage(&err),
+    };
     let result = match cli.command {
         Command::Shape(args) => shape::run(args),
         Command::FitDataset(args) => fit_dataset::run(args),
@@ -42,11 +56,24 @@ fn main() -> ExitCode {
         Command::ExportGltf(args) => model_cmds::export(args),
         Command::BuildDemo(args) => model_cmds::build_demo(args),
     };
-    match result {
-        Ok(code) => code,
-        Err(err) => {
-            eprintln!("error: {err:#}");
-            ExitCode::from(1)
+    result.unwrap_or_else(|err| ui::fail(&err))
+}
+
+/// `--help` and `--version` (exit 0) or a command-line error (exit 1: clap's own 2 is
+/// fit-dataset's "some rows failed").
+fn usage(err: &clap::Error) -> ExitCode {
+    let code = if err.use_stderr() { 1 } else { 0 };
+    // clap does not flush; a help text lost to a full disk must be seen here.
+    match err.print().and_then(|()| std::io::stdout().flush()) {
+        Ok(()) => ExitCode::from(code),
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => ExitCode::from(code),
+        Err(source) => {
+            let stream = if err.use_stderr() {
+                ui::Stream::Err
+            } else {
+                ui::Stream::Out
+            };
+            ui::fail(&ui::OutputError { stream, source }.into())
         }
     }
 }

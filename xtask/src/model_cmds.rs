@@ -10,13 +10,25 @@ use cafm::build::{
 };
 use cafm::model::MorphableModel;
 
+use crate::guard::{Inputs, check_extension};
+use crate::ui::{self, outln};
+
+/// What `MeshSet::read_dir` reads: OBJ, PLY, glTF and GLB files directly in the folder.
+fn is_mesh_file(p: &Path) -> bool {
+    p.extension().and_then(|e| e.to_str()).is_some_and(|e| {
+        ["obj", "ply", "gltf", "glb"]
+            .iter()
+            .any(|m| e.eq_ignore_ascii_case(m))
+    })
+}
+
 /// Arguments of build-model.
 #[derive(clap::Args)]
 pub struct BuildArgs {
     /// Folder of meshes in dense correspondence (OBJ, PLY, glTF/GLB; read in name order).
     #[arg(long)]
     meshes: PathBuf,
-    /// The model file to write.
+    /// The model file to write (`.cafm`).
     #[arg(long)]
     out: PathBuf,
     /// Keep exactly this many principal components.
@@ -48,7 +60,8 @@ pub struct ReportArgs {
     /// Seed of the specificity samples.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Also write the report as JSON to this file (`-` for standard output instead of the table).
+    /// Also write the report as JSON to this `.json` file (`-` for standard output instead of
+    /// the table).
     #[arg(long)]
     json: Option<PathBuf>,
 }
@@ -83,6 +96,10 @@ pub fn build(args: BuildArgs) -> anyhow::Result<ExitCode> {
         (None, Some(v)) => Components::Variance(v),
         (None, None) => Components::default(),
     };
+    check_extension("--out", &args.out, &["cafm"])?;
+    Inputs::new()
+        .dir(&args.meshes, false, &is_mesh_file)
+        .check_output("--out", &args.out)?;
     let set = MeshSet::read_dir(&args.meshes)?;
     let (model, summary) = build_model(
         &set,
@@ -92,20 +109,31 @@ pub fn build(args: BuildArgs) -> anyhow::Result<ExitCode> {
         },
     )?;
     model.write_model_file(&args.out)?;
-    println!(
-        "{}: {} meshes × {} vertices, {} alignment, {} components keeping {:.2} % of the variance",
-        args.out.display(),
-        summary.meshes,
-        summary.vertices,
-        summary.alignment,
-        summary.components,
-        100.0 * summary.variance_kept
-    );
-    Ok(ExitCode::SUCCESS)
+    ui::after_work(ExitCode::SUCCESS, || {
+        outln!(
+            "{}: {} meshes × {} vertices, {} alignment, {} components keeping {:.2} % of the variance",
+            args.out.display(),
+            summary.meshes,
+            summary.vertices,
+            summary.alignment,
+            summary.components,
+            100.0 * summary.variance_kept
+        )
+    })
 }
 
 /// model-report: compactness, generalisation, specificity as a table (and JSON).
 pub fn report(args: ReportArgs) -> anyhow::Result<ExitCode> {
+    let json_file = args.json.as_deref().filter(|p| *p != Path::new("-"));
+    if let Some(p) = json_file {
+        check_extension("--json", p, &["json"])?;
+        let mut inputs = Inputs::new();
+        inputs.model(&args.model);
+        if let Some(meshes) = &args.meshes {
+            inputs.dir(meshes, false, &is_mesh_file);
+        }
+        inputs.check_output("--json", p)?;
+    }
     let model = MorphableModel::load(&args.model)?;
     let set = args.meshes.as_deref().map(MeshSet::read_dir).transpose()?;
     let alignment = args
@@ -120,26 +148,42 @@ pub fn report(args: ReportArgs) -> anyhow::Result<ExitCode> {
     };
     let report = quality_report(&model, set.as_ref(), &options)?;
     let json = serde_json::to_string_pretty(&report)?;
-    match args.json.as_deref() {
-        Some(p) if p == Path::new("-") => println!("{json}"),
-        Some(p) => {
-            std::fs::write(p, json + "\n").with_context(|| format!("writing {}", p.display()))?;
-            print!("{}", report.table());
-        }
-        None => print!("{}", report.table()),
+    if let Some(p) = json_file {
+        std::fs::write(p, json.clone() + "\n")
+            .with_context(|| format!("writing {}", p.display()))?;
     }
-    Ok(ExitCode::SUCCESS)
+    // The report is computed: a reader that stops reading it early ends the command quietly.
+    ui::after_work(ExitCode::SUCCESS, || {
+        if args.json.is_some() && json_file.is_none() {
+            outln!("{json}")
+        } else {
+            ui::write(ui::Stream::Out, format_args!("{}", report.table()))
+        }
+    })
 }
 
 /// export-gltf: the mean mesh with one morph target (+1σ) per component.
 pub fn export(args: ExportArgs) -> anyhow::Result<ExitCode> {
+    check_extension("--out", &args.out, &["glb"])?;
+    Inputs::new()
+        .model(&args.model)
+        .check_output("--out", &args.out)?;
     let model = MorphableModel::load(&args.model)?;
+    if let Some(k) = args.components {
+        let available = model.component_count();
+        anyhow::ensure!(
+            (1..=available).contains(&k),
+            "--components {k}: {} has {available} components; choose 1 to {available}",
+            args.model.display()
+        );
+    }
     let k = build::export_gltf(&model, &args.out, args.components)?;
-    println!(
-        "{}: mean mesh with {k} morph targets (PC01 … = +1σ of each component)",
-        args.out.display()
-    );
-    Ok(ExitCode::SUCCESS)
+    ui::after_work(ExitCode::SUCCESS, || {
+        outln!(
+            "{}: mean mesh with {k} morph targets (PC01 … = +1σ of each component)",
+            args.out.display()
+        )
+    })
 }
 
 /// build-demo: regenerates the demo model and landmark file (`fixtures/demo`).
@@ -153,13 +197,14 @@ pub fn build_demo(args: DemoArgs) -> anyhow::Result<ExitCode> {
     let csv_path = args.out.join("landmarks.csv");
     std::fs::write(&csv_path, build::demo_landmarks_csv(&model)?)
         .with_context(|| format!("writing {}", csv_path.display()))?;
-    println!(
-        "{}: {} vertices, {} components; {}: {} rows",
-        model_path.display(),
-        model.vertex_count(),
-        model.component_count(),
-        csv_path.display(),
-        build::DEMO_LANDMARK_ROWS
-    );
-    Ok(ExitCode::SUCCESS)
+    ui::after_work(ExitCode::SUCCESS, || {
+        outln!(
+            "{}: {} vertices, {} components; {}: {} rows",
+            model_path.display(),
+            model.vertex_count(),
+            model.component_count(),
+            csv_path.display(),
+            build::DEMO_LANDMARK_ROWS
+        )
+    })
 }

@@ -7,6 +7,9 @@ use anyhow::{Context, bail};
 use cafm::mesh::{self, MeshFormat};
 use cafm::model::{MorphableModel, Spread};
 
+use crate::guard::{Inputs, check_extension};
+use crate::ui::{self, errln};
+
 /// Arguments of `shape`.
 #[derive(clap::Args)]
 pub struct Args {
@@ -36,28 +39,33 @@ pub struct Args {
 
 /// Runs `shape`.
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
-    let model = MorphableModel::load(&args.model)
-        .with_context(|| format!("loading the model {}", args.model.display()))?;
-    let alpha = match (&args.alpha, args.sample) {
-        (Some(alpha), _) => alpha.clone(),
-        (None, Some(seed)) => model.sample(seed, spread_for(&model, args.spread.as_deref())?),
-        (None, None) => Vec::new(),
-    };
+    // The format (so the extension) is checked before anything is read or written.
+    check_extension("--out", &args.out, &["obj", "ply", "glb"])?;
     let format = if args.out.to_string_lossy().ends_with(".ascii.ply") {
         MeshFormat::PlyAscii
     } else {
         MeshFormat::from_path(&args.out)?
     };
+    Inputs::new()
+        .model(&args.model)
+        .check_output("--out", &args.out)?;
+    let model = MorphableModel::load(&args.model).context("loading the model")?;
+    let alpha = match (&args.alpha, args.sample) {
+        (Some(alpha), _) => alpha.clone(),
+        (None, Some(seed)) => model.sample(seed, spread_for(&model, args.spread.as_deref())?),
+        (None, None) => Vec::new(),
+    };
     let mesh = model.mesh(&alpha)?;
     mesh::write(&args.out, &mesh, format)?;
-    eprintln!(
-        "wrote {} ({} vertices, {} triangles, {} non-zero coefficients)",
-        args.out.display(),
-        mesh.positions.len(),
-        mesh.triangles.len(),
-        alpha.iter().filter(|a| **a != 0.0).count()
-    );
-    Ok(ExitCode::SUCCESS)
+    ui::after_work(ExitCode::SUCCESS, || {
+        errln!(
+            "wrote {} ({} vertices, {} triangles, {} non-zero coefficients)",
+            args.out.display(),
+            mesh.positions.len(),
+            mesh.triangles.len(),
+            alpha.iter().filter(|a| **a != 0.0).count()
+        )
+    })
 }
 
 fn spread_for(model: &MorphableModel, spread: Option<&str>) -> anyhow::Result<Spread> {
