@@ -78,7 +78,7 @@ pub struct Args {
     /// Regularisation weight λ of eq. 8 [default: the paper's 3000 for the CAFM release,
     /// whose σ only scales the regulariser; 1 (= σ_noise² for 1 px noise) for models built
     /// by cafm, whose σ is the data's spread]. Accepted range: 1e-6 to 1e9.
-    #[arg(long, value_name = "L", value_parser = parse_lambda)]
+    #[arg(long, value_name = "L", value_parser = parse_lambda, allow_hyphen_values = true)]
     lambda: Option<f64>,
     /// Algorithm 1 iterations.
     #[arg(long, default_value_t = 10, value_name = "N")]

@@ -434,11 +434,9 @@ fn a_killed_run_leaves_the_old_outputs_and_no_partial_file() {
 
 #[test]
 fn real_model_on_the_real_cat_annotations() {
-    let (Some(model), Some(cat9)) = (
-        std::env::var_os("CAFM_MODEL_DIR"),
-        std::env::var_os("CAFM_CAT9_DIR"),
-    ) else {
-        eprintln!("skipping: CAFM_MODEL_DIR or CAFM_CAT9_DIR not set");
+    use cafm_testdata::{Data, dir};
+    let test = "real_model_on_the_real_cat_annotations";
+    let (Some(model), Some(cat9)) = (dir(Data::Model, test), dir(Data::Cat9, test)) else {
         return;
     };
     let tmp = Tmp::new("real");

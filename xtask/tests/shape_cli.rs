@@ -4,14 +4,8 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-fn model_dir() -> Option<PathBuf> {
-    match std::env::var_os("CAFM_MODEL_DIR") {
-        Some(dir) => Some(PathBuf::from(dir)),
-        None => {
-            eprintln!("skipping: CAFM_MODEL_DIR not set");
-            None
-        }
-    }
+fn model_dir(test: &str) -> Option<PathBuf> {
+    cafm_testdata::dir(cafm_testdata::Data::Model, test)
 }
 
 /// Runs `xtask shape --model MODEL ARGS… --out OUT` and returns whether it succeeded.
@@ -53,7 +47,9 @@ fn parse_obj(path: &Path) -> (Vec<[f64; 3]>, Vec<[u32; 3]>) {
 
 #[test]
 fn mean_obj_equals_the_release_obj() {
-    let Some(dir) = model_dir() else { return };
+    let Some(dir) = model_dir("mean_obj_equals_the_release_obj") else {
+        return;
+    };
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("mean.obj");
     assert!(shape(&dir, &[], &out));
@@ -68,7 +64,9 @@ fn mean_obj_equals_the_release_obj() {
 
 #[test]
 fn sampled_and_explicit_shapes_in_every_format() {
-    let Some(dir) = model_dir() else { return };
+    let Some(dir) = model_dir("sampled_and_explicit_shapes_in_every_format") else {
+        return;
+    };
     let tmp = tempfile::tempdir().unwrap();
     for name in ["s.obj", "s.ply", "s.ascii.ply", "s.glb"] {
         let out = tmp.path().join(name);

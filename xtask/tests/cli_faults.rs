@@ -1,0 +1,558 @@
+//! The CLI under faults: full disk and closed pipes on stdout/stderr, exit codes, messages,
+//! and outputs that would replace inputs. Each test spawns the built binary on the demo
+//! model (copied to a temporary folder, so nothing in the repository can be touched).
+
+use std::io::{BufRead, BufReader};
+use std::path::Path;
+use std::process::{Command, Output, Stdio};
+
+const XTASK: &str = env!("CARGO_BIN_EXE_xtask");
+
+/// 128 + SIGPIPE: a command the reader stopped before its work was done.
+const CLOSED_PIPE: i32 = 141;
+
+/// A temporary folder with a copy of the demo model and landmarks.
+fn demo() -> tempfile::TempDir {
+    let tmp = tempfile::tempdir().unwrap();
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("../fixtures/demo");
+    for f in ["model.cafm", "landmarks.csv"] {
+        std::fs::copy(src.join(f), tmp.path().join(f)).unwrap();
+    }
+    tmp
+}
+
+fn cmd(args: &[&str]) -> Command {
+    let mut c = Command::new(XTASK);
+    c.args(args).stdin(Stdio::null());
+    c
+}
+
+fn run(args: &[&str]) -> Output {
+    cmd(args).output().unwrap()
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// `/dev/full` as a file to hand to a child: every write to it fails with ENOSPC.
+fn dev_full() -> Option<std::fs::File> {
+    let f = std::fs::OpenOptions::new().write(true).open("/dev/full");
+    if f.is_err() {
+        // Not on Linux: the test has nothing to write to and says so.
+        eprintln!("skipping: no /dev/full on this system");
+    }
+    f.ok()
+}
+
+fn fit_args<'a>(dir: &'a Path, out: &'a Path) -> Vec<String> {
+    [
+        "fit-dataset",
+        "--model",
+        s(&dir.join("model.cafm")),
+        "--landmarks",
+        s(&dir.join("landmarks.csv")),
+        "--out",
+        s(out),
+        "--outputs",
+        "params",
+    ]
+    .map(String::from)
+    .to_vec()
+}
+
+fn assert_no_panic(o: &Output) {
+    let err = stderr(o);
+    assert_ne!(o.status.code(), Some(101), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+}
+
+#[test]
+fn model_report_to_a_full_disk_is_an_error_not_a_panic() {
+    let tmp = demo();
+    let model = tmp.path().join("model.cafm");
+    for extra in [&[][..], &["--json", "-"][..]] {
+        let Some(full) = dev_full() else { return };
+        let o = cmd(&["model-report", "--model", s(&model)])
+            .args(extra)
+            .stdout(full)
+            .output()
+            .unwrap();
+        assert_no_panic(&o);
+        assert_eq!(o.status.code(), Some(1), "{extra:?}: {}", stderr(&o));
+        let err = stderr(&o);
+        assert!(
+            err.contains("error: writing to standard output: No space left on device"),
+            "{err}"
+        );
+    }
+}
+
+#[test]
+fn fit_dataset_with_stderr_on_a_full_disk_exits_1_and_writes_nothing() {
+    let tmp = demo();
+    let out = tmp.path().join("out");
+    let Some(full) = dev_full() else { return };
+    let o = Command::new(XTASK)
+        .args(fit_args(tmp.path(), &out))
+        .stderr(full)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    assert!(!out.exists(), "the run stopped before writing");
+}
+
+#[test]
+fn help_to_a_full_disk_is_an_error() {
+    let Some(full) = dev_full() else { return };
+    let o = cmd(&["fit-dataset", "--help"])
+        .stdout(full)
+        .output()
+        .unwrap();
+    assert_no_panic(&o);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("No space left on device"));
+}
+
+/// Runs `args` with the read end of stdout (or stderr) closed before the child writes.
+fn with_closed(args: &[String], stream: &str) -> Output {
+    let mut c = Command::new(XTASK);
+    c.args(args).stdin(Stdio::null());
+    let mut child = match stream {
+        "stdout" => c.stdout(Stdio::piped()).stderr(Stdio::piped()).spawn(),
+        _ => c.stderr(Stdio::piped()).stdout(Stdio::piped()).spawn(),
+    }
+    .unwrap();
+    // Closing our end now: the child is still loading its model, so every write it makes to
+    // that stream fails with EPIPE.
+    match stream {
+        "stdout" => drop(child.stdout.take()),
+        _ => drop(child.stderr.take()),
+    }
+    child.wait_with_output().unwrap()
+}
+
+#[test]
+fn model_report_into_a_closed_pipe_ends_quietly_with_0() {
+    let tmp = demo();
+    let model = tmp.path().join("model.cafm");
+    for json in [false, true] {
+        let mut args = vec![
+            "model-report".to_string(),
+            "--model".into(),
+            s(&model).into(),
+        ];
+        if json {
+            args.extend(["--json".into(), "-".into()]);
+        }
+        let o = with_closed(&args, "stdout");
+        assert_no_panic(&o);
+        // The report was computed; the reader chose not to read it: as `rg | head`.
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        assert_eq!(stderr(&o), "", "quietly");
+    }
+}
+
+#[test]
+fn fit_dataset_with_stderr_closed_at_once_stops_before_writing() {
+    let tmp = demo();
+    let out = tmp.path().join("out");
+    let o = with_closed(&fit_args(tmp.path(), &out), "stderr");
+    assert_no_panic(&o);
+    assert_eq!(o.status.code(), Some(CLOSED_PIPE));
+    assert!(!out.exists(), "the run stopped before writing anything");
+}
+
+/// `fit-dataset … 2>&1 | head -1`: the reader takes one line and goes. Whenever the pipe
+/// closes, the command never panics, and either stopped before writing (141) or committed
+/// every output (its usual code, 0 here).
+#[test]
+fn fit_dataset_piped_into_head_never_panics_and_never_half_writes() {
+    let tmp = demo();
+    for lines_read in [1, 3, 6] {
+        let out = tmp.path().join(format!("out{lines_read}"));
+        let mut child = Command::new(XTASK)
+            .args(fit_args(tmp.path(), &out))
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let mut reader = BufReader::new(child.stderr.take().unwrap());
+        let mut seen = Vec::new();
+        for _ in 0..lines_read {
+            let mut line = String::new();
+            if reader.read_line(&mut line).unwrap() == 0 {
+                break;
+            }
+            seen.push(line);
+        }
+        drop(reader);
+        let status = child.wait().unwrap();
+        assert!(!seen.iter().any(|l| l.contains("panicked")), "{seen:?}");
+        match status.code() {
+            Some(CLOSED_PIPE) => assert!(!out.exists(), "after {lines_read} lines"),
+            Some(0) => {
+                let params = std::fs::read_to_string(out.join("params.csv")).unwrap();
+                assert_eq!(params.lines().count(), 101, "header + 100 demo rows");
+                assert!(out.join("summary.json").is_file());
+            }
+            other => panic!("after {lines_read} lines: exit {other:?}"),
+        }
+    }
+}
+
+/// The closing line is printed after the outputs are committed: a pipe closed then loses
+/// only that line, and the exit status is the run's.
+#[test]
+fn a_pipe_closed_after_the_run_started_keeps_the_runs_exit_code() {
+    let tmp = demo();
+    let out = tmp.path().join("out");
+    let mut child = Command::new(XTASK)
+        .args(fit_args(tmp.path(), &out))
+        .stdin(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut reader = BufReader::new(child.stderr.take().unwrap());
+    let mut line = String::new();
+    // `outputs: …` is the last line before the run (no --out default note, no progress bar
+    // off a terminal); the next write is the closing line.
+    while !line.starts_with("outputs:") {
+        line.clear();
+        assert_ne!(
+            reader.read_line(&mut line).unwrap(),
+            0,
+            "no `outputs:` line"
+        );
+    }
+    drop(reader);
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(0));
+    let params = std::fs::read_to_string(out.join("params.csv")).unwrap();
+    assert_eq!(params.lines().count(), 101);
+}
+
+#[test]
+fn bad_options_exit_1_help_and_version_exit_0() {
+    for args in [
+        &["fit-dataset", "--bogus"][..],
+        &["fit-dataset", "--method", "newton"],
+        &["fit-dataset", "--iterations", "many"],
+        &["shape"],
+        &["no-such-command"],
+        &[],
+    ] {
+        let o = run(args);
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {}", stderr(&o));
+        // clap says what is wrong, or (no command at all) shows the usage.
+        let err = stderr(&o);
+        assert!(
+            err.starts_with("error: ") || err.contains("Usage:"),
+            "{args:?}: {err}"
+        );
+    }
+    for args in [
+        &["--help"][..],
+        &["--version"],
+        &["fit-dataset", "--help"],
+        &["help", "shape"],
+    ] {
+        let o = run(args);
+        assert_eq!(o.status.code(), Some(0), "{args:?}: {}", stderr(&o));
+        assert!(!o.stdout.is_empty(), "{args:?}");
+    }
+}
+
+#[test]
+fn lambda_outside_its_range_is_refused_before_anything_runs() {
+    let tmp = demo();
+    let out = tmp.path().join("out");
+    for lambda in ["1e-320", "0", "-1", "1e-7", "2e9", "inf", "NaN", "x"] {
+        let mut args = fit_args(tmp.path(), &out);
+        args.extend(["--lambda".into(), lambda.into()]);
+        let o = Command::new(XTASK).args(&args).output().unwrap();
+        assert_eq!(o.status.code(), Some(1), "λ = {lambda}: {}", stderr(&o));
+        assert!(stderr(&o).contains("--lambda"), "{}", stderr(&o));
+        assert!(!out.exists());
+    }
+    // The range's ends are accepted and fit every demo row.
+    for lambda in ["1e-6", "1e9"] {
+        let mut args = fit_args(tmp.path(), &out);
+        args.extend(["--lambda".into(), lambda.into()]);
+        let o = Command::new(XTASK).args(&args).output().unwrap();
+        assert_eq!(o.status.code(), Some(0), "λ = {lambda}: {}", stderr(&o));
+        assert!(
+            stderr(&o).contains("100 fitted, 0 failed"),
+            "{}",
+            stderr(&o)
+        );
+    }
+    let o = run(&["fit-dataset", "--help"]);
+    assert!(String::from_utf8_lossy(&o.stdout).contains("1e-6 to 1e9"));
+}
+
+#[test]
+fn empty_inputs_exit_1_naming_the_file() {
+    let tmp = demo();
+    let header = std::fs::read_to_string(tmp.path().join("landmarks.csv"))
+        .unwrap()
+        .lines()
+        .next()
+        .unwrap()
+        .to_string();
+    let header_only = tmp.path().join("header_only.csv");
+    std::fs::write(&header_only, header + "\n").unwrap();
+    let empty_dir = tmp.path().join("no_cat_files");
+    std::fs::create_dir(&empty_dir).unwrap();
+    for (landmarks, format) in [(&header_only, "csv"), (&empty_dir, "cat9")] {
+        let out = tmp.path().join("out");
+        let o = run(&[
+            "fit-dataset",
+            "--model",
+            s(&tmp.path().join("model.cafm")),
+            "--landmarks",
+            s(landmarks),
+            "--format",
+            format,
+            "--out",
+            s(&out),
+        ]);
+        assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+        let name = landmarks.file_name().unwrap().to_str().unwrap();
+        assert!(stderr(&o).contains(name), "{}", stderr(&o));
+    }
+}
+
+#[test]
+fn an_os_error_is_printed_once() {
+    let tmp = demo();
+    let o = run(&[
+        "fit-dataset",
+        "--model",
+        s(&tmp.path().join("nope.cafm")),
+        "--landmarks",
+        s(&tmp.path().join("landmarks.csv")),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = stderr(&o);
+    // ENOENT's text as this system prints it ("No such file or directory (os error 2)").
+    let os = std::io::Error::from_raw_os_error(2).to_string();
+    assert!(err.contains("nope.cafm"), "{err}");
+    assert_eq!(err.matches(&os).count(), 1, "{err}");
+}
+
+#[test]
+fn export_gltf_components_out_of_range_speaks_of_the_model() {
+    let tmp = demo();
+    let model = tmp.path().join("model.cafm");
+    let out = tmp.path().join("m.glb");
+    for k in ["21", "0"] {
+        let o = run(&[
+            "export-gltf",
+            "--model",
+            s(&model),
+            "--out",
+            s(&out),
+            "--components",
+            k,
+        ]);
+        assert_eq!(o.status.code(), Some(1));
+        let err = stderr(&o);
+        assert!(
+            err.contains(&format!("--components {k}: "))
+                && err.contains("model.cafm has 20 components"),
+            "{err}"
+        );
+        assert!(!err.contains("meshes"), "build-model's wording: {err}");
+        assert!(!out.exists());
+    }
+}
+
+/// Writes four OBJ heads in dense correspondence (a bumped grid) into `dir`.
+fn meshes(dir: &Path) {
+    std::fs::create_dir_all(dir).unwrap();
+    let (nu, nv) = (6usize, 5usize);
+    let mut triangles = Vec::new();
+    for i in 0..nv - 1 {
+        for j in 0..nu - 1 {
+            let v = |a: usize, b: usize| (a * nu + b) as u32;
+            triangles.push([v(i, j), v(i, j + 1), v(i + 1, j + 1)]);
+            triangles.push([v(i, j), v(i + 1, j + 1), v(i + 1, j)]);
+        }
+    }
+    for m in 0..4 {
+        let positions = (0..nv * nu)
+            .map(|k| {
+                let (u, v) = ((k % nu) as f64, (k / nu) as f64);
+                let bump = (m as f64 + 1.0) * 0.1 * ((u + 2.0 * v + m as f64).sin());
+                [u, v, bump]
+            })
+            .collect();
+        let mesh = cafm::mesh::TriMesh {
+            positions,
+            triangles: triangles.clone(),
+        };
+        let path = dir.join(format!("h{m}.obj"));
+        cafm::mesh::write(&path, &mesh, cafm::mesh::MeshFormat::Obj).unwrap();
+    }
+}
+
+/// Every way the issue found to replace an input, plus links to inputs: refused with exit 1
+/// and a message naming the output, and the input byte for byte unchanged.
+#[test]
+fn outputs_that_would_replace_inputs_are_refused() {
+    let tmp = demo();
+    let d = tmp.path();
+    let model = d.join("model.cafm");
+    let m = s(&model);
+    let mesh_dir = d.join("meshes_in");
+    meshes(&mesh_dir);
+    let h0 = mesh_dir.join("h0.obj");
+    let before = |p: &Path| std::fs::read(p).unwrap();
+    let (model_bytes, h0_bytes) = (before(&model), before(&h0));
+    #[cfg(unix)]
+    {
+        std::os::unix::fs::symlink(&model, d.join("link.json")).unwrap();
+        std::os::unix::fs::symlink(&model, d.join("link.glb")).unwrap();
+        std::os::unix::fs::symlink(&model, d.join("link.obj")).unwrap();
+        std::os::unix::fs::symlink(&h0, d.join("link.cafm")).unwrap();
+    }
+    std::fs::hard_link(&model, d.join("hard.glb")).unwrap();
+    let params_in = d.join("params.csv");
+    std::fs::copy(d.join("landmarks.csv"), &params_in).unwrap();
+    let params_bytes = before(&params_in);
+
+    std::fs::create_dir(d.join("meshes")).unwrap();
+    std::fs::copy(d.join("landmarks.csv"), d.join("meshes/in.csv")).unwrap();
+
+    let j = |name: &str| d.join(name).to_str().unwrap().to_string();
+    let v = |args: &[&str]| args.iter().map(|a| a.to_string()).collect::<Vec<_>>();
+    let (hard, link_json, link_glb, link_obj, link_cafm, meshes_in_csv) = (
+        j("hard.glb"),
+        j("link.json"),
+        j("link.glb"),
+        j("link.obj"),
+        j("link.cafm"),
+        j("meshes/in.csv"),
+    );
+    let mut cases = vec![
+        // The issue's three reproducers, and shape's (wrong extension, and the input itself).
+        (
+            v(&["build-model", "--meshes", s(&mesh_dir), "--out", s(&h0)]),
+            "h0.obj",
+        ),
+        (
+            v(&["model-report", "--model", m, "--json", m]),
+            "model.cafm",
+        ),
+        (v(&["export-gltf", "--model", m, "--out", m]), "model.cafm"),
+        (v(&["shape", "--model", m, "--out", m]), "model.cafm"),
+        // The right extension, but the file is an input under another name.
+        (
+            v(&["export-gltf", "--model", m, "--out", &hard]),
+            "hard.glb",
+        ),
+        (
+            v(&[
+                "fit-dataset",
+                "--model",
+                m,
+                "--landmarks",
+                s(&params_in),
+                "--out",
+                s(d),
+            ]),
+            "params.csv",
+        ),
+        // The run replaces `meshes/` as a whole, and the input is in it.
+        (
+            v(&[
+                "fit-dataset",
+                "--model",
+                m,
+                "--landmarks",
+                &meshes_in_csv,
+                "--out",
+                s(d),
+            ]),
+            "meshes",
+        ),
+    ];
+    #[cfg(unix)]
+    cases.extend([
+        (
+            v(&["model-report", "--model", m, "--json", &link_json]),
+            "link.json",
+        ),
+        (
+            v(&["export-gltf", "--model", m, "--out", &link_glb]),
+            "link.glb",
+        ),
+        (v(&["shape", "--model", m, "--out", &link_obj]), "link.obj"),
+        (
+            v(&["build-model", "--meshes", s(&mesh_dir), "--out", &link_cafm]),
+            "link.cafm",
+        ),
+    ]);
+    for (args, named) in &cases {
+        let o = Command::new(XTASK).args(args).output().unwrap();
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {}", stderr(&o));
+        let err = stderr(&o);
+        assert!(err.contains(named), "{args:?}: {err}");
+    }
+    assert_eq!(before(&model), model_bytes);
+    assert_eq!(before(&h0), h0_bytes);
+    assert_eq!(before(&params_in), params_bytes);
+    assert!(d.join("meshes/in.csv").is_file());
+    // Not a refusal: a model file beside the meshes it was built from.
+    let o = run(&[
+        "build-model",
+        "--meshes",
+        s(&mesh_dir),
+        "--out",
+        &j("meshes_in/m.cafm"),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+}
+
+#[test]
+fn output_extensions_must_match_the_format_written() {
+    let tmp = demo();
+    let d = tmp.path();
+    let m = d.join("model.cafm");
+    let mesh_dir = d.join("meshes_in");
+    meshes(&mesh_dir);
+    let refused: [(&[&str], &str); 4] = [
+        (&["export-gltf", "--model", s(&m), "--out"], "x.obj"),
+        (&["build-model", "--meshes", s(&mesh_dir), "--out"], "x.glb"),
+        (&["model-report", "--model", s(&m), "--json"], "x.txt"),
+        (&["shape", "--model", s(&m), "--out"], "x.gltf"),
+    ];
+    for (args, name) in refused {
+        let out = d.join(name);
+        let o = cmd(args).arg(&out).output().unwrap();
+        assert_eq!(o.status.code(), Some(1), "{args:?} {name}: {}", stderr(&o));
+        assert!(stderr(&o).contains(name), "{}", stderr(&o));
+        assert!(!out.exists());
+    }
+    let accepted: [(&[&str], &str); 4] = [
+        (&["export-gltf", "--model", s(&m), "--out"], "x.GLB"),
+        (
+            &["build-model", "--meshes", s(&mesh_dir), "--out"],
+            "x.cafm",
+        ),
+        (&["model-report", "--model", s(&m), "--json"], "x.json"),
+        (&["shape", "--model", s(&m), "--out"], "x.ascii.ply"),
+    ];
+    for (args, name) in accepted {
+        let out = d.join(name);
+        let o = cmd(args).arg(&out).output().unwrap();
+        assert_eq!(o.status.code(), Some(0), "{args:?} {name}: {}", stderr(&o));
+        assert!(out.is_file());
+    }
+}
