@@ -39,6 +39,14 @@ fn parse_lambda(s: &str) -> Result<f64, String> {
     }
 }
 
+/// Parses a count that must be at least 1 (`--iterations`, `--threads`).
+fn at_least_one(s: &str) -> Result<usize, String> {
+    match s.trim().parse::<usize>() {
+        Ok(n) if n >= 1 => Ok(n),
+        _ => Err(format!("expected a whole number of at least 1, got {s:?}")),
+    }
+}
+
 /// The demo model and landmarks that `cafm-build` ships.
 const DEMO_DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../fixtures/demo");
 
@@ -53,7 +61,10 @@ reference's Scaler/Rotation/Angles/Translation/generated_Shape/transformed_Shape
 meshes/NAME.obj|ply|glb as chosen. Files are written under temporary names and renamed at the end.
 
 Exit status: 0 if every row was fitted, 2 if some rows failed (see summary.json), 1 on a fatal \
-error (unreadable model or landmark file, bad header, bad option); nothing is written then.")]
+error (unreadable model or landmark file, bad header, bad option, no rows, an output that \
+would replace an input); nothing is written then. If the reader of a pipe on stderr goes away \
+(`2>&1 | head`), the run stops quietly: 141 with nothing written if the outputs were not yet \
+complete, else the run's status.")]
 pub struct Args {
     /// Model: a released CAFM folder or a project model file [default: the demo model].
     #[arg(long, value_name = "DIR|FILE")]
@@ -80,11 +91,11 @@ pub struct Args {
     /// by cafm, whose σ is the data's spread]. Accepted range: 1e-6 to 1e9.
     #[arg(long, value_name = "L", value_parser = parse_lambda, allow_hyphen_values = true)]
     lambda: Option<f64>,
-    /// Algorithm 1 iterations.
-    #[arg(long, default_value_t = 10, value_name = "N")]
+    /// Algorithm 1 iterations (at least 1).
+    #[arg(long, default_value_t = 10, value_name = "N", value_parser = at_least_one)]
     iterations: usize,
-    /// Worker threads [default: all cores].
-    #[arg(long, value_name = "N")]
+    /// Worker threads (at least 1) [default: all cores].
+    #[arg(long, value_name = "N", value_parser = at_least_one)]
     threads: Option<usize>,
     /// Comma list of params, projected, landmarks, cafm, meshes-obj|meshes-ply|meshes-glb.
     #[arg(long, default_value = "params,cafm", value_name = "LIST")]

@@ -30,7 +30,7 @@ pub struct Args {
     /// Spread of --sample: `sigma` (αᵢ ~ N(0, σᵢ²)) or a number s (αᵢ ~ N(0, s²)).
     /// Default: the model's plausible spread: `sigma` for models built by cafm, 1/√50 for
     /// the CAFM release, whose σ only scales the regulariser of eq. 8.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     spread: Option<String>,
     /// Output file: .obj, .ply (binary; .ascii.ply for ASCII) or .glb.
     #[arg(long)]

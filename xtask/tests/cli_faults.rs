@@ -44,7 +44,7 @@ fn dev_full() -> Option<std::fs::File> {
     let f = std::fs::OpenOptions::new().write(true).open("/dev/full");
     if f.is_err() {
         // Not on Linux: the test has nothing to write to and says so.
-        eprintln!("skipping: no /dev/full on this system");
+        cafm_testdata::skip("cli_faults", "no /dev/full on this system");
     }
     f.ok()
 }
@@ -243,6 +243,8 @@ fn bad_options_exit_1_help_and_version_exit_0() {
         &["fit-dataset", "--bogus"][..],
         &["fit-dataset", "--method", "newton"],
         &["fit-dataset", "--iterations", "many"],
+        &["fit-dataset", "--iterations", "0"],
+        &["fit-dataset", "--threads", "0"],
         &["shape"],
         &["no-such-command"],
         &[],
@@ -555,4 +557,77 @@ fn output_extensions_must_match_the_format_written() {
         assert_eq!(o.status.code(), Some(0), "{args:?} {name}: {}", stderr(&o));
         assert!(out.is_file());
     }
+}
+
+/// Runs `fit-dataset` with standard error on a terminal (a pseudo-terminal made by Python's
+/// `pty`, which is not the child's controlling terminal, so no SIGHUP), waits until the
+/// progress bar has drawn, then closes the terminal: every later write fails with EIO.
+/// The bar must not panic; the outputs are complete; the closing line's failed write is an
+/// error (exit 1).
+#[test]
+fn a_progress_bar_on_a_terminal_that_goes_away_does_not_panic() {
+    let python = Command::new("python3").arg("-c").arg("import pty").output();
+    if !python.is_ok_and(|o| o.status.success()) {
+        // Opening a pseudo-terminal takes ioctls (unsafe code); Python does it for us.
+        cafm_testdata::skip(
+            "a_progress_bar_on_a_terminal_that_goes_away_does_not_panic",
+            "no python3 with pty",
+        );
+        return;
+    }
+    let tmp = demo();
+    let rows = std::fs::read_to_string(tmp.path().join("landmarks.csv")).unwrap();
+    let mut lines = rows.lines();
+    let mut big = format!("{}\n", lines.next().unwrap());
+    let body: Vec<&str> = lines.collect();
+    for copy in 0..300 {
+        for line in &body {
+            // Unique image names: `NAME-copy`.
+            let (image, rest) = line.split_once(',').unwrap();
+            big.push_str(&format!("{image}-{copy},{rest}\n"));
+        }
+    }
+    let csv = tmp.path().join("big.csv");
+    std::fs::write(&csv, big).unwrap();
+    let out = tmp.path().join("out");
+    let script = r#"
+import os, pty, subprocess, sys
+master, slave = pty.openpty()
+child = subprocess.Popen(sys.argv[1:], stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=slave)
+os.close(slave)
+seen = b""
+while "░".encode() not in seen and "█".encode() not in seen:
+    try:
+        chunk = os.read(master, 4096)
+    except OSError:
+        break
+    if not chunk:
+        break
+    seen += chunk
+os.close(master)
+drew = b"1" if ("░".encode() in seen or "█".encode() in seen) else b"0"
+code = child.wait()
+sys.stdout.write(f"{drew.decode()} {code}")
+"#;
+    let o = Command::new("python3")
+        .arg("-c")
+        .arg(script)
+        .arg(XTASK)
+        .args([
+            "fit-dataset",
+            "--model",
+            s(&tmp.path().join("model.cafm")),
+            "--landmarks",
+            s(&csv),
+            "--out",
+            s(&out),
+            "--outputs",
+            "params",
+        ])
+        .output()
+        .unwrap();
+    let report = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(report, "1 1", "bar drawn, then exit 1: {}", stderr(&o));
+    let params = std::fs::read_to_string(out.join("params.csv")).unwrap();
+    assert_eq!(params.lines().count(), 1 + 300 * body.len());
 }
