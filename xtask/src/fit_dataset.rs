@@ -15,10 +15,10 @@ use cafm::model::{MorphableModel, SigmaMeaning};
 use crate::guard::Inputs;
 use crate::ui::{self, errln};
 
-/// The smallest λ accepted: 1e-6 = σ_noise² for 0.001 px landmark noise, far below any
-/// annotation. Below it the prior is lost to rounding and, with more components than
-/// landmark coordinates, the fit is indeterminate; subnormal λ (1e-320) fails every row.
-pub const LAMBDA_MIN: f64 = 1e-6;
+/// The smallest λ accepted: the library's [`cafm::fit::MIN_LAMBDA`] (1e-12; σ_noise² for
+/// 1e-6 px landmark noise). Below it the prior is lost to rounding and, with more components
+/// than landmark coordinates, the fit is indeterminate; subnormal λ (1e-320) fails every row.
+pub const LAMBDA_MIN: f64 = cafm::fit::MIN_LAMBDA;
 /// The largest λ accepted: at 1e9 the fitted α is 0 to rounding (the mean shape) for both
 /// the CAFM release and the demo model; larger values only hide a typo.
 pub const LAMBDA_MAX: f64 = 1e9;
@@ -88,7 +88,7 @@ pub struct Args {
     method: String,
     /// Regularisation weight λ of eq. 8 [default: the paper's 3000 for the CAFM release,
     /// whose σ only scales the regulariser; 1 (= σ_noise² for 1 px noise) for models built
-    /// by cafm, whose σ is the data's spread]. Accepted range: 1e-6 to 1e9.
+    /// by cafm, whose σ is the data's spread]. Accepted range: 1e-12 to 1e9.
     #[arg(long, value_name = "L", value_parser = parse_lambda, allow_hyphen_values = true)]
     lambda: Option<f64>,
     /// Algorithm 1 iterations (at least 1).
@@ -146,7 +146,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         model.vertex_count(),
         model.component_count()
     )?;
-    let lambda_default = FitOptions::for_model(&model).lambda;
+    let lambda_default = FitOptions::model_lambda(&model);
     if args.lambda.is_none() {
         errln!(
             "λ = {lambda_default} ({})",
@@ -173,7 +173,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             } else {
                 Method::Exact
             },
-            lambda: args.lambda.unwrap_or(lambda_default),
+            lambda: args.lambda,
             iterations: args.iterations,
             ..FitOptions::for_model(&model)
         },

@@ -274,7 +274,7 @@ fn bad_options_exit_1_help_and_version_exit_0() {
 fn lambda_outside_its_range_is_refused_before_anything_runs() {
     let tmp = demo();
     let out = tmp.path().join("out");
-    for lambda in ["1e-320", "0", "-1", "1e-7", "2e9", "inf", "NaN", "x"] {
+    for lambda in ["1e-320", "0", "-1", "1e-13", "2e9", "inf", "NaN", "x"] {
         let mut args = fit_args(tmp.path(), &out);
         args.extend(["--lambda".into(), lambda.into()]);
         let o = Command::new(XTASK).args(&args).output().unwrap();
@@ -283,7 +283,7 @@ fn lambda_outside_its_range_is_refused_before_anything_runs() {
         assert!(!out.exists());
     }
     // The range's ends are accepted and fit every demo row.
-    for lambda in ["1e-6", "1e9"] {
+    for lambda in ["1e-12", "1e9"] {
         let mut args = fit_args(tmp.path(), &out);
         args.extend(["--lambda".into(), lambda.into()]);
         let o = Command::new(XTASK).args(&args).output().unwrap();
@@ -295,7 +295,7 @@ fn lambda_outside_its_range_is_refused_before_anything_runs() {
         );
     }
     let o = run(&["fit-dataset", "--help"]);
-    assert!(String::from_utf8_lossy(&o.stdout).contains("1e-6 to 1e9"));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("1e-12 to 1e9"));
 }
 
 #[test]
