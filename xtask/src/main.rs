@@ -15,6 +15,7 @@ mod ui;
 #[derive(Parser)]
 #[command(
     name = "cargo xtask",
+    bin_name = "cargo xtask",
     version,
     about,
     after_help = "Exit status: 0 on success; 1 on an error (bad option, unreadable input, an \
