@@ -47,7 +47,7 @@ fn at_least_one(s: &str) -> Result<usize, String> {
     }
 }
 
-/// The demo model and landmarks that `cafm-build` ships.
+/// The demo model and landmarks that `cafm-demo` ships.
 const DEMO_DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../fixtures/demo");
 
 /// Arguments of `fit-dataset`.
