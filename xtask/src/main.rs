@@ -10,6 +10,7 @@ mod guard;
 mod model_cmds;
 mod shape;
 mod ui;
+mod write;
 
 /// CAFM project commands.
 #[derive(Parser)]

@@ -149,8 +149,7 @@ pub fn report(args: ReportArgs) -> anyhow::Result<ExitCode> {
     let report = quality_report(&model, set.as_ref(), &options)?;
     let json = serde_json::to_string_pretty(&report)?;
     if let Some(p) = json_file {
-        std::fs::write(p, json.clone() + "\n")
-            .with_context(|| format!("writing {}", p.display()))?;
+        crate::write::file(p, (json.clone() + "\n").as_bytes())?;
     }
     // The report is computed: a reader that stops reading it early ends the command quietly.
     ui::after_work(ExitCode::SUCCESS, || {

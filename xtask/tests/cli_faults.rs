@@ -631,3 +631,45 @@ sys.stdout.write(f"{drew.decode()} {code}")
     let params = std::fs::read_to_string(out.join("params.csv")).unwrap();
     assert_eq!(params.lines().count(), 1 + 300 * body.len());
 }
+
+/// `model-report --json FILE` goes through the atomic write: a complete file with the usual
+/// mode, no temporary left beside it, and a symlink at the target is refused, not followed
+/// or replaced.
+#[test]
+fn the_json_report_is_written_atomically_and_never_through_a_symlink() {
+    let tmp = demo();
+    let d = tmp.path();
+    let model = d.join("model.cafm");
+    let json = d.join("r.json");
+    let o = run(&["model-report", "--model", s(&model), "--json", s(&json)]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let value: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    assert!(value.is_object());
+    let names: Vec<String> = std::fs::read_dir(d)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with('.'))
+        .collect();
+    assert!(names.is_empty(), "temporary files left: {names:?}");
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        let mode = std::fs::metadata(&json).unwrap().permissions().mode() & 0o777;
+        // Whatever the umask, group and others are not shut out as tempfile's 0600 would.
+        assert_ne!(mode, 0o600, "{mode:o}");
+        let target = d.join("elsewhere.txt");
+        std::fs::write(&target, "keep").unwrap();
+        let link = d.join("link.json");
+        std::os::unix::fs::symlink(&target, &link).unwrap();
+        let o = run(&["model-report", "--model", s(&model), "--json", s(&link)]);
+        assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+        assert!(stderr(&o).contains("link.json"), "{}", stderr(&o));
+        assert_eq!(std::fs::read_to_string(&target).unwrap(), "keep");
+        assert!(
+            std::fs::symlink_metadata(&link)
+                .unwrap()
+                .file_type()
+                .is_symlink()
+        );
+    }
+}
