@@ -39,6 +39,14 @@ fn parse_lambda(s: &str) -> Result<f64, String> {
     }
 }
 
+/// Parses a finite positive number (`--image-height`).
+fn positive(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
+        _ => Err(format!("expected a positive number, got {s:?}")),
+    }
+}
+
 /// Parses a count that must be at least 1 (`--iterations`, `--threads`).
 fn at_least_one(s: &str) -> Result<usize, String> {
     match s.trim().parse::<usize>() {
@@ -102,7 +110,7 @@ pub struct Args {
     outputs: String,
     /// Image height H in pixels for the flip y ↦ H − y when the input gives none
     /// [default: flip about 0].
-    #[arg(long, value_name = "H")]
+    #[arg(long, value_name = "H", value_parser = positive, allow_hyphen_values = true)]
     image_height: Option<f64>,
 }
 
@@ -120,6 +128,13 @@ fn demo(file: &str, what: &str, flag: &str) -> anyhow::Result<PathBuf> {
 
 /// Runs the command.
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+    // Option values first: a typo is reported before anything is read.
+    let format = args
+        .format
+        .as_deref()
+        .map(str::parse::<InputFormat>)
+        .transpose()?;
+    let outputs = args.outputs.parse::<Outputs>()?;
     let (model_path, landmarks) = match (args.model, args.landmarks) {
         (Some(m), Some(l)) => (m, l),
         (Some(m), None) => (m, demo("landmarks.csv", "landmarks", "--landmarks")?),
@@ -160,11 +175,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let out_given = args.out.is_some();
     let options = RunOptions {
         landmarks,
-        format: args
-            .format
-            .as_deref()
-            .map(str::parse::<InputFormat>)
-            .transpose()?,
+        format,
         scheme,
         out,
         fit: FitOptions {
@@ -178,7 +189,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             ..FitOptions::for_model(&model)
         },
         threads: args.threads,
-        outputs: args.outputs.parse::<Outputs>()?,
+        outputs,
         image_height: args.image_height,
     };
     let job = Job::prepare(&model, options)?;
