@@ -676,3 +676,87 @@ fn the_json_report_is_written_atomically_and_never_through_a_symlink() {
         );
     }
 }
+
+/// A small tmpfs, mounted for one test and unmounted (and removed) on drop.
+struct Tmpfs(std::path::PathBuf);
+
+impl Tmpfs {
+    /// Mounts a `size`-byte tmpfs, or `None` where that is not allowed (not root, no mount).
+    fn mount(size: &str) -> Option<Self> {
+        let dir = std::env::temp_dir().join(format!("cafm-cli-tmpfs-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).ok()?;
+        let ok = Command::new("mount")
+            .args(["-t", "tmpfs", "-o", &format!("size={size}"), "tmpfs"])
+            .arg(&dir)
+            .stderr(Stdio::null())
+            .status()
+            .is_ok_and(|s| s.success());
+        if !ok {
+            let _ = std::fs::remove_dir(&dir);
+            return None;
+        }
+        Some(Self(dir))
+    }
+}
+
+impl Drop for Tmpfs {
+    fn drop(&mut self) {
+        let _ = Command::new("umount").arg(&self.0).status();
+        let _ = std::fs::remove_dir(&self.0);
+    }
+}
+
+/// On a full disk every command fails with exit 1 and a message naming the file, the file
+/// it would have replaced is intact, and no temporary is left behind.
+#[test]
+fn a_full_disk_is_an_error_naming_the_file_and_the_old_file_survives() {
+    let Some(fs) = Tmpfs::mount("64k") else {
+        cafm_testdata::skip(
+            "a_full_disk_is_an_error_naming_the_file_and_the_old_file_survives",
+            "cannot mount a tmpfs here (needs root)",
+        );
+        return;
+    };
+    let tmp = demo();
+    let model = tmp.path().join("model.cafm");
+    let m = s(&model);
+    let old = |name: &str| {
+        let p = fs.0.join(name);
+        std::fs::write(&p, format!("old {name}")).unwrap();
+        p
+    };
+    let (json, glb, obj) = (old("r.json"), old("m.glb"), old("s.obj"));
+    // Fill what is left.
+    let filler = fs.0.join("filler");
+    let mut f = std::fs::File::create(&filler).unwrap();
+    let block = vec![0u8; 4096];
+    while std::io::Write::write_all(&mut f, &block).is_ok() {}
+    drop(f);
+    for (args, target) in [
+        (
+            vec!["model-report", "--model", m, "--json", s(&json)],
+            &json,
+        ),
+        (vec!["export-gltf", "--model", m, "--out", s(&glb)], &glb),
+        (vec!["shape", "--model", m, "--out", s(&obj)], &obj),
+    ] {
+        let o = run(&args);
+        assert_no_panic(&o);
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {}", stderr(&o));
+        let err = stderr(&o);
+        let name = target.file_name().unwrap().to_str().unwrap();
+        assert!(err.contains(name), "{args:?}: {err}");
+        assert!(err.contains("No space left on device"), "{args:?}: {err}");
+        assert_eq!(
+            std::fs::read_to_string(target).unwrap(),
+            format!("old {name}"),
+            "{args:?}"
+        );
+    }
+    let mut left: Vec<String> = std::fs::read_dir(&fs.0)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    left.sort();
+    assert_eq!(left, ["filler", "m.glb", "r.json", "s.obj"]);
+}
