@@ -434,9 +434,10 @@ fn a_killed_run_leaves_the_old_outputs_and_no_partial_file() {
 
 #[test]
 fn real_model_on_the_real_cat_annotations() {
-    use cafm_testdata::{Data, dir};
-    let test = "real_model_on_the_real_cat_annotations";
-    let (Some(model), Some(cat9)) = (dir(Data::Model, test), dir(Data::Cat9, test)) else {
+    let Some([model, cat9]) = cafm_testdata::dirs(
+        [cafm_testdata::Data::Model, cafm_testdata::Data::Cat9],
+        "real_model_on_the_real_cat_annotations",
+    ) else {
         return;
     };
     let tmp = Tmp::new("real");
