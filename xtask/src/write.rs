@@ -1,13 +1,14 @@
 //! The one way xtask writes a file itself (the library crates write their own outputs).
 //!
-//! Until `cafm-atomic` is on main this is a small stand-in with its rules: a temporary file
-//! in the target's folder, fsynced and renamed over the target, so a reader sees the old
-//! file or the whole new one; a target that exists and is not a regular file (a symlink, a
-//! device such as `/dev/full`, a FIFO, a folder) is refused, as a rename would replace the
-//! node itself; new files get the usual mode (0666 less the umask), not tempfile's 0600.
+//! Until `cafm-atomic` is on main this is a small stand-in with its rules, on std alone
+//! (ARCHITECTURE.md keeps `tempfile` in the file-format crates): a temporary file in the
+//! target's folder, fsynced and renamed over the target, so a reader sees the old file or
+//! the whole new one; a target that exists and is not a regular file (a symlink, a device
+//! such as `/dev/full`, a FIFO, a folder) is refused, as a rename would replace the node
+//! itself; new files get `File::create`'s mode (0666 less the umask).
 
 use std::io::Write as _;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context as _, bail};
 
@@ -21,26 +22,27 @@ pub fn file(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
             path.display()
         );
     }
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    let name = path.file_name().unwrap_or_default().to_string_lossy();
-    let prefix = format!(".{name}.");
-    let mut builder = tempfile::Builder::new();
-    builder.prefix(&prefix).suffix(".tmp");
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::PermissionsExt;
-        // The mode applies before the umask, as for File::create.
-        builder.permissions(std::fs::Permissions::from_mode(0o666));
-    }
+    let tmp = temp_path(path);
     let write = || -> std::io::Result<()> {
-        let mut tmp = builder.tempfile_in(dir)?;
-        tmp.write_all(bytes)?;
-        tmp.as_file().sync_all()?;
-        tmp.persist(path).map_err(|e| e.error)?;
-        Ok(())
+        // `create_new`: never opens (and truncates) something that is already there.
+        let mut f = std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)
     };
-    write().with_context(|| format!("writing {}", path.display()))
+    write()
+        .map_err(|e| {
+            let _ = std::fs::remove_file(&tmp);
+            e
+        })
+        .with_context(|| format!("writing {}", path.display()))
+}
+
+/// `.NAME.PID.tmp` beside `path`: in its folder, so the rename stays on one file system.
+fn temp_path(path: &Path) -> PathBuf {
+    let name = path.file_name().unwrap_or_default().to_string_lossy();
+    path.with_file_name(format!(".{name}.{}.tmp", std::process::id()))
 }
