@@ -291,10 +291,10 @@ fn lambda_outside_its_range_is_refused_before_anything_runs() {
         args.extend(["--lambda".into(), lambda.into()]);
         let o = Command::new(XTASK).args(&args).output().unwrap();
         assert_eq!(o.status.code(), Some(0), "λ = {lambda}: {}", stderr(&o));
+        let err = stderr(&o);
         assert!(
-            stderr(&o).contains("100 fitted, 0 failed"),
-            "{}",
-            stderr(&o)
+            err.contains("100 rows: 100 fitted") && err.contains(" 0 failed"),
+            "{err}"
         );
     }
     let o = run(&["fit-dataset", "--help"]);
