@@ -12,6 +12,8 @@ use rayon::prelude::*;
 use sha2::Digest;
 
 use crate::error::DatasetError;
+use crate::estimate::OutputEstimate;
+use crate::generation::Commit;
 use crate::input::{InputFormat, InputRow, LandmarkReader, csv_scheme_from_header};
 use crate::options::{Progress, RunOptions, SchemeChoice, method_name};
 use crate::output::{MeshNamer, WriterSpec, Writers};
@@ -35,6 +37,7 @@ pub struct Job<'m> {
     fitter: Fitter,
     pool: rayon::ThreadPool,
     total_bytes: Option<u64>,
+    expected: OutputEstimate,
     started: Instant,
 }
 
@@ -87,6 +90,23 @@ impl<'m> Job<'m> {
             InputFormat::Cat9 => None,
             _ => std::fs::metadata(path).ok().map(|m| m.len()),
         };
+        let model_path = model.provenance().path.clone();
+        let mut inputs: Vec<(&str, &Path)> = vec![("landmark input", path.as_path())];
+        if let Some(p) = &model_path {
+            inputs.push(("model", p.as_path()));
+        }
+        if let Some(p) = &scheme_file {
+            inputs.push(("scheme file", p.as_path()));
+        }
+        crate::generation::check_not_inputs(&options.out, &inputs)?;
+        let expected = crate::estimate::check_space(
+            model,
+            scheme.len(),
+            &options.outputs,
+            reader.total_rows(),
+            path,
+            &options.out,
+        )?;
         Ok(Self {
             model,
             options,
@@ -97,6 +117,7 @@ impl<'m> Job<'m> {
             fitter,
             pool,
             total_bytes,
+            expected,
             started,
         })
     }
@@ -124,6 +145,12 @@ impl<'m> Job<'m> {
     /// Rows in the input, when known before reading.
     pub fn total_rows(&self) -> Option<u64> {
         self.reader.total_rows()
+    }
+
+    /// The expected size of the outputs, checked against the free space by [`Job::prepare`];
+    /// [`OutputEstimate::describe`] is the line to print before running.
+    pub fn expected_output(&self) -> &OutputEstimate {
+        &self.expected
     }
 
     /// Human-readable lines saying what the run uses: input, format, scheme, y-flip, fit, outputs.
@@ -194,7 +221,8 @@ impl<'m> Job<'m> {
             cafm_vertices: outputs.cafm.then_some(n),
             meshes: outputs.meshes,
         };
-        let mut writers = Writers::create(&self.options.out, &spec)?;
+        let commit = Commit::begin(&self.options.out, &spec.names())?;
+        let mut writers = Writers::create(commit.dir(), &spec)?;
         let chunk_rows = if outputs.needs_shape() {
             CHUNK_ROWS_SHAPES
         } else {
@@ -270,13 +298,18 @@ impl<'m> Job<'m> {
             failures,
             mut rmse,
             heights,
+            not_converged,
+            fixed_iterations,
         } = tally;
 
         let o = &self.options;
         let provenance = model.provenance();
         let mut summary = Summary {
+            run: commit.run().to_string(),
             rows,
             fitted: rmse.len() as u64,
+            not_converged,
+            fixed_iterations,
             failed: failures.len() as u64,
             failures,
             height_sources: heights,
@@ -303,6 +336,7 @@ impl<'m> Job<'m> {
                 components: k,
             },
             files: Vec::new(),
+            expected_output: self.expected.clone(),
             timing: Timing {
                 wall_seconds: 0.0,
                 fits_per_second: 0.0,
@@ -310,7 +344,7 @@ impl<'m> Job<'m> {
             },
         };
         let started = self.started;
-        let files = writers.commit(|names| {
+        let files = commit.finish(writers, |names| {
             summary.files = names.to_vec();
             let wall = started.elapsed().as_secs_f64();
             summary.timing.wall_seconds = wall;

@@ -2,7 +2,10 @@
 
 use std::path::PathBuf;
 
+use cafm_fit::Convergence;
+
 use crate::error::DatasetError;
+use crate::estimate::OutputEstimate;
 use crate::input::{HeightSource, InputRow};
 use crate::output::Writers;
 use crate::row::RowOutput;
@@ -97,10 +100,19 @@ pub struct Timing {
 /// What `summary.json` holds.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Summary {
+    /// The run's number in its output folder (1, 2, …): the generation folder `.cafm-gen-RUN`
+    /// holds exactly this run's outputs, and `current` points to it.
+    pub run: String,
     /// Rows read.
     pub rows: u64,
     /// Rows fitted (`status = ok`).
     pub fitted: u64,
+    /// Fitted rows whose convergence test did not pass (`converged = false`; `Exact` only): the
+    /// result is the best point found within the iteration limit.
+    pub not_converged: u64,
+    /// Fitted rows of `Paper`, which runs a fixed number of iterations with no convergence test
+    /// (`converged = fixed`).
+    pub fixed_iterations: u64,
     /// Rows failed.
     pub failed: u64,
     /// Every failure, in row order.
@@ -115,6 +127,8 @@ pub struct Summary {
     pub model: ModelRecord,
     /// The files written, relative to the output folder.
     pub files: Vec<String>,
+    /// The size expected before the run (printed before writing).
+    pub expected_output: OutputEstimate,
     /// Wall time, speed and threads (machine-dependent).
     pub timing: Timing,
 }
@@ -147,6 +161,8 @@ pub(crate) struct Tally {
     pub(crate) failures: Vec<FailureRecord>,
     pub(crate) rmse: Vec<f64>,
     pub(crate) heights: HeightCounts,
+    pub(crate) not_converged: u64,
+    pub(crate) fixed_iterations: u64,
 }
 
 impl Tally {
@@ -175,7 +191,14 @@ impl Tally {
                 image: row.image.clone(),
                 reason,
             }),
-            None => self.rmse.push(out.rmse),
+            None => {
+                self.rmse.push(out.rmse);
+                match out.convergence {
+                    Some(Convergence::NotConverged) => self.not_converged += 1,
+                    Some(Convergence::FixedIterations) => self.fixed_iterations += 1,
+                    _ => {}
+                }
+            }
         }
         self.rows += 1;
         Ok(())
