@@ -7,7 +7,7 @@ use std::process::ExitCode;
 use anyhow::Context;
 use cafm::dataset::{
     CAFM_FILES, InputFormat, Job, LANDMARKS_FILE, MESHES_DIR, Outputs, PARAMS_FILE, PROJECTED_FILE,
-    Progress, RunOptions, SUMMARY_FILE, SchemeChoice,
+    Progress, RunOptions, SUMMARY_FILE, SchemeChoice, Summary,
 };
 use cafm::fit::{FitOptions, Method};
 use cafm::model::{MorphableModel, SigmaMeaning};
@@ -199,6 +199,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     for line in job.describe() {
         errln!("{line}")?;
     }
+    errln!("{}", job.expected_output().describe())?;
     if !out_given {
         errln!("(no --out given: writing to out/)")?;
     }
@@ -228,16 +229,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     }
     // The outputs are committed: from here a closed pipe loses only these lines.
     ui::after_work(ExitCode::from(summary.exit_code()), || {
-        errln!(
-            "{} rows: {} fitted, {} failed; RMSE mean {} px, p95 {} px; {:.3} s, {:.0} fits/s",
-            summary.rows,
-            summary.fitted,
-            summary.failed,
-            fmt_opt(summary.rmse_px.mean),
-            fmt_opt(summary.rmse_px.p95),
-            summary.timing.wall_seconds,
-            summary.timing.fits_per_second
-        )?;
+        errln!("{}", closing_line(&summary))?;
         for f in summary.failures.iter().take(10) {
             errln!("  failed row {} ({}): {}", f.row, f.image, f.reason)?;
         }
@@ -284,6 +276,33 @@ fn refuse_outputs_over_inputs(
     }
     inputs.check_replaced_dir("--out", &out.join(MESHES_DIR))?;
     Ok(())
+}
+
+/// The line that ends a run: rows, how many were fitted and how (`Exact` rows whose
+/// convergence test did not pass, `Paper` rows that ran a fixed number of iterations), how
+/// many failed, the landmark error and the speed.
+fn closing_line(s: &Summary) -> String {
+    let mut how = Vec::new();
+    if s.not_converged > 0 || s.fixed_iterations == 0 {
+        how.push(format!("{} did not converge", s.not_converged));
+    }
+    if s.fixed_iterations > 0 {
+        how.push(format!(
+            "{} by Algorithm 1's fixed {} iterations, no convergence test",
+            s.fixed_iterations, s.options.iterations
+        ));
+    }
+    format!(
+        "{} rows: {} fitted ({}), {} failed; RMSE mean {} px, p95 {} px; {:.3} s, {:.0} fits/s",
+        s.rows,
+        s.fitted,
+        how.join("; "),
+        s.failed,
+        fmt_opt(s.rmse_px.mean),
+        fmt_opt(s.rmse_px.p95),
+        s.timing.wall_seconds,
+        s.timing.fits_per_second
+    )
 }
 
 fn fmt_opt(v: Option<f64>) -> String {

@@ -220,14 +220,14 @@ fn a_pipe_closed_after_the_run_started_keeps_the_runs_exit_code() {
         .unwrap();
     let mut reader = BufReader::new(child.stderr.take().unwrap());
     let mut line = String::new();
-    // `outputs: …` is the last line before the run (no --out default note, no progress bar
-    // off a terminal); the next write is the closing line.
-    while !line.starts_with("outputs:") {
+    // `expected output size: …` is the last line before the run (no --out default note, no
+    // progress bar off a terminal); the next write is the closing line.
+    while !line.starts_with("expected output size:") {
         line.clear();
         assert_ne!(
             reader.read_line(&mut line).unwrap(),
             0,
-            "no `outputs:` line"
+            "no `expected output size:` line"
         );
     }
     drop(reader);
@@ -759,4 +759,42 @@ fn a_full_disk_is_an_error_naming_the_file_and_the_old_file_survives() {
         .collect();
     left.sort();
     assert_eq!(left, ["filler", "m.glb", "r.json", "s.obj"]);
+}
+
+/// The closing line tells how the rows were fitted, with the counts of `summary.json`:
+/// `Exact` rows whose convergence test did not pass, `Paper` rows that ran Algorithm 1's
+/// fixed iterations.
+#[test]
+fn the_closing_line_counts_what_did_not_converge() {
+    let tmp = demo();
+    for (method, iterations) in [("exact", "10"), ("paper", "4"), ("exact", "1")] {
+        let out = tmp.path().join(format!("out-{method}-{iterations}"));
+        let mut args = fit_args(tmp.path(), &out);
+        args.extend(["--method".into(), method.into()]);
+        args.extend(["--iterations".into(), iterations.into()]);
+        let o = Command::new(XTASK).args(&args).output().unwrap();
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        let err = stderr(&o);
+        let sum: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+        let (fitted, not_converged, fixed) = (
+            sum["fitted"].as_u64().unwrap(),
+            sum["not_converged"].as_u64().unwrap(),
+            sum["fixed_iterations"].as_u64().unwrap(),
+        );
+        let expected = match method {
+            "paper" => {
+                assert_eq!((fixed, not_converged), (fitted, 0));
+                format!(
+                    "100 rows: {fitted} fitted ({fixed} by Algorithm 1's fixed {iterations} \
+                     iterations, no convergence test), 0 failed"
+                )
+            }
+            _ => {
+                assert_eq!(fixed, 0);
+                format!("100 rows: {fitted} fitted ({not_converged} did not converge), 0 failed")
+            }
+        };
+        assert!(err.contains(&expected), "{expected}\n{err}");
+    }
 }
