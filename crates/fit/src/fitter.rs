@@ -1,6 +1,6 @@
 //! The fitter: a model and scheme prepared once, fitted to many landmark sets.
 
-use cafm_model::{LandmarkScheme, MorphableModel};
+use cafm_model::{LandmarkNoise, LandmarkScheme, MorphableModel};
 
 use crate::model_data::ModelData;
 use crate::options::validate_options;
@@ -17,6 +17,8 @@ pub struct Fitter {
     options: FitOptions,
     /// The model's own λ, used when the options leave `lambda` unset.
     model_lambda: f64,
+    /// `1/σⱼ²` of the scheme's per-landmark noise, multiplying every row's weights.
+    noise_weights: Option<Vec<f64>>,
 }
 
 /// Reusable scratch memory for [`Fitter::fit_into`]: one per thread makes batch fitting
@@ -25,6 +27,8 @@ pub struct Fitter {
 pub struct FitWorkspace {
     problem: Problem,
     bufs: Bufs,
+    /// Row weights times the noise weights.
+    weights: Vec<f64>,
 }
 
 impl FitWorkspace {
@@ -61,7 +65,34 @@ impl Fitter {
             scheme: scheme.name.clone(),
             options,
             model_lambda,
+            noise_weights: None,
         })
+    }
+
+    /// The fitter with per-landmark noise σⱼ (a scheme file's `noise`): every fit weighs
+    /// landmark j by `wⱼ/σⱼ²`, `wⱼ` the row's own weight, so eq. 8's data term becomes
+    /// `Σⱼ (wⱼ/σⱼ²)‖f·Pr·R·Xⱼ(α) + t2d − uⱼ‖²`. Errors: a σ count other than the
+    /// scheme's landmark count, or a σ that is not finite and > 0.
+    pub fn with_landmark_noise(mut self, noise: &LandmarkNoise) -> Result<Self, FitError> {
+        if noise.sigma.len() != self.data.n {
+            return Err(FitError::WeightCount {
+                expected: self.data.n,
+                got: noise.sigma.len(),
+            });
+        }
+        if let Some((index, s)) = noise
+            .sigma
+            .iter()
+            .enumerate()
+            .find(|(_, s)| !(s.is_finite() && **s > 0.0))
+        {
+            return Err(FitError::BadLandmark {
+                index,
+                message: format!("noise σ = {s} must be finite and > 0"),
+            });
+        }
+        self.noise_weights = Some(noise.weights());
+        Ok(self)
     }
 
     /// The λ a fit with `options` uses: theirs, or the model's own when they leave it unset.
@@ -127,14 +158,17 @@ impl Fitter {
         let FitWorkspace {
             problem: p,
             bufs: b,
+            weights: noisy,
         } = ws;
-        p.setup(
-            &self.data,
-            &landmarks.points,
-            &landmarks.weights,
-            lambda,
-            mode,
-        );
+        let weights: &[f64] = match &self.noise_weights {
+            Some(nw) => {
+                noisy.clear();
+                noisy.extend(landmarks.weights.iter().zip(nw).map(|(w, n)| w * n));
+                noisy
+            }
+            None => &landmarks.weights,
+        };
+        p.setup(&self.data, &landmarks.points, weights, lambda, mode);
         b.resize(p);
         let (last, best) = solver::paper(p, b, options.iterations, options.relative_tolerance)?;
         let outcome = match options.method {
@@ -154,13 +188,14 @@ impl Fitter {
             }
         };
         p.alpha(&self.data, &b.coef, &mut out.alpha);
-        self.finish(landmarks, options, &outcome, out)
+        self.finish(landmarks, weights, options, &outcome, out)
     }
 
     /// Fills residuals, RMSE and the objective of `out` from its α and the outcome's camera.
     fn finish(
         &self,
         landmarks: &Landmarks,
+        weights: &[f64],
         options: &FitOptions,
         o: &solver::Outcome,
         out: &mut FitResult,
@@ -171,7 +206,7 @@ impl Fitter {
         let mut sq = 0.0;
         let mut count = 0usize;
         out.residuals.clear();
-        for (j, (p, &w)) in landmarks.points.iter().zip(&landmarks.weights).enumerate() {
+        for (j, (p, &w)) in landmarks.points.iter().zip(weights).enumerate() {
             let Some(u) = p else {
                 out.residuals.push(None);
                 continue;
