@@ -1,6 +1,7 @@
 //! `cargo xtask evaluate` and `cargo xtask calibrate-scheme`: thin CLI glue over
 //! `cafm::eval` (which documents the measures).
 
+use crate::ui::{errln, outln};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -223,20 +224,20 @@ pub fn run_evaluate(args: EvaluateArgs) -> anyhow::Result<ExitCode> {
         .transpose()?;
     let summary = describe(&report, wall);
     if stdout_used == 0 {
-        print!("{summary}");
+        crate::ui::write(crate::ui::Stream::Out, format_args!("{summary}"))?;
     } else {
-        eprint!("{summary}");
+        crate::ui::write(crate::ui::Stream::Err, format_args!("{summary}"))?;
     }
     if let (Some(path), Some(text)) = (&args.json, &json) {
         write_out(path, text)?;
     }
     if let (Some(k), Some(flags)) = (args.flag, &flags) {
         write_out(&args.flag_out, &EvalReport::flags_csv(flags))?;
-        eprintln!(
+        errln!(
             "{} annotations above {k} × their landmark's median → {}",
             flags.len(),
             args.flag_out.display()
-        );
+        )?;
     }
     let skipped = report.per_row.iter().filter(|r| r.reason.is_some()).count();
     Ok(if skipped == 0 && report.not_evaluated == 0 {
@@ -367,9 +368,9 @@ pub fn run_calibrate(args: CalibrateArgs) -> anyhow::Result<ExitCode> {
         );
         let to_stdout = args.json.as_deref() == Some(Path::new("-"));
         if to_stdout {
-            eprint!("{s}");
+            crate::ui::write(crate::ui::Stream::Err, format_args!("{s}"))?;
         } else {
-            print!("{s}");
+            crate::ui::write(crate::ui::Stream::Out, format_args!("{s}"))?;
         }
         if let Some(path) = &args.json {
             write_out(path, &(serde_json::to_string_pretty(&cv)? + "\n"))?;
@@ -391,7 +392,7 @@ pub fn run_calibrate(args: CalibrateArgs) -> anyhow::Result<ExitCode> {
     let text = scheme_json(&scheme, cal.noise.as_ref(), Some(&record));
     let out = args.out.as_ref().context("--out is required")?;
     write_out(out, &text)?;
-    println!(
+    outln!(
         "calibrated {} on {} rows: training LOLO {:.4} → {:.4} (λ = {}), {wall:.2} s → {}",
         l.scheme.name,
         cal.rows,
@@ -399,11 +400,14 @@ pub fn run_calibrate(args: CalibrateArgs) -> anyhow::Result<ExitCode> {
         cal.after.mean,
         cal.lambda,
         out.display()
-    );
-    println!(
+    )?;
+    outln!(
         "{:<16} {:>8} {:>8} {:>8}",
-        "landmark", "before", "after", "moved"
-    );
+        "landmark",
+        "before",
+        "after",
+        "moved"
+    )?;
     for (((name, b), (_, a)), m) in cal
         .before
         .per_landmark
@@ -411,7 +415,7 @@ pub fn run_calibrate(args: CalibrateArgs) -> anyhow::Result<ExitCode> {
         .zip(&cal.after.per_landmark)
         .zip(&cal.moved)
     {
-        println!("{name:<16} {b:>8.4} {a:>8.4} {m:>8.4}");
+        outln!("{name:<16} {b:>8.4} {a:>8.4} {m:>8.4}")?;
     }
     Ok(ExitCode::SUCCESS)
 }
