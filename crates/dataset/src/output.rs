@@ -20,6 +20,8 @@ pub const PARAMS_FILE: &str = "params.csv";
 pub const SUMMARY_FILE: &str = "summary.json";
 /// `projected.npy`.
 pub const PROJECTED_FILE: &str = "projected.npy";
+/// `vertex_sigma.npy` (`uncertainty` output).
+pub(crate) const VERTEX_SIGMA_FILE: &str = "vertex_sigma.npy";
 /// `fitted_landmarks.csv`.
 pub const LANDMARKS_FILE: &str = "fitted_landmarks.csv";
 /// The folder of per-row meshes.
@@ -81,6 +83,7 @@ pub(crate) struct Writers {
     landmarks: Option<TempWriter>,
     cafm: Option<Vec<NpyWriter<TempWriter>>>,
     meshes: Option<(PathBuf, MeshFormat)>,
+    vertex_sigma: Option<NpyWriter<TempWriter>>,
 }
 
 /// Which optional outputs to open and the array sizes they need.
@@ -90,6 +93,7 @@ pub(crate) struct WriterSpec<'a> {
     pub landmarks_header: Option<&'a str>,
     pub cafm_vertices: Option<usize>,
     pub meshes: Option<MeshFormat>,
+    pub vertex_sigma_vertices: Option<usize>,
 }
 
 impl WriterSpec<'_> {
@@ -105,6 +109,9 @@ impl WriterSpec<'_> {
         }
         if self.cafm_vertices.is_some() {
             names.extend(CAFM_FILES.iter().map(|n| n.to_string()));
+        }
+        if self.vertex_sigma_vertices.is_some() {
+            names.push(VERTEX_SIGMA_FILE.into());
         }
         if self.meshes.is_some() {
             names.push(format!("{MESHES_DIR}/"));
@@ -163,6 +170,13 @@ impl Writers {
             }
             None => None,
         };
+        let vertex_sigma = match spec.vertex_sigma_vertices {
+            Some(n) => Some(
+                NpyWriter::new(temp_in(out, VERTEX_SIGMA_FILE)?, &[n])
+                    .map_err(io(&out.join(VERTEX_SIGMA_FILE)))?,
+            ),
+            None => None,
+        };
         Ok(Self {
             out: out.to_path_buf(),
             params,
@@ -170,6 +184,7 @@ impl Writers {
             landmarks,
             cafm,
             meshes,
+            vertex_sigma,
         })
     }
 
@@ -201,6 +216,21 @@ impl Writers {
                 None => w.write_nan_row(),
             }
             .map_err(|e| DatasetError::io(self.out.join(PROJECTED_FILE), e))?;
+        }
+        Ok(())
+    }
+
+    /// Appends a `vertex_sigma.npy` row (NaN when `values` is `None`).
+    pub(crate) fn write_vertex_sigma(
+        &mut self,
+        values: Option<&[f64]>,
+    ) -> Result<(), DatasetError> {
+        if let Some(w) = &mut self.vertex_sigma {
+            match values {
+                Some(v) => w.write_row(v),
+                None => w.write_nan_row(),
+            }
+            .map_err(|e| DatasetError::io(self.out.join(VERTEX_SIGMA_FILE), e))?;
         }
         Ok(())
     }
@@ -252,6 +282,12 @@ impl Writers {
                         .map_err(|e| DatasetError::io(out.join(name), e))?,
                 );
             }
+        }
+        if let Some(w) = self.vertex_sigma {
+            staged.push(
+                w.finish()
+                    .map_err(|e| DatasetError::io(out.join(VERTEX_SIGMA_FILE), e))?,
+            );
         }
         let mut names: Vec<String> = staged
             .iter()
