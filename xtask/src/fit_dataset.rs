@@ -5,11 +5,57 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::Context;
-use cafm::dataset::{InputFormat, Job, Outputs, Progress, RunOptions, SchemeChoice};
+use cafm::dataset::{
+    CAFM_FILES, InputFormat, Job, LANDMARKS_FILE, MESHES_DIR, Outputs, PARAMS_FILE, PROJECTED_FILE,
+    Progress, RunOptions, SUMMARY_FILE, SchemeChoice, Summary,
+};
 use cafm::fit::{DEFAULT_LOSS_SCALE, FitOptions, Loss, Method};
 use cafm::model::{MorphableModel, SigmaMeaning};
 
-/// The demo model and landmarks that `cafm-learn` ships.
+use crate::guard::Inputs;
+use crate::ui::{self, errln};
+
+/// The smallest λ accepted: the library's [`cafm::fit::MIN_LAMBDA`] (1e-12; σ_noise² for
+/// 1e-6 px landmark noise). Below it the prior is lost to rounding and, with more components
+/// than landmark coordinates, the fit is indeterminate; subnormal λ (1e-320) fails every row.
+pub const LAMBDA_MIN: f64 = cafm::fit::MIN_LAMBDA;
+/// The largest λ accepted: at 1e9 the fitted α is 0 to rounding (the mean shape) for both
+/// the CAFM release and the demo model; larger values only hide a typo.
+pub const LAMBDA_MAX: f64 = 1e9;
+
+/// Parses `--lambda`: a number in [`LAMBDA_MIN`, `LAMBDA_MAX`].
+fn parse_lambda(s: &str) -> Result<f64, String> {
+    let v: f64 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("not a number: {s:?}"))?;
+    if (LAMBDA_MIN..=LAMBDA_MAX).contains(&v) {
+        Ok(v)
+    } else {
+        Err(format!(
+            "λ = {v:e} is outside [{LAMBDA_MIN:e}, {LAMBDA_MAX:e}] (below, the fit is \
+             indeterminate in floating point; above, α is 0)"
+        ))
+    }
+}
+
+/// Parses a finite positive number (`--image-height`).
+fn positive(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
+        _ => Err(format!("expected a positive number, got {s:?}")),
+    }
+}
+
+/// Parses a count that must be at least 1 (`--iterations`, `--threads`).
+fn at_least_one(s: &str) -> Result<usize, String> {
+    match s.trim().parse::<usize>() {
+        Ok(n) if n >= 1 => Ok(n),
+        _ => Err(format!("expected a whole number of at least 1, got {s:?}")),
+    }
+}
+
+/// The demo model and landmarks that `cafm-demo` ships.
 const DEMO_DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../fixtures/demo");
 
 /// Arguments of `fit-dataset`.
@@ -23,7 +69,10 @@ reference's Scaler/Rotation/Angles/Translation/generated_Shape/transformed_Shape
 meshes/NAME.obj|ply|glb as chosen. Files are written under temporary names and renamed at the end.
 
 Exit status: 0 if every row was fitted, 2 if some rows failed (see summary.json), 1 on a fatal \
-error (unreadable model or landmark file, bad header, bad option); nothing is written then.")]
+error (unreadable model or landmark file, bad header, bad option, no rows, an output that \
+would replace an input); nothing is written then. If the reader of a pipe on stderr goes away \
+(`2>&1 | head`), the run stops quietly: 141 with nothing written if the outputs were not yet \
+complete, else the run's status.")]
 pub struct Args {
     /// Model: a released CAFM folder or a project model file [default: the demo model].
     #[arg(long, value_name = "DIR|FILE")]
@@ -47,14 +96,14 @@ pub struct Args {
     method: String,
     /// Regularisation weight λ of eq. 8 [default: the paper's 3000 for the CAFM release,
     /// whose σ only scales the regulariser; 1 (= σ_noise² for 1 px noise) for models built
-    /// by cafm, whose σ is the data's spread].
-    #[arg(long, value_name = "L")]
+    /// by cafm, whose σ is the data's spread]. Accepted range: 1e-12 to 1e9.
+    #[arg(long, value_name = "L", value_parser = parse_lambda, allow_hyphen_values = true)]
     lambda: Option<f64>,
-    /// Algorithm 1 iterations.
-    #[arg(long, default_value_t = 10, value_name = "N")]
+    /// Algorithm 1 iterations (at least 1).
+    #[arg(long, default_value_t = 10, value_name = "N", value_parser = at_least_one)]
     iterations: usize,
-    /// Worker threads [default: all cores].
-    #[arg(long, value_name = "N")]
+    /// Worker threads (at least 1) [default: all cores].
+    #[arg(long, value_name = "N", value_parser = at_least_one)]
     threads: Option<usize>,
     /// Comma list of params, projected, landmarks, cafm, uncertainty (vertex_sigma.npy and
     /// sd columns in params.csv), meshes-obj|meshes-ply|meshes-glb, overlays
@@ -70,7 +119,7 @@ pub struct Args {
     loss_scale: f64,
     /// Image height H in pixels for the flip y ↦ H − y when the input gives none
     /// [default: flip about 0].
-    #[arg(long, value_name = "H")]
+    #[arg(long, value_name = "H", value_parser = positive, allow_hyphen_values = true)]
     image_height: Option<f64>,
     /// Photos for `overlays` of csv/cafm15 input: this folder joined with the image column
     /// (cat9 photos are found beside their .jpg.cat files).
@@ -92,6 +141,13 @@ fn demo(file: &str, what: &str, flag: &str) -> anyhow::Result<PathBuf> {
 
 /// Runs the command.
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+    // Option values first: a typo is reported before anything is read.
+    let format = args
+        .format
+        .as_deref()
+        .map(str::parse::<InputFormat>)
+        .transpose()?;
+    let outputs = args.outputs.parse::<Outputs>()?;
     let (model_path, landmarks) = match (args.model, args.landmarks) {
         (Some(m), Some(l)) => (m, l),
         (Some(m), None) => (m, demo("landmarks.csv", "landmarks", "--landmarks")?),
@@ -101,42 +157,40 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
                 Some(l) => l,
                 None => demo("landmarks.csv", "landmarks", "--landmarks")?,
             };
-            eprintln!("using the demo model {}", m.display());
+            errln!("using the demo model {}", m.display())?;
             (m, l)
         }
     };
-    let model = MorphableModel::load(&model_path)
-        .with_context(|| format!("loading the model {}", model_path.display()))?;
-    eprintln!(
+    let scheme = args
+        .scheme
+        .as_deref()
+        .map_or(SchemeChoice::Default, SchemeChoice::parse);
+    let out = args.out.clone().unwrap_or_else(|| PathBuf::from("out"));
+    refuse_outputs_over_inputs(&model_path, &landmarks, &scheme, &out)?;
+    let model = MorphableModel::load(&model_path).context("loading the model")?;
+    errln!(
         "model: {} ({} vertices, {} components)",
         model_path.display(),
         model.vertex_count(),
         model.component_count()
-    );
+    )?;
     let lambda_default = FitOptions::model_lambda(&model);
     if args.lambda.is_none() {
-        eprintln!(
+        errln!(
             "λ = {lambda_default} ({})",
             match model.sigma_meaning() {
                 SigmaMeaning::RegulariserScale =>
                     "the paper's, for a model whose σ only scales the regulariser",
                 _ => "σ is the data's spread: λ = σ_noise² for 1 px landmark noise",
             }
-        );
+        )?;
     }
     let out_given = args.out.is_some();
     let options = RunOptions {
         landmarks,
-        format: args
-            .format
-            .as_deref()
-            .map(str::parse::<InputFormat>)
-            .transpose()?,
-        scheme: args
-            .scheme
-            .as_deref()
-            .map_or(SchemeChoice::Default, SchemeChoice::parse),
-        out: args.out.unwrap_or_else(|| PathBuf::from("out")),
+        format,
+        scheme,
+        out,
         fit: FitOptions {
             method: if args.method == "paper" {
                 Method::Paper
@@ -157,18 +211,24 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             ..FitOptions::for_model(&model)
         },
         threads: args.threads,
-        outputs: args.outputs.parse::<Outputs>()?,
+        outputs,
         image_height: args.image_height,
         images: args.images,
     };
     let job = Job::prepare(&model, options)?;
-    for line in job.describe() {
-        eprintln!("{line}");
+    if job.total_rows() == Some(0) {
+        anyhow::bail!("{}: no landmark rows to fit", job.landmarks().display());
     }
+    for line in job.describe() {
+        errln!("{line}")?;
+    }
+    errln!("{}", job.expected_output().describe())?;
     if !out_given {
-        eprintln!("(no --out given: writing to out/)");
+        errln!("(no --out given: writing to out/)")?;
     }
 
+    // indicatif ignores failed draws in the calls made here (set_position, set_message,
+    // finish_and_clear); `suspend` and `set_tab_width` would panic on them and are not used.
     let bar = std::io::stderr().is_terminal().then(|| progress_bar(&job));
     let mut on_progress = |p: &Progress| {
         if let Some(bar) = &bar {
@@ -180,28 +240,92 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             bar.set_message(format!("{} rows", p.rows));
         }
     };
+    let job_landmarks = job.landmarks().to_owned();
     let summary = job.run(&mut on_progress);
     if let Some(bar) = &bar {
         bar.finish_and_clear();
     }
     let summary = summary?;
-    eprintln!(
-        "{} rows: {} fitted, {} failed; RMSE mean {} px, p95 {} px; {:.3} s, {:.0} fits/s",
-        summary.rows,
-        summary.fitted,
-        summary.failed,
-        fmt_opt(summary.rmse_px.mean),
-        fmt_opt(summary.rmse_px.p95),
-        summary.timing.wall_seconds,
-        summary.timing.fits_per_second
-    );
-    for f in summary.failures.iter().take(10) {
-        eprintln!("  failed row {} ({}): {}", f.row, f.image, f.reason);
+    let landmarks = job_landmarks;
+    if summary.rows == 0 {
+        anyhow::bail!("{}: no landmark rows to fit", landmarks.display());
     }
-    if summary.failures.len() > 10 {
-        eprintln!("  … {} more in summary.json", summary.failures.len() - 10);
+    // The outputs are committed: from here a closed pipe loses only these lines.
+    ui::after_work(ExitCode::from(summary.exit_code()), || {
+        errln!("{}", closing_line(&summary))?;
+        for f in summary.failures.iter().take(10) {
+            errln!("  failed row {} ({}): {}", f.row, f.image, f.reason)?;
+        }
+        if summary.failures.len() > 10 {
+            errln!("  … {} more in summary.json", summary.failures.len() - 10)?;
+        }
+        Ok(())
+    })
+}
+
+/// Refuses a run whose outputs (the files in `out` and the `meshes/` folder it replaces)
+/// would replace one of its inputs: the model, the landmark file or the `.cat` files and
+/// JPEGs of a CAT folder, and a scheme file.
+fn refuse_outputs_over_inputs(
+    model: &Path,
+    landmarks: &Path,
+    scheme: &SchemeChoice,
+    out: &Path,
+) -> anyhow::Result<()> {
+    if out.exists() && !out.is_dir() {
+        anyhow::bail!("--out {}: is a file, not a folder", out.display());
     }
-    Ok(ExitCode::from(summary.exit_code()))
+    let mut inputs = Inputs::new();
+    inputs.model(model);
+    if landmarks.is_dir() {
+        inputs.dir(landmarks, true, &|p| {
+            p.extension().and_then(|e| e.to_str()).is_some_and(|e| {
+                ["cat", "jpg", "jpeg"]
+                    .iter()
+                    .any(|x| e.eq_ignore_ascii_case(x))
+            })
+        });
+    } else {
+        inputs.file(landmarks);
+    }
+    if let SchemeChoice::File(f) = scheme {
+        inputs.file(f);
+    }
+    let names = [PARAMS_FILE, SUMMARY_FILE, PROJECTED_FILE, LANDMARKS_FILE]
+        .into_iter()
+        .chain(CAFM_FILES);
+    for name in names {
+        inputs.check_output("--out", &out.join(name))?;
+    }
+    inputs.check_replaced_dir("--out", &out.join(MESHES_DIR))?;
+    Ok(())
+}
+
+/// The line that ends a run: rows, how many were fitted and how (`Exact` rows whose
+/// convergence test did not pass, `Paper` rows that ran a fixed number of iterations), how
+/// many failed, the landmark error and the speed.
+fn closing_line(s: &Summary) -> String {
+    let mut how = Vec::new();
+    if s.not_converged > 0 || s.fixed_iterations == 0 {
+        how.push(format!("{} did not converge", s.not_converged));
+    }
+    if s.fixed_iterations > 0 {
+        how.push(format!(
+            "{} by Algorithm 1's fixed {} iterations, no convergence test",
+            s.fixed_iterations, s.options.iterations
+        ));
+    }
+    format!(
+        "{} rows: {} fitted ({}), {} failed; RMSE mean {} px, p95 {} px; {:.3} s, {:.0} fits/s",
+        s.rows,
+        s.fitted,
+        how.join("; "),
+        s.failed,
+        fmt_opt(s.rmse_px.mean),
+        fmt_opt(s.rmse_px.p95),
+        s.timing.wall_seconds,
+        s.timing.fits_per_second
+    )
 }
 
 fn fmt_opt(v: Option<f64>) -> String {
