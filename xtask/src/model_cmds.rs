@@ -161,7 +161,7 @@ pub fn report(args: ReportArgs) -> anyhow::Result<ExitCode> {
     })
 }
 
-/// export-gltf: the mean mesh with one morph target (+1σ) per component.
+/// export-gltf: the mean mesh with one morph target per component (one plausible sd).
 pub fn export(args: ExportArgs) -> anyhow::Result<ExitCode> {
     check_extension("--out", &args.out, &["glb"])?;
     Inputs::new()

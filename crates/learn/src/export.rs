@@ -3,18 +3,30 @@
 use std::path::Path;
 
 use cafm_mesh::{MorphTarget, TriMesh, write_glb_with_morph_targets};
-use cafm_model::MorphableModel;
+use cafm_model::{MorphableModel, Spread};
 
 use crate::BuildError;
 
-/// One morph target per component i < k: the displacement of `+1σ`, `σᵢ·sᵢ` per
-/// vertex, named `PC01`, `PC02`, … (so weight w shows `S(w·σᵢ·eᵢ)`, eq. 2).
+/// The displacement scale of morph target i: one standard deviation of the model's
+/// plausible spread ([`MorphableModel::plausible_spread`]) — σᵢ for models whose σ is the
+/// data's spread, the isotropic `CAFM_PLAUSIBLE_SPREAD` for the CAFM release, whose σ only
+/// scales eq. 8's regulariser (at +1σ its first component tears the face).
+pub fn morph_scale(model: &MorphableModel, i: usize) -> f64 {
+    match model.plausible_spread() {
+        Spread::Isotropic(s) => s,
+        _ => model.sigma()[i],
+    }
+}
+
+/// One morph target per component i < k: the displacement `cᵢ·sᵢ` per vertex with
+/// `cᵢ` = [`morph_scale`], named `PC01 (+c₁)`, `PC02 (+c₂)`, … so the file records the
+/// scale: weight w shows `S(w·cᵢ·eᵢ)` (eq. 2).
 pub fn morph_targets(model: &MorphableModel, k: usize) -> Vec<MorphTarget> {
     (0..k.min(model.component_count()))
         .map(|i| {
-            let sigma = model.sigma()[i];
+            let sigma = morph_scale(model, i);
             MorphTarget {
-                name: format!("PC{:02}", i + 1),
+                name: format!("PC{:02} (+{sigma:.4})", i + 1),
                 displacements: model
                     .component(i)
                     .chunks(3)

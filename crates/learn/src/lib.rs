@@ -33,7 +33,7 @@ mod quality;
 
 pub use align::{Alignment, Transform, generalised_procrustes, procrustes};
 pub use error::BuildError;
-pub use export::{export_gltf, morph_targets};
+pub use export::{export_gltf, morph_scale, morph_targets};
 pub use input::MeshSet;
 pub use linalg::principal_angles;
 pub use model::{BuildOptions, BuildSummary, build_model};

@@ -47,7 +47,11 @@ fn weighted_morph_targets_reproduce_the_model_shapes() {
         .as_array()
         .map(|a| a.iter().filter_map(|n| n.as_str()).collect())
         .unwrap_or_default();
-    assert_eq!(names, ["PC01", "PC02", "PC03", "PC04", "PC05"]);
+    // Each name records its displacement scale (the demo's σ is the data's spread: σᵢ).
+    let expected: Vec<String> = (0..5)
+        .map(|i| format!("PC{:02} (+{:.4})", i + 1, model.sigma()[i]))
+        .collect();
+    assert_eq!(names, expected);
     let indices: Vec<u32> = reader.read_indices().expect("indices").into_u32().collect();
     assert_eq!(
         indices,
@@ -113,4 +117,21 @@ fn export_passes_the_khronos_validator() {
         text.contains("errors=0 ") && text.contains("warnings=0 "),
         "{text}"
     );
+}
+
+/// For a model whose σ only scales the regulariser (the CAFM release), a target is one
+/// plausible standard deviation (`CAFM_PLAUSIBLE_SPREAD`), not +1σ, which tears the face.
+#[test]
+fn release_like_models_use_the_plausible_spread() {
+    let model = model().with_sigma_meaning(cafm_model::SigmaMeaning::RegulariserScale);
+    let targets = cafm_learn::morph_targets(&model, 3);
+    let s = cafm_model::CAFM_PLAUSIBLE_SPREAD;
+    for (i, t) in targets.iter().enumerate() {
+        assert_eq!(t.name, format!("PC{:02} (+{s:.4})", i + 1));
+        for (d, c) in t.displacements.iter().zip(model.component(i).chunks(3)) {
+            for a in 0..3 {
+                assert_eq!(d[a], s * c[a]);
+            }
+        }
+    }
 }

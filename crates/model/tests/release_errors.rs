@@ -294,7 +294,7 @@ fn new_checks_arrays() {
 fn raw_npy(dict: &str, data: &[u8]) -> Vec<u8> {
     let mut header = dict.as_bytes().to_vec();
     // Padded with spaces and a newline so the data starts 64-byte aligned.
-    while (10 + header.len() + 1) % 64 != 0 {
+    while !(10 + header.len() + 1).is_multiple_of(64) {
         header.push(b' ');
     }
     header.push(b'\n');
