@@ -44,7 +44,8 @@
 //! landmark files in, parameters and meshes out), [`eval`] (leave-one-landmark-out
 //! evaluation and scheme calibration), [`learn`] (models from meshes, quality
 //! measures, glTF morph targets), [`synth`] (procedural heads) and [`demo`] (the project's
-//! own demo model and landmarks, built from those heads). The everyday types are
+//! own demo model and landmarks, built from those heads); with the feature `render`, `render`
+//! (pictures of models and fits) and fit-dataset's `overlays` output. The everyday types are
 //! in [`prelude`] and at the crate root.
 //!
 //! The paper's Algorithm 1 does not minimise its own objective (eq. 8); it is kept as
@@ -61,6 +62,9 @@ pub use cafm_fit as fit;
 pub use cafm_learn as learn;
 pub use cafm_mesh as mesh;
 pub use cafm_model as model;
+/// Pictures: the rasteriser, landmarks and captions (feature `render`, off by default).
+#[cfg(feature = "render")]
+pub use cafm_render as render;
 pub use cafm_synth as synth;
 
 pub use prelude::*;

@@ -17,7 +17,10 @@ use crate::generation::Commit;
 use crate::input::{InputFormat, InputRow, LandmarkReader, csv_scheme_from_header};
 use crate::options::{Progress, RunOptions, SchemeChoice, method_name};
 use crate::output::{MeshNamer, WriterSpec, Writers};
-use crate::row::{RowContext, RowOutput, landmarks_header, params_header};
+use crate::row::{
+    RowContext, RowOutput, UNCERTAINTY_COLUMNS, extend_line, landmarks_header, params_header,
+    weight_columns,
+};
 use crate::summary::{ModelRecord, OptionsRecord, Summary, Tally, Timing, rmse_stats};
 
 /// Rows per chunk when only small per-row outputs are written.
@@ -215,18 +218,30 @@ impl<'m> Job<'m> {
         let n = model.vertex_count();
         let k = model.component_count();
         let outputs = self.options.outputs;
-        let params_header = params_header(k);
-        let landmarks_header = landmarks_header(&self.scheme);
+        let mut params_header = params_header(k);
+        if outputs.uncertainty {
+            let cells: String = UNCERTAINTY_COLUMNS
+                .iter()
+                .map(|c| format!(",{c}"))
+                .collect();
+            extend_line(&mut params_header, &cells);
+        }
+        let mut landmarks_header = landmarks_header(&self.scheme);
+        if !self.options.fit.loss.is_squared() {
+            extend_line(&mut landmarks_header, &weight_columns(&self.scheme));
+        }
         let spec = WriterSpec {
             params_header: &params_header,
             projected_vertices: outputs.projected.then_some(n),
             landmarks_header: outputs.landmarks.then_some(landmarks_header.as_str()),
             cafm_vertices: outputs.cafm.then_some(n),
             meshes: outputs.meshes,
+            vertex_sigma_vertices: outputs.uncertainty.then_some(n),
+            overlays: outputs.overlays,
         };
         let commit = Commit::begin(&self.options.out, &spec.names())?;
         let mut writers = Writers::create(commit.dir(), &spec)?;
-        let chunk_rows = if outputs.needs_shape() {
+        let chunk_rows = if outputs.needs_shape() || outputs.uncertainty {
             CHUNK_ROWS_SHAPES
         } else {
             CHUNK_ROWS
@@ -237,8 +252,16 @@ impl<'m> Job<'m> {
             fitter: &self.fitter,
             outputs,
             mesh_dir: writers.mesh_dir().map(|(d, f)| (d.to_path_buf(), f)),
+            #[cfg(feature = "overlays")]
+            overlay: writers
+                .overlay_dir()
+                .map(|dir| crate::overlay::OverlayTarget {
+                    dir: dir.to_path_buf(),
+                    format: self.format,
+                    images: self.options.images.clone(),
+                }),
         };
-        let mut namer = outputs.meshes.map(|_| MeshNamer::default());
+        let mut namer = (outputs.meshes.is_some() || outputs.overlays).then(MeshNamer::default);
         let mut tally = Tally::default();
         let mut read: u64 = 0;
         let reader = &mut self.reader;
@@ -310,13 +333,19 @@ impl<'m> Job<'m> {
                     }
                 }
             })?;
+        #[cfg(feature = "overlays")]
+        if let Some(dir) = writers.overlay_dir() {
+            crate::overlay::write_contact_sheet(dir, std::mem::take(&mut tally.sheet))?;
+        }
         let Tally {
             rows,
             failures,
+            warnings,
             mut rmse,
             heights,
             not_converged,
             fixed_iterations,
+            ..
         } = tally;
 
         let o = &self.options;
@@ -329,6 +358,7 @@ impl<'m> Job<'m> {
             fixed_iterations,
             failed: failures.len() as u64,
             failures,
+            warnings,
             height_sources: heights,
             rmse_px: rmse_stats(&mut rmse),
             options: OptionsRecord {

@@ -63,7 +63,14 @@
 //!   per fitted row, NAME from the image name (extension dropped, unsafe characters replaced by
 //!   `_`, made unique with `-2`, `-3`, …).
 //!
-//! Failed rows are NaN rows in every `.npy` and have no mesh.
+//! - `overlays/NAME.png` (`overlays`, feature `overlays`): per fitted row, the fit drawn over
+//!   its photo (`NAME.jpg` beside the `.jpg.cat` for `cat9`; the `image` column under
+//!   [`RunOptions::images`] for `csv` and `cafm15`) or, where none is found, over a canvas of
+//!   the image's size; and `overlays/contact_sheet.png`, the 64 worst-RMSE rows' thumbnails.
+//!   A missing or unreadable photo is a `warnings` entry in `summary.json` (`row`, `file`,
+//!   `image`, `reason`), never a failed row.
+//!
+//! Failed rows are NaN rows in every `.npy` and have no mesh or overlay.
 //!
 //! # Errors and exit codes
 //!
@@ -102,6 +109,8 @@ mod jpeg;
 mod npy;
 mod options;
 mod output;
+#[cfg(feature = "overlays")]
+mod overlay;
 mod row;
 mod summary;
 mod synthetic;
@@ -117,9 +126,15 @@ pub use job::{Job, run};
 pub use jpeg::jpeg_size;
 pub use options::{Outputs, Progress, RunOptions, SchemeChoice};
 pub use output::{
-    CAFM_FILES, LANDMARKS_FILE, MESHES_DIR, PARAMS_FILE, PROJECTED_FILE, SUMMARY_FILE,
+    CAFM_FILES, LANDMARKS_FILE, MESHES_DIR, OVERLAYS_DIR, PARAMS_FILE, PROJECTED_FILE, SUMMARY_FILE,
+};
+#[cfg(feature = "overlays")]
+pub use overlay::{
+    CANVAS_COLOR, CONTACT_SHEET_FILE, CONTACT_SHEET_MAX, OverlayCaption, OverlayScene, canvas_size,
+    draw_overlay, overlay_vertices,
 };
 pub use summary::{
     FailureRecord, HeightCounts, ModelRecord, OptionsRecord, RmseStats, Summary, Timing,
+    WarningRecord,
 };
 pub use synthetic::{SyntheticRow, SyntheticSpec, synthetic_rows, write_synthetic};

@@ -22,6 +22,11 @@ pub struct Outputs {
     pub cafm: bool,
     /// One mesh per fitted row in `meshes/`, in this format.
     pub meshes: Option<MeshFormat>,
+    /// `vertex_sigma.npy` (rows, n): each vertex's RMS posterior sd (model units, Laplace,
+    /// 1 px landmark noise), and sd columns of f and the angles in `params.csv`.
+    pub uncertainty: bool,
+    /// `overlays/NAME.png` per fitted row and `overlays/contact_sheet.png` (feature `overlays`).
+    pub overlays: bool,
 }
 
 impl Default for Outputs {
@@ -32,6 +37,8 @@ impl Default for Outputs {
             landmarks: false,
             cafm: true,
             meshes: None,
+            uncertainty: false,
+            overlays: false,
         }
     }
 }
@@ -43,17 +50,19 @@ impl Outputs {
         landmarks: false,
         cafm: false,
         meshes: None,
+        uncertainty: false,
+        overlays: false,
     };
 
     pub(crate) fn needs_shape(&self) -> bool {
-        self.projected || self.cafm || self.meshes.is_some()
+        self.projected || self.cafm || self.meshes.is_some() || self.overlays
     }
 }
 
 impl FromStr for Outputs {
     type Err = DatasetError;
-    /// A comma list of `params`, `projected`, `landmarks`, `cafm`, `meshes-obj`, `meshes-ply`,
-    /// `meshes-glb` (`params` is implied).
+    /// A comma list of `params`, `projected`, `landmarks`, `cafm`, `uncertainty`, `meshes-obj`,
+    /// `meshes-ply`, `meshes-glb`, `overlays` (`params` is implied).
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         let mut o = Outputs::PARAMS_ONLY;
         for item in s.split(',').map(str::trim).filter(|i| !i.is_empty()) {
@@ -71,14 +80,22 @@ impl FromStr for Outputs {
                 "projected" => o.projected = true,
                 "landmarks" => o.landmarks = true,
                 "cafm" => o.cafm = true,
+                "uncertainty" => o.uncertainty = true,
                 "meshes-obj" => o.meshes = mesh(MeshFormat::Obj)?,
                 "meshes-ply" => o.meshes = mesh(MeshFormat::PlyBinary)?,
                 "meshes-glb" => o.meshes = mesh(MeshFormat::Glb)?,
+                "overlays" if cfg!(feature = "overlays") => o.overlays = true,
+                "overlays" => {
+                    return Err(DatasetError::Options {
+                        message: "the overlays output needs cafm-dataset's feature `overlays`"
+                            .into(),
+                    });
+                }
                 _ => {
                     return Err(DatasetError::Options {
                         message: format!(
                             "unknown output {item:?} (expected params, projected, landmarks, \
-                             cafm, meshes-obj, meshes-ply or meshes-glb)"
+                             cafm, uncertainty, meshes-obj, meshes-ply, meshes-glb or overlays)"
                         ),
                     });
                 }
@@ -95,6 +112,7 @@ impl fmt::Display for Outputs {
             (self.projected, "projected"),
             (self.landmarks, "landmarks"),
             (self.cafm, "cafm"),
+            (self.uncertainty, "uncertainty"),
         ] {
             if on {
                 write!(f, ",{name}")?;
@@ -105,7 +123,11 @@ impl fmt::Display for Outputs {
             Some(MeshFormat::Glb) => f.write_str(",meshes-glb"),
             Some(_) => f.write_str(",meshes-ply"),
             None => Ok(()),
+        }?;
+        if self.overlays {
+            f.write_str(",overlays")?;
         }
+        Ok(())
     }
 }
 
@@ -163,6 +185,9 @@ pub struct RunOptions {
     pub outputs: Outputs,
     /// Fallback image height in pixels for the y flip.
     pub image_height: Option<f64>,
+    /// The folder of photos for `overlays` of `csv` and `cafm15` input (joined with the
+    /// `image` column); `cat9` photos are found beside their `.jpg.cat` files.
+    pub images: Option<PathBuf>,
 }
 
 impl RunOptions {
@@ -178,6 +203,7 @@ impl RunOptions {
             threads: None,
             outputs: Outputs::default(),
             image_height: None,
+            images: None,
         }
     }
 }

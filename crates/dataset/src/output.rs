@@ -20,10 +20,14 @@ pub const PARAMS_FILE: &str = "params.csv";
 pub const SUMMARY_FILE: &str = "summary.json";
 /// `projected.npy`.
 pub const PROJECTED_FILE: &str = "projected.npy";
+/// `vertex_sigma.npy` (`uncertainty` output).
+pub(crate) const VERTEX_SIGMA_FILE: &str = "vertex_sigma.npy";
 /// `fitted_landmarks.csv`.
 pub const LANDMARKS_FILE: &str = "fitted_landmarks.csv";
 /// The folder of per-row meshes.
 pub const MESHES_DIR: &str = "meshes";
+/// The folder of per-row overlays and the contact sheet (`overlays`, feature `overlays`).
+pub const OVERLAYS_DIR: &str = "overlays";
 /// The file names of the reference's arrays (`cafm` output), in this order.
 pub const CAFM_FILES: [&str; 6] = [
     "Scaler.npy",
@@ -81,6 +85,8 @@ pub(crate) struct Writers {
     landmarks: Option<TempWriter>,
     cafm: Option<Vec<NpyWriter<TempWriter>>>,
     meshes: Option<(PathBuf, MeshFormat)>,
+    vertex_sigma: Option<NpyWriter<TempWriter>>,
+    overlays: Option<PathBuf>,
 }
 
 /// Which optional outputs to open and the array sizes they need.
@@ -90,6 +96,8 @@ pub(crate) struct WriterSpec<'a> {
     pub landmarks_header: Option<&'a str>,
     pub cafm_vertices: Option<usize>,
     pub meshes: Option<MeshFormat>,
+    pub vertex_sigma_vertices: Option<usize>,
+    pub overlays: bool,
 }
 
 impl WriterSpec<'_> {
@@ -106,8 +114,14 @@ impl WriterSpec<'_> {
         if self.cafm_vertices.is_some() {
             names.extend(CAFM_FILES.iter().map(|n| n.to_string()));
         }
+        if self.vertex_sigma_vertices.is_some() {
+            names.push(VERTEX_SIGMA_FILE.into());
+        }
         if self.meshes.is_some() {
             names.push(format!("{MESHES_DIR}/"));
+        }
+        if self.overlays {
+            names.push(format!("{OVERLAYS_DIR}/"));
         }
         names.push(SUMMARY_FILE.into());
         names
@@ -163,6 +177,20 @@ impl Writers {
             }
             None => None,
         };
+        let vertex_sigma = match spec.vertex_sigma_vertices {
+            Some(n) => Some(
+                NpyWriter::new(temp_in(out, VERTEX_SIGMA_FILE)?, &[n])
+                    .map_err(io(&out.join(VERTEX_SIGMA_FILE)))?,
+            ),
+            None => None,
+        };
+        let overlays = if spec.overlays {
+            let d = out.join(OVERLAYS_DIR);
+            std::fs::create_dir(&d).map_err(|e| DatasetError::io(&d, e))?;
+            Some(d)
+        } else {
+            None
+        };
         Ok(Self {
             out: out.to_path_buf(),
             params,
@@ -170,7 +198,15 @@ impl Writers {
             landmarks,
             cafm,
             meshes,
+            vertex_sigma,
+            overlays,
         })
+    }
+
+    /// The folder overlays go to.
+    #[cfg(feature = "overlays")]
+    pub(crate) fn overlay_dir(&self) -> Option<&Path> {
+        self.overlays.as_deref()
     }
 
     /// The folder meshes go to, and their format.
@@ -201,6 +237,21 @@ impl Writers {
                 None => w.write_nan_row(),
             }
             .map_err(|e| DatasetError::io(self.out.join(PROJECTED_FILE), e))?;
+        }
+        Ok(())
+    }
+
+    /// Appends a `vertex_sigma.npy` row (NaN when `values` is `None`).
+    pub(crate) fn write_vertex_sigma(
+        &mut self,
+        values: Option<&[f64]>,
+    ) -> Result<(), DatasetError> {
+        if let Some(w) = &mut self.vertex_sigma {
+            match values {
+                Some(v) => w.write_row(v),
+                None => w.write_nan_row(),
+            }
+            .map_err(|e| DatasetError::io(self.out.join(VERTEX_SIGMA_FILE), e))?;
         }
         Ok(())
     }
@@ -253,6 +304,12 @@ impl Writers {
                 );
             }
         }
+        if let Some(w) = self.vertex_sigma {
+            staged.push(
+                w.finish()
+                    .map_err(|e| DatasetError::io(out.join(VERTEX_SIGMA_FILE), e))?,
+            );
+        }
         let mut names: Vec<String> = staged
             .iter()
             .map(|f| {
@@ -264,6 +321,9 @@ impl Writers {
             .collect();
         if self.meshes.is_some() {
             names.push(format!("{MESHES_DIR}/"));
+        }
+        if self.overlays.is_some() {
+            names.push(format!("{OVERLAYS_DIR}/"));
         }
         names.push(SUMMARY_FILE.to_string());
         let mut summary_file = temp_in(&out, SUMMARY_FILE)?;

@@ -118,6 +118,23 @@ impl Fitter {
         self.data.k
     }
 
+    pub(crate) fn model_data(&self) -> &ModelData {
+        &self.data
+    }
+
+    /// A set's weights times the scheme's noise weights (what the fit uses).
+    pub(crate) fn effective_weights(&self, landmarks: &Landmarks) -> Vec<f64> {
+        match &self.noise_weights {
+            Some(nw) => landmarks
+                .weights
+                .iter()
+                .zip(nw)
+                .map(|(w, n)| w * n)
+                .collect(),
+            None => landmarks.weights.clone(),
+        }
+    }
+
     /// Fits with the options given to [`Fitter::new`].
     pub fn fit(&self, landmarks: &Landmarks) -> Result<FitResult, FitError> {
         self.fit_with(landmarks, &self.options)
@@ -190,12 +207,27 @@ impl Fitter {
                 o
             }
         };
-        p.alpha(&self.data, &b.coef, &mut out.alpha);
+        let outcome = if options.method == Method::Exact && !options.loss.is_squared() {
+            crate::robust::fit(
+                &self.data,
+                p,
+                b,
+                &landmarks.points,
+                weights,
+                options,
+                lambda,
+                outcome,
+                &mut out.alpha,
+            )
+        } else {
+            p.alpha(&self.data, &b.coef, &mut out.alpha);
+            outcome
+        };
         self.finish(landmarks, weights, options, &outcome, out)
     }
 
     /// Fills residuals, RMSE and the objective of `out` from its α and the outcome's camera.
-    fn finish(
+    pub(crate) fn finish(
         &self,
         landmarks: &Landmarks,
         weights: &[f64],
@@ -208,10 +240,13 @@ impl Fitter {
         let mut data = 0.0;
         let mut sq = 0.0;
         let mut count = 0usize;
+        let mut robust = 0.0;
         out.residuals.clear();
+        out.robust_weights.clear();
         for (j, (p, &w)) in landmarks.points.iter().zip(weights).enumerate() {
             let Some(u) = p else {
                 out.residuals.push(None);
+                out.robust_weights.push(None);
                 continue;
             };
             let mut x = self.data.mean[j];
@@ -225,6 +260,9 @@ impl Fitter {
             let r = [q[0] - u[0], q[1] - u[1]];
             let d2 = r[0] * r[0] + r[1] * r[1];
             data += w * d2;
+            robust += w * options.loss.rho(d2.sqrt());
+            out.robust_weights
+                .push(Some(options.loss.weight(d2.sqrt())));
             sq += d2;
             count += 1;
             out.residuals.push(Some(r));
@@ -237,6 +275,11 @@ impl Fitter {
             .sum();
         let lambda = self.lambda(options);
         out.objective = data + lambda * prior;
+        out.loss_objective = if options.loss.is_squared() {
+            out.objective
+        } else {
+            robust + lambda * prior
+        };
         out.lambda = lambda;
         out.rmse = (sq / count.max(1) as f64).sqrt();
         out.camera = camera;

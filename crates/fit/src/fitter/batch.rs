@@ -120,7 +120,9 @@ impl Fitter {
         ws.order.clear();
         ws.masks.clear();
         ws.masks.resize(words * rows.len(), 0);
-        let options_ok = validate_options(options, lambda).is_ok();
+        // Robust losses (Exact) run their own reweighting loop: the single-row path.
+        let options_ok = validate_options(options, lambda).is_ok()
+            && (options.loss.is_squared() || options.method != Method::Exact);
         for (r, lm) in rows.iter().enumerate() {
             let dual = options_ok && self.data.g0.is_some() && self.validate_landmarks(lm).is_ok();
             let mask = &mut ws.masks[r * words..(r + 1) * words];
