@@ -295,7 +295,8 @@ impl RowContext<'_> {
             (Some(s), Some(target), Some(name)) => Some(target.row(
                 row,
                 name,
-                points,
+                // Parsed: a row whose points did not parse returned above.
+                row.points.as_deref().unwrap_or(&[]),
                 result,
                 &s.vertices,
                 self.model,
