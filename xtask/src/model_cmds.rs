@@ -179,7 +179,7 @@ pub fn export(args: ExportArgs) -> anyhow::Result<ExitCode> {
     let k = learn::export_gltf(&model, &args.out, args.components)?;
     ui::after_work(ExitCode::SUCCESS, || {
         outln!(
-            "{}: mean mesh with {k} morph targets (PC01 … = +1σ of each component)",
+            "{}: mean mesh with {k} morph targets (PC01 … = one plausible sd of each component, the scale in each name)",
             args.out.display()
         )
     })
