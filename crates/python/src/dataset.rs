@@ -75,6 +75,7 @@ pub fn fit_dataset<'py>(
         threads,
         outputs: outputs.parse::<Outputs>().map_err(dataset_error)?,
         image_height,
+        images: None,
     };
     let summary = py
         .detach(|| cafm::dataset::run(model, options, &mut |_| {}))
