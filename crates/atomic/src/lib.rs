@@ -157,6 +157,19 @@ pub fn check_target(path: &Path) -> Result<(), AtomicError> {
     }
 }
 
+/// What a path that is not a regular file is, in the words readers' errors use: "a
+/// folder", "a FIFO", "a device", "a socket", else "not a regular file". One wording for
+/// every crate that refuses to open special files (mesh, landmark and model readers).
+pub fn kind_name(meta: &fs::Metadata) -> &'static str {
+    match kind_of(&meta.file_type()) {
+        Some(TargetKind::Directory) => "a folder",
+        Some(TargetKind::Fifo) => "a FIFO",
+        Some(TargetKind::CharDevice | TargetKind::BlockDevice) => "a device",
+        Some(TargetKind::Socket) => "a socket",
+        _ => "not a regular file",
+    }
+}
+
 /// `None` for a regular file, else what it is.
 fn kind_of(t: &fs::FileType) -> Option<TargetKind> {
     if t.is_file() {

@@ -771,28 +771,6 @@ fn collect_cat_files(dir: &Path, out: &mut Vec<PathBuf>) -> Result<(), DatasetEr
     Ok(())
 }
 
-/// What a path that is not a regular file is, for messages.
-fn kind_name(meta: &std::fs::Metadata) -> &'static str {
-    let t = meta.file_type();
-    if t.is_dir() {
-        return "a folder";
-    }
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::FileTypeExt;
-        if t.is_fifo() {
-            return "a FIFO";
-        }
-        if t.is_char_device() || t.is_block_device() {
-            return "a device";
-        }
-        if t.is_socket() {
-            return "a socket";
-        }
-    }
-    "not a regular file"
-}
-
 /// The bytes of the regular file `path`, at most `limit`; a FIFO, device or folder is
 /// refused without being opened.
 fn read_regular(path: &Path, limit: u64) -> Result<Vec<u8>, String> {
@@ -800,7 +778,7 @@ fn read_regular(path: &Path, limit: u64) -> Result<Vec<u8>, String> {
     if !meta.is_file() {
         return Err(format!(
             "{}, not a regular file: not read",
-            kind_name(&meta)
+            cafm_atomic::kind_name(&meta)
         ));
     }
     if meta.len() > limit {

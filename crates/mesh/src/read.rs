@@ -49,28 +49,6 @@ pub(crate) fn read_path(path: &Path) -> Result<TriMesh, MeshError> {
     parse(path, &bytes, Some(folder))
 }
 
-/// What a non-regular file is, for the error message.
-fn kind_name(meta: &std::fs::Metadata) -> &'static str {
-    let t = meta.file_type();
-    if t.is_dir() {
-        return "a folder";
-    }
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::FileTypeExt;
-        if t.is_fifo() {
-            return "a FIFO";
-        }
-        if t.is_char_device() || t.is_block_device() {
-            return "a device";
-        }
-        if t.is_socket() {
-            return "a socket";
-        }
-    }
-    "not a regular file"
-}
-
 /// The bytes of the regular file `path` (symlinks followed), at most `limit` of them
 /// (`None`: the whole file). The type is checked before opening, so a FIFO is never
 /// opened (which would block) and a device such as `/dev/zero` is never read; the read
@@ -84,7 +62,7 @@ pub(crate) fn read_regular_file(path: &Path, limit: Option<u64>) -> Result<Vec<u
     if !meta.is_file() {
         return Err(MeshError::NotRegularFile {
             path: path.to_path_buf(),
-            kind: kind_name(&meta),
+            kind: cafm_atomic::kind_name(&meta),
         });
     }
     let file = File::open(path).map_err(io)?;
@@ -93,7 +71,7 @@ pub(crate) fn read_regular_file(path: &Path, limit: Option<u64>) -> Result<Vec<u
     if !meta.is_file() {
         return Err(MeshError::NotRegularFile {
             path: path.to_path_buf(),
-            kind: kind_name(&meta),
+            kind: cafm_atomic::kind_name(&meta),
         });
     }
     let cap = limit.map_or(meta.len(), |l| l.min(meta.len()));
