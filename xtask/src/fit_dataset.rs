@@ -125,6 +125,11 @@ pub struct Args {
     /// (cat9 photos are found beside their .jpg.cat files).
     #[arg(long, value_name = "DIR")]
     images: Option<PathBuf>,
+    /// csv input: rows sharing this column's value are one face in several photos, fitted
+    /// with one shape and a camera each (params.csv gains a `group` column; needs --method
+    /// exact and --loss squared; the input is read whole, at most 200,000 rows).
+    #[arg(long, value_name = "COLUMN")]
+    group_by: Option<String>,
 }
 
 fn demo(file: &str, what: &str, flag: &str) -> anyhow::Result<PathBuf> {
@@ -214,6 +219,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         outputs,
         image_height: args.image_height,
         images: args.images,
+        group_by: args.group_by,
     };
     let job = Job::prepare(&model, options)?;
     if job.total_rows() == Some(0) {

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use std::sync::mpsc;
 use std::time::Instant;
 
-use cafm_fit::{BatchWorkspace, Fitter, Landmarks};
+use cafm_fit::{BatchWorkspace, FitError, FitResult, Fitter, Landmarks};
 use cafm_model::{LandmarkScheme, MorphableModel};
 use rayon::prelude::*;
 use sha2::Digest;
@@ -14,15 +14,18 @@ use sha2::Digest;
 use crate::error::DatasetError;
 use crate::estimate::OutputEstimate;
 use crate::generation::Commit;
+use crate::grouping::GroupedInput;
 use crate::input::{InputFormat, InputRow, LandmarkReader, csv_scheme_from_header};
 use crate::options::{Progress, RunOptions, SchemeChoice, method_name};
-use crate::output::{MeshNamer, WriterSpec, Writers};
+use crate::output::{MeshNamer, WriterSpec, Writers, push_field};
 use crate::row::{
     RowContext, RowOutput, UNCERTAINTY_COLUMNS, extend_line, landmarks_header, params_header,
     weight_columns,
 };
 use crate::summary::{ModelRecord, OptionsRecord, Summary, Tally, Timing, rmse_stats};
 
+/// The last column of `params.csv` in a `--group-by` run: the row's group cell.
+pub const GROUP_COLUMN: &str = "group";
 /// Rows per chunk when only small per-row outputs are written.
 const CHUNK_ROWS: usize = 4096;
 /// Rows per chunk when a per-vertex output is written (about 80 kB per row for CAFM).
@@ -30,6 +33,27 @@ const CHUNK_ROWS_SHAPES: usize = 256;
 /// Rows per lane-batched fit call (a worker's unit of work; rows with the same landmark
 /// mask within it share SIMD batches of eight).
 const LANE_ROWS: usize = 64;
+
+/// Where a run's rows come from.
+enum Input {
+    /// Streamed in chunks (every run without `--group-by`).
+    Stream(LandmarkReader),
+    /// Read whole, with each row's group (`--group-by`).
+    Grouped {
+        column: String,
+        header: String,
+        input: GroupedInput,
+    },
+}
+
+impl Input {
+    fn total_rows(&self) -> Option<u64> {
+        match self {
+            Input::Stream(r) => r.total_rows(),
+            Input::Grouped { input, .. } => Some(input.rows.len() as u64),
+        }
+    }
+}
 
 /// A prepared run: the input is open, the scheme chosen and the fitter built; nothing has been
 /// written yet. [`Job::describe`] says what will be used, [`Job::run`] does it.
@@ -39,7 +63,7 @@ pub struct Job<'m> {
     format: InputFormat,
     scheme: LandmarkScheme,
     scheme_file: Option<PathBuf>,
-    reader: LandmarkReader,
+    input: Input,
     fitter: Fitter,
     pool: rayon::ThreadPool,
     total_bytes: Option<u64>,
@@ -67,18 +91,42 @@ impl<'m> Job<'m> {
             Some(f) => f,
             None => InputFormat::detect(path)?,
         };
+        let group = match &options.group_by {
+            Some(column) => {
+                check_group_options(&options)?;
+                Some((column, crate::grouping::group_column(path, format, column)?))
+            }
+            None => None,
+        };
         let (scheme, scheme_file) = match &options.scheme {
             SchemeChoice::File(file) => (
                 LandmarkScheme::read(file, model.vertex_count())?,
                 Some(file.clone()),
             ),
             SchemeChoice::Named(name) => (named_scheme(model, name)?, None),
-            SchemeChoice::Default => match format.default_scheme() {
-                Some(name) => (named_scheme(model, name)?, None),
-                None => (csv_scheme_from_header(path, model.schemes())?.clone(), None),
+            SchemeChoice::Default => match (format.default_scheme(), &group) {
+                (Some(name), _) => (named_scheme(model, name)?, None),
+                (None, Some((_, (header, index)))) => (
+                    crate::grouping::scheme_from_header(path, header, *index, model.schemes())?
+                        .clone(),
+                    None,
+                ),
+                (None, None) => (csv_scheme_from_header(path, model.schemes())?.clone(), None),
             },
         };
-        let reader = LandmarkReader::open(path, format, &scheme, options.image_height)?;
+        let input = match group {
+            Some((column, (_, index))) => Input::Grouped {
+                column: column.clone(),
+                header: GROUP_COLUMN.to_string(),
+                input: crate::grouping::read_grouped(path, index, &scheme, options.image_height)?,
+            },
+            None => Input::Stream(LandmarkReader::open(
+                path,
+                format,
+                &scheme,
+                options.image_height,
+            )?),
+        };
         let fitter = Fitter::new(model, &scheme, options.fit)?;
         if options.threads == Some(0) {
             return Err(DatasetError::Options {
@@ -109,7 +157,7 @@ impl<'m> Job<'m> {
             model,
             scheme.len(),
             &options.outputs,
-            reader.total_rows(),
+            input.total_rows(),
             path,
             &options.out,
         )?;
@@ -119,7 +167,7 @@ impl<'m> Job<'m> {
             format,
             scheme,
             scheme_file,
-            reader,
+            input,
             fitter,
             pool,
             total_bytes,
@@ -150,7 +198,7 @@ impl<'m> Job<'m> {
 
     /// Rows in the input, when known before reading.
     pub fn total_rows(&self) -> Option<u64> {
-        self.reader.total_rows()
+        self.input.total_rows()
     }
 
     /// The expected size of the outputs, checked against the free space by [`Job::prepare`];
@@ -168,6 +216,15 @@ impl<'m> Job<'m> {
             self.format,
             if o.format.is_none() { ", detected" } else { "" }
         )];
+        lines.push(match &self.input {
+            Input::Stream(reader) => reader.header_description(),
+            Input::Grouped { column, input, .. } => format!(
+                "first line: a header; grouped by column {column:?}: {} rows in {} groups, one \
+                 shape per group (read whole before fitting)",
+                input.rows.len(),
+                input.groups.len()
+            ),
+        });
         let scheme_from = match (&self.scheme_file, &o.scheme) {
             (Some(f), _) => format!("from {}", f.display()),
             (None, SchemeChoice::Named(_)) => "chosen".to_string(),
@@ -226,6 +283,9 @@ impl<'m> Job<'m> {
                 .collect();
             extend_line(&mut params_header, &cells);
         }
+        if let Input::Grouped { header, .. } = &self.input {
+            extend_line(&mut params_header, &format!(",{header}"));
+        }
         let mut landmarks_header = landmarks_header(&self.scheme);
         if !self.options.fit.loss.is_squared() {
             extend_line(&mut landmarks_header, &weight_columns(&self.scheme));
@@ -263,76 +323,33 @@ impl<'m> Job<'m> {
         };
         let mut namer = (outputs.meshes.is_some() || outputs.overlays).then(MeshNamer::default);
         let mut tally = Tally::default();
-        let mut read: u64 = 0;
-        let reader = &mut self.reader;
-        let total_bytes = self.total_bytes;
-        let ctx = &ctx;
-        // A two-stage pipeline: while the pool fits chunk k, this thread reads chunk k + 1 and
-        // then writes chunk k, so reading and writing do not leave the workers idle. At most
-        // two chunks are in flight.
-        self.pool
-            .in_place_scope(|scope| -> Result<(), DatasetError> {
-                let mut in_flight: Option<mpsc::Receiver<FittedChunk>> = None;
-                loop {
-                    let mut chunk: Vec<(InputRow, Option<String>)> = Vec::with_capacity(chunk_rows);
-                    for row in reader.by_ref().take(chunk_rows) {
-                        let row = row?;
-                        let name = namer.as_mut().map(|nm| nm.name(&row.image, read));
-                        read += 1;
-                        chunk.push((row, name));
-                    }
-                    let next = (!chunk.is_empty()).then(|| {
-                        let (tx, rx) = mpsc::channel();
-                        scope.spawn(move |_| {
-                            // Parts of LANE_ROWS rows fitted by the lane-batched path (results
-                            // bit-identical to one by one); one scratch workspace per worker.
-                            let results = chunk
-                                .par_chunks(LANE_ROWS)
-                                .map_init(
-                                    || (BatchWorkspace::new(), Vec::new(), Vec::new()),
-                                    |(ws, observed, fits), part| {
-                                        observed.clear();
-                                        observed.extend(part.iter().map(|(row, _)| {
-                                            ctx.observed(row)
-                                                .unwrap_or_else(|| Landmarks::new(Vec::new()))
-                                        }));
-                                        let options = ctx.fitter.options();
-                                        ctx.fitter.fit_many_into(observed, options, ws, fits);
-                                        part.iter()
-                                            .zip(fits.iter())
-                                            .map(|((row, name), fit)| {
-                                                ctx.output(row, name.as_deref(), fit.as_ref())
-                                            })
-                                            .collect::<Vec<_>>()
-                                    },
-                                )
-                                .flatten_iter()
-                                .collect();
-                            // The receiver only goes away when the run already failed.
-                            let _ = tx.send((chunk, results));
-                        });
-                        rx
-                    });
-                    if let Some(rx) = in_flight.take() {
-                        let (chunk, results) = rx.recv().map_err(|_| DatasetError::Options {
-                            message: "a worker thread stopped".into(),
-                        })?;
-                        for ((row, _), result) in chunk.iter().zip(results) {
-                            tally.add(&mut writers, row, result?)?;
-                        }
-                        progress(&Progress {
-                            rows: tally.rows,
-                            total_rows: reader.total_rows(),
-                            bytes: reader.byte_progress(),
-                            total_bytes,
-                        });
-                    }
-                    match next {
-                        Some(rx) => in_flight = Some(rx),
-                        None => return Ok(()),
-                    }
-                }
-            })?;
+        let mut groups = None;
+        match &mut self.input {
+            Input::Stream(reader) => stream_rows(
+                &self.pool,
+                reader,
+                self.total_bytes,
+                &ctx,
+                chunk_rows,
+                &mut namer,
+                &mut writers,
+                &mut tally,
+                progress,
+            )?,
+            Input::Grouped { input, .. } => {
+                groups = Some(input.groups.len() as u64);
+                grouped_rows(
+                    &self.pool,
+                    input,
+                    &ctx,
+                    chunk_rows,
+                    &mut namer,
+                    &mut writers,
+                    &mut tally,
+                    progress,
+                )?
+            }
+        }
         #[cfg(feature = "overlays")]
         if let Some(dir) = writers.overlay_dir() {
             crate::overlay::write_contact_sheet(dir, std::mem::take(&mut tally.sheet))?;
@@ -356,6 +373,7 @@ impl<'m> Job<'m> {
             fitted: rmse.len() as u64,
             not_converged,
             fixed_iterations,
+            groups,
             failed: failures.len() as u64,
             failures,
             warnings,
@@ -371,6 +389,7 @@ impl<'m> Job<'m> {
                 iterations: o.fit.iterations,
                 outputs: o.outputs.to_string(),
                 image_height: o.image_height,
+                group_by: o.group_by.clone(),
             },
             model: ModelRecord {
                 path: provenance.path.clone(),
@@ -443,3 +462,228 @@ pub(crate) type FittedChunk = (
     Vec<(InputRow, Option<String>)>,
     Vec<Result<RowOutput, DatasetError>>,
 );
+
+/// Streams a run's rows: reads chunks, fits each on the pool, writes them in input order.
+#[allow(clippy::too_many_arguments)]
+fn stream_rows(
+    pool: &rayon::ThreadPool,
+    reader: &mut LandmarkReader,
+    total_bytes: Option<u64>,
+    ctx: &RowContext<'_>,
+    chunk_rows: usize,
+    namer: &mut Option<MeshNamer>,
+    writers: &mut Writers,
+    tally: &mut Tally,
+    progress: &mut dyn FnMut(&Progress),
+) -> Result<(), DatasetError> {
+    let mut read: u64 = 0;
+    // A two-stage pipeline: while the pool fits chunk k, this thread reads chunk k + 1 and
+    // then writes chunk k, so reading and writing do not leave the workers idle. At most
+    // two chunks are in flight.
+    pool.in_place_scope(|scope| -> Result<(), DatasetError> {
+        let mut in_flight: Option<mpsc::Receiver<FittedChunk>> = None;
+        loop {
+            let mut chunk: Vec<(InputRow, Option<String>)> = Vec::with_capacity(chunk_rows);
+            for row in reader.by_ref().take(chunk_rows) {
+                let row = row?;
+                let name = namer.as_mut().map(|nm| nm.name(&row.image, read));
+                read += 1;
+                chunk.push((row, name));
+            }
+            let next = (!chunk.is_empty()).then(|| {
+                let (tx, rx) = mpsc::channel();
+                scope.spawn(move |_| {
+                    // Parts of LANE_ROWS rows fitted by the lane-batched path (results
+                    // bit-identical to one by one); one scratch workspace per worker.
+                    let results = chunk
+                        .par_chunks(LANE_ROWS)
+                        .map_init(
+                            || (BatchWorkspace::new(), Vec::new(), Vec::new()),
+                            |(ws, observed, fits), part| {
+                                observed.clear();
+                                observed.extend(part.iter().map(|(row, _)| {
+                                    ctx.observed(row)
+                                        .unwrap_or_else(|| Landmarks::new(Vec::new()))
+                                }));
+                                let options = ctx.fitter.options();
+                                ctx.fitter.fit_many_into(observed, options, ws, fits);
+                                part.iter()
+                                    .zip(fits.iter())
+                                    .map(|((row, name), fit)| {
+                                        ctx.output(row, name.as_deref(), fit.as_ref())
+                                    })
+                                    .collect::<Vec<_>>()
+                            },
+                        )
+                        .flatten_iter()
+                        .collect();
+                    // The receiver only goes away when the run already failed.
+                    let _ = tx.send((chunk, results));
+                });
+                rx
+            });
+            if let Some(rx) = in_flight.take() {
+                let (chunk, results) = rx.recv().map_err(|_| DatasetError::Options {
+                    message: "a worker thread stopped".into(),
+                })?;
+                for ((row, _), result) in chunk.iter().zip(results) {
+                    tally.add(writers, row, result?)?;
+                }
+                progress(&Progress {
+                    rows: tally.rows,
+                    total_rows: reader.total_rows(),
+                    bytes: reader.byte_progress(),
+                    total_bytes,
+                });
+            }
+            match next {
+                Some(rx) => in_flight = Some(rx),
+                None => return Ok(()),
+            }
+        }
+    })
+}
+
+/// Fits every group of a `--group-by` input on the pool (one α per group), then formats
+/// and writes the rows in input order, `chunk_rows` at a time; each `params.csv` line gains
+/// the row's group cell.
+#[allow(clippy::too_many_arguments)]
+fn grouped_rows(
+    pool: &rayon::ThreadPool,
+    input: &GroupedInput,
+    ctx: &RowContext<'_>,
+    chunk_rows: usize,
+    namer: &mut Option<MeshNamer>,
+    writers: &mut Writers,
+    tally: &mut Tally,
+    progress: &mut dyn FnMut(&Progress),
+) -> Result<(), DatasetError> {
+    let rows = &input.rows;
+    let fitted: Vec<Vec<(usize, Result<FitResult, FitError>)>> = pool.install(|| {
+        input
+            .groups
+            .par_iter()
+            .map(|members| fit_members(ctx, rows, members))
+            .collect()
+    });
+    let mut fits: Vec<Option<Result<FitResult, FitError>>> =
+        (0..rows.len()).map(|_| None).collect();
+    for (i, fit) in fitted.into_iter().flatten() {
+        fits[i] = Some(fit);
+    }
+    let total_rows = Some(rows.len() as u64);
+    let mut start = 0;
+    while start < rows.len() {
+        let end = (start + chunk_rows).min(rows.len());
+        let names: Vec<Option<String>> = (start..end)
+            .map(|i| namer.as_mut().map(|nm| nm.name(&rows[i].image, i as u64)))
+            .collect();
+        let outputs: Vec<Result<RowOutput, DatasetError>> = pool.install(|| {
+            (start..end)
+                .into_par_iter()
+                .zip(names.par_iter())
+                .map(|(i, name)| {
+                    let missing = FitError::Group {
+                        message: "the row was not fitted".into(),
+                    };
+                    let fit = match &fits[i] {
+                        Some(Ok(r)) => Ok(r),
+                        Some(Err(e)) => Err(e),
+                        None => Err(&missing),
+                    };
+                    let mut out = ctx.output(&rows[i], name.as_deref(), fit)?;
+                    let mut cell = String::from(",");
+                    push_field(&mut cell, &input.keys[i]);
+                    extend_line(&mut out.params, &cell);
+                    Ok(out)
+                })
+                .collect()
+        });
+        for (i, out) in (start..end).zip(outputs) {
+            tally.add(writers, &rows[i], out?)?;
+            fits[i] = None;
+        }
+        progress(&Progress {
+            rows: tally.rows,
+            total_rows,
+            bytes: None,
+            total_bytes: None,
+        });
+        start = end;
+    }
+    Ok(())
+}
+
+/// One group's fits, by row index. Rows whose points did not parse are left to
+/// [`RowContext::output`] (which writes their failure); a row whose own fit fails (too few
+/// landmarks, a degenerate camera) fails with that reason and the group is fitted without it.
+fn fit_members(
+    ctx: &RowContext<'_>,
+    rows: &[InputRow],
+    members: &[usize],
+) -> Vec<(usize, Result<FitResult, FitError>)> {
+    let mut out = Vec::with_capacity(members.len());
+    let mut active: Vec<(usize, Landmarks)> = Vec::with_capacity(members.len());
+    for &i in members {
+        match ctx.observed(&rows[i]) {
+            Some(l) => active.push((i, l)),
+            None => out.push((
+                i,
+                Err(FitError::Group {
+                    message: "the row's points did not parse".into(),
+                }),
+            )),
+        }
+    }
+    while !active.is_empty() {
+        let sets: Vec<Landmarks> = active.iter().map(|(_, l)| l.clone()).collect();
+        match ctx.fitter.fit_group(&sets) {
+            Ok(group) => {
+                out.extend(
+                    active
+                        .iter()
+                        .map(|(i, _)| *i)
+                        .zip(group.images.into_iter().map(Ok)),
+                );
+                break;
+            }
+            Err(FitError::GroupImage { image, source }) => {
+                let (i, _) = active.remove(image);
+                out.push((i, Err(*source)));
+            }
+            Err(e) => {
+                let message = e.to_string();
+                out.extend(active.drain(..).map(|(i, _)| {
+                    (
+                        i,
+                        Err(FitError::Group {
+                            message: message.clone(),
+                        }),
+                    )
+                }));
+            }
+        }
+    }
+    out
+}
+
+/// Refuses options a grouped run cannot honour.
+fn check_group_options(options: &RunOptions) -> Result<(), DatasetError> {
+    let refuse = |what: &str| {
+        Err(DatasetError::Options {
+            message: format!("--group-by {what}"),
+        })
+    };
+    if options.fit.method != cafm_fit::Method::Exact {
+        return refuse("needs --method exact (one shape for several images is a joint fit)");
+    }
+    if !options.fit.loss.is_squared() {
+        return refuse("fits with the squared loss only (a robust group fit is not built yet)");
+    }
+    if options.outputs.uncertainty {
+        return refuse(
+            "cannot write the uncertainty output yet (the group posterior is not wired in)",
+        );
+    }
+    Ok(())
+}

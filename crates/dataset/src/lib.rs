@@ -103,6 +103,7 @@
 mod error;
 mod estimate;
 mod generation;
+mod grouping;
 mod input;
 mod job;
 mod jpeg;
@@ -118,11 +119,12 @@ mod synthetic;
 pub use error::{DatasetError, RowFailure, human_bytes};
 pub use estimate::{FileEstimate, OutputEstimate};
 pub use generation::{CURRENT_LINK, FAILPOINT_EXIT, FAILPOINT_VAR, GENERATION_PREFIX, LOCK_FILE};
+pub use grouping::{MAX_GROUP_IMAGES, MAX_GROUPED_ROWS};
 pub use input::{
     CAFM15_PAIRS, CAT9_POINTS, HeightSource, InputFormat, InputRow, LandmarkReader,
     csv_landmark_columns, csv_scheme_from_header,
 };
-pub use job::{Job, run};
+pub use job::{GROUP_COLUMN, Job, run};
 pub use jpeg::jpeg_size;
 pub use options::{Outputs, Progress, RunOptions, SchemeChoice};
 pub use output::{

@@ -188,6 +188,10 @@ pub struct RunOptions {
     /// The folder of photos for `overlays` of `csv` and `cafm15` input (joined with the
     /// `image` column); `cat9` photos are found beside their `.jpg.cat` files.
     pub images: Option<PathBuf>,
+    /// `--group-by COLUMN` (`csv` input only): rows sharing this column's value are fitted
+    /// with one shape and a camera each (eq. 8 summed over them, λ once); see the crate docs.
+    /// Needs `Method::Exact` and the squared loss.
+    pub group_by: Option<String>,
 }
 
 impl RunOptions {
@@ -204,6 +208,7 @@ impl RunOptions {
             outputs: Outputs::default(),
             image_height: None,
             images: None,
+            group_by: None,
         }
     }
 }

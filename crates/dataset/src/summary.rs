@@ -81,6 +81,9 @@ pub struct OptionsRecord {
     pub outputs: String,
     /// `--image-height`, if given.
     pub image_height: Option<f64>,
+    /// `--group-by`, if given; absent from `summary.json` otherwise.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub group_by: Option<String>,
 }
 
 /// The model as recorded in `summary.json`.
@@ -126,6 +129,10 @@ pub struct Summary {
     /// Fitted rows of `Paper`, which runs a fixed number of iterations with no convergence test
     /// (`converged = fixed`).
     pub fixed_iterations: u64,
+    /// Groups of a `--group-by` run (a row with an empty group cell counts as one); absent
+    /// from `summary.json` otherwise.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub groups: Option<u64>,
     /// Rows failed.
     pub failed: u64,
     /// Every failure, in row order.

@@ -63,6 +63,12 @@ pub enum FitError {
         /// Why.
         source: Box<FitError>,
     },
+    /// A group fit failed as a whole (not because of one image).
+    #[error("the group fit failed: {message}")]
+    Group {
+        /// Why.
+        message: String,
+    },
     /// The model or scheme is unusable.
     #[error(transparent)]
     Model(#[from] ModelError),
