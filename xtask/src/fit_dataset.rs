@@ -321,8 +321,11 @@ fn closing_line(s: &Summary) -> String {
             s.fixed_iterations, s.options.iterations
         ));
     }
+    let groups = s
+        .groups
+        .map_or_else(String::new, |g| format!(" in {g} groups"));
     format!(
-        "{} rows: {} fitted ({}), {} failed; RMSE mean {} px, p95 {} px; {:.3} s, {:.0} fits/s",
+        "{} rows{groups}: {} fitted ({}), {} failed; RMSE mean {} px, p95 {} px; {:.3} s, {:.0} fits/s",
         s.rows,
         s.fitted,
         how.join("; "),

@@ -27,6 +27,22 @@
 //! Points outside the image or with negative coordinates are real landmarks. The fit does not
 //! depend on H: only t2d's y does.
 //!
+//! # One shape from several photos ([`RunOptions::group_by`], `--group-by COLUMN`)
+//!
+//! For `csv` input (cafm15 and cat9 rows carry no such column and are refused), rows that
+//! share the value of COLUMN are fitted with one α and a camera each
+//! (`cafm_fit::Fitter::fit_group`: eq. 8 summed over the rows, λ counted once); a row whose
+//! cell is empty is fitted alone. Outputs keep one row per input row in input order; the
+//! α columns are equal within a group and `params.csv` ends with a `group` column
+//! ([`GROUP_COLUMN`]) holding the cell; `summary.json` gains `groups` and
+//! `options.group_by`. A group's rows need not be adjacent, so the input is read whole
+//! first: at most [`MAX_GROUPED_ROWS`] rows and [`MAX_GROUP_IMAGES`] per group (refused
+//! before anything is written, naming the file); memory is about 1.5 kB per row with 13
+//! landmarks. A row that fails (unparsable, too few landmarks, a degenerate single fit)
+//! fails alone with its reason and its group is fitted without it. A group of one gives
+//! the bytes of a run without `--group-by` (but for the `group` column). Needs
+//! `Method::Exact` and the squared loss; the `uncertainty` output is refused.
+//!
 //! # Outputs (in the output folder; one row per input row, in input order)
 //!
 //! - `params.csv` (always): `image,status,reason,scale,pitch,yaw,roll,r00,…,r22,tx,ty,rmse_px,
