@@ -105,14 +105,22 @@ pub(crate) fn irls(
     Outcome { iterations, ..o }
 }
 
-/// The robust stage after the plain `Exact` outcome `plain` (coefficients in `b.coef`):
-/// candidate starts are the plain fit, IRLS from it ([`irls`]), and the plain fit with its
-/// worst landmark (largest residual) weighted 10⁻⁶ (one bad point can drag a least-squares
-/// fit so far that every landmark looks equally wrong; measured on the released model,
-/// IRLS alone then settled in a worse robust minimum in ≈ 1 of 100 corrupted sets). The
-/// one with the lowest robust objective is polished ([`polish`]); the result is a
-/// stationary point of the robust objective, never above the plain fit's robust objective.
-/// Writes α into `alpha`.
+/// Candidates polished by [`polish`] (the lowest robust objectives among the starts).
+const POLISHED: usize = 2;
+
+/// The robust stage after the plain `Exact` outcome `plain` (coefficients in `b.coef`).
+/// Candidate starts: the plain fit, IRLS from it ([`irls`]), and the plain fit refitted
+/// without each landmark in turn (its weight times 10⁻⁶; the fast solver, from the plain
+/// fit). Leave-one-out starts because with a flexible shape (a weak prior, λ = 50 on the
+/// released model) a moved mouth, chin or ear base is explained by the shape: IRLS from
+/// the plain fit then stays in that basin, whose robust minimum is above the one where the
+/// point is let go. Measured on the released model, 200 sets with one point moved 30–80 px
+/// (`crates/fit/tests/robust.rs`): Cauchy 3 px at λ = 50 went from 1.46× to 1.26× the
+/// plain fit's error on the uncorrupted sets; polishing every start instead of the best
+/// [`POLISHED`] gained nothing more at 7× the cost. The [`POLISHED`] starts of lowest
+/// robust objective are polished ([`polish`]) and the lower result kept: a stationary
+/// point of the robust objective, never above the plain fit's robust objective. Writes α
+/// into `alpha`.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn fit(
     md: &ModelData,
@@ -135,49 +143,46 @@ pub(crate) fn fit(
     let plain_coef = b.coef.clone();
     let base = p.w.clone();
     let mut iterations = plain.iterations;
-    let mut cands: Vec<(Pose, Vec<f64>)> = Vec::with_capacity(3);
+    let mut cands: Vec<(Pose, Vec<f64>)> = Vec::with_capacity(2 + im.idx.len());
     let mut a = Vec::new();
     p.alpha(md, &b.coef, &mut a);
     cands.push((plain.pose, a.clone()));
-    // Worst landmark of the plain fit.
-    let mut worst = (0, -1.0);
-    for (j, &i) in im.idx.iter().enumerate() {
-        let x = dense::landmark(md, i, &a);
-        let mut e2 = 0.0;
-        for k in 0..2 {
-            let rk = plain.pose.r[k];
-            let q = plain.pose.f * (rk[0] * x[0] + rk[1] * x[1] + rk[2] * x[2]) + plain.pose.t[k]
-                - im.u[j][k];
-            e2 += q * q;
-        }
-        if e2 > worst.1 {
-            worst = (j, e2);
-        }
-    }
     let o = irls(p, b, plain, loss, mi, rel, grad);
     iterations += o.iterations - plain.iterations;
     p.alpha(md, &b.coef, &mut a);
     cands.push((o.pose, a.clone()));
-    p.w.copy_from_slice(&base);
-    p.w[worst.0] *= 1e-6;
-    for (sw, w) in p.sw.iter_mut().zip(&p.w) {
-        *sw = w.sqrt();
+    for i in 0..p.n {
+        if base[i] == 0.0 {
+            continue;
+        }
+        p.w.copy_from_slice(&base);
+        p.w[i] *= 1e-6;
+        for (sw, w) in p.sw.iter_mut().zip(&p.w) {
+            *sw = w.sqrt();
+        }
+        b.coef.copy_from_slice(&plain_coef);
+        let o = solver::refine(p, b, &plain, mi, rel, grad);
+        iterations += o.iterations;
+        p.alpha(md, &b.coef, &mut a);
+        cands.push((o.pose, a.clone()));
     }
-    b.coef.copy_from_slice(&plain_coef);
-    let o = solver::refine(p, b, &plain, mi, rel, grad);
-    iterations += o.iterations;
-    p.alpha(md, &b.coef, &mut a);
-    cands.push((o.pose, a));
-    let (pose, best) = cands
+    let mut ranked: Vec<(f64, Pose, Vec<f64>)> = cands
         .into_iter()
         .map(|(pose, a)| (robust_objective(md, &im, &pose, &a, loss, lambda), pose, a))
-        .min_by(|x, y| x.0.total_cmp(&y.0))
-        .map(|(_, pose, a)| (pose, a))
-        .expect("three candidates");
-    *alpha = best;
-    let start = Outcome { pose, ..plain };
-    let mut o = polish(md, &im, options, lambda, start, alpha);
-    o.iterations += iterations;
+        .collect();
+    ranked.sort_by(|x, y| x.0.total_cmp(&y.0));
+    ranked.truncate(POLISHED);
+    let mut best: Option<(Outcome, Vec<f64>)> = None;
+    for (_, pose, mut a) in ranked {
+        let o = polish(md, &im, options, lambda, Outcome { pose, ..plain }, &mut a);
+        iterations += o.iterations;
+        if best.as_ref().is_none_or(|(b, _)| o.objective < b.objective) {
+            best = Some((o, a));
+        }
+    }
+    let (mut o, a) = best.expect("at least the plain candidate");
+    *alpha = a;
+    o.iterations = iterations;
     o
 }
 
