@@ -77,7 +77,10 @@
 //!   [`FitResult::robust_weights`]. `Paper` refuses a robust loss.
 //! - [`Fitter::fit_group`]: one α and a camera per image, eq. 8 summed over the images
 //!   with λ once, by a block-arrow Levenberg–Marquardt (cameras eliminated onto the α
-//!   block); a group of one is [`Fitter::fit_with`] ([`GroupFit`]).
+//!   block); a group of one is [`Fitter::fit_with`] ([`GroupFit`]). Its Laplace posterior,
+//!   [`Fitter::group_posterior`] ([`GroupPosterior`]), inverts the block-arrow Hessian by
+//!   the same elimination: the shared α's covariance and, per image, a [`Posterior`] of
+//!   that camera and α.
 //!
 //! Reported values are recomputed from α and the camera: `objective` is eq. 8,
 //! `residuals` is `projected − observed` for every observed landmark (weight 0 included),
@@ -111,3 +114,4 @@ pub use loss::{DEFAULT_LOSS_SCALE, Loss};
 pub use options::{DATA_SPREAD_LAMBDA, FitOptions, MIN_LAMBDA, Method, PAPER_LAMBDA};
 pub use posterior::{CameraSd, Covariance, LandmarkNoise, NoiseSource, Posterior};
 pub use result::{Convergence, FitResult};
+pub use uncertainty::GroupPosterior;
