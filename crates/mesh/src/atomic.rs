@@ -52,8 +52,10 @@ mod tests {
         let tmp = dir.path().join(".mesh.ply.AbC123.cafm.partial");
         std::fs::write(&tmp, b"").unwrap();
         let read_only = std::fs::File::open(&tmp).unwrap();
-        let mut named =
-            tempfile::NamedTempFile::from_parts(read_only, tempfile::TempPath::from_path(&tmp));
+        let mut named = tempfile::NamedTempFile::from_parts(
+            read_only,
+            tempfile::TempPath::try_from_path(&tmp).unwrap(),
+        );
         let _ = named.rewind();
         let e = named.write_all(b"ply\n").unwrap_err();
         assert!(e.to_string().contains("cafm.partial"), "{e}");
