@@ -81,3 +81,13 @@ fn group_by_refuses_a_missing_column_and_other_formats_with_exit_1() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("squared loss"));
     assert!(!dir.path().join("out/params.csv").exists());
 }
+
+/// Without --group-by the description says how the reader took the first line.
+#[test]
+fn describe_says_what_the_reader_decided_about_the_header() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = fit(dir.path(), &demo().join("landmarks.csv"), &[]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    assert!(err.contains("\nfirst line: a header\n"), "{err}");
+}
