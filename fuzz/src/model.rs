@@ -3,6 +3,7 @@
 //! includes this very file to replay the corpus on stable Rust.
 
 use std::path::Path;
+use std::sync::OnceLock;
 
 use cafm_model::{LandmarkScheme, MorphableModel};
 use sha2::{Digest, Sha256};
@@ -51,9 +52,12 @@ pub fn release_with(data: &[u8]) -> bool {
     let Some((&pick, rest)) = data.split_first() else {
         return false;
     };
-    let mut files = tiny_release();
-    files[usize::from(pick % 4)] = rest.to_vec();
-    MorphableModel::from_cafm_release_bytes(&files[0], &files[1], &files[2], &files[3]).is_ok()
+    // Made once per process: building four headers per input cost more than parsing one.
+    static TINY: OnceLock<[Vec<u8>; 4]> = OnceLock::new();
+    let tiny = TINY.get_or_init(tiny_release);
+    let mut files: [&[u8]; 4] = std::array::from_fn(|i| tiny[i].as_slice());
+    files[usize::from(pick % 4)] = rest;
+    MorphableModel::from_cafm_release_bytes(files[0], files[1], files[2], files[3]).is_ok()
 }
 
 /// A model file around `body` with the right length and checksum.

@@ -128,8 +128,7 @@ fn rows(input: &Input, l: &Loaded) -> anyhow::Result<LandmarkReader> {
     )?)
 }
 
-/// Writes `text` to `path` atomically (a temporary file in the same folder, renamed over
-/// the target when complete), or to standard output for `-`.
+/// Writes `text` to `path` atomically (`crate::write::file`), or to standard output for `-`.
 fn write_out(path: &Path, text: &str) -> anyhow::Result<()> {
     if path == Path::new("-") {
         let mut out = std::io::stdout().lock();
@@ -139,29 +138,7 @@ fn write_out(path: &Path, text: &str) -> anyhow::Result<()> {
             other => other.context("writing to standard output"),
         };
     }
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    let name = path
-        .file_name()
-        .with_context(|| format!("{} is not a file name", path.display()))?;
-    let tmp = dir.join(format!(
-        ".{}.{}.partial",
-        name.to_string_lossy(),
-        std::process::id()
-    ));
-    let result = std::fs::File::create(&tmp)
-        .and_then(|mut f| {
-            f.write_all(text.as_bytes())?;
-            f.sync_all()
-        })
-        .and_then(|()| std::fs::rename(&tmp, path));
-    if let Err(e) = result {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(e).with_context(|| format!("writing {}", path.display()));
-    }
-    Ok(())
+    crate::write::file(path, text.as_bytes())
 }
 
 /// Arguments of `evaluate`.

@@ -89,29 +89,6 @@ fn spread_std(model: &MorphableModel, spread: Option<&str>) -> anyhow::Result<Ve
     })
 }
 
-/// Writes `bytes` to `path` through a temporary file in the same folder, renamed into place,
-/// so a failed write never leaves a half-written picture.
-fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    let name = path
-        .file_name()
-        .context("the output path has no file name")?;
-    let tmp = dir.join(format!(
-        ".{}.{}.partial",
-        name.to_string_lossy(),
-        std::process::id()
-    ));
-    let result = std::fs::write(&tmp, bytes).and_then(|()| std::fs::rename(&tmp, path));
-    if let Err(e) = result {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(e).with_context(|| format!("writing {}", path.display()));
-    }
-    Ok(())
-}
-
 /// The component grid: one row per component, cells `−kσ`, mean, `+kσ` in front view then
 /// the same in side view, every shape of a view at one common scale, each cell labelled.
 pub fn component_grid(
@@ -215,7 +192,7 @@ pub fn model(args: ModelArgs) -> anyhow::Result<ExitCode> {
         .with_context(|| format!("loading the model {}", args.model.display()))?;
     let std = spread_std(&model, args.spread.as_deref())?;
     let grid = component_grid(&model, args.components, &std, args.sigmas, args.cell)?;
-    write_atomic(&args.out, &grid.encode_png()?)?;
+    crate::write::file(&args.out, &grid.encode_png()?)?;
     eprintln!(
         "wrote {} ({}×{}: mean and ±{}·spread for {} components, front and side)",
         args.out.display(),
@@ -252,7 +229,7 @@ pub fn mesh(args: MeshArgs) -> anyhow::Result<ExitCode> {
         &style,
         BACKGROUND,
     )?;
-    write_atomic(&args.out, &img.encode_png()?)?;
+    crate::write::file(&args.out, &img.encode_png()?)?;
     eprintln!(
         "wrote {} ({}×{}, {} view, {} triangles)",
         args.out.display(),
@@ -290,7 +267,7 @@ fn docs_pictures() -> anyhow::Result<Vec<(&'static str, Vec<u8>)>> {
         .map(|l| format!("{l}\n"))
         .collect();
     let landmarks = tmp.join("landmarks.csv");
-    std::fs::write(&landmarks, head)?;
+    crate::write::file(&landmarks, head.as_bytes())?;
     let mut options = cafm::dataset::RunOptions::new(&landmarks);
     options.out = tmp.join("out");
     options.threads = Some(1);
@@ -322,7 +299,7 @@ pub fn docs(args: DocsArgs) -> anyhow::Result<ExitCode> {
             if let Some(dir) = path.parent() {
                 std::fs::create_dir_all(dir)?;
             }
-            write_atomic(&path, &bytes)?;
+            crate::write::file(&path, &bytes)?;
             eprintln!("wrote {file}");
         }
     }

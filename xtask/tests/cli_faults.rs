@@ -4,7 +4,7 @@
 
 use std::io::{BufRead, BufReader};
 use std::path::Path;
-use std::process::{Command, Output, Stdio};
+use std::process::{Child, Command, Output, Stdio};
 
 const XTASK: &str = env!("CARGO_BIN_EXE_xtask");
 
@@ -19,6 +19,18 @@ fn demo() -> tempfile::TempDir {
         std::fs::copy(src.join(f), tmp.path().join(f)).unwrap();
     }
     tmp
+}
+
+/// A spawned child that is killed and reaped when dropped: a failed assertion between the
+/// spawn and the wait never leaves the command running.
+struct Reaped(Child);
+
+impl Drop for Reaped {
+    fn drop(&mut self) {
+        // Both fail only when the child has already been reaped.
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
 }
 
 fn cmd(args: &[&str]) -> Command {
@@ -175,14 +187,16 @@ fn fit_dataset_piped_into_head_never_panics_and_never_half_writes() {
     let tmp = demo();
     for lines_read in [1, 3, 6] {
         let out = tmp.path().join(format!("out{lines_read}"));
-        let mut child = Command::new(XTASK)
-            .args(fit_args(tmp.path(), &out))
-            .stdin(Stdio::null())
-            .stdout(Stdio::null())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap();
-        let mut reader = BufReader::new(child.stderr.take().unwrap());
+        let mut child = Reaped(
+            Command::new(XTASK)
+                .args(fit_args(tmp.path(), &out))
+                .stdin(Stdio::null())
+                .stdout(Stdio::null())
+                .stderr(Stdio::piped())
+                .spawn()
+                .unwrap(),
+        );
+        let mut reader = BufReader::new(child.0.stderr.take().unwrap());
         let mut seen = Vec::new();
         for _ in 0..lines_read {
             let mut line = String::new();
@@ -192,7 +206,7 @@ fn fit_dataset_piped_into_head_never_panics_and_never_half_writes() {
             seen.push(line);
         }
         drop(reader);
-        let status = child.wait().unwrap();
+        let status = child.0.wait().unwrap();
         assert!(!seen.iter().any(|l| l.contains("panicked")), "{seen:?}");
         match status.code() {
             Some(CLOSED_PIPE) => assert!(!out.exists(), "after {lines_read} lines"),
@@ -212,13 +226,15 @@ fn fit_dataset_piped_into_head_never_panics_and_never_half_writes() {
 fn a_pipe_closed_after_the_run_started_keeps_the_runs_exit_code() {
     let tmp = demo();
     let out = tmp.path().join("out");
-    let mut child = Command::new(XTASK)
-        .args(fit_args(tmp.path(), &out))
-        .stdin(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let mut reader = BufReader::new(child.stderr.take().unwrap());
+    let mut child = Reaped(
+        Command::new(XTASK)
+            .args(fit_args(tmp.path(), &out))
+            .stdin(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap(),
+    );
+    let mut reader = BufReader::new(child.0.stderr.take().unwrap());
     let mut line = String::new();
     // `expected output size: …` is the last line before the run (no --out default note, no
     // progress bar off a terminal); the next write is the closing line.
@@ -231,7 +247,7 @@ fn a_pipe_closed_after_the_run_started_keeps_the_runs_exit_code() {
         );
     }
     drop(reader);
-    let status = child.wait().unwrap();
+    let status = child.0.wait().unwrap();
     assert_eq!(status.code(), Some(0));
     let params = std::fs::read_to_string(out.join("params.csv")).unwrap();
     assert_eq!(params.lines().count(), 101);

@@ -1,7 +1,7 @@
 //! `cargo xtask fit-dataset` end to end: the built binary on files written here.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+use std::process::{Child, Command, Output, Stdio};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
@@ -27,6 +27,18 @@ impl Tmp {
 impl Drop for Tmp {
     fn drop(&mut self) {
         let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// A child process that is killed and reaped when dropped, so a failed assertion (which
+/// unwinds past the test's own `kill`) never leaves a multi-gigabyte writer running.
+struct Reaped(Child);
+
+impl Drop for Reaped {
+    fn drop(&mut self) {
+        // Both fail only when the child has already been reaped: nothing is left to stop.
+        let _ = self.0.kill();
+        let _ = self.0.wait();
     }
 }
 
@@ -359,25 +371,27 @@ fn a_killed_run_leaves_the_old_outputs_and_no_partial_file() {
     std::fs::write(out.join("params.csv"), "old params").unwrap();
     std::fs::write(out.join("summary.json"), "old summary").unwrap();
     std::fs::write(out.join("meshes/old.obj"), "old mesh").unwrap();
-    let mut child = Command::new(XTASK)
-        .args([
-            "fit-dataset",
-            "--model",
-            s(&model),
-            "--landmarks",
-            s(&csv),
-            "--out",
-            s(&out),
-        ])
-        .args([
-            "--threads",
-            "1",
-            "--outputs",
-            "params,projected,cafm,meshes-obj",
-        ])
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
+    let mut child = Reaped(
+        Command::new(XTASK)
+            .args([
+                "fit-dataset",
+                "--model",
+                s(&model),
+                "--landmarks",
+                s(&csv),
+                "--out",
+                s(&out),
+            ])
+            .args([
+                "--threads",
+                "1",
+                "--outputs",
+                "params,projected,cafm,meshes-obj",
+            ])
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
     // Wait until the run is writing (its temporary files exist), then a little longer.
     let start = Instant::now();
     let writing = || {
@@ -394,18 +408,18 @@ fn a_killed_run_leaves_the_old_outputs_and_no_partial_file() {
             "the run never started writing"
         );
         assert!(
-            child.try_wait().unwrap().is_none(),
+            child.0.try_wait().unwrap().is_none(),
             "the run ended before it was killed"
         );
         std::thread::sleep(Duration::from_millis(10));
     }
     std::thread::sleep(Duration::from_millis(300));
     assert!(
-        child.try_wait().unwrap().is_none(),
+        child.0.try_wait().unwrap().is_none(),
         "the run ended before it was killed"
     );
-    child.kill().unwrap();
-    child.wait().unwrap();
+    child.0.kill().unwrap();
+    child.0.wait().unwrap();
     assert_eq!(
         std::fs::read_to_string(out.join("params.csv")).unwrap(),
         "old params"

@@ -43,7 +43,8 @@
 //! Algorithm 1 and the exact minimiser), [`mesh`] (OBJ, PLY, glTF), [`dataset`] (whole
 //! landmark files in, parameters and meshes out), [`eval`] (leave-one-landmark-out
 //! evaluation and scheme calibration), [`learn`] (models from meshes, quality
-//! measures, glTF morph targets), [`synth`] (procedural heads) and [`demo`] (the project's
+//! measures, glTF morph targets), [`atomic`] (the one way cafm writes a file: temporary
+//! file, renamed into place), [`synth`] (procedural heads) and [`demo`] (the project's
 //! own demo model and landmarks, built from those heads); with the feature `render`, `render`
 //! (pictures of models and fits) and fit-dataset's `overlays` output. The everyday types are
 //! in [`prelude`] and at the crate root.
@@ -54,6 +55,7 @@
 //! faithful to a flaw.
 
 pub use cafm_affine as affine;
+pub use cafm_atomic as atomic;
 pub use cafm_camera as camera;
 pub use cafm_dataset as dataset;
 pub use cafm_demo as demo;

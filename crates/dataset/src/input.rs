@@ -750,6 +750,15 @@ impl LandmarkReader {
     pub fn path(&self) -> &Path {
         &self.path
     }
+
+    /// The format the input is read as (given, or detected by [`Self::from_bytes`]).
+    pub fn format(&self) -> InputFormat {
+        match &self.kind {
+            ReaderKind::Cafm15 { .. } => InputFormat::Cafm15,
+            ReaderKind::Csv { .. } => InputFormat::Csv,
+            ReaderKind::Cat9 { .. } => InputFormat::Cat9,
+        }
+    }
 }
 
 /// Every `*.cat` entry under `dir`, recursively. Entries are listed whatever their type

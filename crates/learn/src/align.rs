@@ -99,13 +99,12 @@ fn centroid_size(points: &[[f64; 3]]) -> f64 {
         .sqrt()
 }
 
-/// A Procrustes failure, naming the mesh (`BuildError` has no variant that carries a
-/// name for it, so the mesh crate's invalid-mesh error does).
-fn alignment_failed(name: &str, why: &str) -> BuildError {
-    BuildError::Mesh(cafm_mesh::MeshError::InvalidMesh {
-        path: Some(name.into()),
-        message: format!("cannot align it (Procrustes): {why}"),
-    })
+/// A Procrustes failure, naming the mesh.
+fn alignment_failed(name: &str, reason: &'static str) -> BuildError {
+    BuildError::Alignment {
+        name: name.to_owned(),
+        reason,
+    }
 }
 
 /// The transform of the given kind that best maps `source` onto `target` in the

@@ -82,6 +82,29 @@ pub enum BuildError {
         /// Vertex index.
         vertex: usize,
     },
+    /// A vertex coordinate is finite but beyond any real mesh's size (the file is corrupt,
+    /// and squaring it would overflow Procrustes' sums).
+    #[error(
+        "{path}: vertex {vertex} has coordinate {position:?}, beyond ±{limit:e} (no real mesh is that large; the file is corrupt)"
+    )]
+    CoordinateTooLarge {
+        /// The offending mesh.
+        path: PathBuf,
+        /// Vertex index.
+        vertex: usize,
+        /// The vertex's position.
+        position: [f64; 3],
+        /// The largest magnitude accepted.
+        limit: f64,
+    },
+    /// Procrustes alignment of one mesh failed.
+    #[error("{name}: cannot align it (Procrustes): {reason}")]
+    Alignment {
+        /// The mesh (its path or file name) or shape number.
+        name: String,
+        /// What went wrong.
+        reason: &'static str,
+    },
     /// A shape cannot be aligned (all its vertices coincide, so it has no size or orientation).
     #[error("{name}: degenerate shape (all vertices coincide), cannot align")]
     Degenerate {

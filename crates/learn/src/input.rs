@@ -93,15 +93,12 @@ impl MeshSet {
                 .enumerate()
                 .find(|(_, p)| p.iter().any(|x| x.abs() > MAX_ABS_COORDINATE))
             {
-                // BuildError has no variant for this; the mesh crate's invalid-mesh error
-                // names the file and says what is wrong.
-                return Err(BuildError::Mesh(cafm_mesh::MeshError::InvalidMesh {
-                    path: Some(path.clone()),
-                    message: format!(
-                        "vertex {vertex} has coordinate {p:?}, beyond ±{MAX_ABS_COORDINATE:e} \
-                         (no real mesh is that large; the file is corrupt)"
-                    ),
-                }));
+                return Err(BuildError::CoordinateTooLarge {
+                    path: path.clone(),
+                    vertex,
+                    position: *p,
+                    limit: MAX_ABS_COORDINATE,
+                });
             }
             if mesh.positions.len() != ref_mesh.positions.len() {
                 return Err(BuildError::VertexCount {

@@ -38,6 +38,11 @@ fn an_absurd_coordinate_is_refused_at_read_time_naming_file_and_vertex() {
         "{m}"
     );
     assert!(!m.contains("singular value"), "{m}");
+    assert!(
+        matches!(&e, BuildError::CoordinateTooLarge { path, vertex: 7, position, .. }
+            if *path == bad && position[1] == 1e308),
+        "{e:?}"
+    );
 }
 
 #[test]
@@ -47,7 +52,10 @@ fn procrustes_failures_name_the_mesh() {
     let huge: Vec<[f64; 3]> = x.iter().map(|p| p.map(|c| c * 1e300)).collect();
     for (a, b) in [(&huge, &x), (&x, &huge)] {
         let e = procrustes(a, b, Alignment::Similarity, "meshes/cat7.ply").unwrap_err();
-        assert!(matches!(e, BuildError::Mesh(_)), "{e:?}");
+        assert!(
+            matches!(&e, BuildError::Alignment { name, .. } if name == "meshes/cat7.ply"),
+            "{e:?}"
+        );
         let m = e.to_string();
         assert!(
             m.starts_with("meshes/cat7.ply: ") && m.contains("cannot align it"),

@@ -2,6 +2,7 @@
 
 use std::collections::HashSet;
 use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
 
 use serde::Deserialize;
 
@@ -85,6 +86,30 @@ const CAFM13_JSON: &str = include_str!("schemes/cafm13.json");
 const CAT9_JSON: &str = include_str!("schemes/cat9.json");
 const CAT9_VERTEX_JSON: &str = include_str!("schemes/cat9-vertex.json");
 
+/// A scheme file compiled into the crate, parsed on first use.
+struct Embedded {
+    json: &'static str,
+    /// The file's name, for the (build-defect) panic message.
+    file: &'static str,
+    parsed: OnceLock<(LandmarkScheme, Option<LandmarkNoise>)>,
+}
+
+static CAFM13: Embedded = Embedded {
+    json: CAFM13_JSON,
+    file: "cafm13.json",
+    parsed: OnceLock::new(),
+};
+static CAT9: Embedded = Embedded {
+    json: CAT9_JSON,
+    file: "cat9.json",
+    parsed: OnceLock::new(),
+};
+static CAT9_VERTEX: Embedded = Embedded {
+    json: CAT9_VERTEX_JSON,
+    file: "cat9-vertex.json",
+    parsed: OnceLock::new(),
+};
+
 /// Names of the built-in schemes, for [`LandmarkScheme::builtin`].
 pub const BUILTIN_SCHEMES: [&str; 3] = ["cafm13", "cat9", "cat9-vertex"];
 
@@ -144,7 +169,7 @@ impl LandmarkScheme {
     /// `bridge` (between the eyes). Left/right are as seen in an image of the face.
     pub fn cafm13() -> Self {
         // The embedded file is tested; failing here would be a build defect, not user input.
-        Self::embedded(CAFM13_JSON, "cafm13.json").0
+        Self::embedded(&CAFM13).0
     }
 
     /// The 9 landmarks of the CAT dataset (Zhang et al. 2008) in its order: `left_eye`,
@@ -167,26 +192,33 @@ impl LandmarkScheme {
     /// left eye, 35 on the right, fenced by the eyelid crease; the same patch results for
     /// thresholds 16°–22°).
     pub fn cat9() -> Self {
-        Self::embedded(CAT9_JSON, "cat9.json").0
+        Self::embedded(&CAT9).0
     }
 
-    fn embedded(json: &str, file: &str) -> (Self, Option<LandmarkNoise>) {
-        match Self::from_json_str_with_noise(json, usize::MAX) {
-            Ok(s) => s,
-            Err(e) => panic!("built-in landmark scheme {file} is invalid: {e}"),
-        }
+    /// A built-in scheme, parsed once per process and cloned afterwards: callers such as
+    /// the release loader and the landmark readers ask for one per model or per input, and
+    /// parsing the JSON costs far more than a clone.
+    fn embedded(e: &'static Embedded) -> (Self, Option<LandmarkNoise>) {
+        e.parsed
+            .get_or_init(
+                || match Self::from_json_str_with_noise(e.json, usize::MAX) {
+                    Ok(s) => s,
+                    Err(err) => panic!("built-in landmark scheme {} is invalid: {err}", e.file),
+                },
+            )
+            .clone()
     }
 
     /// The built-in scheme named `name` (one of [`BUILTIN_SCHEMES`]), with its noise if it
     /// has any.
     pub fn builtin_with_noise(name: &str) -> Option<(Self, Option<LandmarkNoise>)> {
-        let (json, file) = match name {
-            "cafm13" => (CAFM13_JSON, "cafm13.json"),
-            "cat9" => (CAT9_JSON, "cat9.json"),
-            "cat9-vertex" => (CAT9_VERTEX_JSON, "cat9-vertex.json"),
+        let e = match name {
+            "cafm13" => &CAFM13,
+            "cat9" => &CAT9,
+            "cat9-vertex" => &CAT9_VERTEX,
             _ => return None,
         };
-        Some(Self::embedded(json, file))
+        Some(Self::embedded(e))
     }
 
     /// The built-in scheme named `name` (one of [`BUILTIN_SCHEMES`]).
