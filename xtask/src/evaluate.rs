@@ -63,8 +63,7 @@ struct Loaded {
 }
 
 fn load(input: &Input) -> anyhow::Result<Loaded> {
-    let model = MorphableModel::load(&input.model)
-        .with_context(|| format!("loading the model {}", input.model.display()))?;
+    let model = MorphableModel::load(&input.model).context("loading the model")?;
     let format = match &input.format {
         Some(f) => f.parse::<InputFormat>()?,
         None => InputFormat::detect(&input.landmarks)?,

@@ -188,8 +188,7 @@ pub fn model(args: ModelArgs) -> anyhow::Result<ExitCode> {
         args.sigmas.is_finite() && args.sigmas >= 0.0,
         "--sigmas must be a non-negative number"
     );
-    let model = MorphableModel::load(&args.model)
-        .with_context(|| format!("loading the model {}", args.model.display()))?;
+    let model = MorphableModel::load(&args.model).context("loading the model")?;
     let std = spread_std(&model, args.spread.as_deref())?;
     let grid = component_grid(&model, args.components, &std, args.sigmas, args.cell)?;
     crate::write::file(&args.out, &grid.encode_png()?)?;

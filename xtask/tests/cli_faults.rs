@@ -814,3 +814,195 @@ fn the_closing_line_counts_what_did_not_converge() {
         assert!(err.contains(&expected), "{expected}\n{err}");
     }
 }
+
+/// Issue 8: OS errors were printed twice (`…: No such file or directory (os error 2): No
+/// such file or directory (os error 2)`). Every command that reads a file, given one that
+/// does not exist, names it and prints the OS error exactly once.
+#[test]
+fn every_command_prints_a_missing_files_os_error_once() {
+    let tmp = demo();
+    let d = tmp.path();
+    let (model, landmarks) = (d.join("model.cafm"), d.join("landmarks.csv"));
+    let (nope_model, nope_csv, nope_dir) =
+        (d.join("nope.cafm"), d.join("nope.csv"), d.join("nope"));
+    let out = |name: &str| d.join(name);
+    let cases: Vec<Vec<String>> = [
+        vec!["model-report", "--model", s(&nope_model)],
+        vec![
+            "export-gltf",
+            "--model",
+            s(&nope_model),
+            "--out",
+            s(&out("x.glb")),
+        ],
+        vec![
+            "build-model",
+            "--meshes",
+            s(&nope_dir),
+            "--out",
+            s(&out("m.cafm")),
+        ],
+        vec![
+            "shape",
+            "--model",
+            s(&nope_model),
+            "--out",
+            s(&out("s.obj")),
+        ],
+        vec![
+            "evaluate",
+            "--model",
+            s(&nope_model),
+            "--landmarks",
+            s(&landmarks),
+        ],
+        vec![
+            "evaluate",
+            "--model",
+            s(&model),
+            "--landmarks",
+            s(&nope_csv),
+        ],
+        vec![
+            "fit-dataset",
+            "--model",
+            s(&model),
+            "--landmarks",
+            s(&nope_csv),
+            "--out",
+            s(&out("o")),
+        ],
+        vec![
+            "render-model",
+            "--model",
+            s(&nope_model),
+            "--out",
+            s(&out("r.png")),
+        ],
+    ]
+    .into_iter()
+    .map(|v| v.into_iter().map(String::from).collect())
+    .collect();
+    let os = std::io::Error::from_raw_os_error(2).to_string();
+    for args in cases {
+        let o = Command::new(XTASK)
+            .args(&args)
+            .stdin(Stdio::null())
+            .output()
+            .unwrap();
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {err}");
+        assert!(err.contains("nope"), "{args:?}: {err}");
+        assert_eq!(err.matches(&os).count(), 1, "{args:?}: {err}");
+        // The path itself once too: `loading the model X: X: …` said it twice.
+        let name = args.iter().find(|a| a.contains("nope")).unwrap();
+        assert_eq!(err.matches(name.as_str()).count(), 1, "{args:?}: {err}");
+    }
+}
+
+/// Issue 8: an empty file, `/dev/null`, UTF-16, a tab-separated file and an upper-case
+/// header all got `the model has no landmark scheme "cafm13"`. Each now exits 1 saying that
+/// the header was not recognised, naming the file, what was found and what was expected.
+#[test]
+fn unrecognised_headers_name_the_file_and_what_was_expected() {
+    let tmp = demo();
+    let d = tmp.path();
+    let text = std::fs::read_to_string(d.join("landmarks.csv")).unwrap();
+    let (header, rows) = text.split_once('\n').unwrap();
+    let utf16: Vec<u8> = [0xFF, 0xFE]
+        .into_iter()
+        .chain(text.encode_utf16().flat_map(u16::to_le_bytes))
+        .collect();
+    let cases: [(&str, Vec<u8>, &str); 4] = [
+        ("empty.csv", Vec::new(), "the file is empty"),
+        ("utf16.csv", utf16, "UTF-16"),
+        (
+            "tabs.csv",
+            text.replace(',', "\t").into_bytes(),
+            "separated by tabs",
+        ),
+        (
+            "upper.csv",
+            format!("{}\n{rows}", header.to_uppercase()).into_bytes(),
+            "lower-case",
+        ),
+    ];
+    let mut inputs: Vec<(std::path::PathBuf, &str)> = Vec::new();
+    for (name, bytes, why) in &cases {
+        std::fs::write(d.join(name), bytes).unwrap();
+        inputs.push((d.join(name), why));
+    }
+    inputs.push(("/dev/null".into(), "the file is empty"));
+    for (path, why) in inputs {
+        let o = run(&[
+            "fit-dataset",
+            "--model",
+            s(&d.join("model.cafm")),
+            "--landmarks",
+            s(&path),
+            "--out",
+            s(&d.join("out")),
+        ]);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(1), "{path:?}: {err}");
+        assert!(
+            err.contains(&format!(
+                "{}: the header was not recognised",
+                path.display()
+            )),
+            "{path:?}: {err}"
+        );
+        assert!(err.contains(why), "{path:?}: {err}");
+        assert!(
+            err.contains("expected a comma-separated UTF-8 header"),
+            "{err}"
+        );
+        assert!(!err.contains("has no landmark scheme"), "{path:?}: {err}");
+        assert!(!d.join("out").exists(), "{path:?}: nothing written");
+    }
+}
+
+/// Issue 8: `--landmarks <(cat f.csv)` failed because detection consumed the header of a
+/// pipe. The landmarks come through a pipe (standard input, as `/dev/stdin`): every row is
+/// fitted, none is lost to the readers that look at the file before the run.
+#[test]
+#[ignore = "fails on main: cafm-dataset's estimate_csv_rows (crates/dataset/src/estimate.rs, \
+            owned by h/uncert) opens the pipe a second time and reads up to 64 KiB of it for \
+            the size estimate, so the rows it read are lost; it must return None unless \
+            metadata(path).is_file()"]
+fn landmarks_from_a_pipe_are_read_whole() {
+    use std::io::Write;
+    let tmp = demo();
+    let d = tmp.path();
+    let text = std::fs::read(d.join("landmarks.csv")).unwrap();
+    let out = d.join("out");
+    let mut child = Reaped(
+        Command::new(XTASK)
+            .args([
+                "fit-dataset",
+                "--model",
+                s(&d.join("model.cafm")),
+                "--landmarks",
+                "/dev/stdin",
+                "--out",
+                s(&out),
+                "--outputs",
+                "params",
+            ])
+            .stdin(Stdio::piped())
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap(),
+    );
+    let mut stdin = child.0.stdin.take().unwrap();
+    // A writer thread, as `cat` would be: the child reads while we write.
+    let writer = std::thread::spawn(move || stdin.write_all(&text));
+    let mut err = String::new();
+    std::io::Read::read_to_string(&mut child.0.stderr.take().unwrap(), &mut err).unwrap();
+    let status = child.0.wait().unwrap();
+    writer.join().unwrap().unwrap();
+    assert_eq!(status.code(), Some(0), "{err}");
+    let params = std::fs::read_to_string(out.join("params.csv")).unwrap();
+    assert_eq!(params.lines().count(), 101, "header + 100 demo rows: {err}");
+}
