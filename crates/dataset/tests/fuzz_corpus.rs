@@ -54,14 +54,12 @@ fn the_seeds_read_as_what_they_hold() {
         None,
     );
     assert_eq!(row.height, Some(427.0));
-    for (file, format, rows) in [
-        ("csv/ours.csv", None, 3),
-        (
-            "cafm15/with_header.csv",
-            Some(cafm_dataset::InputFormat::Cafm15),
-            2,
-        ),
-        ("cafm15/headerless.csv", None, 3),
+    use cafm_dataset::InputFormat::{Cafm15, Csv};
+    // (seed, format given, format read, rows): `format()` tells what detection chose.
+    for (file, format, read_as, rows) in [
+        ("csv/ours.csv", None, Csv, 3),
+        ("cafm15/with_header.csv", Some(Cafm15), Cafm15, 2),
+        ("cafm15/headerless.csv", None, Cafm15, 3),
     ] {
         let scheme = if file.starts_with("csv") {
             cafm_model::LandmarkScheme::cat9()
@@ -72,6 +70,7 @@ fn the_seeds_read_as_what_they_hold() {
         let reader =
             cafm_dataset::LandmarkReader::from_bytes(Path::new(file), bytes, format, &scheme, None)
                 .unwrap();
+        assert_eq!(reader.format(), read_as, "{file}");
         let all: Vec<_> = reader.map(Result::unwrap).collect();
         assert_eq!(all.len(), rows, "{file}");
         assert!(all.iter().all(|r| r.points.is_ok()), "{file}: {all:?}");
