@@ -63,8 +63,7 @@ struct Loaded {
 }
 
 fn load(input: &Input) -> anyhow::Result<Loaded> {
-    let model = MorphableModel::load(&input.model)
-        .with_context(|| format!("loading the model {}", input.model.display()))?;
+    let model = MorphableModel::load(&input.model).context("loading the model")?;
     let format = match &input.format {
         Some(f) => f.parse::<InputFormat>()?,
         None => InputFormat::detect(&input.landmarks)?,
@@ -128,8 +127,7 @@ fn rows(input: &Input, l: &Loaded) -> anyhow::Result<LandmarkReader> {
     )?)
 }
 
-/// Writes `text` to `path` atomically (a temporary file in the same folder, renamed over
-/// the target when complete), or to standard output for `-`.
+/// Writes `text` to `path` atomically (`crate::write::file`), or to standard output for `-`.
 fn write_out(path: &Path, text: &str) -> anyhow::Result<()> {
     if path == Path::new("-") {
         let mut out = std::io::stdout().lock();
@@ -139,29 +137,7 @@ fn write_out(path: &Path, text: &str) -> anyhow::Result<()> {
             other => other.context("writing to standard output"),
         };
     }
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    let name = path
-        .file_name()
-        .with_context(|| format!("{} is not a file name", path.display()))?;
-    let tmp = dir.join(format!(
-        ".{}.{}.partial",
-        name.to_string_lossy(),
-        std::process::id()
-    ));
-    let result = std::fs::File::create(&tmp)
-        .and_then(|mut f| {
-            f.write_all(text.as_bytes())?;
-            f.sync_all()
-        })
-        .and_then(|()| std::fs::rename(&tmp, path));
-    if let Err(e) = result {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(e).with_context(|| format!("writing {}", path.display()));
-    }
-    Ok(())
+    crate::write::file(path, text.as_bytes())
 }
 
 /// Arguments of `evaluate`.
