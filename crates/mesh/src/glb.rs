@@ -53,7 +53,7 @@ pub fn write_glb_with_morph_targets(
     targets: &[MorphTarget],
     default_weights: &[f64],
 ) -> Result<(), MeshError> {
-    let glb = encode_glb(mesh, targets, default_weights).map_err(|e| e.at(path))?;
+    let glb = encode_glb(mesh, targets, default_weights, None).map_err(|e| e.at(path))?;
     write_atomic(path, |w| w.write_all(&glb).map_err(MeshError::stream))
 }
 
@@ -70,9 +70,40 @@ pub fn write_glb_with_morph_targets_to(
     targets: &[MorphTarget],
     default_weights: &[f64],
 ) -> Result<(), MeshError> {
-    let glb = encode_glb(mesh, targets, default_weights)?;
+    let glb = encode_glb(mesh, targets, default_weights, None)?;
     w.write_all(&glb).map_err(MeshError::stream)?;
     w.flush().map_err(MeshError::stream)
+}
+
+/// Writes a mesh with one sRGB colour per vertex as GLB atomically (see
+/// [`write_glb_colored_to`]).
+pub fn write_glb_colored(path: &Path, mesh: &TriMesh, colors: &[[u8; 3]]) -> Result<(), MeshError> {
+    let glb = encode_glb(mesh, &[], &[], Some(colors)).map_err(|e| e.at(path))?;
+    write_atomic(path, |w| w.write_all(&glb).map_err(MeshError::stream))
+}
+
+/// As [`write_glb_to`], with a `COLOR_0` attribute: `f32` VEC3, the sRGB colours
+/// converted to the linear values glTF specifies (`((c/255 + 0.055)/1.055)^2.4`, `c/12.92`
+/// near black), which viewers multiply into the base colour. Fails unless there is
+/// exactly one colour per vertex.
+pub fn write_glb_colored_to(
+    w: &mut dyn Write,
+    mesh: &TriMesh,
+    colors: &[[u8; 3]],
+) -> Result<(), MeshError> {
+    let glb = encode_glb(mesh, &[], &[], Some(colors))?;
+    w.write_all(&glb).map_err(MeshError::stream)?;
+    w.flush().map_err(MeshError::stream)
+}
+
+/// An 8-bit sRGB channel as the linear value glTF's `COLOR_0` holds.
+fn srgb_to_linear(c: u8) -> f32 {
+    let c = f64::from(c) / 255.0;
+    (if c <= 0.04045 {
+        c / 12.92
+    } else {
+        ((c + 0.055) / 1.055).powf(2.4)
+    }) as f32
 }
 
 /// `v` as `f32`, failing when it leaves the `f32` range (finite `f64` only).
@@ -115,8 +146,12 @@ fn encode_glb(
     mesh: &TriMesh,
     targets: &[MorphTarget],
     default_weights: &[f64],
+    colors: Option<&[[u8; 3]]>,
 ) -> Result<Vec<u8>, MeshError> {
     mesh.validate()?;
+    if let Some(c) = colors {
+        crate::ply::check_colors(mesh, c)?;
+    }
     if mesh.triangles.is_empty() {
         return Err(MeshError::invalid(
             "a GLB needs at least one triangle (glTF accessors cannot be empty)",
@@ -246,6 +281,16 @@ fn encode_glb(
         "indices": 2,
         "mode": TRIANGLES,
     });
+    if let Some(cs) = colors {
+        let linear: Vec<[f32; 3]> = cs.iter().map(|c| c.map(srgb_to_linear)).collect();
+        let start = bin.len();
+        push_vec3(&mut bin, &linear);
+        let v = view(&bin, start, ARRAY_BUFFER);
+        accessors.push(json!({
+            "bufferView": v, "componentType": FLOAT, "count": n, "type": "VEC3",
+        }));
+        primitive["attributes"]["COLOR_0"] = json!(accessors.len() - 1);
+    }
     let mut gl_mesh = json!({ "primitives": [] });
     if !targets.is_empty() {
         primitive["targets"] = Value::Array(target_refs);

@@ -16,11 +16,11 @@ mod read;
 use std::path::{Path, PathBuf};
 
 pub use crate::glb::{
-    MorphTarget, write_glb, write_glb_to, write_glb_with_morph_targets,
-    write_glb_with_morph_targets_to,
+    MorphTarget, write_glb, write_glb_colored, write_glb_colored_to, write_glb_to,
+    write_glb_with_morph_targets, write_glb_with_morph_targets_to,
 };
 pub use crate::obj::{write_obj, write_obj_to};
-pub use crate::ply::{write_ply, write_ply_to};
+pub use crate::ply::{write_ply, write_ply_colored, write_ply_colored_to, write_ply_to};
 pub use crate::read::read_bytes;
 
 /// Errors of mesh I/O; each names the file where one is involved.
