@@ -106,7 +106,8 @@ pub struct Args {
     #[arg(long, value_name = "N", value_parser = at_least_one)]
     threads: Option<usize>,
     /// Comma list of params, projected, landmarks, cafm, uncertainty (vertex_sigma.npy and
-    /// sd columns in params.csv), meshes-obj|meshes-ply|meshes-glb, overlays
+    /// sd columns in params.csv; PLY/GLB meshes coloured white to red by the posterior
+    /// sd), meshes-obj|meshes-ply|meshes-glb, overlays
     /// (overlays/NAME.png per fitted row and overlays/contact_sheet.png).
     #[arg(long, default_value = "params,cafm", value_name = "LIST")]
     outputs: String,

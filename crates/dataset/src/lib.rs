@@ -77,7 +77,13 @@
 //!     z shifted so its minimum is 0.
 //! - `meshes/NAME.obj|.ply|.glb` (`meshes-*`): the fitted shape `S(α)` in the model frame, one
 //!   per fitted row, NAME from the image name (extension dropped, unsafe characters replaced by
-//!   `_`, made unique with `-2`, `-3`, …).
+//!   `_`, made unique with `-2`, `-3`, …). With `uncertainty` too, PLY and GLB meshes carry
+//!   vertex colours (PLY `red/green/blue`, GLB `COLOR_0`): white where the row's posterior sd
+//!   (`vertex_sigma.npy`) is smallest, red where it is largest, linear between (OBJ has no
+//!   standard vertex colours).
+//! - `vertex_sigma.npy` (`uncertainty`): `<f8`, shape `(rows, n)`: each vertex's RMS
+//!   posterior sd in model units (Laplace, 1 px landmark noise); `params.csv` then ends with
+//!   `sd_scale,sd_pitch,sd_yaw,sd_roll,noise_sigma_px`.
 //!
 //! - `overlays/NAME.png` (`overlays`, feature `overlays`): per fitted row, the fit drawn over
 //!   its photo (`NAME.jpg` beside the `.jpg.cat` for `cat9`; the `image` column under

@@ -345,13 +345,17 @@ pub(crate) fn write_mesh(
     path: &Path,
     mesh: &TriMesh,
     format: MeshFormat,
+    colors: Option<&[[u8; 3]]>,
 ) -> Result<(), DatasetError> {
     let mut f = AtomicFile::create(path)?;
-    let written = match format {
-        MeshFormat::Obj => cafm_mesh::write_obj_to(&mut f, mesh),
-        MeshFormat::PlyAscii => cafm_mesh::write_ply_to(&mut f, mesh, false),
-        MeshFormat::PlyBinary => cafm_mesh::write_ply_to(&mut f, mesh, true),
-        MeshFormat::Glb => cafm_mesh::write_glb_to(&mut f, mesh),
+    let written = match (format, colors) {
+        (MeshFormat::PlyAscii, Some(c)) => cafm_mesh::write_ply_colored_to(&mut f, mesh, c, false),
+        (MeshFormat::PlyBinary, Some(c)) => cafm_mesh::write_ply_colored_to(&mut f, mesh, c, true),
+        (MeshFormat::Glb, Some(c)) => cafm_mesh::write_glb_colored_to(&mut f, mesh, c),
+        (MeshFormat::Obj, _) => cafm_mesh::write_obj_to(&mut f, mesh),
+        (MeshFormat::PlyAscii, _) => cafm_mesh::write_ply_to(&mut f, mesh, false),
+        (MeshFormat::PlyBinary, _) => cafm_mesh::write_ply_to(&mut f, mesh, true),
+        (MeshFormat::Glb, _) => cafm_mesh::write_glb_to(&mut f, mesh),
         #[allow(unreachable_patterns, reason = "MeshFormat may gain variants")]
         _ => return Ok(cafm_mesh::write(path, mesh, format)?),
     };
@@ -360,6 +364,22 @@ pub(crate) fn write_mesh(
         other => DatasetError::Mesh(other),
     })?;
     Ok(f.commit_without_dir_sync()?)
+}
+
+/// Vertex colours for a row's posterior sd (`vertex_sigma.npy`'s row): white where the
+/// shape is surest, red where it is least sure, linear in the sd between the row's smallest
+/// and largest value (a per-mesh scale: it shows where, not how much; the numbers are in
+/// `vertex_sigma.npy`).
+pub(crate) fn uncertainty_colors(sd: &[f64]) -> Vec<[u8; 3]> {
+    let lo = sd.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = sd.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    sd.iter()
+        .map(|&s| {
+            let t = if hi > lo { (s - lo) / (hi - lo) } else { 0.0 };
+            let gb = (255.0 * (1.0 - t.clamp(0.0, 1.0))).round() as u8;
+            [255, gb, gb]
+        })
+        .collect()
 }
 
 /// Gives each row a distinct, safe mesh file name derived from its image name.

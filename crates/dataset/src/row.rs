@@ -311,7 +311,11 @@ impl RowContext<'_> {
                 triangles: self.model.triangles().to_vec(),
             };
             let path = dir.join(format!("{name}.{}", mesh_extension(*format)));
-            crate::output::write_mesh(&path, &mesh, *format)?;
+            // With `uncertainty`, PLY and GLB meshes carry the posterior sd as colours.
+            let colors = vertex_sigma
+                .as_deref()
+                .map(crate::output::uncertainty_colors);
+            crate::output::write_mesh(&path, &mesh, *format, colors.as_deref())?;
         }
         Ok(RowOutput {
             params,
