@@ -64,7 +64,9 @@ fn sym3_eigenvalues_jacobi(s: &Sym3) -> [f64; 3] {
 /// proves `λmin/λmax > CLEAR_RATIO`, far above [`COPLANAR_TOL`]. `det S` comes from the
 /// Cholesky pivots (backward stable: exact for S + E with ‖E‖ ~ ε·tr S). Only scatters that
 /// fail this test pay for the Jacobi eigenvalues.
-const CLEAR_RATIO: f64 = 1e-4;
+///
+/// Public so that lane-batched copies of [`estimate`] make the same decision.
+pub const CLEAR_RATIO: f64 = 1e-4;
 
 /// Cholesky factor of an SPD 3×3 matrix (lower triangle `[l00, l10, l11, l20, l21, l22]`),
 /// or `None` if a pivot is not positive.

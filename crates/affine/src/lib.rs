@@ -14,4 +14,4 @@ mod estimate;
 
 pub use camera::{AffineCamera, RANK_TOL};
 pub use error::AffineError;
-pub use estimate::{COINCIDENT_TOL, COPLANAR_TOL, MIN_POINTS, estimate};
+pub use estimate::{CLEAR_RATIO, COINCIDENT_TOL, COPLANAR_TOL, MIN_POINTS, estimate};

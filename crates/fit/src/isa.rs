@@ -54,6 +54,7 @@ impl std::fmt::Display for InstructionSet {
 /// One batch's arguments, for `pulp`'s dispatch.
 struct Kernel<'a> {
     p: &'a Problem,
+    basis: &'a [f64],
     lp: &'a LaneProblem,
     b: &'a mut LaneBufs,
     s: Settings,
@@ -64,7 +65,7 @@ impl pulp::WithSimd for Kernel<'_> {
 
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, _simd: S) -> Self::Output {
-        lanes::fit_lanes(self.p, self.lp, self.b, self.s)
+        lanes::fit_lanes(self.p, self.basis, self.lp, self.b, self.s)
     }
 }
 
@@ -72,11 +73,12 @@ impl pulp::WithSimd for Kernel<'_> {
 pub(crate) fn fit_lanes(
     isa: InstructionSet,
     p: &Problem,
+    basis: &[f64],
     lp: &LaneProblem,
     b: &mut LaneBufs,
     s: Settings,
 ) -> [Result<Outcome, FitError>; LANES] {
-    let k = Kernel { p, lp, b, s };
+    let k = Kernel { p, basis, lp, b, s };
     match isa {
         #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
         InstructionSet::Avx2 => match pulp::x86::V3::try_new() {
@@ -90,5 +92,5 @@ pub(crate) fn fit_lanes(
 /// The baseline copy, kept out of line so that it is one function like the others.
 #[inline(never)]
 fn baseline(k: Kernel<'_>) -> [Result<Outcome, FitError>; LANES] {
-    lanes::fit_lanes(k.p, k.lp, k.b, k.s)
+    lanes::fit_lanes(k.p, k.basis, k.lp, k.b, k.s)
 }

@@ -85,7 +85,7 @@ impl Neg for F8 {
 }
 
 /// A lane mask.
-type Mask = [bool; LANES];
+pub(crate) type Mask = [bool; LANES];
 
 impl F8 {
     /// The same value in every lane.
@@ -94,13 +94,38 @@ impl F8 {
         F8([v; LANES])
     }
 
+    /// Per lane `√v`.
     #[inline(always)]
-    fn sqrt(self) -> Self {
+    pub fn sqrt(self) -> Self {
         let mut r = [0.0; LANES];
         for l in 0..LANES {
             r[l] = self.0[l].sqrt();
         }
         F8(r)
+    }
+
+    /// Per lane `f64::min` (the scalar code's operation, also for signed zeros).
+    #[inline(always)]
+    pub fn min(self, o: F8) -> Self {
+        F8(std::array::from_fn(|l| self.0[l].min(o.0[l])))
+    }
+
+    /// Per lane `f64::max`.
+    #[inline(always)]
+    pub fn max(self, o: F8) -> Self {
+        F8(std::array::from_fn(|l| self.0[l].max(o.0[l])))
+    }
+
+    /// Per lane `|v|`.
+    #[inline(always)]
+    pub fn abs(self) -> Self {
+        F8(std::array::from_fn(|l| self.0[l].abs()))
+    }
+
+    /// Per lane `v > o` (false for NaN).
+    #[inline(always)]
+    pub fn gt(self, o: F8) -> Mask {
+        std::array::from_fn(|l| self.0[l] > o.0[l])
     }
 
     /// Per lane: `if m { a } else { b }`.
@@ -165,29 +190,69 @@ fn dot_l(a: &[F8], b: &[F8]) -> F8 {
     s
 }
 
-/// [`crate::linalg::cholesky`] (its blocking changes no operation's order, so the plain
-/// right-looking loop is the same arithmetic); the mask says which lanes were positive
+/// [`crate::linalg::cholesky`], blocked the same way (pivots in fours, each trailing
+/// element updated by the block's four pivots in one pass: `(((x − a·u) − b·v) − …)`, the
+/// same operations in the same order as four single updates), so that a trailing element
+/// is loaded and stored once per four updates. The mask says which lanes were positive
 /// definite (a failed lane goes on computing garbage that is then discarded).
 #[inline(always)]
 fn cholesky(a: &mut [F8], n: usize) -> Mask {
     let mut ok = [true; LANES];
-    for k in 0..n {
-        let d = a[k * n + k];
-        ok = and(ok, d.positive_finite());
-        let inv = F8::splat(1.0) / d.sqrt();
-        a[k * n + k] = inv;
-        for v in &mut a[k * n + k + 1..(k + 1) * n] {
-            *v *= inv;
-        }
-        let (head, tail) = a.split_at_mut((k + 1) * n);
-        let row_k = &head[k * n..];
-        for (q, row_q) in tail.chunks_exact_mut(n).enumerate() {
-            let j = k + 1 + q;
-            let u = row_k[j];
-            for (x, v) in row_q[j..].iter_mut().zip(&row_k[j..]) {
-                *x -= u * *v;
+    let mut k = 0;
+    while k < n {
+        let bs = (n - k).min(4);
+        let (head, tail) = a.split_at_mut((k + bs) * n);
+        let block = &mut head[k * n..];
+        // The block's own rows, one pivot at a time.
+        for p in 0..bs {
+            let (done, rest) = block.split_at_mut((p + 1) * n);
+            let row_p = &mut done[p * n..];
+            let kp = k + p;
+            let d = row_p[kp];
+            ok = and(ok, d.positive_finite());
+            let inv = F8::splat(1.0) / d.sqrt();
+            row_p[kp] = inv;
+            for v in &mut row_p[kp + 1..] {
+                *v *= inv;
+            }
+            for (q, row_q) in rest.chunks_exact_mut(n).enumerate() {
+                let j = kp + 1 + q;
+                let u = row_p[j];
+                for (x, v) in row_q[j..].iter_mut().zip(&row_p[j..]) {
+                    *x -= u * *v;
+                }
             }
         }
+        let rows = tail.chunks_exact_mut(n);
+        if bs == 4 {
+            let (r0, r) = block.split_at(n);
+            let (r1, r) = r.split_at(n);
+            let (r2, r3) = r.split_at(n);
+            for (off, row_i) in rows.enumerate() {
+                let i = k + 4 + off;
+                let (a0, a1, a2, a3) = (r0[i], r1[i], r2[i], r3[i]);
+                for ((((x, u0), u1), u2), u3) in row_i[i..]
+                    .iter_mut()
+                    .zip(&r0[i..])
+                    .zip(&r1[i..])
+                    .zip(&r2[i..])
+                    .zip(&r3[i..])
+                {
+                    *x = (((*x - a0 * *u0) - a1 * *u1) - a2 * *u2) - a3 * *u3;
+                }
+            }
+        } else {
+            for (off, row_i) in rows.enumerate() {
+                let i = k + bs + off;
+                for row_p in block.chunks_exact(n).take(bs) {
+                    let u = row_p[i];
+                    for (x, v) in row_i[i..].iter_mut().zip(&row_p[i..]) {
+                        *x -= u * *v;
+                    }
+                }
+            }
+        }
+        k += bs;
     }
     ok
 }
@@ -327,6 +392,9 @@ pub(crate) struct LaneBufs {
     e: Vec<F8>,
     /// One lane's landmark positions, for the scalar affine step.
     xs: Vec<[f64; 3]>,
+    /// α (K) per lane, from the final coefficients.
+    alpha: Vec<F8>,
+    sized: bool,
 }
 
 fn zeroed<T: Clone + Default>(v: &mut Vec<T>, len: usize) {
@@ -335,7 +403,13 @@ fn zeroed<T: Clone + Default>(v: &mut Vec<T>, len: usize) {
 }
 
 impl LaneBufs {
+    /// Sizes the buffers for n landmarks. Every kernel writes what it later reads, so a
+    /// batch of the same size as the last one needs no clearing (100 KB per batch).
     fn resize(&mut self, n: usize) {
+        if self.x.len() == n && self.sized {
+            return;
+        }
+        self.sized = true;
         let (n2, n3) = (2 * n, 3 * n);
         zeroed(&mut self.x, n);
         zeroed(&mut self.xt, n);
@@ -357,10 +431,31 @@ impl LaneBufs {
         zeroed(&mut self.xs, n);
     }
 
-    /// Lane `l` of the coefficient state, into `out`.
-    pub fn coef_lane(&self, l: usize, out: &mut Vec<f64>) {
+    /// Lane `l` of α (computed by [`fit_lanes`]), into `out`.
+    pub fn alpha_lane(&self, l: usize, out: &mut Vec<f64>) {
         out.clear();
-        out.extend(self.coef.iter().map(|c| c.0[l]));
+        out.extend(self.alpha.iter().map(|c| c.0[l]));
+    }
+}
+
+/// `Problem::alpha`, dual: `α = diag(σ²)·Bᵀ·c` per lane into `b.alpha` (the same
+/// accumulation order as the scalar loop).
+#[inline(always)]
+fn alpha(p: &Problem, basis: &[f64], b: &mut LaneBufs) {
+    let k = p.k;
+    b.alpha.clear();
+    b.alpha.resize(k, F8::default());
+    for (i, &ia) in p.idx.iter().enumerate() {
+        for a in 0..3 {
+            let c = b.coef[3 * i + a];
+            let row = &basis[(3 * ia + a) * k..(3 * ia + a + 1) * k];
+            for (al, &bv) in b.alpha.iter_mut().zip(row) {
+                *al += F8::splat(bv) * c;
+            }
+        }
+    }
+    for (al, &s2) in b.alpha.iter_mut().zip(&p.sigma2) {
+        *al *= F8::splat(s2);
     }
 }
 
@@ -519,17 +614,22 @@ fn paper(
     let mut prev = [f64::INFINITY; LANES];
     let mut poses = [Pose::from_camera(&cafm_camera::WeakPerspective::default()); LANES];
     for it in 1..=iterations {
-        // (a) per lane, the scalar affine camera.
+        // (a) the affine camera, laned; the lanes it leaves to the scalar code run it.
+        let cams = crate::lane_affine::weak_perspective(&b.x, &lp.u, &lp.w);
         for l in 0..LANES {
             if !active[l] {
                 continue;
             }
-            for (xs, x) in b.xs.iter_mut().zip(&b.x) {
-                *xs = [x[0].0[l], x[1].0[l], x[2].0[l]];
-            }
-            match cafm_affine::estimate(&b.xs, &lp.ul[l], Some(&lp.wl[l]))
-                .and_then(|a| a.to_weak_perspective())
-            {
+            let cam = match cams[l] {
+                Some(cam) => Ok(cam),
+                None => {
+                    for (xs, x) in b.xs.iter_mut().zip(&b.x) {
+                        *xs = [x[0].0[l], x[1].0[l], x[2].0[l]];
+                    }
+                    crate::lane_affine::scalar(&b.xs, &lp.ul[l], &lp.wl[l])
+                }
+            };
+            match cam {
                 Ok(cam) => poses[l] = Pose::from_camera(&cam),
                 Err(e) => {
                     if last[l].is_none() {
@@ -932,11 +1032,13 @@ pub(crate) struct Settings {
     pub tol: Tolerances,
 }
 
-/// Fits the eight lanes of `lp` (mask and shared data in `p`, dual mode): per lane the
-/// outcome the scalar `fit_mode` would reach, the coefficients in `b.coef`.
+/// Fits the eight lanes of `lp` (mask and shared data in `p`, dual mode; `basis` the
+/// model's 3N × K basis): per lane the outcome the scalar `fit_mode` would reach, the
+/// coefficients in `b.coef` and α in `b.alpha`.
 #[inline(always)]
 pub(crate) fn fit_lanes(
     p: &Problem,
+    basis: &[f64],
     lp: &LaneProblem,
     b: &mut LaneBufs,
     s: Settings,
@@ -944,6 +1046,7 @@ pub(crate) fn fit_lanes(
     b.resize(p.n);
     let paper_out = paper(p, lp, b, s.iterations, s.tol.rel_tol);
     if !s.exact {
+        alpha(p, basis, b);
         return paper_out.map(|r| r.map(|(last, _)| last));
     }
     b.coef.copy_from_slice(&b.coefb);
@@ -954,6 +1057,7 @@ pub(crate) fn fit_lanes(
         Err(_) => Pose::from_camera(&cafm_camera::WeakPerspective::default()),
     });
     let refined = refine(p, lp, b, &start, ok, s.tol);
+    alpha(p, basis, b);
     let mut i = 0;
     paper_out.map(|r| {
         let o = refined[i];

@@ -89,6 +89,7 @@ mod fitter;
 mod group;
 mod isa;
 mod landmarks;
+mod lane_affine;
 mod lanes;
 mod linalg;
 mod loss;

@@ -22,7 +22,6 @@ pub struct BatchWorkspace {
     order: Vec<usize>,
     /// Each row's mask of present landmarks, `words` u64s per row.
     masks: Vec<u64>,
-    coef: Vec<f64>,
 }
 
 impl Default for BatchWorkspace {
@@ -43,7 +42,6 @@ impl BatchWorkspace {
             bufs: LaneBufs::default(),
             order: Vec::new(),
             masks: Vec::new(),
-            coef: Vec::new(),
         }
     }
 
@@ -169,13 +167,18 @@ impl Fitter {
                     &solver_rows[chunk[if l < chunk.len() { l } else { 0 }]]
                 });
                 ws.lanes.setup(&ws.problem, lane_rows);
-                let outcomes =
-                    isa::fit_lanes(ws.isa, &ws.problem, &ws.lanes, &mut ws.bufs, settings);
+                let outcomes = isa::fit_lanes(
+                    ws.isa,
+                    &ws.problem,
+                    &self.data.basis,
+                    &ws.lanes,
+                    &mut ws.bufs,
+                    settings,
+                );
                 for ((l, &r), outcome) in chunk.iter().enumerate().zip(outcomes) {
                     let mut res = take(&mut out[r]);
                     out[r] = outcome.and_then(|o| {
-                        ws.bufs.coef_lane(l, &mut ws.coef);
-                        ws.problem.alpha(&self.data, &ws.coef, &mut res.alpha);
+                        ws.bufs.alpha_lane(l, &mut res.alpha);
                         self.finish(&rows[r], &solver_rows[r].weights, options, &o, &mut res)
                             .map(|()| res)
                     });

@@ -1,0 +1,46 @@
+//! A profiling target for the lane-batched fits: `fit_many` on COUNT seeded rows of the
+//! bench model with one method and instruction set, nothing else (so that `valgrind
+//! --tool=callgrind` or `perf record` see only the batch):
+//! `cargo run --release -p cafm-benches --example fit_many_profile -- [paper|exact] [COUNT] [ISA] [REPS]`
+//! (ISA: `baseline`, `avx2`, `avx512`, default the dispatcher's choice).
+
+use cafm::fit::{BatchWorkspace, FitOptions, Fitter, InstructionSet, Landmarks, Method};
+use cafm_benches::Setup;
+
+fn main() {
+    let mut args = std::env::args().skip(1);
+    let method = match args.next().as_deref() {
+        Some("exact") => Method::Exact,
+        _ => Method::Paper,
+    };
+    let count: usize = args.next().and_then(|s| s.parse().ok()).unwrap_or(2000);
+    let isa = args.next().and_then(|name| {
+        InstructionSet::available()
+            .into_iter()
+            .find(|i| i.name() == name)
+    });
+    let reps: usize = args.next().and_then(|s| s.parse().ok()).unwrap_or(1);
+    let setup = Setup::from_env().expect("bench model");
+    let fitter = Fitter::new(&setup.model, &setup.scheme, FitOptions::default()).expect("fitter");
+    let rows: Vec<Landmarks> = setup.sets(count, 2).into_iter().map(|s| s.0).collect();
+    let options = FitOptions {
+        method,
+        ..FitOptions::default()
+    };
+    let mut ws = match isa {
+        Some(isa) => BatchWorkspace::with_instruction_set(isa).expect("available"),
+        None => BatchWorkspace::new(),
+    };
+    let mut out = Vec::new();
+    let start = std::time::Instant::now();
+    for _ in 0..reps {
+        fitter.fit_many_into(&rows, &options, &mut ws, &mut out);
+    }
+    let per = start.elapsed().as_secs_f64() * 1e6 / (reps * count) as f64;
+    let ok = out.iter().filter(|r| r.is_ok()).count();
+    let objective: f64 = out.iter().flatten().map(|r| r.objective).sum();
+    println!(
+        "{method:?}/{}: {count} rows × {reps}, {ok} ok, Σ objective {objective:e}, {per:.2} µs/fit",
+        ws.instruction_set()
+    );
+}

@@ -1,0 +1,266 @@
+//! Algorithm 1 step (a) on eight lanes: the lane form of [`cafm_affine::estimate`] (Gold
+//! Standard affine camera, H&Z Alg. 7.2) followed by
+//! [`AffineCamera::to_weak_perspective`], for eight problems that share one landmark
+//! mask.
+//!
+//! Only the common path is laned, with the scalar code's operations in the scalar code's
+//! order, so a lane that takes it gets the scalar result bit for bit. Every branch the
+//! scalar code can take away from that path (a non-finite value, too few points, the
+//! huge-weight rescaling, a degenerate or nearly coplanar configuration that needs the
+//! Jacobi eigenvalues, a rank-deficient camera) marks the lane, and the caller runs the
+//! scalar code itself on it: rare branches stay in one place, the scalar oracle.
+
+// Index-heavy numeric kernels read clearer (and match the formulas) with explicit indices.
+#![allow(clippy::needless_range_loop)]
+
+use cafm_affine::{AffineCamera, CLEAR_RATIO, COINCIDENT_TOL, MIN_POINTS, RANK_TOL};
+use cafm_camera::{Rotation, WeakPerspective};
+
+use crate::lanes::{F8, LANES, Mask};
+
+/// Per lane: `Some(camera)` where the laned common path applies (the scalar
+/// `estimate(x, u, Some(w))?.to_weak_perspective()` returns exactly this), `None` where
+/// the caller must run the scalar code (which then decides, error or not).
+///
+/// Every lane's weights are positive (the rows were grouped by the mask of positive
+/// weights), so no point is skipped.
+#[inline(always)]
+pub(crate) fn weak_perspective(
+    x: &[[F8; 3]],
+    u: &[[F8; 2]],
+    w: &[F8],
+) -> [Option<WeakPerspective>; LANES] {
+    let (rows, mut ok) = affine(x, u, w);
+    let (m1, m2, t, mu, tau, ok2) = polar(&rows);
+    ok = and(ok, ok2);
+    std::array::from_fn(|l| {
+        if !ok[l] {
+            return None;
+        }
+        // `Rotation::from_two_rows` checks and polishes: scalar per lane (a dozen flops).
+        let rotation = Rotation::from_two_rows(m1.map(|v| v.0[l]), m2.map(|v| v.0[l])).ok()?;
+        Some(WeakPerspective {
+            scale: mu.0[l] * 0.5 * tau.0[l],
+            rotation,
+            translation: [t[0].0[l], t[1].0[l]],
+        })
+    })
+}
+
+#[inline(always)]
+fn and(a: Mask, b: Mask) -> Mask {
+    std::array::from_fn(|l| a[l] && b[l])
+}
+
+/// Lanes where every value is finite.
+#[inline(always)]
+fn finite(v: &[F8]) -> Mask {
+    std::array::from_fn(|l| v.iter().all(|x| x.0[l].is_finite()))
+}
+
+/// The scalar `estimate_with`'s common path: the 2 × 4 camera per lane, and which lanes
+/// took that path.
+#[inline(always)]
+fn affine(x: &[[F8; 3]], u: &[[F8; 2]], w: &[F8]) -> ([[F8; 4]; 2], Mask) {
+    let n = x.len().min(u.len()).min(w.len());
+    let mut ok = [n >= MIN_POINTS; LANES];
+    // centroid_sums with scale 1 (`w·1` is `w`).
+    let mut w_sum = F8::default();
+    let mut c3 = [F8::default(); 3];
+    let mut c2 = [F8::default(); 2];
+    let (mut lo3, mut hi3) = (
+        [F8::splat(f64::INFINITY); 3],
+        [F8::splat(f64::NEG_INFINITY); 3],
+    );
+    let (mut lo2, mut hi2) = (
+        [F8::splat(f64::INFINITY); 2],
+        [F8::splat(f64::NEG_INFINITY); 2],
+    );
+    let mut all_finite = F8::default();
+    for i in 0..n {
+        let (p, q, wi) = (x[i], u[i], w[i]);
+        // NaN/∞ anywhere poisons the sum: one test at the end instead of one per point.
+        all_finite += wi * F8::splat(0.0) + (p[0] + p[1] + p[2]) * F8::splat(0.0);
+        all_finite += (q[0] + q[1]) * F8::splat(0.0);
+        w_sum += wi;
+        for k in 0..3 {
+            c3[k] += wi * p[k];
+            lo3[k] = lo3[k].min(p[k]);
+            hi3[k] = hi3[k].max(p[k]);
+        }
+        for k in 0..2 {
+            c2[k] += wi * q[k];
+            lo2[k] = lo2[k].min(q[k]);
+            hi2[k] = hi2[k].max(q[k]);
+        }
+    }
+    let positive: Mask = std::array::from_fn(|l| w.iter().take(n).all(|v| v.0[l] > 0.0));
+    ok = and(ok, and(positive, finite(&[all_finite])));
+    // Huge weights (non-finite sums) take the scalar rescaling.
+    ok = and(ok, finite(&[w_sum, c3[0], c3[1], c3[2], c2[0], c2[1]]));
+    let extent3 = F8::splat(0.0)
+        .max(hi3[0] - lo3[0])
+        .max(hi3[1] - lo3[1])
+        .max(hi3[2] - lo3[2]);
+    let extent2 = F8::splat(0.0).max(hi2[0] - lo2[0]).max(hi2[1] - lo2[1]);
+    let c3 = c3.map(|v| v / w_sum);
+    let c2 = c2.map(|v| v / w_sum);
+    ok = and(
+        ok,
+        finite(&[c3[0], c3[1], c3[2], c2[0], c2[1], extent3 + extent2]),
+    );
+    let mag3 = F8::splat(0.0)
+        .max(c3[0].abs())
+        .max(c3[1].abs())
+        .max(c3[2].abs())
+        + extent3;
+    let mag2 = c2[0].abs().max(c2[1].abs()) + extent2;
+    ok = and(ok, extent3.gt(F8::splat(COINCIDENT_TOL) * mag3));
+    ok = and(ok, extent2.gt(F8::splat(COINCIDENT_TOL) * mag2));
+    let one = F8::splat(1.0);
+    let (e3, e2) = (one / extent3, one / extent2);
+
+    let (mut d3, mut d2) = (F8::default(), F8::default());
+    let mut s = [F8::default(); 6];
+    let mut b = [[F8::default(); 3]; 2];
+    for i in 0..n {
+        let (p, q, wi) = (x[i], u[i], w[i]);
+        let x = [
+            (p[0] - c3[0]) * e3,
+            (p[1] - c3[1]) * e3,
+            (p[2] - c3[2]) * e3,
+        ];
+        let u = [(q[0] - c2[0]) * e2, (q[1] - c2[1]) * e2];
+        d3 += wi * (x[0] * x[0] + x[1] * x[1] + x[2] * x[2]).sqrt();
+        d2 += wi * (u[0] * u[0] + u[1] * u[1]).sqrt();
+        let wx = [wi * x[0], wi * x[1], wi * x[2]];
+        s[0] += wx[0] * x[0];
+        s[1] += wx[0] * x[1];
+        s[2] += wx[0] * x[2];
+        s[3] += wx[1] * x[1];
+        s[4] += wx[1] * x[2];
+        s[5] += wx[2] * x[2];
+        for (bk, uk) in b.iter_mut().zip(u) {
+            bk[0] += wx[0] * uk;
+            bk[1] += wx[1] * uk;
+            bk[2] += wx[2] * uk;
+        }
+    }
+    let (d3, d2) = (d3 / w_sum, d2 / w_sum);
+    let k3 = F8::splat(3f64.sqrt()) / d3;
+    let k2 = F8::splat(2f64.sqrt()) / d2;
+    let s = s.map(|v| v * (k3 * k3));
+    let b = b.map(|r| r.map(|v| v * (k3 * k2)));
+
+    let tr = s[0] + s[3] + s[5];
+    let c2_minors =
+        (s[0] * s[3] - s[1] * s[1]) + (s[0] * s[5] - s[2] * s[2]) + (s[3] * s[5] - s[4] * s[4]);
+    // cholesky3, its pivots tested per lane.
+    let [s00, s01, s02, s11, s12, s22] = s;
+    let zero = F8::splat(0.0);
+    ok = and(ok, s00.gt(zero));
+    let l00 = s00.sqrt();
+    let l10 = s01 / l00;
+    let l20 = s02 / l00;
+    let dd1 = s11 - l10 * l10;
+    ok = and(ok, dd1.gt(zero));
+    let l11 = dd1.sqrt();
+    let l21 = (s12 - l20 * l10) / l11;
+    let dd2 = s22 - l20 * l20 - l21 * l21;
+    ok = and(ok, dd2.gt(zero));
+    let l22 = dd2.sqrt();
+    let det = {
+        let v = l00 * l11 * l22;
+        v * v
+    };
+    // Scatters that are not clearly non-coplanar need the Jacobi eigenvalues: scalar.
+    ok = and(ok, c2_minors.gt(F8::splat(1e-6) * tr * tr));
+    ok = and(ok, det.gt(F8::splat(CLEAR_RATIO) * tr * c2_minors));
+
+    let ratio = (k3 / k2) * (e3 / e2);
+    let mut rows = [[F8::default(); 4]; 2];
+    for (row, (bk, ck)) in rows.iter_mut().zip(b.iter().zip(c2)) {
+        // cholesky3_solve.
+        let z0 = bk[0] / l00;
+        let z1 = (bk[1] - l10 * z0) / l11;
+        let z2 = (bk[2] - l20 * z0 - l21 * z1) / l22;
+        let x2 = z2 / l22;
+        let x1 = (z1 - l21 * x2) / l11;
+        let x0 = (z0 - l10 * x1 - l20 * x2) / l00;
+        let a = [x0 * ratio, x1 * ratio, x2 * ratio];
+        *row = [
+            a[0],
+            a[1],
+            a[2],
+            ck - (a[0] * c3[0] + a[1] * c3[1] + a[2] * c3[2]),
+        ];
+    }
+    ok = and(ok, finite(&rows[0]));
+    ok = and(ok, finite(&rows[1]));
+    (rows, ok)
+}
+
+#[inline(always)]
+fn dot(a: [F8; 3], b: [F8; 3]) -> F8 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+#[inline(always)]
+fn cross(a: [F8; 3], b: [F8; 3]) -> [F8; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+/// `AffineCamera::to_weak_perspective` up to the two rows it hands to
+/// `Rotation::from_two_rows`: (row 1, row 2, t, μ, τ, which lanes are full rank).
+#[inline(always)]
+#[allow(
+    clippy::type_complexity,
+    reason = "the scalar function's intermediate values"
+)]
+fn polar(rows: &[[F8; 4]; 2]) -> ([F8; 3], [F8; 3], [F8; 2], F8, F8, Mask) {
+    let [r0, r1] = *rows;
+    let mu = F8::splat(0.0)
+        .max(r0[0].abs())
+        .max(r0[1].abs())
+        .max(r0[2].abs())
+        .max(r1[0].abs())
+        .max(r1[1].abs())
+        .max(r1[2].abs());
+    let mut ok: Mask = std::array::from_fn(|l| mu.0[l] != 0.0);
+    let inv = F8::splat(1.0) / mu;
+    let m1 = [r0[0] * inv, r0[1] * inv, r0[2] * inv];
+    let m2 = [r1[0] * inv, r1[1] * inv, r1[2] * inv];
+    let (a, b, c) = (dot(m1, m1), dot(m1, m2), dot(m2, m2));
+    let s = dot(cross(m1, m2), cross(m1, m2)).sqrt();
+    let tau = (a + c + F8::splat(2.0) * s).sqrt();
+    ok = and(ok, s.gt(F8::splat(RANK_TOL) * (a + c)));
+    let k = F8::splat(1.0) / (tau * s);
+    let q1: [F8; 3] = std::array::from_fn(|j| k * ((c + s) * m1[j] - b * m2[j]));
+    let q2: [F8; 3] = std::array::from_fn(|j| k * ((a + s) * m2[j] - b * m1[j]));
+    let e = F8::splat(0.5) * dot(q1, q2);
+    let q1c: [F8; 3] = std::array::from_fn(|j| q1[j] - e * q2[j]);
+    let q2c: [F8; 3] = std::array::from_fn(|j| q2[j] - e * q1[j]);
+    let one = F8::splat(1.0);
+    let (n1, n2) = (one / dot(q1c, q1c).sqrt(), one / dot(q2c, q2c).sqrt());
+    (
+        q1c.map(|v| v * n1),
+        q2c.map(|v| v * n2),
+        [r0[3], r1[3]],
+        mu,
+        tau,
+        ok,
+    )
+}
+
+/// The scalar path for one lane, for lanes [`weak_perspective`] left to it.
+pub(crate) fn scalar(
+    x: &[[f64; 3]],
+    u: &[[f64; 2]],
+    w: &[f64],
+) -> Result<WeakPerspective, cafm_affine::AffineError> {
+    cafm_affine::estimate(x, u, Some(w)).and_then(|a: AffineCamera| a.to_weak_perspective())
+}
