@@ -43,4 +43,17 @@ fn main() {
         "{method:?}/{}: {count} rows × {reps}, {ok} ok, Σ objective {objective:e}, {per:.2} µs/fit",
         ws.instruction_set()
     );
+    // Lane use: rows of one mask go eight at a time in row order, and a batch lasts as
+    // long as its slowest row (iterations include Algorithm 1's).
+    let iters: Vec<usize> = out.iter().flatten().map(|r| r.iterations).collect();
+    let (mut used, mut paid) = (0, 0);
+    for c in iters.chunks(8) {
+        used += c.iter().sum::<usize>();
+        paid += 8 * c.iter().max().copied().unwrap_or(0);
+    }
+    println!(
+        "iterations per row {:.2}, lane use {:.1} % (iterations done / lanes × slowest)",
+        used as f64 / iters.len().max(1) as f64,
+        100.0 * used as f64 / paid.max(1) as f64
+    );
 }

@@ -137,12 +137,6 @@ impl F8 {
         }
         F8(r)
     }
-
-    /// Per lane: `v > 0 && v` finite (the Cholesky pivot test).
-    #[inline(always)]
-    fn positive_finite(self) -> Mask {
-        std::array::from_fn(|l| self.0[l] > 0.0 && self.0[l].is_finite())
-    }
 }
 
 #[inline(always)]
@@ -197,7 +191,9 @@ fn dot_l(a: &[F8], b: &[F8]) -> F8 {
 /// definite (a failed lane goes on computing garbage that is then discarded).
 #[inline(always)]
 fn cholesky(a: &mut [F8], n: usize) -> Mask {
-    let mut ok = [true; LANES];
+    // 0 while every pivot of the lane was positive and finite (a select per pivot in
+    // vector registers instead of eight boolean updates).
+    let mut bad = F8::default();
     let mut k = 0;
     while k < n {
         let bs = (n - k).min(4);
@@ -209,7 +205,14 @@ fn cholesky(a: &mut [F8], n: usize) -> Mask {
             let row_p = &mut done[p * n..];
             let kp = k + p;
             let d = row_p[kp];
-            ok = and(ok, d.positive_finite());
+            bad = F8(std::array::from_fn(|l| {
+                let v = d.0[l];
+                if v > 0.0 && v < f64::INFINITY {
+                    bad.0[l]
+                } else {
+                    1.0
+                }
+            }));
             let inv = F8::splat(1.0) / d.sqrt();
             row_p[kp] = inv;
             for v in &mut row_p[kp + 1..] {
@@ -254,7 +257,7 @@ fn cholesky(a: &mut [F8], n: usize) -> Mask {
         }
         k += bs;
     }
-    ok
+    std::array::from_fn(|l| bad.0[l] == 0.0)
 }
 
 /// [`crate::linalg::forward1`].
@@ -497,11 +500,16 @@ fn build_base(p: &Problem, lp: &LaneProblem, b: &mut LaneBufs, pose: &Poses) {
 fn factor(p: &Problem, b: &mut LaneBufs, mu: F8) -> Mask {
     let sl = 2 * p.n;
     let d = F8::splat(1.0) / (F8::splat(1.0) + mu);
-    for i in 0..sl {
-        for j in i..sl {
-            b.chol[i * sl + j] = b.base[i * sl + j] * d;
+    let (chol, base) = (&mut b.chol[..sl * sl], &b.base[..sl * sl]);
+    for (i, (dst, src)) in chol
+        .chunks_exact_mut(sl)
+        .zip(base.chunks_exact(sl))
+        .enumerate()
+    {
+        for (o, m) in dst[i..].iter_mut().zip(&src[i..]) {
+            *o = *m * d;
         }
-        b.chol[i * sl + i] += F8::splat(1.0);
+        dst[i] += F8::splat(1.0);
     }
     cholesky(&mut b.chol, sl)
 }
