@@ -4,10 +4,10 @@
 //! kernel is plain fixed-width `[f64; 8]` loops, which the compiler vectorises for it.
 //! Binaries stay portable (no `target-cpu`): the baseline copy runs anywhere.
 
-use crate::FitError;
 use crate::lanes::{self, LANES, LaneBufs, LaneProblem, Settings};
 use crate::problem::Problem;
 use crate::solver::Outcome;
+use crate::{FitError, Landmarks};
 
 /// The instruction set of [`Fitter::fit_many`](crate::Fitter::fit_many)'s lane kernels.
 /// Every set gives the same bytes; they differ only in speed.
@@ -93,4 +93,66 @@ pub(crate) fn fit_lanes(
 #[inline(never)]
 fn baseline(k: Kernel<'_>) -> [Result<Outcome, FitError>; LANES] {
     lanes::fit_lanes(k.p, k.basis, k.lp, k.b, k.s)
+}
+
+/// One mask group's `Exact` fits, for `pulp`'s dispatch.
+struct ExactKernel<'a, E> {
+    p: &'a Problem,
+    basis: &'a [f64],
+    rows: &'a [&'a Landmarks],
+    lp: &'a mut LaneProblem,
+    b: &'a mut LaneBufs,
+    s: Settings,
+    emit: &'a mut E,
+}
+
+impl<E: FnMut(usize, Result<Outcome, FitError>, &[f64])> pulp::WithSimd for ExactKernel<'_, E> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) -> Self::Output {
+        lanes::exact_group(
+            self.p, self.basis, self.rows, self.lp, self.b, self.s, self.emit,
+        )
+    }
+}
+
+/// [`lanes::exact_group`] compiled for `isa` (the baseline copy if the CPU lacks it).
+#[allow(
+    clippy::too_many_arguments,
+    reason = "the kernel's arguments, plus the set"
+)]
+pub(crate) fn exact_group<E: FnMut(usize, Result<Outcome, FitError>, &[f64])>(
+    isa: InstructionSet,
+    p: &Problem,
+    basis: &[f64],
+    rows: &[&Landmarks],
+    lp: &mut LaneProblem,
+    b: &mut LaneBufs,
+    s: Settings,
+    emit: &mut E,
+) {
+    let k = ExactKernel {
+        p,
+        basis,
+        rows,
+        lp,
+        b,
+        s,
+        emit,
+    };
+    match isa {
+        #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
+        InstructionSet::Avx2 => match pulp::x86::V3::try_new() {
+            Some(simd) => pulp::Simd::vectorize(simd, k),
+            None => exact_baseline(k),
+        },
+        _ => exact_baseline(k),
+    }
+}
+
+/// The baseline copy of [`exact_group`].
+#[inline(never)]
+fn exact_baseline<E: FnMut(usize, Result<Outcome, FitError>, &[f64])>(k: ExactKernel<'_, E>) {
+    lanes::exact_group(k.p, k.basis, k.rows, k.lp, k.b, k.s, k.emit)
 }

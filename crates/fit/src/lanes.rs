@@ -374,6 +374,23 @@ impl LaneProblem {
             }
         }
     }
+
+    /// Loads `row` into lane `l` alone (the other lanes keep theirs).
+    pub fn set_lane(&mut self, p: &Problem, l: usize, row: &Landmarks) {
+        let (pts, ws) = (&row.points, &row.weights);
+        self.ul[l].clear();
+        self.wl[l].clear();
+        for (i, &ia) in p.idx.iter().enumerate() {
+            let u = pts[ia].unwrap_or([f64::NAN; 2]);
+            let w = ws[ia];
+            self.ul[l].push(u);
+            self.wl[l].push(w);
+            self.u[i][0].0[l] = u[0];
+            self.u[i][1].0[l] = u[1];
+            self.w[i].0[l] = w;
+            self.sw[i].0[l] = w.sqrt();
+        }
+    }
 }
 
 /// Scratch of one batch, reused across batches (the lane form of `solver::Bufs`).
@@ -397,6 +414,12 @@ pub(crate) struct LaneBufs {
     xs: Vec<[f64; 3]>,
     /// α (K) per lane, from the final coefficients.
     alpha: Vec<F8>,
+    /// One lane's α.
+    alpha1: Vec<f64>,
+    /// Start coefficients (3n per row) of a group's rows, for [`exact_group`].
+    starts: Vec<f64>,
+    /// The rows waiting for a lane.
+    queue: Vec<Start>,
     sized: bool,
 }
 
@@ -906,35 +929,101 @@ pub(crate) struct Tolerances {
     pub grad_tol: f64,
 }
 
-/// `solver::refine` on the lanes in `active`, from `start` with coefficients in `b.coef`.
+/// One row's start for `solver::refine`: what Algorithm 1 left (the best iterate).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Start {
+    /// The row's index in the group.
+    pub row: usize,
+    pub best: Outcome,
+}
+
+/// `solver::refine` on a stream of rows: lane l fits one row at a time, and a lane whose
+/// row has finished (converged, out of iterations or of damping) hands it to `done` and
+/// takes the next row from `next`, which loads the row's observations into the lane of
+/// `lp` and its start coefficients into the lane of `b.coef`. Each lane's arithmetic is
+/// the scalar `refine`'s on its row alone, whatever its mates do: the shared steps
+/// (relinearisation when any lane needs it, the objective when a lane is loaded)
+/// recompute bit for bit what the other lanes already hold.
 #[inline(always)]
-fn refine(
+fn refine_stream<N, D>(
     p: &Problem,
-    lp: &LaneProblem,
+    lp: &mut LaneProblem,
     b: &mut LaneBufs,
-    start: &[Pose; LANES],
-    active: Mask,
     tol: Tolerances,
-) -> [Outcome; LANES] {
-    let pose0 = Poses::new(start);
-    let l0 = objective(p, lp, &pose0, &b.coef, &mut b.x);
-    let mut st: [LmState; LANES] = std::array::from_fn(|l| LmState {
-        pose: start[l],
-        l: l0.0[l],
+    next: &mut N,
+    done: &mut D,
+) where
+    N: FnMut(&mut LaneProblem, &mut LaneBufs, usize) -> Option<Start>,
+    D: FnMut(&LaneBufs, usize, Start, Outcome),
+{
+    let idle = LmState {
+        pose: Pose::from_camera(&cafm_camera::WeakPerspective::default()),
+        l: 0.0,
         mu: MU0,
         nu: 2.0,
         prev_rel: f64::INFINITY,
-        fresh: true,
+        fresh: false,
         diag: [0.0; NP],
         iterations: 0,
         converged: false,
-        active: active[l],
-    });
+        active: false,
+    };
+    let mut st = [idle; LANES];
+    let mut slot: [Option<Start>; LANES] = [None; LANES];
+    let mut drained = false;
     loop {
         for s in st.iter_mut() {
             if s.iterations >= tol.max_iter {
                 s.active = false;
             }
+        }
+        // Retire finished rows, refill their lanes.
+        let mut loaded = [false; LANES];
+        for l in 0..LANES {
+            if let Some(start) = slot[l]
+                && !st[l].active
+            {
+                let s = &st[l];
+                let o = Outcome {
+                    pose: s.pose,
+                    objective: s.l,
+                    iterations: s.iterations,
+                    converged: s.converged,
+                };
+                done(b, l, start, o);
+                slot[l] = None;
+            }
+            if slot[l].is_none() && !drained {
+                match next(lp, b, l) {
+                    Some(start) => {
+                        slot[l] = Some(start);
+                        st[l].pose = start.best.pose;
+                        loaded[l] = true;
+                    }
+                    None => drained = true,
+                }
+            }
+        }
+        if loaded.contains(&true) {
+            // The other lanes' shapes and objectives are recomputed to the same bits.
+            let poses: [Pose; LANES] = std::array::from_fn(|l| st[l].pose);
+            let l0 = objective(p, lp, &Poses::new(&poses), &b.coef, &mut b.x);
+            for l in (0..LANES).filter(|&l| loaded[l]) {
+                st[l] = LmState {
+                    l: l0.0[l],
+                    fresh: true,
+                    // The scalar loop's first test, for a limit of 0.
+                    active: tol.max_iter > 0,
+                    ..idle
+                };
+                st[l].pose = poses[l];
+            }
+        }
+        if !st.iter().any(|s| s.active) {
+            if slot.iter().all(Option::is_none) {
+                break;
+            }
+            continue;
         }
         if st.iter().any(|s| s.active && s.fresh) {
             let poses: [Pose; LANES] = std::array::from_fn(|l| st[l].pose);
@@ -963,7 +1052,7 @@ fn refine(
             }
         }
         if !st.iter().any(|s| s.active) {
-            break;
+            continue;
         }
         for s in st.iter_mut().filter(|s| s.active) {
             s.iterations += 1;
@@ -1024,12 +1113,6 @@ fn refine(
             }
         }
     }
-    std::array::from_fn(|l| Outcome {
-        pose: st[l].pose,
-        objective: st[l].l,
-        iterations: st[l].iterations,
-        converged: st[l].converged,
-    })
 }
 
 /// What a batch fits: the method's settings.
@@ -1040,9 +1123,9 @@ pub(crate) struct Settings {
     pub tol: Tolerances,
 }
 
-/// Fits the eight lanes of `lp` (mask and shared data in `p`, dual mode; `basis` the
-/// model's 3N × K basis): per lane the outcome the scalar `fit_mode` would reach, the
-/// coefficients in `b.coef` and α in `b.alpha`.
+/// Fits the eight lanes of `lp` with Algorithm 1 (mask and shared data in `p`, dual
+/// mode; `basis` the model's 3N × K basis): per lane the outcome the scalar `fit_mode`
+/// reaches for `Method::Paper`, α in `b.alpha`.
 #[inline(always)]
 pub(crate) fn fit_lanes(
     p: &Problem,
@@ -1053,26 +1136,94 @@ pub(crate) fn fit_lanes(
 ) -> [Result<Outcome, FitError>; LANES] {
     b.resize(p.n);
     let paper_out = paper(p, lp, b, s.iterations, s.tol.rel_tol);
-    if !s.exact {
-        alpha(p, basis, b);
-        return paper_out.map(|r| r.map(|(last, _)| last));
-    }
-    b.coef.copy_from_slice(&b.coefb);
-    let ok: Mask = std::array::from_fn(|l| paper_out[l].is_ok());
-    let start: [Pose; LANES] = std::array::from_fn(|l| match &paper_out[l] {
-        Ok((_, best)) => best.pose,
-        // A failed lane idles; any finite pose keeps its arithmetic harmless.
-        Err(_) => Pose::from_camera(&cafm_camera::WeakPerspective::default()),
-    });
-    let refined = refine(p, lp, b, &start, ok, s.tol);
     alpha(p, basis, b);
-    let mut i = 0;
-    paper_out.map(|r| {
-        let o = refined[i];
-        i += 1;
-        r.map(|(_, best)| Outcome {
-            iterations: o.iterations + best.iterations,
+    paper_out.map(|r| r.map(|(last, _)| last))
+}
+
+/// `Problem::alpha`, dual, for lane `l` of `b.coef` alone (the scalar loop itself).
+#[inline(always)]
+fn alpha_one(p: &Problem, basis: &[f64], b: &LaneBufs, l: usize, out: &mut Vec<f64>) {
+    let k = p.k;
+    out.clear();
+    out.resize(k, 0.0);
+    for (i, &ia) in p.idx.iter().enumerate() {
+        for a in 0..3 {
+            let c = b.coef[3 * i + a].0[l];
+            let row = &basis[(3 * ia + a) * k..(3 * ia + a + 1) * k];
+            for (al, bv) in out.iter_mut().zip(row) {
+                *al += bv * c;
+            }
+        }
+    }
+    for (al, s2) in out.iter_mut().zip(&p.sigma2) {
+        *al *= s2;
+    }
+}
+
+/// `Method::Exact` on every row of one mask group (`rows`, the solver's weights): Algorithm
+/// 1 eight rows at a time, then Levenberg–Marquardt on a stream of the rows it did not
+/// fail, a finished lane taking the next row (iteration counts vary from row to row).
+/// `emit(i, outcome, α)` receives row `i`'s result (α empty for errors), in no particular
+/// order; each is what the scalar `fit_mode` returns for the row.
+#[inline(always)]
+pub(crate) fn exact_group<E>(
+    p: &Problem,
+    basis: &[f64],
+    rows: &[&Landmarks],
+    lp: &mut LaneProblem,
+    b: &mut LaneBufs,
+    s: Settings,
+    emit: &mut E,
+) where
+    E: FnMut(usize, Result<Outcome, FitError>, &[f64]),
+{
+    b.resize(p.n);
+    let n3 = 3 * p.n;
+    b.starts.clear();
+    b.starts.resize(rows.len() * n3, 0.0);
+    b.queue.clear();
+    for (c, chunk) in rows.chunks(LANES).enumerate() {
+        // Short chunks repeat their first row in the idle lanes.
+        let lane_rows: [&Landmarks; LANES] =
+            std::array::from_fn(|l| chunk[if l < chunk.len() { l } else { 0 }]);
+        lp.setup(p, lane_rows);
+        let out = paper(p, lp, b, s.iterations, s.tol.rel_tol);
+        for (l, o) in out.into_iter().enumerate().take(chunk.len()) {
+            let row = c * LANES + l;
+            match o {
+                Ok((_, best)) => {
+                    for (d, cb) in b.starts[row * n3..(row + 1) * n3].iter_mut().zip(&b.coefb) {
+                        *d = cb.0[l];
+                    }
+                    b.queue.push(Start { row, best });
+                }
+                Err(e) => emit(row, Err(e), &[]),
+            }
+        }
+    }
+    let mut queue = std::mem::take(&mut b.queue);
+    let mut alpha = std::mem::take(&mut b.alpha1);
+    let mut q = 0;
+    let mut next = |lp: &mut LaneProblem, b: &mut LaneBufs, l: usize| {
+        let start = *queue.get(q)?;
+        q += 1;
+        lp.set_lane(p, l, rows[start.row]);
+        let row = start.row;
+        for (c, v) in b.coef.iter_mut().zip(&b.starts[row * n3..(row + 1) * n3]) {
+            c.0[l] = *v;
+        }
+        Some(start)
+    };
+    let mut done = |b: &LaneBufs, l: usize, start: Start, o: Outcome| {
+        alpha_one(p, basis, b, l, &mut alpha);
+        let o = Outcome {
+            iterations: o.iterations + start.best.iterations,
             ..o
-        })
-    })
+        };
+        emit(start.row, Ok(o), &alpha);
+    };
+    refine_stream(p, lp, b, s.tol, &mut next, &mut done);
+    queue.clear();
+    b.queue = queue;
+    b.alpha1 = alpha;
 }

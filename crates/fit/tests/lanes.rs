@@ -134,6 +134,23 @@ fn batch_sizes_around_the_lane_count() {
     }
 }
 
+/// `Exact` refills a lane with the group's next row when its row finishes: rows that stop
+/// at the iteration limit (0, 1, 3 steps), converge or run out of damping at different
+/// times still get the single path's bits, and so does every row after them in the lane.
+#[test]
+fn refilled_lanes_at_the_refinement_limits() {
+    let (model, scheme) = thirteen(49);
+    let fitter = Fitter::new(&model, &scheme, FitOptions::default()).unwrap();
+    let lms = rows(&model, &scheme, 37, 5);
+    for max in [0, 1, 3, 100] {
+        let o = FitOptions {
+            max_refinement_iterations: max,
+            ..opts(Method::Exact)
+        };
+        check(&fitter, &lms, &o);
+    }
+}
+
 #[test]
 fn a_failing_row_does_not_disturb_its_lane_mates() {
     let (model, scheme) = thirteen(49);

@@ -156,11 +156,39 @@ impl Fitter {
             },
         };
         let order = std::mem::take(&mut ws.order);
+        let mut group_rows: Vec<&Landmarks> = Vec::new();
         for group in order.chunk_by(|&a, &b| key(a) == key(b)) {
             let first = &solver_rows[group[0]];
             ws.problem
                 .setup(&self.data, &first.points, &first.weights, lambda, None);
             debug_assert_eq!(ws.problem.mode, Mode::Dual);
+            if settings.exact {
+                // Levenberg–Marquardt's iteration counts vary: a lane that finishes takes
+                // the group's next row.
+                group_rows.clear();
+                group_rows.extend(group.iter().map(|&r| &solver_rows[r]));
+                let mut emit = |i: usize, outcome: Result<_, FitError>, alpha: &[f64]| {
+                    let r = group[i];
+                    let mut res = take(&mut out[r]);
+                    out[r] = outcome.and_then(|o| {
+                        res.alpha.clear();
+                        res.alpha.extend_from_slice(alpha);
+                        self.finish(&rows[r], &solver_rows[r].weights, options, &o, &mut res)
+                            .map(|()| res)
+                    });
+                };
+                isa::exact_group(
+                    ws.isa,
+                    &ws.problem,
+                    &self.data.basis,
+                    &group_rows,
+                    &mut ws.lanes,
+                    &mut ws.bufs,
+                    settings,
+                    &mut emit,
+                );
+                continue;
+            }
             for chunk in group.chunks(LANES) {
                 // Short chunks repeat their first row in the idle lanes.
                 let lane_rows: [&Landmarks; LANES] = std::array::from_fn(|l| {
