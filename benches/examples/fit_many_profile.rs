@@ -2,9 +2,12 @@
 //! bench model with one method and instruction set, nothing else (so that `valgrind
 //! --tool=callgrind` or `perf record` see only the batch):
 //! `cargo run --release -p cafm-benches --example fit_many_profile -- [paper|exact] [COUNT] [ISA] [REPS]`
-//! (ISA: `baseline`, `avx2`, `avx512`, default the dispatcher's choice).
+//! (ISA: `baseline`, `avx2`, default the dispatcher's choice; `single` fits the same rows
+//! one by one with `Fitter::fit_into`, the same-run reference).
 
-use cafm::fit::{BatchWorkspace, FitOptions, Fitter, InstructionSet, Landmarks, Method};
+use cafm::fit::{
+    BatchWorkspace, FitOptions, FitResult, FitWorkspace, Fitter, InstructionSet, Landmarks, Method,
+};
 use cafm_benches::Setup;
 
 fn main() {
@@ -14,7 +17,9 @@ fn main() {
         _ => Method::Paper,
     };
     let count: usize = args.next().and_then(|s| s.parse().ok()).unwrap_or(2000);
-    let isa = args.next().and_then(|name| {
+    let isa_name = args.next();
+    let single = isa_name.as_deref() == Some("single");
+    let isa = isa_name.and_then(|name| {
         InstructionSet::available()
             .into_iter()
             .find(|i| i.name() == name)
@@ -33,15 +38,23 @@ fn main() {
     };
     let mut out = Vec::new();
     let start = std::time::Instant::now();
-    for _ in 0..reps {
-        fitter.fit_many_into(&rows, &options, &mut ws, &mut out);
+    if single {
+        single_rows(&fitter, &rows, &options, reps, &mut out);
+    } else {
+        for _ in 0..reps {
+            fitter.fit_many_into(&rows, &options, &mut ws, &mut out);
+        }
     }
     let per = start.elapsed().as_secs_f64() * 1e6 / (reps * count) as f64;
     let ok = out.iter().filter(|r| r.is_ok()).count();
     let objective: f64 = out.iter().flatten().map(|r| r.objective).sum();
+    let path = if single {
+        "single".to_string()
+    } else {
+        ws.instruction_set().to_string()
+    };
     println!(
-        "{method:?}/{}: {count} rows × {reps}, {ok} ok, Σ objective {objective:e}, {per:.2} µs/fit",
-        ws.instruction_set()
+        "{method:?}/{path}: {count} rows × {reps}, {ok} ok, Σ objective {objective:e}, {per:.2} µs/fit"
     );
     // Lane use: rows of one mask go eight at a time in row order, and a batch lasts as
     // long as its slowest row (iterations include Algorithm 1's).
@@ -56,4 +69,26 @@ fn main() {
         used as f64 / iters.len().max(1) as f64,
         100.0 * used as f64 / paid.max(1) as f64
     );
+}
+
+/// The rows one by one through `fit_into` (a name callgrind's `--toggle-collect` can find).
+#[inline(never)]
+fn single_rows(
+    fitter: &Fitter,
+    rows: &[Landmarks],
+    options: &FitOptions,
+    reps: usize,
+    out: &mut Vec<Result<FitResult, cafm::fit::FitError>>,
+) {
+    let mut ws = FitWorkspace::new();
+    for _ in 0..reps {
+        out.clear();
+        for lm in rows {
+            let mut res = FitResult::empty();
+            let r = fitter
+                .fit_into(lm, options, &mut ws, &mut res)
+                .map(|()| res);
+            out.push(r);
+        }
+    }
 }
