@@ -50,14 +50,13 @@ def objective(mean, basis, sigma, u, alpha, s, rot, t):
     return float(np.sum((proj - u) ** 2) + LAMBDA * np.sum((alpha / sigma) ** 2))
 
 
-def main():
-    count = int(sys.argv[1]) if len(sys.argv) > 1 else 1000
-    work = tempfile.mkdtemp(prefix="cafm-eos-")
-    cargo("export", work, str(count))
-    mean, basis, sigma = load_model(os.path.join(work, "model.txt"))
-    sets = np.loadtxt(os.path.join(work, "sets.txt"), ndmin=2).reshape(count, -1, 2)
-    n, k = mean.shape[0], basis.shape[1]
+def make_eos_fit(mean, basis, sigma, in_eos=None):
+    """eos's Algorithm 1 loop on one set of landmarks u (n × 2): (alpha, s, R, t).
 
+    Seconds spent inside the two eos calls are added to in_eos[0] when given."""
+    n, k = mean.shape[0], basis.shape[1]
+    if in_eos is None:
+        in_eos = [0.0]
     rescaled = (basis * sigma).astype(np.float32)
     pca = eos.morphablemodel.PcaModel(
         mean.reshape(-1).astype(np.float32), rescaled, np.ones(k, dtype=np.float32), [[0, 1, 2]])
@@ -65,8 +64,6 @@ def main():
     err = np.abs(np.asarray(pca.get_rescaled_pca_basis()) - rescaled).max() / np.abs(rescaled).max()
     assert err < 1e-6, f"eos rescaled basis differs from B diag(sigma) by {err} (relative)"
     vertex_ids = list(range(n))
-
-    in_eos = [0.0]  # seconds spent inside the two eos calls (excludes Python glue)
 
     def eos_fit(u):
         image_points = [np.array(p, dtype=np.float32) for p in u]
@@ -90,6 +87,20 @@ def main():
             alpha = sigma * c
             x = (mean.reshape(-1) + basis @ alpha).reshape(-1, 3)
         return alpha, cam.s, rot, cam.s * np.array([cam.tx, cam.ty])
+
+    return eos_fit
+
+
+def main():
+    count = int(sys.argv[1]) if len(sys.argv) > 1 else 1000
+    work = tempfile.mkdtemp(prefix="cafm-eos-")
+    cargo("export", work, str(count))
+    mean, basis, sigma = load_model(os.path.join(work, "model.txt"))
+    sets = np.loadtxt(os.path.join(work, "sets.txt"), ndmin=2).reshape(count, -1, 2)
+    n, k = mean.shape[0], basis.shape[1]
+
+    in_eos = [0.0]  # seconds spent inside the two eos calls (excludes Python glue)
+    eos_fit = make_eos_fit(mean, basis, sigma, in_eos)
 
     t0 = time.perf_counter()
     results = [eos_fit(u) for u in sets]

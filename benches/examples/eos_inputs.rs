@@ -2,7 +2,10 @@
 //!
 //! `eos_inputs export DIR [COUNT]` writes the landmark basis of the bench model
 //! (`model.txt`: `N K`, then N mean rows, 3N basis rows of K values, one row of K σ) and
-//! COUNT seeded landmark sets (`sets.txt`, one row of 2N values each).
+//! COUNT seeded landmark sets (`sets.txt`, one row of 2N values each), and the same sets
+//! as a `fit-dataset` input (`landmarks.csv`, format csv: `image,<name>_x,<name>_y,…` in
+//! pixels with y down, y_pixel = −y so that the default flip about 0 gives back y bit for
+//! bit), for `benches/eos/job.py`.
 //! `eos_inputs fit DIR [REPS]` fits those sets with both methods (REPS passes, one
 //! workspace), prints `rust_us_per_fit METHOD µs` lines and writes `rust_objectives.txt`
 //! (`L_paper L_exact` per set).
@@ -52,14 +55,30 @@ fn export(setup: &Setup, dir: &Path, count: usize) -> Result<(), Error> {
     }
     writeln!(m, "{}", join(&lb.sigma))?;
     let mut s = std::io::BufWriter::new(std::fs::File::create(dir.join("sets.txt"))?);
-    for (lm, _, _) in setup.sets(count, 1) {
+    let mut csv = std::io::BufWriter::new(std::fs::File::create(dir.join("landmarks.csv"))?);
+    write!(csv, "image")?;
+    for l in &setup.scheme.landmarks {
+        let name = l.name.to_lowercase();
+        write!(csv, ",{name}_x,{name}_y")?;
+    }
+    writeln!(csv)?;
+    for (i, (lm, _, _)) in setup.sets(count, 1).into_iter().enumerate() {
         let flat: Vec<f64> = lm
             .points
             .iter()
             .flat_map(|p| p.unwrap_or([f64::NAN; 2]))
             .collect();
         writeln!(s, "{}", join(&flat))?;
+        write!(csv, "set_{i:06}")?;
+        for p in &lm.points {
+            let p = p.unwrap_or([f64::NAN; 2]);
+            // `{}` of an f64 is its shortest round-trip form.
+            write!(csv, ",{},{}", p[0], -p[1])?;
+        }
+        writeln!(csv)?;
     }
+    csv.flush()?;
+    s.flush()?;
     eprintln!(
         "wrote {} landmark sets of {n} landmarks to {}",
         count,
