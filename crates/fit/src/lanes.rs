@@ -5,11 +5,14 @@
 //! Every function here is the lane form of the scalar one of the same name in
 //! `solver.rs`/`problem.rs`/`linalg.rs`: the same IEEE operations in the same order per
 //! lane (no fused multiply-add: Rust never contracts `a·b + c`), so each lane's result is
-//! bit-identical to the scalar fit of its row, whatever the instruction set. The steps
-//! that are not data-parallel (the affine camera of Algorithm 1 step (a), `exp` of the
-//! pose update, the accept/reject and stopping rules of Levenberg–Marquardt) run per
-//! lane with the scalar code itself; damping, acceptance and convergence are per lane,
-//! and a finished lane idles until its seven mates are done.
+//! bit-identical to the scalar fit of its row, whatever the instruction set. The affine
+//! camera of Algorithm 1 step (a) is laned on its common path (`lane_affine.rs`; its rare
+//! branches run the scalar code for that lane); the steps that are not data-parallel
+//! (`exp` of the pose update, the accept/reject and stopping rules of
+//! Levenberg–Marquardt) run per lane with the scalar code itself. Damping, acceptance and
+//! convergence are per lane; in `Exact` a lane whose row has finished takes the group's
+//! next row ([`exact_group`]), in `Paper` (a fixed iteration count) the lanes finish
+//! together.
 //!
 //! Everything is `#[inline(always)]` so that it is compiled inside the dispatched entry
 //! point ([`crate::isa`]) with that instruction set's features.
