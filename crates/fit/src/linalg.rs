@@ -153,8 +153,8 @@ pub(crate) fn forward(
     }
 }
 
-/// [`forward`] for all 8 columns of a row-major `n × 8` matrix (fixed width, so each row
-/// update is four 2-wide vector operations).
+/// The (test-only) general `forward` solve for all 8 columns of a row-major `n × 8` matrix
+/// (fixed width, so each row update is four 2-wide vector operations).
 pub(crate) fn forward8(u: &[f64], n: usize, y: &mut [f64]) {
     for i in 0..n {
         let row = &u[i * n..(i + 1) * n];
