@@ -87,7 +87,7 @@ fn decode_encode(pool: &rayon::ThreadPool, files: &[PathBuf], out: &Path) -> usi
             .map(|(i, f)| {
                 let img = Image::decode(&std::fs::read(f).expect("read")).expect("decode");
                 let png = img.encode_png().expect("encode");
-                std::fs::write(out.join(format!("{i}.png")), &png).expect("write");
+                cafm::atomic::write(&out.join(format!("{i}.png")), &png).expect("write");
                 png.len()
             })
             .sum()

@@ -13,6 +13,7 @@
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
+use cafm::atomic::AtomicFile;
 use cafm::fit::{FitOptions, FitResult, FitWorkspace, Fitter, Landmarks, Method};
 use cafm_benches::Setup;
 
@@ -45,7 +46,7 @@ fn export(setup: &Setup, dir: &Path, count: usize) -> Result<(), Error> {
     std::fs::create_dir_all(dir)?;
     let lb = setup.model.landmark_basis(&setup.scheme)?;
     let (n, k) = (lb.mean.len(), lb.components);
-    let mut m = std::io::BufWriter::new(std::fs::File::create(dir.join("model.txt"))?);
+    let mut m = std::io::BufWriter::new(AtomicFile::create(&dir.join("model.txt"))?);
     writeln!(m, "{n} {k}")?;
     for x in &lb.mean {
         writeln!(m, "{:e} {:e} {:e}", x[0], x[1], x[2])?;
@@ -54,8 +55,8 @@ fn export(setup: &Setup, dir: &Path, count: usize) -> Result<(), Error> {
         writeln!(m, "{}", join(row))?;
     }
     writeln!(m, "{}", join(&lb.sigma))?;
-    let mut s = std::io::BufWriter::new(std::fs::File::create(dir.join("sets.txt"))?);
-    let mut csv = std::io::BufWriter::new(std::fs::File::create(dir.join("landmarks.csv"))?);
+    let mut s = std::io::BufWriter::new(AtomicFile::create(&dir.join("sets.txt"))?);
+    let mut csv = std::io::BufWriter::new(AtomicFile::create(&dir.join("landmarks.csv"))?);
     write!(csv, "image")?;
     for l in &setup.scheme.landmarks {
         let name = l.name.to_lowercase();
@@ -77,8 +78,9 @@ fn export(setup: &Setup, dir: &Path, count: usize) -> Result<(), Error> {
         }
         writeln!(csv)?;
     }
-    csv.flush()?;
-    s.flush()?;
+    for w in [m, s, csv] {
+        w.into_inner().map_err(|e| e.into_error())?.commit()?;
+    }
     eprintln!(
         "wrote {} landmark sets of {n} landmarks to {}",
         count,
@@ -132,9 +134,10 @@ fn fit(setup: &Setup, dir: &Path, reps: usize) -> Result<(), Error> {
             iterations as f64 / fits
         );
     }
-    let mut f = std::io::BufWriter::new(std::fs::File::create(dir.join("rust_objectives.txt"))?);
+    let mut f = std::io::BufWriter::new(AtomicFile::create(&dir.join("rust_objectives.txt"))?);
     for o in &objectives {
         writeln!(f, "{:e} {:e}", o[0], o[1])?;
     }
+    f.into_inner().map_err(|e| e.into_error())?.commit()?;
     Ok(())
 }

@@ -5,6 +5,7 @@
 use std::io::Write;
 use std::time::{Duration, Instant};
 
+use cafm::atomic::AtomicFile;
 use cafm::fit::{FitOptions, FitResult, FitWorkspace, Fitter, Method};
 use cafm_benches::Setup;
 
@@ -18,7 +19,9 @@ fn main() {
     let sets: Vec<_> = setup.sets(256, 1).into_iter().map(|s| s.0).collect();
     let mut ws = FitWorkspace::new();
     let mut out = FitResult::empty();
-    let mut file = dump.map(|p| std::io::BufWriter::new(std::fs::File::create(p).expect("dump")));
+    let mut file = dump.map(|p| {
+        std::io::BufWriter::new(AtomicFile::create(std::path::Path::new(&p)).expect("dump"))
+    });
     for method in [Method::Paper, Method::Exact] {
         let o = FitOptions {
             method,
@@ -50,5 +53,12 @@ fn main() {
             start.elapsed().as_secs_f64() * 1e6 / n as f64,
             iters as f64 / sets.len() as f64
         );
+    }
+    if let Some(f) = file {
+        f.into_inner()
+            .map_err(|e| e.into_error())
+            .expect("dump")
+            .commit()
+            .expect("dump");
     }
 }
