@@ -2,7 +2,10 @@
 //!
 //! `eos_inputs export DIR [COUNT]` writes the landmark basis of the bench model
 //! (`model.txt`: `N K`, then N mean rows, 3N basis rows of K values, one row of K σ) and
-//! COUNT seeded landmark sets (`sets.txt`, one row of 2N values each).
+//! COUNT seeded landmark sets (`sets.txt`, one row of 2N values each), and the same sets
+//! as a `fit-dataset` input (`landmarks.csv`, format csv: `image,<name>_x,<name>_y,…` in
+//! pixels with y down, y_pixel = −y so that the default flip about 0 gives back y bit for
+//! bit), for `benches/eos/job.py`.
 //! `eos_inputs fit DIR [REPS]` fits those sets with both methods (REPS passes, one
 //! workspace), prints `rust_us_per_fit METHOD µs` lines and writes `rust_objectives.txt`
 //! (`L_paper L_exact` per set).
@@ -10,6 +13,7 @@
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
+use cafm::atomic::AtomicFile;
 use cafm::fit::{FitOptions, FitResult, FitWorkspace, Fitter, Landmarks, Method};
 use cafm_benches::Setup;
 
@@ -42,7 +46,7 @@ fn export(setup: &Setup, dir: &Path, count: usize) -> Result<(), Error> {
     std::fs::create_dir_all(dir)?;
     let lb = setup.model.landmark_basis(&setup.scheme)?;
     let (n, k) = (lb.mean.len(), lb.components);
-    let mut m = std::io::BufWriter::new(std::fs::File::create(dir.join("model.txt"))?);
+    let mut m = std::io::BufWriter::new(AtomicFile::create(&dir.join("model.txt"))?);
     writeln!(m, "{n} {k}")?;
     for x in &lb.mean {
         writeln!(m, "{:e} {:e} {:e}", x[0], x[1], x[2])?;
@@ -51,14 +55,31 @@ fn export(setup: &Setup, dir: &Path, count: usize) -> Result<(), Error> {
         writeln!(m, "{}", join(row))?;
     }
     writeln!(m, "{}", join(&lb.sigma))?;
-    let mut s = std::io::BufWriter::new(std::fs::File::create(dir.join("sets.txt"))?);
-    for (lm, _, _) in setup.sets(count, 1) {
+    let mut s = std::io::BufWriter::new(AtomicFile::create(&dir.join("sets.txt"))?);
+    let mut csv = std::io::BufWriter::new(AtomicFile::create(&dir.join("landmarks.csv"))?);
+    write!(csv, "image")?;
+    for l in &setup.scheme.landmarks {
+        let name = l.name.to_lowercase();
+        write!(csv, ",{name}_x,{name}_y")?;
+    }
+    writeln!(csv)?;
+    for (i, (lm, _, _)) in setup.sets(count, 1).into_iter().enumerate() {
         let flat: Vec<f64> = lm
             .points
             .iter()
             .flat_map(|p| p.unwrap_or([f64::NAN; 2]))
             .collect();
         writeln!(s, "{}", join(&flat))?;
+        write!(csv, "set_{i:06}")?;
+        for p in &lm.points {
+            let p = p.unwrap_or([f64::NAN; 2]);
+            // `{}` of an f64 is its shortest round-trip form.
+            write!(csv, ",{},{}", p[0], -p[1])?;
+        }
+        writeln!(csv)?;
+    }
+    for w in [m, s, csv] {
+        w.into_inner().map_err(|e| e.into_error())?.commit()?;
     }
     eprintln!(
         "wrote {} landmark sets of {n} landmarks to {}",
@@ -113,9 +134,10 @@ fn fit(setup: &Setup, dir: &Path, reps: usize) -> Result<(), Error> {
             iterations as f64 / fits
         );
     }
-    let mut f = std::io::BufWriter::new(std::fs::File::create(dir.join("rust_objectives.txt"))?);
+    let mut f = std::io::BufWriter::new(AtomicFile::create(&dir.join("rust_objectives.txt"))?);
     for o in &objectives {
         writeln!(f, "{:e} {:e}", o[0], o[1])?;
     }
+    f.into_inner().map_err(|e| e.into_error())?.commit()?;
     Ok(())
 }

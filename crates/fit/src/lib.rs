@@ -92,6 +92,7 @@ mod fitter;
 mod group;
 mod isa;
 mod landmarks;
+mod lane_affine;
 mod lanes;
 mod linalg;
 mod loss;
