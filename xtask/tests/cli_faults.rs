@@ -132,20 +132,18 @@ fn help_to_a_full_disk_is_an_error() {
 
 /// Runs `args` with the read end of stdout (or stderr) closed before the child writes.
 fn with_closed(args: &[String], stream: &str) -> Output {
+    // The read end is closed before the child starts, so every write it makes to that
+    // stream fails with EPIPE however the two processes are scheduled (closing it after
+    // spawn raced with a child that had already written and finished under load).
+    let (reader, writer) = std::io::pipe().unwrap();
+    drop(reader);
     let mut c = Command::new(XTASK);
     c.args(args).stdin(Stdio::null());
-    let mut child = match stream {
-        "stdout" => c.stdout(Stdio::piped()).stderr(Stdio::piped()).spawn(),
-        _ => c.stderr(Stdio::piped()).stdout(Stdio::piped()).spawn(),
-    }
-    .unwrap();
-    // Closing our end now: the child is still loading its model, so every write it makes to
-    // that stream fails with EPIPE.
     match stream {
-        "stdout" => drop(child.stdout.take()),
-        _ => drop(child.stderr.take()),
-    }
-    child.wait_with_output().unwrap()
+        "stdout" => c.stdout(Stdio::from(writer)).stderr(Stdio::piped()),
+        _ => c.stderr(Stdio::from(writer)).stdout(Stdio::piped()),
+    };
+    c.output().unwrap()
 }
 
 #[test]
