@@ -7,6 +7,7 @@ use cafm::model::ModelError;
 use numpy::{PyArray1, PyArrayDyn, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyFileNotFoundError, PyOSError, PyPermissionError, PyValueError};
 use pyo3::prelude::*;
+use pyo3::sync::PyOnceLock;
 use pyo3::types::PyString;
 
 /// A dense array read from Python: its shape and its values in C order.
@@ -42,10 +43,12 @@ pub fn shape_text(shape: &[usize]) -> String {
 /// `numpy.asarray(obj)`, with a ValueError naming the argument when numpy cannot make an
 /// array of it, and its dtype kind (`"f"`, `"i"`, `"u"`, `"b"`, `"U"`, `"O"`, …).
 fn asarray<'py>(obj: &Bound<'py, PyAny>, what: &str) -> PyResult<(Bound<'py, PyAny>, String)> {
+    // Looked up once: `import numpy` on every call costs about a microsecond.
+    static ASARRAY: PyOnceLock<Py<PyAny>> = PyOnceLock::new();
     let py = obj.py();
-    let arr = py
-        .import("numpy")?
-        .call_method1("asarray", (obj,))
+    let arr = ASARRAY
+        .import(py, "numpy", "asarray")?
+        .call1((obj,))
         .map_err(|e| PyValueError::new_err(format!("{what}: not an array: {e}")))?;
     let dtype = arr.getattr("dtype")?;
     let kind: String = dtype.getattr("kind")?.extract()?;
@@ -62,6 +65,10 @@ fn dtype_name(arr: &Bound<'_, PyAny>) -> String {
 /// Any array-like of real numbers (floats, integers) as float64 values; strings, objects,
 /// booleans and complex numbers are a ValueError naming the argument and the dtype.
 pub fn floats(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Array<f64>> {
+    // The common case, a float64 ndarray, is read directly: no `asarray`, no `astype` copy.
+    if let Ok(arr) = obj.cast::<PyArrayDyn<f64>>() {
+        return float64_array(arr, what);
+    }
     let (arr, kind) = asarray(obj, what)?;
     if !matches!(kind.as_str(), "f" | "i" | "u") {
         return Err(PyValueError::new_err(format!(
@@ -70,11 +77,22 @@ pub fn floats(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Array<f64>> {
         )));
     }
     let arr = arr.call_method1("astype", ("float64",))?;
-    let arr = arr.cast_into::<PyArrayDyn<f64>>()?;
-    let ro = arr.readonly();
+    float64_array(&arr.cast_into::<PyArrayDyn<f64>>()?, what)
+}
+
+/// The shape and values of a float64 ndarray (any strides), under a shared borrow; an array
+/// Rust code holds mutably borrowed is a ValueError.
+fn float64_array(arr: &Bound<'_, PyArrayDyn<f64>>, what: &str) -> PyResult<Array<f64>> {
+    let ro = arr
+        .try_readonly()
+        .map_err(|e| PyValueError::new_err(format!("{what}: cannot read the array: {e}")))?;
+    let data = match ro.as_slice() {
+        Ok(s) => s.to_vec(),
+        Err(_) => ro.as_array().iter().copied().collect(),
+    };
     Ok(Array {
         shape: ro.shape().to_vec(),
-        data: ro.as_array().iter().copied().collect(),
+        data,
     })
 }
 

@@ -11,7 +11,7 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
 use crate::convert::{array, dataset_error, floats, integers, mesh_error, model_error};
-use crate::model::{Model, fit_options};
+use crate::model::{Model, fit_options, parse_loss};
 
 /// `cargo xtask fit-dataset` from Python: fits every row of a landmark input (a ``cafm15``
 /// CSV, a folder of CAT ``*.jpg.cat`` files, or cafm's CSV) with ``model`` (a
@@ -23,11 +23,14 @@ use crate::model::{Model, fit_options};
 /// ``scheme`` (a model scheme name or a ``.json``/``.toml`` file; None: the format's),
 /// ``method``, ``lam`` (None: the model's own λ), ``iterations``, ``threads`` (None: every
 /// core), ``outputs`` (comma list of ``params``, ``projected``, ``landmarks``, ``cafm``,
-/// ``meshes-obj|ply|glb``) and ``image_height`` (fallback H). The GIL is released while it
-/// runs. Raises OSError for unreadable or unwritable files and ValueError for bad headers or
-/// options; nothing is written then.
+/// ``uncertainty``, ``meshes-obj|ply|glb``, ``overlays``), ``loss`` (``"squared"``,
+/// ``"huber"``, ``"cauchy"``) and ``loss_scale`` (pixels, default 3), ``image_height``
+/// (fallback H) and ``images`` (the photo folder of ``overlays`` for csv/cafm15 input,
+/// joined with the image column; cat9 photos are found beside their ``.jpg.cat`` files).
+/// The GIL is released while it runs. Raises OSError for unreadable or unwritable files and
+/// ValueError for bad headers or options; nothing is written then.
 #[pyfunction]
-#[pyo3(signature = (model, landmarks, out, *, format=None, scheme=None, method="exact", lam=None, iterations=None, threads=None, outputs="params,cafm", image_height=None))]
+#[pyo3(signature = (model, landmarks, out, *, format=None, scheme=None, method="exact", lam=None, iterations=None, threads=None, outputs="params,cafm", image_height=None, loss="squared", loss_scale=None, images=None))]
 #[allow(
     clippy::too_many_arguments,
     reason = "the CLI's options as keyword arguments"
@@ -45,6 +48,9 @@ pub fn fit_dataset<'py>(
     threads: Option<usize>,
     outputs: &str,
     image_height: Option<f64>,
+    loss: &str,
+    loss_scale: Option<f64>,
+    images: Option<PathBuf>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let owned;
     let model: &MorphableModel = match model.cast::<Model>() {
@@ -71,11 +77,17 @@ pub fn fit_dataset<'py>(
             .map_err(dataset_error)?,
         scheme: scheme.map_or(SchemeChoice::Default, SchemeChoice::parse),
         out,
-        fit: fit_options(model, method, lam, iterations)?,
+        fit: fit_options(
+            model,
+            method,
+            lam,
+            iterations,
+            parse_loss(loss, loss_scale)?,
+        )?,
         threads,
         outputs: outputs.parse::<Outputs>().map_err(dataset_error)?,
         image_height,
-        images: None,
+        images,
     };
     let summary = py
         .detach(|| cafm::dataset::run(model, options, &mut |_| {}))

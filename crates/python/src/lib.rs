@@ -12,6 +12,7 @@ mod convert;
 mod dataset;
 mod fit;
 mod model;
+mod posterior;
 
 use pyo3::prelude::*;
 
@@ -23,6 +24,8 @@ fn cafm_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<model::Model>()?;
     m.add_class::<fit::Fit>()?;
     m.add_class::<fit::BatchFit>()?;
+    m.add_class::<fit::GroupFit>()?;
+    m.add_class::<posterior::Posterior>()?;
     m.add_function(wrap_pyfunction!(dataset::fit_dataset, m)?)?;
     m.add_function(wrap_pyfunction!(dataset::read_landmarks, m)?)?;
     m.add_function(wrap_pyfunction!(dataset::write_mesh, m)?)?;

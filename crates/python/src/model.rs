@@ -1,12 +1,16 @@
 //! `cafm.Model`: the morphable model of eq. 2 and fitting with it (eq. 8).
 
+use std::cell::RefCell;
 use std::collections::HashMap;
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 
 use cafm::camera::ImageFrame;
 use cafm::dataset::SchemeChoice;
-use cafm::fit::{FitOptions, FitResult, FitWorkspace, Fitter, Landmarks, Method};
+use cafm::fit::{
+    BatchWorkspace, DEFAULT_LOSS_SCALE, FitError, FitOptions, FitResult, FitWorkspace, Fitter,
+    Landmarks, Loss, Method,
+};
 use cafm::model::{LandmarkScheme, MorphableModel, Spread};
 use numpy::PyArrayDyn;
 use pyo3::exceptions::PyValueError;
@@ -14,7 +18,7 @@ use pyo3::prelude::*;
 use rayon::prelude::*;
 
 use crate::convert::{Array, array, fit_error, floats, model_error, points_from, shape_text};
-use crate::fit::{BatchFit, Fit};
+use crate::fit::{BatchFit, Fit, GroupFit};
 
 /// A scheme and the fitter prepared for it (its landmark basis and `G₀`), built once per
 /// scheme and model and shared by every later fit.
@@ -48,21 +52,61 @@ pub fn parse_method(method: &str) -> PyResult<Method> {
     }
 }
 
+/// Parses `"squared"` / `"huber"` / `"cauchy"` with the robust loss's scale in pixels
+/// (`None`: [`DEFAULT_LOSS_SCALE`], as `cargo xtask fit-dataset --loss-scale`).
+pub fn parse_loss(loss: &str, scale: Option<f64>) -> PyResult<Loss> {
+    let scale = scale.unwrap_or(DEFAULT_LOSS_SCALE);
+    match loss {
+        "squared" => Ok(Loss::Squared),
+        "huber" => Ok(Loss::Huber { scale }),
+        "cauchy" => Ok(Loss::Cauchy { scale }),
+        _ => Err(PyValueError::new_err(format!(
+            "loss must be \"squared\", \"huber\" or \"cauchy\", got {loss:?}"
+        ))),
+    }
+}
+
 /// The fit options of `cargo xtask fit-dataset`: λ `None` is the model's own
-/// (`FitOptions::model_lambda`), 10 Algorithm 1 iterations unless given.
+/// (`FitOptions::model_lambda`), 10 Algorithm 1 iterations unless given, the squared loss
+/// of eq. 8 unless a robust one is given.
 pub fn fit_options(
     model: &MorphableModel,
     method: &str,
     lam: Option<f64>,
     iterations: Option<usize>,
+    loss: Loss,
 ) -> PyResult<FitOptions> {
     let base = FitOptions::for_model(model);
     Ok(FitOptions {
         method: parse_method(method)?,
         lambda: lam,
         iterations: iterations.unwrap_or(base.iterations),
+        loss,
         ..base
     })
+}
+
+thread_local! {
+    /// Scratch memory of single fits, one per thread: `Fitter::fit_with` would allocate a
+    /// fresh workspace on every call.
+    static WORKSPACE: RefCell<FitWorkspace> = RefCell::new(FitWorkspace::new());
+}
+
+/// `fitter.fit_with(l, options)`, with this thread's workspace (same bits).
+fn fit_one(fitter: &Fitter, l: &Landmarks, options: &FitOptions) -> Result<FitResult, FitError> {
+    let mut out = FitResult::empty();
+    WORKSPACE.with(|ws| match ws.try_borrow_mut() {
+        Ok(mut ws) => fitter.fit_into(l, options, &mut ws, &mut out),
+        Err(_) => fitter.fit_into(l, options, &mut FitWorkspace::new(), &mut out),
+    })?;
+    Ok(out)
+}
+
+/// Rows per `fit_many_into` call of `fit_batch`: about four chunks per worker (for load
+/// balance), a multiple of the 8 SIMD lanes, at least 64 rows.
+fn batch_chunk(rows: usize, workers: usize) -> usize {
+    let per = rows.div_ceil(4 * workers.max(1));
+    per.div_ceil(8).max(8) * 8
 }
 
 fn frame(image_height: Option<f64>) -> PyResult<ImageFrame> {
@@ -381,11 +425,13 @@ impl Model {
     /// flips about 0 (only ``translation``'s y depends on it). ``method``: ``"exact"`` (a
     /// stationary point of eq. 8) or ``"paper"`` (Algorithm 1 as published). ``lam``: λ,
     /// None for the model's own (:attr:`default_lam`). ``weights``: ``(N,)`` wᵢ ≥ 0.
-    /// ``iterations``: Algorithm 1 iterations (10).
+    /// ``iterations``: Algorithm 1 iterations (10). ``loss``: ``"squared"`` (eq. 8),
+    /// ``"huber"`` or ``"cauchy"`` (robust, on each landmark's residual distance, with
+    /// ``loss_scale`` pixels, default 3; ``"exact"`` only), as ``--loss``/``--loss-scale``.
     ///
     /// Raises ValueError for a wrong shape or dtype, too few landmarks (fewer than 4
     /// present) or bad options, with the reason.
-    #[pyo3(signature = (points, scheme="cafm13", method="exact", lam=None, weights=None, image_height=None, iterations=None))]
+    #[pyo3(signature = (points, scheme="cafm13", method="exact", lam=None, weights=None, image_height=None, iterations=None, loss="squared", loss_scale=None))]
     #[allow(
         clippy::too_many_arguments,
         reason = "the keyword arguments of the Python call"
@@ -400,28 +446,37 @@ impl Model {
         weights: Option<&Bound<'_, PyAny>>,
         image_height: Option<f64>,
         iterations: Option<usize>,
+        loss: &str,
+        loss_scale: Option<f64>,
     ) -> PyResult<Fit> {
         let p = self.prepared(scheme)?;
-        let options = fit_options(&self.inner, method, lam, iterations)?;
+        let options = fit_options(
+            &self.inner,
+            method,
+            lam,
+            iterations,
+            parse_loss(loss, loss_scale)?,
+        )?;
         let frame = frame(image_height)?;
         let a = floats(points, "points")?;
         check_points(&p, &a, false)?;
         let w = weights_of(&p, weights, None)?;
         let l = landmarks(&p, &a.data, w.as_ref().map(|w| w.data.as_slice()), frame);
         let result = py
-            .detach(|| p.fitter.fit_with(&l, &options))
+            .detach(|| fit_one(&p.fitter, &l, &options))
             .map_err(fit_error)?;
-        Ok(Fit::new(self.inner.clone(), p, result, frame))
+        Ok(Fit::new(self.inner.clone(), p, l, result, frame))
     }
 
     /// Fits many images at once: ``points`` is ``(rows, N, 2)`` in pixels (NaN = missing),
     /// ``image_height`` None, one number, or ``(rows,)`` (NaN = unknown), ``weights``
-    /// ``(N,)`` or ``(rows, N)``. Rows are fitted in parallel (``threads`` workers, default
-    /// every core) with the GIL released; each row gives the same bits as :meth:`fit`.
+    /// ``(N,)`` or ``(rows, N)``; the other options are :meth:`fit`'s. Rows are fitted in
+    /// parallel (``threads`` workers, default every core) with the GIL released, eight rows
+    /// at a time in SIMD lanes; each row gives the same bits as :meth:`fit`.
     ///
     /// Returns a :class:`BatchFit` of arrays with one row per input row; a row that cannot
     /// be fitted is NaN, ``ok[row]`` is False and ``reasons[row]`` says why.
-    #[pyo3(signature = (points, scheme="cafm13", method="exact", lam=None, weights=None, image_height=None, iterations=None, threads=None))]
+    #[pyo3(signature = (points, scheme="cafm13", method="exact", lam=None, weights=None, image_height=None, iterations=None, threads=None, loss="squared", loss_scale=None))]
     #[allow(
         clippy::too_many_arguments,
         reason = "the keyword arguments of the Python call"
@@ -437,9 +492,17 @@ impl Model {
         image_height: Option<&Bound<'_, PyAny>>,
         iterations: Option<usize>,
         threads: Option<usize>,
+        loss: &str,
+        loss_scale: Option<f64>,
     ) -> PyResult<BatchFit> {
         let p = self.prepared(scheme)?;
-        let options = fit_options(&self.inner, method, lam, iterations)?;
+        let options = fit_options(
+            &self.inner,
+            method,
+            lam,
+            iterations,
+            parse_loss(loss, loss_scale)?,
+        )?;
         let a = floats(points, "points")?;
         check_points(&p, &a, true)?;
         let rows = a.shape[0];
@@ -459,29 +522,80 @@ impl Model {
         };
         let n = p.scheme.len();
         let fitter = &p.fitter;
-        let work = || -> Vec<Result<FitResult, String>> {
-            (0..rows)
+        let work = || -> Vec<Result<FitResult, FitError>> {
+            let sets: Vec<Landmarks> = (0..rows)
                 .into_par_iter()
-                .map_init(FitWorkspace::new, |ws, r| {
+                .map(|r| {
                     let frame = ImageFrame { height: heights[r] };
                     let weights = w.as_ref().map(|w| match w.shape.len() {
                         1 => w.data.as_slice(),
                         _ => &w.data[r * n..(r + 1) * n],
                     });
-                    let l = landmarks(&p, &a.data[r * 2 * n..(r + 1) * 2 * n], weights, frame);
-                    let mut out = FitResult::empty();
-                    fitter
-                        .fit_into(&l, &options, ws, &mut out)
-                        .map(|()| out)
-                        .map_err(|e| e.to_string())
+                    landmarks(&p, &a.data[r * 2 * n..(r + 1) * 2 * n], weights, frame)
                 })
-                .collect()
+                .collect();
+            let chunk = batch_chunk(rows, rayon::current_num_threads());
+            let mut results = Vec::with_capacity(rows);
+            results.par_extend(
+                sets.par_chunks(chunk)
+                    .map_init(BatchWorkspace::new, |ws, c| {
+                        let mut out = Vec::with_capacity(c.len());
+                        fitter.fit_many_into(c, &options, ws, &mut out);
+                        out
+                    })
+                    .flatten_iter(),
+            );
+            results
         };
         let results = py.detach(|| match &pool {
             Some(pool) => pool.install(work),
             None => work(),
         });
-        BatchFit::new(py, self.inner.component_count(), &results)
+        BatchFit::new(py, self.inner.component_count(), n, &results)
+    }
+
+    /// Fits one shape to several photos of the same face (eq. 8 summed over the images,
+    /// λ once): one α and a camera per image, by ``"exact"`` with the squared loss.
+    /// ``points`` is ``(images, N, 2)`` pixels (NaN = missing), ``image_height`` None, one
+    /// number or ``(images,)``, ``weights`` ``(N,)`` or ``(images, N)``. A group of one is
+    /// exactly :meth:`fit`. Raises ValueError as :meth:`fit` does, naming the image.
+    #[pyo3(signature = (points, scheme="cafm13", lam=None, weights=None, image_height=None, iterations=None))]
+    #[allow(
+        clippy::too_many_arguments,
+        reason = "the keyword arguments of the Python call"
+    )]
+    fn fit_group(
+        &self,
+        py: Python<'_>,
+        points: &Bound<'_, PyAny>,
+        scheme: &str,
+        lam: Option<f64>,
+        weights: Option<&Bound<'_, PyAny>>,
+        image_height: Option<&Bound<'_, PyAny>>,
+        iterations: Option<usize>,
+    ) -> PyResult<GroupFit> {
+        let p = self.prepared(scheme)?;
+        let options = fit_options(&self.inner, "exact", lam, iterations, Loss::Squared)?;
+        let a = floats(points, "points")?;
+        check_points(&p, &a, true)?;
+        let images = a.shape[0];
+        let w = weights_of(&p, weights, Some(images))?;
+        let heights = heights_of(image_height, images)?;
+        let n = p.scheme.len();
+        let sets: Vec<Landmarks> = (0..images)
+            .map(|r| {
+                let weights = w.as_ref().map(|w| match w.shape.len() {
+                    1 => w.data.as_slice(),
+                    _ => &w.data[r * n..(r + 1) * n],
+                });
+                let frame = ImageFrame { height: heights[r] };
+                landmarks(&p, &a.data[r * 2 * n..(r + 1) * 2 * n], weights, frame)
+            })
+            .collect();
+        let group = py
+            .detach(|| p.fitter.fit_group_with(&sets, &options))
+            .map_err(fit_error)?;
+        GroupFit::new(py, &self.inner, &p, sets, &heights, group)
     }
 
     fn __repr__(&self) -> String {
