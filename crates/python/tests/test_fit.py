@@ -193,6 +193,7 @@ def test_fit_batch_equals_a_loop_of_fit(release):
         for i in (3, 7):
             assert "too few landmarks" in batch.reasons[i]
             assert np.isnan(batch.alpha[i]).all() and np.isnan(batch.rotation[i]).all()
+            assert np.isnan(batch.residuals[i]).all()
             assert batch.iterations[i] == -1 and not batch.converged[i]
             assert batch.convergence[i] is None
         for i in range(60):
@@ -209,12 +210,20 @@ def test_fit_batch_equals_a_loop_of_fit(release):
             assert np.array_equal(batch.translation[i], fit.translation)
             assert batch.scale[i] == fit.scale and batch.rmse[i] == fit.rmse
             assert batch.objective[i] == fit.objective
+            assert batch.loss_objective[i] == fit.loss_objective
+            assert np.array_equal(batch.residuals[i], fit.residuals, equal_nan=True)
             assert batch.iterations[i] == fit.iterations and batch.converged[i] == fit.converged
             assert batch.convergence[i] == fit.convergence
-    # Any thread count, the same bits.
-    one = release.fit_batch(points, threads=1)
-    two = release.fit_batch(points, threads=2)
+    # Any thread count and chunking, the same bits: 1000 rows are several lane chunks, with
+    # rows of two landmark masks interleaved.
+    many = np.repeat(points, 17, axis=0)[:1000]
+    one = release.fit_batch(many, threads=1)
+    two = release.fit_batch(many, threads=2)
     assert np.array_equal(one.alpha, two.alpha, equal_nan=True)
+    assert np.array_equal(one.objective, two.objective, equal_nan=True)
+    for i in range(0, 1000, 97):
+        if one.ok[i]:
+            assert np.array_equal(one.alpha[i], release.fit(many[i]).alpha)
 
 
 def test_fit_batch_releases_the_gil(demo):
