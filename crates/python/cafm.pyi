@@ -74,6 +74,8 @@ class Model:
         weights: Optional[_Floats] = None,
         image_height: Optional[float] = None,
         iterations: Optional[int] = None,
+        loss: str = "squared",
+        loss_scale: Optional[float] = None,
     ) -> "Fit":
         """Fits one image's landmarks by minimising eq. 8, exactly as
         ``cargo xtask fit-dataset`` does.
@@ -82,8 +84,10 @@ class Model:
         scheme: a scheme of the model or a .json/.toml scheme file. method: "exact" (a
         stationary point of eq. 8) or "paper" (Algorithm 1). lam: lambda, None for the
         model's own. weights: (N,) w_i >= 0. image_height: H for the y flip H - y.
-        iterations: Algorithm 1 iterations (10). ValueError on bad shapes, dtypes, too few
-        landmarks (fewer than 4 present) or bad options."""
+        iterations: Algorithm 1 iterations (10). loss: "squared" (eq. 8), "huber" or
+        "cauchy" (robust, on each landmark's residual distance; "exact" only) with
+        loss_scale pixels (3). ValueError on bad shapes, dtypes, too few landmarks (fewer
+        than 4 present) or bad options."""
     def fit_batch(
         self,
         points: _Floats,
@@ -94,10 +98,25 @@ class Model:
         image_height: Union[None, float, _Floats] = None,
         iterations: Optional[int] = None,
         threads: Optional[int] = None,
+        loss: str = "squared",
+        loss_scale: Optional[float] = None,
     ) -> "BatchFit":
-        """Fits (rows, N, 2) pixel points in parallel with the GIL released; each row gives
-        the same bits as fit. image_height: None, one number or (rows,) (NaN = unknown);
-        weights (N,) or (rows, N). Failed rows are NaN with a reason."""
+        """Fits (rows, N, 2) pixel points in parallel with the GIL released, eight rows at a
+        time in SIMD lanes; each row gives the same bits as fit. image_height: None, one
+        number or (rows,) (NaN = unknown); weights (N,) or (rows, N). Failed rows are NaN
+        with a reason."""
+    def fit_group(
+        self,
+        points: _Floats,
+        scheme: str = "cafm13",
+        lam: Optional[float] = None,
+        weights: Optional[_Floats] = None,
+        image_height: Union[None, float, _Floats] = None,
+        iterations: Optional[int] = None,
+    ) -> "GroupFit":
+        """Fits one shape to several photos of the same face: (images, N, 2) pixel points,
+        one alpha and a camera per image, eq. 8 summed over the images with lambda once
+        ("exact", squared loss). A group of one is exactly fit."""
 
 class Fit:
     """One fitted image: alpha and the weak-perspective camera x = f Pr R X + t2d (eq. 3)
@@ -152,6 +171,91 @@ class Fit:
         """Every vertex projected by eq. 3, (n, 2), pixels (y down)."""
     def landmarks(self) -> npt.NDArray[np.float64]:
         """Every scheme landmark's fitted position, missing ones included, (N, 2), pixels."""
+    def posed(self) -> npt.NDArray[np.float64]:
+        """Every vertex in the y-up camera frame, f R X + (t2d, 0), (n, 3)
+        (transformed_Shape.npy)."""
+    @property
+    def residuals(self) -> npt.NDArray[np.float64]:
+        """projected - observed per landmark, (N, 2), pixels (y down); NaN where missing."""
+    @property
+    def robust_weights(self) -> npt.NDArray[np.float64]:
+        """Final IRLS weight of each landmark, (N,): 1 for the squared loss, near 0 for points
+        a robust fit distrusted, NaN where missing."""
+    @property
+    def loss_objective(self) -> float:
+        """The objective minimised, sum w_i rho(e_i) + lambda sum (alpha_j/sigma_j)^2 (equals
+        objective for the squared loss)."""
+    def posterior(self, noise: Union[None, float, str] = None) -> "Posterior":
+        """The Laplace posterior at this fit, computed on request: sigma_n^2 (J^T J +
+        diag(0, Lambda))^-1 over (omega, log f, t2d, alpha). noise: sigma_n in pixels (1) or
+        "estimated" (L / (2n - 6))."""
+
+class Posterior:
+    """The Laplace posterior of a fit (Fit.posterior()): covariance over the 6 + K variables
+    (omega (3, radians), log f, t2d (2, y-up frame), alpha (K))."""
+
+    @property
+    def noise_sigma(self) -> float:
+        """sigma_n in pixels, given or estimated."""
+    @property
+    def noise_source(self) -> str:
+        """"given" or "estimated"."""
+    @property
+    def degrees_of_freedom(self) -> Optional[int]:
+        """2n - 6 of an estimated sigma_n; None when given."""
+    @property
+    def covariance(self) -> npt.NDArray[np.float64]:
+        """The joint covariance, (6 + K, 6 + K)."""
+    @property
+    def alpha_covariance(self) -> npt.NDArray[np.float64]:
+        """Covariance of alpha, (K, K), the camera marginalised."""
+    @property
+    def alpha_sd(self) -> npt.NDArray[np.float64]:
+        """Posterior sd of each alpha_j, (K,)."""
+    @property
+    def pose_covariance(self) -> npt.NDArray[np.float64]:
+        """Covariance of (omega, log f, t2d), (6, 6), the shape marginalised."""
+    @property
+    def scale_sd(self) -> float:
+        """sd of f (delta method)."""
+    @property
+    def angles_sd(self) -> npt.NDArray[np.float64]:
+        """sd of (pitch, yaw, roll) in degrees, (3,)."""
+    @property
+    def translation_sd(self) -> npt.NDArray[np.float64]:
+        """sd of t2d in pixels, (2,)."""
+    def vertex_rms_sd(self) -> npt.NDArray[np.float64]:
+        """Each vertex's RMS posterior sd in model units, sqrt(tr(Sigma_v) / 3), (n,)."""
+    def vertex_covariance(self, vertex: int) -> npt.NDArray[np.float64]:
+        """A vertex's 3 x 3 covariance in the model frame."""
+    def vertex_image_covariance(self, vertex: int) -> npt.NDArray[np.float64]:
+        """A vertex's 2 x 2 image covariance, pixels (y down)."""
+
+class GroupFit:
+    """Result of Model.fit_group: one alpha shared by every image, a camera per image."""
+
+    @property
+    def alpha(self) -> npt.NDArray[np.float64]:
+        """The shared shape coefficients, (K,)."""
+    @property
+    def images(self) -> List[Fit]:
+        """One Fit per image (shared alpha, own camera; objective of that image alone)."""
+    @property
+    def objective(self) -> float:
+        """Every image's data term plus lambda sum (alpha_j/sigma_j)^2 once."""
+    @property
+    def lam(self) -> float:
+        """The lambda used."""
+    @property
+    def iterations(self) -> int:
+        """Joint refinement iterations."""
+    @property
+    def converged(self) -> bool:
+        """Whether the joint refinement passed a convergence test."""
+    @property
+    def convergence(self) -> str:
+        """How the joint refinement stopped (as Fit.convergence)."""
+    def __len__(self) -> int: ...
 
 class BatchFit:
     """Results of Model.fit_batch, one row per input row; failed rows are NaN (iterations
@@ -171,16 +275,22 @@ class BatchFit:
     """(rows,)"""
     objective: npt.NDArray[np.float64]
     """(rows,)"""
+    loss_objective: npt.NDArray[np.float64]
+    """(rows,): the objective minimised (Fit.loss_objective)"""
+    residuals: npt.NDArray[np.float64]
+    """(rows, N, 2): projected - observed in pixels, NaN where missing or failed"""
     iterations: npt.NDArray[np.int64]
     """(rows,), -1 for failed rows"""
     converged: npt.NDArray[np.bool_]
     """(rows,): a convergence test passed (False for "paper")"""
-    convergence: List[Optional[str]]
-    """Fit.convergence of each row; None for failed rows"""
+    @property
+    def convergence(self) -> List[Optional[str]]:
+        """Fit.convergence of each row; None for failed rows (a list made on access)."""
     ok: npt.NDArray[np.bool_]
     """(rows,)"""
-    reasons: List[Optional[str]]
-    """None for fitted rows, else why the row failed"""
+    @property
+    def reasons(self) -> List[Optional[str]]:
+        """None for fitted rows, else why the row failed (a list made on access)."""
     def __len__(self) -> int: ...
 
 def fit_dataset(
@@ -196,9 +306,15 @@ def fit_dataset(
     threads: Optional[int] = None,
     outputs: str = "params,cafm",
     image_height: Optional[float] = None,
+    loss: str = "squared",
+    loss_scale: Optional[float] = None,
+    images: Optional[_Path] = None,
 ) -> Dict[str, Any]:
     """cargo xtask fit-dataset from Python: fits every row of a landmark input and writes
-    params.csv, summary.json and the chosen outputs in out. Returns summary.json as a dict."""
+    params.csv, summary.json and the chosen outputs in out. Returns summary.json as a dict.
+    outputs: comma list of params, projected, landmarks, cafm, uncertainty,
+    meshes-obj|ply|glb, overlays. loss/loss_scale: as --loss/--loss-scale. images: the
+    photo folder of overlays for csv/cafm15 input (as --images)."""
 
 def read_landmarks(
     path: _Path,
