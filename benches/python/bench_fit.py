@@ -10,8 +10,9 @@ random pose, 1 px noise, pixels with y down in a 500 × 500 image) are fitted on
 by `cafm.Model.fit` and by eos's `fit_shape_and_pose` (the same full model: 1256 vertices, 49
 components, the mesh's triangles; an identity landmark mapper on vertex-index names, eos's
 default 5 iterations). Then BATCH_ROWS (default 10,000) rows are fitted by one
-`Model.fit_batch` call (all cores) and by a Python loop of eos-py. Times are wall-clock
-medians of repeated passes (`time.perf_counter`), reported as ratios.
+`Model.fit_batch` call (all cores, and one worker) and by a Python loop of eos-py. Times are
+wall-clock medians of repeated passes (`time.perf_counter`), reported as ratios, with the load
+average before and after (other work on the machine slows both sides).
 
 eos's model: the mean, the basis B·diag(σ) as its "orthonormal" basis with unit eigenvalues
 (so eos's coefficients c are α/σ, as in benches/eos/compare.py), the release's triangles, and
@@ -87,6 +88,11 @@ def eos_rmse(model, result, pixels):
     return float(np.sqrt(np.mean(np.sum((proj - pixels) ** 2, axis=1))))
 
 
+def load():
+    """The 1, 5 and 15 minute load averages: other work on the machine slows both sides."""
+    return ", ".join(f"{x:.1f}" for x in os.getloadavg())
+
+
 def timed(fn, repeats):
     """Median wall time of `repeats` calls of fn()."""
     times = []
@@ -108,7 +114,8 @@ def main():
     mapper = eos.core.LandmarkMapper()
     sets = make_sets(model, sets_count, seed=1)
     print(f"released model: {model.n_vertices} vertices, {model.n_components} components; "
-          f"{sets_count} sets of 13 landmarks; lambda = {LAMBDA}; {os.cpu_count()} cores")
+          f"{sets_count} sets of 13 landmarks; lambda = {LAMBDA}; {os.cpu_count()} cores; "
+          f"load average {load()}")
 
     # Per call, one set at a time, both from Python.
     per = {}
@@ -132,15 +139,21 @@ def main():
     for method in ("exact", "paper"):
         batch[method] = timed(
             lambda: model.fit_batch(batch_sets, method=method, image_height=SIZE), 3)
+        # One worker: the lane path's own speed, without the parallel speed-up.
+        batch[method + "1"] = timed(
+            lambda: model.fit_batch(batch_sets, method=method, image_height=SIZE, threads=1), 3)
     result = model.fit_batch(batch_sets, image_height=SIZE)
     assert result.ok.all(), [r for r in result.reasons if r][:3]
     eos_loop = timed(lambda: [eos_fit(em, mapper, p) for p in batch_sets], 1)
     print(f"{rows} rows:")
-    print(f"  cafm Model.fit_batch exact  {batch['exact']:8.3f} s (median of 3)")
-    print(f"  cafm Model.fit_batch paper  {batch['paper']:8.3f} s (median of 3)")
+    for method in ("exact", "paper"):
+        print(f"  cafm Model.fit_batch {method}  {batch[method]:8.3f} s (median of 3; "
+              f"1 thread {batch[method + '1']:.3f} s = "
+              f"{batch[method + '1'] / rows * 1e6:.1f} us/row)")
     print(f"  Python loop of eos          {eos_loop:8.3f} s")
     print(f"  ratio eos loop / fit_batch exact = {eos_loop / batch['exact']:.0f}x, "
           f"paper = {eos_loop / batch['paper']:.0f}x")
+    print(f"load average {load()}")
 
 
 if __name__ == "__main__":
