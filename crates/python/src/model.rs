@@ -102,6 +102,28 @@ fn fit_one(fitter: &Fitter, l: &Landmarks, options: &FitOptions) -> Result<FitRe
     Ok(out)
 }
 
+/// A rayon pool of `threads` workers, started on first use and kept: starting threads on
+/// every `fit_batch(…, threads=t)` call would cost more than a small batch.
+fn worker_pool(threads: usize) -> PyResult<Arc<rayon::ThreadPool>> {
+    static POOLS: Mutex<Vec<(usize, Arc<rayon::ThreadPool>)>> = Mutex::new(Vec::new());
+    if threads == 0 {
+        return Err(PyValueError::new_err("threads must be at least 1"));
+    }
+    let mut pools = POOLS
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    if let Some((_, pool)) = pools.iter().find(|(t, _)| *t == threads) {
+        return Ok(pool.clone());
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| PyValueError::new_err(format!("cannot start worker threads: {e}")))?;
+    let pool = Arc::new(pool);
+    pools.push((threads, pool.clone()));
+    Ok(pool)
+}
+
 /// Rows per `fit_many_into` call of `fit_batch`: about four chunks per worker (for load
 /// balance), a multiple of the 8 SIMD lanes, at least 64 rows.
 fn batch_chunk(rows: usize, workers: usize) -> usize {
@@ -509,15 +531,7 @@ impl Model {
         let w = weights_of(&p, weights, Some(rows))?;
         let heights = heights_of(image_height, rows)?;
         let pool = match threads {
-            Some(0) => return Err(PyValueError::new_err("threads must be at least 1")),
-            Some(t) => Some(
-                rayon::ThreadPoolBuilder::new()
-                    .num_threads(t)
-                    .build()
-                    .map_err(|e| {
-                        PyValueError::new_err(format!("cannot start worker threads: {e}"))
-                    })?,
-            ),
+            Some(t) => Some(worker_pool(t)?),
             None => None,
         };
         let n = p.scheme.len();
