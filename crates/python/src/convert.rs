@@ -86,9 +86,12 @@ fn float64_array(arr: &Bound<'_, PyArrayDyn<f64>>, what: &str) -> PyResult<Array
     let ro = arr
         .try_readonly()
         .map_err(|e| PyValueError::new_err(format!("{what}: cannot read the array: {e}")))?;
-    let data = match ro.as_slice() {
-        Ok(s) => s.to_vec(),
-        Err(_) => ro.as_array().iter().copied().collect(),
+    // ndarray's `as_slice` is `Some` only for C order; numpy's would also accept Fortran
+    // order, whose memory order is not the row-major order wanted here.
+    let view = ro.as_array();
+    let data = match view.as_slice() {
+        Some(s) => s.to_vec(),
+        None => view.iter().copied().collect(),
     };
     Ok(Array {
         shape: ro.shape().to_vec(),

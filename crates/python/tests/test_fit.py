@@ -154,6 +154,23 @@ def test_cafm13_fit_is_at_least_as_good_as_the_truth(release):
         assert fit.lam == 3000.0 and release.fit(pixels, lam=10.0).lam == 10.0
 
 
+def test_any_memory_layout_gives_the_same_fit(release):
+    """C order, Fortran order, negative strides, float32 and nested lists are the same
+    points: the fast path for float64 arrays reads them in row-major order."""
+    alpha = release.sample(6)
+    pixels = project_pixels(release.landmarks("cafm13", alpha), 140.0, rotation(4, -9, 2),
+                            [210, 190], 400.0)
+    want = release.fit(pixels, image_height=400.0)
+    for same in (np.asfortranarray(pixels), pixels[::-1][::-1], pixels[:, ::-1][:, ::-1],
+                 np.ascontiguousarray(pixels.T).T, pixels.tolist()):
+        got = release.fit(same, image_height=400.0)
+        assert np.array_equal(got.alpha, want.alpha) and got.objective == want.objective
+    batch = np.asfortranarray(np.stack([pixels, pixels + 1.0]))
+    result = release.fit_batch(batch, image_height=400.0)
+    assert np.array_equal(result.alpha[0], want.alpha)
+    assert np.array_equal(result.alpha[1], release.fit(pixels + 1.0, image_height=400.0).alpha)
+
+
 def test_image_height_only_moves_ty(release):
     alpha = release.sample(4)
     pixels = project_pixels(release.landmarks("cafm13", alpha), 150.0, rotation(5, 10, -3),
