@@ -5,11 +5,14 @@
 //! Every function here is the lane form of the scalar one of the same name in
 //! `solver.rs`/`problem.rs`/`linalg.rs`: the same IEEE operations in the same order per
 //! lane (no fused multiply-add: Rust never contracts `a·b + c`), so each lane's result is
-//! bit-identical to the scalar fit of its row, whatever the instruction set. The steps
-//! that are not data-parallel (the affine camera of Algorithm 1 step (a), `exp` of the
-//! pose update, the accept/reject and stopping rules of Levenberg–Marquardt) run per
-//! lane with the scalar code itself; damping, acceptance and convergence are per lane,
-//! and a finished lane idles until its seven mates are done.
+//! bit-identical to the scalar fit of its row, whatever the instruction set. The affine
+//! camera of Algorithm 1 step (a) is laned on its common path (`lane_affine.rs`; its rare
+//! branches run the scalar code for that lane); the steps that are not data-parallel
+//! (`exp` of the pose update, the accept/reject and stopping rules of
+//! Levenberg–Marquardt) run per lane with the scalar code itself. Damping, acceptance and
+//! convergence are per lane; in `Exact` a lane whose row has finished takes the group's
+//! next row ([`exact_group`]), in `Paper` (a fixed iteration count) the lanes finish
+//! together.
 //!
 //! Everything is `#[inline(always)]` so that it is compiled inside the dispatched entry
 //! point ([`crate::isa`]) with that instruction set's features.
@@ -85,7 +88,7 @@ impl Neg for F8 {
 }
 
 /// A lane mask.
-type Mask = [bool; LANES];
+pub(crate) type Mask = [bool; LANES];
 
 impl F8 {
     /// The same value in every lane.
@@ -94,13 +97,38 @@ impl F8 {
         F8([v; LANES])
     }
 
+    /// Per lane `√v`.
     #[inline(always)]
-    fn sqrt(self) -> Self {
+    pub fn sqrt(self) -> Self {
         let mut r = [0.0; LANES];
         for l in 0..LANES {
             r[l] = self.0[l].sqrt();
         }
         F8(r)
+    }
+
+    /// Per lane `f64::min` (the scalar code's operation, also for signed zeros).
+    #[inline(always)]
+    pub fn min(self, o: F8) -> Self {
+        F8(std::array::from_fn(|l| self.0[l].min(o.0[l])))
+    }
+
+    /// Per lane `f64::max`.
+    #[inline(always)]
+    pub fn max(self, o: F8) -> Self {
+        F8(std::array::from_fn(|l| self.0[l].max(o.0[l])))
+    }
+
+    /// Per lane `|v|`.
+    #[inline(always)]
+    pub fn abs(self) -> Self {
+        F8(std::array::from_fn(|l| self.0[l].abs()))
+    }
+
+    /// Per lane `v > o` (false for NaN).
+    #[inline(always)]
+    pub fn gt(self, o: F8) -> Mask {
+        std::array::from_fn(|l| self.0[l] > o.0[l])
     }
 
     /// Per lane: `if m { a } else { b }`.
@@ -111,12 +139,6 @@ impl F8 {
             r[l] = if m[l] { a.0[l] } else { b.0[l] };
         }
         F8(r)
-    }
-
-    /// Per lane: `v > 0 && v` finite (the Cholesky pivot test).
-    #[inline(always)]
-    fn positive_finite(self) -> Mask {
-        std::array::from_fn(|l| self.0[l] > 0.0 && self.0[l].is_finite())
     }
 }
 
@@ -165,31 +187,80 @@ fn dot_l(a: &[F8], b: &[F8]) -> F8 {
     s
 }
 
-/// [`crate::linalg::cholesky`] (its blocking changes no operation's order, so the plain
-/// right-looking loop is the same arithmetic); the mask says which lanes were positive
+/// [`crate::linalg::cholesky`], blocked the same way (pivots in fours, each trailing
+/// element updated by the block's four pivots in one pass: `(((x − a·u) − b·v) − …)`, the
+/// same operations in the same order as four single updates), so that a trailing element
+/// is loaded and stored once per four updates. The mask says which lanes were positive
 /// definite (a failed lane goes on computing garbage that is then discarded).
 #[inline(always)]
 fn cholesky(a: &mut [F8], n: usize) -> Mask {
-    let mut ok = [true; LANES];
-    for k in 0..n {
-        let d = a[k * n + k];
-        ok = and(ok, d.positive_finite());
-        let inv = F8::splat(1.0) / d.sqrt();
-        a[k * n + k] = inv;
-        for v in &mut a[k * n + k + 1..(k + 1) * n] {
-            *v *= inv;
-        }
-        let (head, tail) = a.split_at_mut((k + 1) * n);
-        let row_k = &head[k * n..];
-        for (q, row_q) in tail.chunks_exact_mut(n).enumerate() {
-            let j = k + 1 + q;
-            let u = row_k[j];
-            for (x, v) in row_q[j..].iter_mut().zip(&row_k[j..]) {
-                *x -= u * *v;
+    // 0 while every pivot of the lane was positive and finite (a select per pivot in
+    // vector registers instead of eight boolean updates).
+    let mut bad = F8::default();
+    let mut k = 0;
+    while k < n {
+        let bs = (n - k).min(4);
+        let (head, tail) = a.split_at_mut((k + bs) * n);
+        let block = &mut head[k * n..];
+        // The block's own rows, one pivot at a time.
+        for p in 0..bs {
+            let (done, rest) = block.split_at_mut((p + 1) * n);
+            let row_p = &mut done[p * n..];
+            let kp = k + p;
+            let d = row_p[kp];
+            bad = F8(std::array::from_fn(|l| {
+                let v = d.0[l];
+                if v > 0.0 && v < f64::INFINITY {
+                    bad.0[l]
+                } else {
+                    1.0
+                }
+            }));
+            let inv = F8::splat(1.0) / d.sqrt();
+            row_p[kp] = inv;
+            for v in &mut row_p[kp + 1..] {
+                *v *= inv;
+            }
+            for (q, row_q) in rest.chunks_exact_mut(n).enumerate() {
+                let j = kp + 1 + q;
+                let u = row_p[j];
+                for (x, v) in row_q[j..].iter_mut().zip(&row_p[j..]) {
+                    *x -= u * *v;
+                }
             }
         }
+        let rows = tail.chunks_exact_mut(n);
+        if bs == 4 {
+            let (r0, r) = block.split_at(n);
+            let (r1, r) = r.split_at(n);
+            let (r2, r3) = r.split_at(n);
+            for (off, row_i) in rows.enumerate() {
+                let i = k + 4 + off;
+                let (a0, a1, a2, a3) = (r0[i], r1[i], r2[i], r3[i]);
+                for ((((x, u0), u1), u2), u3) in row_i[i..]
+                    .iter_mut()
+                    .zip(&r0[i..])
+                    .zip(&r1[i..])
+                    .zip(&r2[i..])
+                    .zip(&r3[i..])
+                {
+                    *x = (((*x - a0 * *u0) - a1 * *u1) - a2 * *u2) - a3 * *u3;
+                }
+            }
+        } else {
+            for (off, row_i) in rows.enumerate() {
+                let i = k + bs + off;
+                for row_p in block.chunks_exact(n).take(bs) {
+                    let u = row_p[i];
+                    for (x, v) in row_i[i..].iter_mut().zip(&row_p[i..]) {
+                        *x -= u * *v;
+                    }
+                }
+            }
+        }
+        k += bs;
     }
-    ok
+    std::array::from_fn(|l| bad.0[l] == 0.0)
 }
 
 /// [`crate::linalg::forward1`].
@@ -306,6 +377,23 @@ impl LaneProblem {
             }
         }
     }
+
+    /// Loads `row` into lane `l` alone (the other lanes keep theirs).
+    pub fn set_lane(&mut self, p: &Problem, l: usize, row: &Landmarks) {
+        let (pts, ws) = (&row.points, &row.weights);
+        self.ul[l].clear();
+        self.wl[l].clear();
+        for (i, &ia) in p.idx.iter().enumerate() {
+            let u = pts[ia].unwrap_or([f64::NAN; 2]);
+            let w = ws[ia];
+            self.ul[l].push(u);
+            self.wl[l].push(w);
+            self.u[i][0].0[l] = u[0];
+            self.u[i][1].0[l] = u[1];
+            self.w[i].0[l] = w;
+            self.sw[i].0[l] = w.sqrt();
+        }
+    }
 }
 
 /// Scratch of one batch, reused across batches (the lane form of `solver::Bufs`).
@@ -327,6 +415,15 @@ pub(crate) struct LaneBufs {
     e: Vec<F8>,
     /// One lane's landmark positions, for the scalar affine step.
     xs: Vec<[f64; 3]>,
+    /// α (K) per lane, from the final coefficients.
+    alpha: Vec<F8>,
+    /// One lane's α.
+    alpha1: Vec<f64>,
+    /// Start coefficients (3n per row) of a group's rows, for [`exact_group`].
+    starts: Vec<f64>,
+    /// The rows waiting for a lane.
+    queue: Vec<Start>,
+    sized: bool,
 }
 
 fn zeroed<T: Clone + Default>(v: &mut Vec<T>, len: usize) {
@@ -335,7 +432,13 @@ fn zeroed<T: Clone + Default>(v: &mut Vec<T>, len: usize) {
 }
 
 impl LaneBufs {
+    /// Sizes the buffers for n landmarks. Every kernel writes what it later reads, so a
+    /// batch of the same size as the last one needs no clearing (100 KB per batch).
     fn resize(&mut self, n: usize) {
+        if self.x.len() == n && self.sized {
+            return;
+        }
+        self.sized = true;
         let (n2, n3) = (2 * n, 3 * n);
         zeroed(&mut self.x, n);
         zeroed(&mut self.xt, n);
@@ -357,10 +460,31 @@ impl LaneBufs {
         zeroed(&mut self.xs, n);
     }
 
-    /// Lane `l` of the coefficient state, into `out`.
-    pub fn coef_lane(&self, l: usize, out: &mut Vec<f64>) {
+    /// Lane `l` of α (computed by [`fit_lanes`]), into `out`.
+    pub fn alpha_lane(&self, l: usize, out: &mut Vec<f64>) {
         out.clear();
-        out.extend(self.coef.iter().map(|c| c.0[l]));
+        out.extend(self.alpha.iter().map(|c| c.0[l]));
+    }
+}
+
+/// `Problem::alpha`, dual: `α = diag(σ²)·Bᵀ·c` per lane into `b.alpha` (the same
+/// accumulation order as the scalar loop).
+#[inline(always)]
+fn alpha(p: &Problem, basis: &[f64], b: &mut LaneBufs) {
+    let k = p.k;
+    b.alpha.clear();
+    b.alpha.resize(k, F8::default());
+    for (i, &ia) in p.idx.iter().enumerate() {
+        for a in 0..3 {
+            let c = b.coef[3 * i + a];
+            let row = &basis[(3 * ia + a) * k..(3 * ia + a + 1) * k];
+            for (al, &bv) in b.alpha.iter_mut().zip(row) {
+                *al += F8::splat(bv) * c;
+            }
+        }
+    }
+    for (al, &s2) in b.alpha.iter_mut().zip(&p.sigma2) {
+        *al *= F8::splat(s2);
     }
 }
 
@@ -402,11 +526,16 @@ fn build_base(p: &Problem, lp: &LaneProblem, b: &mut LaneBufs, pose: &Poses) {
 fn factor(p: &Problem, b: &mut LaneBufs, mu: F8) -> Mask {
     let sl = 2 * p.n;
     let d = F8::splat(1.0) / (F8::splat(1.0) + mu);
-    for i in 0..sl {
-        for j in i..sl {
-            b.chol[i * sl + j] = b.base[i * sl + j] * d;
+    let (chol, base) = (&mut b.chol[..sl * sl], &b.base[..sl * sl]);
+    for (i, (dst, src)) in chol
+        .chunks_exact_mut(sl)
+        .zip(base.chunks_exact(sl))
+        .enumerate()
+    {
+        for (o, m) in dst[i..].iter_mut().zip(&src[i..]) {
+            *o = *m * d;
         }
-        b.chol[i * sl + i] += F8::splat(1.0);
+        dst[i] += F8::splat(1.0);
     }
     cholesky(&mut b.chol, sl)
 }
@@ -519,17 +648,22 @@ fn paper(
     let mut prev = [f64::INFINITY; LANES];
     let mut poses = [Pose::from_camera(&cafm_camera::WeakPerspective::default()); LANES];
     for it in 1..=iterations {
-        // (a) per lane, the scalar affine camera.
+        // (a) the affine camera, laned; the lanes it leaves to the scalar code run it.
+        let cams = crate::lane_affine::weak_perspective(&b.x, &lp.u, &lp.w);
         for l in 0..LANES {
             if !active[l] {
                 continue;
             }
-            for (xs, x) in b.xs.iter_mut().zip(&b.x) {
-                *xs = [x[0].0[l], x[1].0[l], x[2].0[l]];
-            }
-            match cafm_affine::estimate(&b.xs, &lp.ul[l], Some(&lp.wl[l]))
-                .and_then(|a| a.to_weak_perspective())
-            {
+            let cam = match cams[l] {
+                Some(cam) => Ok(cam),
+                None => {
+                    for (xs, x) in b.xs.iter_mut().zip(&b.x) {
+                        *xs = [x[0].0[l], x[1].0[l], x[2].0[l]];
+                    }
+                    crate::lane_affine::scalar(&b.xs, &lp.ul[l], &lp.wl[l])
+                }
+            };
+            match cam {
                 Ok(cam) => poses[l] = Pose::from_camera(&cam),
                 Err(e) => {
                     if last[l].is_none() {
@@ -798,35 +932,101 @@ pub(crate) struct Tolerances {
     pub grad_tol: f64,
 }
 
-/// `solver::refine` on the lanes in `active`, from `start` with coefficients in `b.coef`.
+/// One row's start for `solver::refine`: what Algorithm 1 left (the best iterate).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Start {
+    /// The row's index in the group.
+    pub row: usize,
+    pub best: Outcome,
+}
+
+/// `solver::refine` on a stream of rows: lane l fits one row at a time, and a lane whose
+/// row has finished (converged, out of iterations or of damping) hands it to `done` and
+/// takes the next row from `next`, which loads the row's observations into the lane of
+/// `lp` and its start coefficients into the lane of `b.coef`. Each lane's arithmetic is
+/// the scalar `refine`'s on its row alone, whatever its mates do: the shared steps
+/// (relinearisation when any lane needs it, the objective when a lane is loaded)
+/// recompute bit for bit what the other lanes already hold.
 #[inline(always)]
-fn refine(
+fn refine_stream<N, D>(
     p: &Problem,
-    lp: &LaneProblem,
+    lp: &mut LaneProblem,
     b: &mut LaneBufs,
-    start: &[Pose; LANES],
-    active: Mask,
     tol: Tolerances,
-) -> [Outcome; LANES] {
-    let pose0 = Poses::new(start);
-    let l0 = objective(p, lp, &pose0, &b.coef, &mut b.x);
-    let mut st: [LmState; LANES] = std::array::from_fn(|l| LmState {
-        pose: start[l],
-        l: l0.0[l],
+    next: &mut N,
+    done: &mut D,
+) where
+    N: FnMut(&mut LaneProblem, &mut LaneBufs, usize) -> Option<Start>,
+    D: FnMut(&LaneBufs, usize, Start, Outcome),
+{
+    let idle = LmState {
+        pose: Pose::from_camera(&cafm_camera::WeakPerspective::default()),
+        l: 0.0,
         mu: MU0,
         nu: 2.0,
         prev_rel: f64::INFINITY,
-        fresh: true,
+        fresh: false,
         diag: [0.0; NP],
         iterations: 0,
         converged: false,
-        active: active[l],
-    });
+        active: false,
+    };
+    let mut st = [idle; LANES];
+    let mut slot: [Option<Start>; LANES] = [None; LANES];
+    let mut drained = false;
     loop {
         for s in st.iter_mut() {
             if s.iterations >= tol.max_iter {
                 s.active = false;
             }
+        }
+        // Retire finished rows, refill their lanes.
+        let mut loaded = [false; LANES];
+        for l in 0..LANES {
+            if let Some(start) = slot[l]
+                && !st[l].active
+            {
+                let s = &st[l];
+                let o = Outcome {
+                    pose: s.pose,
+                    objective: s.l,
+                    iterations: s.iterations,
+                    converged: s.converged,
+                };
+                done(b, l, start, o);
+                slot[l] = None;
+            }
+            if slot[l].is_none() && !drained {
+                match next(lp, b, l) {
+                    Some(start) => {
+                        slot[l] = Some(start);
+                        st[l].pose = start.best.pose;
+                        loaded[l] = true;
+                    }
+                    None => drained = true,
+                }
+            }
+        }
+        if loaded.contains(&true) {
+            // The other lanes' shapes and objectives are recomputed to the same bits.
+            let poses: [Pose; LANES] = std::array::from_fn(|l| st[l].pose);
+            let l0 = objective(p, lp, &Poses::new(&poses), &b.coef, &mut b.x);
+            for l in (0..LANES).filter(|&l| loaded[l]) {
+                st[l] = LmState {
+                    l: l0.0[l],
+                    fresh: true,
+                    // The scalar loop's first test, for a limit of 0.
+                    active: tol.max_iter > 0,
+                    ..idle
+                };
+                st[l].pose = poses[l];
+            }
+        }
+        if !st.iter().any(|s| s.active) {
+            if slot.iter().all(Option::is_none) {
+                break;
+            }
+            continue;
         }
         if st.iter().any(|s| s.active && s.fresh) {
             let poses: [Pose; LANES] = std::array::from_fn(|l| st[l].pose);
@@ -855,7 +1055,7 @@ fn refine(
             }
         }
         if !st.iter().any(|s| s.active) {
-            break;
+            continue;
         }
         for s in st.iter_mut().filter(|s| s.active) {
             s.iterations += 1;
@@ -916,12 +1116,6 @@ fn refine(
             }
         }
     }
-    std::array::from_fn(|l| Outcome {
-        pose: st[l].pose,
-        objective: st[l].l,
-        iterations: st[l].iterations,
-        converged: st[l].converged,
-    })
 }
 
 /// What a batch fits: the method's settings.
@@ -932,35 +1126,107 @@ pub(crate) struct Settings {
     pub tol: Tolerances,
 }
 
-/// Fits the eight lanes of `lp` (mask and shared data in `p`, dual mode): per lane the
-/// outcome the scalar `fit_mode` would reach, the coefficients in `b.coef`.
+/// Fits the eight lanes of `lp` with Algorithm 1 (mask and shared data in `p`, dual
+/// mode; `basis` the model's 3N × K basis): per lane the outcome the scalar `fit_mode`
+/// reaches for `Method::Paper`, α in `b.alpha`.
 #[inline(always)]
 pub(crate) fn fit_lanes(
     p: &Problem,
+    basis: &[f64],
     lp: &LaneProblem,
     b: &mut LaneBufs,
     s: Settings,
 ) -> [Result<Outcome, FitError>; LANES] {
     b.resize(p.n);
     let paper_out = paper(p, lp, b, s.iterations, s.tol.rel_tol);
-    if !s.exact {
-        return paper_out.map(|r| r.map(|(last, _)| last));
+    alpha(p, basis, b);
+    paper_out.map(|r| r.map(|(last, _)| last))
+}
+
+/// `Problem::alpha`, dual, for lane `l` of `b.coef` alone (the scalar loop itself).
+#[inline(always)]
+fn alpha_one(p: &Problem, basis: &[f64], b: &LaneBufs, l: usize, out: &mut Vec<f64>) {
+    let k = p.k;
+    out.clear();
+    out.resize(k, 0.0);
+    for (i, &ia) in p.idx.iter().enumerate() {
+        for a in 0..3 {
+            let c = b.coef[3 * i + a].0[l];
+            let row = &basis[(3 * ia + a) * k..(3 * ia + a + 1) * k];
+            for (al, bv) in out.iter_mut().zip(row) {
+                *al += bv * c;
+            }
+        }
     }
-    b.coef.copy_from_slice(&b.coefb);
-    let ok: Mask = std::array::from_fn(|l| paper_out[l].is_ok());
-    let start: [Pose; LANES] = std::array::from_fn(|l| match &paper_out[l] {
-        Ok((_, best)) => best.pose,
-        // A failed lane idles; any finite pose keeps its arithmetic harmless.
-        Err(_) => Pose::from_camera(&cafm_camera::WeakPerspective::default()),
-    });
-    let refined = refine(p, lp, b, &start, ok, s.tol);
-    let mut i = 0;
-    paper_out.map(|r| {
-        let o = refined[i];
-        i += 1;
-        r.map(|(_, best)| Outcome {
-            iterations: o.iterations + best.iterations,
+    for (al, s2) in out.iter_mut().zip(&p.sigma2) {
+        *al *= s2;
+    }
+}
+
+/// `Method::Exact` on every row of one mask group (`rows`, the solver's weights): Algorithm
+/// 1 eight rows at a time, then Levenberg–Marquardt on a stream of the rows it did not
+/// fail, a finished lane taking the next row (iteration counts vary from row to row).
+/// `emit(i, outcome, α)` receives row `i`'s result (α empty for errors), in no particular
+/// order; each is what the scalar `fit_mode` returns for the row.
+#[inline(always)]
+pub(crate) fn exact_group<E>(
+    p: &Problem,
+    basis: &[f64],
+    rows: &[&Landmarks],
+    lp: &mut LaneProblem,
+    b: &mut LaneBufs,
+    s: Settings,
+    emit: &mut E,
+) where
+    E: FnMut(usize, Result<Outcome, FitError>, &[f64]),
+{
+    b.resize(p.n);
+    let n3 = 3 * p.n;
+    b.starts.clear();
+    b.starts.resize(rows.len() * n3, 0.0);
+    b.queue.clear();
+    for (c, chunk) in rows.chunks(LANES).enumerate() {
+        // Short chunks repeat their first row in the idle lanes.
+        let lane_rows: [&Landmarks; LANES] =
+            std::array::from_fn(|l| chunk[if l < chunk.len() { l } else { 0 }]);
+        lp.setup(p, lane_rows);
+        let out = paper(p, lp, b, s.iterations, s.tol.rel_tol);
+        for (l, o) in out.into_iter().enumerate().take(chunk.len()) {
+            let row = c * LANES + l;
+            match o {
+                Ok((_, best)) => {
+                    for (d, cb) in b.starts[row * n3..(row + 1) * n3].iter_mut().zip(&b.coefb) {
+                        *d = cb.0[l];
+                    }
+                    b.queue.push(Start { row, best });
+                }
+                Err(e) => emit(row, Err(e), &[]),
+            }
+        }
+    }
+    let mut queue = std::mem::take(&mut b.queue);
+    let mut alpha = std::mem::take(&mut b.alpha1);
+    let mut q = 0;
+    let mut next = |lp: &mut LaneProblem, b: &mut LaneBufs, l: usize| {
+        let start = *queue.get(q)?;
+        q += 1;
+        lp.set_lane(p, l, rows[start.row]);
+        let row = start.row;
+        for (c, v) in b.coef.iter_mut().zip(&b.starts[row * n3..(row + 1) * n3]) {
+            c.0[l] = *v;
+        }
+        Some(start)
+    };
+    let mut done = |b: &LaneBufs, l: usize, start: Start, o: Outcome| {
+        alpha_one(p, basis, b, l, &mut alpha);
+        let o = Outcome {
+            iterations: o.iterations + start.best.iterations,
             ..o
-        })
-    })
+        };
+        emit(start.row, Ok(o), &alpha);
+    };
+    refine_stream(p, lp, b, s.tol, &mut next, &mut done);
+    queue.clear();
+    b.queue = queue;
+    b.alpha1 = alpha;
 }
