@@ -154,6 +154,23 @@ def test_cafm13_fit_is_at_least_as_good_as_the_truth(release):
         assert fit.lam == 3000.0 and release.fit(pixels, lam=10.0).lam == 10.0
 
 
+def test_any_memory_layout_gives_the_same_fit(release):
+    """C order, Fortran order, negative strides, float32 and nested lists are the same
+    points: the fast path for float64 arrays reads them in row-major order."""
+    alpha = release.sample(6)
+    pixels = project_pixels(release.landmarks("cafm13", alpha), 140.0, rotation(4, -9, 2),
+                            [210, 190], 400.0)
+    want = release.fit(pixels, image_height=400.0)
+    for same in (np.asfortranarray(pixels), pixels[::-1][::-1], pixels[:, ::-1][:, ::-1],
+                 np.ascontiguousarray(pixels.T).T, pixels.tolist()):
+        got = release.fit(same, image_height=400.0)
+        assert np.array_equal(got.alpha, want.alpha) and got.objective == want.objective
+    batch = np.asfortranarray(np.stack([pixels, pixels + 1.0]))
+    result = release.fit_batch(batch, image_height=400.0)
+    assert np.array_equal(result.alpha[0], want.alpha)
+    assert np.array_equal(result.alpha[1], release.fit(pixels + 1.0, image_height=400.0).alpha)
+
+
 def test_image_height_only_moves_ty(release):
     alpha = release.sample(4)
     pixels = project_pixels(release.landmarks("cafm13", alpha), 150.0, rotation(5, 10, -3),
@@ -193,6 +210,7 @@ def test_fit_batch_equals_a_loop_of_fit(release):
         for i in (3, 7):
             assert "too few landmarks" in batch.reasons[i]
             assert np.isnan(batch.alpha[i]).all() and np.isnan(batch.rotation[i]).all()
+            assert np.isnan(batch.residuals[i]).all()
             assert batch.iterations[i] == -1 and not batch.converged[i]
             assert batch.convergence[i] is None
         for i in range(60):
@@ -209,12 +227,20 @@ def test_fit_batch_equals_a_loop_of_fit(release):
             assert np.array_equal(batch.translation[i], fit.translation)
             assert batch.scale[i] == fit.scale and batch.rmse[i] == fit.rmse
             assert batch.objective[i] == fit.objective
+            assert batch.loss_objective[i] == fit.loss_objective
+            assert np.array_equal(batch.residuals[i], fit.residuals, equal_nan=True)
             assert batch.iterations[i] == fit.iterations and batch.converged[i] == fit.converged
             assert batch.convergence[i] == fit.convergence
-    # Any thread count, the same bits.
-    one = release.fit_batch(points, threads=1)
-    two = release.fit_batch(points, threads=2)
+    # Any thread count and chunking, the same bits: 1000 rows are several lane chunks, with
+    # rows of two landmark masks interleaved.
+    many = np.repeat(points, 17, axis=0)[:1000]
+    one = release.fit_batch(many, threads=1)
+    two = release.fit_batch(many, threads=2)
     assert np.array_equal(one.alpha, two.alpha, equal_nan=True)
+    assert np.array_equal(one.objective, two.objective, equal_nan=True)
+    for i in range(0, 1000, 97):
+        if one.ok[i]:
+            assert np.array_equal(one.alpha[i], release.fit(many[i]).alpha)
 
 
 def test_fit_batch_releases_the_gil(demo):
