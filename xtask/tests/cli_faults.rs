@@ -964,10 +964,6 @@ fn unrecognised_headers_name_the_file_and_what_was_expected() {
 /// pipe. The landmarks come through a pipe (standard input, as `/dev/stdin`): every row is
 /// fitted, none is lost to the readers that look at the file before the run.
 #[test]
-#[ignore = "fails on main: cafm-dataset's estimate_csv_rows (crates/dataset/src/estimate.rs, \
-            owned by h/uncert) opens the pipe a second time and reads up to 64 KiB of it for \
-            the size estimate, so the rows it read are lost; it must return None unless \
-            metadata(path).is_file()"]
 fn landmarks_from_a_pipe_are_read_whole() {
     use std::io::Write;
     let tmp = demo();

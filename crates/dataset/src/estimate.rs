@@ -81,7 +81,13 @@ impl OutputEstimate {
 /// 64 KiB of lines (the header counted as a row: a small over-estimate). `None` when it
 /// cannot be read.
 pub(crate) fn estimate_csv_rows(path: &Path) -> Option<u64> {
-    let size = std::fs::metadata(path).ok()?.len();
+    let meta = std::fs::metadata(path).ok()?;
+    // Only a regular file can be read twice: bytes taken from a pipe here would be lost to
+    // the reader that fits them.
+    if !meta.is_file() {
+        return None;
+    }
+    let size = meta.len();
     let mut head = Vec::with_capacity(1 << 16);
     std::fs::File::open(path)
         .ok()?

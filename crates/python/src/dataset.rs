@@ -26,11 +26,13 @@ use crate::model::{Model, fit_options, parse_loss};
 /// ``uncertainty``, ``meshes-obj|ply|glb``, ``overlays``), ``loss`` (``"squared"``,
 /// ``"huber"``, ``"cauchy"``) and ``loss_scale`` (pixels, default 3), ``image_height``
 /// (fallback H) and ``images`` (the photo folder of ``overlays`` for csv/cafm15 input,
-/// joined with the image column; cat9 photos are found beside their ``.jpg.cat`` files).
+/// joined with the image column; cat9 photos are found beside their ``.jpg.cat`` files) and
+/// ``group_by`` (a csv column: rows sharing its value get one shape and a camera each, as
+/// ``--group-by``; params gains a ``group`` column and the summary ``groups``).
 /// The GIL is released while it runs. Raises OSError for unreadable or unwritable files and
 /// ValueError for bad headers or options; nothing is written then.
 #[pyfunction]
-#[pyo3(signature = (model, landmarks, out, *, format=None, scheme=None, method="exact", lam=None, iterations=None, threads=None, outputs="params,cafm", image_height=None, loss="squared", loss_scale=None, images=None))]
+#[pyo3(signature = (model, landmarks, out, *, format=None, scheme=None, method="exact", lam=None, iterations=None, threads=None, outputs="params,cafm", image_height=None, loss="squared", loss_scale=None, images=None, group_by=None))]
 #[allow(
     clippy::too_many_arguments,
     reason = "the CLI's options as keyword arguments"
@@ -51,6 +53,7 @@ pub fn fit_dataset<'py>(
     loss: &str,
     loss_scale: Option<f64>,
     images: Option<PathBuf>,
+    group_by: Option<String>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let owned;
     let model: &MorphableModel = match model.cast::<Model>() {
@@ -88,6 +91,7 @@ pub fn fit_dataset<'py>(
         outputs: outputs.parse::<Outputs>().map_err(dataset_error)?,
         image_height,
         images,
+        group_by,
     };
     let summary = py
         .detach(|| cafm::dataset::run(model, options, &mut |_| {}))

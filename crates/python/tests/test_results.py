@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import cafm
-from conftest import data_dir, project_pixels, rotation
+from conftest import DEMO_LANDMARKS, data_dir, project_pixels, rotation
 from test_fit import dense_scheme
 
 LAM = 3000.0
@@ -205,3 +205,26 @@ def test_fit_dataset_overlays_from_an_images_folder(release, tmp_path):
     missing = cafm.fit_dataset(release, table, tmp_path / "missing", outputs="params,overlays",
                                images=empty)
     assert len(missing["warnings"]) == 3 and missing["fitted"] == 3
+
+
+def test_fit_dataset_group_by_equals_fit_group(demo, tmp_path):
+    # Five rows per made-up cat, as the README's awk line builds it.
+    lines = DEMO_LANDMARKS.read_text().splitlines()
+    grouped = tmp_path / "grouped.csv"
+    body = [f"{line},cat{i // 5}" for i, line in enumerate(lines[1:])]
+    grouped.write_text("\n".join([lines[0] + ",cat"] + body) + "\n")
+    summary = cafm.fit_dataset(demo, grouped, tmp_path / "out", outputs="params",
+                               group_by="cat", threads=1)
+    assert summary["rows"] == 100 and summary["groups"] == 20
+    with open(tmp_path / "out" / "params.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    names, points, heights = cafm.read_landmarks(DEMO_LANDMARKS)
+    k = demo.n_components
+    for g in (0, 7):
+        part = rows[5 * g:5 * g + 5]
+        assert {r["group"] for r in part} == {f"cat{g}"}
+        group = demo.fit_group(points[5 * g:5 * g + 5], scheme="cat9",
+                               image_height=heights[5 * g:5 * g + 5])
+        for r in part:
+            alpha = np.array([float(r[f"alpha_{j}"]) for j in range(k)])
+            assert np.array_equal(alpha, group.alpha), (g, r["image"])
