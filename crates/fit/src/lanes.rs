@@ -361,20 +361,7 @@ impl LaneProblem {
         self.sw.clear();
         self.sw.resize(n, F8::default());
         for (l, row) in rows.iter().enumerate() {
-            let (pts, ws) = (&row.points, &row.weights);
-            self.ul[l].clear();
-            self.wl[l].clear();
-            for (i, &ia) in p.idx.iter().enumerate() {
-                // The caller grouped the rows by mask, so the point is present.
-                let u = pts[ia].unwrap_or([f64::NAN; 2]);
-                let w = ws[ia];
-                self.ul[l].push(u);
-                self.wl[l].push(w);
-                self.u[i][0].0[l] = u[0];
-                self.u[i][1].0[l] = u[1];
-                self.w[i].0[l] = w;
-                self.sw[i].0[l] = w.sqrt();
-            }
+            self.set_lane(p, l, row);
         }
     }
 
@@ -384,6 +371,7 @@ impl LaneProblem {
         self.ul[l].clear();
         self.wl[l].clear();
         for (i, &ia) in p.idx.iter().enumerate() {
+            // The caller grouped the rows by mask, so the point is present.
             let u = pts[ia].unwrap_or([f64::NAN; 2]);
             let w = ws[ia];
             self.ul[l].push(u);
