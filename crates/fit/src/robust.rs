@@ -109,8 +109,8 @@ pub(crate) fn irls(
 const POLISHED: usize = 2;
 
 /// The robust stage after the plain `Exact` outcome `plain` (coefficients in `b.coef`).
-/// Candidate starts: the plain fit, IRLS from it ([`irls`]), and the plain fit refitted
-/// without each landmark in turn (its weight times 10⁻⁶; the fast solver, from the plain
+/// Candidate starts: the plain fit, IRLS from it ([`irls`]), and (Cauchy only) the plain
+/// fit refitted without each landmark in turn (its weight times 10⁻⁶; the fast solver, from the plain
 /// fit). Leave-one-out starts because with a flexible shape (a weak prior, λ = 50 on the
 /// released model) a moved mouth, chin or ear base is explained by the shape: IRLS from
 /// the plain fit then stays in that basin, whose robust minimum is above the one where the
@@ -151,7 +151,15 @@ pub(crate) fn fit(
     iterations += o.iterations - plain.iterations;
     p.alpha(md, &b.coef, &mut a);
     cands.push((o.pose, a.clone()));
-    for i in 0..p.n {
+    // Huber never lets a point go (its influence stays linear), so the basin the
+    // leave-one-out starts escape is Cauchy's: for Huber they tripled the cost and moved the
+    // λ = 50 error only from 2.96× to 2.85× the uncorrupted plain fit's.
+    let left_out = if matches!(loss, Loss::Cauchy { .. }) {
+        p.n
+    } else {
+        0
+    };
+    for i in 0..left_out {
         if base[i] == 0.0 {
             continue;
         }

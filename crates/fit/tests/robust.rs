@@ -339,7 +339,7 @@ fn moved_landmark_run(
 /// for two priors: the paper's λ = 3000 and λ = 50 (shapes as varied as the model's
 /// plausible spread 1/√50). On the corrupted sets Cauchy (default scale) keeps the
 /// projected-mesh error within 1.3× the plain fit's on the same sets uncorrupted (the
-/// issue's bound; measured 1.07× and 1.26×, Huber 1.48× and 2.85×); on the clean sets
+/// issue's bound; measured 1.07× and 1.26×, Huber 1.48× and 2.96×); on the clean sets
 /// robust and plain differ by < 5 %. The scipy reference on the same sets
 /// (`benches/python/robust_reference.py`, per-coordinate Cauchy at 3 px) reaches 1.54×
 /// at λ = 50 even when started at the truth.
