@@ -84,7 +84,7 @@ class Model:
         scheme: a scheme of the model or a .json/.toml scheme file. method: "exact" (a
         stationary point of eq. 8) or "paper" (Algorithm 1). lam: lambda, None for the
         model's own. weights: (N,) w_i >= 0. image_height: H for the y flip H - y.
-        iterations: Algorithm 1 iterations (10). loss: "squared" (eq. 8), "huber" or
+        iterations: Algorithm 1 iterations of "paper" (10; "exact" starts from one). loss: "squared" (eq. 8), "huber" or
         "cauchy" (robust, on each landmark's residual distance; "exact" only) with
         loss_scale pixels (3). ValueError on bad shapes, dtypes, too few landmarks (fewer
         than 4 present) or bad options."""

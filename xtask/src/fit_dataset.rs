@@ -99,7 +99,7 @@ pub struct Args {
     /// by cafm, whose σ is the data's spread]. Accepted range: 1e-12 to 1e9.
     #[arg(long, value_name = "L", value_parser = parse_lambda, allow_hyphen_values = true)]
     lambda: Option<f64>,
-    /// Algorithm 1 iterations (at least 1).
+    /// Algorithm 1 iterations of `--method paper` (at least 1; exact starts from one).
     #[arg(long, default_value_t = 10, value_name = "N", value_parser = at_least_one)]
     iterations: usize,
     /// Worker threads (at least 1) [default: all cores].

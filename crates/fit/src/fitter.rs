@@ -190,15 +190,23 @@ impl Fitter {
         };
         p.setup(&self.data, &landmarks.points, weights, lambda, mode);
         b.resize(p);
-        let (last, best) = solver::paper(p, b, options.iterations, options.relative_tolerance)?;
+        let a1 = match options.method {
+            Method::Paper => options.iterations,
+            Method::Exact => options.start_iterations,
+        };
+        let (last, best) = solver::paper(p, b, a1, options.relative_tolerance)?;
         let outcome = match options.method {
             Method::Paper => last,
             Method::Exact => {
+                // The buffers hold the last iterate (its α*, shape and factor) when the
+                // run went the full count and ended on its best.
+                let held = best.iterations == a1 && last.iterations == a1;
                 b.coef.copy_from_slice(&b.coefb);
-                let mut o = solver::refine(
+                let mut o = solver::newton(
                     p,
                     b,
                     &best,
+                    !held,
                     options.max_refinement_iterations,
                     options.relative_tolerance,
                     options.gradient_tolerance,

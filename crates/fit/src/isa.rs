@@ -22,6 +22,12 @@ pub enum InstructionSet {
 
 impl InstructionSet {
     /// The widest set this CPU supports.
+    ///
+    /// There is no AVX-512 copy: built with pulp's `x86-v4` on a Sapphire Rapids–class
+    /// Xeon, it was 10–30 % slower than AVX2 (LLVM vectorised the loops *across* the lane
+    /// arrays with masked gathers and scatters, which AVX2 lacks; with those disabled it
+    /// was still no faster: the kernels are bound by latency and the per-lane scalar
+    /// steps, not vector width).
     pub fn detect() -> Self {
         Self::available().last().copied().unwrap_or(Self::Baseline)
     }

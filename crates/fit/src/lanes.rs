@@ -8,8 +8,8 @@
 //! bit-identical to the scalar fit of its row, whatever the instruction set. The affine
 //! camera of Algorithm 1 step (a) is laned on its common path (`lane_affine.rs`; its rare
 //! branches run the scalar code for that lane); the steps that are not data-parallel
-//! (`exp` of the pose update, the accept/reject and stopping rules of
-//! Levenberg–Marquardt) run per lane with the scalar code itself. Damping, acceptance and
+//! (`exp` of the pose update, the 6 × 6 Newton solve, the accept/reject and stopping
+//! rules of `Exact`) run per lane with the scalar code itself. Damping, acceptance and
 //! convergence are per lane; in `Exact` a lane whose row has finished takes the group's
 //! next row ([`exact_group`]), in `Paper` (a fixed iteration count) the lanes finish
 //! together.
@@ -24,15 +24,13 @@ use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
 
 use crate::model_data::Pose;
 use crate::problem::Problem;
-use crate::solver::{MAX_DAMPING, MAX_RATE, MU0, Outcome, PIVOT_FLOOR};
+use crate::solver::{MAX_DAMPING, MAX_RATE, NC, NEWTON_MU0, Outcome, newton_step};
 use crate::{FitError, Landmarks};
 
 /// Problems per batch: one AVX-512 register, two AVX2 or four SSE2/NEON registers.
 pub(crate) const LANES: usize = 8;
 /// Pose parameters: ω (3), log f, t (2).
 const NP: usize = 6;
-/// Column of the right-hand side next to the six pose-Jacobian columns.
-const QCOL: usize = 6;
 
 /// One f64 per lane.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -140,11 +138,6 @@ impl F8 {
         }
         F8(r)
     }
-}
-
-#[inline(always)]
-fn and(a: Mask, b: Mask) -> Mask {
-    std::array::from_fn(|l| a[l] && b[l])
 }
 
 /// [`crate::linalg::dot`] with the same four accumulators; `a` shared by all lanes.
@@ -407,8 +400,9 @@ pub(crate) struct LaneBufs {
     alpha: Vec<F8>,
     /// One lane's α.
     alpha1: Vec<f64>,
-    /// Start coefficients (3n per row) of a group's rows, for [`exact_group`].
-    starts: Vec<f64>,
+    /// Newton: the curvature vectors cⱼ and G₀·cⱼ ([`NC`] × 3n each).
+    cn: Vec<F8>,
+    gcn: Vec<F8>,
     /// The rows waiting for a lane.
     queue: Vec<Start>,
     sized: bool,
@@ -440,6 +434,8 @@ impl LaneBufs {
             (&mut self.r, n2),
             (&mut self.z, n2),
             (&mut self.e, n3),
+            (&mut self.cn, NC * n3),
+            (&mut self.gcn, NC * n3),
         ] {
             zeroed(v, len);
         }
@@ -800,106 +796,125 @@ impl F8 {
     }
 }
 
-/// `solver::trial` on all lanes: per lane whether the step exists (the systems were
-/// positive definite and δp finite), the trial poses, `L_trial` and `L_predicted`; trial
-/// coefficients in `b.coeft`, shape in `b.xt`.
+/// `solver::curvature`: the vectors cⱼ (into `b.cn`, [`NC`] rows of 3n), `G₀·cⱼ` (into
+/// `b.gcn`) and the pose block E, per lane.
 #[inline(always)]
-fn trial(
+fn curvature(
     p: &Problem,
     lp: &LaneProblem,
     b: &mut LaneBufs,
-    poses: &[Pose; LANES],
     pose: &Poses,
-    mu: F8,
-    diag: &[F8; NP],
-) -> (Mask, [Pose; LANES], F8, F8) {
-    let sl = 2 * p.n;
-    let mut ok = factor(p, b, mu);
-    let d = pose.f / (F8::splat(1.0) + mu);
-    let r = &pose.r;
-    for i in 0..p.n {
-        let (x, m) = (b.x[i], p.m[i]);
-        let dx = [
-            x[0] - F8::splat(m[0]),
-            x[1] - F8::splat(m[1]),
-            x[2] - F8::splat(m[2]),
-        ];
+    g: &[F8; NP],
+) -> [F8; NP * NP] {
+    let n = p.n;
+    let n3 = 3 * n;
+    let (f, r) = (pose.f, &pose.r);
+    let zero = F8::default();
+    let half = F8::splat(0.5);
+    let mut e = [F8::default(); NP * NP];
+    for i in 0..n {
+        let sf = f * lp.sw[i];
+        let x = b.x[i];
+        let mut c = [[F8::default(); 3]; NC];
         for k in 0..2 {
-            let a = r[k][0] * dx[0] + r[k][1] * dx[1] + r[k][2] * dx[2];
-            b.v[2 * i + k][QCOL] = b.r[2 * i + k] - d * lp.sw[i] * a;
+            let rk = r[k];
+            let rr = sf * b.r[2 * i + k];
+            let cols = [
+                [zero, rk[2], -rk[1]],
+                [-rk[2], zero, rk[0]],
+                [rk[1], -rk[0], zero],
+                rk,
+            ];
+            for (cj, col) in c.iter_mut().zip(&cols) {
+                for a in 0..3 {
+                    cj[a] += rr * col[a];
+                }
+            }
+            let rx = rk[0] * x[0] + rk[1] * x[1] + rk[2] * x[2];
+            for j in 0..3 {
+                for l in j..3 {
+                    let mut v = half * (rk[l] * x[j] + rk[j] * x[l]);
+                    if j == l {
+                        v -= rx;
+                    }
+                    e[j * NP + l] += rr * v;
+                }
+            }
+        }
+        for j in 0..NC {
+            b.cn[j * n3 + 3 * i..j * n3 + 3 * i + 3].copy_from_slice(&c[j]);
+        }
+    }
+    for j in 0..NC {
+        e[j * NP + 3] += g[j];
+    }
+    for row in 0..n3 {
+        let gr = &p.g0[row * n3..(row + 1) * n3];
+        for j in 0..3 {
+            b.gcn[j * n3 + row] = dot_s(gr, &b.cn[j * n3..(j + 1) * n3]);
+        }
+    }
+    let nl = F8::splat(-p.lambda);
+    for i in 0..n {
+        for a in 0..3 {
+            b.gcn[3 * n3 + 3 * i + a] = nl * (b.x[i][a] - F8::splat(p.m[i][a]));
+        }
+    }
+    e
+}
+
+/// `solver::newton_matrix`, dual, per lane (upper triangle).
+#[inline(always)]
+fn newton_matrix(
+    p: &Problem,
+    lp: &LaneProblem,
+    b: &mut LaneBufs,
+    pose: &Poses,
+    g: &[F8; NP],
+) -> [F8; NP * NP] {
+    let mut s = curvature(p, lp, b, pose, g);
+    let n = p.n;
+    let n3 = 3 * n;
+    let lambda = F8::splat(p.lambda);
+    for j in 0..NC {
+        for l in j..NC {
+            let cg = dot_l(&b.cn[j * n3..(j + 1) * n3], &b.gcn[l * n3..(l + 1) * n3]);
+            s[j * NP + l] -= cg / lambda;
+        }
+    }
+    let r = &pose.r;
+    for i in 0..n {
+        let d = pose.f * lp.sw[i] / lambda;
+        for k in 0..2 {
+            let rk = r[k];
+            let row = 2 * i + k;
+            for j in 0..NC {
+                let gj = &b.gcn[j * n3 + 3 * i..j * n3 + 3 * i + 3];
+                b.v[row][j] -= d * (rk[0] * gj[0] + rk[1] * gj[1] + rk[2] * gj[2]);
+            }
         }
     }
     b.y.copy_from_slice(&b.v);
-    forward7(&b.chol, sl, &mut b.y);
-    // gram_all: G[a][c] = v_aᵀ·P·v_c.
-    let mut g = [[F8::default(); 7]; 7];
+    forward7(&b.chol, 2 * n, &mut b.y);
+    let mut gm = [[F8::default(); NP]; NP];
     for y in &b.y {
-        for a in 0..=QCOL {
+        for a in 0..NP {
             for c in 0..=a {
-                g[a][c] += y[a] * y[c];
+                gm[a][c] += y[a] * y[c];
             }
         }
     }
-    let mut s = [F8::default(); NP * NP];
-    let mut rhs = [F8::default(); NP];
     for a in 0..NP {
         for c in 0..=a {
-            s[c * NP + a] = g[a][c];
-        }
-        s[a * NP + a] += mu * diag[a] + F8::splat(PIVOT_FLOOR);
-        rhs[a] = -g[QCOL][a];
-    }
-    ok = and(ok, cholesky(&mut s, NP));
-    forward1(&s, NP, &mut rhs);
-    backward(&s, NP, &mut rhs);
-    let dp = rhs;
-    for l in 0..LANES {
-        ok[l] = ok[l] && dp.iter().all(|v| v.0[l].is_finite());
-    }
-    for (z, y) in b.z.iter_mut().zip(&b.y) {
-        let mut acc = y[QCOL];
-        for (ya, dpa) in y[..NP].iter().zip(&dp) {
-            acc += *ya * *dpa;
-        }
-        *z = acc;
-    }
-    coef_delta(p, lp, b, pose, mu);
-    let keep = mu / (F8::splat(1.0) + mu);
-    for ((ct, c), e) in b.coeft.iter_mut().zip(&b.coef).zip(&b.e) {
-        *ct = *c * keep - *e;
-    }
-    let new_poses: [Pose; LANES] = std::array::from_fn(|l| {
-        if ok[l] {
-            poses[l].step(&std::array::from_fn(|a| dp[a].0[l]))
-        } else {
-            poses[l]
-        }
-    });
-    let np = Poses::new(&new_poses);
-    let lt = objective(p, lp, &np, &b.coeft, &mut b.xt);
-    let mut pred = prior(p, &b.coeft, &b.xt);
-    for i in 0..p.n {
-        let dx = [
-            b.xt[i][0] - b.x[i][0],
-            b.xt[i][1] - b.x[i][1],
-            b.xt[i][2] - b.x[i][2],
-        ];
-        for k in 0..2 {
-            let row = 2 * i + k;
-            let mut v = b.r[row]
-                + pose.f * lp.sw[i] * (r[k][0] * dx[0] + r[k][1] * dx[1] + r[k][2] * dx[2]);
-            for (ja, dpa) in b.v[row][..NP].iter().zip(&dp) {
-                v += *ja * *dpa;
-            }
-            pred += v * v;
+            s[c * NP + a] += gm[a][c];
         }
     }
-    (ok, new_poses, lt, pred)
+    s
 }
 
-/// Per-lane state of `solver::refine`.
+/// Per-lane state of `solver::newton`.
 #[derive(Debug, Clone, Copy)]
-struct LmState {
+struct NewtonState {
     pose: Pose,
     l: f64,
     mu: f64,
@@ -907,12 +922,14 @@ struct LmState {
     prev_rel: f64,
     fresh: bool,
     diag: [f64; NP],
+    g: [f64; NP],
+    h: [f64; NP * NP],
     iterations: usize,
     converged: bool,
     active: bool,
 }
 
-/// Stopping rules of `solver::refine`.
+/// Stopping rules of `solver::newton`.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Tolerances {
     pub max_iter: usize,
@@ -920,7 +937,7 @@ pub(crate) struct Tolerances {
     pub grad_tol: f64,
 }
 
-/// One row's start for `solver::refine`: what Algorithm 1 left (the best iterate).
+/// One row's start for `solver::newton`: what Algorithm 1 left (the best iterate).
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Start {
     /// The row's index in the group.
@@ -928,15 +945,15 @@ pub(crate) struct Start {
     pub best: Outcome,
 }
 
-/// `solver::refine` on a stream of rows: lane l fits one row at a time, and a lane whose
+/// `solver::newton` on a stream of rows: lane l fits one row at a time, and a lane whose
 /// row has finished (converged, out of iterations or of damping) hands it to `done` and
 /// takes the next row from `next`, which loads the row's observations into the lane of
-/// `lp` and its start coefficients into the lane of `b.coef`. Each lane's arithmetic is
-/// the scalar `refine`'s on its row alone, whatever its mates do: the shared steps
-/// (relinearisation when any lane needs it, the objective when a lane is loaded)
-/// recompute bit for bit what the other lanes already hold.
+/// `lp`. Each lane's arithmetic is the scalar `newton`'s on its row alone, whatever its
+/// mates do: the shared steps (the shape step when a lane is loaded, the linearisation
+/// when any lane needs it) recompute bit for bit what the other lanes already hold, and
+/// the 6 × 6 Newton solve and the stopping rules run per lane with the scalar code.
 #[inline(always)]
-fn refine_stream<N, D>(
+fn newton_stream<N, D>(
     p: &Problem,
     lp: &mut LaneProblem,
     b: &mut LaneBufs,
@@ -944,17 +961,19 @@ fn refine_stream<N, D>(
     next: &mut N,
     done: &mut D,
 ) where
-    N: FnMut(&mut LaneProblem, &mut LaneBufs, usize) -> Option<Start>,
+    N: FnMut(&mut LaneProblem, usize) -> Option<Start>,
     D: FnMut(&LaneBufs, usize, Start, Outcome),
 {
-    let idle = LmState {
+    let idle = NewtonState {
         pose: Pose::from_camera(&cafm_camera::WeakPerspective::default()),
         l: 0.0,
-        mu: MU0,
+        mu: NEWTON_MU0,
         nu: 2.0,
         prev_rel: f64::INFINITY,
         fresh: false,
         diag: [0.0; NP],
+        g: [0.0; NP],
+        h: [0.0; NP * NP],
         iterations: 0,
         converged: false,
         active: false,
@@ -985,7 +1004,7 @@ fn refine_stream<N, D>(
                 slot[l] = None;
             }
             if slot[l].is_none() && !drained {
-                match next(lp, b, l) {
+                match next(lp, l) {
                     Some(start) => {
                         slot[l] = Some(start);
                         st[l].pose = start.best.pose;
@@ -996,11 +1015,15 @@ fn refine_stream<N, D>(
             }
         }
         if loaded.contains(&true) {
-            // The other lanes' shapes and objectives are recomputed to the same bits.
+            // α*(pose), its shape, objective and factor: what Algorithm 1's last step left
+            // in the scalar buffers (or what `newton` recomputes from another start). The
+            // other lanes get the same bits again (and the factor at their own pose).
             let poses: [Pose; LANES] = std::array::from_fn(|l| st[l].pose);
-            let l0 = objective(p, lp, &Poses::new(&poses), &b.coef, &mut b.x);
+            let pose = Poses::new(&poses);
+            shape_step(p, lp, b, &pose);
+            let l0 = objective(p, lp, &pose, &b.coef, &mut b.x);
             for l in (0..LANES).filter(|&l| loaded[l]) {
-                st[l] = LmState {
+                st[l] = NewtonState {
                     l: l0.0[l],
                     fresh: true,
                     // The scalar loop's first test, for a limit of 0.
@@ -1019,61 +1042,98 @@ fn refine_stream<N, D>(
         if st.iter().any(|s| s.active && s.fresh) {
             let poses: [Pose; LANES] = std::array::from_fn(|l| st[l].pose);
             let pose = Poses::new(&poses);
-            // Lanes that are not fresh recompute exactly what they computed at their
-            // linearisation point (same pose, same shape), so recomputing all is exact.
             linearize(lp, b, &pose);
-            build_base(p, lp, b, &pose);
             let (g, d) = pose_gradient(b);
             let bound = F8(std::array::from_fn(|l| {
                 tol.grad_tol * tol.grad_tol * st[l].l
             }));
             let need: Mask = std::array::from_fn(|l| st[l].active && st[l].fresh);
             let sg = scaled_gradient2(p, lp, b, &pose, &g, &d, bound, need);
+            let mut want = false;
             for (l, s) in st.iter_mut().enumerate() {
                 if !(s.active && s.fresh) {
                     continue;
                 }
                 s.diag = std::array::from_fn(|a| d[a].0[l]);
+                s.g = std::array::from_fn(|a| g[a].0[l]);
                 if s.l <= 0.0 || sg.0[l] <= bound.0[l] {
                     s.converged = true;
                     s.active = false;
                 } else {
-                    s.fresh = false;
+                    want = true;
+                }
+            }
+            if want {
+                // Lanes that are not fresh compute garbage here (their factor may be a
+                // rejected trial's), which they never read.
+                let h = newton_matrix(p, lp, b, &pose, &g);
+                for (l, s) in st.iter_mut().enumerate() {
+                    if s.active && s.fresh {
+                        s.h = std::array::from_fn(|a| h[a].0[l]);
+                        s.fresh = false;
+                    }
                 }
             }
         }
-        if !st.iter().any(|s| s.active) {
-            continue;
-        }
-        for s in st.iter_mut().filter(|s| s.active) {
-            s.iterations += 1;
-        }
-        let poses: [Pose; LANES] = std::array::from_fn(|l| st[l].pose);
-        let pose = Poses::new(&poses);
-        let mu = F8(std::array::from_fn(|l| st[l].mu));
-        let diag: [F8; NP] = std::array::from_fn(|a| F8(std::array::from_fn(|l| st[l].diag[a])));
-        let (ok, new_poses, lt, pred) = trial(p, lp, b, &poses, &pose, mu, &diag);
+        // The 6 × 6 steps, per lane with the scalar code.
+        let mut trial_poses: [Pose; LANES] = std::array::from_fn(|l| st[l].pose);
+        let mut pred = [0.0; LANES];
+        let mut tried = [false; LANES];
         for (l, s) in st.iter_mut().enumerate() {
             if !s.active {
                 continue;
             }
-            let (lt, pred) = (lt.0[l], pred.0[l]);
-            let accepted = if ok[l] && lt < s.l {
+            s.iterations += 1;
+            match newton_step(&s.h, &s.g, &s.diag, s.mu) {
+                Some((_, q)) if s.l - (s.l + q) <= tol.rel_tol * s.l => {
+                    s.converged = true;
+                    s.active = false;
+                }
+                Some((dp, q)) => {
+                    trial_poses[l] = s.pose.step(&dp);
+                    pred[l] = s.l + q;
+                    tried[l] = true;
+                }
+                None => {}
+            }
+        }
+        let lt = if tried.contains(&true) {
+            std::mem::swap(&mut b.coef, &mut b.coeft);
+            let tp = Poses::new(&trial_poses);
+            shape_step(p, lp, b, &tp);
+            objective(p, lp, &tp, &b.coef, &mut b.xt)
+        } else {
+            F8::default()
+        };
+        for (l, s) in st.iter_mut().enumerate() {
+            let accepted = tried[l] && lt.0[l] < s.l;
+            if tried[l] && !accepted {
+                // Rejected: the coefficients at the current pose come back.
+                for (c, t) in b.coef.iter_mut().zip(&b.coeft) {
+                    c.0[l] = t.0[l];
+                }
+            } else if !tried[l] && tried.contains(&true) {
+                for (c, t) in b.coef.iter_mut().zip(&b.coeft) {
+                    c.0[l] = t.0[l];
+                }
+            }
+            if !s.active {
+                continue;
+            }
+            if accepted {
+                let (lt, pred) = (lt.0[l], pred[l]);
                 let rho = if s.l > pred {
                     (s.l - lt) / (s.l - pred)
                 } else {
                     1.0
                 };
                 let rel = (s.l - lt) / s.l;
-                for (c, t) in b.coef.iter_mut().zip(&b.coeft) {
-                    c.0[l] = t.0[l];
-                }
                 for (x, t) in b.x.iter_mut().zip(&b.xt) {
                     for a in 0..3 {
                         x[a].0[l] = t[a].0[l];
                     }
                 }
-                s.pose = new_poses[l];
+                s.pose = trial_poses[l];
                 s.l = lt;
                 s.mu *= (1.0 - (2.0 * rho - 1.0).powi(3)).max(1.0 / 3.0);
                 s.nu = 2.0;
@@ -1087,15 +1147,7 @@ fn refine_stream<N, D>(
                     continue;
                 }
                 s.prev_rel = rel;
-                true
-            } else if ok[l] && s.l - pred <= tol.rel_tol * s.l {
-                s.converged = true;
-                s.active = false;
-                continue;
             } else {
-                false
-            };
-            if !accepted {
                 s.mu *= s.nu;
                 s.nu *= 2.0;
                 if s.mu >= MAX_DAMPING || s.mu.is_nan() {
@@ -1152,8 +1204,8 @@ fn alpha_one(p: &Problem, basis: &[f64], b: &LaneBufs, l: usize, out: &mut Vec<f
 }
 
 /// `Method::Exact` on every row of one mask group (`rows`, the solver's weights): Algorithm
-/// 1 eight rows at a time, then Levenberg–Marquardt on a stream of the rows it did not
-/// fail, a finished lane taking the next row (iteration counts vary from row to row).
+/// 1's start eight rows at a time, then the Newton iterations on a stream of the rows it
+/// did not fail, a finished lane taking the next row (iteration counts vary from row to row).
 /// `emit(i, outcome, α)` receives row `i`'s result (α empty for errors), in no particular
 /// order; each is what the scalar `fit_mode` returns for the row.
 #[inline(always)]
@@ -1169,9 +1221,6 @@ pub(crate) fn exact_group<E>(
     E: FnMut(usize, Result<Outcome, FitError>, &[f64]),
 {
     b.resize(p.n);
-    let n3 = 3 * p.n;
-    b.starts.clear();
-    b.starts.resize(rows.len() * n3, 0.0);
     b.queue.clear();
     for (c, chunk) in rows.chunks(LANES).enumerate() {
         // Short chunks repeat their first row in the idle lanes.
@@ -1182,12 +1231,7 @@ pub(crate) fn exact_group<E>(
         for (l, o) in out.into_iter().enumerate().take(chunk.len()) {
             let row = c * LANES + l;
             match o {
-                Ok((_, best)) => {
-                    for (d, cb) in b.starts[row * n3..(row + 1) * n3].iter_mut().zip(&b.coefb) {
-                        *d = cb.0[l];
-                    }
-                    b.queue.push(Start { row, best });
-                }
+                Ok((_, best)) => b.queue.push(Start { row, best }),
                 Err(e) => emit(row, Err(e), &[]),
             }
         }
@@ -1195,14 +1239,10 @@ pub(crate) fn exact_group<E>(
     let mut queue = std::mem::take(&mut b.queue);
     let mut alpha = std::mem::take(&mut b.alpha1);
     let mut q = 0;
-    let mut next = |lp: &mut LaneProblem, b: &mut LaneBufs, l: usize| {
+    let mut next = |lp: &mut LaneProblem, l: usize| {
         let start = *queue.get(q)?;
         q += 1;
         lp.set_lane(p, l, rows[start.row]);
-        let row = start.row;
-        for (c, v) in b.coef.iter_mut().zip(&b.starts[row * n3..(row + 1) * n3]) {
-            c.0[l] = *v;
-        }
         Some(start)
     };
     let mut done = |b: &LaneBufs, l: usize, start: Start, o: Outcome| {
@@ -1213,7 +1253,7 @@ pub(crate) fn exact_group<E>(
         };
         emit(start.row, Ok(o), &alpha);
     };
-    refine_stream(p, lp, b, s.tol, &mut next, &mut done);
+    newton_stream(p, lp, b, s.tol, &mut next, &mut done);
     queue.clear();
     b.queue = queue;
     b.alpha1 = alpha;

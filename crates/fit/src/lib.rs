@@ -30,22 +30,30 @@
 //! 2n > K (many landmarks) the equivalent primal K × K system is solved instead.
 //!
 //! # `Method::Exact`
-//! Starts from the best-objective iterate of the `iterations` Algorithm 1 steps and runs
-//! Levenberg–Marquardt on the manifold over `(ω, log f, t, α)`, `R ← R·exp([ω]×)`
-//! ([`cafm_camera::Rotation::perturbed`], so R stays proper), residuals
-//! `√wᵢ(f·R₁₂·Xᵢ + t − uᵢ)` and `√λ·αⱼ/σⱼ`. The α block is eliminated by a Schur complement
-//! onto the 6 pose parameters, its inverse applied through the same 2n × 2n dual
-//! (Woodbury). The α block is damped by `μ·Λ` (Marquardt scaling: the dual matrix only
-//! rescales by 1/(1+μ)), the pose block by `μ·diag(JpᵀJp)`; μ follows Nielsen's gain-ratio
-//! rule. A step is accepted only if L decreases, so `Exact`'s objective is never above the
-//! start's, which is never above `Paper`'s. It stops, `converged = true`, when an accepted
-//! step decreases L by less than `relative_tolerance·L` (or, once successive decreases
-//! shrink by a steady ratio ρ ≤ 0.1, when the whole remaining decrease they extrapolate
-//! to, `rel·ρ/(1−ρ)`, is below a third of that) or the scaled gradient
-//! `(Σₖ gₖ²/Hₖₖ)^½` (H the Gauss–Newton diagonal for pose, Λ for α) is below
-//! `gradient_tolerance·√L`, or when a rejected step's linear model predicts a decrease
-//! below `relative_tolerance·L` (the rounding floor); `iterations` counts Algorithm 1
-//! steps plus LM trials.
+//! Newton's method by variable projection (Golub–Pereyra). α enters eq. 8 linearly, so for a
+//! pose p = (R, f, t) the best shape α*(p) is exactly Algorithm 1's step (b), and eq. 8
+//! becomes a function of the six pose parameters alone, `(ω, log f, t)` with
+//! `R ← R·exp([ω]×)` ([`cafm_camera::Rotation::perturbed`], so R stays proper). Starting
+//! from [`FitOptions::start_iterations`] Algorithm 1 steps (default one: its camera from the
+//! mean shape and the ridge shape for it), each iteration takes the exact Hessian of that
+//! reduced objective: the Gauss–Newton Schur complement `JpᵀPJp` (P through the same
+//! 2n × 2n dual factor as step (b), or the K × K primal one) plus the pose–α and pose–pose
+//! curvature of the residuals, which Gauss–Newton drops and which made joint
+//! Levenberg–Marquardt converge only linearly (the residuals of a real fit are pixels, not
+//! zero). Steps are damped by `μ·diag(JpᵀJp)`, μ following Nielsen's gain-ratio rule, for
+//! the rare indefinite start; a trial pose costs one shape step, whose factor the next
+//! Hessian reuses. A step is accepted only if L decreases, so `Exact`'s objective is never
+//! above its start's. It stops, `converged = true`, when an accepted step decreases L by
+//! less than `relative_tolerance·L` (or, once successive decreases shrink by a ratio
+//! ρ ≤ 0.1, when the remaining decrease they extrapolate to, `rel·ρ/(1−ρ)`, is below a
+//! third of that), when the Newton decrement (the model's whole predicted decrease) is
+//! below `relative_tolerance·L`, or when the scaled gradient `(Σₖ gₖ²/Hₖₖ)^½` (H the
+//! Gauss–Newton diagonal for pose, Λ for α) is below `gradient_tolerance·√L`;
+//! `iterations` counts Algorithm 1 steps plus Newton trials. On the released model it
+//! takes 4–6 trials from one Algorithm 1 step (joint LM took 8–11 from ten), and in the
+//! tests it is never above `Paper`'s ten iterations (a property test over random models;
+//! 0 of 5,000 synthetic sets and of the 224 CAT annotations), though a local method from
+//! another start cannot promise that.
 //! For `Paper`, which runs a fixed number of iterations and has no convergence test,
 //! [`FitResult::convergence`] is [`Convergence::FixedIterations`]; its result is the last
 //! iterate, or the best one when a later iteration fails (a degenerate camera, a
@@ -54,12 +62,6 @@
 //! λ: [`FitOptions::default`] leaves it unset, and a [`Fitter`] then uses the model's own
 //! ([`FitOptions::model_lambda`]: the paper's 3000 for the CAFM release, 1 for models whose
 //! σ is the data's spread); [`FitResult::lambda`] records the value used.
-//!
-//! Why full LM with a Schur complement rather than variable projection (eliminating α, t
-//! for fixed f, R): the joint problem is bilinear in f and α, so VarPro's reduced Jacobian
-//! needs the derivative of the dual solve with respect to (f, R); the Schur form reuses
-//! exactly the factorisation Algorithm 1 already needs, and converges in a handful of
-//! steps from Algorithm 1's iterate (mean ≈ 6 on the released model).
 //!
 //! # Uncertainty, robust losses, several photos
 //! - [`Fitter::fit_with_uncertainty`] / [`Fitter::posterior`]: the Laplace posterior at the

@@ -8,14 +8,16 @@ use crate::{FitError, Loss};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 #[non_exhaustive]
 pub enum Method {
-    /// A stationary point of eq. 8 over (f, R ∈ SO(3), t2d, α); never above `Paper`.
+    /// A stationary point of eq. 8 over (f, R ∈ SO(3), t2d, α), by Newton steps on the pose
+    /// with α eliminated (see the crate docs); in the tests never above `Paper`.
     #[default]
     Exact,
     /// Algorithm 1 as the paper states it (with a proper rotation).
     Paper,
 }
 
-/// Fitting options. [`FitOptions::default`] is `Exact`, 10 Algorithm 1 iterations and
+/// Fitting options. [`FitOptions::default`] is `Exact` (from one Algorithm 1 iteration),
+/// 10 Algorithm 1 iterations for `Paper` and
 /// `lambda: None`, which means the λ that suits the model being fitted
 /// ([`FitOptions::model_lambda`]); set `lambda` to override it.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -24,8 +26,12 @@ pub struct FitOptions {
     pub method: Method,
     /// Regularisation weight λ of eq. 8; `None`: the model's own ([`FitOptions::model_lambda`]).
     pub lambda: Option<f64>,
-    /// Algorithm 1 iterations (for `Paper`, and as `Exact`'s start).
+    /// Algorithm 1 iterations of `Paper`.
     pub iterations: usize,
+    /// Algorithm 1 iterations that start `Exact` (its Newton steps need only a pose near
+    /// the minimum's basin; one iteration gives it, and more rarely change the minimum
+    /// reached while each costs about a Newton step).
+    pub start_iterations: usize,
     /// Most refinement iterations of `Exact`.
     pub max_refinement_iterations: usize,
     /// Convergence: relative decrease of L below this …
@@ -76,6 +82,7 @@ impl Default for FitOptions {
             method: Method::Exact,
             lambda: None,
             iterations: 10,
+            start_iterations: 1,
             max_refinement_iterations: 100,
             relative_tolerance: 1e-12,
             gradient_tolerance: 1e-9,
@@ -94,6 +101,9 @@ pub(crate) fn validate_options(o: &FitOptions, lambda: f64) -> Result<(), FitErr
     }
     if o.iterations == 0 {
         return bad("iterations must be at least 1".into());
+    }
+    if o.start_iterations == 0 {
+        return bad("start_iterations must be at least 1".into());
     }
     if !(o.relative_tolerance.is_finite() && o.relative_tolerance >= 0.0) {
         return bad(format!(

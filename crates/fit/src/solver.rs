@@ -53,6 +53,9 @@ pub(crate) struct Bufs {
     y: Vec<f64>,
     /// sys_len scratch.
     z: Vec<f64>,
+    /// Newton: the curvature vectors cⱼ and G₀·cⱼ (NC × 3n each).
+    cn: Vec<f64>,
+    gcn: Vec<f64>,
     /// coef_len scratch.
     e: Vec<f64>,
 }
@@ -75,6 +78,8 @@ impl Bufs {
             (&mut self.y, W * sl),
             (&mut self.z, sl),
             (&mut self.e, cl.max(3 * n)),
+            (&mut self.cn, 3 * NC * n),
+            (&mut self.gcn, 3 * NC * n),
         ] {
             zeroed(v, len);
         }
@@ -638,4 +643,425 @@ fn trial(
         }
     }
     Some((new_pose, lt, pred))
+}
+
+/// Initial damping of [`newton`]: its steps are accurate from Algorithm 1's first iterate
+/// on (ρ ≈ 1 on the released model), so μ only guards against an indefinite Hessian far
+/// from the minimum.
+pub(crate) const NEWTON_MU0: f64 = 1e-3;
+/// Rotation and log f: the pose parameters whose second derivatives couple with α.
+pub(crate) const NC: usize = 4;
+
+/// Landmark-space vectors of the residual curvature, at (pose, `b.x`, `b.r`): into `b.cn`
+/// ([`NC`] rows of 3n) the vectors cⱼ of `C = ∂²(½‖r‖²)/∂p∂α = cᵀ·B` for the three
+/// rotation parameters and log f, and (dual) into `b.gcn` their products `G₀·cⱼ`; returns the
+/// pose block E of `∂²(½‖r‖²)/∂p²` beyond JpᵀJp (upper triangle, 6 × 6; `g = Jpᵀr`).
+fn curvature(p: &Problem, b: &mut Bufs, pose: &Pose, g: &[f64; NP]) -> [f64; NP * NP] {
+    let n = p.n;
+    let n3 = 3 * n;
+    let (f, r) = (pose.f, &pose.r);
+    let mut e = [0.0; NP * NP];
+    for i in 0..n {
+        let sf = f * p.sw[i];
+        let x = b.x[i];
+        let mut c = [[0.0; 3]; NC];
+        for k in 0..2 {
+            let rk = r[k];
+            let rr = sf * b.r[2 * i + k];
+            // ∂rₖ/∂ωⱼ = √w·f·(Rₖ × eⱼ)·X and ∂rₖ/∂log f = √w·f·Rₖ·X, both linear in X = m + Bα.
+            let cols = [
+                [0.0, rk[2], -rk[1]],
+                [-rk[2], 0.0, rk[0]],
+                [rk[1], -rk[0], 0.0],
+                rk,
+            ];
+            for (cj, col) in c.iter_mut().zip(&cols) {
+                for a in 0..3 {
+                    cj[a] += rr * col[a];
+                }
+            }
+            // ∂²/∂ωⱼ∂ωₗ of Rₖ·exp([ω]×)·X at 0: Rₖ·½([eⱼ]×[eₗ]× + [eₗ]×[eⱼ]×)·X.
+            let rx = rk[0] * x[0] + rk[1] * x[1] + rk[2] * x[2];
+            for j in 0..3 {
+                for l in j..3 {
+                    let mut v = 0.5 * (rk[l] * x[j] + rk[j] * x[l]);
+                    if j == l {
+                        v -= rx;
+                    }
+                    e[j * NP + l] += rr * v;
+                }
+            }
+        }
+        for j in 0..NC {
+            b.cn[j * n3 + 3 * i..j * n3 + 3 * i + 3].copy_from_slice(&c[j]);
+        }
+    }
+    // f multiplies the projection: ∂²r/∂ωⱼ∂log f = ∂r/∂ωⱼ and ∂²r/∂(log f)² = ∂r/∂log f.
+    for j in 0..NC {
+        e[j * NP + 3] += g[j];
+    }
+    if p.mode == Mode::Dual {
+        // G₀·cⱼ for the rotations, one pass over G₀'s rows.
+        let (c0, rest) = b.cn.split_at(n3);
+        let (c1, c2) = rest.split_at(n3);
+        for row in 0..n3 {
+            let gr = &p.g0[row * n3..(row + 1) * n3];
+            b.gcn[row] = dot(gr, c0);
+            b.gcn[n3 + row] = dot(gr, c1);
+            b.gcn[2 * n3 + row] = dot(gr, &c2[..n3]);
+        }
+        // log f: c₃ = Dᵀr, and at α = α*(p) (zero α-gradient, Bᵀ(Dᵀr) = −λΛ⁻¹α)
+        // G₀·Dᵀr = −λ(X − m).
+        for i in 0..n {
+            for a in 0..3 {
+                b.gcn[3 * n3 + 3 * i + a] = -p.lambda * (b.x[i][a] - p.m[i][a]);
+            }
+        }
+    }
+    e
+}
+
+/// The Newton matrix of the reduced objective `½L(p, α*(p))` for [`newton`], upper
+/// triangle, from the linearisation in `b` (gradient `g = Jpᵀr`); the projection `b.y` is
+/// left for nothing else.
+///
+/// With α eliminated its Hessian is `L_pp − L_pα·L_αα⁻¹·L_αp` with `L_pp = JpᵀJp + E`,
+/// `L_pα = JpᵀJa + C` and `L_αα = JaᵀJa + λΛ⁻¹` (r is linear in α, so `L_αα` has no
+/// curvature term). By Woodbury, with `P = (I + Ja·Λ·Jaᵀ/λ)⁻¹` (the shape block's factor)
+/// and `h = D·G₀·c/λ` (D the 2n × 3n blocks `√wᵢ·f·R₁₂`, so `Ja = D·B`), this is
+/// `(Jp − h)ᵀ·P·(Jp − h) + E − cᵀ·G₀·c/λ`: the Gauss–Newton Schur complement `JpᵀPJp` of
+/// [`refine`] with the Jacobian columns of rotation and log f shifted by h, plus two small
+/// blocks. The primal path (K × K factor of `L_αα` at hand) forms the first form directly,
+/// which has no 1/λ terms to cancel when λ is small.
+fn newton_matrix(p: &Problem, b: &mut Bufs, pose: &Pose, g: &[f64; NP]) -> [f64; NP * NP] {
+    let mut s = curvature(p, b, pose, g);
+    let n = p.n;
+    let n3 = 3 * n;
+    match p.mode {
+        Mode::Dual => {
+            for j in 0..NC {
+                for l in j..NC {
+                    let cg = dot(&b.cn[j * n3..(j + 1) * n3], &b.gcn[l * n3..(l + 1) * n3]);
+                    s[j * NP + l] -= cg / p.lambda;
+                }
+            }
+            let r = &pose.r;
+            for i in 0..n {
+                let d = pose.f * p.sw[i] / p.lambda;
+                for k in 0..2 {
+                    let rk = r[k];
+                    let row = 2 * i + k;
+                    for j in 0..NC {
+                        let gj = &b.gcn[j * n3 + 3 * i..j * n3 + 3 * i + 3];
+                        b.v[row * W + j] -= d * (rk[0] * gj[0] + rk[1] * gj[1] + rk[2] * gj[2]);
+                    }
+                }
+            }
+            project(p, b, 0..NP);
+        }
+        Mode::Primal => {
+            // Directly: `y = U⁻ᵀ·(Jaᵀ·Jp + Cᵀ)` with Cᵀ's columns Bᵀcⱼ, so that the Gram
+            // below is `JpᵀJp − (JpᵀJa + C)·L_αα⁻¹·(JaᵀJp + Cᵀ)` (no 1/λ terms to cancel).
+            let k = p.k;
+            for y in b.y.chunks_exact_mut(W) {
+                y[..NP].fill(0.0);
+            }
+            for (ja, v) in b.ja.chunks_exact(k).zip(b.v.chunks_exact(W)) {
+                for (y, &jv) in b.y.chunks_exact_mut(W).zip(ja) {
+                    for (yc, vc) in y[..NP].iter_mut().zip(&v[..NP]) {
+                        *yc += jv * vc;
+                    }
+                }
+            }
+            for row in 0..n3 {
+                let br = &p.bp[row * k..(row + 1) * k];
+                for j in 0..NC {
+                    let cv = b.cn[j * n3 + row];
+                    for (y, bv) in b.y.chunks_exact_mut(W).zip(br) {
+                        y[j] += bv * cv;
+                    }
+                }
+            }
+            forward8(&b.chol, k, &mut b.y);
+        }
+    }
+    let gm = gram_all(p, b);
+    for a in 0..NP {
+        for c in 0..=a {
+            s[c * NP + a] += gm[a][c];
+        }
+    }
+    s
+}
+
+/// `Exact`'s minimiser: Newton's method on the pose by variable projection.
+///
+/// The shape enters eq. 8 linearly, so for a pose p the best shape α*(p) is Algorithm 1's
+/// ridge step (b) and eq. 8 is a function of the six pose parameters alone (Golub–Pereyra).
+/// Each iteration takes the exact Hessian of that reduced objective ([`newton_matrix`]:
+/// the pose–α curvature that Gauss–Newton drops), damped Levenberg–Marquardt style
+/// (`μ·diag(JpᵀJp)`, for the rare indefinite start), and evaluates a trial pose through one
+/// shape step, whose factor the next linearisation reuses. Convergence is quadratic where
+/// joint Gauss–Newton ([`refine`]) was linear: on the released model from Algorithm 1's
+/// first iterate, 4–5 steps against 8–11.
+///
+/// `b.coef` and `b.x` must hold α*(start.pose) and its shape, and `b.chol` the factor at
+/// that pose, as Algorithm 1's last iterate leaves them (`fresh_start` false); otherwise
+/// they are recomputed.
+pub(crate) fn newton(
+    p: &Problem,
+    b: &mut Bufs,
+    start: &Outcome,
+    fresh_start: bool,
+    max_iter: usize,
+    rel_tol: f64,
+    grad_tol: f64,
+) -> Outcome {
+    let mut pose = start.pose;
+    let mut l = start.objective;
+    if fresh_start {
+        shape_step(p, b, &pose);
+        let mut x = std::mem::take(&mut b.x);
+        l = p.objective(&pose, &b.coef, &mut x);
+        b.x = x;
+    }
+    let mut mu = NEWTON_MU0;
+    let mut nu = 2.0;
+    let mut prev_rel = f64::INFINITY;
+    let mut fresh = true;
+    let mut diag = [0.0; NP];
+    let mut g = [0.0; NP];
+    let mut h = [0.0; NP * NP];
+    let mut iterations = 0;
+    let mut converged = false;
+    while iterations < max_iter {
+        if fresh {
+            linearize(p, b, &pose);
+            (g, diag) = pose_gradient(b);
+            let bound = grad_tol * grad_tol * l;
+            if l <= 0.0 || scaled_gradient2(p, b, &pose, &g, &diag, bound) <= bound {
+                converged = true;
+                break;
+            }
+            h = newton_matrix(p, b, &pose, &g);
+            fresh = false;
+        }
+        iterations += 1;
+        let step = newton_step(&h, &g, &diag, mu).map(|(dp, q)| (dp, l + q));
+        // The Newton decrement: the model's whole remaining decrease.
+        if let Some((_, pred)) = step
+            && l - pred <= rel_tol * l
+        {
+            converged = true;
+            break;
+        }
+        let trial = step.map(|(dp, pred)| {
+            let new_pose = pose.step(&dp);
+            std::mem::swap(&mut b.coef, &mut b.coeft);
+            shape_step(p, b, &new_pose);
+            let mut xt = std::mem::take(&mut b.xt);
+            let lt = p.objective(&new_pose, &b.coef, &mut xt);
+            b.xt = xt;
+            (new_pose, lt, pred)
+        });
+        let accepted = match trial {
+            Some((new_pose, lt, pred)) if lt < l => {
+                let rho = if l > pred { (l - lt) / (l - pred) } else { 1.0 };
+                let rel = (l - lt) / l;
+                std::mem::swap(&mut b.x, &mut b.xt);
+                pose = new_pose;
+                l = lt;
+                mu *= (1.0 - (2.0 * rho - 1.0).powi(3)).max(1.0 / 3.0);
+                nu = 2.0;
+                fresh = true;
+                // As in `refine`: a steady fast decrease whose remainder is below tolerance.
+                let rate = rel / prev_rel;
+                let settled = prev_rel.is_finite() && rate <= MAX_RATE;
+                if rel <= rel_tol || (settled && 3.0 * rel * rate / (1.0 - rate) <= rel_tol) {
+                    converged = true;
+                    break;
+                }
+                prev_rel = rel;
+                true
+            }
+            Some(_) => {
+                // Rejected: the coefficients at the current pose come back.
+                std::mem::swap(&mut b.coef, &mut b.coeft);
+                false
+            }
+            None => false,
+        };
+        if !accepted {
+            mu *= nu;
+            nu *= 2.0;
+            if mu >= MAX_DAMPING || mu.is_nan() {
+                break;
+            }
+        }
+    }
+    Outcome {
+        pose,
+        objective: l,
+        iterations,
+        converged,
+    }
+}
+
+/// The damped Newton step `δp = −(H + μ·diag)⁻¹·g` and the quadratic model's change
+/// `2gᵀδp + δpᵀHδp` (of L, so twice that of ½L); None if the damped matrix is not
+/// positive definite or δp is not finite.
+pub(crate) fn newton_step(
+    h: &[f64; NP * NP],
+    g: &[f64; NP],
+    diag: &[f64; NP],
+    mu: f64,
+) -> Option<([f64; NP], f64)> {
+    let mut s = *h;
+    let mut dp = [0.0; NP];
+    for a in 0..NP {
+        s[a * NP + a] += mu * diag[a] + PIVOT_FLOOR;
+        dp[a] = -g[a];
+    }
+    if !cholesky(&mut s, NP) {
+        return None;
+    }
+    forward1(&s, NP, &mut dp);
+    backward(&s, NP, &mut dp);
+    if dp.iter().any(|v| !v.is_finite()) {
+        return None;
+    }
+    // 2gᵀδ + δᵀHδ with the undamped H (upper triangle).
+    let mut q = 0.0;
+    for a in 0..NP {
+        let mut hd = 0.0;
+        for c in 0..NP {
+            let (lo, hi) = if a <= c { (a, c) } else { (c, a) };
+            hd += h[lo * NP + hi] * dp[c];
+        }
+        q += dp[a] * (2.0 * g[a] + hd);
+    }
+    Some((dp, q))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model_data::ModelData;
+    use cafm_model::{Landmark, LandmarkScheme, MorphableModel, Provenance};
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// A random model (200 vertices, K = 20) and a scheme of `count` random vertices.
+    fn setup(count: usize, seed: u64) -> (ModelData, Vec<Option<[f64; 2]>>) {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let (v, k) = (200, 20);
+        let mean: Vec<[f64; 3]> = (0..v)
+            .map(|_| std::array::from_fn(|_| rng.random_range(-1.0..1.0)))
+            .collect();
+        let basis: Vec<f64> = (0..3 * v * k)
+            .map(|_| rng.random_range(-0.3..0.3))
+            .collect();
+        let sigma: Vec<f64> = (0..k).map(|_| rng.random_range(0.5..0.8)).collect();
+        let provenance = Provenance {
+            description: "solver test".into(),
+            path: None,
+            sha256: None,
+        };
+        let model = MorphableModel::new(mean, basis, sigma, vec![[0, 1, 2]], provenance).unwrap();
+        let scheme = LandmarkScheme {
+            name: "test".into(),
+            landmarks: (0..count)
+                .map(|i| Landmark {
+                    name: format!("v{i}"),
+                    weights: vec![((i * 7 % v) as u32, 1.0)],
+                })
+                .collect(),
+        };
+        let md = ModelData::new(model.landmark_basis(&scheme).unwrap());
+        // A face about 100 px wide seen obliquely, then moved by up to 8 px: the residuals
+        // at the minimum are pixels, so the curvature terms matter.
+        let (c, s) = (0.8f64.cos(), 0.8f64.sin());
+        let pts = md
+            .mean
+            .iter()
+            .map(|m| {
+                let x = 50.0 * (c * m[0] + s * m[2]) + 200.0 + rng.random_range(-8.0..8.0);
+                let y = 50.0 * m[1] + 150.0 + rng.random_range(-8.0..8.0);
+                Some([x, y])
+            })
+            .collect();
+        (md, pts)
+    }
+
+    /// The reduced objective L(p, α*(p)) at `pose.step(d)`.
+    fn reduced(p: &Problem, b: &mut Bufs, pose: &Pose, d: &[f64; NP]) -> f64 {
+        let ps = pose.step(d);
+        shape_step(p, b, &ps);
+        let mut xt = std::mem::take(&mut b.xt);
+        let v = p.objective(&ps, &b.coef, &mut xt);
+        b.xt = xt;
+        v
+    }
+
+    /// `newton_matrix` is the Hessian of ½·L(p, α*(p)) and `Jpᵀr` its gradient, against
+    /// central finite differences of the reduced objective itself, in both modes.
+    #[test]
+    fn newton_matrix_is_the_reduced_hessian() {
+        for (count, mode, lambda) in [
+            (13, Mode::Dual, 3000.0),
+            (13, Mode::Dual, 1.0),
+            (40, Mode::Primal, 3000.0),
+            (40, Mode::Primal, 1e-3),
+        ] {
+            let (md, pts) = setup(count, count as u64);
+            let mut p = Problem::default();
+            p.setup(&md, &pts, &vec![1.0; count], lambda, Some(mode));
+            assert_eq!(p.mode, mode);
+            let mut b = Bufs::default();
+            b.resize(&p);
+            let (last, _) = paper(&p, &mut b, 1, 0.0).unwrap();
+            // Off the minimum: Algorithm 1's first iterate.
+            let pose = last.pose;
+            let mut fd_b = b.clone();
+            linearize(&p, &mut b, &pose);
+            let (g, _) = pose_gradient(&b);
+            let h = newton_matrix(&p, &mut b, &pose, &g);
+            let step = 1e-4;
+            let mut worst: f64 = 0.0;
+            let scale = (0..NP).map(|a| h[a * NP + a].abs()).fold(0.0, f64::max);
+            for j in 0..NP {
+                let mut d = [0.0; NP];
+                d[j] = step;
+                let up = reduced(&p, &mut fd_b, &pose, &d);
+                d[j] = -step;
+                let down = reduced(&p, &mut fd_b, &pose, &d);
+                let gfd = (up - down) / (4.0 * step);
+                assert!(
+                    (gfd - g[j]).abs() <= 1e-6 * g.iter().fold(1.0f64, |m, v| m.max(v.abs())),
+                    "{mode:?} λ = {lambda}: gradient {j}: {gfd} vs {}",
+                    g[j]
+                );
+                for l in j..NP {
+                    let mut v = 0.0;
+                    for (sj, sl, w) in [
+                        (1.0, 1.0, 1.0),
+                        (1.0, -1.0, -1.0),
+                        (-1.0, 1.0, -1.0),
+                        (-1.0, -1.0, 1.0),
+                    ] {
+                        let mut d = [0.0; NP];
+                        d[j] += sj * step;
+                        d[l] += sl * step;
+                        v += w * reduced(&p, &mut fd_b, &pose, &d);
+                    }
+                    let fd = v / (8.0 * step * step);
+                    worst = worst.max((fd - h[j * NP + l]).abs() / scale);
+                }
+            }
+            assert!(
+                worst < 1e-5,
+                "{mode:?} λ = {lambda}: worst relative error {worst:e}"
+            );
+        }
+    }
 }

@@ -447,7 +447,7 @@ impl Model {
     /// flips about 0 (only ``translation``'s y depends on it). ``method``: ``"exact"`` (a
     /// stationary point of eq. 8) or ``"paper"`` (Algorithm 1 as published). ``lam``: λ,
     /// None for the model's own (:attr:`default_lam`). ``weights``: ``(N,)`` wᵢ ≥ 0.
-    /// ``iterations``: Algorithm 1 iterations (10). ``loss``: ``"squared"`` (eq. 8),
+    /// ``iterations``: Algorithm 1 iterations of ``"paper"`` (10; ``"exact"`` starts from one). ``loss``: ``"squared"`` (eq. 8),
     /// ``"huber"`` or ``"cauchy"`` (robust, on each landmark's residual distance, with
     /// ``loss_scale`` pixels, default 3; ``"exact"`` only), as ``--loss``/``--loss-scale``.
     ///

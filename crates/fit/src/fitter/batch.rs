@@ -148,7 +148,10 @@ impl Fitter {
             .sort_by(|&a, &b| key(a).cmp(key(b)).then(a.cmp(&b)));
         let settings = Settings {
             exact: options.method == Method::Exact,
-            iterations: options.iterations,
+            iterations: match options.method {
+                Method::Paper => options.iterations,
+                Method::Exact => options.start_iterations,
+            },
             tol: Tolerances {
                 max_iter: options.max_refinement_iterations,
                 rel_tol: options.relative_tolerance,
