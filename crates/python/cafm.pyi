@@ -145,7 +145,7 @@ class Fit:
         """eq. 8 at the result."""
     @property
     def iterations(self) -> int:
-        """Algorithm 1 steps plus Levenberg-Marquardt trials."""
+        """Algorithm 1 steps plus ('exact') Newton trials."""
     @property
     def converged(self) -> bool:
         """Whether a convergence test passed; always False for "paper"."""

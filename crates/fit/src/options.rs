@@ -32,7 +32,7 @@ pub struct FitOptions {
     /// the minimum's basin; one iteration gives it, and more rarely change the minimum
     /// reached while each costs about a Newton step).
     pub start_iterations: usize,
-    /// Most refinement iterations of `Exact`.
+    /// Most Newton trials of `Exact` (and of the robust losses' refinement).
     pub max_refinement_iterations: usize,
     /// Convergence: relative decrease of L below this …
     pub relative_tolerance: f64,

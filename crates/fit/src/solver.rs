@@ -1,6 +1,8 @@
-//! The two minimisers of eq. 8 on a gathered [`Problem`].
+//! The minimisers of eq. 8 on a gathered [`Problem`]: Algorithm 1 ([`paper`]), `Exact`'s
+//! Newton steps on the pose with α eliminated ([`newton`]), and the joint
+//! Levenberg–Marquardt ([`refine`]) that the robust losses' reweighting runs.
 //!
-//! Both share one linear-algebra core, the shape block with the camera fixed:
+//! All share one linear-algebra core, the shape block with the camera fixed:
 //! `Ja = [√wᵢ·f·R₁₂·Bᵢ]` (2n × K) and `Λ' = (1+μ)·Λ`. Its inverse is never formed:
 //!
 //! - dual (2n ≤ K): `P = (I + Ja·Λ'⁻¹·Jaᵀ)⁻¹` via a Cholesky of the 2n × 2n matrix
@@ -8,7 +10,7 @@
 //! - primal: `H = JaᵀJa + Λ'` (K × K), `P = I − Ja·H⁻¹·Jaᵀ` (Woodbury: the same P).
 //!
 //! Algorithm 1's shape step (b) is `α = Λ⁻¹Jaᵀ·P·b̃` (dual) = `H⁻¹Jaᵀb̃` (primal).
-//! The Levenberg–Marquardt step of `Exact` eliminates the shape block by a Schur
+//! The Levenberg–Marquardt step of [`refine`] eliminates the shape block by a Schur
 //! complement onto the 6 pose parameters (ω, log f, t): with residuals r, pose Jacobian
 //! Jp and `q = r − Ja·α/(1+μ)`, the reduced system is
 //! `(JpᵀPJp + μ·diag(JpᵀJp))·δp = −JpᵀP·q` and the new shape

@@ -134,7 +134,7 @@ impl Fit {
         self.result.objective
     }
 
-    /// Algorithm 1 steps plus Levenberg–Marquardt trials.
+    /// Algorithm 1 steps plus (``"exact"``) Newton trials.
     #[getter]
     fn iterations(&self) -> usize {
         self.result.iterations

@@ -166,7 +166,7 @@ impl Fitter {
                 .setup(&self.data, &first.points, &first.weights, lambda, None);
             debug_assert_eq!(ws.problem.mode, Mode::Dual);
             if settings.exact {
-                // Levenberg–Marquardt's iteration counts vary: a lane that finishes takes
+                // Newton's iteration counts vary: a lane that finishes takes
                 // the group's next row.
                 group_rows.clear();
                 group_rows.extend(group.iter().map(|&r| &solver_rows[r]));
