@@ -386,7 +386,6 @@ pub(crate) struct LaneBufs {
     pub coef: Vec<F8>,
     coeft: Vec<F8>,
     coefb: Vec<F8>,
-    base: Vec<F8>,
     chol: Vec<F8>,
     h: Vec<F8>,
     r: Vec<F8>,
@@ -428,7 +427,6 @@ impl LaneBufs {
             (&mut self.coef, n3),
             (&mut self.coeft, n3),
             (&mut self.coefb, n3),
-            (&mut self.base, n2 * n2),
             (&mut self.chol, n2 * n2),
             (&mut self.h, 2 * n3),
             (&mut self.r, n2),
@@ -472,7 +470,7 @@ fn alpha(p: &Problem, basis: &[f64], b: &mut LaneBufs) {
     }
 }
 
-/// `solver::build_base`, dual: the upper triangle of M.
+/// `solver::build_base`, dual: the upper triangle of M, into `b.chol` (see [`factor`]).
 #[inline(always)]
 fn build_base(p: &Problem, lp: &LaneProblem, b: &mut LaneBufs, pose: &Poses) {
     let n = p.n;
@@ -497,7 +495,7 @@ fn build_base(p: &Problem, lp: &LaneProblem, b: &mut LaneBufs, pose: &Poses) {
                 let hk = &b.h[k * n3 + 3 * j..k * n3 + 3 * j + 3];
                 for l in 0..2 {
                     let rl = r[l];
-                    b.base[(2 * i + k) * n2 + 2 * j + l] =
+                    b.chol[(2 * i + k) * n2 + 2 * j + l] =
                         sij * (hk[0] * rl[0] + hk[1] * rl[1] + hk[2] * rl[2]);
                 }
             }
@@ -505,21 +503,14 @@ fn build_base(p: &Problem, lp: &LaneProblem, b: &mut LaneBufs, pose: &Poses) {
     }
 }
 
-/// `solver::factor`, dual.
+/// `solver::factor`, dual, at μ = 0 (all the lanes need) on M as [`build_base`] left it in
+/// `b.chol`: the scalar copy `M·(1/(1+0)) = M·1` changes no bit, so only `+ 1` on the
+/// diagonal remains (and M is never stored twice: 43 KB less per batch).
 #[inline(always)]
-fn factor(p: &Problem, b: &mut LaneBufs, mu: F8) -> Mask {
+fn factor(p: &Problem, b: &mut LaneBufs) -> Mask {
     let sl = 2 * p.n;
-    let d = F8::splat(1.0) / (F8::splat(1.0) + mu);
-    let (chol, base) = (&mut b.chol[..sl * sl], &b.base[..sl * sl]);
-    for (i, (dst, src)) in chol
-        .chunks_exact_mut(sl)
-        .zip(base.chunks_exact(sl))
-        .enumerate()
-    {
-        for (o, m) in dst[i..].iter_mut().zip(&src[i..]) {
-            *o = *m * d;
-        }
-        dst[i] += F8::splat(1.0);
+    for i in 0..sl {
+        b.chol[i * sl + i] += F8::splat(1.0);
     }
     cholesky(&mut b.chol, sl)
 }
@@ -543,7 +534,7 @@ fn coef_delta(p: &Problem, lp: &LaneProblem, b: &mut LaneBufs, pose: &Poses, mu:
 #[inline(always)]
 fn shape_step(p: &Problem, lp: &LaneProblem, b: &mut LaneBufs, pose: &Poses) {
     build_base(p, lp, b, pose);
-    let ok = factor(p, b, F8::default());
+    let ok = factor(p, b);
     let r = &pose.r;
     for i in 0..p.n {
         let m = p.m[i];

@@ -92,8 +92,16 @@ impl Bufs {
     }
 }
 
-/// Builds the pose-dependent part of the shape block (M, or Ja and JaᵀJa), upper triangle.
-fn build_base(p: &Problem, b: &mut Bufs, pose: &Pose) {
+/// Builds the pose-dependent part of the shape block (M, or Ja and JaᵀJa), upper triangle,
+/// into `b.base` (kept for several damped factors) or straight into `b.chol` (for
+/// [`factor_undamped`]).
+fn build_base(p: &Problem, b: &mut Bufs, pose: &Pose, into_chol: bool) {
+    let mut out = std::mem::take(if into_chol { &mut b.chol } else { &mut b.base });
+    build_into(p, b, pose, &mut out);
+    *(if into_chol { &mut b.chol } else { &mut b.base }) = out;
+}
+
+fn build_into(p: &Problem, b: &mut Bufs, pose: &Pose, base: &mut [f64]) {
     let n = p.n;
     let r = &pose.r;
     match p.mode {
@@ -124,7 +132,7 @@ fn build_base(p: &Problem, b: &mut Bufs, pose: &Pose) {
                         let hk = &b.h[k * n3 + 3 * j..k * n3 + 3 * j + 3];
                         for l in 0..2 {
                             let rl = r[l];
-                            b.base[(2 * i + k) * n2 + 2 * j + l] =
+                            base[(2 * i + k) * n2 + 2 * j + l] =
                                 sij * (hk[0] * rl[0] + hk[1] * rl[1] + hk[2] * rl[2]);
                         }
                     }
@@ -144,12 +152,12 @@ fn build_base(p: &Problem, b: &mut Bufs, pose: &Pose) {
                     }
                 }
             }
-            b.base.fill(0.0);
+            base.fill(0.0);
             for row in 0..2 * n {
                 let ja = &b.ja[row * k..(row + 1) * k];
                 for a in 0..k {
                     let ja_a = ja[a];
-                    let dst = &mut b.base[a * k + a..(a + 1) * k];
+                    let dst = &mut base[a * k + a..(a + 1) * k];
                     for (d, jb) in dst.iter_mut().zip(&ja[a..]) {
                         *d += ja_a * jb;
                     }
@@ -157,6 +165,26 @@ fn build_base(p: &Problem, b: &mut Bufs, pose: &Pose) {
             }
         }
     }
+}
+
+/// [`factor`] at μ = 0 on the block [`build_base`] left in `b.chol`: the same bits (the
+/// scalar `M·(1/(1+0))` is `M·1`), without the copy.
+fn factor_undamped(p: &Problem, b: &mut Bufs) -> bool {
+    let sl = p.sys_len();
+    match p.mode {
+        Mode::Dual => {
+            for i in 0..sl {
+                b.chol[i * sl + i] += 1.0;
+            }
+        }
+        Mode::Primal => {
+            // `factor`'s (1 + μ)·λ at μ = 0 is λ exactly.
+            for i in 0..sl {
+                b.chol[i * sl + i] += p.lambda / p.sigma2[i];
+            }
+        }
+    }
+    cholesky(&mut b.chol, sl)
 }
 
 /// Cholesky of the damped shape block; false if it is not positive definite.
@@ -263,9 +291,9 @@ fn coef_delta(p: &Problem, b: &mut Bufs, pose: &Pose, mu: f64) {
 
 /// Algorithm 1 step (b): the ridge solve for the shape with the camera fixed; into `b.coef`.
 fn shape_step(p: &Problem, b: &mut Bufs, pose: &Pose) {
-    build_base(p, b, pose);
+    build_base(p, b, pose, true);
     // I + M and JaᵀJa + Λ are positive definite for λ > 0; a failure means non-finite input.
-    if !factor(p, b, 0.0) {
+    if !factor_undamped(p, b) {
         b.coef.fill(f64::NAN);
         return;
     }
@@ -505,7 +533,7 @@ pub(crate) fn refine(
     while iterations < max_iter {
         if fresh {
             linearize(p, b, &pose);
-            build_base(p, b, &pose);
+            build_base(p, b, &pose, false);
             let (g, d) = pose_gradient(b);
             diag = d;
             let bound = grad_tol * grad_tol * l;
