@@ -255,6 +255,29 @@ class GroupFit:
     @property
     def convergence(self) -> str:
         """How the joint refinement stopped (as Fit.convergence)."""
+    def posterior(self, noise: Union[None, float, str] = None) -> GroupPosterior:
+        """The Laplace posterior of the group fit: every camera and the shared alpha
+        (noise as in Fit.posterior; "estimated" uses sum(2 n_g - 6) degrees of freedom)."""
+    def __len__(self) -> int: ...
+
+class GroupPosterior:
+    """The Laplace posterior of a group fit (GroupFit.posterior())."""
+
+    @property
+    def noise_sigma(self) -> float:
+        """sigma_n in pixels, given or estimated from every image."""
+    @property
+    def noise_source(self) -> str:
+        """"given" or "estimated"."""
+    @property
+    def alpha_covariance(self) -> npt.NDArray[np.float64]:
+        """Covariance of the shared alpha, (K, K), every camera marginalised."""
+    @property
+    def alpha_sd(self) -> npt.NDArray[np.float64]:
+        """Posterior sd of each shared alpha_j, (K,)."""
+    @property
+    def images(self) -> List[Posterior]:
+        """One Posterior per image: its camera and the shared alpha."""
     def __len__(self) -> int: ...
 
 class BatchFit:

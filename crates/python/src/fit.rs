@@ -16,7 +16,7 @@ use pyo3::types::PyList;
 
 use crate::convert::{array, fit_error};
 use crate::model::Prepared;
-use crate::posterior::{Posterior, parse_noise};
+use crate::posterior::{GroupPosterior, Posterior, parse_noise};
 
 /// One fitted image (eq. 8): shape coefficients α and the weak-perspective camera
 /// ``x = f·Pr·R·X + t2d`` (eq. 3) in the y-up image frame (pixel y = H − y).
@@ -444,6 +444,11 @@ pub struct GroupFit {
     lambda: f64,
     iterations: usize,
     convergence: Convergence,
+    /// What `posterior` needs: the model, the fitter, the images' landmarks and the result.
+    model: Arc<MorphableModel>,
+    prepared: Arc<Prepared>,
+    sets: Vec<Landmarks>,
+    group: LibGroupFit,
 }
 
 impl GroupFit {
@@ -461,21 +466,31 @@ impl GroupFit {
             ));
         }
         let images = sets
-            .into_iter()
-            .zip(group.images)
+            .iter()
+            .zip(&group.images)
             .zip(heights)
             .map(|((l, r), &height)| {
-                let fit = Fit::new(model.clone(), prepared.clone(), l, r, ImageFrame { height });
+                let fit = Fit::new(
+                    model.clone(),
+                    prepared.clone(),
+                    l.clone(),
+                    r.clone(),
+                    ImageFrame { height },
+                );
                 Py::new(py, fit)
             })
             .collect::<PyResult<Vec<_>>>()?;
         Ok(Self {
-            alpha: group.alpha,
+            alpha: group.alpha.clone(),
             images,
             objective: group.objective,
             lambda: group.lambda,
             iterations: group.iterations,
             convergence: group.convergence,
+            model: model.clone(),
+            prepared: prepared.clone(),
+            sets,
+            group,
         })
     }
 }
@@ -524,6 +539,27 @@ impl GroupFit {
     #[getter]
     fn convergence(&self) -> &'static str {
         convergence_name(self.convergence)
+    }
+
+    /// The Laplace posterior of the group fit (computed now): the inverse Gauss–Newton
+    /// Hessian of the summed eq. 8 over every camera and the shared α, scaled by σ_n².
+    /// ``noise`` as in :meth:`Fit.posterior` (``"estimated"`` uses ``Σ (2n_g − 6)``
+    /// degrees of freedom). A group of one gives :meth:`Fit.posterior`'s.
+    #[pyo3(signature = (noise=None))]
+    fn posterior(
+        &self,
+        py: Python<'_>,
+        noise: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<GroupPosterior> {
+        let noise = parse_noise(noise)?;
+        let post = py
+            .detach(|| {
+                self.prepared
+                    .fitter
+                    .group_posterior(&self.sets, &self.group, noise)
+            })
+            .map_err(fit_error)?;
+        GroupPosterior::new(py, self.model.clone(), post)
     }
 
     fn __len__(&self) -> usize {

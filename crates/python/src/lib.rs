@@ -26,6 +26,7 @@ fn cafm_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<fit::BatchFit>()?;
     m.add_class::<fit::GroupFit>()?;
     m.add_class::<posterior::Posterior>()?;
+    m.add_class::<posterior::GroupPosterior>()?;
     m.add_function(wrap_pyfunction!(dataset::fit_dataset, m)?)?;
     m.add_function(wrap_pyfunction!(dataset::read_landmarks, m)?)?;
     m.add_function(wrap_pyfunction!(dataset::write_mesh, m)?)?;

@@ -2,11 +2,15 @@
 
 use std::sync::Arc;
 
-use cafm::fit::{Covariance, LandmarkNoise, NoiseSource, Posterior as LibPosterior};
+use cafm::fit::{
+    Covariance, GroupPosterior as LibGroupPosterior, LandmarkNoise, NoiseSource,
+    Posterior as LibPosterior,
+};
 use cafm::model::MorphableModel;
 use numpy::PyArrayDyn;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
+use pyo3::types::PyList;
 
 use crate::convert::{array, fit_error};
 
@@ -184,6 +188,86 @@ impl Posterior {
             c.angles.pitch,
             c.angles.yaw,
             c.angles.roll
+        )
+    }
+}
+
+/// The Laplace posterior of a group fit (from :meth:`GroupFit.posterior`): the shared α's
+/// covariance with every camera marginalised, and per image a :class:`Posterior` over that
+/// image's camera and the shared α (the other cameras marginalised).
+#[pyclass(frozen, module = "cafm")]
+pub struct GroupPosterior {
+    noise: f64,
+    source: NoiseSource,
+    alpha: Covariance,
+    images: Vec<Py<Posterior>>,
+}
+
+impl GroupPosterior {
+    pub(crate) fn new(
+        py: Python<'_>,
+        model: Arc<MorphableModel>,
+        inner: LibGroupPosterior,
+    ) -> PyResult<Self> {
+        let images = inner
+            .images()
+            .iter()
+            .map(|p| Py::new(py, Posterior::new(model.clone(), p.clone())))
+            .collect::<PyResult<Vec<_>>>()?;
+        Ok(Self {
+            noise: inner.noise_sigma(),
+            source: inner.noise_source(),
+            alpha: inner.alpha_covariance().clone(),
+            images,
+        })
+    }
+}
+
+#[pymethods]
+impl GroupPosterior {
+    /// σ_n, pixels per coordinate: the one given, or the estimate from every image's
+    /// residuals.
+    #[getter]
+    fn noise_sigma(&self) -> f64 {
+        self.noise
+    }
+
+    /// ``"given"`` or ``"estimated"``.
+    #[getter]
+    fn noise_source(&self) -> &'static str {
+        self.source.as_str()
+    }
+
+    /// Covariance of the shared α, float64 ``(K, K)``, every camera marginalised.
+    #[getter]
+    fn alpha_covariance<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        matrix(py, &self.alpha)
+    }
+
+    /// Posterior sd of each shared αⱼ, ``(K,)``.
+    #[getter]
+    fn alpha_sd<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        let k = self.alpha.dim();
+        let sd: Vec<f64> = (0..k).map(|j| self.alpha.get(j, j).sqrt()).collect();
+        array(py, sd, &[k])
+    }
+
+    /// One :class:`Posterior` per image, in input order (its camera and the shared α).
+    #[getter]
+    fn images<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        PyList::new(py, self.images.iter().map(|p| p.clone_ref(py)))
+    }
+
+    fn __len__(&self) -> usize {
+        self.images.len()
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "<cafm.GroupPosterior {} images, σ_n {:.4} px ({})>",
+            self.images.len(),
+            self.noise,
+            self.source.as_str()
         )
     }
 }

@@ -158,6 +158,38 @@ def test_group_fit_shares_alpha(release):
         release.fit_group(pts[0])
 
 
+def test_group_posterior(release):
+    """A group of one has Fit.posterior's covariance; three views of one cat know its shape
+    better than any one view; each image's posterior is over its own camera."""
+    alpha = release.sample(21)
+    poses = [(5, -25, 2, 140, 250, 240), (-8, 0, -5, 120, 230, 260), (10, 28, 6, 150, 260, 250)]
+    pts = views(release, alpha, poses, noise=1.0, seed=6)
+    one = release.fit_group(pts[:1], image_height=480.0).posterior(noise=2.0)
+    single = release.fit(pts[0], image_height=480.0).posterior(noise=2.0)
+    assert len(one) == 1 and one.noise_source == "given" and one.noise_sigma == 2.0
+    np.testing.assert_allclose(one.alpha_covariance, single.alpha_covariance, rtol=1e-9,
+                               atol=1e-12 * np.abs(single.alpha_covariance).max())
+    np.testing.assert_allclose(one.images[0].covariance, single.covariance, rtol=1e-9,
+                               atol=1e-12 * np.abs(single.covariance).max())
+    group = release.fit_group(pts, image_height=480.0)
+    post = group.posterior()
+    k = release.n_components
+    assert len(post) == 3 and post.alpha_covariance.shape == (k, k)
+    np.testing.assert_allclose(post.alpha_covariance, post.alpha_covariance.T, rtol=1e-12)
+    assert np.all(np.linalg.eigvalsh(post.alpha_covariance) > 0)
+    np.testing.assert_allclose(post.alpha_sd, np.sqrt(np.diag(post.alpha_covariance)))
+    for img, p in zip(post.images, pts):
+        alone = release.fit(p, image_height=480.0).posterior()
+        np.testing.assert_allclose(img.alpha_covariance, post.alpha_covariance, rtol=1e-9)
+        assert np.trace(post.alpha_covariance) < np.trace(alone.alpha_covariance)
+    est = group.posterior(noise="estimated")
+    assert est.noise_source == "estimated"
+    # Σ_g (2·13 − 6) = 60 degrees of freedom.
+    np.testing.assert_allclose(est.noise_sigma ** 2, group.objective / 60, rtol=1e-9)
+    with pytest.raises(ValueError, match="noise"):
+        group.posterior(noise="guess")
+
+
 def test_fit_dataset_robust_loss_equals_fit(release, tmp_path):
     cat9 = data_dir("CAFM_CAT9_DIR")
     summary = cafm.fit_dataset(release, cat9, tmp_path, outputs="params", loss="cauchy",
