@@ -257,11 +257,18 @@ impl<'m> Job<'m> {
                 format!("image height: from the image_height column when given, else {fallback}")
             }
         });
+        let iterations = match o.fit.method {
+            cafm_fit::Method::Paper => format!("{} Algorithm 1 iterations", o.fit.iterations),
+            _ => format!(
+                "Newton steps from {} Algorithm 1 iteration{}",
+                o.fit.start_iterations,
+                if o.fit.start_iterations == 1 { "" } else { "s" }
+            ),
+        };
         lines.push(format!(
-            "fit: method {}, λ = {}, {} iterations, {} threads",
+            "fit: method {}, λ = {}, {iterations}, {} threads",
             method_name(o.fit.method),
             self.fitter.lambda(&o.fit),
-            o.fit.iterations,
             self.threads()
         ));
         lines.push(format!("outputs: {} in {}", o.outputs, o.out.display()));

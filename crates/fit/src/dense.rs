@@ -113,6 +113,80 @@ pub(crate) fn jacobian(
     }
 }
 
+/// Adds to `h` (d × d, full, from [`accumulate`]) the residual curvature of one image,
+/// `Σ rᵢ·∂²rᵢ`, so that it becomes the exact Hessian of ½ × the image's data term (as
+/// `solver::curvature`, over the full α): the pose block E (rotation–rotation from
+/// `exp([ω]×)`'s second-order term; rotation–log f and log f–log f equal to the gradient
+/// `g = jᵀr`, as f multiplies the projection) and the pose–α block `C = cᵀ·B` (r is linear
+/// in α, so there is no α–α term). `r` are the residuals of [`jacobian`] at the same point.
+pub(crate) fn add_curvature(
+    md: &ModelData,
+    im: &Image,
+    pose: &Pose,
+    alpha: &[f64],
+    r: &[f64],
+    g: &[f64],
+    h: &mut [f64],
+) {
+    const NC: usize = 4;
+    let k = md.k;
+    let d = NP + k;
+    let mut e = [[0.0; NP]; NP];
+    let mut c = vec![[0.0; NC]; k];
+    for (l, &i) in im.idx.iter().enumerate() {
+        let x = landmark(md, i, alpha);
+        let sf = im.w[l].sqrt() * pose.f;
+        let mut q = [0.0; 3];
+        for comp in 0..2 {
+            let rk = pose.r[comp];
+            let rr = sf * r[2 * l + comp];
+            for a in 0..3 {
+                q[a] += rr * rk[a];
+            }
+            let rx = rk[0] * x[0] + rk[1] * x[1] + rk[2] * x[2];
+            for j in 0..3 {
+                for m in j..3 {
+                    let mut v = 0.5 * (rk[m] * x[j] + rk[j] * x[m]);
+                    if j == m {
+                        v -= rx;
+                    }
+                    e[j][m] += rr * v;
+                }
+            }
+        }
+        // cⱼ = q × eⱼ for the rotations (Σ rr·(Rₖ × eⱼ)), q itself for log f.
+        let cv = [
+            [0.0, q[2], -q[1]],
+            [-q[2], 0.0, q[0]],
+            [q[1], -q[0], 0.0],
+            q,
+        ];
+        let b = &md.basis[3 * i * k..(3 * i + 3) * k];
+        for (a, ca) in c.iter_mut().enumerate() {
+            for j in 0..NC {
+                ca[j] += cv[j][0] * b[a] + cv[j][1] * b[k + a] + cv[j][2] * b[2 * k + a];
+            }
+        }
+    }
+    for j in 0..NC {
+        e[j][3] += g[j];
+    }
+    for j in 0..NP {
+        for m in j..NP {
+            h[j * d + m] += e[j][m];
+            if m != j {
+                h[m * d + j] += e[j][m];
+            }
+        }
+    }
+    for (a, ca) in c.iter().enumerate() {
+        for j in 0..NC {
+            h[j * d + NP + a] += ca[j];
+            h[(NP + a) * d + j] += ca[j];
+        }
+    }
+}
+
 /// `h += jᵀj` (d × d, full), `g += jᵀr`.
 pub(crate) fn accumulate(j: &[f64], r: &[f64], d: usize, h: &mut [f64], g: &mut [f64]) {
     for (row, &rv) in j.chunks_exact(d).zip(r) {

@@ -1,12 +1,14 @@
 //! One shape from several photos: eq. 8 summed over the images with one α and a camera
 //! each, `Σ_g Σᵢ w_gi‖f_g·Pr·R_g·Xᵢ(α) + t_g − u_gi‖² + λ Σⱼ (αⱼ/σⱼ)²` (λ counted once).
 //!
-//! Levenberg–Marquardt over `(ω_g, log f_g, t_g)` for every image g and the shared α. The
-//! Gauss–Newton matrix is block-arrow: each camera's 6 × 6 block `A_g` couples only to
-//! the α block (through `C_g = J_pgᵀJ_αg`), so the cameras are eliminated one by one onto
-//! the K × K α system `D + (1+μ)Λ − Σ_g C_gᵀA_g'⁻¹C_g` (Schur complement), and each camera
-//! step follows by back-substitution: cost linear in the number of images. Damping as in
-//! the single fit: `μ·diag(A_g)` on the cameras, `μ·Λ` on α.
+//! Damped Newton over `(ω_g, log f_g, t_g)` for every image g and the shared α. The Hessian
+//! is block-arrow: each camera's 6 × 6 block `A_g` couples only to the α block (through
+//! `C_g = J_pgᵀJ_αg` plus the residual curvature, as in the single fit's Newton steps), so
+//! the cameras are eliminated one by one onto the K × K α system
+//! `D + (1+μ)Λ − Σ_g C_gᵀA_g'⁻¹C_g` (Schur complement), and each camera step follows by
+//! back-substitution: cost linear in the number of images. Damping: `μ·diag` of each camera
+//! block's Gauss–Newton part, `μ·Λ` on α; a system that is not positive definite (an
+//! indefinite Hessian far from the minimum) raises μ like a rejected step.
 
 // Index-heavy numeric kernels read clearer (and match the formulas) with explicit indices.
 #![allow(clippy::needless_range_loop)]
@@ -154,7 +156,7 @@ impl Fitter {
     }
 }
 
-/// Block-arrow Levenberg–Marquardt from (poses, alpha) with objective `l`; returns
+/// Block-arrow damped Newton from (poses, alpha) with objective `l`; returns
 /// (trials, converged).
 fn refine_group(
     fitter: &Fitter,
@@ -182,6 +184,8 @@ fn refine_group(
     let mut hs = vec![vec![0.0; d * d]; ng];
     let mut gs = vec![vec![0.0; d]; ng];
     let mut ga = vec![0.0; k];
+    // Each camera block's Gauss–Newton diagonal, for the damping and the gradient test.
+    let mut damp = vec![[0.0; NP]; ng];
     let mut dmat = vec![0.0; k * k];
     let (mut mu, mut nu) = (MU0, 2.0);
     let mut fresh = true;
@@ -201,10 +205,14 @@ fn refine_group(
                 dense::accumulate(&j, &r, d, &mut hs[g], &mut gs[g]);
                 for a in 0..NP {
                     let h = hs[g][a * d + a];
+                    damp[g][a] = h;
                     if h > 0.0 {
                         scaled += gs[g][a] * gs[g][a] / h;
                     }
                 }
+                // Newton: the image's residual curvature (GN alone converged linearly,
+                // slowly where the images disagree, e.g. different heads).
+                dense::add_curvature(md, &images[g], &poses[g], alpha, &r, &gs[g], &mut hs[g]);
                 for a in 0..k {
                     ga[a] += gs[g][NP + a];
                     for b in 0..k {
@@ -220,7 +228,7 @@ fn refine_group(
             fresh = false;
         }
         iterations += 1;
-        let Some((dps, da)) = step(&hs, &gs, &ga, &dmat, &lam, mu, k) else {
+        let Some((dps, da)) = step(&hs, &damp, &gs, &ga, &dmat, &lam, mu, k) else {
             mu *= nu;
             nu *= 2.0;
             if mu >= MAX_DAMPING {
@@ -231,7 +239,7 @@ fn refine_group(
         let new_alpha: Vec<f64> = alpha.iter().zip(&da).map(|(a, d)| a + d).collect();
         let new_poses: Vec<Pose> = poses.iter().zip(&dps).map(|(p, dp)| p.step(dp)).collect();
         let lt = total(&new_poses, &new_alpha);
-        // Gauss–Newton model decrease −(2gᵀδ + δᵀHδ), H undamped.
+        // The quadratic model's decrease −(2gᵀδ + δᵀHδ), H undamped.
         let mut pred = 0.0;
         let mut full = vec![0.0; d];
         for g in 0..ng {
@@ -274,8 +282,13 @@ fn refine_group(
 
 /// The damped block-arrow step: (δp per image, δα), or None if a system is singular.
 #[allow(clippy::type_complexity)]
+#[allow(
+    clippy::too_many_arguments,
+    reason = "the blocks of the system, the damping and its scale"
+)]
 fn step(
     hs: &[Vec<f64>],
+    damp: &[[f64; NP]],
     gs: &[Vec<f64>],
     ga: &[f64],
     dmat: &[f64],
@@ -291,13 +304,13 @@ fn step(
     let mut rhs: Vec<f64> = ga.iter().map(|g| -g).collect();
     let mut xs = Vec::with_capacity(hs.len());
     let mut ys = Vec::with_capacity(hs.len());
-    for (h, g) in hs.iter().zip(gs) {
+    for ((h, g), dg) in hs.iter().zip(gs).zip(damp) {
         let mut a = [0.0; NP * NP];
         for p in 0..NP {
             for q in 0..NP {
                 a[p * NP + q] = h[p * d + q];
             }
-            a[p * NP + p] += mu * h[p * d + p] + PIVOT_FLOOR;
+            a[p * NP + p] += mu * dg[p] + PIVOT_FLOOR;
         }
         let fac = Spd::factor(&a, NP)?;
         // X = A'⁻¹C (6 × K), column by column; y = A'⁻¹g_p.

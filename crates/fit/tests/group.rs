@@ -140,6 +140,54 @@ fn group_errors_are_typed() {
 /// camera and the shared α vanishes (scaled as `exact_is_stationary` does), the reported
 /// objective is the independent one, and it is at most that of the feasible points the
 /// single fits give (each single α, and their mean, with the single fits' cameras).
+/// The scaled gradient of the summed eq. 8 at a group fit, by central differences over
+/// (camera g: ω, log f, t) for every g, then α.
+fn group_scaled_gradient(
+    model: &MorphableModel,
+    scheme: &LandmarkScheme,
+    sets: &[Landmarks],
+    gf: &cafm_fit::GroupFit,
+    lambda: f64,
+) -> f64 {
+    let ng = sets.len();
+    let kc = model.component_count();
+    let cams: Vec<WeakPerspective> = gf.images.iter().map(|r| r.camera).collect();
+    let l = group_objective(model, scheme, sets, &gf.alpha, &cams, lambda);
+    // Gradient over (camera g: ω, log f, t) for every g, then α.
+    let np = NPOSE * ng + kc;
+    let eval = |th: &[f64]| {
+        let mut cs = Vec::new();
+        for g in 0..ng {
+            let mut t = vec![0.0; NPOSE + kc];
+            t[..NPOSE].copy_from_slice(&th[NPOSE * g..NPOSE * (g + 1)]);
+            t[NPOSE..].copy_from_slice(&th[NPOSE * ng..]);
+            cs.push(perturb(&cams[g], &gf.alpha, &t));
+        }
+        let a = cs[0].1.clone();
+        let cams: Vec<_> = cs.into_iter().map(|c| c.0).collect();
+        group_objective(model, scheme, sets, &a, &cams, lambda)
+    };
+    let (mut g, mut h) = (vec![0.0; np], vec![0.0; np]);
+    for k in 0..np {
+        let local = if k < NPOSE * ng { k % NPOSE } else { NPOSE };
+        let step = if local == 4 || local == 5 { 1e-3 } else { 1e-6 };
+        let mut th = vec![0.0; np];
+        th[k] = step;
+        let lp = eval(&th);
+        th[k] = -step;
+        let lm = eval(&th);
+        g[k] = (lp - lm) / (2.0 * step);
+        // Curvature scale for the test: a wider central second difference.
+        let w = 1e3 * step;
+        th[k] = w;
+        let hp = eval(&th);
+        th[k] = -w;
+        let hm = eval(&th);
+        h[k] = ((hp - 2.0 * l + hm) / (w * w)).abs();
+    }
+    scaled_gradient(&g, &h, l)
+}
+
 #[test]
 fn group_is_stationary_and_below_feasible_points() {
     let model = synthetic_model(35, 400, 49);
@@ -181,39 +229,38 @@ fn group_is_stationary_and_below_feasible_points() {
                 gf.objective
             );
         }
-        // Gradient over (camera g: ω, log f, t) for every g, then α.
-        let np = NPOSE * ng + 49;
-        let eval = |th: &[f64]| {
-            let mut cs = Vec::new();
-            for g in 0..ng {
-                let mut t = vec![0.0; NPOSE + 49];
-                t[..NPOSE].copy_from_slice(&th[NPOSE * g..NPOSE * (g + 1)]);
-                t[NPOSE..].copy_from_slice(&th[NPOSE * ng..]);
-                cs.push(perturb(&cams[g], &gf.alpha, &t));
-            }
-            let a = cs[0].1.clone();
-            let cams: Vec<_> = cs.into_iter().map(|c| c.0).collect();
-            group_objective(&model, &scheme, &sets, &a, &cams, lambda)
-        };
-        let (mut g, mut h) = (vec![0.0; np], vec![0.0; np]);
-        for k in 0..np {
-            let local = if k < NPOSE * ng { k % NPOSE } else { NPOSE };
-            let step = if local == 4 || local == 5 { 1e-3 } else { 1e-6 };
-            let mut th = vec![0.0; np];
-            th[k] = step;
-            let lp = eval(&th);
-            th[k] = -step;
-            let lm = eval(&th);
-            g[k] = (lp - lm) / (2.0 * step);
-            // Curvature scale for the test: a wider central second difference.
-            let w = 1e3 * step;
-            th[k] = w;
-            let hp = eval(&th);
-            th[k] = -w;
-            let hm = eval(&th);
-            h[k] = ((hp - 2.0 * l + hm) / (w * w)).abs();
-        }
-        let s = scaled_gradient(&g, &h, l);
+        let s = group_scaled_gradient(&model, &scheme, &sets, &gf, lambda);
+        assert!(s < 1e-5, "case {case}: scaled gradient {s:e}");
+    }
+}
+
+/// Photos of different heads in one group (nothing shares a shape, so the residuals at the
+/// minimum are large): the joint Newton steps still converge, to a stationary point. (The
+/// Gauss–Newton version stopped at the iteration limit on the README's made-up groups.)
+#[test]
+fn a_group_of_different_heads_converges() {
+    let model = synthetic_model(45, 400, 20);
+    let scheme = random_scheme(46, 400, 13);
+    let lambda = 1.0;
+    let fitter = Fitter::new(&model, &scheme, opts(lambda)).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(47);
+    for case in 0..6 {
+        let ng = 3 + case % 3;
+        let sets: Vec<Landmarks> = (0..ng)
+            .map(|g| {
+                let alpha = random_alpha(&mut rng, 20, 1.0);
+                let cam = camera_at(&mut rng, -30.0 + 60.0 * g as f64 / (ng - 1) as f64);
+                observe(&model, &scheme, &alpha, &cam, 1.0, &mut rng)
+            })
+            .collect();
+        let gf = fitter.fit_group(&sets).unwrap();
+        assert_eq!(
+            gf.convergence,
+            cafm_fit::Convergence::Converged,
+            "case {case}: {} iterations",
+            gf.iterations
+        );
+        let s = group_scaled_gradient(&model, &scheme, &sets, &gf, lambda);
         assert!(s < 1e-5, "case {case}: scaled gradient {s:e}");
     }
 }
