@@ -24,7 +24,7 @@ use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
 
 use crate::model_data::Pose;
 use crate::problem::Problem;
-use crate::solver::{MAX_DAMPING, MAX_RATE, NC, NEWTON_MU0, Outcome, newton_step};
+use crate::solver::{Damping, NC, NEWTON_MU0, Outcome, newton_step};
 use crate::{FitError, Landmarks};
 
 /// Problems per batch: one AVX-512 register, two AVX2 or four SSE2/NEON registers.
@@ -908,9 +908,7 @@ fn newton_matrix(
 struct NewtonState {
     pose: Pose,
     l: f64,
-    mu: f64,
-    nu: f64,
-    prev_rel: f64,
+    damping: Damping,
     fresh: bool,
     diag: [f64; NP],
     g: [f64; NP],
@@ -958,9 +956,7 @@ fn newton_stream<N, D>(
     let idle = NewtonState {
         pose: Pose::from_camera(&cafm_camera::WeakPerspective::default()),
         l: 0.0,
-        mu: NEWTON_MU0,
-        nu: 2.0,
-        prev_rel: f64::INFINITY,
+        damping: Damping::new(NEWTON_MU0),
         fresh: false,
         diag: [0.0; NP],
         g: [0.0; NP],
@@ -1075,7 +1071,7 @@ fn newton_stream<N, D>(
                 continue;
             }
             s.iterations += 1;
-            match newton_step(&s.h, &s.g, &s.diag, s.mu) {
+            match newton_step(&s.h, &s.g, &s.diag, s.damping.mu) {
                 Some((_, q)) if s.l - (s.l + q) <= tol.rel_tol * s.l => {
                     s.converged = true;
                     s.active = false;
@@ -1088,7 +1084,8 @@ fn newton_stream<N, D>(
                 None => {}
             }
         }
-        let lt = if tried.contains(&true) {
+        let swapped = tried.contains(&true);
+        let lt = if swapped {
             std::mem::swap(&mut b.coef, &mut b.coeft);
             let tp = Poses::new(&trial_poses);
             shape_step(p, lp, b, &tp);
@@ -1098,12 +1095,8 @@ fn newton_stream<N, D>(
         };
         for (l, s) in st.iter_mut().enumerate() {
             let accepted = tried[l] && lt.0[l] < s.l;
-            if tried[l] && !accepted {
-                // Rejected: the coefficients at the current pose come back.
-                for (c, t) in b.coef.iter_mut().zip(&b.coeft) {
-                    c.0[l] = t.0[l];
-                }
-            } else if !tried[l] && tried.contains(&true) {
+            if swapped && !accepted {
+                // Rejected, or no trial in this lane: the coefficients at its pose come back.
                 for (c, t) in b.coef.iter_mut().zip(&b.coeft) {
                     c.0[l] = t.0[l];
                 }
@@ -1112,38 +1105,21 @@ fn newton_stream<N, D>(
                 continue;
             }
             if accepted {
-                let (lt, pred) = (lt.0[l], pred[l]);
-                let rho = if s.l > pred {
-                    (s.l - lt) / (s.l - pred)
-                } else {
-                    1.0
-                };
-                let rel = (s.l - lt) / s.l;
                 for (x, t) in b.x.iter_mut().zip(&b.xt) {
                     for a in 0..3 {
                         x[a].0[l] = t[a].0[l];
                     }
                 }
                 s.pose = trial_poses[l];
-                s.l = lt;
-                s.mu *= (1.0 - (2.0 * rho - 1.0).powi(3)).max(1.0 / 3.0);
-                s.nu = 2.0;
+                let done = s.damping.accept(s.l, lt.0[l], pred[l], tol.rel_tol);
+                s.l = lt.0[l];
                 s.fresh = true;
-                let rate = rel / s.prev_rel;
-                let settled = s.prev_rel.is_finite() && rate <= MAX_RATE;
-                if rel <= tol.rel_tol || (settled && 3.0 * rel * rate / (1.0 - rate) <= tol.rel_tol)
-                {
+                if done {
                     s.converged = true;
                     s.active = false;
-                    continue;
                 }
-                s.prev_rel = rel;
-            } else {
-                s.mu *= s.nu;
-                s.nu *= 2.0;
-                if s.mu >= MAX_DAMPING || s.mu.is_nan() {
-                    s.active = false;
-                }
+            } else if !s.damping.reject() {
+                s.active = false;
             }
         }
     }

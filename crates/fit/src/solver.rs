@@ -509,6 +509,54 @@ pub(crate) const MU0: f64 = 1e-2;
 /// (a steady, fast linear convergence; slower or erratic progress uses the plain test).
 pub(crate) const MAX_RATE: f64 = 0.1;
 
+/// The damping μ of [`refine`] and [`newton`] (Nielsen's gain-ratio rule) and their
+/// stopping test on accepted steps; the lanes keep one per lane.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Damping {
+    pub mu: f64,
+    nu: f64,
+    /// Relative decrease of the previous accepted step (for the linear-rate stop).
+    prev_rel: f64,
+}
+
+impl Damping {
+    pub fn new(mu0: f64) -> Self {
+        Self {
+            mu: mu0,
+            nu: 2.0,
+            prev_rel: f64::INFINITY,
+        }
+    }
+
+    /// An accepted step from L = `l` to `lt`, the model having predicted `pred`: updates
+    /// μ; true when the fit has converged.
+    pub fn accept(&mut self, l: f64, lt: f64, pred: f64, rel_tol: f64) -> bool {
+        let rho = if l > pred { (l - lt) / (l - pred) } else { 1.0 };
+        let rel = (l - lt) / l;
+        self.mu *= (1.0 - (2.0 * rho - 1.0).powi(3)).max(1.0 / 3.0);
+        self.nu = 2.0;
+        // Near the minimum successive decreases shrink by a steady ratio ρ (Gauss–Newton:
+        // linearly; Newton: faster, so this only errs on the safe side), and the whole
+        // remaining decrease is about rel·ρ/(1−ρ). Stopping when that is below a third of
+        // the tolerance (margin for the rate's drift) saves the step that would only
+        // confirm it.
+        let rate = rel / self.prev_rel;
+        let settled = self.prev_rel.is_finite() && rate <= MAX_RATE;
+        if rel <= rel_tol || (settled && 3.0 * rel * rate / (1.0 - rate) <= rel_tol) {
+            return true;
+        }
+        self.prev_rel = rel;
+        false
+    }
+
+    /// A rejected (or impossible) step: raises μ; false once no trial can change L.
+    pub fn reject(&mut self) -> bool {
+        self.mu *= self.nu;
+        self.nu *= 2.0;
+        !(self.mu >= MAX_DAMPING || self.mu.is_nan())
+    }
+}
+
 /// Levenberg–Marquardt on (ω, log f, t, α) from `start` with coefficients in `b.coef`.
 pub(crate) fn refine(
     p: &Problem,
@@ -522,10 +570,7 @@ pub(crate) fn refine(
     let mut x = std::mem::take(&mut b.x);
     let mut l = p.objective(&pose, &b.coef, &mut x);
     b.x = x;
-    let mut mu = MU0;
-    let mut nu = 2.0;
-    // Relative decrease of the previous accepted step (for the linear-rate stop).
-    let mut prev_rel = f64::INFINITY;
+    let mut damping = Damping::new(MU0);
     let mut fresh = true;
     let mut diag = [0.0; NP];
     let mut iterations = 0;
@@ -544,30 +589,19 @@ pub(crate) fn refine(
             fresh = false;
         }
         iterations += 1;
-        let step = trial(p, b, &pose, mu, &diag);
+        let step = trial(p, b, &pose, damping.mu, &diag);
         let accepted = match step {
             Some((new_pose, lt, pred)) if lt < l => {
-                let rho = if l > pred { (l - lt) / (l - pred) } else { 1.0 };
-                let rel = (l - lt) / l;
                 std::mem::swap(&mut b.coef, &mut b.coeft);
                 std::mem::swap(&mut b.x, &mut b.xt);
                 pose = new_pose;
+                let done = damping.accept(l, lt, pred, rel_tol);
                 l = lt;
-                mu *= (1.0 - (2.0 * rho - 1.0).powi(3)).max(1.0 / 3.0);
-                nu = 2.0;
                 fresh = true;
-                // Near the minimum Gauss–Newton converges linearly (the residual curvature
-                // it ignores): successive decreases shrink by a steady ratio ρ, and the
-                // whole remaining decrease is about rel·ρ/(1−ρ). Stopping when that is
-                // below a third of the tolerance (margin for the rate's drift) saves the
-                // step that would only confirm it.
-                let rate = rel / prev_rel;
-                let settled = prev_rel.is_finite() && rate <= MAX_RATE;
-                if rel <= rel_tol || (settled && 3.0 * rel * rate / (1.0 - rate) <= rel_tol) {
+                if done {
                     converged = true;
                     break;
                 }
-                prev_rel = rel;
                 true
             }
             // At the rounding floor the model itself predicts no useful decrease: done.
@@ -577,12 +611,8 @@ pub(crate) fn refine(
             }
             _ => false,
         };
-        if !accepted {
-            mu *= nu;
-            nu *= 2.0;
-            if mu >= MAX_DAMPING || mu.is_nan() {
-                break;
-            }
+        if !accepted && !damping.reject() {
+            break;
         }
     }
     Outcome {
@@ -855,9 +885,7 @@ pub(crate) fn newton(
         l = p.objective(&pose, &b.coef, &mut x);
         b.x = x;
     }
-    let mut mu = NEWTON_MU0;
-    let mut nu = 2.0;
-    let mut prev_rel = f64::INFINITY;
+    let mut damping = Damping::new(NEWTON_MU0);
     let mut fresh = true;
     let mut diag = [0.0; NP];
     let mut g = [0.0; NP];
@@ -877,7 +905,7 @@ pub(crate) fn newton(
             fresh = false;
         }
         iterations += 1;
-        let step = newton_step(&h, &g, &diag, mu).map(|(dp, q)| (dp, l + q));
+        let step = newton_step(&h, &g, &diag, damping.mu).map(|(dp, q)| (dp, l + q));
         // The Newton decrement: the model's whole remaining decrease.
         if let Some((_, pred)) = step
             && l - pred <= rel_tol * l
@@ -896,22 +924,15 @@ pub(crate) fn newton(
         });
         let accepted = match trial {
             Some((new_pose, lt, pred)) if lt < l => {
-                let rho = if l > pred { (l - lt) / (l - pred) } else { 1.0 };
-                let rel = (l - lt) / l;
                 std::mem::swap(&mut b.x, &mut b.xt);
                 pose = new_pose;
+                let done = damping.accept(l, lt, pred, rel_tol);
                 l = lt;
-                mu *= (1.0 - (2.0 * rho - 1.0).powi(3)).max(1.0 / 3.0);
-                nu = 2.0;
                 fresh = true;
-                // As in `refine`: a steady fast decrease whose remainder is below tolerance.
-                let rate = rel / prev_rel;
-                let settled = prev_rel.is_finite() && rate <= MAX_RATE;
-                if rel <= rel_tol || (settled && 3.0 * rel * rate / (1.0 - rate) <= rel_tol) {
+                if done {
                     converged = true;
                     break;
                 }
-                prev_rel = rel;
                 true
             }
             Some(_) => {
@@ -921,12 +942,8 @@ pub(crate) fn newton(
             }
             None => false,
         };
-        if !accepted {
-            mu *= nu;
-            nu *= 2.0;
-            if mu >= MAX_DAMPING || mu.is_nan() {
-                break;
-            }
+        if !accepted && !damping.reject() {
+            break;
         }
     }
     Outcome {
