@@ -10,6 +10,16 @@
 //! workspace), prints `rust_us_per_fit METHOD µs` lines and writes `rust_objectives.txt`
 //! (`L_paper L_exact` per set).
 
+/// `println!` that ends quietly on a closed stdout (`… | head -1`) instead of panicking.
+macro_rules! out {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        if writeln!(std::io::stdout(), $($t)*).is_err() {
+            std::process::exit(0);
+        }
+    }};
+}
+
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -128,8 +138,8 @@ fn fit(setup: &Setup, dir: &Path, reps: usize) -> Result<(), Error> {
         }
         let fits = (reps.max(1) * sets.len()) as f64;
         let us = t.elapsed().as_secs_f64() * 1e6 / fits;
-        println!("rust_us_per_fit {method:?} {us:.3}");
-        println!(
+        out!("rust_us_per_fit {method:?} {us:.3}");
+        out!(
             "rust_mean_iterations {method:?} {:.2}",
             iterations as f64 / fits
         );

@@ -5,6 +5,16 @@
 //! (ISA: `baseline`, `avx2`, default the dispatcher's choice; `single` fits the same rows
 //! one by one with `Fitter::fit_into`, the same-run reference).
 
+/// `println!` that ends quietly on a closed stdout (`… | head -1`) instead of panicking.
+macro_rules! out {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        if writeln!(std::io::stdout(), $($t)*).is_err() {
+            std::process::exit(0);
+        }
+    }};
+}
+
 use cafm::fit::{
     BatchWorkspace, FitOptions, FitResult, FitWorkspace, Fitter, InstructionSet, Landmarks, Method,
 };
@@ -53,7 +63,7 @@ fn main() {
     } else {
         ws.instruction_set().to_string()
     };
-    println!(
+    out!(
         "{method:?}/{path}: {count} rows × {reps}, {ok} ok, Σ objective {objective:e}, {per:.2} µs/fit"
     );
     // Lane use: rows of one mask go eight at a time in row order, and a batch lasts as
@@ -64,7 +74,7 @@ fn main() {
         used += c.iter().sum::<usize>();
         paid += 8 * c.iter().max().copied().unwrap_or(0);
     }
-    println!(
+    out!(
         "iterations per row {:.2}, lane use {:.1} % (iterations done / lanes × slowest)",
         used as f64 / iters.len().max(1) as f64,
         100.0 * used as f64 / paid.max(1) as f64

@@ -2,6 +2,16 @@
 //! an optional dump of every result to compare two builds for equality up to rounding:
 //! `cargo run --release -p cafm-benches --example fit_timing -- [SECONDS] [DUMP.csv]`.
 
+/// `println!` that ends quietly on a closed stdout (`… | head -1`) instead of panicking.
+macro_rules! out {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        if writeln!(std::io::stdout(), $($t)*).is_err() {
+            std::process::exit(0);
+        }
+    }};
+}
+
 use std::io::Write;
 use std::time::{Duration, Instant};
 
@@ -14,7 +24,7 @@ fn main() {
     let secs: f64 = args.next().and_then(|s| s.parse().ok()).unwrap_or(2.0);
     let dump = args.next();
     let setup = Setup::from_env().expect("bench model");
-    println!("bench model: {}", setup.describe());
+    out!("bench model: {}", setup.describe());
     let fitter = Fitter::new(&setup.model, &setup.scheme, FitOptions::default()).expect("fitter");
     let sets: Vec<_> = setup.sets(256, 1).into_iter().map(|s| s.0).collect();
     let mut ws = FitWorkspace::new();
@@ -48,7 +58,7 @@ fn main() {
             }
             n += sets.len();
         }
-        println!(
+        out!(
             "{method:?}: {:.2} µs/fit, {:.2} iterations/fit",
             start.elapsed().as_secs_f64() * 1e6 / n as f64,
             iters as f64 / sets.len() as f64
