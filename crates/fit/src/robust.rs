@@ -2,8 +2,8 @@
 //! after the plain `Exact` fit ([`fit`]), in two stages.
 //!
 //! 1. [`irls`]: a few rounds that freeze the weights `wᵢ·ρ'(eᵢ)/(2eᵢ)` at the current
-//!    residual distances and run the fast Levenberg–Marquardt refinement on that weighted
-//!    eq. 8. At a fixed point the weighted problem's gradient is the robust objective's,
+//!    residual distances and run `Exact`'s Newton steps ([`solver::newton`]) on that
+//!    weighted eq. 8. At a fixed point the weighted problem's gradient is the robust objective's,
 //!    but plain IRLS converges only linearly, slowly when a point sits where its weight
 //!    changes fast (hundreds of rounds for a Cauchy loss at 10 px on a 50 px outlier).
 //! 2. [`polish`]: the reweighted Gauss–Newton step with the second-order correction of
@@ -95,7 +95,7 @@ pub(crate) fn irls(
                 p.sw[i] = p.w[i].sqrt();
             }
             b.x = std::mem::take(&mut x);
-            o = solver::refine(p, b, &o, max_iter, rel_tol, grad_tol);
+            o = solver::newton(p, b, &o, true, max_iter, rel_tol, grad_tol);
             iterations += o.iterations;
             x = std::mem::take(&mut b.x);
             distances(p, &o, &mut x, &b.coef, &mut e);
@@ -169,7 +169,7 @@ pub(crate) fn fit(
             *sw = w.sqrt();
         }
         b.coef.copy_from_slice(&plain_coef);
-        let o = solver::refine(p, b, &plain, mi, rel, grad);
+        let o = solver::newton(p, b, &plain, true, mi, rel, grad);
         iterations += o.iterations;
         p.alpha(md, &b.coef, &mut a);
         cands.push((o.pose, a.clone()));

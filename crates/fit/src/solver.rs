@@ -1,22 +1,16 @@
-//! The minimisers of eq. 8 on a gathered [`Problem`]: Algorithm 1 ([`paper`]), `Exact`'s
-//! Newton steps on the pose with α eliminated ([`newton`]), and the joint
-//! Levenberg–Marquardt ([`refine`]) that the robust losses' reweighting runs.
+//! The minimisers of eq. 8 on a gathered [`Problem`]: Algorithm 1 ([`paper`]) and `Exact`'s
+//! Newton steps on the pose with α eliminated ([`newton`], which the robust losses'
+//! reweighting also runs).
 //!
-//! All share one linear-algebra core, the shape block with the camera fixed:
-//! `Ja = [√wᵢ·f·R₁₂·Bᵢ]` (2n × K) and `Λ' = (1+μ)·Λ`. Its inverse is never formed:
+//! Both share one linear-algebra core, the shape block with the camera fixed:
+//! `Ja = [√wᵢ·f·R₁₂·Bᵢ]` (2n × K) and `Λ = λ·diag(1/σ²)`. Its inverse is never formed:
 //!
-//! - dual (2n ≤ K): `P = (I + Ja·Λ'⁻¹·Jaᵀ)⁻¹` via a Cholesky of the 2n × 2n matrix
-//!   `I + M/(1+μ)`, `Mᵢⱼ = (f²/λ)·√(wᵢwⱼ)·R₁₂·G₀ᵢⱼ·R₁₂ᵀ` (2 × 2 blocks);
-//! - primal: `H = JaᵀJa + Λ'` (K × K), `P = I − Ja·H⁻¹·Jaᵀ` (Woodbury: the same P).
+//! - dual (2n ≤ K): `P = (I + Ja·Λ⁻¹·Jaᵀ)⁻¹` via a Cholesky of the 2n × 2n matrix `I + M`,
+//!   `Mᵢⱼ = (f²/λ)·√(wᵢwⱼ)·R₁₂·G₀ᵢⱼ·R₁₂ᵀ` (2 × 2 blocks);
+//! - primal: `H = JaᵀJa + Λ` (K × K), `P = I − Ja·H⁻¹·Jaᵀ` (Woodbury: the same P).
 //!
-//! Algorithm 1's shape step (b) is `α = Λ⁻¹Jaᵀ·P·b̃` (dual) = `H⁻¹Jaᵀb̃` (primal).
-//! The Levenberg–Marquardt step of [`refine`] eliminates the shape block by a Schur
-//! complement onto the 6 pose parameters (ω, log f, t): with residuals r, pose Jacobian
-//! Jp and `q = r − Ja·α/(1+μ)`, the reduced system is
-//! `(JpᵀPJp + μ·diag(JpᵀJp))·δp = −JpᵀP·q` and the new shape
-//! `α' = α·μ/(1+μ) − Λ'⁻¹Jaᵀ·P·(q + Jp·δp)`, which is exactly the damped Gauss–Newton
-//! step with Marquardt damping `μ·Λ` on the α block (so only the scalar 1/(1+μ) changes
-//! between trials and M is built once per linearisation point).
+//! Algorithm 1's shape step (b) is `α = Λ⁻¹Jaᵀ·P·b̃` (dual) = `H⁻¹Jaᵀb̃` (primal); the
+//! Newton matrix of the pose is `JpᵀPJp` plus the residual curvature ([`newton_matrix`]).
 
 // Index-heavy numeric kernels read clearer (and match the formulas) with explicit indices.
 #![allow(clippy::needless_range_loop)]
@@ -27,10 +21,10 @@ use crate::problem::{Mode, Problem, zeroed};
 
 /// Number of pose parameters: ω (3), log f, t (2).
 const NP: usize = 6;
-/// Column of the scratch matrices holding the right-hand side next to the 6 Jacobian columns.
-const QCOL: usize = 6;
-/// Row width of the scratch matrices (7 used columns, padded to 8 for SIMD).
+/// Row width of the scratch matrices (the 6 pose columns, padded to 8 for SIMD).
 const W: usize = 8;
+/// The padding column of `Bufs::v` that holds Algorithm 1's right-hand side.
+const QCOL: usize = 6;
 
 /// Scratch buffers reused across fits.
 #[derive(Debug, Clone, Default)]
@@ -40,8 +34,7 @@ pub(crate) struct Bufs {
     pub coef: Vec<f64>,
     pub coeft: Vec<f64>,
     pub coefb: Vec<f64>,
-    /// Dual: M (2n × 2n); primal: JaᵀJa (K × K); upper triangles.
-    base: Vec<f64>,
+    /// The factor of `I + M` (dual, 2n × 2n) or `JaᵀJa + Λ` (primal, K × K), upper triangle.
     chol: Vec<f64>,
     /// Primal: Ja (2n × K).
     ja: Vec<f64>,
@@ -49,7 +42,7 @@ pub(crate) struct Bufs {
     h: Vec<f64>,
     /// Residuals (2n).
     r: Vec<f64>,
-    /// Row-major 2n × W: the pose Jacobian in columns 0..6, then q.
+    /// Row-major 2n × W: the pose Jacobian in columns 0..6.
     v: Vec<f64>,
     /// Row-major sys_len × W: U⁻ᵀ·v (dual) or U⁻ᵀ·Jaᵀ·v (primal).
     y: Vec<f64>,
@@ -73,7 +66,6 @@ impl Bufs {
             (&mut self.coef, cl),
             (&mut self.coeft, cl),
             (&mut self.coefb, cl),
-            (&mut self.base, sl * sl),
             (&mut self.chol, sl * sl),
             (&mut self.r, 2 * n),
             (&mut self.v, W * 2 * n),
@@ -93,12 +85,11 @@ impl Bufs {
 }
 
 /// Builds the pose-dependent part of the shape block (M, or Ja and JaᵀJa), upper triangle,
-/// into `b.base` (kept for several damped factors) or straight into `b.chol` (for
-/// [`factor_undamped`]).
-fn build_base(p: &Problem, b: &mut Bufs, pose: &Pose, into_chol: bool) {
-    let mut out = std::mem::take(if into_chol { &mut b.chol } else { &mut b.base });
+/// into `b.chol` (for [`factor_undamped`]).
+fn build_base(p: &Problem, b: &mut Bufs, pose: &Pose) {
+    let mut out = std::mem::take(&mut b.chol);
     build_into(p, b, pose, &mut out);
-    *(if into_chol { &mut b.chol } else { &mut b.base }) = out;
+    b.chol = out;
 }
 
 fn build_into(p: &Problem, b: &mut Bufs, pose: &Pose, base: &mut [f64]) {
@@ -167,8 +158,8 @@ fn build_into(p: &Problem, b: &mut Bufs, pose: &Pose, base: &mut [f64]) {
     }
 }
 
-/// [`factor`] at μ = 0 on the block [`build_base`] left in `b.chol`: the same bits (the
-/// scalar `M·(1/(1+0))` is `M·1`), without the copy.
+/// The Cholesky of `I + M` (dual) or `JaᵀJa + Λ` (primal) on the block [`build_base`]
+/// left in `b.chol`; false if it is not positive definite.
 fn factor_undamped(p: &Problem, b: &mut Bufs) -> bool {
     let sl = p.sys_len();
     match p.mode {
@@ -178,37 +169,8 @@ fn factor_undamped(p: &Problem, b: &mut Bufs) -> bool {
             }
         }
         Mode::Primal => {
-            // `factor`'s (1 + μ)·λ at μ = 0 is λ exactly.
             for i in 0..sl {
                 b.chol[i * sl + i] += p.lambda / p.sigma2[i];
-            }
-        }
-    }
-    cholesky(&mut b.chol, sl)
-}
-
-/// Cholesky of the damped shape block; false if it is not positive definite.
-fn factor(p: &Problem, b: &mut Bufs, mu: f64) -> bool {
-    let sl = p.sys_len();
-    match p.mode {
-        Mode::Dual => {
-            let d = 1.0 / (1.0 + mu);
-            for i in 0..sl {
-                let (src, dst) = (
-                    &b.base[i * sl + i..(i + 1) * sl],
-                    &mut b.chol[i * sl + i..(i + 1) * sl],
-                );
-                for (o, m) in dst.iter_mut().zip(src) {
-                    *o = m * d;
-                }
-                b.chol[i * sl + i] += 1.0;
-            }
-        }
-        Mode::Primal => {
-            let d = (1.0 + mu) * p.lambda;
-            for i in 0..sl {
-                b.chol[i * sl + i..(i + 1) * sl].copy_from_slice(&b.base[i * sl + i..(i + 1) * sl]);
-                b.chol[i * sl + i] += d / p.sigma2[i];
             }
         }
     }
@@ -242,24 +204,24 @@ fn project(p: &Problem, b: &mut Bufs, cols: std::ops::Range<usize>) {
     forward8(&b.chol, sl, &mut b.y);
 }
 
-/// `G[a][c] = v_aᵀ·P·v_c` for the 7 columns (lower triangle filled).
+/// `G[a][c] = v_aᵀ·P·v_c` for the 6 pose columns (lower triangle filled).
 fn gram_all(p: &Problem, b: &Bufs) -> [[f64; W]; W] {
     let mut g = [[0.0; W]; W];
     for y in b.y.chunks_exact(W) {
-        for a in 0..=QCOL {
+        for a in 0..NP {
             for c in 0..=a {
                 g[a][c] += y[a] * y[c];
             }
         }
     }
     if p.mode == Mode::Primal {
-        for a in 0..=QCOL {
+        for a in 0..NP {
             for c in 0..=a {
                 g[a][c] = -g[a][c];
             }
         }
         for v in b.v.chunks_exact(W) {
-            for a in 0..=QCOL {
+            for a in 0..NP {
                 for c in 0..=a {
                     g[a][c] += v[a] * v[c];
                 }
@@ -269,14 +231,14 @@ fn gram_all(p: &Problem, b: &Bufs) -> [[f64; W]; W] {
     g
 }
 
-/// `delta = Λ'⁻¹·Jaᵀ·P·v` into `b.e` from `b.z = U⁻ᵀ·(…)·v` (as produced by [`project`]).
-fn coef_delta(p: &Problem, b: &mut Bufs, pose: &Pose, mu: f64) {
+/// `delta = Λ⁻¹·Jaᵀ·P·v` into `b.e` from `b.z = U⁻ᵀ·(…)·v`.
+fn coef_delta(p: &Problem, b: &mut Bufs, pose: &Pose) {
     let sl = p.sys_len();
     backward(&b.chol, sl, &mut b.z);
     match p.mode {
         Mode::Dual => {
             let r = &pose.r;
-            let d = pose.f / ((1.0 + mu) * p.lambda);
+            let d = pose.f / p.lambda;
             for i in 0..p.n {
                 let s = d * p.sw[i];
                 let (z0, z1) = (b.z[2 * i], b.z[2 * i + 1]);
@@ -291,7 +253,7 @@ fn coef_delta(p: &Problem, b: &mut Bufs, pose: &Pose, mu: f64) {
 
 /// Algorithm 1 step (b): the ridge solve for the shape with the camera fixed; into `b.coef`.
 fn shape_step(p: &Problem, b: &mut Bufs, pose: &Pose) {
-    build_base(p, b, pose, true);
+    build_base(p, b, pose);
     // I + M and JaᵀJa + Λ are positive definite for λ > 0; a failure means non-finite input.
     if !factor_undamped(p, b) {
         b.coef.fill(f64::NAN);
@@ -324,7 +286,7 @@ fn shape_step(p: &Problem, b: &mut Bufs, pose: &Pose) {
         }
     }
     forward1(&b.chol, sl, &mut b.z);
-    coef_delta(p, b, pose, 0.0);
+    coef_delta(p, b, pose);
     let cl = p.coef_len();
     for (c, e) in b.coef.iter_mut().zip(&b.e[..cl]) {
         *c = -e;
@@ -493,9 +455,6 @@ fn scaled_gradient2(
     }
 }
 
-/// Initial LM damping: Algorithm 1's iterate is often far enough from the minimum that a
-/// smaller μ overshoots (a rejected first step on most sets with 1e-3; 1e-2 measured fewest
-/// trials on the released model).
 /// Damping at which `Exact` gives up on further trials: a step damped by μ·diag is shorter
 /// than the undamped one by a factor of about μ, so at 1e16 it is below f64 resolution of
 /// the parameters and no trial can change L.
@@ -504,13 +463,12 @@ pub(crate) const MAX_DAMPING: f64 = 1e16;
 /// zero (e.g. a translation row with all weights zero) gives a zero step instead of a 0/0
 /// pivot; far below any real curvature, so it changes no other step.
 pub(crate) const PIVOT_FLOOR: f64 = 1e-300;
-pub(crate) const MU0: f64 = 1e-2;
 /// Largest ratio of successive relative decreases for which the linear-rate stop applies
 /// (a steady, fast linear convergence; slower or erratic progress uses the plain test).
 pub(crate) const MAX_RATE: f64 = 0.1;
 
-/// The damping μ of [`refine`] and [`newton`] (Nielsen's gain-ratio rule) and their
-/// stopping test on accepted steps; the lanes keep one per lane.
+/// The damping μ of [`newton`] (Nielsen's gain-ratio rule) and its stopping test on
+/// accepted steps; the lanes keep one per lane.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Damping {
     pub mu: f64,
@@ -555,154 +513,6 @@ impl Damping {
         self.nu *= 2.0;
         !(self.mu >= MAX_DAMPING || self.mu.is_nan())
     }
-}
-
-/// Levenberg–Marquardt on (ω, log f, t, α) from `start` with coefficients in `b.coef`.
-pub(crate) fn refine(
-    p: &Problem,
-    b: &mut Bufs,
-    start: &Outcome,
-    max_iter: usize,
-    rel_tol: f64,
-    grad_tol: f64,
-) -> Outcome {
-    let mut pose = start.pose;
-    let mut x = std::mem::take(&mut b.x);
-    let mut l = p.objective(&pose, &b.coef, &mut x);
-    b.x = x;
-    let mut damping = Damping::new(MU0);
-    let mut fresh = true;
-    let mut diag = [0.0; NP];
-    let mut iterations = 0;
-    let mut converged = false;
-    while iterations < max_iter {
-        if fresh {
-            linearize(p, b, &pose);
-            build_base(p, b, &pose, false);
-            let (g, d) = pose_gradient(b);
-            diag = d;
-            let bound = grad_tol * grad_tol * l;
-            if l <= 0.0 || scaled_gradient2(p, b, &pose, &g, &diag, bound) <= bound {
-                converged = true;
-                break;
-            }
-            fresh = false;
-        }
-        iterations += 1;
-        let step = trial(p, b, &pose, damping.mu, &diag);
-        let accepted = match step {
-            Some((new_pose, lt, pred)) if lt < l => {
-                std::mem::swap(&mut b.coef, &mut b.coeft);
-                std::mem::swap(&mut b.x, &mut b.xt);
-                pose = new_pose;
-                let done = damping.accept(l, lt, pred, rel_tol);
-                l = lt;
-                fresh = true;
-                if done {
-                    converged = true;
-                    break;
-                }
-                true
-            }
-            // At the rounding floor the model itself predicts no useful decrease: done.
-            Some((_, _, pred)) if l - pred <= rel_tol * l => {
-                converged = true;
-                break;
-            }
-            _ => false,
-        };
-        if !accepted && !damping.reject() {
-            break;
-        }
-    }
-    Outcome {
-        pose,
-        objective: l,
-        iterations,
-        converged,
-    }
-}
-
-/// One damped step from the current linearisation; `(pose', L_trial, L_predicted)` with the
-/// trial coefficients in `b.coeft` and shape in `b.xt`, or None if a system was singular.
-fn trial(
-    p: &Problem,
-    b: &mut Bufs,
-    pose: &Pose,
-    mu: f64,
-    diag: &[f64; NP],
-) -> Option<(Pose, f64, f64)> {
-    if !factor(p, b, mu) {
-        return None;
-    }
-    // q = r − Ja·α/(1+μ), with Ja·α = √w·f·R₁₂·(X − m).
-    let d = pose.f / (1.0 + mu);
-    let r = &pose.r;
-    for i in 0..p.n {
-        let (x, m) = (b.x[i], p.m[i]);
-        let dx = [x[0] - m[0], x[1] - m[1], x[2] - m[2]];
-        for k in 0..2 {
-            let a = r[k][0] * dx[0] + r[k][1] * dx[1] + r[k][2] * dx[2];
-            b.v[(2 * i + k) * W + QCOL] = b.r[2 * i + k] - d * p.sw[i] * a;
-        }
-    }
-    project(p, b, 0..QCOL + 1);
-    let g = gram_all(p, b);
-    let mut s = [0.0; NP * NP];
-    let mut rhs = [0.0; NP];
-    for a in 0..NP {
-        for c in 0..=a {
-            s[c * NP + a] = g[a][c];
-        }
-        s[a * NP + a] += mu * diag[a] + PIVOT_FLOOR;
-        rhs[a] = -g[QCOL][a];
-    }
-    if !cholesky(&mut s, NP) {
-        return None;
-    }
-    forward1(&s, NP, &mut rhs);
-    backward(&s, NP, &mut rhs);
-    let dp = rhs;
-    if dp.iter().any(|v| !v.is_finite()) {
-        return None;
-    }
-    // U⁻ᵀ·(…)·(q + Jp·δp) by linearity of the projection.
-    for (z, y) in b.z.iter_mut().zip(b.y.chunks_exact(W)) {
-        let mut acc = y[QCOL];
-        for (ya, dpa) in y[..NP].iter().zip(&dp) {
-            acc += ya * dpa;
-        }
-        *z = acc;
-    }
-    coef_delta(p, b, pose, mu);
-    let keep = mu / (1.0 + mu);
-    let cl = p.coef_len();
-    for ((ct, c), e) in b.coeft.iter_mut().zip(&b.coef).zip(&b.e[..cl]) {
-        *ct = c * keep - e;
-    }
-    let new_pose = pose.step(&dp);
-    let mut xt = std::mem::take(&mut b.xt);
-    let lt = p.objective(&new_pose, &b.coeft, &mut xt);
-    b.xt = xt;
-    // Linear model: ‖r + Jp·δp + Ja·δα‖² + prior(α'), with Ja·δα = √w·f·R₁₂·(X' − X).
-    let mut pred = p.prior(&b.coeft, &b.xt);
-    for i in 0..p.n {
-        let dx = [
-            b.xt[i][0] - b.x[i][0],
-            b.xt[i][1] - b.x[i][1],
-            b.xt[i][2] - b.x[i][2],
-        ];
-        for k in 0..2 {
-            let row = 2 * i + k;
-            let mut v =
-                b.r[row] + pose.f * p.sw[i] * (r[k][0] * dx[0] + r[k][1] * dx[1] + r[k][2] * dx[2]);
-            for (ja, dpa) in b.v[row * W..row * W + NP].iter().zip(&dp) {
-                v += ja * dpa;
-            }
-            pred += v * v;
-        }
-    }
-    Some((new_pose, lt, pred))
 }
 
 /// Initial damping of [`newton`]: its steps are accurate from Algorithm 1's first iterate
@@ -789,9 +599,8 @@ fn curvature(p: &Problem, b: &mut Bufs, pose: &Pose, g: &[f64; NP]) -> [f64; NP 
 /// `L_pα = JpᵀJa + C` and `L_αα = JaᵀJa + λΛ⁻¹` (r is linear in α, so `L_αα` has no
 /// curvature term). By Woodbury, with `P = (I + Ja·Λ·Jaᵀ/λ)⁻¹` (the shape block's factor)
 /// and `h = D·G₀·c/λ` (D the 2n × 3n blocks `√wᵢ·f·R₁₂`, so `Ja = D·B`), this is
-/// `(Jp − h)ᵀ·P·(Jp − h) + E − cᵀ·G₀·c/λ`: the Gauss–Newton Schur complement `JpᵀPJp` of
-/// [`refine`] with the Jacobian columns of rotation and log f shifted by h, plus two small
-/// blocks. The primal path (K × K factor of `L_αα` at hand) forms the first form directly,
+/// `(Jp − h)ᵀ·P·(Jp − h) + E − cᵀ·G₀·c/λ`: the Gauss–Newton Schur complement `JpᵀPJp`
+/// with the Jacobian columns of rotation and log f shifted by h, plus two small blocks. The primal path (K × K factor of `L_αα` at hand) forms the first form directly,
 /// which has no 1/λ terms to cancel when λ is small.
 fn newton_matrix(p: &Problem, b: &mut Bufs, pose: &Pose, g: &[f64; NP]) -> [f64; NP * NP] {
     let mut s = curvature(p, b, pose, g);
@@ -862,8 +671,8 @@ fn newton_matrix(p: &Problem, b: &mut Bufs, pose: &Pose, g: &[f64; NP]) -> [f64;
 /// the pose–α curvature that Gauss–Newton drops), damped Levenberg–Marquardt style
 /// (`μ·diag(JpᵀJp)`, for the rare indefinite start), and evaluates a trial pose through one
 /// shape step, whose factor the next linearisation reuses. Convergence is quadratic where
-/// joint Gauss–Newton ([`refine`]) was linear: on the released model from Algorithm 1's
-/// first iterate, 4–5 steps against 8–11.
+/// the joint Gauss–Newton / Levenberg–Marquardt this replaced was linear: on the released
+/// model from Algorithm 1's first iterate, 4–6 steps against 8–11 from its tenth.
 ///
 /// `b.coef` and `b.x` must hold α*(start.pose) and its shape, and `b.chol` the factor at
 /// that pose, as Algorithm 1's last iterate leaves them (`fresh_start` false); otherwise
