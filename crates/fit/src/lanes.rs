@@ -503,9 +503,8 @@ fn build_base(p: &Problem, lp: &LaneProblem, b: &mut LaneBufs, pose: &Poses) {
     }
 }
 
-/// `solver::factor`, dual, at μ = 0 (all the lanes need) on M as [`build_base`] left it in
-/// `b.chol`: the scalar copy `M·(1/(1+0)) = M·1` changes no bit, so only `+ 1` on the
-/// diagonal remains (and M is never stored twice: 43 KB less per batch).
+/// `solver::factor`, dual: the Cholesky of `I + M`, M as [`build_base`] left it in `b.chol`
+/// (so M is never stored twice).
 #[inline(always)]
 fn factor(p: &Problem, b: &mut LaneBufs) -> Mask {
     let sl = 2 * p.n;

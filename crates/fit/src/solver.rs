@@ -85,14 +85,10 @@ impl Bufs {
 }
 
 /// Builds the pose-dependent part of the shape block (M, or Ja and JaᵀJa), upper triangle,
-/// into `b.chol` (for [`factor_undamped`]).
+/// into `b.chol` (for [`factor`]).
 fn build_base(p: &Problem, b: &mut Bufs, pose: &Pose) {
-    let mut out = std::mem::take(&mut b.chol);
-    build_into(p, b, pose, &mut out);
-    b.chol = out;
-}
-
-fn build_into(p: &Problem, b: &mut Bufs, pose: &Pose, base: &mut [f64]) {
+    // Taken out so that `b.h` and `b.ja` can be written beside it.
+    let mut base = std::mem::take(&mut b.chol);
     let n = p.n;
     let r = &pose.r;
     match p.mode {
@@ -156,11 +152,12 @@ fn build_into(p: &Problem, b: &mut Bufs, pose: &Pose, base: &mut [f64]) {
             }
         }
     }
+    b.chol = base;
 }
 
 /// The Cholesky of `I + M` (dual) or `JaᵀJa + Λ` (primal) on the block [`build_base`]
 /// left in `b.chol`; false if it is not positive definite.
-fn factor_undamped(p: &Problem, b: &mut Bufs) -> bool {
+fn factor(p: &Problem, b: &mut Bufs) -> bool {
     let sl = p.sys_len();
     match p.mode {
         Mode::Dual => {
@@ -175,33 +172,6 @@ fn factor_undamped(p: &Problem, b: &mut Bufs) -> bool {
         }
     }
     cholesky(&mut b.chol, sl)
-}
-
-/// `y[:, cols] = U⁻ᵀ·v[:, cols]` (dual) or `U⁻ᵀ·Jaᵀ·v[:, cols]` (primal).
-fn project(p: &Problem, b: &mut Bufs, cols: std::ops::Range<usize>) {
-    let sl = p.sys_len();
-    match p.mode {
-        Mode::Dual => {
-            for (y, v) in b.y.chunks_exact_mut(W).zip(b.v.chunks_exact(W)) {
-                y[cols.clone()].copy_from_slice(&v[cols.clone()]);
-            }
-        }
-        Mode::Primal => {
-            for y in b.y.chunks_exact_mut(W) {
-                y[cols.clone()].fill(0.0);
-            }
-            for (ja, v) in b.ja.chunks_exact(sl).zip(b.v.chunks_exact(W)) {
-                let v = &v[cols.clone()];
-                for (y, &j) in b.y.chunks_exact_mut(W).zip(ja) {
-                    for (yc, vc) in y[cols.clone()].iter_mut().zip(v) {
-                        *yc += j * vc;
-                    }
-                }
-            }
-        }
-    }
-    // All used columns (the padding column is zero and stays zero).
-    forward8(&b.chol, sl, &mut b.y);
 }
 
 /// `G[a][c] = v_aᵀ·P·v_c` for the 6 pose columns (lower triangle filled).
@@ -255,7 +225,7 @@ fn coef_delta(p: &Problem, b: &mut Bufs, pose: &Pose) {
 fn shape_step(p: &Problem, b: &mut Bufs, pose: &Pose) {
     build_base(p, b, pose);
     // I + M and JaᵀJa + Λ are positive definite for λ > 0; a failure means non-finite input.
-    if !factor_undamped(p, b) {
+    if !factor(p, b) {
         b.coef.fill(f64::NAN);
         return;
     }
@@ -626,7 +596,11 @@ fn newton_matrix(p: &Problem, b: &mut Bufs, pose: &Pose, g: &[f64; NP]) -> [f64;
                     }
                 }
             }
-            project(p, b, 0..NP);
+            // y = U⁻ᵀ·(Jp − h).
+            for (y, v) in b.y.chunks_exact_mut(W).zip(b.v.chunks_exact(W)) {
+                y[..NP].copy_from_slice(&v[..NP]);
+            }
+            forward8(&b.chol, 2 * n, &mut b.y);
         }
         Mode::Primal => {
             // Directly: `y = U⁻ᵀ·(Jaᵀ·Jp + Cᵀ)` with Cᵀ's columns Bᵀcⱼ, so that the Gram
