@@ -140,24 +140,41 @@ impl F8 {
     }
 }
 
-/// [`crate::linalg::dot`] with the same four accumulators; `a` shared by all lanes.
+/// [`crate::linalg::sym_matvec`] per lane: every entry summed in the same column order
+/// (from G's rows, equal to its columns), `B` rows at a time for independent chains.
 #[inline(always)]
-fn dot_s(a: &[f64], b: &[F8]) -> F8 {
-    let n = a.len().min(b.len());
-    let (a, b) = (&a[..n], &b[..n]);
-    let mut acc = [F8::default(); 4];
-    let mut ca = a.chunks_exact(4);
-    let mut cb = b.chunks_exact(4);
-    for (x, y) in (&mut ca).zip(&mut cb) {
-        for j in 0..4 {
-            acc[j] += F8::splat(x[j]) * y[j];
+fn sym_matvec<const J: usize, const B: usize>(
+    g: &[f64],
+    n: usize,
+    v: &[F8],
+    mut emit: impl FnMut(usize, usize, F8),
+) {
+    if n < B {
+        return sym_matvec::<J, 1>(g, n, v, emit);
+    }
+    let mut r0 = 0;
+    while r0 < n {
+        // As in the scalar kernel, the last block ends at n.
+        let start = r0.min(n - B);
+        let mut acc = [[F8::default(); B]; J];
+        // Sliced to length n up front, so that the indexing below needs no checks.
+        let rows: [&[f64]; B] = std::array::from_fn(|q| &g[(start + q) * n..][..n]);
+        let vs: [&[F8]; J] = std::array::from_fn(|j| &v[j * n..][..n]);
+        for col in 0..n {
+            for (a, vj) in acc.iter_mut().zip(&vs) {
+                let vc = vj[col];
+                for (x, row) in a.iter_mut().zip(&rows) {
+                    *x += F8::splat(row[col]) * vc;
+                }
+            }
         }
+        for (j, a) in acc.iter().enumerate() {
+            for (q, &x) in a.iter().enumerate().skip(r0 - start) {
+                emit(j, start + q, x);
+            }
+        }
+        r0 = start + B;
     }
-    let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
-    for (x, y) in ca.remainder().iter().zip(cb.remainder()) {
-        s += F8::splat(*x) * *y;
-    }
-    s
 }
 
 /// [`crate::linalg::dot`] of two lane vectors.
@@ -555,12 +572,9 @@ fn shape_step(p: &Problem, lp: &LaneProblem, b: &mut LaneBufs, pose: &Poses) {
 #[inline(always)]
 fn shape(p: &Problem, coef: &[F8], x: &mut [[F8; 3]]) {
     let n3 = 3 * p.n;
-    for (i, xi) in x.iter_mut().enumerate() {
-        for (a, xa) in xi.iter_mut().enumerate() {
-            let row = &p.g0[(3 * i + a) * n3..(3 * i + a + 1) * n3];
-            *xa = F8::splat(p.m[i][a]) + dot_s(row, coef);
-        }
-    }
+    sym_matvec::<1, 4>(&p.g0, n3, &coef[..n3], |_, row, v| {
+        x[row / 3][row % 3] = F8::splat(p.m[row / 3][row % 3]) + v;
+    });
 }
 
 /// `Problem::prior`, dual.
@@ -770,9 +784,11 @@ fn scaled_gradient2(
                 lambda * b.coef[3 * i + a] + sf * (r[0][a] * b.r[2 * i] + r[1][a] * b.r[2 * i + 1]);
         }
     }
+    let gv = &mut b.gcn;
+    sym_matvec::<1, 4>(&p.g0, n3, &b.e[..n3], |_, row, v| gv[row] = v);
     let mut q = F8::default();
     for row in 0..n3 {
-        q += b.e[row] * dot_s(&p.g0[row * n3..(row + 1) * n3], &b.e[..n3]);
+        q += b.e[row] * b.gcn[row];
     }
     let above: Mask = std::array::from_fn(|l| s.0[l] > bound.0[l]);
     F8::select(above, s, s + q / lambda)
@@ -838,12 +854,10 @@ fn curvature(
     for j in 0..NC {
         e[j * NP + 3] += g[j];
     }
-    for row in 0..n3 {
-        let gr = &p.g0[row * n3..(row + 1) * n3];
-        for j in 0..3 {
-            b.gcn[j * n3 + row] = dot_s(gr, &b.cn[j * n3..(j + 1) * n3]);
-        }
-    }
+    let gcn = &mut b.gcn;
+    sym_matvec::<3, 2>(&p.g0, n3, &b.cn[..3 * n3], |j, row, v| {
+        gcn[j * n3 + row] = v
+    });
     let nl = F8::splat(-p.lambda);
     for i in 0..n {
         for a in 0..3 {

@@ -22,6 +22,58 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
     n
 }
 
+/// `G·v_j` for the exactly symmetric row-major `n × n` matrix `g` and the `J` vectors
+/// `v[j·n..(j+1)·n]`, handed to `emit(j, row, value)` once per entry. Each entry is summed
+/// in column order, `((0 + G_r0·v_0) + G_r1·v_1) + …`, the order the lanes repeat; by
+/// symmetry column c is row c, so the sums run down contiguous rows, `B` outputs per
+/// vector at a time held in registers (a dot product per row is a latency chain of scalar
+/// adds instead).
+#[inline(always)]
+pub(crate) fn sym_matvec<const J: usize, const B: usize>(
+    g: &[f64],
+    n: usize,
+    v: &[f64],
+    mut emit: impl FnMut(usize, usize, f64),
+) {
+    if n < B {
+        for row in 0..n {
+            let mut acc = [0.0f64; J];
+            for col in 0..n {
+                for (j, a) in acc.iter_mut().enumerate() {
+                    *a += g[col * n + row] * v[j * n + col];
+                }
+            }
+            for (j, &a) in acc.iter().enumerate() {
+                emit(j, row, a);
+            }
+        }
+        return;
+    }
+    let mut r0 = 0;
+    while r0 < n {
+        // The last block ends at n, recomputing (identically) rows already emitted.
+        let start = r0.min(n - B);
+        let mut acc = [[0.0f64; B]; J];
+        // Sliced to length n up front, so that the indexing below needs no checks.
+        let vs: [&[f64]; J] = std::array::from_fn(|j| &v[j * n..][..n]);
+        for (col, grow) in g.chunks_exact(n).take(n).enumerate() {
+            let gr: &[f64; B] = grow[start..start + B].try_into().expect("B columns");
+            for (a, vj) in acc.iter_mut().zip(&vs) {
+                let vc = vj[col];
+                for (x, gq) in a.iter_mut().zip(gr) {
+                    *x += gq * vc;
+                }
+            }
+        }
+        for (j, a) in acc.iter().enumerate() {
+            for (q, &x) in a.iter().enumerate().skip(r0 - start) {
+                emit(j, start + q, x);
+            }
+        }
+        r0 = start + B;
+    }
+}
+
 /// In-place Cholesky `A = Uᵀ·U` of the `n × n` row-major symmetric matrix `a`; reads and
 /// writes the upper triangle only (U upper), storing `1/Uₖₖ` on the diagonal so the
 /// triangular solves multiply instead of divide (a division's latency would sit on their
@@ -567,6 +619,53 @@ mod tests {
                     Ok(())
                 })
                 .unwrap();
+        }
+    }
+
+    /// `sym_matvec` is the plain column-order sum, bit for bit, for every n and block
+    /// shape the solver and the lanes use (the last block's overlap included), and each
+    /// entry is emitted exactly once.
+    #[test]
+    fn sym_matvec_is_the_column_order_sum_bit_for_bit() {
+        fn check<const J: usize, const B: usize>(n: usize, g: &[f64], v: &[f64]) {
+            let mut got = vec![f64::NAN; J * n];
+            let mut count = vec![0; J * n];
+            sym_matvec::<J, B>(g, n, v, |j, row, x| {
+                got[j * n + row] = x;
+                count[j * n + row] += 1;
+            });
+            for j in 0..J {
+                for row in 0..n {
+                    let mut want = 0.0;
+                    for col in 0..n {
+                        want += g[col * n + row] * v[j * n + col];
+                    }
+                    let i = j * n + row;
+                    assert_eq!(count[i], 1, "n = {n}, J = {J}, B = {B}, entry {i}");
+                    assert_eq!(
+                        got[i].to_bits(),
+                        want.to_bits(),
+                        "n = {n}, J = {J}, B = {B}"
+                    );
+                }
+            }
+        }
+        let mut rng = TestRng::deterministic_rng(RngAlgorithm::ChaCha);
+        for n in 1..=MAX_N {
+            let mut g = vec![0.0; n * n];
+            for r in 0..n {
+                for c in 0..=r {
+                    let x = f64::from(rng.next_u32()) / f64::from(u32::MAX) - 0.5;
+                    g[r * n + c] = x;
+                    g[c * n + r] = x;
+                }
+            }
+            let v: Vec<f64> = (0..3 * n)
+                .map(|_| f64::from(rng.next_u32()) / f64::from(u32::MAX) - 0.5)
+                .collect();
+            check::<1, 8>(n, &g, &v);
+            check::<3, 4>(n, &g, &v);
+            check::<1, 1>(n, &g, &v);
         }
     }
 }

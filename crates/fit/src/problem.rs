@@ -144,12 +144,9 @@ impl Problem {
         let n3 = 3 * self.n;
         match self.mode {
             Mode::Dual => {
-                for (i, xi) in x.iter_mut().enumerate().take(self.n) {
-                    for (a, xa) in xi.iter_mut().enumerate() {
-                        let row = &self.g0[(3 * i + a) * n3..(3 * i + a + 1) * n3];
-                        *xa = self.m[i][a] + crate::linalg::dot(row, coef);
-                    }
-                }
+                crate::linalg::sym_matvec::<1, 8>(&self.g0, n3, &coef[..n3], |_, row, v| {
+                    x[row / 3][row % 3] = self.m[row / 3][row % 3] + v;
+                });
             }
             Mode::Primal => {
                 let k = self.k;

@@ -15,7 +15,7 @@
 // Index-heavy numeric kernels read clearer (and match the formulas) with explicit indices.
 #![allow(clippy::needless_range_loop)]
 
-use crate::linalg::{backward, cholesky, dot, forward1, forward8};
+use crate::linalg::{backward, cholesky, dot, forward1, forward8, sym_matvec};
 use crate::model_data::Pose;
 use crate::problem::{Mode, Problem, zeroed};
 
@@ -404,9 +404,12 @@ fn scaled_gradient2(
                         + sf * (r[0][a] * b.r[2 * i] + r[1][a] * b.r[2 * i + 1]);
                 }
             }
+            // G₀·v into b.gcn (free here: `curvature` refills it).
+            let gv = &mut b.gcn;
+            sym_matvec::<1, 8>(&p.g0, n3, &b.e[..n3], |_, row, v| gv[row] = v);
             let mut q = 0.0;
             for row in 0..n3 {
-                q += b.e[row] * dot(&p.g0[row * n3..(row + 1) * n3], &b.e[..n3]);
+                q += b.e[row] * b.gcn[row];
             }
             s + q / p.lambda
         }
@@ -541,15 +544,11 @@ fn curvature(p: &Problem, b: &mut Bufs, pose: &Pose, g: &[f64; NP]) -> [f64; NP 
         e[j * NP + 3] += g[j];
     }
     if p.mode == Mode::Dual {
-        // G₀·cⱼ for the rotations, one pass over G₀'s rows.
-        let (c0, rest) = b.cn.split_at(n3);
-        let (c1, c2) = rest.split_at(n3);
-        for row in 0..n3 {
-            let gr = &p.g0[row * n3..(row + 1) * n3];
-            b.gcn[row] = dot(gr, c0);
-            b.gcn[n3 + row] = dot(gr, c1);
-            b.gcn[2 * n3 + row] = dot(gr, &c2[..n3]);
-        }
+        // G₀·cⱼ for the rotations, together.
+        let gcn = &mut b.gcn;
+        sym_matvec::<3, 4>(&p.g0, n3, &b.cn[..3 * n3], |j, row, v| {
+            gcn[j * n3 + row] = v
+        });
         // log f: c₃ = Dᵀr, and at α = α*(p) (zero α-gradient, Bᵀ(Dᵀr) = −λΛ⁻¹α)
         // G₀·Dᵀr = −λ(X − m).
         for i in 0..n {
