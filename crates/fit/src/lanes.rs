@@ -929,6 +929,9 @@ struct NewtonState {
     iterations: usize,
     converged: bool,
     active: bool,
+    /// Just loaded: the next shape step (shared with the other lanes' trials) evaluates
+    /// the start pose, after which the lane is active.
+    loading: bool,
 }
 
 /// Stopping rules of `solver::newton`.
@@ -950,10 +953,12 @@ pub(crate) struct Start {
 /// `solver::newton` on a stream of rows: lane l fits one row at a time, and a lane whose
 /// row has finished (converged, out of iterations or of damping) hands it to `done` and
 /// takes the next row from `next`, which loads the row's observations into the lane of
-/// `lp`. Each lane's arithmetic is the scalar `newton`'s on its row alone, whatever its
-/// mates do: the shared steps (the shape step when a lane is loaded, the linearisation
-/// when any lane needs it) recompute bit for bit what the other lanes already hold, and
-/// the 6 × 6 Newton solve and the stopping rules run per lane with the scalar code.
+/// `lp`. A loaded lane's start pose is evaluated (α*, shape, objective, factor: what
+/// Algorithm 1's last step left in the scalar buffers) by the next shape step, which the
+/// other lanes' trials share, so a refill costs no extra shape step. Each lane's
+/// arithmetic is the scalar `newton`'s on its row alone, whatever its mates do: the
+/// shared linearisation recomputes bit for bit what the other lanes already hold, and the
+/// 6 × 6 Newton solve and the stopping rules run per lane with the scalar code.
 #[inline(always)]
 fn newton_stream<N, D>(
     p: &Problem,
@@ -977,6 +982,7 @@ fn newton_stream<N, D>(
         iterations: 0,
         converged: false,
         active: false,
+        loading: false,
     };
     let mut st = [idle; LANES];
     let mut slot: [Option<Start>; LANES] = [None; LANES];
@@ -988,10 +994,10 @@ fn newton_stream<N, D>(
             }
         }
         // Retire finished rows, refill their lanes.
-        let mut loaded = [false; LANES];
         for l in 0..LANES {
             if let Some(start) = slot[l]
                 && !st[l].active
+                && !st[l].loading
             {
                 let s = &st[l];
                 let o = Outcome {
@@ -1007,33 +1013,17 @@ fn newton_stream<N, D>(
                 match next(lp, l) {
                     Some(start) => {
                         slot[l] = Some(start);
-                        st[l].pose = start.best.pose;
-                        loaded[l] = true;
+                        st[l] = NewtonState {
+                            pose: start.best.pose,
+                            loading: true,
+                            ..idle
+                        };
                     }
                     None => drained = true,
                 }
             }
         }
-        if loaded.contains(&true) {
-            // α*(pose), its shape, objective and factor: what Algorithm 1's last step left
-            // in the scalar buffers (or what `newton` recomputes from another start). The
-            // other lanes get the same bits again (and the factor at their own pose).
-            let poses: [Pose; LANES] = std::array::from_fn(|l| st[l].pose);
-            let pose = Poses::new(&poses);
-            shape_step(p, lp, b, &pose);
-            let l0 = objective(p, lp, &pose, &b.coef, &mut b.x);
-            for l in (0..LANES).filter(|&l| loaded[l]) {
-                st[l] = NewtonState {
-                    l: l0.0[l],
-                    fresh: true,
-                    // The scalar loop's first test, for a limit of 0.
-                    active: tol.max_iter > 0,
-                    ..idle
-                };
-                st[l].pose = poses[l];
-            }
-        }
-        if !st.iter().any(|s| s.active) {
+        if !st.iter().any(|s| s.active || s.loading) {
             if slot.iter().all(Option::is_none) {
                 break;
             }
@@ -1097,7 +1087,8 @@ fn newton_stream<N, D>(
                 None => {}
             }
         }
-        let swapped = tried.contains(&true);
+        let loading: Mask = std::array::from_fn(|l| st[l].loading);
+        let swapped = tried.contains(&true) || loading.contains(&true);
         let lt = if swapped {
             std::mem::swap(&mut b.coef, &mut b.coeft);
             let tp = Poses::new(&trial_poses);
@@ -1107,6 +1098,20 @@ fn newton_stream<N, D>(
             F8::default()
         };
         for (l, s) in st.iter_mut().enumerate() {
+            if s.loading {
+                // The start evaluated: its coefficients stay, its shape is taken.
+                for (x, t) in b.x.iter_mut().zip(&b.xt) {
+                    for a in 0..3 {
+                        x[a].0[l] = t[a].0[l];
+                    }
+                }
+                s.l = lt.0[l];
+                s.fresh = true;
+                s.loading = false;
+                // The scalar loop's first test, for a limit of 0.
+                s.active = tol.max_iter > 0;
+                continue;
+            }
             let accepted = tried[l] && lt.0[l] < s.l;
             if swapped && !accepted {
                 // Rejected, or no trial in this lane: the coefficients at its pose come back.
