@@ -612,6 +612,36 @@ fn objective(p: &Problem, lp: &LaneProblem, pose: &Poses, coef: &[F8], x: &mut [
     data(lp, pose, x) + prior(p, coef, x)
 }
 
+/// Step (a) of `solver::paper` on the lanes `active`: the affine camera of the shapes in
+/// `b.x` into `poses`, laned (the lanes it leaves to the scalar code run it); a lane
+/// whose camera fails gets its error instead.
+#[inline(always)]
+fn cameras(
+    lp: &LaneProblem,
+    b: &mut LaneBufs,
+    active: &[bool; LANES],
+    poses: &mut [Pose; LANES],
+) -> [Option<FitError>; LANES] {
+    let cams = crate::lane_affine::weak_perspective(&b.x, &lp.u, &lp.w);
+    let mut err: [Option<FitError>; LANES] = Default::default();
+    for l in (0..LANES).filter(|&l| active[l]) {
+        let cam = match cams[l] {
+            Some(cam) => Ok(cam),
+            None => {
+                for (xs, x) in b.xs.iter_mut().zip(&b.x) {
+                    *xs = [x[0].0[l], x[1].0[l], x[2].0[l]];
+                }
+                crate::lane_affine::scalar(&b.xs, &lp.ul[l], &lp.wl[l])
+            }
+        };
+        match cam {
+            Ok(cam) => poses[l] = Pose::from_camera(&cam),
+            Err(e) => err[l] = Some(e.into()),
+        }
+    }
+    err
+}
+
 /// One lane's outcome of Algorithm 1: (last, best) as `solver::paper` returns them.
 type PaperOutcome = Result<(Outcome, Outcome), FitError>;
 
@@ -636,29 +666,13 @@ fn paper(
     let mut prev = [f64::INFINITY; LANES];
     let mut poses = [Pose::from_camera(&cafm_camera::WeakPerspective::default()); LANES];
     for it in 1..=iterations {
-        // (a) the affine camera, laned; the lanes it leaves to the scalar code run it.
-        let cams = crate::lane_affine::weak_perspective(&b.x, &lp.u, &lp.w);
-        for l in 0..LANES {
-            if !active[l] {
-                continue;
-            }
-            let cam = match cams[l] {
-                Some(cam) => Ok(cam),
-                None => {
-                    for (xs, x) in b.xs.iter_mut().zip(&b.x) {
-                        *xs = [x[0].0[l], x[1].0[l], x[2].0[l]];
-                    }
-                    crate::lane_affine::scalar(&b.xs, &lp.ul[l], &lp.wl[l])
+        // (a) the affine camera.
+        for (l, e) in cameras(lp, b, &active, &mut poses).into_iter().enumerate() {
+            if let Some(e) = e {
+                if last[l].is_none() {
+                    err[l] = Some(e);
                 }
-            };
-            match cam {
-                Ok(cam) => poses[l] = Pose::from_camera(&cam),
-                Err(e) => {
-                    if last[l].is_none() {
-                        err[l] = Some(e.into());
-                    }
-                    active[l] = false;
-                }
+                active[l] = false;
             }
         }
         if !active.contains(&true) {
@@ -932,6 +946,8 @@ struct NewtonState {
     /// Just loaded: the next shape step (shared with the other lanes' trials) evaluates
     /// the start pose, after which the lane is active.
     loading: bool,
+    /// The start's objective was not finite (Algorithm 1's first iterate failing).
+    failed: bool,
 }
 
 /// Stopping rules of `solver::newton`.
@@ -969,7 +985,7 @@ fn newton_stream<N, D>(
     done: &mut D,
 ) where
     N: FnMut(&mut LaneProblem, usize) -> Option<Start>,
-    D: FnMut(&LaneBufs, usize, Start, Outcome),
+    D: FnMut(&LaneBufs, usize, Start, Result<Outcome, FitError>),
 {
     let idle = NewtonState {
         pose: Pose::from_camera(&cafm_camera::WeakPerspective::default()),
@@ -983,6 +999,7 @@ fn newton_stream<N, D>(
         converged: false,
         active: false,
         loading: false,
+        failed: false,
     };
     let mut st = [idle; LANES];
     let mut slot: [Option<Start>; LANES] = [None; LANES];
@@ -1000,11 +1017,15 @@ fn newton_stream<N, D>(
                 && !st[l].loading
             {
                 let s = &st[l];
-                let o = Outcome {
-                    pose: s.pose,
-                    objective: s.l,
-                    iterations: s.iterations,
-                    converged: s.converged,
+                let o = if s.failed {
+                    Err(FitError::NotFinite)
+                } else {
+                    Ok(Outcome {
+                        pose: s.pose,
+                        objective: s.l,
+                        iterations: s.iterations,
+                        converged: s.converged,
+                    })
                 };
                 done(b, l, start, o);
                 slot[l] = None;
@@ -1099,6 +1120,11 @@ fn newton_stream<N, D>(
         };
         for (l, s) in st.iter_mut().enumerate() {
             if s.loading {
+                s.loading = false;
+                if !lt.0[l].is_finite() {
+                    s.failed = true;
+                    continue;
+                }
                 // The start evaluated: its coefficients stay, its shape is taken.
                 for (x, t) in b.x.iter_mut().zip(&b.xt) {
                     for a in 0..3 {
@@ -1107,7 +1133,6 @@ fn newton_stream<N, D>(
                 }
                 s.l = lt.0[l];
                 s.fresh = true;
-                s.loading = false;
                 // The scalar loop's first test, for a limit of 0.
                 s.active = tol.max_iter > 0;
                 continue;
@@ -1212,6 +1237,32 @@ pub(crate) fn exact_group<E>(
         let lane_rows: [&Landmarks; LANES] =
             std::array::from_fn(|l| chunk[if l < chunk.len() { l } else { 0 }]);
         lp.setup(p, lane_rows);
+        if s.iterations == 1 {
+            // One Algorithm 1 step (the default start): only its camera here, from the
+            // mean shape; its shape step is the stream's evaluation of the start, which
+            // also fails the row as `solver::paper` does if its objective is not finite.
+            for (x, m) in b.x.iter_mut().zip(&p.m) {
+                *x = [F8::splat(m[0]), F8::splat(m[1]), F8::splat(m[2])];
+            }
+            let mut poses = [Pose::from_camera(&cafm_camera::WeakPerspective::default()); LANES];
+            let errs = cameras(lp, b, &[true; LANES], &mut poses);
+            for (l, e) in errs.into_iter().enumerate().take(chunk.len()) {
+                let row = c * LANES + l;
+                match e {
+                    None => {
+                        let best = Outcome {
+                            pose: poses[l],
+                            objective: f64::NAN,
+                            iterations: 1,
+                            converged: false,
+                        };
+                        b.queue.push(Start { row, best });
+                    }
+                    Some(e) => emit(row, Err(e), &[]),
+                }
+            }
+            continue;
+        }
         let out = paper(p, lp, b, s.iterations, s.tol.rel_tol);
         for (l, o) in out.into_iter().enumerate().take(chunk.len()) {
             let row = c * LANES + l;
@@ -1230,7 +1281,11 @@ pub(crate) fn exact_group<E>(
         lp.set_lane(p, l, rows[start.row]);
         Some(start)
     };
-    let mut done = |b: &LaneBufs, l: usize, start: Start, o: Outcome| {
+    let mut done = |b: &LaneBufs, l: usize, start: Start, o: Result<Outcome, FitError>| {
+        let o = match o {
+            Ok(o) => o,
+            Err(e) => return emit(start.row, Err(e), &[]),
+        };
         alpha_one(p, basis, b, l, &mut alpha);
         let o = Outcome {
             iterations: o.iterations + start.best.iterations,

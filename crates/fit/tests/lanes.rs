@@ -151,6 +151,23 @@ fn refilled_lanes_at_the_refinement_limits() {
     }
 }
 
+/// `Exact` from one Algorithm 1 step (the default: the lanes compute only its camera and
+/// leave its shape step to the Newton stream) and from several (the whole lane Algorithm 1
+/// first).
+#[test]
+fn exact_from_one_or_several_algorithm_1_steps() {
+    let (model, scheme) = thirteen(49);
+    let fitter = Fitter::new(&model, &scheme, FitOptions::default()).unwrap();
+    let lms = rows(&model, &scheme, 29, 6);
+    for start in [1, 2, 5] {
+        let o = FitOptions {
+            start_iterations: start,
+            ..opts(Method::Exact)
+        };
+        check(&fitter, &lms, &o);
+    }
+}
+
 #[test]
 fn a_failing_row_does_not_disturb_its_lane_mates() {
     let (model, scheme) = thirteen(49);
@@ -163,9 +180,19 @@ fn a_failing_row_does_not_disturb_its_lane_mates() {
     // Invalid rows: the single-row path's typed errors.
     lms[9].points[0] = Some([f64::NAN, 1.0]);
     lms[11] = Landmarks::new(vec![None; 13]);
+    // Coordinates near f64's limit: the objectives overflow (NotFinite, as row by row).
+    for p in lms[13].points.iter_mut().flatten() {
+        p[0] *= 1e160;
+        p[1] *= 1e160;
+    }
     for method in [Method::Paper, Method::Exact] {
         let o = opts(method);
         let out = fitter.fit_many(&lms, &o);
+        assert!(
+            matches!(out[13], Err(FitError::NotFinite)),
+            "row 13: {:?}",
+            out[13]
+        );
         for i in [2, 5, 9, 11] {
             assert!(out[i].is_err(), "row {i}: {:?}", out[i]);
         }
