@@ -141,16 +141,17 @@ impl F8 {
 }
 
 /// [`crate::linalg::sym_matvec`] per lane: every entry summed in the same column order
-/// (from G's rows, equal to its columns), `B` rows at a time for independent chains.
+/// (from G's rows, equal to its columns; the same `CROSS` terms left out), `B` rows at a
+/// time for independent chains.
 #[inline(always)]
-fn sym_matvec<const J: usize, const B: usize>(
+fn sym_matvec<const J: usize, const B: usize, const CROSS: bool>(
     g: &[f64],
     n: usize,
     v: &[F8],
     mut emit: impl FnMut(usize, usize, F8),
 ) {
     if n < B {
-        return sym_matvec::<J, 1>(g, n, v, emit);
+        return sym_matvec::<J, 1, CROSS>(g, n, v, emit);
     }
     let mut r0 = 0;
     while r0 < n {
@@ -160,11 +161,34 @@ fn sym_matvec<const J: usize, const B: usize>(
         // Sliced to length n up front, so that the indexing below needs no checks.
         let rows: [&[f64]; B] = std::array::from_fn(|q| &g[(start + q) * n..][..n]);
         let vs: [&[F8]; J] = std::array::from_fn(|j| &v[j * n..][..n]);
-        for col in 0..n {
-            for (a, vj) in acc.iter_mut().zip(&vs) {
-                let vc = vj[col];
-                for (x, row) in a.iter_mut().zip(&rows) {
-                    *x += F8::splat(row[col]) * vc;
+        #[inline(always)]
+        fn axpy<const B: usize>(acc: &mut [F8; B], rows: &[&[f64]; B], col: usize, v: F8) {
+            for (x, row) in acc.iter_mut().zip(rows) {
+                *x += F8::splat(row[col]) * v;
+            }
+        }
+        if CROSS && J == 3 && n.is_multiple_of(3) {
+            // As in the scalar kernel: column 3i + a feeds the two vectors j ≠ a.
+            let (mut a0, mut a1, mut a2) =
+                ([F8::default(); B], [F8::default(); B], [F8::default(); B]);
+            let (v0, v1, v2) = (vs[0], vs[1 % J], vs[2 % J]);
+            for c in (0..n).step_by(3) {
+                axpy(&mut a1, &rows, c, v1[c]);
+                axpy(&mut a2, &rows, c, v2[c]);
+                axpy(&mut a0, &rows, c + 1, v0[c + 1]);
+                axpy(&mut a2, &rows, c + 1, v2[c + 1]);
+                axpy(&mut a0, &rows, c + 2, v0[c + 2]);
+                axpy(&mut a1, &rows, c + 2, v1[c + 2]);
+            }
+            acc[0] = a0;
+            acc[1 % J] = a1;
+            acc[2 % J] = a2;
+        } else {
+            for col in 0..n {
+                for (j, (a, vj)) in acc.iter_mut().zip(&vs).enumerate() {
+                    if !(CROSS && j == col % 3) {
+                        axpy(a, &rows, col, vj[col]);
+                    }
                 }
             }
         }
@@ -572,7 +596,7 @@ fn shape_step(p: &Problem, lp: &LaneProblem, b: &mut LaneBufs, pose: &Poses) {
 #[inline(always)]
 fn shape(p: &Problem, coef: &[F8], x: &mut [[F8; 3]]) {
     let n3 = 3 * p.n;
-    sym_matvec::<1, 4>(&p.g0, n3, &coef[..n3], |_, row, v| {
+    sym_matvec::<1, 4, false>(&p.g0, n3, &coef[..n3], |_, row, v| {
         x[row / 3][row % 3] = F8::splat(p.m[row / 3][row % 3]) + v;
     });
 }
@@ -799,7 +823,7 @@ fn scaled_gradient2(
         }
     }
     let gv = &mut b.gcn;
-    sym_matvec::<1, 4>(&p.g0, n3, &b.e[..n3], |_, row, v| gv[row] = v);
+    sym_matvec::<1, 4, false>(&p.g0, n3, &b.e[..n3], |_, row, v| gv[row] = v);
     let mut q = F8::default();
     for row in 0..n3 {
         q += b.e[row] * b.gcn[row];
@@ -869,7 +893,7 @@ fn curvature(
         e[j * NP + 3] += g[j];
     }
     let gcn = &mut b.gcn;
-    sym_matvec::<3, 2>(&p.g0, n3, &b.cn[..3 * n3], |j, row, v| {
+    sym_matvec::<3, 2, true>(&p.g0, n3, &b.cn[..3 * n3], |j, row, v| {
         gcn[j * n3 + row] = v
     });
     let nl = F8::splat(-p.lambda);

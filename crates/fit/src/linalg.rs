@@ -28,8 +28,12 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
 /// symmetry column c is row c, so the sums run down contiguous rows, `B` outputs per
 /// vector at a time held in registers (a dot product per row is a latency chain of scalar
 /// adds instead).
+///
+/// `CROSS` (with J = 3) is for the rotation curvature vectors `cⱼ = (qᵢ × eⱼ)ᵢ`, whose
+/// entries `3i + j` are zero: those terms are left out of vector j's sums (a third of
+/// the products; adding an exact zero changes no sum but the sign of a zero).
 #[inline(always)]
-pub(crate) fn sym_matvec<const J: usize, const B: usize>(
+pub(crate) fn sym_matvec<const J: usize, const B: usize, const CROSS: bool>(
     g: &[f64],
     n: usize,
     v: &[f64],
@@ -40,7 +44,9 @@ pub(crate) fn sym_matvec<const J: usize, const B: usize>(
             let mut acc = [0.0f64; J];
             for col in 0..n {
                 for (j, a) in acc.iter_mut().enumerate() {
-                    *a += g[col * n + row] * v[j * n + col];
+                    if !(CROSS && j == col % 3) {
+                        *a += g[col * n + row] * v[j * n + col];
+                    }
                 }
             }
             for (j, &a) in acc.iter().enumerate() {
@@ -56,12 +62,33 @@ pub(crate) fn sym_matvec<const J: usize, const B: usize>(
         let mut acc = [[0.0f64; B]; J];
         // Sliced to length n up front, so that the indexing below needs no checks.
         let vs: [&[f64]; J] = std::array::from_fn(|j| &v[j * n..][..n]);
-        for (col, grow) in g.chunks_exact(n).take(n).enumerate() {
-            let gr: &[f64; B] = grow[start..start + B].try_into().expect("B columns");
-            for (a, vj) in acc.iter_mut().zip(&vs) {
-                let vc = vj[col];
-                for (x, gq) in a.iter_mut().zip(gr) {
-                    *x += gq * vc;
+        if CROSS && J == 3 && n.is_multiple_of(3) {
+            // Column 3i + a feeds the two vectors j ≠ a; the accumulators as locals, which
+            // stay in registers.
+            let (mut a0, mut a1, mut a2) = ([0.0f64; B], [0.0f64; B], [0.0f64; B]);
+            let (v0, v1, v2) = (vs[0], vs[1 % J], vs[2 % J]);
+            for (i, g3) in g.chunks_exact(3 * n).take(n / 3).enumerate() {
+                let c = 3 * i;
+                let r0: &[f64; B] = g3[start..][..B].try_into().expect("B columns");
+                let r1: &[f64; B] = g3[n + start..][..B].try_into().expect("B columns");
+                let r2: &[f64; B] = g3[2 * n + start..][..B].try_into().expect("B columns");
+                axpy(&mut a1, r0, v1[c]);
+                axpy(&mut a2, r0, v2[c]);
+                axpy(&mut a0, r1, v0[c + 1]);
+                axpy(&mut a2, r1, v2[c + 1]);
+                axpy(&mut a0, r2, v0[c + 2]);
+                axpy(&mut a1, r2, v1[c + 2]);
+            }
+            acc[0] = a0;
+            acc[1 % J] = a1;
+            acc[2 % J] = a2;
+        } else {
+            for (col, grow) in g.chunks_exact(n).take(n).enumerate() {
+                let gr: &[f64; B] = grow[start..start + B].try_into().expect("B columns");
+                for (j, (a, vj)) in acc.iter_mut().zip(&vs).enumerate() {
+                    if !(CROSS && j == col % 3) {
+                        axpy(a, gr, vj[col]);
+                    }
                 }
             }
         }
@@ -71,6 +98,14 @@ pub(crate) fn sym_matvec<const J: usize, const B: usize>(
             }
         }
         r0 = start + B;
+    }
+}
+
+/// `acc += g·v` elementwise.
+#[inline(always)]
+fn axpy<const B: usize>(acc: &mut [f64; B], g: &[f64; B], v: f64) {
+    for (x, gq) in acc.iter_mut().zip(g) {
+        *x += gq * v;
     }
 }
 
@@ -623,14 +658,18 @@ mod tests {
     }
 
     /// `sym_matvec` is the plain column-order sum, bit for bit, for every n and block
-    /// shape the solver and the lanes use (the last block's overlap included), and each
-    /// entry is emitted exactly once.
+    /// shape the solver and the lanes use (the last block's overlap included, and the
+    /// `CROSS` terms left out), and each entry is emitted exactly once.
     #[test]
     fn sym_matvec_is_the_column_order_sum_bit_for_bit() {
-        fn check<const J: usize, const B: usize>(n: usize, g: &[f64], v: &[f64]) {
+        fn check<const J: usize, const B: usize, const CROSS: bool>(
+            n: usize,
+            g: &[f64],
+            v: &[f64],
+        ) {
             let mut got = vec![f64::NAN; J * n];
             let mut count = vec![0; J * n];
-            sym_matvec::<J, B>(g, n, v, |j, row, x| {
+            sym_matvec::<J, B, CROSS>(g, n, v, |j, row, x| {
                 got[j * n + row] = x;
                 count[j * n + row] += 1;
             });
@@ -638,7 +677,9 @@ mod tests {
                 for row in 0..n {
                     let mut want = 0.0;
                     for col in 0..n {
-                        want += g[col * n + row] * v[j * n + col];
+                        if !(CROSS && col % 3 == j) {
+                            want += g[col * n + row] * v[j * n + col];
+                        }
                     }
                     let i = j * n + row;
                     assert_eq!(count[i], 1, "n = {n}, J = {J}, B = {B}, entry {i}");
@@ -663,9 +704,11 @@ mod tests {
             let v: Vec<f64> = (0..3 * n)
                 .map(|_| f64::from(rng.next_u32()) / f64::from(u32::MAX) - 0.5)
                 .collect();
-            check::<1, 8>(n, &g, &v);
-            check::<3, 4>(n, &g, &v);
-            check::<1, 1>(n, &g, &v);
+            check::<1, 8, false>(n, &g, &v);
+            check::<3, 4, false>(n, &g, &v);
+            check::<1, 1, false>(n, &g, &v);
+            check::<3, 4, true>(n, &g, &v);
+            check::<3, 1, true>(n, &g, &v);
         }
     }
 }

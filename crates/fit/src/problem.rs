@@ -144,7 +144,7 @@ impl Problem {
         let n3 = 3 * self.n;
         match self.mode {
             Mode::Dual => {
-                crate::linalg::sym_matvec::<1, 8>(&self.g0, n3, &coef[..n3], |_, row, v| {
+                crate::linalg::sym_matvec::<1, 8, false>(&self.g0, n3, &coef[..n3], |_, row, v| {
                     x[row / 3][row % 3] = self.m[row / 3][row % 3] + v;
                 });
             }

@@ -406,7 +406,7 @@ fn scaled_gradient2(
             }
             // G₀·v into b.gcn (free here: `curvature` refills it).
             let gv = &mut b.gcn;
-            sym_matvec::<1, 8>(&p.g0, n3, &b.e[..n3], |_, row, v| gv[row] = v);
+            sym_matvec::<1, 8, false>(&p.g0, n3, &b.e[..n3], |_, row, v| gv[row] = v);
             let mut q = 0.0;
             for row in 0..n3 {
                 q += b.e[row] * b.gcn[row];
@@ -546,7 +546,7 @@ fn curvature(p: &Problem, b: &mut Bufs, pose: &Pose, g: &[f64; NP]) -> [f64; NP 
     if p.mode == Mode::Dual {
         // G₀·cⱼ for the rotations, together.
         let gcn = &mut b.gcn;
-        sym_matvec::<3, 4>(&p.g0, n3, &b.cn[..3 * n3], |j, row, v| {
+        sym_matvec::<3, 4, true>(&p.g0, n3, &b.cn[..3 * n3], |j, row, v| {
             gcn[j * n3 + row] = v
         });
         // log f: c₃ = Dᵀr, and at α = α*(p) (zero α-gradient, Bᵀ(Dᵀr) = −λΛ⁻¹α)
