@@ -310,18 +310,18 @@ fn forward1(u: &[F8], n: usize, y: &mut [F8]) {
     }
 }
 
-/// [`crate::linalg::forward8`] on the seven used columns (the eighth is zero padding).
+/// [`crate::linalg::forward8`] on the six pose columns (the seventh is left as it is).
 #[inline(always)]
-fn forward7(u: &[F8], n: usize, y: &mut [[F8; 7]]) {
+fn forward6(u: &[F8], n: usize, y: &mut [[F8; 7]]) {
     for i in 0..n {
         let row = &u[i * n..(i + 1) * n];
         let inv = row[i];
-        for v in y[i].iter_mut() {
+        for v in y[i][..NP].iter_mut() {
             *v *= inv;
         }
-        let yi = y[i];
+        let yi: [F8; NP] = std::array::from_fn(|c| y[i][c]);
         for (yj, &uij) in y[i + 1..n].iter_mut().zip(&row[i + 1..]) {
-            for (a, b) in yj.iter_mut().zip(&yi) {
+            for (a, b) in yj[..NP].iter_mut().zip(&yi) {
                 *a -= uij * *b;
             }
         }
@@ -937,7 +937,7 @@ fn newton_matrix(
         }
     }
     b.y.copy_from_slice(&b.v);
-    forward7(&b.chol, 2 * n, &mut b.y);
+    forward6(&b.chol, 2 * n, &mut b.y);
     let mut gm = [[F8::default(); NP]; NP];
     for y in &b.y {
         for a in 0..NP {

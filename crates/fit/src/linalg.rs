@@ -240,20 +240,21 @@ pub(crate) fn forward(
     }
 }
 
-/// The (test-only) general `forward` solve for all 8 columns of a row-major `n × 8` matrix
-/// (fixed width, so each row update is four 2-wide vector operations).
-pub(crate) fn forward8(u: &[f64], n: usize, y: &mut [f64]) {
+/// The general `forward` solve (tested against it) for the first `C` of the 8 columns of
+/// a row-major `n × 8` matrix (fixed width, so each row update is a few 2-wide vector
+/// operations; the solver's pose Jacobian uses 6, the rest is padding left as it is).
+pub(crate) fn forward8<const C: usize>(u: &[f64], n: usize, y: &mut [f64]) {
     for i in 0..n {
         let row = &u[i * n..(i + 1) * n];
         let inv = row[i];
         let (head, tail) = y.split_at_mut((i + 1) * 8);
-        let yi: &mut [f64; 8] = (&mut head[i * 8..]).try_into().expect("8 columns");
+        let yi: &mut [f64; C] = (&mut head[i * 8..i * 8 + C]).try_into().expect("C columns");
         for v in yi.iter_mut() {
             *v *= inv;
         }
         let yi = *yi;
         for (yj, &uij) in tail.chunks_exact_mut(8).zip(&row[i + 1..]) {
-            for (a, b) in yj.iter_mut().zip(&yi) {
+            for (a, b) in yj[..C].iter_mut().zip(&yi) {
                 *a -= uij * b;
             }
         }
@@ -594,11 +595,18 @@ mod tests {
                 // forward8.
                 let b8 = &b[..n * 8];
                 let mut y8 = b8.to_vec();
-                forward8(&u, n, &mut y8);
+                forward8::<8>(&u, n, &mut y8);
                 for c in 0..8 {
                     let want = reference_lower_solve(&l, n, &column(b8, 8, c));
                     let e = rel_diff(&column(&y8, 8, c), &want);
                     prop_assert!(e <= tol, "forward8 n = {n}, column {c}: {e:e} > {tol:e}");
+                }
+                // The solver's six: the same columns, the padding untouched.
+                let mut y6 = b8.to_vec();
+                forward8::<6>(&u, n, &mut y6);
+                for (i, (r6, r8)) in y6.chunks_exact(8).zip(y8.chunks_exact(8)).enumerate() {
+                    prop_assert_eq!(&r6[..6], &r8[..6], "forward8::<6> n = {}, row {}", n, i);
+                    prop_assert_eq!(&r6[6..], &b8[i * 8 + 6..i * 8 + 8]);
                 }
                 // forward on columns start..end of a width-`width` matrix.
                 let start = c0 % width;

@@ -599,7 +599,7 @@ fn newton_matrix(p: &Problem, b: &mut Bufs, pose: &Pose, g: &[f64; NP]) -> [f64;
             for (y, v) in b.y.chunks_exact_mut(W).zip(b.v.chunks_exact(W)) {
                 y[..NP].copy_from_slice(&v[..NP]);
             }
-            forward8(&b.chol, 2 * n, &mut b.y);
+            forward8::<NP>(&b.chol, 2 * n, &mut b.y);
         }
         Mode::Primal => {
             // Directly: `y = U⁻ᵀ·(Jaᵀ·Jp + Cᵀ)` with Cᵀ's columns Bᵀcⱼ, so that the Gram
@@ -624,7 +624,7 @@ fn newton_matrix(p: &Problem, b: &mut Bufs, pose: &Pose, g: &[f64; NP]) -> [f64;
                     }
                 }
             }
-            forward8(&b.chol, k, &mut b.y);
+            forward8::<NP>(&b.chol, k, &mut b.y);
         }
     }
     let gm = gram_all(p, b);
