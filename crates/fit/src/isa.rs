@@ -57,6 +57,37 @@ impl std::fmt::Display for InstructionSet {
     }
 }
 
+/// A single-fit kernel call for [`widest`]: `run` must be `#[inline(always)]` and call
+/// only `#[inline(always)]` code, so that all of it is compiled into the dispatched copy
+/// (a closure would stay an out-of-line baseline function).
+pub(crate) trait SingleKernel {
+    type Output;
+    fn run(self) -> Self::Output;
+}
+
+/// Runs `k` inside a function compiled for the widest set this CPU has, so that the
+/// single-fit kernels (the 26 × 26 Cholesky, its solves) get AVX2 when there is one. The
+/// instructions differ only in width: no fused multiply-add (Rust never contracts), so
+/// every set gives the same bits. The CPU check is a cached load, far below the cost of
+/// one kernel.
+#[inline(always)]
+pub(crate) fn widest<K: SingleKernel>(k: K) -> K::Output {
+    struct Call<K>(K);
+    impl<K: SingleKernel> pulp::WithSimd for Call<K> {
+        type Output = K::Output;
+
+        #[inline(always)]
+        fn with_simd<S: pulp::Simd>(self, _simd: S) -> K::Output {
+            self.0.run()
+        }
+    }
+    #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
+    if let Some(simd) = pulp::x86::V3::try_new() {
+        return pulp::Simd::vectorize(simd, Call(k));
+    }
+    k.run()
+}
+
 /// One batch's arguments, for `pulp`'s dispatch.
 struct Kernel<'a> {
     p: &'a Problem,

@@ -2,7 +2,7 @@
 //! unknowns on the hot path, where hand-rolled loops beat a general library call.
 
 /// Dot product with four accumulators (so the compiler can keep several FMAs in flight).
-#[inline]
+#[inline(always)]
 pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
     let n = a.len().min(b.len());
     let (a, b) = (&a[..n], &b[..n]);
@@ -116,6 +116,20 @@ fn axpy<const B: usize>(acc: &mut [f64; B], g: &[f64; B], v: f64) {
 /// contiguous row tails (no reductions, one division per row). Returns false if `A` is
 /// not (numerically) positive definite, leaving `a` partly overwritten.
 pub(crate) fn cholesky(a: &mut [f64], n: usize) -> bool {
+    struct K<'a>(&'a mut [f64], usize);
+    impl crate::isa::SingleKernel for K<'_> {
+        type Output = bool;
+        #[inline(always)]
+        fn run(self) -> bool {
+            cholesky_kernel(self.0, self.1)
+        }
+    }
+    crate::isa::widest(K(a, n))
+}
+
+/// [`cholesky`]'s body, inlined into the dispatched copy.
+#[inline(always)]
+fn cholesky_kernel(a: &mut [f64], n: usize) -> bool {
     // Pivots in blocks of 4: each trailing row is read and written once per four rank-1
     // updates (the memory traffic dominates at this size). `((x − a·u) − b·v) − …` is the
     // same arithmetic, in the same order, as the single updates.
@@ -244,6 +258,20 @@ pub(crate) fn forward(
 /// a row-major `n × 8` matrix (fixed width, so each row update is a few 2-wide vector
 /// operations; the solver's pose Jacobian uses 6, the rest is padding left as it is).
 pub(crate) fn forward8<const C: usize>(u: &[f64], n: usize, y: &mut [f64]) {
+    struct K<'a, const C: usize>(&'a [f64], usize, &'a mut [f64]);
+    impl<const C: usize> crate::isa::SingleKernel for K<'_, C> {
+        type Output = ();
+        #[inline(always)]
+        fn run(self) {
+            forward8_kernel::<C>(self.0, self.1, self.2)
+        }
+    }
+    crate::isa::widest(K::<C>(u, n, y))
+}
+
+/// [`forward8`]'s body, inlined into the dispatched copy.
+#[inline(always)]
+fn forward8_kernel<const C: usize>(u: &[f64], n: usize, y: &mut [f64]) {
     for i in 0..n {
         let row = &u[i * n..(i + 1) * n];
         let inv = row[i];
@@ -262,6 +290,7 @@ pub(crate) fn forward8<const C: usize>(u: &[f64], n: usize, y: &mut [f64]) {
 }
 
 /// Solves `Uᵀ·y = b` in place for one contiguous vector (axpy form on rows of U).
+#[inline(always)]
 pub(crate) fn forward1(u: &[f64], n: usize, y: &mut [f64]) {
     for i in 0..n {
         let row = &u[i * n..(i + 1) * n];
@@ -274,6 +303,7 @@ pub(crate) fn forward1(u: &[f64], n: usize, y: &mut [f64]) {
 }
 
 /// Solves `U·x = y` in place (`y` becomes x), U from [`cholesky`].
+#[inline(always)]
 pub(crate) fn backward(u: &[f64], n: usize, y: &mut [f64]) {
     for i in (0..n).rev() {
         let row = &u[i * n..(i + 1) * n];

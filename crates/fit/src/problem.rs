@@ -140,6 +140,7 @@ impl Problem {
     }
 
     /// Landmark positions `X = m + B·α` of the state `coef`.
+    #[inline(always)]
     pub fn shape(&self, coef: &[f64], x: &mut [[f64; 3]]) {
         let n3 = 3 * self.n;
         match self.mode {
@@ -161,6 +162,7 @@ impl Problem {
     }
 
     /// The regulariser `λ Σ (αⱼ/σⱼ)²` of the state, given its shape `x`.
+    #[inline(always)]
     pub fn prior(&self, coef: &[f64], x: &[[f64; 3]]) -> f64 {
         match self.mode {
             Mode::Dual => {
@@ -184,6 +186,7 @@ impl Problem {
     }
 
     /// The data term `Σ wᵢ‖f·R₁₂·Xᵢ + t − uᵢ‖²`.
+    #[inline(always)]
     pub fn data(&self, pose: &Pose, x: &[[f64; 3]]) -> f64 {
         let r = &pose.r;
         let mut s = 0.0;
@@ -199,6 +202,7 @@ impl Problem {
     }
 
     /// Eq. 8 at (pose, coef); writes the shape into `x`.
+    #[inline(always)]
     pub fn objective(&self, pose: &Pose, coef: &[f64], x: &mut [[f64; 3]]) -> f64 {
         self.shape(coef, x);
         self.data(pose, x) + self.prior(coef, x)

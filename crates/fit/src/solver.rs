@@ -86,6 +86,7 @@ impl Bufs {
 
 /// Builds the pose-dependent part of the shape block (M, or Ja and JaᵀJa), upper triangle,
 /// into `b.chol` (for [`factor`]).
+#[inline(always)]
 fn build_base(p: &Problem, b: &mut Bufs, pose: &Pose) {
     // Taken out so that `b.h` and `b.ja` can be written beside it.
     let mut base = std::mem::take(&mut b.chol);
@@ -157,6 +158,7 @@ fn build_base(p: &Problem, b: &mut Bufs, pose: &Pose) {
 
 /// The Cholesky of `I + M` (dual) or `JaᵀJa + Λ` (primal) on the block [`build_base`]
 /// left in `b.chol`; false if it is not positive definite.
+#[inline(always)]
 fn factor(p: &Problem, b: &mut Bufs) -> bool {
     let sl = p.sys_len();
     match p.mode {
@@ -175,6 +177,7 @@ fn factor(p: &Problem, b: &mut Bufs) -> bool {
 }
 
 /// `G[a][c] = v_aᵀ·P·v_c` for the 6 pose columns (lower triangle filled).
+#[inline(always)]
 fn gram_all(p: &Problem, b: &Bufs) -> [[f64; W]; W] {
     let mut g = [[0.0; W]; W];
     for y in b.y.chunks_exact(W) {
@@ -202,6 +205,7 @@ fn gram_all(p: &Problem, b: &Bufs) -> [[f64; W]; W] {
 }
 
 /// `delta = Λ⁻¹·Jaᵀ·P·v` into `b.e` from `b.z = U⁻ᵀ·(…)·v`.
+#[inline(always)]
 fn coef_delta(p: &Problem, b: &mut Bufs, pose: &Pose) {
     let sl = p.sys_len();
     backward(&b.chol, sl, &mut b.z);
@@ -222,6 +226,7 @@ fn coef_delta(p: &Problem, b: &mut Bufs, pose: &Pose) {
 }
 
 /// Algorithm 1 step (b): the ridge solve for the shape with the camera fixed; into `b.coef`.
+#[inline(always)]
 fn shape_step(p: &Problem, b: &mut Bufs, pose: &Pose) {
     build_base(p, b, pose);
     // I + M and JaᵀJa + Λ are positive definite for λ > 0; a failure means non-finite input.
@@ -285,6 +290,25 @@ pub(crate) fn paper(
     iterations: usize,
     rel_tol: f64,
 ) -> Result<(Outcome, Outcome), crate::FitError> {
+    struct K<'a>(&'a Problem, &'a mut Bufs, usize, f64);
+    impl crate::isa::SingleKernel for K<'_> {
+        type Output = Result<(Outcome, Outcome), crate::FitError>;
+        #[inline(always)]
+        fn run(self) -> Self::Output {
+            paper_kernel(self.0, self.1, self.2, self.3)
+        }
+    }
+    crate::isa::widest(K(p, b, iterations, rel_tol))
+}
+
+/// [`paper`]'s body, compiled into the dispatched copy.
+#[inline(always)]
+fn paper_kernel(
+    p: &Problem,
+    b: &mut Bufs,
+    iterations: usize,
+    rel_tol: f64,
+) -> Result<(Outcome, Outcome), crate::FitError> {
     b.coef.fill(0.0);
     b.x.copy_from_slice(&p.m);
     let mut best: Option<Outcome> = None;
@@ -335,6 +359,7 @@ pub(crate) fn paper(
 }
 
 /// Residuals and pose Jacobian at (pose, b.x) into `b.r` and columns 0..6 of `b.v`.
+#[inline(always)]
 fn linearize(p: &Problem, b: &mut Bufs, pose: &Pose) {
     let (f, r, t) = (pose.f, &pose.r, pose.t);
     for i in 0..p.n {
@@ -359,6 +384,7 @@ fn linearize(p: &Problem, b: &mut Bufs, pose: &Pose) {
 }
 
 /// Pose gradient `Jpᵀr` and `diag(JpᵀJp)`.
+#[inline(always)]
 fn pose_gradient(b: &Bufs) -> ([f64; NP], [f64; NP]) {
     let mut g = [0.0; NP];
     let mut d = [0.0; NP];
@@ -374,6 +400,7 @@ fn pose_gradient(b: &Bufs) -> ([f64; NP], [f64; NP]) {
 /// Squared scaled gradient `Σ g_p²/diag(JpᵀJp) + g_αᵀΛ⁻¹g_α` at the linearisation point,
 /// or just a value above `bound` once the pose part alone exceeds it (the α part costs a
 /// 3n × 3n product and is only needed when the test can pass).
+#[inline(always)]
 fn scaled_gradient2(
     p: &Problem,
     b: &mut Bufs,
@@ -499,6 +526,7 @@ pub(crate) const NC: usize = 4;
 /// ([`NC`] rows of 3n) the vectors cⱼ of `C = ∂²(½‖r‖²)/∂p∂α = cᵀ·B` for the three
 /// rotation parameters and log f, and (dual) into `b.gcn` their products `G₀·cⱼ`; returns the
 /// pose block E of `∂²(½‖r‖²)/∂p²` beyond JpᵀJp (upper triangle, 6 × 6; `g = Jpᵀr`).
+#[inline(always)]
 fn curvature(p: &Problem, b: &mut Bufs, pose: &Pose, g: &[f64; NP]) -> [f64; NP * NP] {
     let n = p.n;
     let n3 = 3 * n;
@@ -571,6 +599,7 @@ fn curvature(p: &Problem, b: &mut Bufs, pose: &Pose, g: &[f64; NP]) -> [f64; NP 
 /// `(Jp − h)ᵀ·P·(Jp − h) + E − cᵀ·G₀·c/λ`: the Gauss–Newton Schur complement `JpᵀPJp`
 /// with the Jacobian columns of rotation and log f shifted by h, plus two small blocks. The primal path (K × K factor of `L_αα` at hand) forms the first form directly,
 /// which has no 1/λ terms to cancel when λ is small.
+#[inline(always)]
 fn newton_matrix(p: &Problem, b: &mut Bufs, pose: &Pose, g: &[f64; NP]) -> [f64; NP * NP] {
     let mut s = curvature(p, b, pose, g);
     let n = p.n;
@@ -651,6 +680,36 @@ fn newton_matrix(p: &Problem, b: &mut Bufs, pose: &Pose, g: &[f64; NP]) -> [f64;
 /// that pose, as Algorithm 1's last iterate leaves them (`fresh_start` false); otherwise
 /// they are recomputed.
 pub(crate) fn newton(
+    p: &Problem,
+    b: &mut Bufs,
+    start: &Outcome,
+    fresh_start: bool,
+    max_iter: usize,
+    rel_tol: f64,
+    grad_tol: f64,
+) -> Outcome {
+    struct K<'a>(
+        &'a Problem,
+        &'a mut Bufs,
+        &'a Outcome,
+        bool,
+        usize,
+        f64,
+        f64,
+    );
+    impl crate::isa::SingleKernel for K<'_> {
+        type Output = Outcome;
+        #[inline(always)]
+        fn run(self) -> Outcome {
+            newton_kernel(self.0, self.1, self.2, self.3, self.4, self.5, self.6)
+        }
+    }
+    crate::isa::widest(K(p, b, start, fresh_start, max_iter, rel_tol, grad_tol))
+}
+
+/// [`newton`]'s body, compiled into the dispatched copy.
+#[inline(always)]
+fn newton_kernel(
     p: &Problem,
     b: &mut Bufs,
     start: &Outcome,
