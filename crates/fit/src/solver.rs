@@ -754,15 +754,20 @@ fn newton_kernel(
             converged = true;
             break;
         }
-        let trial = step.map(|(dp, pred)| {
-            let new_pose = pose.step(&dp);
-            std::mem::swap(&mut b.coef, &mut b.coeft);
-            shape_step(p, b, &new_pose);
-            let mut xt = std::mem::take(&mut b.xt);
-            let lt = p.objective(&new_pose, &b.coef, &mut xt);
-            b.xt = xt;
-            (new_pose, lt, pred)
-        });
+        // (A `match`, not `Option::map`: a closure would be compiled outside the
+        // dispatched copy, and this is half of the work.)
+        let trial = match step {
+            Some((dp, pred)) => {
+                let new_pose = pose.step(&dp);
+                std::mem::swap(&mut b.coef, &mut b.coeft);
+                shape_step(p, b, &new_pose);
+                let mut xt = std::mem::take(&mut b.xt);
+                let lt = p.objective(&new_pose, &b.coef, &mut xt);
+                b.xt = xt;
+                Some((new_pose, lt, pred))
+            }
+            None => None,
+        };
         let accepted = match trial {
             Some((new_pose, lt, pred)) if lt < l => {
                 std::mem::swap(&mut b.x, &mut b.xt);
