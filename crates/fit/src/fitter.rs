@@ -6,7 +6,9 @@ use crate::model_data::ModelData;
 use crate::options::validate_options;
 use crate::problem::{self, Problem};
 use crate::solver::{self, Bufs};
-use crate::{Convergence, FitError, FitOptions, FitResult, Landmarks, Method, linalg};
+use crate::{
+    Convergence, FitError, FitOptions, FitResult, InstructionSet, Landmarks, Method, linalg,
+};
 
 mod batch;
 pub use batch::BatchWorkspace;
@@ -35,9 +37,23 @@ pub struct FitWorkspace {
 }
 
 impl FitWorkspace {
-    /// An empty workspace; it grows to the problem size on first use.
+    /// An empty workspace; it grows to the problem size on first use. Its fits run with
+    /// the widest instruction set of this CPU ([`InstructionSet::detect`]).
     pub fn new() -> Self {
         Self::default()
+    }
+
+    /// A workspace whose fits run with `isa` (for tests and benches: every set gives the
+    /// same bits); `None` if this CPU lacks it.
+    pub fn with_instruction_set(isa: InstructionSet) -> Option<Self> {
+        let mut ws = Self::new();
+        ws.bufs.isa = Some(isa);
+        InstructionSet::available().contains(&isa).then_some(ws)
+    }
+
+    /// The instruction set this workspace's fits run with.
+    pub fn instruction_set(&self) -> InstructionSet {
+        self.bufs.isa.unwrap_or_else(InstructionSet::detect)
     }
 }
 

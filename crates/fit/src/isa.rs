@@ -65,13 +65,13 @@ pub(crate) trait SingleKernel {
     fn run(self) -> Self::Output;
 }
 
-/// Runs `k` inside a function compiled for the widest set this CPU has, so that the
-/// single-fit kernels (the 26 × 26 Cholesky, its solves) get AVX2 when there is one. The
-/// instructions differ only in width: no fused multiply-add (Rust never contracts), so
-/// every set gives the same bits. The CPU check is a cached load, far below the cost of
-/// one kernel.
+/// Runs `k` inside a function compiled for `isa` (None: the widest set this CPU has), so
+/// that the single-fit kernels (the 26 × 26 Cholesky, its solves) get AVX2 when there is
+/// one. The instructions differ only in width: no fused multiply-add (Rust never
+/// contracts), so every set gives the same bits. The CPU check is a cached load, far
+/// below the cost of one kernel.
 #[inline(always)]
-pub(crate) fn widest<K: SingleKernel>(k: K) -> K::Output {
+pub(crate) fn widest<K: SingleKernel>(isa: Option<InstructionSet>, k: K) -> K::Output {
     struct Call<K>(K);
     impl<K: SingleKernel> pulp::WithSimd for Call<K> {
         type Output = K::Output;
@@ -82,9 +82,12 @@ pub(crate) fn widest<K: SingleKernel>(k: K) -> K::Output {
         }
     }
     #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
-    if let Some(simd) = pulp::x86::V3::try_new() {
+    if isa != Some(InstructionSet::Baseline)
+        && let Some(simd) = pulp::x86::V3::try_new()
+    {
         return pulp::Simd::vectorize(simd, Call(k));
     }
+    let _ = isa;
     k.run()
 }
 

@@ -124,7 +124,7 @@ pub(crate) fn cholesky(a: &mut [f64], n: usize) -> bool {
             cholesky_kernel(self.0, self.1)
         }
     }
-    crate::isa::widest(K(a, n))
+    crate::isa::widest(None, K(a, n))
 }
 
 /// [`cholesky`]'s body, inlined into the dispatched copy.
@@ -266,7 +266,7 @@ pub(crate) fn forward8<const C: usize>(u: &[f64], n: usize, y: &mut [f64]) {
             forward8_kernel::<C>(self.0, self.1, self.2)
         }
     }
-    crate::isa::widest(K::<C>(u, n, y))
+    crate::isa::widest(None, K::<C>(u, n, y))
 }
 
 /// [`forward8`]'s body, inlined into the dispatched copy.

@@ -53,6 +53,8 @@ pub(crate) struct Bufs {
     gcn: Vec<f64>,
     /// coef_len scratch.
     e: Vec<f64>,
+    /// The instruction set [`paper`] and [`newton`] run with; None: the widest.
+    pub isa: Option<crate::InstructionSet>,
 }
 
 impl Bufs {
@@ -298,7 +300,7 @@ pub(crate) fn paper(
             paper_kernel(self.0, self.1, self.2, self.3)
         }
     }
-    crate::isa::widest(K(p, b, iterations, rel_tol))
+    crate::isa::widest(b.isa, K(p, b, iterations, rel_tol))
 }
 
 /// [`paper`]'s body, compiled into the dispatched copy.
@@ -704,7 +706,10 @@ pub(crate) fn newton(
             newton_kernel(self.0, self.1, self.2, self.3, self.4, self.5, self.6)
         }
     }
-    crate::isa::widest(K(p, b, start, fresh_start, max_iter, rel_tol, grad_tol))
+    crate::isa::widest(
+        b.isa,
+        K(p, b, start, fresh_start, max_iter, rel_tol, grad_tol),
+    )
 }
 
 /// [`newton`]'s body, compiled into the dispatched copy.

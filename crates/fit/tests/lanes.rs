@@ -2,13 +2,14 @@
 //! every result (α, camera, residuals, objective, iterations, convergence, or the error)
 //! of every row must be what `Fitter::fit_with` returns for that row alone, for both
 //! methods and for every instruction set this CPU has (forced through the dispatcher).
-//! The scalar path is the oracle; `{:?}` of an f64 is its shortest round-trip form, so
+//! The scalar path, itself the same with every set, is the oracle; `{:?}` of an f64 is its shortest round-trip form, so
 //! equal strings mean equal bits (NaN aside, which no successful fit contains).
 
 mod common;
 
 use cafm_fit::{
-    BatchWorkspace, FitError, FitOptions, FitResult, Fitter, InstructionSet, Landmarks, Method,
+    BatchWorkspace, FitError, FitOptions, FitResult, FitWorkspace, Fitter, InstructionSet,
+    Landmarks, Loss, Method,
 };
 use cafm_model::{LandmarkScheme, MorphableModel};
 use common::*;
@@ -60,12 +61,42 @@ fn show(r: &Result<FitResult, FitError>) -> String {
     format!("{r:?}")
 }
 
+/// The single fits of `rows`, the same with every instruction set (the oracle).
+fn single_fits(fitter: &Fitter, rows: &[Landmarks], o: &FitOptions) -> Vec<String> {
+    let mut oracle: Option<Vec<String>> = None;
+    for isa in InstructionSet::available() {
+        let mut ws = FitWorkspace::with_instruction_set(isa).unwrap();
+        assert_eq!(ws.instruction_set(), isa);
+        let fits: Vec<String> = rows
+            .iter()
+            .map(|lm| {
+                let mut out = FitResult::empty();
+                show(&fitter.fit_into(lm, o, &mut ws, &mut out).map(|()| out))
+            })
+            .collect();
+        if let Some(first) = &oracle {
+            for (i, (a, b)) in first.iter().zip(&fits).enumerate() {
+                assert_eq!(
+                    a, b,
+                    "single row {i}, {:?}, {isa} against the baseline",
+                    o.method
+                );
+            }
+        } else {
+            oracle = Some(fits);
+        }
+    }
+    let fits = oracle.expect("the baseline is always available");
+    // And the default workspace (the widest set) agrees.
+    for (lm, s) in rows.iter().zip(&fits) {
+        assert_eq!(s, &show(&fitter.fit_with(lm, o)));
+    }
+    fits
+}
+
 /// Asserts that the batch results equal the single fits, row by row, for every set.
 fn check(fitter: &Fitter, rows: &[Landmarks], o: &FitOptions) {
-    let single: Vec<String> = rows
-        .iter()
-        .map(|lm| show(&fitter.fit_with(lm, o)))
-        .collect();
+    let single = single_fits(fitter, rows, o);
     for mut ws in workspaces() {
         let mut out = Vec::new();
         // Twice through the same workspace and output: reuse must not leak state.
@@ -198,6 +229,28 @@ fn a_failing_row_does_not_disturb_its_lane_mates() {
         }
         assert!(out[0].is_ok() && out[15].is_ok());
         check(&fitter, &lms, &o);
+    }
+}
+
+/// The single path's other solvers (robust reweighting, the primal K × K system) give
+/// the same bits with every instruction set too.
+#[test]
+fn robust_and_primal_single_fits_with_every_instruction_set() {
+    let (model, scheme) = thirteen(49);
+    let fitter = Fitter::new(&model, &scheme, FitOptions::default()).unwrap();
+    let lms = rows(&model, &scheme, 12, 8);
+    for loss in [Loss::Huber { scale: 3.0 }, Loss::Cauchy { scale: 3.0 }] {
+        let o = FitOptions {
+            loss,
+            ..opts(Method::Exact)
+        };
+        single_fits(&fitter, &lms, &o);
+    }
+    let (model, scheme) = thirteen(10);
+    let fitter = Fitter::new(&model, &scheme, FitOptions::default()).unwrap();
+    let lms = rows(&model, &scheme, 12, 9);
+    for method in [Method::Paper, Method::Exact] {
+        single_fits(&fitter, &lms, &opts(method));
     }
 }
 

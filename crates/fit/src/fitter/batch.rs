@@ -47,9 +47,11 @@ impl BatchWorkspace {
 
     /// A workspace forced to `isa` (for tests and benches); `None` if this CPU lacks it.
     pub fn with_instruction_set(isa: InstructionSet) -> Option<Self> {
-        InstructionSet::available()
-            .contains(&isa)
-            .then(|| Self { isa, ..Self::new() })
+        Some(Self {
+            isa,
+            scalar: FitWorkspace::with_instruction_set(isa)?,
+            ..Self::new()
+        })
     }
 
     /// The instruction set the lane kernels run with.
