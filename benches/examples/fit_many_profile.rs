@@ -66,8 +66,10 @@ fn main() {
     out!(
         "{method:?}/{path}: {count} rows × {reps}, {ok} ok, Σ objective {objective:e}, {per:.2} µs/fit"
     );
-    // Lane use: rows of one mask go eight at a time in row order, and a batch lasts as
-    // long as its slowest row (iterations include Algorithm 1's).
+    // Lane use of fixed chunks of eight rows (Paper's batches, which all run the same
+    // count): a chunk lasts as long as its slowest row. `Exact`'s Newton stream refills a
+    // lane as soon as its row ends, so only the tail of a mask group idles there; the
+    // figure says what the refill saves.
     let iters: Vec<usize> = out.iter().flatten().map(|r| r.iterations).collect();
     let (mut used, mut paid) = (0, 0);
     for c in iters.chunks(8) {
@@ -75,7 +77,8 @@ fn main() {
         paid += 8 * c.iter().max().copied().unwrap_or(0);
     }
     out!(
-        "iterations per row {:.2}, lane use {:.1} % (iterations done / lanes × slowest)",
+        "iterations per row {:.2}; fixed chunks of 8 would keep the lanes busy {:.1} % \
+         (Exact refills them instead)",
         used as f64 / iters.len().max(1) as f64,
         100.0 * used as f64 / paid.max(1) as f64
     );
