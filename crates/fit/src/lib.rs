@@ -84,6 +84,14 @@
 //!   the same elimination: the shared α's covariance and, per image, a [`Posterior`] of
 //!   that camera and α.
 //!
+//! # Speed: lanes and instruction sets
+//! [`Fitter::fit_many`] fits rows that share a landmark mask eight at a time, one per
+//! SIMD lane (`Exact` refilling a lane as soon as its row ends), and single fits run in a
+//! copy compiled for the widest [`InstructionSet`] the CPU has; neither fuses a multiply
+//! and an add, so lanes, single fits and every set give the same bits
+//! ([`BatchWorkspace::with_instruction_set`] and [`FitWorkspace::with_instruction_set`]
+//! force a set, for tests and benches).
+//!
 //! Reported values are recomputed from α and the camera: `objective` is eq. 8,
 //! `residuals` is `projected − observed` for every observed landmark (weight 0 included),
 //! `rmse` is their root mean square (unweighted) over the observed landmarks.
