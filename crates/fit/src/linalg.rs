@@ -115,21 +115,10 @@ fn axpy<const B: usize>(acc: &mut [f64; B], g: &[f64; B], v: f64) {
 /// dependency chain once per row). Right-looking, so every update is an axpy on
 /// contiguous row tails (no reductions, one division per row). Returns false if `A` is
 /// not (numerically) positive definite, leaving `a` partly overwritten.
-pub(crate) fn cholesky(a: &mut [f64], n: usize) -> bool {
-    struct K<'a>(&'a mut [f64], usize);
-    impl crate::isa::SingleKernel for K<'_> {
-        type Output = bool;
-        #[inline(always)]
-        fn run(self) -> bool {
-            cholesky_kernel(self.0, self.1)
-        }
-    }
-    crate::isa::widest(None, K(a, n))
-}
-
-/// [`cholesky`]'s body, inlined into the dispatched copy.
+///
+/// Inlined, so that it runs in the instruction set of its caller (`isa::widest`).
 #[inline(always)]
-fn cholesky_kernel(a: &mut [f64], n: usize) -> bool {
+pub(crate) fn cholesky(a: &mut [f64], n: usize) -> bool {
     // Pivots in blocks of 4: each trailing row is read and written once per four rank-1
     // updates (the memory traffic dominates at this size). `((x − a·u) − b·v) − …` is the
     // same arithmetic, in the same order, as the single updates.
@@ -257,21 +246,8 @@ pub(crate) fn forward(
 /// The general `forward` solve (tested against it) for the first `C` of the 8 columns of
 /// a row-major `n × 8` matrix (fixed width, so each row update is a few 2-wide vector
 /// operations; the solver's pose Jacobian uses 6, the rest is padding left as it is).
-pub(crate) fn forward8<const C: usize>(u: &[f64], n: usize, y: &mut [f64]) {
-    struct K<'a, const C: usize>(&'a [f64], usize, &'a mut [f64]);
-    impl<const C: usize> crate::isa::SingleKernel for K<'_, C> {
-        type Output = ();
-        #[inline(always)]
-        fn run(self) {
-            forward8_kernel::<C>(self.0, self.1, self.2)
-        }
-    }
-    crate::isa::widest(None, K::<C>(u, n, y))
-}
-
-/// [`forward8`]'s body, inlined into the dispatched copy.
 #[inline(always)]
-fn forward8_kernel<const C: usize>(u: &[f64], n: usize, y: &mut [f64]) {
+pub(crate) fn forward8<const C: usize>(u: &[f64], n: usize, y: &mut [f64]) {
     for i in 0..n {
         let row = &u[i * n..(i + 1) * n];
         let inv = row[i];
