@@ -143,14 +143,10 @@ pub(crate) fn add_curvature(
             for a in 0..3 {
                 q[a] += rr * rk[a];
             }
-            let rx = rk[0] * x[0] + rk[1] * x[1] + rk[2] * x[2];
+            let d2 = crate::model_data::rotation_second_derivatives(&rk, &x);
             for j in 0..3 {
                 for m in j..3 {
-                    let mut v = 0.5 * (rk[m] * x[j] + rk[j] * x[m]);
-                    if j == m {
-                        v -= rx;
-                    }
-                    e[j][m] += rr * v;
+                    e[j][m] += rr * d2[j][m];
                 }
             }
         }

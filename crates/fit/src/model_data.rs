@@ -57,6 +57,25 @@ impl ModelData {
     }
 }
 
+/// The second derivatives `∂²/∂ωⱼ∂ωₗ` of `r·exp([ω]×)·x` at ω = 0, for a row r of R in the
+/// perturbation of [`Pose::step`]: `r·½([eⱼ]×[eₗ]× + [eₗ]×[eⱼ]×)·x` for j ≤ l (zero below).
+/// Weighted by the residuals, the rotation block of the residual curvature of
+/// `solver::curvature` and `dense::add_curvature` (the lanes repeat it per lane).
+#[inline(always)]
+pub(crate) fn rotation_second_derivatives(r: &[f64; 3], x: &[f64; 3]) -> [[f64; 3]; 3] {
+    let rx = r[0] * x[0] + r[1] * x[1] + r[2] * x[2];
+    let mut d = [[0.0; 3]; 3];
+    for j in 0..3 {
+        for l in j..3 {
+            d[j][l] = 0.5 * (r[l] * x[j] + r[j] * x[l]);
+            if j == l {
+                d[j][l] -= rx;
+            }
+        }
+    }
+    d
+}
+
 /// Camera parameters during the iterations, with the rotation's rows cached.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Pose {

@@ -16,7 +16,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use crate::linalg::{backward, cholesky, dot, forward1, forward8, sym_matvec};
-use crate::model_data::Pose;
+use crate::model_data::{Pose, rotation_second_derivatives};
 use crate::problem::{Mode, Problem, zeroed};
 
 /// Number of pose parameters: ω (3), log f, t (2).
@@ -553,15 +553,10 @@ fn curvature(p: &Problem, b: &mut Bufs, pose: &Pose, g: &[f64; NP]) -> [f64; NP 
                     cj[a] += rr * col[a];
                 }
             }
-            // ∂²/∂ωⱼ∂ωₗ of Rₖ·exp([ω]×)·X at 0: Rₖ·½([eⱼ]×[eₗ]× + [eₗ]×[eⱼ]×)·X.
-            let rx = rk[0] * x[0] + rk[1] * x[1] + rk[2] * x[2];
+            let d2 = rotation_second_derivatives(&rk, &x);
             for j in 0..3 {
                 for l in j..3 {
-                    let mut v = 0.5 * (rk[l] * x[j] + rk[j] * x[l]);
-                    if j == l {
-                        v -= rx;
-                    }
-                    e[j * NP + l] += rr * v;
+                    e[j * NP + l] += rr * d2[j][l];
                 }
             }
         }
