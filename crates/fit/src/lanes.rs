@@ -310,18 +310,18 @@ fn forward1(u: &[F8], n: usize, y: &mut [F8]) {
     }
 }
 
-/// [`crate::linalg::forward8`] on the six pose columns (the seventh is left as it is).
+/// [`crate::linalg::forward8`] on the six pose columns.
 #[inline(always)]
-fn forward6(u: &[F8], n: usize, y: &mut [[F8; 7]]) {
+fn forward6(u: &[F8], n: usize, y: &mut [[F8; NP]]) {
     for i in 0..n {
         let row = &u[i * n..(i + 1) * n];
         let inv = row[i];
-        for v in y[i][..NP].iter_mut() {
+        for v in y[i].iter_mut() {
             *v *= inv;
         }
-        let yi: [F8; NP] = std::array::from_fn(|c| y[i][c]);
+        let yi = y[i];
         for (yj, &uij) in y[i + 1..n].iter_mut().zip(&row[i + 1..]) {
-            for (a, b) in yj[..NP].iter_mut().zip(&yi) {
+            for (a, b) in yj.iter_mut().zip(&yi) {
                 *a -= uij * *b;
             }
         }
@@ -430,8 +430,8 @@ pub(crate) struct LaneBufs {
     chol: Vec<F8>,
     h: Vec<F8>,
     r: Vec<F8>,
-    v: Vec<[F8; 7]>,
-    y: Vec<[F8; 7]>,
+    v: Vec<[F8; NP]>,
+    y: Vec<[F8; NP]>,
     z: Vec<F8>,
     e: Vec<F8>,
     /// One lane's landmark positions, for the scalar affine step.
