@@ -6,8 +6,11 @@ use crate::model_data::ModelData;
 use crate::options::validate_options;
 use crate::problem::{self, Problem};
 use crate::solver::{self, Bufs};
+use cafm_camera::WeakPerspective;
+
 use crate::{
-    Convergence, FitError, FitOptions, FitResult, InstructionSet, Landmarks, Method, linalg,
+    Convergence, FitError, FitOptions, FitResult, InstructionSet, Landmarks, Loss, Method, isa,
+    linalg,
 };
 
 mod batch;
@@ -247,10 +250,13 @@ impl Fitter {
             p.alpha(&self.data, &b.coef, &mut out.alpha);
             outcome
         };
-        self.finish(landmarks, weights, options, &outcome, out)
+        self.finish(landmarks, weights, options, &outcome, out, b.isa)
     }
 
     /// Fills residuals, RMSE and the objective of `out` from its α and the outcome's camera.
+    ///
+    /// `isa`: the instruction set of the landmark loop (None: the widest), which gives
+    /// the same bits in every set.
     pub(crate) fn finish(
         &self,
         landmarks: &Landmarks,
@@ -258,39 +264,27 @@ impl Fitter {
         options: &FitOptions,
         o: &solver::Outcome,
         out: &mut FitResult,
+        isa: Option<InstructionSet>,
     ) -> Result<(), FitError> {
         let camera = o.pose.camera();
-        let k = self.data.k;
-        let mut data = 0.0;
-        let mut sq = 0.0;
-        let mut count = 0usize;
-        let mut robust = 0.0;
         out.residuals.clear();
         out.robust_weights.clear();
-        for (j, (p, &w)) in landmarks.points.iter().zip(weights).enumerate() {
-            let Some(u) = p else {
-                out.residuals.push(None);
-                out.robust_weights.push(None);
-                continue;
-            };
-            let mut x = self.data.mean[j];
-            for (a, xa) in x.iter_mut().enumerate() {
-                *xa += linalg::dot(
-                    &self.data.basis[(3 * j + a) * k..(3 * j + a + 1) * k],
-                    &out.alpha,
-                );
-            }
-            let q = camera.project(x);
-            let r = [q[0] - u[0], q[1] - u[1]];
-            let d2 = r[0] * r[0] + r[1] * r[1];
-            data += w * d2;
-            robust += w * options.loss.rho(d2.sqrt());
-            out.robust_weights
-                .push(Some(options.loss.weight(d2.sqrt())));
-            sq += d2;
-            count += 1;
-            out.residuals.push(Some(r));
-        }
+        let Residuals {
+            data,
+            sq,
+            count,
+            robust,
+        } = isa::widest(
+            isa,
+            ResidualKernel {
+                data: &self.data,
+                landmarks,
+                weights,
+                loss: options.loss,
+                camera: &camera,
+                out,
+            },
+        );
         let prior: f64 = out
             .alpha
             .iter()
@@ -458,5 +452,71 @@ mod tests {
             assert!(da < 1e-7, "{method:?}: α differs by {da:e}");
             assert!((d.camera.scale - p.camera.scale).abs() < 1e-7 * p.camera.scale);
         }
+    }
+}
+
+/// The sums [`Fitter::finish`] needs from the residuals.
+struct Residuals {
+    data: f64,
+    sq: f64,
+    count: usize,
+    robust: f64,
+}
+
+/// [`Fitter::finish`]'s landmark loop (the model's landmarks at α: three K-long dot
+/// products each, the bulk of `finish`), for [`isa::widest`].
+struct ResidualKernel<'a> {
+    data: &'a ModelData,
+    landmarks: &'a Landmarks,
+    weights: &'a [f64],
+    loss: Loss,
+    camera: &'a WeakPerspective,
+    out: &'a mut FitResult,
+}
+
+impl isa::SingleKernel for ResidualKernel<'_> {
+    type Output = Residuals;
+
+    #[inline(always)]
+    fn run(self) -> Residuals {
+        let Self {
+            data: model,
+            landmarks,
+            weights,
+            loss,
+            camera,
+            out,
+        } = self;
+        let k = model.k;
+        let mut r = Residuals {
+            data: 0.0,
+            sq: 0.0,
+            count: 0,
+            robust: 0.0,
+        };
+        for (j, (p, &w)) in landmarks.points.iter().zip(weights).enumerate() {
+            let Some(u) = p else {
+                out.residuals.push(None);
+                out.robust_weights.push(None);
+                continue;
+            };
+            let mut x = model.mean[j];
+            for (a, xa) in x.iter_mut().enumerate() {
+                *xa += linalg::dot(
+                    &model.basis[(3 * j + a) * k..(3 * j + a + 1) * k],
+                    &out.alpha,
+                );
+            }
+            let q = camera.project(x);
+            let res = [q[0] - u[0], q[1] - u[1]];
+            let d2 = res[0] * res[0] + res[1] * res[1];
+            r.data += w * d2;
+            r.robust += w * loss.rho(d2.sqrt());
+            out.robust_weights.push(Some(loss.weight(d2.sqrt())));
+            r.sq += d2;
+            r.count += 1;
+            out.residuals.push(Some(res));
+        }
+        r
     }
 }

@@ -178,8 +178,15 @@ impl Fitter {
                     out[r] = outcome.and_then(|o| {
                         res.alpha.clear();
                         res.alpha.extend_from_slice(alpha);
-                        self.finish(&rows[r], &solver_rows[r].weights, options, &o, &mut res)
-                            .map(|()| res)
+                        self.finish(
+                            &rows[r],
+                            &solver_rows[r].weights,
+                            options,
+                            &o,
+                            &mut res,
+                            Some(ws.isa),
+                        )
+                        .map(|()| res)
                     });
                 };
                 isa::exact_group(
@@ -212,8 +219,15 @@ impl Fitter {
                     let mut res = take(&mut out[r]);
                     out[r] = outcome.and_then(|o| {
                         ws.bufs.alpha_lane(l, &mut res.alpha);
-                        self.finish(&rows[r], &solver_rows[r].weights, options, &o, &mut res)
-                            .map(|()| res)
+                        self.finish(
+                            &rows[r],
+                            &solver_rows[r].weights,
+                            options,
+                            &o,
+                            &mut res,
+                            Some(ws.isa),
+                        )
+                        .map(|()| res)
                     });
                 }
             }

@@ -1,0 +1,148 @@
+#!/usr/bin/env python3
+"""Instructions per solver kernel, through the inlining.
+
+The fit kernels are `#[inline(always)]` and compiled into one dispatched function per
+instruction set (`cafm_fit::isa`), so callgrind and perf see a single symbol. This script
+runs callgrind with per-instruction counts, asks `addr2line -i` for each instruction's
+chain of inlined frames, and charges the instruction to the innermost frame whose
+function name contains one of the kernel names. Counts, not time: they do not depend on
+the machine's load, so two builds compare in any conditions.
+
+    python3 benches/profile/kernels.py --per 2000 -- \\
+        target/release/examples/fit_many_profile paper 2000 avx2 1
+
+(`cargo build --release -p cafm-benches --example fit_many_profile` first; release builds
+carry line tables.) `--lines cholesky` splits that kernel by source line. Needs valgrind
+and binutils' addr2line. Valgrind has no AVX-512, so profile the AVX2 or baseline copy.
+"""
+
+import argparse
+import collections
+import os
+import re
+import subprocess
+import sys
+import tempfile
+
+KERNELS = (
+    # Inlined frames carry their short names: the lane kernels (lanes.rs, lane_affine.rs)
+    # and their scalar namesakes (solver.rs, linalg.rs, problem.rs) share these.
+    "cholesky,build_base,sym_matvec,forward1,forward6,forward8,backward,coef_delta,"
+    "curvature,newton_matrix,scaled_gradient,linearize,pose_gradient,newton_step,"
+    "shape_step,objective,affine,polar,from_two_rows,estimate,alpha,ResidualKernel,"
+    "finish,setup,set_lane,validate_landmarks,cameras,paper,newton,exact_group,fit_lanes"
+)
+
+
+def number(token, previous):
+    """A callgrind position: absolute, relative (+n, -n) or repeated (*)."""
+    if token == "*":
+        return previous
+    if token[0] in "+-":
+        return previous + int(token, 0)
+    return int(token, 0)
+
+
+def costs(path, binary):
+    """Self cost (Ir) per instruction address of `binary` in a callgrind output file."""
+    name = os.path.basename(binary)
+    per_addr = collections.Counter()
+    objects, current, addr, after_call = {}, None, 0, False
+    with open(path) as f:
+        for line in f:
+            if line.startswith(("ob=", "cob=")):
+                m = re.match(r"c?ob=\((\d+)\)(?: (.*))?", line.strip())
+                if m:
+                    if m.group(2):
+                        objects[m.group(1)] = m.group(2)
+                    if line.startswith("ob="):
+                        current = objects.get(m.group(1))
+                continue
+            if line.startswith("calls="):
+                # The next cost line is the call's inclusive cost, not this function's.
+                after_call = True
+                continue
+            if not line or not (line[0].isdigit() or line[0] in "+-*"):
+                continue
+            fields = line.split()
+            addr = number(fields[0], addr)
+            if after_call:
+                after_call = False
+                continue
+            if current and os.path.basename(current) == name and len(fields) >= 3:
+                per_addr[addr] += int(fields[2])
+    return per_addr
+
+
+def frames(binary, addrs):
+    """addr → [(function, file:line), …], innermost first."""
+    out = {}
+    addrs = list(addrs)
+    for i in range(0, len(addrs), 4000):
+        text = subprocess.run(
+            ["addr2line", "-f", "-i", "-C", "-e", binary, "-a"]
+            + [hex(a) for a in addrs[i : i + 4000]],
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout.splitlines()
+        cur, j = None, 0
+        while j < len(text):
+            if re.fullmatch(r"0x[0-9a-f]+", text[j]):
+                cur = int(text[j], 16)
+                out[cur] = []
+                j += 1
+                continue
+            out[cur].append((text[j], text[j + 1] if j + 1 < len(text) else "?"))
+            j += 2
+    return out
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--collect", default="*fit_many_into*", help="callgrind --toggle-collect")
+    ap.add_argument("--per", type=int, default=1, help="divide counts by this (rows fitted)")
+    ap.add_argument("--kernels", default=KERNELS, help="comma-separated name fragments")
+    ap.add_argument("--lines", help="split this kernel by source line")
+    ap.add_argument("--keep", help="keep the callgrind output at this path")
+    ap.add_argument("command", nargs="+", help="the program and its arguments")
+    a = ap.parse_args()
+    binary = a.command[0]
+    with tempfile.TemporaryDirectory() as tmp:
+        out = a.keep or os.path.join(tmp, "callgrind.out")
+        run = subprocess.run(
+            ["valgrind", "--tool=callgrind", "--dump-instr=yes",
+             f"--callgrind-out-file={out}", f"--toggle-collect={a.collect}"]
+            + a.command,
+            capture_output=True,
+            text=True,
+        )
+        if run.returncode != 0:
+            sys.exit(f"valgrind failed ({run.returncode}):\n{run.stderr[-2000:]}")
+        per_addr = costs(out, binary)
+    if not per_addr:
+        sys.exit(f"no instructions of {binary} were collected (--collect {a.collect!r})")
+    chains = frames(binary, per_addr)
+    keys = [k for k in a.kernels.split(",") if k]
+    total = sum(per_addr.values())
+    by_kernel = collections.Counter()
+    for addr, ir in per_addr.items():
+        label = "(not in a kernel)"
+        for function, location in chains.get(addr, []):
+            hit = next((k for k in keys if k in function), None)
+            if hit:
+                label = hit
+                if hit == a.lines:
+                    label += " :" + location.rsplit("/", 1)[-1].split()[0]
+                break
+        by_kernel[label] += ir
+    print(f"{total / a.per:,.0f} instructions per row in {binary} (collected: {a.collect})")
+    for label, ir in by_kernel.most_common(40):
+        print(f"{100 * ir / total:6.2f} %  {ir / a.per:>10,.0f}  {label}")
+
+
+if __name__ == "__main__":
+    try:
+        main()
+    except BrokenPipeError:
+        sys.exit(0)
