@@ -497,16 +497,35 @@ fn alpha(p: &Problem, basis: &[f64], b: &mut LaneBufs) {
     let k = p.k;
     b.alpha.clear();
     b.alpha.resize(k, F8::default());
+    // Four entries of α at a time in registers, each summed over the landmark rows in the
+    // scalar order (α was loaded and stored once per row); the last k mod 4 as before.
+    const W: usize = 4;
+    let full = k - k % W;
+    for k0 in (0..full).step_by(W) {
+        let mut acc = [F8::default(); W];
+        for (i, &ia) in p.idx.iter().enumerate() {
+            for a in 0..3 {
+                let c = b.coef[3 * i + a];
+                let row: &[f64; W] = basis[(3 * ia + a) * k + k0..][..W].try_into().unwrap();
+                for q in 0..W {
+                    acc[q] += F8::splat(row[q]) * c;
+                }
+            }
+        }
+        for q in 0..W {
+            b.alpha[k0 + q] = acc[q] * F8::splat(p.sigma2[k0 + q]);
+        }
+    }
     for (i, &ia) in p.idx.iter().enumerate() {
         for a in 0..3 {
             let c = b.coef[3 * i + a];
-            let row = &basis[(3 * ia + a) * k..(3 * ia + a + 1) * k];
-            for (al, &bv) in b.alpha.iter_mut().zip(row) {
+            let row = &basis[(3 * ia + a) * k + full..(3 * ia + a + 1) * k];
+            for (al, &bv) in b.alpha[full..].iter_mut().zip(row) {
                 *al += F8::splat(bv) * c;
             }
         }
     }
-    for (al, &s2) in b.alpha.iter_mut().zip(&p.sigma2) {
+    for (al, &s2) in b.alpha[full..].iter_mut().zip(&p.sigma2[full..]) {
         *al *= F8::splat(s2);
     }
 }
