@@ -365,6 +365,72 @@ impl Fitter {
     }
 }
 
+/// The sums [`Fitter::finish`] needs from the residuals.
+struct Residuals {
+    data: f64,
+    sq: f64,
+    count: usize,
+    robust: f64,
+}
+
+/// [`Fitter::finish`]'s landmark loop (the model's landmarks at α: three K-long dot
+/// products each, the bulk of `finish`), for [`isa::widest`].
+struct ResidualKernel<'a> {
+    data: &'a ModelData,
+    landmarks: &'a Landmarks,
+    weights: &'a [f64],
+    loss: Loss,
+    camera: &'a WeakPerspective,
+    out: &'a mut FitResult,
+}
+
+impl isa::SingleKernel for ResidualKernel<'_> {
+    type Output = Residuals;
+
+    #[inline(always)]
+    fn run(self) -> Residuals {
+        let Self {
+            data: model,
+            landmarks,
+            weights,
+            loss,
+            camera,
+            out,
+        } = self;
+        let k = model.k;
+        let mut r = Residuals {
+            data: 0.0,
+            sq: 0.0,
+            count: 0,
+            robust: 0.0,
+        };
+        for (j, (p, &w)) in landmarks.points.iter().zip(weights).enumerate() {
+            let Some(u) = p else {
+                out.residuals.push(None);
+                out.robust_weights.push(None);
+                continue;
+            };
+            let mut x = model.mean[j];
+            for (a, xa) in x.iter_mut().enumerate() {
+                *xa += linalg::dot(
+                    &model.basis[(3 * j + a) * k..(3 * j + a + 1) * k],
+                    &out.alpha,
+                );
+            }
+            let q = camera.project(x);
+            let res = [q[0] - u[0], q[1] - u[1]];
+            let d2 = res[0] * res[0] + res[1] * res[1];
+            r.data += w * d2;
+            r.robust += w * loss.rho(d2.sqrt());
+            out.robust_weights.push(Some(loss.weight(d2.sqrt())));
+            r.sq += d2;
+            r.count += 1;
+            out.residuals.push(Some(res));
+        }
+        r
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -452,71 +518,5 @@ mod tests {
             assert!(da < 1e-7, "{method:?}: α differs by {da:e}");
             assert!((d.camera.scale - p.camera.scale).abs() < 1e-7 * p.camera.scale);
         }
-    }
-}
-
-/// The sums [`Fitter::finish`] needs from the residuals.
-struct Residuals {
-    data: f64,
-    sq: f64,
-    count: usize,
-    robust: f64,
-}
-
-/// [`Fitter::finish`]'s landmark loop (the model's landmarks at α: three K-long dot
-/// products each, the bulk of `finish`), for [`isa::widest`].
-struct ResidualKernel<'a> {
-    data: &'a ModelData,
-    landmarks: &'a Landmarks,
-    weights: &'a [f64],
-    loss: Loss,
-    camera: &'a WeakPerspective,
-    out: &'a mut FitResult,
-}
-
-impl isa::SingleKernel for ResidualKernel<'_> {
-    type Output = Residuals;
-
-    #[inline(always)]
-    fn run(self) -> Residuals {
-        let Self {
-            data: model,
-            landmarks,
-            weights,
-            loss,
-            camera,
-            out,
-        } = self;
-        let k = model.k;
-        let mut r = Residuals {
-            data: 0.0,
-            sq: 0.0,
-            count: 0,
-            robust: 0.0,
-        };
-        for (j, (p, &w)) in landmarks.points.iter().zip(weights).enumerate() {
-            let Some(u) = p else {
-                out.residuals.push(None);
-                out.robust_weights.push(None);
-                continue;
-            };
-            let mut x = model.mean[j];
-            for (a, xa) in x.iter_mut().enumerate() {
-                *xa += linalg::dot(
-                    &model.basis[(3 * j + a) * k..(3 * j + a + 1) * k],
-                    &out.alpha,
-                );
-            }
-            let q = camera.project(x);
-            let res = [q[0] - u[0], q[1] - u[1]];
-            let d2 = res[0] * res[0] + res[1] * res[1];
-            r.data += w * d2;
-            r.robust += w * loss.rho(d2.sqrt());
-            out.robust_weights.push(Some(loss.weight(d2.sqrt())));
-            r.sq += d2;
-            r.count += 1;
-            out.residuals.push(Some(res));
-        }
-        r
     }
 }

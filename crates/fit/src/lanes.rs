@@ -271,14 +271,19 @@ fn cholesky(a: &mut [F8], n: usize) -> Mask {
             for (off, row_i) in rows.enumerate() {
                 let i = k + 4 + off;
                 let (a0, a1, a2, a3) = (r0[i], r1[i], r2[i], r3[i]);
-                for ((((x, u0), u1), u2), u3) in row_i[i..]
-                    .iter_mut()
-                    .zip(&r0[i..])
-                    .zip(&r1[i..])
-                    .zip(&r2[i..])
-                    .zip(&r3[i..])
-                {
-                    *x = (((*x - a0 * *u0) - a1 * *u1) - a2 * *u2) - a3 * *u3;
+                // Five slices of one length and one index: a single offset register
+                // instead of five pointers to step (the loop control was a third of the
+                // update's instructions).
+                let m = n - i;
+                let (x, u0, u1, u2, u3) = (
+                    &mut row_i[i..][..m],
+                    &r0[i..][..m],
+                    &r1[i..][..m],
+                    &r2[i..][..m],
+                    &r3[i..][..m],
+                );
+                for j in 0..m {
+                    x[j] = (((x[j] - a0 * u0[j]) - a1 * u1[j]) - a2 * u2[j]) - a3 * u3[j];
                 }
             }
         } else {
@@ -542,11 +547,14 @@ fn build_base(p: &Problem, lp: &LaneProblem, b: &mut LaneBufs, pose: &Poses) {
         let g = &p.g0[3 * i * n3..(3 * i + 3) * n3];
         let (g0, rest) = g.split_at(n3);
         let (g1, g2) = rest.split_at(n3);
-        for k in 0..2 {
-            let rk = r[k];
-            for c in lo..n3 {
-                b.h[k * n3 + c] =
-                    rk[0] * F8::splat(g0[c]) + rk[1] * F8::splat(g1[c]) + rk[2] * F8::splat(g2[c]);
+        {
+            let (h0, h1) = b.h.split_at_mut(n3);
+            let (r0, r1) = (r[0], r[1]);
+            for (c, (x0, x1)) in h0[lo..n3].iter_mut().zip(&mut h1[lo..n3]).enumerate() {
+                let c = lo + c;
+                let (a, bb, cc) = (F8::splat(g0[c]), F8::splat(g1[c]), F8::splat(g2[c]));
+                *x0 = r0[0] * a + r0[1] * bb + r0[2] * cc;
+                *x1 = r1[0] * a + r1[1] * bb + r1[2] * cc;
             }
         }
         for j in i..n {
