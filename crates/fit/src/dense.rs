@@ -213,7 +213,10 @@ impl Spd {
     /// positive definite.
     pub fn factor(a: &[f64], n: usize) -> Option<Self> {
         let mut u = a[..n * n].to_vec();
-        (cholesky(&mut u, n) && u.iter().all(|v| v.is_finite())).then_some(Self { u, n })
+        // The factor is the upper triangle; the kernel leaves the lower one unspecified.
+        let finite =
+            |u: &[f64]| (0..n).all(|i| u[i * n + i..(i + 1) * n].iter().all(|v| v.is_finite()));
+        (cholesky(&mut u, n) && finite(&u)).then_some(Self { u, n })
     }
 
     /// `x ← A⁻¹x`.

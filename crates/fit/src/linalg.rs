@@ -109,8 +109,10 @@ fn axpy<const B: usize>(acc: &mut [f64; B], g: &[f64; B], v: f64) {
     }
 }
 
-/// In-place Cholesky `A = Uᵀ·U` of the `n × n` row-major symmetric matrix `a`; reads and
-/// writes the upper triangle only (U upper), storing `1/Uₖₖ` on the diagonal so the
+/// In-place Cholesky `A = Uᵀ·U` of the `n × n` row-major symmetric matrix `a`; reads the
+/// upper triangle only and leaves the strict lower triangle unspecified (the trailing
+/// updates run over whole 4-column chunks, which reach into it), storing U (upper) with
+/// `1/Uₖₖ` on the diagonal so the
 /// triangular solves multiply instead of divide (a division's latency would sit on their
 /// dependency chain once per row). Right-looking, so every update is an axpy on
 /// contiguous row tails (no reductions, one division per row). Returns false if `A` is
@@ -155,31 +157,38 @@ pub(crate) fn cholesky(a: &mut [f64], n: usize) -> bool {
                 let (ri, rj) = pair.split_at_mut(n);
                 let a = [r0[i], r1[i], r2[i], r3[i]];
                 let c = [r0[i + 1], r1[i + 1], r2[i + 1], r3[i + 1]];
-                ri[i] = (((ri[i] - a[0] * r0[i]) - a[1] * r1[i]) - a[2] * r2[i]) - a[3] * r3[i];
-                let j = i + 1;
-                for (((((x, y), u0), u1), u2), u3) in ri[j..n]
-                    .iter_mut()
-                    .zip(&mut rj[j..n])
-                    .zip(&r0[j..n])
-                    .zip(&r1[j..n])
-                    .zip(&r2[j..n])
-                    .zip(&r3[j..n])
-                {
-                    *x = (((*x - a[0] * u0) - a[1] * u1) - a[2] * u2) - a[3] * u3;
-                    *y = (((*y - c[0] * u0) - c[1] * u1) - c[2] * u2) - c[3] * u3;
+                let s = quad_start(n, i);
+                let u = [&r0[s..], &r1[s..], &r2[s..], &r3[s..]];
+                let (ri, rj) = (&mut ri[s..], &mut rj[s..]);
+                for q in (0..n - s).step_by(4) {
+                    let (x, y) = (quad(ri, q), quad(rj, q));
+                    let u: [[f64; 4]; 4] = std::array::from_fn(|p| quad(u[p], q));
+                    let (mut nx, mut ny) = ([0.0; 4], [0.0; 4]);
+                    for t in 0..4 {
+                        nx[t] = (((x[t] - a[0] * u[0][t]) - a[1] * u[1][t]) - a[2] * u[2][t])
+                            - a[3] * u[3][t];
+                        ny[t] = (((y[t] - c[0] * u[0][t]) - c[1] * u[1][t]) - c[2] * u[2][t])
+                            - c[3] * u[3][t];
+                    }
+                    ri[q..q + 4].copy_from_slice(&nx);
+                    rj[q..q + 4].copy_from_slice(&ny);
                 }
                 i += 2;
             }
             if let Some(row_i) = pairs.into_remainder().get_mut(..n) {
-                let (a0, a1, a2, a3) = (r0[i], r1[i], r2[i], r3[i]);
-                for ((((x, u0), u1), u2), u3) in row_i[i..]
-                    .iter_mut()
-                    .zip(&r0[i..])
-                    .zip(&r1[i..])
-                    .zip(&r2[i..])
-                    .zip(&r3[i..])
-                {
-                    *x = (((*x - a0 * u0) - a1 * u1) - a2 * u2) - a3 * u3;
+                let a = [r0[i], r1[i], r2[i], r3[i]];
+                let s = quad_start(n, i);
+                let u = [&r0[s..], &r1[s..], &r2[s..], &r3[s..]];
+                let ri = &mut row_i[s..];
+                for q in (0..n - s).step_by(4) {
+                    let x = quad(ri, q);
+                    let u: [[f64; 4]; 4] = std::array::from_fn(|p| quad(u[p], q));
+                    let mut nx = [0.0; 4];
+                    for t in 0..4 {
+                        nx[t] = (((x[t] - a[0] * u[0][t]) - a[1] * u[1][t]) - a[2] * u[2][t])
+                            - a[3] * u[3][t];
+                    }
+                    ri[q..q + 4].copy_from_slice(&nx);
                 }
             }
         } else {
@@ -196,6 +205,24 @@ pub(crate) fn cholesky(a: &mut [f64], n: usize) -> bool {
         k += bs;
     }
     true
+}
+
+/// The first column of [`cholesky`]'s trailing update of row `i ≥ 3`: `i` rounded down
+/// so that `n − start` is a multiple of 4. The columns before `i` are in the strict lower
+/// triangle, which the factor does not use, so whole 4-column chunks can be updated: no
+/// scalar epilogue, and every load of a chunk precedes its stores, so the compiler
+/// vectorises it without runtime alias checks.
+#[inline(always)]
+fn quad_start(n: usize, i: usize) -> usize {
+    n - (n - i).div_ceil(4) * 4
+}
+
+/// Columns `q..q + 4` of `row`, loaded before anything is stored.
+#[inline(always)]
+fn quad(row: &[f64], q: usize) -> [f64; 4] {
+    let mut v = [0.0; 4];
+    v.copy_from_slice(&row[q..q + 4]);
+    v
 }
 
 /// Pivot step of [`cholesky`] on row `k`: checks `Aₖₖ > 0`, stores `1/Uₖₖ` and scales the

@@ -102,11 +102,17 @@ impl Problem {
             (Mode::Dual, Some(g0)) => {
                 let full = 3 * md.n;
                 self.g0.clear();
-                for &ia in &self.idx {
-                    for pa in 0..3 {
-                        let row = &g0[(3 * ia + pa) * full..(3 * ia + pa + 1) * full];
-                        for &ib in &self.idx {
-                            self.g0.extend_from_slice(&row[3 * ib..3 * ib + 3]);
+                if n == md.n {
+                    // Every landmark present (the usual row): G₀ itself, one copy instead
+                    // of 3n² three-element ones.
+                    self.g0.extend_from_slice(&g0[..full * full]);
+                } else {
+                    for &ia in &self.idx {
+                        for pa in 0..3 {
+                            let row = &g0[(3 * ia + pa) * full..(3 * ia + pa + 1) * full];
+                            for &ib in &self.idx {
+                                self.g0.extend_from_slice(&row[3 * ib..3 * ib + 3]);
+                            }
                         }
                     }
                 }
