@@ -275,20 +275,24 @@ pub(crate) fn forward(
 /// operations; the solver's pose Jacobian uses 6, the rest is padding left as it is).
 #[inline(always)]
 pub(crate) fn forward8<const C: usize>(u: &[f64], n: usize, y: &mut [f64]) {
-    for i in 0..n {
-        let row = &u[i * n..(i + 1) * n];
-        let inv = row[i];
-        let (head, tail) = y.split_at_mut((i + 1) * 8);
-        let yi: &mut [f64; C] = (&mut head[i * 8..i * 8 + C]).try_into().expect("C columns");
-        for v in yi.iter_mut() {
-            *v *= inv;
-        }
-        let yi = *yi;
-        for (yj, &uij) in tail.chunks_exact_mut(8).zip(&row[i + 1..]) {
-            for (a, b) in yj[..C].iter_mut().zip(&yi) {
+    // Row j at once (dot form): `Y_j = (((B_j − U_0j·Y_0) − U_1j·Y_1) − …)·(1/U_jj)`, the
+    // axpy form's operations on each entry in the same order, with the C running sums in
+    // registers instead of stored and reloaded once per pivot row.
+    for j in 0..n {
+        let (done, rest) = y.split_at_mut(j * 8);
+        let yj: &mut [f64; C] = (&mut rest[..C]).try_into().expect("C columns");
+        let mut acc = *yj;
+        for (i, yi) in done.chunks_exact(8).enumerate() {
+            let uij = u[i * n + j];
+            for (a, b) in acc.iter_mut().zip(&yi[..C]) {
                 *a -= uij * b;
             }
         }
+        let inv = u[j * n + j];
+        for a in acc.iter_mut() {
+            *a *= inv;
+        }
+        *yj = acc;
     }
 }
 

@@ -182,9 +182,12 @@ fn factor(p: &Problem, b: &mut Bufs) -> bool {
 #[inline(always)]
 fn gram_all(p: &Problem, b: &Bufs) -> [[f64; W]; W] {
     let mut g = [[0.0; W]; W];
+    // Whole rows of the outer products (the entries above the diagonal are computed and
+    // not used): W-wide vector operations, each entry summed over the rows in order.
     for y in b.y.chunks_exact(W) {
+        let y: &[f64; W] = y.try_into().expect("W columns");
         for a in 0..NP {
-            for c in 0..=a {
+            for c in 0..W {
                 g[a][c] += y[a] * y[c];
             }
         }
