@@ -623,8 +623,9 @@ fn shape_step(p: &Problem, lp: &LaneProblem, b: &mut LaneBufs, pose: &Poses) {
 #[inline(always)]
 fn shape(p: &Problem, coef: &[F8], x: &mut [[F8; 3]]) {
     let n3 = 3 * p.n;
+    let (x, m) = (&mut x.as_flattened_mut()[..n3], &p.m.as_flattened()[..n3]);
     sym_matvec::<1, 4, false>(&p.g0, n3, &coef[..n3], |_, row, v| {
-        x[row / 3][row % 3] = F8::splat(p.m[row / 3][row % 3]) + v;
+        x[row] = F8::splat(m[row]) + v;
     });
 }
 

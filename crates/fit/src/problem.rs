@@ -151,8 +151,13 @@ impl Problem {
         let n3 = 3 * self.n;
         match self.mode {
             Mode::Dual => {
+                // Flat views: entry `row` is landmark row / 3, axis row % 3.
+                let (x, m) = (
+                    &mut x.as_flattened_mut()[..n3],
+                    &self.m.as_flattened()[..n3],
+                );
                 crate::linalg::sym_matvec::<1, 8, false>(&self.g0, n3, &coef[..n3], |_, row, v| {
-                    x[row / 3][row % 3] = self.m[row / 3][row % 3] + v;
+                    x[row] = m[row] + v;
                 });
             }
             Mode::Primal => {
