@@ -162,6 +162,11 @@ impl Fitter {
         };
         let order = std::mem::take(&mut ws.order);
         let mut group_rows: Vec<&Landmarks> = Vec::new();
+        // Row r's residuals and summary from its outcome, α already in `res`.
+        let isa = Some(ws.isa);
+        let finish = |r: usize, o: &crate::solver::Outcome, res: &mut FitResult| {
+            self.finish(&rows[r], &solver_rows[r].weights, options, o, res, isa)
+        };
         for group in order.chunk_by(|&a, &b| key(a) == key(b)) {
             let first = &solver_rows[group[0]];
             ws.problem
@@ -178,15 +183,7 @@ impl Fitter {
                     out[r] = outcome.and_then(|o| {
                         res.alpha.clear();
                         res.alpha.extend_from_slice(alpha);
-                        self.finish(
-                            &rows[r],
-                            &solver_rows[r].weights,
-                            options,
-                            &o,
-                            &mut res,
-                            Some(ws.isa),
-                        )
-                        .map(|()| res)
+                        finish(r, &o, &mut res).map(|()| res)
                     });
                 };
                 isa::exact_group(
@@ -219,15 +216,7 @@ impl Fitter {
                     let mut res = take(&mut out[r]);
                     out[r] = outcome.and_then(|o| {
                         ws.bufs.alpha_lane(l, &mut res.alpha);
-                        self.finish(
-                            &rows[r],
-                            &solver_rows[r].weights,
-                            options,
-                            &o,
-                            &mut res,
-                            Some(ws.isa),
-                        )
-                        .map(|()| res)
+                        finish(r, &o, &mut res).map(|()| res)
                     });
                 }
             }
