@@ -15,7 +15,11 @@
 //! together.
 //!
 //! Everything is `#[inline(always)]` so that it is compiled inside the dispatched entry
-//! point ([`crate::isa`]) with that instruction set's features.
+//! point ([`crate::isa`]) with that instruction set's features. The kernels that take a
+//! `const N` are compiled twice: for 13 landmarks (cafm13 with every point present, the
+//! usual dataset row), where every loop bound is a constant, and for any count (`N = 0`);
+//! the operations are the same, only the bookkeeping differs (Paper 148k → 133k
+//! instructions per row).
 
 // Index-heavy numeric kernels read clearer (and match the formulas) with explicit indices.
 #![allow(clippy::needless_range_loop)]
@@ -495,6 +499,13 @@ impl LaneBufs {
     }
 }
 
+/// The landmark count: `N` where the kernel was compiled for one (its loops then have
+/// constant bounds), else the problem's.
+#[inline(always)]
+fn dim<const N: usize>(n: usize) -> usize {
+    if N == 0 { n } else { N }
+}
+
 /// `Problem::alpha`, dual: `α = diag(σ²)·Bᵀ·c` per lane into `b.alpha` (the same
 /// accumulation order as the scalar loop).
 #[inline(always)]
@@ -537,8 +548,8 @@ fn alpha(p: &Problem, basis: &[f64], b: &mut LaneBufs) {
 
 /// `solver::build_base`, dual: the upper triangle of M, into `b.chol` (see [`factor`]).
 #[inline(always)]
-fn build_base(p: &Problem, lp: &LaneProblem, b: &mut LaneBufs, pose: &Poses) {
-    let n = p.n;
+fn build_base<const N: usize>(p: &Problem, lp: &LaneProblem, b: &mut LaneBufs, pose: &Poses) {
+    let n = dim::<N>(p.n);
     let (n2, n3) = (2 * n, 3 * n);
     let r = &pose.r;
     let scale = pose.f * pose.f / F8::splat(p.lambda);
@@ -574,8 +585,8 @@ fn build_base(p: &Problem, lp: &LaneProblem, b: &mut LaneBufs, pose: &Poses) {
 /// `solver::factor`, dual: the Cholesky of `I + M`, M as [`build_base`] left it in `b.chol`
 /// (so M is never stored twice).
 #[inline(always)]
-fn factor(p: &Problem, b: &mut LaneBufs) -> Mask {
-    let sl = 2 * p.n;
+fn factor<const N: usize>(p: &Problem, b: &mut LaneBufs) -> Mask {
+    let sl = 2 * dim::<N>(p.n);
     for i in 0..sl {
         b.chol[i * sl + i] += F8::splat(1.0);
     }
@@ -584,11 +595,17 @@ fn factor(p: &Problem, b: &mut LaneBufs) -> Mask {
 
 /// `solver::coef_delta`, dual: `b.e` from `b.z`.
 #[inline(always)]
-fn coef_delta(p: &Problem, lp: &LaneProblem, b: &mut LaneBufs, pose: &Poses, mu: F8) {
-    backward(&b.chol, 2 * p.n, &mut b.z);
+fn coef_delta<const N: usize>(
+    p: &Problem,
+    lp: &LaneProblem,
+    b: &mut LaneBufs,
+    pose: &Poses,
+    mu: F8,
+) {
+    backward(&b.chol, 2 * dim::<N>(p.n), &mut b.z);
     let r = &pose.r;
     let d = pose.f / ((F8::splat(1.0) + mu) * F8::splat(p.lambda));
-    for i in 0..p.n {
+    for i in 0..dim::<N>(p.n) {
         let s = d * lp.sw[i];
         let (z0, z1) = (b.z[2 * i], b.z[2 * i + 1]);
         for a in 0..3 {
@@ -599,11 +616,11 @@ fn coef_delta(p: &Problem, lp: &LaneProblem, b: &mut LaneBufs, pose: &Poses, mu:
 
 /// `solver::shape_step`, dual; a lane whose system is not positive definite gets NaN.
 #[inline(always)]
-fn shape_step(p: &Problem, lp: &LaneProblem, b: &mut LaneBufs, pose: &Poses) {
-    build_base(p, lp, b, pose);
-    let ok = factor(p, b);
+fn shape_step<const N: usize>(p: &Problem, lp: &LaneProblem, b: &mut LaneBufs, pose: &Poses) {
+    build_base::<N>(p, lp, b, pose);
+    let ok = factor::<N>(p, b);
     let r = &pose.r;
-    for i in 0..p.n {
+    for i in 0..dim::<N>(p.n) {
         let m = p.m[i];
         for k in 0..2 {
             let a =
@@ -611,8 +628,8 @@ fn shape_step(p: &Problem, lp: &LaneProblem, b: &mut LaneBufs, pose: &Poses) {
             b.z[2 * i + k] = lp.sw[i] * (pose.f * a + pose.t[k] - lp.u[i][k]);
         }
     }
-    forward1(&b.chol, 2 * p.n, &mut b.z);
-    coef_delta(p, lp, b, pose, F8::default());
+    forward1(&b.chol, 2 * dim::<N>(p.n), &mut b.z);
+    coef_delta::<N>(p, lp, b, pose, F8::default());
     let nan = F8::splat(f64::NAN);
     for (c, e) in b.coef.iter_mut().zip(&b.e) {
         *c = F8::select(ok, -*e, nan);
@@ -621,8 +638,8 @@ fn shape_step(p: &Problem, lp: &LaneProblem, b: &mut LaneBufs, pose: &Poses) {
 
 /// `Problem::shape`, dual.
 #[inline(always)]
-fn shape(p: &Problem, coef: &[F8], x: &mut [[F8; 3]]) {
-    let n3 = 3 * p.n;
+fn shape<const N: usize>(p: &Problem, coef: &[F8], x: &mut [[F8; 3]]) {
+    let n3 = 3 * dim::<N>(p.n);
     let (x, m) = (&mut x.as_flattened_mut()[..n3], &p.m.as_flattened()[..n3]);
     sym_matvec::<1, 4, false>(&p.g0, n3, &coef[..n3], |_, row, v| {
         x[row] = F8::splat(m[row]) + v;
@@ -631,9 +648,9 @@ fn shape(p: &Problem, coef: &[F8], x: &mut [[F8; 3]]) {
 
 /// `Problem::prior`, dual.
 #[inline(always)]
-fn prior(p: &Problem, coef: &[F8], x: &[[F8; 3]]) -> F8 {
+fn prior<const N: usize>(p: &Problem, coef: &[F8], x: &[[F8; 3]]) -> F8 {
     let mut s = F8::default();
-    for i in 0..p.n {
+    for i in 0..dim::<N>(p.n) {
         for a in 0..3 {
             s += coef[3 * i + a] * (x[i][a] - F8::splat(p.m[i][a]));
         }
@@ -643,10 +660,10 @@ fn prior(p: &Problem, coef: &[F8], x: &[[F8; 3]]) -> F8 {
 
 /// `Problem::data`.
 #[inline(always)]
-fn data(lp: &LaneProblem, pose: &Poses, x: &[[F8; 3]]) -> F8 {
+fn data<const N: usize>(lp: &LaneProblem, pose: &Poses, x: &[[F8; 3]]) -> F8 {
     let r = &pose.r;
     let mut s = F8::default();
-    for i in 0..lp.n {
+    for i in 0..dim::<N>(lp.n) {
         let xi = x[i];
         let dx =
             pose.f * (r[0][0] * xi[0] + r[0][1] * xi[1] + r[0][2] * xi[2]) + pose.t[0] - lp.u[i][0];
@@ -659,22 +676,29 @@ fn data(lp: &LaneProblem, pose: &Poses, x: &[[F8; 3]]) -> F8 {
 
 /// `Problem::objective`, dual; writes the shape into `x`.
 #[inline(always)]
-fn objective(p: &Problem, lp: &LaneProblem, pose: &Poses, coef: &[F8], x: &mut [[F8; 3]]) -> F8 {
-    shape(p, coef, x);
-    data(lp, pose, x) + prior(p, coef, x)
+fn objective<const N: usize>(
+    p: &Problem,
+    lp: &LaneProblem,
+    pose: &Poses,
+    coef: &[F8],
+    x: &mut [[F8; 3]],
+) -> F8 {
+    shape::<N>(p, coef, x);
+    data::<N>(lp, pose, x) + prior::<N>(p, coef, x)
 }
 
 /// Step (a) of `solver::paper` on the lanes `active`: the affine camera of the shapes in
 /// `b.x` into `poses`, laned (the lanes it leaves to the scalar code run it); a lane
 /// whose camera fails gets its error instead.
 #[inline(always)]
-fn cameras(
+fn cameras<const N: usize>(
     lp: &LaneProblem,
     b: &mut LaneBufs,
     active: &[bool; LANES],
     poses: &mut [Pose; LANES],
 ) -> [Option<FitError>; LANES] {
-    let cams = crate::lane_affine::weak_perspective(&b.x, &lp.u, &lp.w);
+    let n = dim::<N>(lp.n);
+    let cams = crate::lane_affine::weak_perspective(&b.x[..n], &lp.u[..n], &lp.w[..n]);
     let mut err: [Option<FitError>; LANES] = Default::default();
     for l in (0..LANES).filter(|&l| active[l]) {
         let cam = match cams[l] {
@@ -700,7 +724,7 @@ type PaperOutcome = Result<(Outcome, Outcome), FitError>;
 /// `solver::paper` on eight lanes: (last, best) per lane, the last iterate's coefficients
 /// in `b.coef` and the best one's in `b.coefb`.
 #[inline(always)]
-fn paper(
+fn paper<const N: usize>(
     p: &Problem,
     lp: &LaneProblem,
     b: &mut LaneBufs,
@@ -719,7 +743,10 @@ fn paper(
     let mut poses = [Pose::from_camera(&cafm_camera::WeakPerspective::default()); LANES];
     for it in 1..=iterations {
         // (a) the affine camera.
-        for (l, e) in cameras(lp, b, &active, &mut poses).into_iter().enumerate() {
+        for (l, e) in cameras::<N>(lp, b, &active, &mut poses)
+            .into_iter()
+            .enumerate()
+        {
             if let Some(e) = e {
                 if last[l].is_none() {
                     err[l] = Some(e);
@@ -733,8 +760,8 @@ fn paper(
         // (b) all lanes; an inactive lane keeps its coefficients.
         let pose = Poses::new(&poses);
         b.coeft.copy_from_slice(&b.coef);
-        shape_step(p, lp, b, &pose);
-        let l8 = objective(p, lp, &pose, &b.coef, &mut b.x);
+        shape_step::<N>(p, lp, b, &pose);
+        let l8 = objective::<N>(p, lp, &pose, &b.coef, &mut b.x);
         for l in 0..LANES {
             if !active[l] {
                 for (c, t) in b.coef.iter_mut().zip(&b.coeft) {
@@ -778,10 +805,10 @@ fn paper(
 
 /// `solver::linearize`.
 #[inline(always)]
-fn linearize(lp: &LaneProblem, b: &mut LaneBufs, pose: &Poses) {
+fn linearize<const N: usize>(lp: &LaneProblem, b: &mut LaneBufs, pose: &Poses) {
     let (f, r, t) = (pose.f, &pose.r, pose.t);
     let zero = F8::default();
-    for i in 0..lp.n {
+    for i in 0..dim::<N>(lp.n) {
         let x = b.x[i];
         let s = lp.sw[i];
         for k in 0..2 {
@@ -803,7 +830,7 @@ fn linearize(lp: &LaneProblem, b: &mut LaneBufs, pose: &Poses) {
 
 /// `solver::pose_gradient`.
 #[inline(always)]
-fn pose_gradient(b: &LaneBufs) -> ([F8; NP], [F8; NP]) {
+fn pose_gradient<const N: usize>(b: &LaneBufs) -> ([F8; NP], [F8; NP]) {
     let mut g = [F8::default(); NP];
     let mut d = [F8::default(); NP];
     for (v, &r) in b.v.iter().zip(&b.r) {
@@ -823,7 +850,7 @@ fn pose_gradient(b: &LaneBufs) -> ([F8; NP], [F8; NP]) {
     clippy::too_many_arguments,
     reason = "the scalar function's arguments, plus the lane mask"
 )]
-fn scaled_gradient2(
+fn scaled_gradient2<const N: usize>(
     p: &Problem,
     lp: &LaneProblem,
     b: &mut LaneBufs,
@@ -840,10 +867,10 @@ fn scaled_gradient2(
     if (0..LANES).all(|l| !need[l] || s.0[l] > bound.0[l]) {
         return s;
     }
-    let n3 = 3 * p.n;
+    let n3 = 3 * dim::<N>(p.n);
     let r = &pose.r;
     let lambda = F8::splat(p.lambda);
-    for i in 0..p.n {
+    for i in 0..dim::<N>(p.n) {
         let sf = pose.f * lp.sw[i];
         for a in 0..3 {
             b.e[3 * i + a] =
@@ -871,14 +898,14 @@ impl F8 {
 /// `solver::curvature`: the vectors cⱼ (into `b.cn`, [`NC`] rows of 3n), `G₀·cⱼ` (into
 /// `b.gcn`) and the pose block E, per lane.
 #[inline(always)]
-fn curvature(
+fn curvature<const N: usize>(
     p: &Problem,
     lp: &LaneProblem,
     b: &mut LaneBufs,
     pose: &Poses,
     g: &[F8; NP],
 ) -> [F8; NP * NP] {
-    let n = p.n;
+    let n = dim::<N>(p.n);
     let n3 = 3 * n;
     let (f, r) = (pose.f, &pose.r);
     let zero = F8::default();
@@ -935,15 +962,15 @@ fn curvature(
 
 /// `solver::newton_matrix`, dual, per lane (upper triangle).
 #[inline(always)]
-fn newton_matrix(
+fn newton_matrix<const N: usize>(
     p: &Problem,
     lp: &LaneProblem,
     b: &mut LaneBufs,
     pose: &Poses,
     g: &[F8; NP],
 ) -> [F8; NP * NP] {
-    let mut s = curvature(p, lp, b, pose, g);
-    let n = p.n;
+    let mut s = curvature::<N>(p, lp, b, pose, g);
+    let n = dim::<N>(p.n);
     let n3 = 3 * n;
     let lambda = F8::splat(p.lambda);
     for j in 0..NC {
@@ -1028,7 +1055,7 @@ pub(crate) struct Start {
 /// shared linearisation recomputes bit for bit what the other lanes already hold, and the
 /// 6 × 6 Newton solve and the stopping rules run per lane with the scalar code.
 #[inline(always)]
-fn newton_stream<N, D>(
+fn newton_stream<const M: usize, N, D>(
     p: &Problem,
     lp: &mut LaneProblem,
     b: &mut LaneBufs,
@@ -1105,13 +1132,13 @@ fn newton_stream<N, D>(
         if st.iter().any(|s| s.active && s.fresh) {
             let poses: [Pose; LANES] = std::array::from_fn(|l| st[l].pose);
             let pose = Poses::new(&poses);
-            linearize(lp, b, &pose);
-            let (g, d) = pose_gradient(b);
+            linearize::<M>(lp, b, &pose);
+            let (g, d) = pose_gradient::<M>(b);
             let bound = F8(std::array::from_fn(|l| {
                 tol.grad_tol * tol.grad_tol * st[l].l
             }));
             let need: Mask = std::array::from_fn(|l| st[l].active && st[l].fresh);
-            let sg = scaled_gradient2(p, lp, b, &pose, &g, &d, bound, need);
+            let sg = scaled_gradient2::<M>(p, lp, b, &pose, &g, &d, bound, need);
             let mut want = false;
             for (l, s) in st.iter_mut().enumerate() {
                 if !(s.active && s.fresh) {
@@ -1129,7 +1156,7 @@ fn newton_stream<N, D>(
             if want {
                 // Lanes that are not fresh compute garbage here (their factor may be a
                 // rejected trial's), which they never read.
-                let h = newton_matrix(p, lp, b, &pose, &g);
+                let h = newton_matrix::<M>(p, lp, b, &pose, &g);
                 for (l, s) in st.iter_mut().enumerate() {
                     if s.active && s.fresh {
                         s.h = std::array::from_fn(|a| h[a].0[l]);
@@ -1165,8 +1192,8 @@ fn newton_stream<N, D>(
         let lt = if swapped {
             std::mem::swap(&mut b.coef, &mut b.coeft);
             let tp = Poses::new(&trial_poses);
-            shape_step(p, lp, b, &tp);
-            objective(p, lp, &tp, &b.coef, &mut b.xt)
+            shape_step::<M>(p, lp, b, &tp);
+            objective::<M>(p, lp, &tp, &b.coef, &mut b.xt)
         } else {
             F8::default()
         };
@@ -1240,7 +1267,11 @@ pub(crate) fn fit_lanes(
     s: Settings,
 ) -> [Result<Outcome, FitError>; LANES] {
     b.resize(p.n);
-    let paper_out = paper(p, lp, b, s.iterations, s.tol.rel_tol);
+    // The common landmark count compiled as a constant.
+    let paper_out = match (p.n, lp.n) {
+        (13, 13) => paper::<13>(p, lp, b, s.iterations, s.tol.rel_tol),
+        _ => paper::<0>(p, lp, b, s.iterations, s.tol.rel_tol),
+    };
     alpha(p, basis, b);
     paper_out.map(|r| r.map(|(last, _)| last))
 }
@@ -1248,21 +1279,7 @@ pub(crate) fn fit_lanes(
 /// `Problem::alpha`, dual, for lane `l` of `b.coef` alone (the scalar loop itself).
 #[inline(always)]
 fn alpha_one(p: &Problem, basis: &[f64], b: &LaneBufs, l: usize, out: &mut Vec<f64>) {
-    let k = p.k;
-    out.clear();
-    out.resize(k, 0.0);
-    for (i, &ia) in p.idx.iter().enumerate() {
-        for a in 0..3 {
-            let c = b.coef[3 * i + a].0[l];
-            let row = &basis[(3 * ia + a) * k..(3 * ia + a + 1) * k];
-            for (al, bv) in out.iter_mut().zip(row) {
-                *al += bv * c;
-            }
-        }
-    }
-    for (al, s2) in out.iter_mut().zip(&p.sigma2) {
-        *al *= s2;
-    }
+    p.alpha_dual(basis, |j| b.coef[j].0[l], out);
 }
 
 /// `Method::Exact` on every row of one mask group (`rows`, the solver's weights): Algorithm
@@ -1297,7 +1314,7 @@ pub(crate) fn exact_group<E>(
                 *x = [F8::splat(m[0]), F8::splat(m[1]), F8::splat(m[2])];
             }
             let mut poses = [Pose::from_camera(&cafm_camera::WeakPerspective::default()); LANES];
-            let errs = cameras(lp, b, &[true; LANES], &mut poses);
+            let errs = cameras::<0>(lp, b, &[true; LANES], &mut poses);
             for (l, e) in errs.into_iter().enumerate().take(chunk.len()) {
                 let row = c * LANES + l;
                 match e {
@@ -1315,7 +1332,7 @@ pub(crate) fn exact_group<E>(
             }
             continue;
         }
-        let out = paper(p, lp, b, s.iterations, s.tol.rel_tol);
+        let out = paper::<0>(p, lp, b, s.iterations, s.tol.rel_tol);
         for (l, o) in out.into_iter().enumerate().take(chunk.len()) {
             let row = c * LANES + l;
             match o {
@@ -1345,7 +1362,11 @@ pub(crate) fn exact_group<E>(
         };
         emit(start.row, Ok(o), &alpha);
     };
-    newton_stream(p, lp, b, s.tol, &mut next, &mut done);
+    // The common landmark count compiled as a constant (see `fit_lanes`).
+    match (p.n, lp.n) {
+        (13, 13) => newton_stream::<13, _, _>(p, lp, b, s.tol, &mut next, &mut done),
+        _ => newton_stream::<0, _, _>(p, lp, b, s.tol, &mut next, &mut done),
+    }
     queue.clear();
     b.queue = queue;
     b.alpha1 = alpha;

@@ -224,41 +224,48 @@ impl Problem {
         alpha.clear();
         match self.mode {
             Mode::Primal => alpha.extend_from_slice(coef),
-            Mode::Dual => {
-                let k = self.k;
-                alpha.resize(k, 0.0);
-                // W entries of α at a time in registers, each summed over the landmark rows
-                // in order (α was loaded and stored once per row); the last k mod W alike.
-                const W: usize = 16;
-                let full = k - k % W;
-                for k0 in (0..full).step_by(W) {
-                    let mut acc = [0.0f64; W];
-                    for (i, &ia) in self.idx.iter().enumerate() {
-                        for a in 0..3 {
-                            let c = coef[3 * i + a];
-                            let row: &[f64; W] = md.basis[(3 * ia + a) * k + k0..][..W]
-                                .try_into()
-                                .expect("W columns");
-                            for (x, b) in acc.iter_mut().zip(row) {
-                                *x += b * c;
-                            }
-                        }
+            Mode::Dual => self.alpha_dual(&md.basis, |j| coef[j], alpha),
+        }
+    }
+
+    /// The dual branch of [`Problem::alpha`], `α = diag(σ²)·Bᵀ·c`, with entry j of c
+    /// given by `coef(j)` (also a lane of the lane kernels' state: the same sums, so the
+    /// same bits).
+    #[inline(always)]
+    pub fn alpha_dual(&self, basis: &[f64], coef: impl Fn(usize) -> f64, alpha: &mut Vec<f64>) {
+        alpha.clear();
+        let k = self.k;
+        alpha.resize(k, 0.0);
+        // W entries of α at a time in registers, each summed over the landmark rows
+        // in order (α was loaded and stored once per row); the last k mod W alike.
+        const W: usize = 16;
+        let full = k - k % W;
+        for k0 in (0..full).step_by(W) {
+            let mut acc = [0.0f64; W];
+            for (i, &ia) in self.idx.iter().enumerate() {
+                for a in 0..3 {
+                    let c = coef(3 * i + a);
+                    let row: &[f64; W] = basis[(3 * ia + a) * k + k0..][..W]
+                        .try_into()
+                        .expect("W columns");
+                    for (x, b) in acc.iter_mut().zip(row) {
+                        *x += b * c;
                     }
-                    alpha[k0..k0 + W].copy_from_slice(&acc);
-                }
-                for (i, &ia) in self.idx.iter().enumerate() {
-                    for a in 0..3 {
-                        let c = coef[3 * i + a];
-                        let row = &md.basis[(3 * ia + a) * k + full..(3 * ia + a + 1) * k];
-                        for (al, b) in alpha[full..].iter_mut().zip(row) {
-                            *al += b * c;
-                        }
-                    }
-                }
-                for (al, s2) in alpha.iter_mut().zip(&self.sigma2) {
-                    *al *= s2;
                 }
             }
+            alpha[k0..k0 + W].copy_from_slice(&acc);
+        }
+        for (i, &ia) in self.idx.iter().enumerate() {
+            for a in 0..3 {
+                let c = coef(3 * i + a);
+                let row = &basis[(3 * ia + a) * k + full..(3 * ia + a + 1) * k];
+                for (al, b) in alpha[full..].iter_mut().zip(row) {
+                    *al += b * c;
+                }
+            }
+        }
+        for (al, s2) in alpha.iter_mut().zip(&self.sigma2) {
+            *al *= s2;
         }
     }
 }
