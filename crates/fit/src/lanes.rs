@@ -27,7 +27,7 @@
 use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
 
 use crate::model_data::Pose;
-use crate::problem::Problem;
+use crate::problem::{Problem, dim};
 use crate::solver::{Damping, NC, NEWTON_MU0, Outcome, newton_step};
 use crate::{FitError, Landmarks};
 
@@ -497,13 +497,6 @@ impl LaneBufs {
         out.clear();
         out.extend(self.alpha.iter().map(|c| c.0[l]));
     }
-}
-
-/// The landmark count: `N` where the kernel was compiled for one (its loops then have
-/// constant bounds), else the problem's.
-#[inline(always)]
-fn dim<const N: usize>(n: usize) -> usize {
-    if N == 0 { n } else { N }
 }
 
 /// `Problem::alpha`, dual: `α = diag(σ²)·Bᵀ·c` per lane into `b.alpha` (the same

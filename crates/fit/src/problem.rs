@@ -57,6 +57,14 @@ pub(crate) fn zeroed(v: &mut Vec<f64>, len: usize) {
     v.resize(len, 0.0);
 }
 
+/// The landmark count in kernels compiled for a constant one: `N`, or `n` where `N = 0`
+/// (any count). The solver compiles its kernels for 13 landmarks in the dual mode (cafm13
+/// with every point present, the usual row) so that their loop bounds are constants.
+#[inline(always)]
+pub(crate) fn dim<const N: usize>(n: usize) -> usize {
+    if N == 0 { n } else { N }
+}
+
 impl Problem {
     /// Gathers the present landmarks (`Some` point and positive weight; validated by the caller).
     pub fn setup(
@@ -148,7 +156,13 @@ impl Problem {
     /// Landmark positions `X = m + B·α` of the state `coef`.
     #[inline(always)]
     pub fn shape(&self, coef: &[f64], x: &mut [[f64; 3]]) {
-        let n3 = 3 * self.n;
+        self.shape_n::<0>(coef, x)
+    }
+
+    /// [`Problem::shape`] with `N` landmarks as a constant (`0`: any count; see [`dim`]).
+    #[inline(always)]
+    pub fn shape_n<const N: usize>(&self, coef: &[f64], x: &mut [[f64; 3]]) {
+        let n3 = 3 * dim::<N>(self.n);
         match self.mode {
             Mode::Dual => {
                 // Flat views: entry `row` is landmark row / 3, axis row % 3.
@@ -162,7 +176,7 @@ impl Problem {
             }
             Mode::Primal => {
                 let k = self.k;
-                for (i, xi) in x.iter_mut().enumerate().take(self.n) {
+                for (i, xi) in x.iter_mut().enumerate().take(dim::<N>(self.n)) {
                     for (a, xa) in xi.iter_mut().enumerate() {
                         let row = &self.bp[(3 * i + a) * k..(3 * i + a + 1) * k];
                         *xa = self.m[i][a] + crate::linalg::dot(row, coef);
@@ -173,12 +187,14 @@ impl Problem {
     }
 
     /// The regulariser `λ Σ (αⱼ/σⱼ)²` of the state, given its shape `x`.
+    ///
+    /// `N`: the landmark count as a constant (`0`: any count; see [`dim`]).
     #[inline(always)]
-    pub fn prior(&self, coef: &[f64], x: &[[f64; 3]]) -> f64 {
+    pub fn prior_n<const N: usize>(&self, coef: &[f64], x: &[[f64; 3]]) -> f64 {
         match self.mode {
             Mode::Dual => {
                 let mut s = 0.0;
-                for i in 0..self.n {
+                for i in 0..dim::<N>(self.n) {
                     for a in 0..3 {
                         s += coef[3 * i + a] * (x[i][a] - self.m[i][a]);
                     }
@@ -197,11 +213,13 @@ impl Problem {
     }
 
     /// The data term `Σ wᵢ‖f·R₁₂·Xᵢ + t − uᵢ‖²`.
+    ///
+    /// `N`: the landmark count as a constant (`0`: any count; see [`dim`]).
     #[inline(always)]
-    pub fn data(&self, pose: &Pose, x: &[[f64; 3]]) -> f64 {
+    pub fn data_n<const N: usize>(&self, pose: &Pose, x: &[[f64; 3]]) -> f64 {
         let r = &pose.r;
         let mut s = 0.0;
-        for i in 0..self.n {
+        for i in 0..dim::<N>(self.n) {
             let xi = x[i];
             let dx = pose.f * (r[0][0] * xi[0] + r[0][1] * xi[1] + r[0][2] * xi[2]) + pose.t[0]
                 - self.u[i][0];
@@ -213,10 +231,17 @@ impl Problem {
     }
 
     /// Eq. 8 at (pose, coef); writes the shape into `x`.
+    ///
+    /// `N`: the landmark count as a constant (`0`: any count; see [`dim`]).
     #[inline(always)]
-    pub fn objective(&self, pose: &Pose, coef: &[f64], x: &mut [[f64; 3]]) -> f64 {
-        self.shape(coef, x);
-        self.data(pose, x) + self.prior(coef, x)
+    pub fn objective_n<const N: usize>(
+        &self,
+        pose: &Pose,
+        coef: &[f64],
+        x: &mut [[f64; 3]],
+    ) -> f64 {
+        self.shape_n::<N>(coef, x);
+        self.data_n::<N>(pose, x) + self.prior_n::<N>(coef, x)
     }
 
     /// α (length K) from the state.

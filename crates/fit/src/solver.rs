@@ -17,7 +17,7 @@
 
 use crate::linalg::{backward, cholesky, dot, forward1, forward8, sym_matvec};
 use crate::model_data::{Pose, rotation_second_derivatives};
-use crate::problem::{Mode, Problem, zeroed};
+use crate::problem::{Mode, Problem, dim, zeroed};
 
 /// Number of pose parameters: ω (3), log f, t (2).
 const NP: usize = 6;
@@ -89,10 +89,10 @@ impl Bufs {
 /// Builds the pose-dependent part of the shape block (M, or Ja and JaᵀJa), upper triangle,
 /// into `b.chol` (for [`factor`]).
 #[inline(always)]
-fn build_base(p: &Problem, b: &mut Bufs, pose: &Pose) {
+fn build_base<const N: usize>(p: &Problem, b: &mut Bufs, pose: &Pose) {
     // Taken out so that `b.h` and `b.ja` can be written beside it.
     let mut base = std::mem::take(&mut b.chol);
-    let n = p.n;
+    let n = dim::<N>(p.n);
     let r = &pose.r;
     match p.mode {
         Mode::Dual => {
@@ -161,8 +161,8 @@ fn build_base(p: &Problem, b: &mut Bufs, pose: &Pose) {
 /// The Cholesky of `I + M` (dual) or `JaᵀJa + Λ` (primal) on the block [`build_base`]
 /// left in `b.chol`; false if it is not positive definite.
 #[inline(always)]
-fn factor(p: &Problem, b: &mut Bufs) -> bool {
-    let sl = p.sys_len();
+fn factor<const N: usize>(p: &Problem, b: &mut Bufs) -> bool {
+    let sl = sys_len::<N>(p);
     match p.mode {
         Mode::Dual => {
             for i in 0..sl {
@@ -211,14 +211,14 @@ fn gram_all(p: &Problem, b: &Bufs) -> [[f64; W]; W] {
 
 /// `delta = Λ⁻¹·Jaᵀ·P·v` into `b.e` from `b.z = U⁻ᵀ·(…)·v`.
 #[inline(always)]
-fn coef_delta(p: &Problem, b: &mut Bufs, pose: &Pose) {
-    let sl = p.sys_len();
+fn coef_delta<const N: usize>(p: &Problem, b: &mut Bufs, pose: &Pose) {
+    let sl = sys_len::<N>(p);
     backward(&b.chol, sl, &mut b.z);
     match p.mode {
         Mode::Dual => {
             let r = &pose.r;
             let d = pose.f / p.lambda;
-            for i in 0..p.n {
+            for i in 0..dim::<N>(p.n) {
                 let s = d * p.sw[i];
                 let (z0, z1) = (b.z[2 * i], b.z[2 * i + 1]);
                 for a in 0..3 {
@@ -232,16 +232,16 @@ fn coef_delta(p: &Problem, b: &mut Bufs, pose: &Pose) {
 
 /// Algorithm 1 step (b): the ridge solve for the shape with the camera fixed; into `b.coef`.
 #[inline(always)]
-fn shape_step(p: &Problem, b: &mut Bufs, pose: &Pose) {
-    build_base(p, b, pose);
+fn shape_step<const N: usize>(p: &Problem, b: &mut Bufs, pose: &Pose) {
+    build_base::<N>(p, b, pose);
     // I + M and JaᵀJa + Λ are positive definite for λ > 0; a failure means non-finite input.
-    if !factor(p, b) {
+    if !factor::<N>(p, b) {
         b.coef.fill(f64::NAN);
         return;
     }
     let r = &pose.r;
     // q = −b̃ = √w·(f·R₁₂·m + t − u).
-    for i in 0..p.n {
+    for i in 0..dim::<N>(p.n) {
         let m = p.m[i];
         for k in 0..2 {
             let a = r[k][0] * m[0] + r[k][1] * m[1] + r[k][2] * m[2];
@@ -249,7 +249,7 @@ fn shape_step(p: &Problem, b: &mut Bufs, pose: &Pose) {
         }
     }
     // z = U⁻ᵀ·v (dual) or U⁻ᵀ·Jaᵀ·v (primal) for the single column q, contiguous.
-    let sl = p.sys_len();
+    let sl = sys_len::<N>(p);
     match p.mode {
         Mode::Dual => {
             for (z, v) in b.z.iter_mut().zip(b.v.chunks_exact(W)) {
@@ -266,8 +266,8 @@ fn shape_step(p: &Problem, b: &mut Bufs, pose: &Pose) {
         }
     }
     forward1(&b.chol, sl, &mut b.z);
-    coef_delta(p, b, pose);
-    let cl = p.coef_len();
+    coef_delta::<N>(p, b, pose);
+    let cl = coef_len::<N>(p);
     for (c, e) in b.coef.iter_mut().zip(&b.e[..cl]) {
         *c = -e;
     }
@@ -300,7 +300,11 @@ pub(crate) fn paper(
         type Output = Result<(Outcome, Outcome), crate::FitError>;
         #[inline(always)]
         fn run(self) -> Self::Output {
-            paper_kernel(self.0, self.1, self.2, self.3)
+            // The usual row compiled with its landmark count as a constant (same bits).
+            match (self.0.n, self.0.mode) {
+                (13, Mode::Dual) => paper_kernel::<13>(self.0, self.1, self.2, self.3),
+                _ => paper_kernel::<0>(self.0, self.1, self.2, self.3),
+            }
         }
     }
     crate::isa::widest(b.isa, K(p, b, iterations, rel_tol))
@@ -308,7 +312,7 @@ pub(crate) fn paper(
 
 /// [`paper`]'s body, compiled into the dispatched copy.
 #[inline(always)]
-fn paper_kernel(
+fn paper_kernel<const N: usize>(
     p: &Problem,
     b: &mut Bufs,
     iterations: usize,
@@ -332,9 +336,9 @@ fn paper_kernel(
         let pose = Pose::from_camera(&cam);
         // (b) shape with that camera, kept aside so a non-finite step can be undone.
         b.coeft.copy_from_slice(&b.coef);
-        shape_step(p, b, &pose);
+        shape_step::<N>(p, b, &pose);
         let mut x = std::mem::take(&mut b.x);
-        let l = p.objective(&pose, &b.coef, &mut x);
+        let l = p.objective_n::<N>(&pose, &b.coef, &mut x);
         b.x = x;
         if !l.is_finite() {
             b.coef.copy_from_slice(&b.coeft);
@@ -363,11 +367,23 @@ fn paper_kernel(
     }
 }
 
+/// [`Problem::sys_len`] in a kernel compiled for `N` dual landmarks (see [`dim`]).
+#[inline(always)]
+fn sys_len<const N: usize>(p: &Problem) -> usize {
+    if N == 0 { p.sys_len() } else { 2 * N }
+}
+
+/// [`Problem::coef_len`] in a kernel compiled for `N` dual landmarks.
+#[inline(always)]
+fn coef_len<const N: usize>(p: &Problem) -> usize {
+    if N == 0 { p.coef_len() } else { 3 * N }
+}
+
 /// Residuals and pose Jacobian at (pose, b.x) into `b.r` and columns 0..6 of `b.v`.
 #[inline(always)]
-fn linearize(p: &Problem, b: &mut Bufs, pose: &Pose) {
+fn linearize<const N: usize>(p: &Problem, b: &mut Bufs, pose: &Pose) {
     let (f, r, t) = (pose.f, &pose.r, pose.t);
-    for i in 0..p.n {
+    for i in 0..dim::<N>(p.n) {
         let x = b.x[i];
         let s = p.sw[i];
         for k in 0..2 {
@@ -406,7 +422,7 @@ fn pose_gradient(b: &Bufs) -> ([f64; NP], [f64; NP]) {
 /// or just a value above `bound` once the pose part alone exceeds it (the α part costs a
 /// 3n × 3n product and is only needed when the test can pass).
 #[inline(always)]
-fn scaled_gradient2(
+fn scaled_gradient2<const N: usize>(
     p: &Problem,
     b: &mut Bufs,
     pose: &Pose,
@@ -414,7 +430,7 @@ fn scaled_gradient2(
     diag: &[f64; NP],
     bound: f64,
 ) -> f64 {
-    let n2 = 2 * p.n;
+    let n2 = 2 * dim::<N>(p.n);
     let mut s = 0.0;
     for (g, &d) in g.iter().zip(diag) {
         if d > 0.0 {
@@ -427,9 +443,9 @@ fn scaled_gradient2(
     match p.mode {
         Mode::Dual => {
             // g_α = Bᵀ·(λc + e_r), e_r,i = f·√wᵢ·R₁₂ᵀ·rᵢ, so g_αᵀΛ⁻¹g_α = vᵀG₀v/λ.
-            let n3 = 3 * p.n;
+            let n3 = 3 * dim::<N>(p.n);
             let r = &pose.r;
-            for i in 0..p.n {
+            for i in 0..dim::<N>(p.n) {
                 let sf = pose.f * p.sw[i];
                 for a in 0..3 {
                     b.e[3 * i + a] = p.lambda * b.coef[3 * i + a]
@@ -532,8 +548,13 @@ pub(crate) const NC: usize = 4;
 /// rotation parameters and log f, and (dual) into `b.gcn` their products `G₀·cⱼ`; returns the
 /// pose block E of `∂²(½‖r‖²)/∂p²` beyond JpᵀJp (upper triangle, 6 × 6; `g = Jpᵀr`).
 #[inline(always)]
-fn curvature(p: &Problem, b: &mut Bufs, pose: &Pose, g: &[f64; NP]) -> [f64; NP * NP] {
-    let n = p.n;
+fn curvature<const N: usize>(
+    p: &Problem,
+    b: &mut Bufs,
+    pose: &Pose,
+    g: &[f64; NP],
+) -> [f64; NP * NP] {
+    let n = dim::<N>(p.n);
     let n3 = 3 * n;
     let (f, r) = (pose.f, &pose.r);
     let mut e = [0.0; NP * NP];
@@ -600,9 +621,14 @@ fn curvature(p: &Problem, b: &mut Bufs, pose: &Pose, g: &[f64; NP]) -> [f64; NP 
 /// with the Jacobian columns of rotation and log f shifted by h, plus two small blocks. The primal path (K × K factor of `L_αα` at hand) forms the first form directly,
 /// which has no 1/λ terms to cancel when λ is small.
 #[inline(always)]
-fn newton_matrix(p: &Problem, b: &mut Bufs, pose: &Pose, g: &[f64; NP]) -> [f64; NP * NP] {
-    let mut s = curvature(p, b, pose, g);
-    let n = p.n;
+fn newton_matrix<const N: usize>(
+    p: &Problem,
+    b: &mut Bufs,
+    pose: &Pose,
+    g: &[f64; NP],
+) -> [f64; NP * NP] {
+    let mut s = curvature::<N>(p, b, pose, g);
+    let n = dim::<N>(p.n);
     let n3 = 3 * n;
     match p.mode {
         Mode::Dual => {
@@ -701,7 +727,14 @@ pub(crate) fn newton(
         type Output = Outcome;
         #[inline(always)]
         fn run(self) -> Outcome {
-            newton_kernel(self.0, self.1, self.2, self.3, self.4, self.5, self.6)
+            let Self(p, b, start, fresh, max_iter, rel_tol, grad_tol) = self;
+            // As in `paper`.
+            match (p.n, p.mode) {
+                (13, Mode::Dual) => {
+                    newton_kernel::<13>(p, b, start, fresh, max_iter, rel_tol, grad_tol)
+                }
+                _ => newton_kernel::<0>(p, b, start, fresh, max_iter, rel_tol, grad_tol),
+            }
         }
     }
     crate::isa::widest(
@@ -712,7 +745,7 @@ pub(crate) fn newton(
 
 /// [`newton`]'s body, compiled into the dispatched copy.
 #[inline(always)]
-fn newton_kernel(
+fn newton_kernel<const N: usize>(
     p: &Problem,
     b: &mut Bufs,
     start: &Outcome,
@@ -724,9 +757,9 @@ fn newton_kernel(
     let mut pose = start.pose;
     let mut l = start.objective;
     if fresh_start {
-        shape_step(p, b, &pose);
+        shape_step::<N>(p, b, &pose);
         let mut x = std::mem::take(&mut b.x);
-        l = p.objective(&pose, &b.coef, &mut x);
+        l = p.objective_n::<N>(&pose, &b.coef, &mut x);
         b.x = x;
     }
     let mut damping = Damping::new(NEWTON_MU0);
@@ -738,14 +771,14 @@ fn newton_kernel(
     let mut converged = false;
     while iterations < max_iter {
         if fresh {
-            linearize(p, b, &pose);
+            linearize::<N>(p, b, &pose);
             (g, diag) = pose_gradient(b);
             let bound = grad_tol * grad_tol * l;
-            if l <= 0.0 || scaled_gradient2(p, b, &pose, &g, &diag, bound) <= bound {
+            if l <= 0.0 || scaled_gradient2::<N>(p, b, &pose, &g, &diag, bound) <= bound {
                 converged = true;
                 break;
             }
-            h = newton_matrix(p, b, &pose, &g);
+            h = newton_matrix::<N>(p, b, &pose, &g);
             fresh = false;
         }
         iterations += 1;
@@ -763,9 +796,9 @@ fn newton_kernel(
             Some((dp, pred)) => {
                 let new_pose = pose.step(&dp);
                 std::mem::swap(&mut b.coef, &mut b.coeft);
-                shape_step(p, b, &new_pose);
+                shape_step::<N>(p, b, &new_pose);
                 let mut xt = std::mem::take(&mut b.xt);
-                let lt = p.objective(&new_pose, &b.coef, &mut xt);
+                let lt = p.objective_n::<N>(&new_pose, &b.coef, &mut xt);
                 b.xt = xt;
                 Some((new_pose, lt, pred))
             }
@@ -892,9 +925,9 @@ mod tests {
     /// The reduced objective L(p, α*(p)) at `pose.step(d)`.
     fn reduced(p: &Problem, b: &mut Bufs, pose: &Pose, d: &[f64; NP]) -> f64 {
         let ps = pose.step(d);
-        shape_step(p, b, &ps);
+        shape_step::<0>(p, b, &ps);
         let mut xt = std::mem::take(&mut b.xt);
-        let v = p.objective(&ps, &b.coef, &mut xt);
+        let v = p.objective_n::<0>(&ps, &b.coef, &mut xt);
         b.xt = xt;
         v
     }
@@ -919,9 +952,9 @@ mod tests {
             // Off the minimum: Algorithm 1's first iterate.
             let pose = last.pose;
             let mut fd_b = b.clone();
-            linearize(&p, &mut b, &pose);
+            linearize::<0>(&p, &mut b, &pose);
             let (g, _) = pose_gradient(&b);
-            let h = newton_matrix(&p, &mut b, &pose, &g);
+            let h = newton_matrix::<0>(&p, &mut b, &pose, &g);
             let step = 1e-4;
             let mut worst: f64 = 0.0;
             let scale = (0..NP).map(|a| h[a * NP + a].abs()).fold(0.0, f64::max);
