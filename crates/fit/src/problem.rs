@@ -58,8 +58,9 @@ pub(crate) fn zeroed(v: &mut Vec<f64>, len: usize) {
 }
 
 /// The landmark count in kernels compiled for a constant one: `N`, or `n` where `N = 0`
-/// (any count). The solver compiles its kernels for 13 landmarks in the dual mode (cafm13
-/// with every point present, the usual row) so that their loop bounds are constants.
+/// (any count). The solver compiles its kernels for 13 and 9 landmarks in the dual mode
+/// (cafm13 and cat9 with every point present, the usual rows) so that their loop bounds
+/// are constants.
 #[inline(always)]
 pub(crate) fn dim<const N: usize>(n: usize) -> usize {
     if N == 0 { n } else { N }

@@ -300,9 +300,11 @@ pub(crate) fn paper(
         type Output = Result<(Outcome, Outcome), crate::FitError>;
         #[inline(always)]
         fn run(self) -> Self::Output {
-            // The usual row compiled with its landmark count as a constant (same bits).
+            // The usual rows (cafm13, cat9) compiled with their landmark count as a constant
+            // (same bits).
             match (self.0.n, self.0.mode) {
                 (13, Mode::Dual) => paper_kernel::<13>(self.0, self.1, self.2, self.3),
+                (9, Mode::Dual) => paper_kernel::<9>(self.0, self.1, self.2, self.3),
                 _ => paper_kernel::<0>(self.0, self.1, self.2, self.3),
             }
         }
@@ -732,6 +734,9 @@ pub(crate) fn newton(
             match (p.n, p.mode) {
                 (13, Mode::Dual) => {
                     newton_kernel::<13>(p, b, start, fresh, max_iter, rel_tol, grad_tol)
+                }
+                (9, Mode::Dual) => {
+                    newton_kernel::<9>(p, b, start, fresh, max_iter, rel_tol, grad_tol)
                 }
                 _ => newton_kernel::<0>(p, b, start, fresh, max_iter, rel_tol, grad_tol),
             }

@@ -277,13 +277,17 @@ fn released_model_rows() {
     let Some(model) = real_model("released_model_rows") else {
         return;
     };
-    let scheme = model.scheme("cafm13").unwrap().clone();
-    let fitter = Fitter::new(&model, &scheme, FitOptions::default()).unwrap();
-    let mut lms = rows(&model, &scheme, 200, 17);
-    for lm in lms.iter_mut().skip(3).step_by(5) {
-        lm.points[7] = None;
-    }
-    for method in [Method::Paper, Method::Exact] {
-        check(&fitter, &lms, &opts(method));
+    // Both schemes' full rows take the kernels compiled for their landmark count (13, 9);
+    // the rows missing a point take the ones for any count.
+    for name in ["cafm13", "cat9"] {
+        let scheme = model.scheme(name).unwrap().clone();
+        let fitter = Fitter::new(&model, &scheme, FitOptions::default()).unwrap();
+        let mut lms = rows(&model, &scheme, 200, 17);
+        for lm in lms.iter_mut().skip(3).step_by(5) {
+            lm.points[7] = None;
+        }
+        for method in [Method::Paper, Method::Exact] {
+            check(&fitter, &lms, &opts(method));
+        }
     }
 }
