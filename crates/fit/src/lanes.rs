@@ -16,9 +16,9 @@
 //!
 //! Everything is `#[inline(always)]` so that it is compiled inside the dispatched entry
 //! point ([`crate::isa`]) with that instruction set's features. The kernels that take a
-//! `const N` are compiled for 13 and for 9 landmarks (cafm13 and cat9 with every point
-//! present, the usual dataset rows), where every loop bound is a constant, and for any
-//! count (`N = 0`);
+//! `const N` are compiled for 13 landmarks (cafm13 with every point present, the usual
+//! dataset row; `Paper` also for 9, cat9), where every loop bound is a constant, and for
+//! any count (`N = 0`);
 //! the operations are the same, only the bookkeeping differs (Paper 148k → 133k
 //! instructions per row).
 
@@ -1357,10 +1357,11 @@ pub(crate) fn exact_group<E>(
         };
         emit(start.row, Ok(o), &alpha);
     };
-    // The common landmark counts compiled as constants (see `fit_lanes`).
+    // The common landmark count compiled as a constant (see `fit_lanes`; a copy for 9
+    // landmarks here made the compiler vectorise the 13-landmark copy's backward solve
+    // worse: 3.7k → 14.6k instructions per row).
     match (p.n, lp.n) {
         (13, 13) => newton_stream::<13, _, _>(p, lp, b, s.tol, &mut next, &mut done),
-        (9, 9) => newton_stream::<9, _, _>(p, lp, b, s.tol, &mut next, &mut done),
         _ => newton_stream::<0, _, _>(p, lp, b, s.tol, &mut next, &mut done),
     }
     queue.clear();
