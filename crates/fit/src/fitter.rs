@@ -1,13 +1,12 @@
 //! The fitter: a model and scheme prepared once, fitted to many landmark sets.
 
+use cafm_camera::WeakPerspective;
 use cafm_model::{LandmarkNoise, LandmarkScheme, MorphableModel};
 
 use crate::model_data::ModelData;
 use crate::options::validate_options;
 use crate::problem::{self, Problem};
 use crate::solver::{self, Bufs};
-use cafm_camera::WeakPerspective;
-
 use crate::{
     Convergence, FitError, FitOptions, FitResult, InstructionSet, Landmarks, Loss, Method, isa,
     linalg,

@@ -1262,9 +1262,9 @@ pub(crate) fn fit_lanes(
 ) -> [Result<Outcome, FitError>; LANES] {
     b.resize(p.n);
     // The common landmark counts compiled as constants.
-    let paper_out = match (p.n, lp.n) {
-        (13, 13) => paper::<13>(p, lp, b, s.iterations, s.tol.rel_tol),
-        (9, 9) => paper::<9>(p, lp, b, s.iterations, s.tol.rel_tol),
+    let paper_out = match p.n {
+        13 => paper::<13>(p, lp, b, s.iterations, s.tol.rel_tol),
+        9 => paper::<9>(p, lp, b, s.iterations, s.tol.rel_tol),
         _ => paper::<0>(p, lp, b, s.iterations, s.tol.rel_tol),
     };
     alpha(p, basis, b);
@@ -1360,8 +1360,8 @@ pub(crate) fn exact_group<E>(
     // The common landmark count compiled as a constant (see `fit_lanes`; a copy for 9
     // landmarks here made the compiler vectorise the 13-landmark copy's backward solve
     // worse: 3.7k → 14.6k instructions per row).
-    match (p.n, lp.n) {
-        (13, 13) => newton_stream::<13, _, _>(p, lp, b, s.tol, &mut next, &mut done),
+    match p.n {
+        13 => newton_stream::<13, _, _>(p, lp, b, s.tol, &mut next, &mut done),
         _ => newton_stream::<0, _, _>(p, lp, b, s.tol, &mut next, &mut done),
     }
     queue.clear();

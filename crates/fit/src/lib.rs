@@ -90,7 +90,9 @@
 //! copy compiled for the widest [`InstructionSet`] the CPU has; neither fuses a multiply
 //! and an add, so lanes, single fits and every set give the same bits
 //! ([`BatchWorkspace::with_instruction_set`] and [`FitWorkspace::with_instruction_set`]
-//! force a set, for tests and benches).
+//! force a set, for tests and benches). The kernels are also compiled for 13 landmarks
+//! (cafm13 with every point present) and, most of them, for 9 (cat9) as constants, which
+//! removes loop bookkeeping and changes no bit.
 //!
 //! Reported values are recomputed from α and the camera: `objective` is eq. 8,
 //! `residuals` is `projected − observed` for every observed landmark (weight 0 included),
