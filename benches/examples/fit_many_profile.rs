@@ -82,6 +82,12 @@ fn main() {
         used as f64 / iters.len().max(1) as f64,
         100.0 * used as f64 / paid.max(1) as f64
     );
+    let mut hist = std::collections::BTreeMap::new();
+    for &i in &iters {
+        *hist.entry(i).or_insert(0usize) += 1;
+    }
+    let hist: Vec<String> = hist.iter().map(|(i, c)| format!("{i}: {c}")).collect();
+    out!("rows per iteration count: {}", hist.join(", "));
 }
 
 /// The rows one by one through `fit_into` (a name callgrind's `--toggle-collect` can find).

@@ -98,6 +98,36 @@ def frames(binary, addrs):
     return out
 
 
+ARITH = re.compile(r"v?(add|sub|mul|div|sqrt|min|max|and|andn|or|xor|blendv|cmp)[a-z]*(pd|sd)$")
+
+
+def classes(binary, addrs):
+    """addr → instruction class: f64 arithmetic by width, f64 moves, everything else."""
+    lo, hi = min(addrs), max(addrs) + 16
+    text = subprocess.run(
+        ["objdump", "-d", "--no-show-raw-insn", "-M", "intel",
+         f"--start-address={lo:#x}", f"--stop-address={hi:#x}", binary],
+        capture_output=True, text=True, check=True,
+    ).stdout
+    out = {}
+    for line in text.splitlines():
+        m = re.match(r"\s*([0-9a-f]+):\s+(\S+)\s*(.*)", line)
+        if not m:
+            continue
+        addr, op, args = int(m.group(1), 16), m.group(2), m.group(3)
+        width = "zmm" if "zmm" in args else "ymm" if "ymm" in args else "xmm" if "xmm" in args else ""
+        if ARITH.match(op):
+            kind = "scalar f64" if op.endswith("sd") else f"{width} f64"
+        elif width:
+            kind = f"{width} move"
+        elif op.startswith("j") or op in ("call", "ret"):
+            kind = "branch"
+        else:
+            kind = "integer"
+        out[addr] = kind
+    return out
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--collect", default="*fit_many_into*", help="callgrind --toggle-collect")
@@ -105,6 +135,10 @@ def main():
     ap.add_argument("--kernels", default=KERNELS, help="comma-separated name fragments")
     ap.add_argument("--lines", help="split this kernel by source line")
     ap.add_argument("--keep", help="keep the callgrind output at this path")
+    ap.add_argument(
+        "--classes", action="store_true",
+        help="split each kernel's count by instruction class (objdump's disassembly)",
+    )
     ap.add_argument("command", nargs="+", help="the program and its arguments")
     a = ap.parse_args()
     binary = a.command[0]
@@ -126,6 +160,8 @@ def main():
     keys = [k for k in a.kernels.split(",") if k]
     total = sum(per_addr.values())
     by_kernel = collections.Counter()
+    kinds = classes(binary, per_addr) if a.classes else {}
+    by_class = collections.defaultdict(collections.Counter)
     for addr, ir in per_addr.items():
         label = "(not in a kernel)"
         for function, location in chains.get(addr, []):
@@ -136,9 +172,16 @@ def main():
                     label += " :" + location.rsplit("/", 1)[-1].split()[0]
                 break
         by_kernel[label] += ir
+        by_class[label][kinds.get(addr, "?")] += ir
     print(f"{total / a.per:,.0f} instructions per row in {binary} (collected: {a.collect})")
     for label, ir in by_kernel.most_common(40):
-        print(f"{100 * ir / total:6.2f} %  {ir / a.per:>10,.0f}  {label}")
+        line = f"{100 * ir / total:6.2f} %  {ir / a.per:>10,.0f}  {label}"
+        if a.classes:
+            split = ", ".join(
+                f"{k} {v / a.per:,.0f}" for k, v in by_class[label].most_common()
+            )
+            line += f"  ({split})"
+        print(line)
 
 
 if __name__ == "__main__":

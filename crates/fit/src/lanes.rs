@@ -323,18 +323,23 @@ fn forward1(u: &[F8], n: usize, y: &mut [F8]) {
 /// [`crate::linalg::forward8`] on the six pose columns.
 #[inline(always)]
 fn forward6(u: &[F8], n: usize, y: &mut [[F8; NP]]) {
-    for i in 0..n {
-        let row = &u[i * n..(i + 1) * n];
-        let inv = row[i];
-        for v in y[i].iter_mut() {
-            *v *= inv;
-        }
-        let yi = y[i];
-        for (yj, &uij) in y[i + 1..n].iter_mut().zip(&row[i + 1..]) {
-            for (a, b) in yj.iter_mut().zip(&yi) {
+    // Dot form, as the scalar kernel: row j's six running sums stay in registers while
+    // the solved rows above it are subtracted in order (the axpy form stored all six
+    // after every pivot row).
+    for j in 0..n {
+        let (done, rest) = y[..n].split_at_mut(j);
+        let mut acc = rest[0];
+        for (i, yi) in done.iter().enumerate() {
+            let uij = u[i * n + j];
+            for (a, b) in acc.iter_mut().zip(yi) {
                 *a -= uij * *b;
             }
         }
+        let inv = u[j * n + j];
+        for a in acc.iter_mut() {
+            *a *= inv;
+        }
+        rest[0] = acc;
     }
 }
 
