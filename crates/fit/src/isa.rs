@@ -1,7 +1,9 @@
 //! Runtime choice of the instruction set the lane kernels ([`crate::lanes`]) run with,
 //! made once per batch workspace, without `unsafe` in this crate: `pulp` checks the CPU
 //! and calls our kernel inside a function compiled with that set's target features; the
-//! kernel is plain fixed-width `[f64; 8]` loops, which the compiler vectorises for it.
+//! kernel is fixed-width `[f64; 8]` lanes, its hot loops written on the set's vectors
+//! (`lanes::Lanes`: pulp's `f64x4` for AVX2, whole F8s left to the compiler in the
+//! baseline copy).
 //! Binaries stay portable (no `target-cpu`): the baseline copy runs anywhere.
 
 use crate::lanes::{self, LANES, LaneBufs, LaneProblem, Settings};
@@ -104,8 +106,8 @@ impl pulp::WithSimd for Kernel<'_> {
     type Output = [Result<Outcome, FitError>; LANES];
 
     #[inline(always)]
-    fn with_simd<S: pulp::Simd>(self, _simd: S) -> Self::Output {
-        lanes::fit_lanes(self.p, self.basis, self.lp, self.b, self.s)
+    fn with_simd<S: pulp::Simd>(self, simd: S) -> Self::Output {
+        lanes::fit_lanes(simd, self.p, self.basis, self.lp, self.b, self.s)
     }
 }
 
@@ -132,7 +134,7 @@ pub(crate) fn fit_lanes(
 /// The baseline copy, kept out of line so that it is one function like the others.
 #[inline(never)]
 fn baseline(k: Kernel<'_>) -> [Result<Outcome, FitError>; LANES] {
-    lanes::fit_lanes(k.p, k.basis, k.lp, k.b, k.s)
+    lanes::fit_lanes(lanes::Plain, k.p, k.basis, k.lp, k.b, k.s)
 }
 
 /// One mask group's `Exact` fits, for `pulp`'s dispatch.
@@ -150,9 +152,9 @@ impl<E: FnMut(usize, Result<Outcome, FitError>, &[f64])> pulp::WithSimd for Exac
     type Output = ();
 
     #[inline(always)]
-    fn with_simd<S: pulp::Simd>(self, _simd: S) -> Self::Output {
+    fn with_simd<S: pulp::Simd>(self, simd: S) -> Self::Output {
         lanes::exact_group(
-            self.p, self.basis, self.rows, self.lp, self.b, self.s, self.emit,
+            simd, self.p, self.basis, self.rows, self.lp, self.b, self.s, self.emit,
         )
     }
 }
@@ -194,5 +196,5 @@ pub(crate) fn exact_group<E: FnMut(usize, Result<Outcome, FitError>, &[f64])>(
 /// The baseline copy of [`exact_group`].
 #[inline(never)]
 fn exact_baseline<E: FnMut(usize, Result<Outcome, FitError>, &[f64])>(k: ExactKernel<'_, E>) {
-    lanes::exact_group(k.p, k.basis, k.rows, k.lp, k.b, k.s, k.emit)
+    lanes::exact_group(lanes::Plain, k.p, k.basis, k.rows, k.lp, k.b, k.s, k.emit)
 }

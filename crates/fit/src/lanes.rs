@@ -27,6 +27,8 @@
 
 use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
 
+use pulp::Simd;
+
 use crate::model_data::Pose;
 use crate::problem::{Problem, dim};
 use crate::solver::{Damping, NC, NEWTON_MU0, Outcome, newton_step};
@@ -145,6 +147,79 @@ impl F8 {
     }
 }
 
+/// The vector operations the hot lane loops are written in: an F8 as the dispatched
+/// instruction set's vectors (two AVX2 registers: [`pulp::Simd`]'s `f64s`), or as itself
+/// with its operators in the baseline copy ([`Plain`], which the compiler vectorises for
+/// the target's baseline as it always did). A loop of vector operations is left alone by
+/// LLVM's vectorisers, which otherwise re-vectorised some F8 loops across iterations or
+/// lanes (shuffles and spills), depending on what else was inlined beside them.
+pub(crate) trait Lanes: Copy {
+    /// One vector.
+    type V: Copy;
+    /// `x` as vectors.
+    fn v(x: &F8) -> &[Self::V];
+    /// `x` as vectors, mutable.
+    fn v_mut(x: &mut F8) -> &mut [Self::V];
+    /// `a + b`.
+    fn add(self, a: Self::V, b: Self::V) -> Self::V;
+    /// `a − b`.
+    fn sub(self, a: Self::V, b: Self::V) -> Self::V;
+    /// `a · b`.
+    fn mul(self, a: Self::V, b: Self::V) -> Self::V;
+}
+
+impl<S: Simd> Lanes for S {
+    type V = S::f64s;
+    #[inline(always)]
+    fn v(x: &F8) -> &[S::f64s] {
+        S::as_simd_f64s(&x.0).0
+    }
+    #[inline(always)]
+    fn v_mut(x: &mut F8) -> &mut [S::f64s] {
+        S::as_mut_simd_f64s(&mut x.0).0
+    }
+    #[inline(always)]
+    fn add(self, a: S::f64s, b: S::f64s) -> S::f64s {
+        self.add_f64s(a, b)
+    }
+    #[inline(always)]
+    fn sub(self, a: S::f64s, b: S::f64s) -> S::f64s {
+        self.sub_f64s(a, b)
+    }
+    #[inline(always)]
+    fn mul(self, a: S::f64s, b: S::f64s) -> S::f64s {
+        self.mul_f64s(a, b)
+    }
+}
+
+/// [`Lanes`] of the baseline copy: whole F8s.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Plain;
+
+impl Lanes for Plain {
+    type V = F8;
+    #[inline(always)]
+    fn v(x: &F8) -> &[F8] {
+        std::slice::from_ref(x)
+    }
+    #[inline(always)]
+    fn v_mut(x: &mut F8) -> &mut [F8] {
+        std::slice::from_mut(x)
+    }
+    #[inline(always)]
+    fn add(self, a: F8, b: F8) -> F8 {
+        a + b
+    }
+    #[inline(always)]
+    fn sub(self, a: F8, b: F8) -> F8 {
+        a - b
+    }
+    #[inline(always)]
+    fn mul(self, a: F8, b: F8) -> F8 {
+        a * b
+    }
+}
+
 /// [`crate::linalg::sym_matvec`] per lane: every entry summed in the same column order
 /// (from G's rows, equal to its columns; the same `CROSS` terms left out), `B` rows at a
 /// time for independent chains.
@@ -208,7 +283,7 @@ fn sym_matvec<const J: usize, const B: usize, const CROSS: bool>(
 
 /// [`crate::linalg::dot`] of two lane vectors.
 #[inline(always)]
-fn dot_l(a: &[F8], b: &[F8]) -> F8 {
+fn dot_l<S: Lanes>(simd: S, a: &[F8], b: &[F8]) -> F8 {
     let n = a.len().min(b.len());
     let (a, b) = (&a[..n], &b[..n]);
     let mut acc = [F8::default(); 4];
@@ -216,7 +291,10 @@ fn dot_l(a: &[F8], b: &[F8]) -> F8 {
     let mut cb = b.chunks_exact(4);
     for (x, y) in (&mut ca).zip(&mut cb) {
         for j in 0..4 {
-            acc[j] += x[j] * y[j];
+            let (sv, xv, yv) = (S::v_mut(&mut acc[j]), S::v(&x[j]), S::v(&y[j]));
+            for h in 0..sv.len() {
+                sv[h] = simd.add(sv[h], simd.mul(xv[h], yv[h]));
+            }
         }
     }
     let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
@@ -232,7 +310,7 @@ fn dot_l(a: &[F8], b: &[F8]) -> F8 {
 /// is loaded and stored once per four updates. The mask says which lanes were positive
 /// definite (a failed lane goes on computing garbage that is then discarded).
 #[inline(always)]
-fn cholesky(a: &mut [F8], n: usize) -> Mask {
+fn cholesky<S: Lanes>(simd: S, a: &mut [F8], n: usize) -> Mask {
     // 0 while every pivot of the lane was positive and finite (a select per pivot in
     // vector registers instead of eight boolean updates).
     let mut bad = F8::default();
@@ -257,22 +335,60 @@ fn cholesky(a: &mut [F8], n: usize) -> Mask {
             }));
             let inv = F8::splat(1.0) / d.sqrt();
             row_p[kp] = inv;
-            for v in &mut row_p[kp + 1..] {
+            // Only the diagonal block here; the columns right of it follow in one sweep.
+            let end = k + bs;
+            for v in &mut row_p[kp + 1..end] {
                 *v *= inv;
             }
             for (q, row_q) in rest.chunks_exact_mut(n).enumerate() {
                 let j = kp + 1 + q;
                 let u = row_p[j];
-                for (x, v) in row_q[j..].iter_mut().zip(&row_p[j..]) {
+                for (x, v) in row_q[j..end].iter_mut().zip(&row_p[j..end]) {
                     *x -= u * *v;
                 }
             }
         }
         let rows = tail.chunks_exact_mut(n);
+        // (A block of fewer than four is the last one: nothing lies right of it.)
         if bs == 4 {
-            let (r0, r) = block.split_at(n);
-            let (r1, r) = r.split_at(n);
-            let (r2, r3) = r.split_at(n);
+            let (r0, r) = block.split_at_mut(n);
+            let (r1, r) = r.split_at_mut(n);
+            let (r2, r3) = r.split_at_mut(n);
+            // The block's rows right of the diagonal block, a column at a time: each entry
+            // gets the row-at-a-time loop's operations in its order (the updates by the
+            // block's earlier pivot rows, then the scaling), with the four entries in
+            // registers instead of ten passes that load and store them.
+            let (i0, i1, i2, i3) = (r0[k], r1[k + 1], r2[k + 2], r3[k + 3]);
+            let (m01, m02, m03) = (r0[k + 1], r0[k + 2], r0[k + 3]);
+            let (m12, m13, m23) = (r1[k + 2], r1[k + 3], r2[k + 3]);
+            let (i0, i1, i2, i3) = (S::v(&i0), S::v(&i1), S::v(&i2), S::v(&i3));
+            let (m01, m02, m03) = (S::v(&m01), S::v(&m02), S::v(&m03));
+            let (m12, m13, m23) = (S::v(&m12), S::v(&m13), S::v(&m23));
+            let (sub, mul) = (|a, b| simd.sub(a, b), |a, b| simd.mul(a, b));
+            let m = n - k - 4;
+            let (x0, x1, x2, x3) = (
+                &mut r0[k + 4..][..m],
+                &mut r1[k + 4..][..m],
+                &mut r2[k + 4..][..m],
+                &mut r3[k + 4..][..m],
+            );
+            for c in 0..m {
+                let (c0, c1, c2, c3) = (
+                    S::v_mut(&mut x0[c]),
+                    S::v_mut(&mut x1[c]),
+                    S::v_mut(&mut x2[c]),
+                    S::v_mut(&mut x3[c]),
+                );
+                for h in 0..c0.len() {
+                    let y0 = mul(c0[h], i0[h]);
+                    let y1 = mul(sub(c1[h], mul(m01[h], y0)), i1[h]);
+                    let y2 = mul(sub(sub(c2[h], mul(m02[h], y0)), mul(m12[h], y1)), i2[h]);
+                    let t3 = sub(sub(c3[h], mul(m03[h], y0)), mul(m13[h], y1));
+                    c3[h] = mul(sub(t3, mul(m23[h], y2)), i3[h]);
+                    (c0[h], c1[h], c2[h]) = (y0, y1, y2);
+                }
+            }
+            let (r0, r1, r2, r3) = (&*r0, &*r1, &*r2, &*r3);
             for (off, row_i) in rows.enumerate() {
                 let i = k + 4 + off;
                 let (a0, a1, a2, a3) = (r0[i], r1[i], r2[i], r3[i]);
@@ -287,8 +403,14 @@ fn cholesky(a: &mut [F8], n: usize) -> Mask {
                     &r2[i..][..m],
                     &r3[i..][..m],
                 );
+                let (a0, a1, a2, a3) = (S::v(&a0), S::v(&a1), S::v(&a2), S::v(&a3));
                 for j in 0..m {
-                    x[j] = (((x[j] - a0 * u0[j]) - a1 * u1[j]) - a2 * u2[j]) - a3 * u3[j];
+                    let xv = S::v_mut(&mut x[j]);
+                    let (w0, w1, w2, w3) = (S::v(&u0[j]), S::v(&u1[j]), S::v(&u2[j]), S::v(&u3[j]));
+                    for h in 0..xv.len() {
+                        let t = sub(sub(xv[h], mul(a0[h], w0[h])), mul(a1[h], w1[h]));
+                        xv[h] = sub(sub(t, mul(a2[h], w2[h])), mul(a3[h], w3[h]));
+                    }
                 }
             }
         } else {
@@ -345,11 +467,11 @@ fn forward6(u: &[F8], n: usize, y: &mut [[F8; NP]]) {
 
 /// [`crate::linalg::backward`].
 #[inline(always)]
-fn backward(u: &[F8], n: usize, y: &mut [F8]) {
+fn backward<S: Lanes>(simd: S, u: &[F8], n: usize, y: &mut [F8]) {
     for i in (0..n).rev() {
         let row = &u[i * n..(i + 1) * n];
         let v = if i + 1 < n {
-            (y[i] - dot_l(&row[i + 2..], &y[i + 2..n])) - row[i + 1] * y[i + 1]
+            (y[i] - dot_l(simd, &row[i + 2..], &y[i + 2..n])) - row[i + 1] * y[i + 1]
         } else {
             y[i]
         };
@@ -584,24 +706,25 @@ fn build_base<const N: usize>(p: &Problem, lp: &LaneProblem, b: &mut LaneBufs, p
 /// `solver::factor`, dual: the Cholesky of `I + M`, M as [`build_base`] left it in `b.chol`
 /// (so M is never stored twice).
 #[inline(always)]
-fn factor<const N: usize>(p: &Problem, b: &mut LaneBufs) -> Mask {
+fn factor<const N: usize, S: Lanes>(simd: S, p: &Problem, b: &mut LaneBufs) -> Mask {
     let sl = 2 * dim::<N>(p.n);
     for i in 0..sl {
         b.chol[i * sl + i] += F8::splat(1.0);
     }
-    cholesky(&mut b.chol, sl)
+    cholesky(simd, &mut b.chol, sl)
 }
 
 /// `solver::coef_delta`, dual: `b.e` from `b.z`.
 #[inline(always)]
-fn coef_delta<const N: usize>(
+fn coef_delta<const N: usize, S: Lanes>(
+    simd: S,
     p: &Problem,
     lp: &LaneProblem,
     b: &mut LaneBufs,
     pose: &Poses,
     mu: F8,
 ) {
-    backward(&b.chol, 2 * dim::<N>(p.n), &mut b.z);
+    backward(simd, &b.chol, 2 * dim::<N>(p.n), &mut b.z);
     let r = &pose.r;
     let d = pose.f / ((F8::splat(1.0) + mu) * F8::splat(p.lambda));
     for i in 0..dim::<N>(p.n) {
@@ -615,9 +738,15 @@ fn coef_delta<const N: usize>(
 
 /// `solver::shape_step`, dual; a lane whose system is not positive definite gets NaN.
 #[inline(always)]
-fn shape_step<const N: usize>(p: &Problem, lp: &LaneProblem, b: &mut LaneBufs, pose: &Poses) {
+fn shape_step<const N: usize, S: Lanes>(
+    simd: S,
+    p: &Problem,
+    lp: &LaneProblem,
+    b: &mut LaneBufs,
+    pose: &Poses,
+) {
     build_base::<N>(p, lp, b, pose);
-    let ok = factor::<N>(p, b);
+    let ok = factor::<N, S>(simd, p, b);
     let r = &pose.r;
     for i in 0..dim::<N>(p.n) {
         let m = p.m[i];
@@ -628,7 +757,7 @@ fn shape_step<const N: usize>(p: &Problem, lp: &LaneProblem, b: &mut LaneBufs, p
         }
     }
     forward1(&b.chol, 2 * dim::<N>(p.n), &mut b.z);
-    coef_delta::<N>(p, lp, b, pose, F8::default());
+    coef_delta::<N, S>(simd, p, lp, b, pose, F8::default());
     let nan = F8::splat(f64::NAN);
     for (c, e) in b.coef.iter_mut().zip(&b.e) {
         *c = F8::select(ok, -*e, nan);
@@ -723,7 +852,8 @@ type PaperOutcome = Result<(Outcome, Outcome), FitError>;
 /// `solver::paper` on eight lanes: (last, best) per lane, the last iterate's coefficients
 /// in `b.coef` and the best one's in `b.coefb`.
 #[inline(always)]
-fn paper<const N: usize>(
+fn paper<const N: usize, S: Lanes>(
+    simd: S,
     p: &Problem,
     lp: &LaneProblem,
     b: &mut LaneBufs,
@@ -759,7 +889,7 @@ fn paper<const N: usize>(
         // (b) all lanes; an inactive lane keeps its coefficients.
         let pose = Poses::new(&poses);
         b.coeft.copy_from_slice(&b.coef);
-        shape_step::<N>(p, lp, b, &pose);
+        shape_step::<N, S>(simd, p, lp, b, &pose);
         let l8 = objective::<N>(p, lp, &pose, &b.coef, &mut b.x);
         for l in 0..LANES {
             if !active[l] {
@@ -961,7 +1091,8 @@ fn curvature<const N: usize>(
 
 /// `solver::newton_matrix`, dual, per lane (upper triangle).
 #[inline(always)]
-fn newton_matrix<const N: usize>(
+fn newton_matrix<const N: usize, S: Lanes>(
+    simd: S,
     p: &Problem,
     lp: &LaneProblem,
     b: &mut LaneBufs,
@@ -974,7 +1105,11 @@ fn newton_matrix<const N: usize>(
     let lambda = F8::splat(p.lambda);
     for j in 0..NC {
         for l in j..NC {
-            let cg = dot_l(&b.cn[j * n3..(j + 1) * n3], &b.gcn[l * n3..(l + 1) * n3]);
+            let cg = dot_l(
+                simd,
+                &b.cn[j * n3..(j + 1) * n3],
+                &b.gcn[l * n3..(l + 1) * n3],
+            );
             s[j * NP + l] -= cg / lambda;
         }
     }
@@ -1054,7 +1189,8 @@ pub(crate) struct Start {
 /// shared linearisation recomputes bit for bit what the other lanes already hold, and the
 /// 6 × 6 Newton solve and the stopping rules run per lane with the scalar code.
 #[inline(always)]
-fn newton_stream<const M: usize, N, D>(
+fn newton_stream<const M: usize, S: Lanes, N, D>(
+    simd: S,
     p: &Problem,
     lp: &mut LaneProblem,
     b: &mut LaneBufs,
@@ -1155,7 +1291,7 @@ fn newton_stream<const M: usize, N, D>(
             if want {
                 // Lanes that are not fresh compute garbage here (their factor may be a
                 // rejected trial's), which they never read.
-                let h = newton_matrix::<M>(p, lp, b, &pose, &g);
+                let h = newton_matrix::<M, S>(simd, p, lp, b, &pose, &g);
                 for (l, s) in st.iter_mut().enumerate() {
                     if s.active && s.fresh {
                         s.h = std::array::from_fn(|a| h[a].0[l]);
@@ -1191,7 +1327,7 @@ fn newton_stream<const M: usize, N, D>(
         let lt = if swapped {
             std::mem::swap(&mut b.coef, &mut b.coeft);
             let tp = Poses::new(&trial_poses);
-            shape_step::<M>(p, lp, b, &tp);
+            shape_step::<M, S>(simd, p, lp, b, &tp);
             objective::<M>(p, lp, &tp, &b.coef, &mut b.xt)
         } else {
             F8::default()
@@ -1258,7 +1394,8 @@ pub(crate) struct Settings {
 /// mode; `basis` the model's 3N × K basis): per lane the outcome the scalar `fit_mode`
 /// reaches for `Method::Paper`, α in `b.alpha`.
 #[inline(always)]
-pub(crate) fn fit_lanes(
+pub(crate) fn fit_lanes<S: Lanes>(
+    simd: S,
     p: &Problem,
     basis: &[f64],
     lp: &LaneProblem,
@@ -1268,9 +1405,9 @@ pub(crate) fn fit_lanes(
     b.resize(p.n);
     // The common landmark counts compiled as constants.
     let paper_out = match p.n {
-        13 => paper::<13>(p, lp, b, s.iterations, s.tol.rel_tol),
-        9 => paper::<9>(p, lp, b, s.iterations, s.tol.rel_tol),
-        _ => paper::<0>(p, lp, b, s.iterations, s.tol.rel_tol),
+        13 => paper::<13, S>(simd, p, lp, b, s.iterations, s.tol.rel_tol),
+        9 => paper::<9, S>(simd, p, lp, b, s.iterations, s.tol.rel_tol),
+        _ => paper::<0, S>(simd, p, lp, b, s.iterations, s.tol.rel_tol),
     };
     alpha(p, basis, b);
     paper_out.map(|r| r.map(|(last, _)| last))
@@ -1288,7 +1425,12 @@ fn alpha_one(p: &Problem, basis: &[f64], b: &LaneBufs, l: usize, out: &mut Vec<f
 /// `emit(i, outcome, α)` receives row `i`'s result (α empty for errors), in no particular
 /// order; each is what the scalar `fit_mode` returns for the row.
 #[inline(always)]
-pub(crate) fn exact_group<E>(
+#[allow(
+    clippy::too_many_arguments,
+    reason = "the kernel's arguments, plus the instruction set"
+)]
+pub(crate) fn exact_group<S: Lanes, E>(
+    simd: S,
     p: &Problem,
     basis: &[f64],
     rows: &[&Landmarks],
@@ -1332,7 +1474,7 @@ pub(crate) fn exact_group<E>(
             }
             continue;
         }
-        let out = paper::<0>(p, lp, b, s.iterations, s.tol.rel_tol);
+        let out = paper::<0, S>(simd, p, lp, b, s.iterations, s.tol.rel_tol);
         for (l, o) in out.into_iter().enumerate().take(chunk.len()) {
             let row = c * LANES + l;
             match o {
@@ -1366,8 +1508,8 @@ pub(crate) fn exact_group<E>(
     // landmarks here made the compiler vectorise the 13-landmark copy's backward solve
     // worse: 3.7k → 14.6k instructions per row).
     match p.n {
-        13 => newton_stream::<13, _, _>(p, lp, b, s.tol, &mut next, &mut done),
-        _ => newton_stream::<0, _, _>(p, lp, b, s.tol, &mut next, &mut done),
+        13 => newton_stream::<13, S, _, _>(simd, p, lp, b, s.tol, &mut next, &mut done),
+        _ => newton_stream::<0, S, _, _>(simd, p, lp, b, s.tol, &mut next, &mut done),
     }
     queue.clear();
     b.queue = queue;
