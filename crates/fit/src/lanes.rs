@@ -1189,17 +1189,20 @@ pub(crate) struct Start {
 /// shared linearisation recomputes bit for bit what the other lanes already hold, and the
 /// 6 × 6 Newton solve and the stopping rules run per lane with the scalar code.
 #[inline(always)]
+#[allow(clippy::too_many_arguments, reason = "the stream's state, in and out")]
 fn newton_stream<const M: usize, S: Lanes, N, D>(
     simd: S,
     p: &Problem,
+    basis: &[f64],
     lp: &mut LaneProblem,
     b: &mut LaneBufs,
     tol: Tolerances,
+    alpha: &mut Vec<f64>,
     next: &mut N,
     done: &mut D,
 ) where
     N: FnMut(&mut LaneProblem, usize) -> Option<Start>,
-    D: FnMut(&LaneBufs, usize, Start, Result<Outcome, FitError>),
+    D: FnMut(Start, Result<Outcome, FitError>, &[f64]),
 {
     let idle = NewtonState {
         pose: Pose::from_camera(&cafm_camera::WeakPerspective::default()),
@@ -1231,17 +1234,20 @@ fn newton_stream<const M: usize, S: Lanes, N, D>(
                 && !st[l].loading
             {
                 let s = &st[l];
-                let o = if s.failed {
-                    Err(FitError::NotFinite)
+                if s.failed {
+                    done(start, Err(FitError::NotFinite), &[]);
                 } else {
-                    Ok(Outcome {
+                    // α here, not in `done`: a closure is compiled out of line, as baseline
+                    // code (6.4k instructions per row there against 5.0k here).
+                    alpha_one(p, basis, b, l, alpha);
+                    let o = Outcome {
                         pose: s.pose,
                         objective: s.l,
                         iterations: s.iterations,
                         converged: s.converged,
-                    })
-                };
-                done(b, l, start, o);
+                    };
+                    done(start, Ok(o), alpha);
+                }
                 slot[l] = None;
             }
             if slot[l].is_none() && !drained {
@@ -1492,24 +1498,26 @@ pub(crate) fn exact_group<S: Lanes, E>(
         lp.set_lane(p, l, rows[start.row]);
         Some(start)
     };
-    let mut done = |b: &LaneBufs, l: usize, start: Start, o: Result<Outcome, FitError>| {
-        let o = match o {
-            Ok(o) => o,
-            Err(e) => return emit(start.row, Err(e), &[]),
-        };
-        alpha_one(p, basis, b, l, &mut alpha);
-        let o = Outcome {
-            iterations: o.iterations + start.best.iterations,
-            ..o
-        };
-        emit(start.row, Ok(o), &alpha);
+    let mut done = |start: Start, o: Result<Outcome, FitError>, alpha: &[f64]| match o {
+        Ok(o) => {
+            let o = Outcome {
+                iterations: o.iterations + start.best.iterations,
+                ..o
+            };
+            emit(start.row, Ok(o), alpha);
+        }
+        Err(e) => emit(start.row, Err(e), &[]),
     };
     // The common landmark count compiled as a constant (see `fit_lanes`; a copy for 9
     // landmarks here made the compiler vectorise the 13-landmark copy's backward solve
     // worse: 3.7k → 14.6k instructions per row).
     match p.n {
-        13 => newton_stream::<13, S, _, _>(simd, p, lp, b, s.tol, &mut next, &mut done),
-        _ => newton_stream::<0, S, _, _>(simd, p, lp, b, s.tol, &mut next, &mut done),
+        13 => newton_stream::<13, S, _, _>(
+            simd, p, basis, lp, b, s.tol, &mut alpha, &mut next, &mut done,
+        ),
+        _ => newton_stream::<0, S, _, _>(
+            simd, p, basis, lp, b, s.tol, &mut alpha, &mut next, &mut done,
+        ),
     }
     queue.clear();
     b.queue = queue;
