@@ -166,6 +166,8 @@ pub(crate) trait Lanes: Copy {
     fn sub(self, a: Self::V, b: Self::V) -> Self::V;
     /// `a · b`.
     fn mul(self, a: Self::V, b: Self::V) -> Self::V;
+    /// `x` in every lane.
+    fn splat(self, x: f64) -> Self::V;
 }
 
 impl<S: Simd> Lanes for S {
@@ -189,6 +191,10 @@ impl<S: Simd> Lanes for S {
     #[inline(always)]
     fn mul(self, a: S::f64s, b: S::f64s) -> S::f64s {
         self.mul_f64s(a, b)
+    }
+    #[inline(always)]
+    fn splat(self, x: f64) -> S::f64s {
+        self.splat_f64s(x)
     }
 }
 
@@ -218,56 +224,80 @@ impl Lanes for Plain {
     fn mul(self, a: F8, b: F8) -> F8 {
         a * b
     }
+    #[inline(always)]
+    fn splat(self, x: f64) -> F8 {
+        F8::splat(x)
+    }
 }
 
 /// [`crate::linalg::sym_matvec`] per lane: every entry summed in the same column order
 /// (from G's rows, equal to its columns; the same `CROSS` terms left out), `B` rows at a
 /// time for independent chains.
 #[inline(always)]
-fn sym_matvec<const J: usize, const B: usize, const CROSS: bool>(
+fn sym_matvec<const J: usize, const B: usize, const CROSS: bool, S: Lanes>(
+    simd: S,
     g: &[f64],
     n: usize,
     v: &[F8],
     mut emit: impl FnMut(usize, usize, F8),
 ) {
     if n < B {
-        return sym_matvec::<J, 1, CROSS>(g, n, v, emit);
+        return sym_matvec::<J, 1, CROSS, S>(simd, g, n, v, emit);
     }
     let mut r0 = 0;
     while r0 < n {
         // As in the scalar kernel, the last block ends at n.
         let start = r0.min(n - B);
         let mut acc = [[F8::default(); B]; J];
-        // Sliced to length n up front, so that the indexing below needs no checks.
-        let rows: [&[f64]; B] = std::array::from_fn(|q| &g[(start + q) * n..][..n]);
         let vs: [&[F8]; J] = std::array::from_fn(|j| &v[j * n..][..n]);
+        // acc[q] += G[row q][col]·v[col], the B entries `g` of one column.
         #[inline(always)]
-        fn axpy<const B: usize>(acc: &mut [F8; B], rows: &[&[f64]; B], col: usize, v: F8) {
-            for (x, row) in acc.iter_mut().zip(rows) {
-                *x += F8::splat(row[col]) * v;
+        fn axpy<const B: usize, S: Lanes>(simd: S, acc: &mut [F8; B], g: [f64; B], v: &F8) {
+            let vv = S::v(v);
+            for (x, g) in acc.iter_mut().zip(g) {
+                let (xv, gs) = (S::v_mut(x), simd.splat(g));
+                for h in 0..xv.len() {
+                    xv[h] = simd.add(xv[h], simd.mul(gs, vv[h]));
+                }
             }
         }
+        // G's columns are read from its rows (one slice per column and block; indexing
+        // the block's B rows per column paid a bounds check for each).
         if CROSS && J == 3 && n.is_multiple_of(3) {
             // As in the scalar kernel: column 3i + a feeds the two vectors j ≠ a.
             let (mut a0, mut a1, mut a2) =
                 ([F8::default(); B], [F8::default(); B], [F8::default(); B]);
-            let (v0, v1, v2) = (vs[0], vs[1 % J], vs[2 % J]);
-            for c in (0..n).step_by(3) {
-                axpy(&mut a1, &rows, c, v1[c]);
-                axpy(&mut a2, &rows, c, v2[c]);
-                axpy(&mut a0, &rows, c + 1, v0[c + 1]);
-                axpy(&mut a2, &rows, c + 1, v2[c + 1]);
-                axpy(&mut a0, &rows, c + 2, v0[c + 2]);
-                axpy(&mut a1, &rows, c + 2, v1[c + 2]);
+            let (v0, v1, v2) = (
+                vs[0].as_chunks::<3>().0,
+                vs[1 % J].as_chunks::<3>().0,
+                vs[2 % J].as_chunks::<3>().0,
+            );
+            // Rows 3t.. of G, three at a time: their entries start.. are the block rows'
+            // columns 3t + a (G is exactly symmetric).
+            for (t, g3) in g.chunks_exact(3 * n).take(n / 3).enumerate() {
+                let col = |a: usize| -> [f64; B] {
+                    g3[a * n + start..][..B].try_into().expect("B entries")
+                };
+                let (x0, x1, x2) = (&v0[t], &v1[t], &v2[t]);
+                let (c0, c1, c2) = (col(0), col(1), col(2));
+                axpy(simd, &mut a1, c0, &x1[0]);
+                axpy(simd, &mut a2, c0, &x2[0]);
+                axpy(simd, &mut a0, c1, &x0[1]);
+                axpy(simd, &mut a2, c1, &x2[1]);
+                axpy(simd, &mut a0, c2, &x0[2]);
+                axpy(simd, &mut a1, c2, &x1[2]);
             }
             acc[0] = a0;
             acc[1 % J] = a1;
             acc[2 % J] = a2;
         } else {
-            for col in 0..n {
+            // Column col of the block's rows is row col's entries start.., contiguous
+            // (G is exactly symmetric): one slice per column instead of B indexings.
+            for (col, grow) in g.chunks_exact(n).take(n).enumerate() {
+                let gc: [f64; B] = grow[start..][..B].try_into().expect("B entries");
                 for (j, (a, vj)) in acc.iter_mut().zip(&vs).enumerate() {
                     if !(CROSS && j == col % 3) {
-                        axpy(a, &rows, col, vj[col]);
+                        axpy(simd, a, gc, &vj[col]);
                     }
                 }
             }
@@ -766,10 +796,10 @@ fn shape_step<const N: usize, S: Lanes>(
 
 /// `Problem::shape`, dual.
 #[inline(always)]
-fn shape<const N: usize>(p: &Problem, coef: &[F8], x: &mut [[F8; 3]]) {
+fn shape<const N: usize, S: Lanes>(simd: S, p: &Problem, coef: &[F8], x: &mut [[F8; 3]]) {
     let n3 = 3 * dim::<N>(p.n);
     let (x, m) = (&mut x.as_flattened_mut()[..n3], &p.m.as_flattened()[..n3]);
-    sym_matvec::<1, 4, false>(&p.g0, n3, &coef[..n3], |_, row, v| {
+    sym_matvec::<1, 4, false, S>(simd, &p.g0, n3, &coef[..n3], |_, row, v| {
         x[row] = F8::splat(m[row]) + v;
     });
 }
@@ -804,14 +834,15 @@ fn data<const N: usize>(lp: &LaneProblem, pose: &Poses, x: &[[F8; 3]]) -> F8 {
 
 /// `Problem::objective`, dual; writes the shape into `x`.
 #[inline(always)]
-fn objective<const N: usize>(
+fn objective<const N: usize, S: Lanes>(
+    simd: S,
     p: &Problem,
     lp: &LaneProblem,
     pose: &Poses,
     coef: &[F8],
     x: &mut [[F8; 3]],
 ) -> F8 {
-    shape::<N>(p, coef, x);
+    shape::<N, S>(simd, p, coef, x);
     data::<N>(lp, pose, x) + prior::<N>(p, coef, x)
 }
 
@@ -890,7 +921,7 @@ fn paper<const N: usize, S: Lanes>(
         let pose = Poses::new(&poses);
         b.coeft.copy_from_slice(&b.coef);
         shape_step::<N, S>(simd, p, lp, b, &pose);
-        let l8 = objective::<N>(p, lp, &pose, &b.coef, &mut b.x);
+        let l8 = objective::<N, S>(simd, p, lp, &pose, &b.coef, &mut b.x);
         for l in 0..LANES {
             if !active[l] {
                 for (c, t) in b.coef.iter_mut().zip(&b.coeft) {
@@ -979,7 +1010,8 @@ fn pose_gradient<const N: usize>(b: &LaneBufs) -> ([F8; NP], [F8; NP]) {
     clippy::too_many_arguments,
     reason = "the scalar function's arguments, plus the lane mask"
 )]
-fn scaled_gradient2<const N: usize>(
+fn scaled_gradient2<const N: usize, S: Lanes>(
+    simd: S,
     p: &Problem,
     lp: &LaneProblem,
     b: &mut LaneBufs,
@@ -1007,7 +1039,7 @@ fn scaled_gradient2<const N: usize>(
         }
     }
     let gv = &mut b.gcn;
-    sym_matvec::<1, 4, false>(&p.g0, n3, &b.e[..n3], |_, row, v| gv[row] = v);
+    sym_matvec::<1, 4, false, S>(simd, &p.g0, n3, &b.e[..n3], |_, row, v| gv[row] = v);
     let mut q = F8::default();
     for row in 0..n3 {
         q += b.e[row] * b.gcn[row];
@@ -1027,7 +1059,8 @@ impl F8 {
 /// `solver::curvature`: the vectors cⱼ (into `b.cn`, [`NC`] rows of 3n), `G₀·cⱼ` (into
 /// `b.gcn`) and the pose block E, per lane.
 #[inline(always)]
-fn curvature<const N: usize>(
+fn curvature<const N: usize, S: Lanes>(
+    simd: S,
     p: &Problem,
     lp: &LaneProblem,
     b: &mut LaneBufs,
@@ -1077,7 +1110,7 @@ fn curvature<const N: usize>(
         e[j * NP + 3] += g[j];
     }
     let gcn = &mut b.gcn;
-    sym_matvec::<3, 2, true>(&p.g0, n3, &b.cn[..3 * n3], |j, row, v| {
+    sym_matvec::<3, 2, true, S>(simd, &p.g0, n3, &b.cn[..3 * n3], |j, row, v| {
         gcn[j * n3 + row] = v
     });
     let nl = F8::splat(-p.lambda);
@@ -1099,7 +1132,7 @@ fn newton_matrix<const N: usize, S: Lanes>(
     pose: &Poses,
     g: &[F8; NP],
 ) -> [F8; NP * NP] {
-    let mut s = curvature::<N>(p, lp, b, pose, g);
+    let mut s = curvature::<N, S>(simd, p, lp, b, pose, g);
     let n = dim::<N>(p.n);
     let n3 = 3 * n;
     let lambda = F8::splat(p.lambda);
@@ -1279,7 +1312,7 @@ fn newton_stream<const M: usize, S: Lanes, N, D>(
                 tol.grad_tol * tol.grad_tol * st[l].l
             }));
             let need: Mask = std::array::from_fn(|l| st[l].active && st[l].fresh);
-            let sg = scaled_gradient2::<M>(p, lp, b, &pose, &g, &d, bound, need);
+            let sg = scaled_gradient2::<M, S>(simd, p, lp, b, &pose, &g, &d, bound, need);
             let mut want = false;
             for (l, s) in st.iter_mut().enumerate() {
                 if !(s.active && s.fresh) {
@@ -1334,7 +1367,7 @@ fn newton_stream<const M: usize, S: Lanes, N, D>(
             std::mem::swap(&mut b.coef, &mut b.coeft);
             let tp = Poses::new(&trial_poses);
             shape_step::<M, S>(simd, p, lp, b, &tp);
-            objective::<M>(p, lp, &tp, &b.coef, &mut b.xt)
+            objective::<M, S>(simd, p, lp, &tp, &b.coef, &mut b.xt)
         } else {
             F8::default()
         };
