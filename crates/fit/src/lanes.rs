@@ -699,11 +699,19 @@ fn alpha(p: &Problem, basis: &[f64], b: &mut LaneBufs) {
 
 /// `solver::build_base`, dual: the upper triangle of M, into `b.chol` (see [`factor`]).
 #[inline(always)]
-fn build_base<const N: usize>(p: &Problem, lp: &LaneProblem, b: &mut LaneBufs, pose: &Poses) {
+fn build_base<const N: usize, S: Lanes>(
+    simd: S,
+    p: &Problem,
+    lp: &LaneProblem,
+    b: &mut LaneBufs,
+    pose: &Poses,
+) {
     let n = dim::<N>(p.n);
     let (n2, n3) = (2 * n, 3 * n);
     let r = &pose.r;
     let scale = pose.f * pose.f / F8::splat(p.lambda);
+    let (add, mul) = (|a, b| simd.add(a, b), |a, b| simd.mul(a, b));
+    let rv: [[&[S::V]; 3]; 2] = std::array::from_fn(|k| std::array::from_fn(|a| S::v(&r[k][a])));
     for i in 0..n {
         let lo = 3 * i;
         let g = &p.g0[3 * i * n3..(3 * i + 3) * n3];
@@ -711,22 +719,41 @@ fn build_base<const N: usize>(p: &Problem, lp: &LaneProblem, b: &mut LaneBufs, p
         let (g1, g2) = rest.split_at(n3);
         {
             let (h0, h1) = b.h.split_at_mut(n3);
-            let (r0, r1) = (r[0], r[1]);
-            for (c, (x0, x1)) in h0[lo..n3].iter_mut().zip(&mut h1[lo..n3]).enumerate() {
-                let c = lo + c;
-                let (a, bb, cc) = (F8::splat(g0[c]), F8::splat(g1[c]), F8::splat(g2[c]));
-                *x0 = r0[0] * a + r0[1] * bb + r0[2] * cc;
-                *x1 = r1[0] * a + r1[1] * bb + r1[2] * cc;
+            let [r0, r1] = rv;
+            let gs = g0[lo..].iter().zip(&g1[lo..]).zip(&g2[lo..]);
+            for ((x0, x1), ((&a, &bb), &cc)) in h0[lo..n3].iter_mut().zip(&mut h1[lo..n3]).zip(gs) {
+                let (a, bb, cc) = (simd.splat(a), simd.splat(bb), simd.splat(cc));
+                let (y0, y1) = (S::v_mut(x0), S::v_mut(x1));
+                for h in 0..y0.len() {
+                    y0[h] = add(add(mul(r0[0][h], a), mul(r0[1][h], bb)), mul(r0[2][h], cc));
+                    y1[h] = add(add(mul(r1[0][h], a), mul(r1[1][h], bb)), mul(r1[2][h], cc));
+                }
             }
         }
-        for j in i..n {
-            let sij = scale * lp.sw[i] * lp.sw[j];
-            for k in 0..2 {
-                let hk = &b.h[k * n3 + 3 * j..k * n3 + 3 * j + 3];
-                for l in 0..2 {
-                    let rl = r[l];
-                    b.chol[(2 * i + k) * n2 + 2 * j + l] =
-                        sij * (hk[0] * rl[0] + hk[1] * rl[1] + hk[2] * rl[2]);
+        // Block row i of M: rows 2i and 2i + 1 of the system, pairs of columns 2j, 2j + 1
+        // for j ≥ i; all slices zipped, so that no entry is bounds-checked.
+        let t = scale * lp.sw[i];
+        let (c0, c1) = b.chol[2 * i * n2..][..2 * n2].split_at_mut(n2);
+        let (c0, c1) = (c0.as_chunks_mut::<2>().0, c1.as_chunks_mut::<2>().0);
+        let (h0, h1) = b.h[..2 * n3].split_at(n3);
+        let (h0, h1) = (h0.as_chunks::<3>().0, h1.as_chunks::<3>().0);
+        let entries = c0[i..].iter_mut().zip(&mut c1[i..]);
+        let hs = h0[i..].iter().zip(&h1[i..]);
+        for (((e0, e1), (hj0, hj1)), sw) in entries.zip(hs).zip(&lp.sw[i..n]) {
+            let sij = t * *sw;
+            let sv = S::v(&sij);
+            for (e, hk) in [(e0, hj0), (e1, hj1)] {
+                let hv: [&[S::V]; 3] = std::array::from_fn(|a| S::v(&hk[a]));
+                for (l, el) in e.iter_mut().enumerate() {
+                    let rl = &rv[l];
+                    let ev = S::v_mut(el);
+                    for h in 0..ev.len() {
+                        let d = add(
+                            add(mul(hv[0][h], rl[0][h]), mul(hv[1][h], rl[1][h])),
+                            mul(hv[2][h], rl[2][h]),
+                        );
+                        ev[h] = mul(sv[h], d);
+                    }
                 }
             }
         }
@@ -775,7 +802,7 @@ fn shape_step<const N: usize, S: Lanes>(
     b: &mut LaneBufs,
     pose: &Poses,
 ) {
-    build_base::<N>(p, lp, b, pose);
+    build_base::<N, S>(simd, p, lp, b, pose);
     let ok = factor::<N, S>(simd, p, b);
     let r = &pose.r;
     for i in 0..dim::<N>(p.n) {
