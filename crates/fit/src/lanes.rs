@@ -461,30 +461,37 @@ fn cholesky<S: Lanes>(simd: S, a: &mut [F8], n: usize) -> Mask {
 
 /// [`crate::linalg::forward1`].
 #[inline(always)]
-fn forward1(u: &[F8], n: usize, y: &mut [F8]) {
+fn forward1<S: Lanes>(simd: S, u: &[F8], n: usize, y: &mut [F8]) {
     for i in 0..n {
         let row = &u[i * n..(i + 1) * n];
         let yi = y[i] * row[i];
         y[i] = yi;
+        let yv = S::v(&yi);
         for (a, b) in y[i + 1..n].iter_mut().zip(&row[i + 1..]) {
-            *a -= yi * *b;
+            let (av, bv) = (S::v_mut(a), S::v(b));
+            for h in 0..av.len() {
+                av[h] = simd.sub(av[h], simd.mul(yv[h], bv[h]));
+            }
         }
     }
 }
 
 /// [`crate::linalg::forward8`] on the six pose columns.
 #[inline(always)]
-fn forward6(u: &[F8], n: usize, y: &mut [[F8; NP]]) {
+fn forward6<S: Lanes>(simd: S, u: &[F8], n: usize, y: &mut [[F8; NP]]) {
     // Dot form, as the scalar kernel: row j's six running sums stay in registers while
     // the solved rows above it are subtracted in order (the axpy form stored all six
     // after every pivot row).
     for j in 0..n {
         let (done, rest) = y[..n].split_at_mut(j);
         let mut acc = rest[0];
-        for (i, yi) in done.iter().enumerate() {
-            let uij = u[i * n + j];
+        for (urow, yi) in u.chunks_exact(n).zip(done.iter()) {
+            let uv = S::v(&urow[j]);
             for (a, b) in acc.iter_mut().zip(yi) {
-                *a -= uij * *b;
+                let (av, bv) = (S::v_mut(a), S::v(b));
+                for h in 0..av.len() {
+                    av[h] = simd.sub(av[h], simd.mul(uv[h], bv[h]));
+                }
             }
         }
         let inv = u[j * n + j];
@@ -813,7 +820,7 @@ fn shape_step<const N: usize, S: Lanes>(
             b.z[2 * i + k] = lp.sw[i] * (pose.f * a + pose.t[k] - lp.u[i][k]);
         }
     }
-    forward1(&b.chol, 2 * dim::<N>(p.n), &mut b.z);
+    forward1(simd, &b.chol, 2 * dim::<N>(p.n), &mut b.z);
     coef_delta::<N, S>(simd, p, lp, b, pose, F8::default());
     let nan = F8::splat(f64::NAN);
     for (c, e) in b.coef.iter_mut().zip(&b.e) {
@@ -1186,7 +1193,7 @@ fn newton_matrix<const N: usize, S: Lanes>(
         }
     }
     b.y.copy_from_slice(&b.v);
-    forward6(&b.chol, 2 * n, &mut b.y);
+    forward6(simd, &b.chol, 2 * n, &mut b.y);
     let mut gm = [[F8::default(); NP]; NP];
     for y in &b.y {
         for a in 0..NP {
