@@ -387,7 +387,7 @@ impl isa::SingleKernel for ResidualKernel<'_> {
     type Output = Residuals;
 
     #[inline(always)]
-    fn run(self) -> Residuals {
+    fn run<S: pulp::Simd>(self, simd: S) -> Residuals {
         let Self {
             data: model,
             landmarks,
@@ -411,7 +411,8 @@ impl isa::SingleKernel for ResidualKernel<'_> {
             };
             let mut x = model.mean[j];
             for (a, xa) in x.iter_mut().enumerate() {
-                *xa += linalg::dot(
+                *xa += linalg::dot_s(
+                    simd,
                     &model.basis[(3 * j + a) * k..(3 * j + a + 1) * k],
                     &out.alpha,
                 );

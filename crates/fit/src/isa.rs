@@ -64,7 +64,7 @@ impl std::fmt::Display for InstructionSet {
 /// (a closure would stay an out-of-line baseline function).
 pub(crate) trait SingleKernel {
     type Output;
-    fn run(self) -> Self::Output;
+    fn run<S: pulp::Simd>(self, simd: S) -> Self::Output;
 }
 
 /// Runs `k` inside a function compiled for `isa` (None: the widest set this CPU has), so
@@ -79,8 +79,8 @@ pub(crate) fn widest<K: SingleKernel>(isa: Option<InstructionSet>, k: K) -> K::O
         type Output = K::Output;
 
         #[inline(always)]
-        fn with_simd<S: pulp::Simd>(self, _simd: S) -> K::Output {
-            self.0.run()
+        fn with_simd<S: pulp::Simd>(self, simd: S) -> K::Output {
+            self.0.run(simd)
         }
     }
     #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
@@ -90,7 +90,7 @@ pub(crate) fn widest<K: SingleKernel>(isa: Option<InstructionSet>, k: K) -> K::O
         return pulp::Simd::vectorize(simd, Call(k));
     }
     let _ = isa;
-    k.run()
+    k.run(pulp::Scalar::new())
 }
 
 /// One batch's arguments, for `pulp`'s dispatch.

@@ -22,6 +22,31 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
     n
 }
 
+/// [`dot`] with its four running sums as one vector of `S` when S's vectors hold four
+/// f64 (AVX2's): the same sums in the same order, so the same bits; otherwise [`dot`]
+/// itself. (Written on [`dot`]'s arrays, the compiler paired the sums two by two in
+/// 128-bit registers.)
+#[inline(always)]
+pub(crate) fn dot_s<S: pulp::Simd>(simd: S, a: &[f64], b: &[f64]) -> f64 {
+    if size_of::<S::f64s>() != 4 * size_of::<f64>() {
+        return dot(a, b);
+    }
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let (va, ra) = S::as_simd_f64s(a);
+    let (vb, rb) = S::as_simd_f64s(b);
+    let mut acc = simd.splat_f64s(0.0);
+    for (x, y) in va.iter().zip(vb) {
+        acc = simd.add_f64s(acc, simd.mul_f64s(*x, *y));
+    }
+    let l: &[f64] = pulp::bytemuck::cast_slice(std::slice::from_ref(&acc));
+    let mut s = (l[0] + l[1]) + (l[2] + l[3]);
+    for (x, y) in ra.iter().zip(rb) {
+        s += x * y;
+    }
+    s
+}
+
 /// `G·v_j` for the exactly symmetric row-major `n × n` matrix `g` and the `J` vectors
 /// `v[j·n..(j+1)·n]`, handed to `emit(j, row, value)` once per entry. Each entry is summed
 /// in column order, `((0 + G_r0·v_0) + G_r1·v_1) + …`, the order the lanes repeat; by
@@ -312,12 +337,18 @@ pub(crate) fn forward1(u: &[f64], n: usize, y: &mut [f64]) {
 /// Solves `U·x = y` in place (`y` becomes x), U from [`cholesky`].
 #[inline(always)]
 pub(crate) fn backward(u: &[f64], n: usize, y: &mut [f64]) {
+    backward_s(pulp::Scalar::new(), u, n, y);
+}
+
+/// [`backward`] with its dots as [`dot_s`] (the same bits).
+#[inline(always)]
+pub(crate) fn backward_s<S: pulp::Simd>(simd: S, u: &[f64], n: usize, y: &mut [f64]) {
     for i in (0..n).rev() {
         let row = &u[i * n..(i + 1) * n];
         // The term of the just-solved x_{i+1} goes last: the rest of the dot does not wait
         // for it, which shortens the row-to-row dependency chain.
         let v = if i + 1 < n {
-            (y[i] - dot(&row[i + 2..], &y[i + 2..n])) - row[i + 1] * y[i + 1]
+            (y[i] - dot_s(simd, &row[i + 2..], &y[i + 2..n])) - row[i + 1] * y[i + 1]
         } else {
             y[i]
         };

@@ -15,7 +15,7 @@
 // Index-heavy numeric kernels read clearer (and match the formulas) with explicit indices.
 #![allow(clippy::needless_range_loop)]
 
-use crate::linalg::{backward, cholesky, dot, forward1, forward8, sym_matvec};
+use crate::linalg::{backward, backward_s, cholesky, dot, forward1, forward8, sym_matvec};
 use crate::model_data::{Pose, rotation_second_derivatives};
 use crate::problem::{Mode, Problem, dim, zeroed};
 
@@ -211,9 +211,9 @@ fn gram_all(p: &Problem, b: &Bufs) -> [[f64; W]; W] {
 
 /// `delta = Λ⁻¹·Jaᵀ·P·v` into `b.e` from `b.z = U⁻ᵀ·(…)·v`.
 #[inline(always)]
-fn coef_delta<const N: usize>(p: &Problem, b: &mut Bufs, pose: &Pose) {
+fn coef_delta<const N: usize, S: pulp::Simd>(simd: S, p: &Problem, b: &mut Bufs, pose: &Pose) {
     let sl = sys_len::<N>(p);
-    backward(&b.chol, sl, &mut b.z);
+    backward_s(simd, &b.chol, sl, &mut b.z);
     match p.mode {
         Mode::Dual => {
             let r = &pose.r;
@@ -232,7 +232,7 @@ fn coef_delta<const N: usize>(p: &Problem, b: &mut Bufs, pose: &Pose) {
 
 /// Algorithm 1 step (b): the ridge solve for the shape with the camera fixed; into `b.coef`.
 #[inline(always)]
-fn shape_step<const N: usize>(p: &Problem, b: &mut Bufs, pose: &Pose) {
+fn shape_step<const N: usize, S: pulp::Simd>(simd: S, p: &Problem, b: &mut Bufs, pose: &Pose) {
     build_base::<N>(p, b, pose);
     // I + M and JaᵀJa + Λ are positive definite for λ > 0; a failure means non-finite input.
     if !factor::<N>(p, b) {
@@ -266,7 +266,7 @@ fn shape_step<const N: usize>(p: &Problem, b: &mut Bufs, pose: &Pose) {
         }
     }
     forward1(&b.chol, sl, &mut b.z);
-    coef_delta::<N>(p, b, pose);
+    coef_delta::<N, S>(simd, p, b, pose);
     let cl = coef_len::<N>(p);
     for (c, e) in b.coef.iter_mut().zip(&b.e[..cl]) {
         *c = -e;
@@ -299,13 +299,13 @@ pub(crate) fn paper(
     impl crate::isa::SingleKernel for K<'_> {
         type Output = Result<(Outcome, Outcome), crate::FitError>;
         #[inline(always)]
-        fn run(self) -> Self::Output {
+        fn run<S: pulp::Simd>(self, simd: S) -> Self::Output {
             // The usual rows (cafm13, cat9) compiled with their landmark count as a constant
             // (same bits).
             match (self.0.n, self.0.mode) {
-                (13, Mode::Dual) => paper_kernel::<13>(self.0, self.1, self.2, self.3),
-                (9, Mode::Dual) => paper_kernel::<9>(self.0, self.1, self.2, self.3),
-                _ => paper_kernel::<0>(self.0, self.1, self.2, self.3),
+                (13, Mode::Dual) => paper_kernel::<13, S>(simd, self.0, self.1, self.2, self.3),
+                (9, Mode::Dual) => paper_kernel::<9, S>(simd, self.0, self.1, self.2, self.3),
+                _ => paper_kernel::<0, S>(simd, self.0, self.1, self.2, self.3),
             }
         }
     }
@@ -314,7 +314,8 @@ pub(crate) fn paper(
 
 /// [`paper`]'s body, compiled into the dispatched copy.
 #[inline(always)]
-fn paper_kernel<const N: usize>(
+fn paper_kernel<const N: usize, S: pulp::Simd>(
+    simd: S,
     p: &Problem,
     b: &mut Bufs,
     iterations: usize,
@@ -338,7 +339,7 @@ fn paper_kernel<const N: usize>(
         let pose = Pose::from_camera(&cam);
         // (b) shape with that camera, kept aside so a non-finite step can be undone.
         b.coeft.copy_from_slice(&b.coef);
-        shape_step::<N>(p, b, &pose);
+        shape_step::<N, S>(simd, p, b, &pose);
         let mut x = std::mem::take(&mut b.x);
         let l = p.objective_n::<N>(&pose, &b.coef, &mut x);
         b.x = x;
@@ -728,17 +729,17 @@ pub(crate) fn newton(
     impl crate::isa::SingleKernel for K<'_> {
         type Output = Outcome;
         #[inline(always)]
-        fn run(self) -> Outcome {
+        fn run<S: pulp::Simd>(self, simd: S) -> Outcome {
             let Self(p, b, start, fresh, max_iter, rel_tol, grad_tol) = self;
             // As in `paper`.
             match (p.n, p.mode) {
                 (13, Mode::Dual) => {
-                    newton_kernel::<13>(p, b, start, fresh, max_iter, rel_tol, grad_tol)
+                    newton_kernel::<13, S>(simd, p, b, start, fresh, max_iter, rel_tol, grad_tol)
                 }
                 (9, Mode::Dual) => {
-                    newton_kernel::<9>(p, b, start, fresh, max_iter, rel_tol, grad_tol)
+                    newton_kernel::<9, S>(simd, p, b, start, fresh, max_iter, rel_tol, grad_tol)
                 }
-                _ => newton_kernel::<0>(p, b, start, fresh, max_iter, rel_tol, grad_tol),
+                _ => newton_kernel::<0, S>(simd, p, b, start, fresh, max_iter, rel_tol, grad_tol),
             }
         }
     }
@@ -750,7 +751,12 @@ pub(crate) fn newton(
 
 /// [`newton`]'s body, compiled into the dispatched copy.
 #[inline(always)]
-fn newton_kernel<const N: usize>(
+#[allow(
+    clippy::too_many_arguments,
+    reason = "newton's arguments, plus the instruction set"
+)]
+fn newton_kernel<const N: usize, S: pulp::Simd>(
+    simd: S,
     p: &Problem,
     b: &mut Bufs,
     start: &Outcome,
@@ -762,7 +768,7 @@ fn newton_kernel<const N: usize>(
     let mut pose = start.pose;
     let mut l = start.objective;
     if fresh_start {
-        shape_step::<N>(p, b, &pose);
+        shape_step::<N, S>(simd, p, b, &pose);
         let mut x = std::mem::take(&mut b.x);
         l = p.objective_n::<N>(&pose, &b.coef, &mut x);
         b.x = x;
@@ -801,7 +807,7 @@ fn newton_kernel<const N: usize>(
             Some((dp, pred)) => {
                 let new_pose = pose.step(&dp);
                 std::mem::swap(&mut b.coef, &mut b.coeft);
-                shape_step::<N>(p, b, &new_pose);
+                shape_step::<N, S>(simd, p, b, &new_pose);
                 let mut xt = std::mem::take(&mut b.xt);
                 let lt = p.objective_n::<N>(&new_pose, &b.coef, &mut xt);
                 b.xt = xt;
@@ -930,7 +936,7 @@ mod tests {
     /// The reduced objective L(p, α*(p)) at `pose.step(d)`.
     fn reduced(p: &Problem, b: &mut Bufs, pose: &Pose, d: &[f64; NP]) -> f64 {
         let ps = pose.step(d);
-        shape_step::<0>(p, b, &ps);
+        shape_step::<0, _>(pulp::Scalar::new(), p, b, &ps);
         let mut xt = std::mem::take(&mut b.xt);
         let v = p.objective_n::<0>(&ps, &b.coef, &mut xt);
         b.xt = xt;
