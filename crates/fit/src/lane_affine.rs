@@ -16,7 +16,7 @@
 use cafm_affine::{AffineCamera, CLEAR_RATIO, COINCIDENT_TOL, MIN_POINTS, RANK_TOL};
 use cafm_camera::{Rotation, WeakPerspective};
 
-use crate::lanes::{F8, LANES, Mask};
+use crate::lanes::{F8, LANES, Lanes, Mask};
 
 /// Per lane: `Some(camera)` where the laned common path applies (the scalar
 /// `estimate(x, u, Some(w))?.to_weak_perspective()` returns exactly this), `None` where
@@ -25,12 +25,13 @@ use crate::lanes::{F8, LANES, Mask};
 /// Every lane's weights are positive (the rows were grouped by the mask of positive
 /// weights), so no point is skipped.
 #[inline(always)]
-pub(crate) fn weak_perspective(
+pub(crate) fn weak_perspective<S: Lanes>(
+    simd: S,
     x: &[[F8; 3]],
     u: &[[F8; 2]],
     w: &[F8],
 ) -> [Option<WeakPerspective>; LANES] {
-    let (rows, mut ok) = affine(x, u, w);
+    let (rows, mut ok) = affine(simd, x, u, w);
     let (m1, m2, t, mu, tau, ok2) = polar(&rows);
     ok = and(ok, ok2);
     std::array::from_fn(|l| {
@@ -61,7 +62,7 @@ fn finite(v: &[F8]) -> Mask {
 /// The scalar `estimate_with`'s common path: the 2 × 4 camera per lane, and which lanes
 /// took that path.
 #[inline(always)]
-fn affine(x: &[[F8; 3]], u: &[[F8; 2]], w: &[F8]) -> ([[F8; 4]; 2], Mask) {
+fn affine<S: Lanes>(simd: S, x: &[[F8; 3]], u: &[[F8; 2]], w: &[F8]) -> ([[F8; 4]; 2], Mask) {
     let n = x.len().min(u.len()).min(w.len());
     let mut ok = [n >= MIN_POINTS; LANES];
     // centroid_sums with scale 1 (`w·1` is `w`).
@@ -123,27 +124,56 @@ fn affine(x: &[[F8; 3]], u: &[[F8; 2]], w: &[F8]) -> ([[F8; 4]; 2], Mask) {
     let (mut d3, mut d2) = (F8::default(), F8::default());
     let mut s = [F8::default(); 6];
     let mut b = [[F8::default(); 3]; 2];
-    for i in 0..n {
-        let (p, q, wi) = (x[i], u[i], w[i]);
-        let x = [
-            (p[0] - c3[0]) * e3,
-            (p[1] - c3[1]) * e3,
-            (p[2] - c3[2]) * e3,
-        ];
-        let u = [(q[0] - c2[0]) * e2, (q[1] - c2[1]) * e2];
-        d3 += wi * (x[0] * x[0] + x[1] * x[1] + x[2] * x[2]).sqrt();
-        d2 += wi * (u[0] * u[0] + u[1] * u[1]).sqrt();
-        let wx = [wi * x[0], wi * x[1], wi * x[2]];
-        s[0] += wx[0] * x[0];
-        s[1] += wx[0] * x[1];
-        s[2] += wx[0] * x[2];
-        s[3] += wx[1] * x[1];
-        s[4] += wx[1] * x[2];
-        s[5] += wx[2] * x[2];
-        for (bk, uk) in b.iter_mut().zip(u) {
-            bk[0] += wx[0] * uk;
-            bk[1] += wx[1] * uk;
-            bk[2] += wx[2] * uk;
+    // One vector of the lanes at a time (`h`), so that the fourteen sums stay in registers
+    // (all eight lanes at once spilled them); per lane the same operations in the same order.
+    let (add, sub, mul) = (
+        |a, b| simd.add(a, b),
+        |a, b| simd.sub(a, b),
+        |a, b| simd.mul(a, b),
+    );
+    for h in 0..S::v(&e3).len() {
+        let at = |v: &F8| S::v(v)[h];
+        let (c30, c31, c32, c20, c21) =
+            (at(&c3[0]), at(&c3[1]), at(&c3[2]), at(&c2[0]), at(&c2[1]));
+        let (e3, e2) = (at(&e3), at(&e2));
+        let z = simd.splat(0.0);
+        let (mut d3h, mut d2h, mut sh, mut bh) = (z, z, [z; 6], [[z; 3]; 2]);
+        for ((p, q), wi) in x[..n].iter().zip(&u[..n]).zip(&w[..n]) {
+            let wi = at(wi);
+            let x = [
+                mul(sub(at(&p[0]), c30), e3),
+                mul(sub(at(&p[1]), c31), e3),
+                mul(sub(at(&p[2]), c32), e3),
+            ];
+            let u = [mul(sub(at(&q[0]), c20), e2), mul(sub(at(&q[1]), c21), e2)];
+            let n3 = add(add(mul(x[0], x[0]), mul(x[1], x[1])), mul(x[2], x[2]));
+            d3h = add(d3h, mul(wi, simd.sqrt(n3)));
+            d2h = add(
+                d2h,
+                mul(wi, simd.sqrt(add(mul(u[0], u[0]), mul(u[1], u[1])))),
+            );
+            let wx = [mul(wi, x[0]), mul(wi, x[1]), mul(wi, x[2])];
+            sh[0] = add(sh[0], mul(wx[0], x[0]));
+            sh[1] = add(sh[1], mul(wx[0], x[1]));
+            sh[2] = add(sh[2], mul(wx[0], x[2]));
+            sh[3] = add(sh[3], mul(wx[1], x[1]));
+            sh[4] = add(sh[4], mul(wx[1], x[2]));
+            sh[5] = add(sh[5], mul(wx[2], x[2]));
+            for (bk, uk) in bh.iter_mut().zip(u) {
+                bk[0] = add(bk[0], mul(wx[0], uk));
+                bk[1] = add(bk[1], mul(wx[1], uk));
+                bk[2] = add(bk[2], mul(wx[2], uk));
+            }
+        }
+        S::v_mut(&mut d3)[h] = d3h;
+        S::v_mut(&mut d2)[h] = d2h;
+        for (sk, v) in s.iter_mut().zip(sh) {
+            S::v_mut(sk)[h] = v;
+        }
+        for (bk, vk) in b.iter_mut().zip(bh) {
+            for (bkc, v) in bk.iter_mut().zip(vk) {
+                S::v_mut(bkc)[h] = v;
+            }
         }
     }
     let (d3, d2) = (d3 / w_sum, d2 / w_sum);

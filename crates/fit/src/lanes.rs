@@ -168,6 +168,8 @@ pub(crate) trait Lanes: Copy {
     fn mul(self, a: Self::V, b: Self::V) -> Self::V;
     /// `x` in every lane.
     fn splat(self, x: f64) -> Self::V;
+    /// `√a`.
+    fn sqrt(self, a: Self::V) -> Self::V;
 }
 
 impl<S: Simd> Lanes for S {
@@ -195,6 +197,10 @@ impl<S: Simd> Lanes for S {
     #[inline(always)]
     fn splat(self, x: f64) -> S::f64s {
         self.splat_f64s(x)
+    }
+    #[inline(always)]
+    fn sqrt(self, a: S::f64s) -> S::f64s {
+        self.sqrt_f64s(a)
     }
 }
 
@@ -227,6 +233,10 @@ impl Lanes for Plain {
     #[inline(always)]
     fn splat(self, x: f64) -> F8 {
         F8::splat(x)
+    }
+    #[inline(always)]
+    fn sqrt(self, a: F8) -> F8 {
+        a.sqrt()
     }
 }
 
@@ -884,14 +894,15 @@ fn objective<const N: usize, S: Lanes>(
 /// `b.x` into `poses`, laned (the lanes it leaves to the scalar code run it); a lane
 /// whose camera fails gets its error instead.
 #[inline(always)]
-fn cameras<const N: usize>(
+fn cameras<const N: usize, S: Lanes>(
+    simd: S,
     lp: &LaneProblem,
     b: &mut LaneBufs,
     active: &[bool; LANES],
     poses: &mut [Pose; LANES],
 ) -> [Option<FitError>; LANES] {
     let n = dim::<N>(lp.n);
-    let cams = crate::lane_affine::weak_perspective(&b.x[..n], &lp.u[..n], &lp.w[..n]);
+    let cams = crate::lane_affine::weak_perspective(simd, &b.x[..n], &lp.u[..n], &lp.w[..n]);
     let mut err: [Option<FitError>; LANES] = Default::default();
     for l in (0..LANES).filter(|&l| active[l]) {
         let cam = match cams[l] {
@@ -937,7 +948,7 @@ fn paper<const N: usize, S: Lanes>(
     let mut poses = [Pose::from_camera(&cafm_camera::WeakPerspective::default()); LANES];
     for it in 1..=iterations {
         // (a) the affine camera.
-        for (l, e) in cameras::<N>(lp, b, &active, &mut poses)
+        for (l, e) in cameras::<N, S>(simd, lp, b, &active, &mut poses)
             .into_iter()
             .enumerate()
         {
@@ -1529,7 +1540,7 @@ pub(crate) fn exact_group<S: Lanes, E>(
                 *x = [F8::splat(m[0]), F8::splat(m[1]), F8::splat(m[2])];
             }
             let mut poses = [Pose::from_camera(&cafm_camera::WeakPerspective::default()); LANES];
-            let errs = cameras::<0>(lp, b, &[true; LANES], &mut poses);
+            let errs = cameras::<0, S>(simd, lp, b, &[true; LANES], &mut poses);
             for (l, e) in errs.into_iter().enumerate().take(chunk.len()) {
                 let row = c * LANES + l;
                 match e {
