@@ -20,7 +20,9 @@
 //! dataset row; `Paper` also for 9, cat9), where every loop bound is a constant, and for
 //! any count (`N = 0`);
 //! the operations are the same, only the bookkeeping differs (Paper 148k → 133k
-//! instructions per row).
+//! instructions per row). The hot loops take the dispatched set's token ([`Lanes`]) and
+//! are written on its vectors: LLVM's vectorisers had re-vectorised some F8 loops across
+//! iterations or lanes, from one build to the next (Paper 133k → 116k).
 
 // Index-heavy numeric kernels read clearer (and match the formulas) with explicit indices.
 #![allow(clippy::needless_range_loop)]

@@ -92,7 +92,9 @@
 //! ([`BatchWorkspace::with_instruction_set`] and [`FitWorkspace::with_instruction_set`]
 //! force a set, for tests and benches). The kernels are also compiled for 13 landmarks
 //! (cafm13 with every point present) and, most of them, for 9 (cat9) as constants, which
-//! removes loop bookkeeping and changes no bit.
+//! removes loop bookkeeping and changes no bit. Their hot loops are written on the
+//! instruction set's own vectors (pulp's `f64x4` under AVX2), which the compiler's
+//! auto-vectorisers leave as they are.
 //!
 //! Reported values are recomputed from α and the camera: `objective` is eq. 8,
 //! `residuals` is `projected − observed` for every observed landmark (weight 0 included),
