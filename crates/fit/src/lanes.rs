@@ -172,6 +172,8 @@ pub(crate) trait Lanes: Copy {
     fn splat(self, x: f64) -> Self::V;
     /// `√a`.
     fn sqrt(self, a: Self::V) -> Self::V;
+    /// Per lane `bad` where `0 < d < ∞`, else 1 (NaN included): [`cholesky`]'s pivot test.
+    fn flag_bad_pivot(self, d: Self::V, bad: Self::V) -> Self::V;
 }
 
 impl<S: Simd> Lanes for S {
@@ -203,6 +205,14 @@ impl<S: Simd> Lanes for S {
     #[inline(always)]
     fn sqrt(self, a: S::f64s) -> S::f64s {
         self.sqrt_f64s(a)
+    }
+    #[inline(always)]
+    fn flag_bad_pivot(self, d: S::f64s, bad: S::f64s) -> S::f64s {
+        let ok = self.and_m64s(
+            self.greater_than_f64s(d, self.splat_f64s(0.0)),
+            self.less_than_f64s(d, self.splat_f64s(f64::INFINITY)),
+        );
+        self.select_f64s(ok, bad, self.splat_f64s(1.0))
     }
 }
 
@@ -239,6 +249,17 @@ impl Lanes for Plain {
     #[inline(always)]
     fn sqrt(self, a: F8) -> F8 {
         a.sqrt()
+    }
+    #[inline(always)]
+    fn flag_bad_pivot(self, d: F8, bad: F8) -> F8 {
+        F8(std::array::from_fn(|l| {
+            let v = d.0[l];
+            if v > 0.0 && v < f64::INFINITY {
+                bad.0[l]
+            } else {
+                1.0
+            }
+        }))
     }
 }
 
@@ -367,14 +388,10 @@ fn cholesky<S: Lanes>(simd: S, a: &mut [F8], n: usize) -> Mask {
             let row_p = &mut done[p * n..];
             let kp = k + p;
             let d = row_p[kp];
-            bad = F8(std::array::from_fn(|l| {
-                let v = d.0[l];
-                if v > 0.0 && v < f64::INFINITY {
-                    bad.0[l]
-                } else {
-                    1.0
-                }
-            }));
+            let (bv, dv) = (S::v_mut(&mut bad), S::v(&d));
+            for h in 0..bv.len() {
+                bv[h] = simd.flag_bad_pivot(dv[h], bv[h]);
+            }
             let inv = F8::splat(1.0) / d.sqrt();
             row_p[kp] = inv;
             // Only the diagonal block here; the columns right of it follow in one sweep.
