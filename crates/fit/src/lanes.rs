@@ -491,17 +491,19 @@ fn cholesky<S: Lanes>(simd: S, a: &mut [F8], n: usize) -> Mask {
 /// [`crate::linalg::forward1`].
 #[inline(always)]
 fn forward1<S: Lanes>(simd: S, u: &[F8], n: usize, y: &mut [F8]) {
-    for i in 0..n {
-        let row = &u[i * n..(i + 1) * n];
-        let yi = y[i] * row[i];
-        y[i] = yi;
-        let yv = S::v(&yi);
-        for (a, b) in y[i + 1..n].iter_mut().zip(&row[i + 1..]) {
-            let (av, bv) = (S::v_mut(a), S::v(b));
+    // Dot form (as forward6): entry j's running sum stays in registers while the solved
+    // entries above it are subtracted in order, the axpy form's operations on it.
+    for j in 0..n {
+        let (done, rest) = y[..n].split_at_mut(j);
+        let mut acc = rest[0];
+        let av = S::v_mut(&mut acc);
+        for (urow, yi) in u.chunks_exact(n).zip(done.iter()) {
+            let (uv, yv) = (S::v(&urow[j]), S::v(yi));
             for h in 0..av.len() {
-                av[h] = simd.sub(av[h], simd.mul(yv[h], bv[h]));
+                av[h] = simd.sub(av[h], simd.mul(yv[h], uv[h]));
             }
         }
+        rest[0] = acc * u[j * n + j];
     }
 }
 
