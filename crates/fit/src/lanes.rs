@@ -1622,3 +1622,56 @@ pub(crate) fn exact_group<S: Lanes, E>(
     b.queue = queue;
     b.alpha1 = alpha;
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The pivot test of every [`Lanes`] is the scalar `0 < d < ∞` (NaN fails), lane by
+    /// lane, and keeps an earlier failure.
+    #[test]
+    fn flag_bad_pivot_is_the_scalar_test() {
+        let d = F8([
+            1.0,
+            0.0,
+            -1.0,
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            1e-300,
+            f64::MAX,
+        ]);
+        for bad in [F8::splat(0.0), F8([0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 1.0])] {
+            let want: [f64; LANES] = std::array::from_fn(|l| {
+                let v = d.0[l];
+                if v > 0.0 && v < f64::INFINITY {
+                    bad.0[l]
+                } else {
+                    1.0
+                }
+            });
+            fn run<S: Lanes>(s: S, d: F8, bad: F8) -> F8 {
+                let mut out = bad;
+                let (o, dv) = (S::v_mut(&mut out), S::v(&d));
+                for h in 0..o.len() {
+                    o[h] = s.flag_bad_pivot(dv[h], o[h]);
+                }
+                out
+            }
+            assert_eq!(
+                run(Plain, d, bad).0.map(f64::to_bits),
+                want.map(f64::to_bits)
+            );
+            #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
+            match pulp::x86::V3::try_new() {
+                Some(v3) => {
+                    assert_eq!(run(v3, d, bad).0.map(f64::to_bits), want.map(f64::to_bits))
+                }
+                None => cafm_testdata::skip(
+                    "flag_bad_pivot_is_the_scalar_test",
+                    "no AVX2 on this CPU, the vector form is not checked",
+                ),
+            }
+        }
+    }
+}

@@ -787,4 +787,42 @@ mod tests {
             check::<3, 1, true>(n, &g, &v);
         }
     }
+
+    /// `dot_s` is `dot` bit for bit, with AVX2's four-wide vectors where the CPU has them
+    /// and through the scalar fallback, for every length up to 64 (every remainder) and
+    /// values spanning many magnitudes (so that a change of summation order would show:
+    /// `(s0 + s2) + (s1 + s3)` fails it).
+    #[test]
+    fn dot_s_is_dot_bit_for_bit() {
+        let mut rng = TestRng::deterministic_rng(RngAlgorithm::ChaCha);
+        let mut value = || {
+            let m = f64::from(rng.next_u32()) / f64::from(u32::MAX) - 0.5;
+            m * 2f64.powi((rng.next_u32() % 40) as i32 - 20)
+        };
+        #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
+        let v3 = pulp::x86::V3::try_new();
+        #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
+        if v3.is_none() {
+            cafm_testdata::skip(
+                "dot_s_is_dot_bit_for_bit",
+                "no AVX2 on this CPU, the vector form is not checked",
+            );
+        }
+        for n in 0..=MAX_N {
+            for _ in 0..20 {
+                let a: Vec<f64> = (0..n).map(|_| value()).collect();
+                let b: Vec<f64> = (0..n + 3).map(|_| value()).collect();
+                let want = dot(&a, &b).to_bits();
+                assert_eq!(
+                    dot_s(pulp::Scalar::new(), &a, &b).to_bits(),
+                    want,
+                    "n = {n}"
+                );
+                #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
+                if let Some(v3) = v3 {
+                    assert_eq!(dot_s(v3, &a, &b).to_bits(), want, "n = {n}, AVX2");
+                }
+            }
+        }
+    }
 }
