@@ -633,7 +633,6 @@ pub(crate) struct LaneBufs {
     coeft: Vec<F8>,
     coefb: Vec<F8>,
     chol: Vec<F8>,
-    h: Vec<F8>,
     r: Vec<F8>,
     v: Vec<[F8; NP]>,
     y: Vec<[F8; NP]>,
@@ -674,7 +673,6 @@ impl LaneBufs {
             (&mut self.coeft, n3),
             (&mut self.coefb, n3),
             (&mut self.chol, n2 * n2),
-            (&mut self.h, 2 * n3),
             (&mut self.r, n2),
             (&mut self.z, n2),
             (&mut self.e, n3),
@@ -736,6 +734,12 @@ fn alpha(p: &Problem, basis: &[f64], b: &mut LaneBufs) {
 }
 
 /// `solver::build_base`, dual: the upper triangle of M, into `b.chol` (see [`factor`]).
+///
+/// Each 3 × 3 block `G₀ᵢⱼ` (j ≥ i) is turned into its two rows of `h = R₁₂·G₀ᵢⱼ` and at once
+/// into the four entries `sᵢⱼ·hₖ·R₁₂ₗᵀ`, one vector of the lanes at a time, so that R₁₂'s
+/// six vectors and h stay in registers: `solver::build_base` stores h and reads it back,
+/// which in lanes cost two stores and six loads per entry. Every value is the scalar code's
+/// operations in its order.
 #[inline(always)]
 fn build_base<const N: usize, S: Lanes>(
     simd: S,
@@ -748,49 +752,49 @@ fn build_base<const N: usize, S: Lanes>(
     let (n2, n3) = (2 * n, 3 * n);
     let r = &pose.r;
     let scale = pose.f * pose.f / F8::splat(p.lambda);
-    let (add, mul) = (|a, b| simd.add(a, b), |a, b| simd.mul(a, b));
-    let rv: [[&[S::V]; 3]; 2] = std::array::from_fn(|k| std::array::from_fn(|a| S::v(&r[k][a])));
+    let halves = S::v(&scale).len();
     for i in 0..n {
-        let lo = 3 * i;
         let g = &p.g0[3 * i * n3..(3 * i + 3) * n3];
         let (g0, rest) = g.split_at(n3);
         let (g1, g2) = rest.split_at(n3);
-        {
-            let (h0, h1) = b.h.split_at_mut(n3);
-            let [r0, r1] = rv;
-            let gs = g0[lo..].iter().zip(&g1[lo..]).zip(&g2[lo..]);
-            for ((x0, x1), ((&a, &bb), &cc)) in h0[lo..n3].iter_mut().zip(&mut h1[lo..n3]).zip(gs) {
-                let (a, bb, cc) = (simd.splat(a), simd.splat(bb), simd.splat(cc));
-                let (y0, y1) = (S::v_mut(x0), S::v_mut(x1));
-                for h in 0..y0.len() {
-                    y0[h] = add(add(mul(r0[0][h], a), mul(r0[1][h], bb)), mul(r0[2][h], cc));
-                    y1[h] = add(add(mul(r1[0][h], a), mul(r1[1][h], bb)), mul(r1[2][h], cc));
-                }
-            }
-        }
+        let (g0, g1, g2) = (
+            g0.as_chunks::<3>().0,
+            g1.as_chunks::<3>().0,
+            g2.as_chunks::<3>().0,
+        );
+        let t = scale * lp.sw[i];
         // Block row i of M: rows 2i and 2i + 1 of the system, pairs of columns 2j, 2j + 1
         // for j ≥ i; all slices zipped, so that no entry is bounds-checked.
-        let t = scale * lp.sw[i];
         let (c0, c1) = b.chol[2 * i * n2..][..2 * n2].split_at_mut(n2);
         let (c0, c1) = (c0.as_chunks_mut::<2>().0, c1.as_chunks_mut::<2>().0);
-        let (h0, h1) = b.h[..2 * n3].split_at(n3);
-        let (h0, h1) = (h0.as_chunks::<3>().0, h1.as_chunks::<3>().0);
-        let entries = c0[i..].iter_mut().zip(&mut c1[i..]);
-        let hs = h0[i..].iter().zip(&h1[i..]);
-        for (((e0, e1), (hj0, hj1)), sw) in entries.zip(hs).zip(&lp.sw[i..n]) {
-            let sij = t * *sw;
-            let sv = S::v(&sij);
-            for (e, hk) in [(e0, hj0), (e1, hj1)] {
-                let hv: [&[S::V]; 3] = std::array::from_fn(|a| S::v(&hk[a]));
-                for (l, el) in e.iter_mut().enumerate() {
-                    let rl = &rv[l];
-                    let ev = S::v_mut(el);
-                    for h in 0..ev.len() {
-                        let d = add(
-                            add(mul(hv[0][h], rl[0][h]), mul(hv[1][h], rl[1][h])),
-                            mul(hv[2][h], rl[2][h]),
+        for q in 0..halves {
+            let r0 = [S::v(&r[0][0])[q], S::v(&r[0][1])[q], S::v(&r[0][2])[q]];
+            let r1 = [S::v(&r[1][0])[q], S::v(&r[1][1])[q], S::v(&r[1][2])[q]];
+            let tq = S::v(&t)[q];
+            let entries = c0[i..].iter_mut().zip(&mut c1[i..]);
+            let blocks = g0[i..].iter().zip(&g1[i..]).zip(&g2[i..]);
+            for (((e0, e1), ((ga, gb), gc)), sw) in entries.zip(blocks).zip(&lp.sw[i..n]) {
+                let sij = simd.mul(tq, S::v(sw)[q]);
+                let mut h0 = [tq; 3];
+                let mut h1 = [tq; 3];
+                for a in 0..3 {
+                    let (x, y, z) = (simd.splat(ga[a]), simd.splat(gb[a]), simd.splat(gc[a]));
+                    h0[a] = simd.add(
+                        simd.add(simd.mul(r0[0], x), simd.mul(r0[1], y)),
+                        simd.mul(r0[2], z),
+                    );
+                    h1[a] = simd.add(
+                        simd.add(simd.mul(r1[0], x), simd.mul(r1[1], y)),
+                        simd.mul(r1[2], z),
+                    );
+                }
+                for (e, hk) in [(e0, &h0), (e1, &h1)] {
+                    for (el, rl) in e.iter_mut().zip([&r0, &r1]) {
+                        let d = simd.add(
+                            simd.add(simd.mul(hk[0], rl[0]), simd.mul(hk[1], rl[1])),
+                            simd.mul(hk[2], rl[2]),
                         );
-                        ev[h] = mul(sv[h], d);
+                        S::v_mut(el)[q] = simd.mul(sij, d);
                     }
                 }
             }
