@@ -323,6 +323,13 @@ fn sym_matvec<const J: usize, const B: usize, const CROSS: bool, S: Lanes>(
             acc[0] = a0;
             acc[1 % J] = a1;
             acc[2 % J] = a2;
+        } else if J == 1 && !CROSS {
+            // The common case, its column loop zipped (no index to check per column).
+            let a = &mut acc[0];
+            for (grow, vc) in g.chunks_exact(n).zip(vs[0]) {
+                let gc: [f64; B] = grow[start..][..B].try_into().expect("B entries");
+                axpy(simd, a, gc, vc);
+            }
         } else {
             // Column col of the block's rows is row col's entries start.., contiguous
             // (G is exactly symmetric): one slice per column instead of B indexings.
@@ -868,7 +875,7 @@ fn shape_step<const N: usize, S: Lanes>(
 fn shape<const N: usize, S: Lanes>(simd: S, p: &Problem, coef: &[F8], x: &mut [[F8; 3]]) {
     let n3 = 3 * dim::<N>(p.n);
     let (x, m) = (&mut x.as_flattened_mut()[..n3], &p.m.as_flattened()[..n3]);
-    sym_matvec::<1, 4, false, S>(simd, &p.g0, n3, &coef[..n3], |_, row, v| {
+    sym_matvec::<1, 5, false, S>(simd, &p.g0, n3, &coef[..n3], |_, row, v| {
         x[row] = F8::splat(m[row]) + v;
     });
 }
@@ -1109,7 +1116,7 @@ fn scaled_gradient2<const N: usize, S: Lanes>(
         }
     }
     let gv = &mut b.gcn;
-    sym_matvec::<1, 4, false, S>(simd, &p.g0, n3, &b.e[..n3], |_, row, v| gv[row] = v);
+    sym_matvec::<1, 5, false, S>(simd, &p.g0, n3, &b.e[..n3], |_, row, v| gv[row] = v);
     let mut q = F8::default();
     for row in 0..n3 {
         q += b.e[row] * b.gcn[row];
