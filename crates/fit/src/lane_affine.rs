@@ -50,13 +50,26 @@ pub(crate) fn weak_perspective<S: Lanes>(
 
 #[inline(always)]
 fn and(a: Mask, b: Mask) -> Mask {
-    std::array::from_fn(|l| a[l] && b[l])
+    let mut m = a;
+    for l in 0..LANES {
+        m[l] &= b[l];
+    }
+    m
 }
 
-/// Lanes where every value is finite.
+/// Lanes where every value is finite: `Σ v·0` is 0 there and NaN elsewhere (one test per
+/// lane instead of one per value and lane).
 #[inline(always)]
 fn finite(v: &[F8]) -> Mask {
-    std::array::from_fn(|l| v.iter().all(|x| x.0[l].is_finite()))
+    let mut zero = F8::default();
+    for &x in v {
+        zero += x * F8::splat(0.0);
+    }
+    let mut m = [false; LANES];
+    for l in 0..LANES {
+        m[l] = zero.0[l] == 0.0;
+    }
+    m
 }
 
 /// The scalar `estimate_with`'s common path: the 2 × 4 camera per lane, and which lanes
@@ -65,37 +78,60 @@ fn finite(v: &[F8]) -> Mask {
 fn affine<S: Lanes>(simd: S, x: &[[F8; 3]], u: &[[F8; 2]], w: &[F8]) -> ([[F8; 4]; 2], Mask) {
     let n = x.len().min(u.len()).min(w.len());
     let mut ok = [n >= MIN_POINTS; LANES];
-    // centroid_sums with scale 1 (`w·1` is `w`).
+    // centroid_sums with scale 1 (`w·1` is `w`), one vector of the lanes at a time.
     let mut w_sum = F8::default();
     let mut c3 = [F8::default(); 3];
     let mut c2 = [F8::default(); 2];
-    let (mut lo3, mut hi3) = (
-        [F8::splat(f64::INFINITY); 3],
-        [F8::splat(f64::NEG_INFINITY); 3],
-    );
-    let (mut lo2, mut hi2) = (
-        [F8::splat(f64::INFINITY); 2],
-        [F8::splat(f64::NEG_INFINITY); 2],
-    );
-    let mut all_finite = F8::default();
-    for i in 0..n {
-        let (p, q, wi) = (x[i], u[i], w[i]);
-        // NaN/∞ anywhere poisons the sum: one test at the end instead of one per point.
-        all_finite += wi * F8::splat(0.0) + (p[0] + p[1] + p[2]) * F8::splat(0.0);
-        all_finite += (q[0] + q[1]) * F8::splat(0.0);
-        w_sum += wi;
+    let (mut lo3, mut hi3) = ([F8::default(); 3], [F8::default(); 3]);
+    let (mut lo2, mut hi2) = ([F8::default(); 2], [F8::default(); 2]);
+    let (mut all_finite, mut w_min) = (F8::default(), F8::default());
+    let (add, mul) = (|a, b| simd.add(a, b), |a, b| simd.mul(a, b));
+    let (min, max) = (|a, b| simd.min(a, b), |a, b| simd.max(a, b));
+    for h in 0..S::v(&w_sum).len() {
+        let at = |v: &F8| S::v(v)[h];
+        let z = simd.splat(0.0);
+        let (inf, ninf) = (simd.splat(f64::INFINITY), simd.splat(f64::NEG_INFINITY));
+        let (mut fin, mut ws, mut wl) = (z, z, inf);
+        let (mut c3h, mut lo3h, mut hi3h) = ([z; 3], [inf; 3], [ninf; 3]);
+        let (mut c2h, mut lo2h, mut hi2h) = ([z; 2], [inf; 2], [ninf; 2]);
+        for ((p, q), wi) in x[..n].iter().zip(&u[..n]).zip(&w[..n]) {
+            let wi = at(wi);
+            let (p, q) = ([at(&p[0]), at(&p[1]), at(&p[2])], [at(&q[0]), at(&q[1])]);
+            // NaN/∞ anywhere poisons the sum (so may an overflow, which sends a lane to
+            // the scalar code): one test at the end instead of one per value. The raw
+            // min and max below are then f64's on every lane that is kept.
+            let all = add(add(add(wi, p[0]), add(p[1], p[2])), add(q[0], q[1]));
+            fin = add(fin, mul(all, z));
+            ws = add(ws, wi);
+            wl = min(wl, wi);
+            for k in 0..3 {
+                c3h[k] = add(c3h[k], mul(wi, p[k]));
+                lo3h[k] = min(lo3h[k], p[k]);
+                hi3h[k] = max(hi3h[k], p[k]);
+            }
+            for k in 0..2 {
+                c2h[k] = add(c2h[k], mul(wi, q[k]));
+                lo2h[k] = min(lo2h[k], q[k]);
+                hi2h[k] = max(hi2h[k], q[k]);
+            }
+        }
+        let put = |dst: &mut F8, v| S::v_mut(dst)[h] = v;
+        put(&mut all_finite, fin);
+        put(&mut w_sum, ws);
+        put(&mut w_min, wl);
         for k in 0..3 {
-            c3[k] += wi * p[k];
-            lo3[k] = lo3[k].min(p[k]);
-            hi3[k] = hi3[k].max(p[k]);
+            put(&mut c3[k], c3h[k]);
+            put(&mut lo3[k], lo3h[k]);
+            put(&mut hi3[k], hi3h[k]);
         }
         for k in 0..2 {
-            c2[k] += wi * q[k];
-            lo2[k] = lo2[k].min(q[k]);
-            hi2[k] = hi2[k].max(q[k]);
+            put(&mut c2[k], c2h[k]);
+            put(&mut lo2[k], lo2h[k]);
+            put(&mut hi2[k], hi2h[k]);
         }
     }
-    let positive: Mask = std::array::from_fn(|l| w.iter().take(n).all(|v| v.0[l] > 0.0));
+    // Every weight positive (a NaN one fails `all_finite`).
+    let positive = w_min.gt(F8::splat(0.0));
     ok = and(ok, and(positive, finite(&[all_finite])));
     // Huge weights (non-finite sums) take the scalar rescaling.
     ok = and(ok, finite(&[w_sum, c3[0], c3[1], c3[2], c2[0], c2[1]]));
@@ -293,4 +329,144 @@ pub(crate) fn scalar(
     w: &[f64],
 ) -> Result<WeakPerspective, cafm_affine::AffineError> {
     cafm_affine::estimate(x, u, Some(w)).and_then(|a: AffineCamera| a.to_weak_perspective())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lanes::Plain;
+
+    /// A camera's bits, for exact comparison.
+    fn bits(c: &WeakPerspective) -> Vec<u64> {
+        let mut v = vec![c.scale.to_bits()];
+        v.extend(c.rotation.rows().as_flattened().iter().map(|x| x.to_bits()));
+        v.extend(c.translation.map(f64::to_bits));
+        v
+    }
+
+    struct Rng(u64);
+    impl Rng {
+        fn unit(&mut self) -> f64 {
+            self.0 ^= self.0 << 13;
+            self.0 ^= self.0 >> 7;
+            self.0 ^= self.0 << 17;
+            (self.0 >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        }
+    }
+
+    /// One lane's problem: 13 points seen by a random affine camera, 0.5 px noise, and
+    /// a way to spoil it (0: none; the others send the scalar code off its common path or
+    /// into an error, or exercise what the vector code treats differently: ±0 and the
+    /// raw min/max).
+    fn lane(rng: &mut Rng, kind: usize) -> (Vec<[f64; 3]>, Vec<[f64; 2]>, Vec<f64>) {
+        let n = 13;
+        let m: [[f64; 4]; 2] = std::array::from_fn(|_| std::array::from_fn(|_| 200.0 * rng.unit()));
+        let mut x: Vec<[f64; 3]> = (0..n)
+            .map(|_| std::array::from_fn(|_| rng.unit()))
+            .collect();
+        let mut w: Vec<f64> = (0..n).map(|_| 1.0 + rng.unit()).collect();
+        match kind {
+            1 => x[3][1] = f64::NAN,
+            3 => w.iter_mut().for_each(|v| *v *= 1e300),
+            4 => x.iter_mut().for_each(|p| *p = [0.25, -0.5, 0.125]),
+            5 => x.iter_mut().for_each(|p| p[2] = 0.0),
+            // x ≥ 0 with its minimum a mix of +0 and −0, z ≤ 0 with its maximum so.
+            6 => x.iter_mut().enumerate().for_each(|(i, p)| {
+                p[0] = if i < 4 {
+                    [0.0, -0.0][i % 2]
+                } else {
+                    p[0].abs()
+                };
+                p[2] = if i > 8 {
+                    [-0.0, 0.0][i % 2]
+                } else {
+                    -p[2].abs()
+                };
+            }),
+            7 => w[5] = f64::NAN,
+            8 => w[2] = -1.0,
+            9 => x.iter_mut().for_each(|p| p[0] *= 1e-9),
+            _ => {}
+        }
+        let mut u: Vec<[f64; 2]> = x
+            .iter()
+            .map(|p| {
+                std::array::from_fn(|r| {
+                    m[r][0] * p[0] + m[r][1] * p[1] + m[r][2] * p[2] + m[r][3] + 0.5 * rng.unit()
+                })
+            })
+            .collect();
+        if kind == 2 {
+            u[7][0] = f64::INFINITY;
+        }
+        (x, u, w)
+    }
+
+    fn check<S: Lanes>(simd: S, name: &str) {
+        let mut rng = Rng(0x2545_F491_4F6C_DD1D);
+        let (mut laned, mut plain_ok) = (0, 0);
+        for batch in 0..300 {
+            // The first batches hold one of each kind, later ones random kinds.
+            let kinds: [usize; LANES] = std::array::from_fn(|l| match batch {
+                0 => l,
+                1 => [0, 9, 8, 0, 6, 0, 0, 0][l],
+                _ => (rng.unit() * 20.0 + 10.0) as usize % 10,
+            });
+            let lanes: Vec<_> = kinds.iter().map(|&k| lane(&mut rng, k)).collect();
+            let n = lanes[0].0.len();
+            let x: Vec<[F8; 3]> = (0..n)
+                .map(|i| std::array::from_fn(|a| F8(std::array::from_fn(|l| lanes[l].0[i][a]))))
+                .collect();
+            let u: Vec<[F8; 2]> = (0..n)
+                .map(|i| std::array::from_fn(|a| F8(std::array::from_fn(|l| lanes[l].1[i][a]))))
+                .collect();
+            let w: Vec<F8> = (0..n)
+                .map(|i| F8(std::array::from_fn(|l| lanes[l].2[i])))
+                .collect();
+            let got = weak_perspective(simd, &x, &u, &w);
+            for (l, g) in got.iter().enumerate() {
+                let want = scalar(&lanes[l].0, &lanes[l].1, &lanes[l].2);
+                if kinds[l] == 0 || kinds[l] == 6 {
+                    plain_ok += 1;
+                    assert!(
+                        g.is_some(),
+                        "{name}: batch {batch} lane {l} (kind {}) left the laned path",
+                        kinds[l]
+                    );
+                }
+                if let Some(c) = g {
+                    laned += 1;
+                    let want = want.unwrap_or_else(|e| {
+                        panic!("{name}: batch {batch} lane {l} (kind {}): laned camera, scalar error {e}", kinds[l])
+                    });
+                    assert_eq!(
+                        bits(c),
+                        bits(&want),
+                        "{name}: batch {batch} lane {l} kind {}",
+                        kinds[l]
+                    );
+                }
+            }
+        }
+        assert!(
+            plain_ok > 100 && laned >= plain_ok,
+            "{name}: {laned} laned, {plain_ok} plain"
+        );
+    }
+
+    /// Every lane the vector code keeps gets the scalar camera bit for bit, beside lane
+    /// mates that are NaN, infinite, coincident, coplanar, ±0, huge-weighted or negatively
+    /// weighted; plain problems always stay on the vector path.
+    #[test]
+    fn laned_cameras_are_the_scalar_cameras() {
+        check(Plain, "baseline");
+        #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
+        match pulp::x86::V3::try_new() {
+            Some(v3) => check(v3, "avx2"),
+            None => cafm_testdata::skip(
+                "laned_cameras_are_the_scalar_cameras",
+                "no AVX2 on this CPU, the vector form is not checked",
+            ),
+        }
+    }
 }

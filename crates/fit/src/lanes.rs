@@ -117,25 +117,41 @@ impl F8 {
     /// Per lane `f64::min` (the scalar code's operation, also for signed zeros).
     #[inline(always)]
     pub fn min(self, o: F8) -> Self {
-        F8(std::array::from_fn(|l| self.0[l].min(o.0[l])))
+        let mut r = self;
+        for l in 0..LANES {
+            r.0[l] = r.0[l].min(o.0[l]);
+        }
+        r
     }
 
     /// Per lane `f64::max`.
     #[inline(always)]
     pub fn max(self, o: F8) -> Self {
-        F8(std::array::from_fn(|l| self.0[l].max(o.0[l])))
+        let mut r = self;
+        for l in 0..LANES {
+            r.0[l] = r.0[l].max(o.0[l]);
+        }
+        r
     }
 
     /// Per lane `|v|`.
     #[inline(always)]
     pub fn abs(self) -> Self {
-        F8(std::array::from_fn(|l| self.0[l].abs()))
+        let mut r = self;
+        for l in 0..LANES {
+            r.0[l] = r.0[l].abs();
+        }
+        r
     }
 
     /// Per lane `v > o` (false for NaN).
     #[inline(always)]
     pub fn gt(self, o: F8) -> Mask {
-        std::array::from_fn(|l| self.0[l] > o.0[l])
+        let mut m = [false; LANES];
+        for l in 0..LANES {
+            m[l] = self.0[l] > o.0[l];
+        }
+        m
     }
 
     /// Per lane: `if m { a } else { b }`.
@@ -174,6 +190,11 @@ pub(crate) trait Lanes: Copy {
     fn sqrt(self, a: Self::V) -> Self::V;
     /// Per lane `bad` where `0 < d < ∞`, else 1 (NaN included): [`cholesky`]'s pivot test.
     fn flag_bad_pivot(self, d: Self::V, bad: Self::V) -> Self::V;
+    /// The smaller of `a` and `b`; where one is NaN, or both are zeros, either of them
+    /// (the instruction's rule, not `f64::min`'s: callers discard such lanes).
+    fn min(self, a: Self::V, b: Self::V) -> Self::V;
+    /// The larger of `a` and `b`, with [`Lanes::min`]'s rule.
+    fn max(self, a: Self::V, b: Self::V) -> Self::V;
 }
 
 impl<S: Simd> Lanes for S {
@@ -213,6 +234,14 @@ impl<S: Simd> Lanes for S {
             self.less_than_f64s(d, self.splat_f64s(f64::INFINITY)),
         );
         self.select_f64s(ok, bad, self.splat_f64s(1.0))
+    }
+    #[inline(always)]
+    fn min(self, a: S::f64s, b: S::f64s) -> S::f64s {
+        self.min_f64s(a, b)
+    }
+    #[inline(always)]
+    fn max(self, a: S::f64s, b: S::f64s) -> S::f64s {
+        self.max_f64s(a, b)
     }
 }
 
@@ -260,6 +289,14 @@ impl Lanes for Plain {
                 1.0
             }
         }))
+    }
+    #[inline(always)]
+    fn min(self, a: F8, b: F8) -> F8 {
+        a.min(b)
+    }
+    #[inline(always)]
+    fn max(self, a: F8, b: F8) -> F8 {
+        a.max(b)
     }
 }
 
