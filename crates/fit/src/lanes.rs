@@ -536,8 +536,32 @@ fn cholesky<S: Lanes>(simd: S, a: &mut [F8], n: usize) -> Mask {
 #[inline(always)]
 fn forward1<S: Lanes>(simd: S, u: &[F8], n: usize, y: &mut [F8]) {
     // Dot form (as forward6): entry j's running sum stays in registers while the solved
-    // entries above it are subtracted in order, the axpy form's operations on it.
-    for j in 0..n {
+    // entries above it are subtracted in order, the axpy form's operations on it. Two
+    // entries at a time, sharing the loads of the solved ones: entry j + 1 then takes its
+    // term of entry j last, as it would alone.
+    let mut j = 0;
+    while j + 1 < n {
+        let (done, rest) = y[..n].split_at_mut(j);
+        let (mut a0, mut a1) = (rest[0], rest[1]);
+        let (v0, v1) = (S::v_mut(&mut a0), S::v_mut(&mut a1));
+        for (urow, yi) in u.chunks_exact(n).zip(done.iter()) {
+            let (u0, u1, yv) = (S::v(&urow[j]), S::v(&urow[j + 1]), S::v(yi));
+            for h in 0..v0.len() {
+                v0[h] = simd.sub(v0[h], simd.mul(yv[h], u0[h]));
+                v1[h] = simd.sub(v1[h], simd.mul(yv[h], u1[h]));
+            }
+        }
+        let y0 = a0 * u[j * n + j];
+        let (yv, uj) = (S::v(&y0), S::v(&u[j * n + j + 1]));
+        let v1 = S::v_mut(&mut a1);
+        for h in 0..v1.len() {
+            v1[h] = simd.sub(v1[h], simd.mul(yv[h], uj[h]));
+        }
+        rest[0] = y0;
+        rest[1] = a1 * u[(j + 1) * n + j + 1];
+        j += 2;
+    }
+    if j < n {
         let (done, rest) = y[..n].split_at_mut(j);
         let mut acc = rest[0];
         let av = S::v_mut(&mut acc);
