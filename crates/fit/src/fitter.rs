@@ -249,13 +249,15 @@ impl Fitter {
             p.alpha(&self.data, &b.coef, &mut out.alpha);
             outcome
         };
-        self.finish(landmarks, weights, options, &outcome, out, b.isa)
+        self.finish(landmarks, weights, options, &outcome, out, b.isa, None)
     }
 
     /// Fills residuals, RMSE and the objective of `out` from its α and the outcome's camera.
     ///
     /// `isa`: the instruction set of the landmark loop (None: the widest), which gives
-    /// the same bits in every set.
+    /// the same bits in every set. `basis_alpha`: B·α (3N) when the caller has it (the
+    /// lanes compute it for eight rows at once, the same sums), else computed here.
+    #[allow(clippy::too_many_arguments, reason = "the fit's parts, each used once")]
     pub(crate) fn finish(
         &self,
         landmarks: &Landmarks,
@@ -264,6 +266,7 @@ impl Fitter {
         o: &solver::Outcome,
         out: &mut FitResult,
         isa: Option<InstructionSet>,
+        basis_alpha: Option<&[f64]>,
     ) -> Result<(), FitError> {
         let camera = o.pose.camera();
         out.residuals.clear();
@@ -281,6 +284,7 @@ impl Fitter {
                 weights,
                 loss: options.loss,
                 camera: &camera,
+                basis_alpha,
                 out,
             },
         );
@@ -380,6 +384,8 @@ struct ResidualKernel<'a> {
     weights: &'a [f64],
     loss: Loss,
     camera: &'a WeakPerspective,
+    /// B·α, when the caller has it.
+    basis_alpha: Option<&'a [f64]>,
     out: &'a mut FitResult,
 }
 
@@ -394,6 +400,7 @@ impl isa::SingleKernel for ResidualKernel<'_> {
             weights,
             loss,
             camera,
+            basis_alpha,
             out,
         } = self;
         let k = model.k;
@@ -411,11 +418,14 @@ impl isa::SingleKernel for ResidualKernel<'_> {
             };
             let mut x = model.mean[j];
             for (a, xa) in x.iter_mut().enumerate() {
-                *xa += linalg::dot_s(
-                    simd,
-                    &model.basis[(3 * j + a) * k..(3 * j + a + 1) * k],
-                    &out.alpha,
-                );
+                *xa += match basis_alpha {
+                    Some(bx) => bx[3 * j + a],
+                    None => linalg::dot_s(
+                        simd,
+                        &model.basis[(3 * j + a) * k..(3 * j + a + 1) * k],
+                        &out.alpha,
+                    ),
+                };
             }
             let q = camera.project(x);
             let res = [q[0] - u[0], q[1] - u[1]];

@@ -136,7 +136,15 @@ impl Fitter {
                 iterations,
                 converged,
             };
-            self.finish(lm, &self.effective_weights(lm), options, &o, &mut r, None)?;
+            self.finish(
+                lm,
+                &self.effective_weights(lm),
+                options,
+                &o,
+                &mut r,
+                None,
+                None,
+            )?;
             out.push(r);
         }
         let objective = out.iter().map(|r| r.objective).sum::<f64>()

@@ -710,6 +710,8 @@ pub(crate) struct LaneBufs {
     xs: Vec<[f64; 3]>,
     /// α (K) per lane, from the final coefficients.
     alpha: Vec<F8>,
+    /// B·α (3N, all the scheme's landmarks) per lane, from `alpha`.
+    bx: Vec<F8>,
     /// One lane's α.
     alpha1: Vec<f64>,
     /// Newton: the curvature vectors cⱼ and G₀·cⱼ ([`NC`] × 3n each).
@@ -758,6 +760,12 @@ impl LaneBufs {
     pub fn alpha_lane(&self, l: usize, out: &mut Vec<f64>) {
         out.clear();
         out.extend(self.alpha.iter().map(|c| c.0[l]));
+    }
+
+    /// Lane `l`'s B·α (see [`basis_alpha`]).
+    pub fn basis_alpha_lane(&self, l: usize, out: &mut Vec<f64>) {
+        out.clear();
+        out.extend(self.bx.iter().map(|c| c.0[l]));
     }
 }
 
@@ -1587,7 +1595,39 @@ pub(crate) fn fit_lanes<S: Lanes>(
         _ => paper::<0, S>(simd, p, lp, b, s.iterations, s.tol.rel_tol),
     };
     alpha(p, basis, b);
+    basis_alpha(simd, basis, p.k, b);
     paper_out.map(|r| r.map(|(last, _)| last))
+}
+
+/// `B·α` per lane into `b.bx`, for every row of the 3N × K basis (missing landmarks too):
+/// each entry is [`crate::linalg::dot`] of the basis row and α, its four running sums in
+/// its order, the sums `Fitter::finish` makes row by row for the model's landmarks (which
+/// then takes them from here: eight rows' products in one instruction stream).
+#[inline(always)]
+fn basis_alpha<S: Lanes>(simd: S, basis: &[f64], k: usize, b: &mut LaneBufs) {
+    b.bx.clear();
+    b.bx.resize(basis.len() / k.max(1), F8::default());
+    let full = k - k % 4;
+    let (head, tail) = b.alpha[..k].split_at(full);
+    let head = head.as_chunks::<4>().0;
+    for (row, out) in basis.chunks_exact(k.max(1)).zip(&mut b.bx) {
+        let (rh, rt) = row.split_at(full);
+        let mut acc = [F8::default(); 4];
+        for (g, a) in rh.as_chunks::<4>().0.iter().zip(head) {
+            for m in 0..4 {
+                let gs = simd.splat(g[m]);
+                let (sv, av) = (S::v_mut(&mut acc[m]), S::v(&a[m]));
+                for h in 0..sv.len() {
+                    sv[h] = simd.add(sv[h], simd.mul(gs, av[h]));
+                }
+            }
+        }
+        let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+        for (g, a) in rt.iter().zip(tail) {
+            s += F8::splat(*g) * *a;
+        }
+        *out = s;
+    }
 }
 
 /// `Problem::alpha`, dual, for lane `l` of `b.coef` alone (the scalar loop itself).

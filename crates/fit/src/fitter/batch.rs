@@ -164,9 +164,11 @@ impl Fitter {
         let mut group_rows: Vec<&Landmarks> = Vec::new();
         // Row r's residuals and summary from its outcome, α already in `res`.
         let isa = Some(ws.isa);
-        let finish = |r: usize, o: &crate::solver::Outcome, res: &mut FitResult| {
-            self.finish(&rows[r], &solver_rows[r].weights, options, o, res, isa)
-        };
+        let finish =
+            |r: usize, o: &crate::solver::Outcome, res: &mut FitResult, bx: Option<&[f64]>| {
+                self.finish(&rows[r], &solver_rows[r].weights, options, o, res, isa, bx)
+            };
+        let mut bx = Vec::new();
         for group in order.chunk_by(|&a, &b| key(a) == key(b)) {
             let first = &solver_rows[group[0]];
             ws.problem
@@ -183,7 +185,7 @@ impl Fitter {
                     out[r] = outcome.and_then(|o| {
                         res.alpha.clear();
                         res.alpha.extend_from_slice(alpha);
-                        finish(r, &o, &mut res).map(|()| res)
+                        finish(r, &o, &mut res, None).map(|()| res)
                     });
                 };
                 isa::exact_group(
@@ -216,7 +218,8 @@ impl Fitter {
                     let mut res = take(&mut out[r]);
                     out[r] = outcome.and_then(|o| {
                         ws.bufs.alpha_lane(l, &mut res.alpha);
-                        finish(r, &o, &mut res).map(|()| res)
+                        ws.bufs.basis_alpha_lane(l, &mut bx);
+                        finish(r, &o, &mut res, Some(&bx)).map(|()| res)
                     });
                 }
             }
