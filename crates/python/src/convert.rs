@@ -132,11 +132,13 @@ pub fn array<'py, T: numpy::Element>(
     PyArray1::from_vec(py, data).reshape(shape)
 }
 
-/// `points[i] = [x, y]`, NaN where missing, as Rust points (`None` where either is NaN).
-pub fn points_from(data: &[f64]) -> Vec<Option<[f64; 2]>> {
-    data.chunks_exact(2)
-        .map(|p| (!(p[0].is_nan() || p[1].is_nan())).then_some([p[0], p[1]]))
-        .collect()
+/// A point `[x, y]` (a chunk of two values of an `(N, 2)` array), NaN where missing, as a
+/// Rust point (`None` where either is NaN, or when `p` is not two values).
+pub fn point_from(p: &[f64]) -> Option<[f64; 2]> {
+    match *p {
+        [x, y] if !(x.is_nan() || y.is_nan()) => Some([x, y]),
+        _ => None,
+    }
 }
 
 fn io_error(message: String, source: &std::io::Error) -> PyErr {

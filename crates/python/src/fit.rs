@@ -79,11 +79,12 @@ fn method_name(m: Method) -> &'static str {
 /// `projected − observed` of each landmark in pixels (y down, so the y-up frame's y
 /// component changes sign), NaN for the missing ones.
 fn pixel_residuals(residuals: &[Option<[f64; 2]>], out: &mut Vec<f64>) {
-    out.extend(
-        residuals
-            .iter()
-            .flat_map(|r| r.map_or([f64::NAN; 2], |[x, y]| [x, -y])),
-    );
+    out.extend(residuals.iter().flat_map(|&r| pixel_residual(r)));
+}
+
+/// One landmark's [`pixel_residuals`].
+fn pixel_residual(r: Option<[f64; 2]>) -> [f64; 2] {
+    r.map_or([f64::NAN; 2], |[x, y]| [x, -y])
 }
 
 #[pymethods]
@@ -326,82 +327,206 @@ pub struct BatchFit {
     failures: Vec<Option<String>>,
 }
 
-impl BatchFit {
-    /// The arrays of `results` (K components, N landmarks each).
-    pub(crate) fn new(
-        py: Python<'_>,
-        k: usize,
-        n: usize,
-        results: &[Result<FitResult, FitError>],
-    ) -> PyResult<Self> {
-        let rows = results.len();
-        let nan = f64::NAN;
-        let mut alpha = Vec::with_capacity(rows * k);
-        let mut scale = Vec::with_capacity(rows);
-        let mut rotation = Vec::with_capacity(rows * 9);
-        let mut angles = Vec::with_capacity(rows * 3);
-        let mut translation = Vec::with_capacity(rows * 2);
-        let mut rmse = Vec::with_capacity(rows);
-        let mut objective = Vec::with_capacity(rows);
-        let mut loss_objective = Vec::with_capacity(rows);
-        let mut residuals = Vec::with_capacity(rows * n * 2);
-        let mut iterations = Vec::with_capacity(rows);
-        let mut converged = Vec::with_capacity(rows);
-        let mut ok = Vec::with_capacity(rows);
-        let mut stops = Vec::with_capacity(rows);
-        let mut failures = Vec::with_capacity(rows);
-        for r in results {
-            match r {
-                Ok(f) => {
-                    alpha.extend_from_slice(&f.alpha);
-                    scale.push(f.camera.scale);
-                    rotation.extend_from_slice(f.camera.rotation.rows().as_flattened());
-                    angles.extend([f.angles.pitch, f.angles.yaw, f.angles.roll]);
-                    translation.extend(f.camera.translation);
-                    rmse.push(f.rmse);
-                    objective.push(f.objective);
-                    loss_objective.push(f.loss_objective);
-                    pixel_residuals(&f.residuals, &mut residuals);
-                    iterations.push(i64::try_from(f.iterations).unwrap_or(i64::MAX));
-                    converged.push(f.converged());
-                    ok.push(true);
-                    stops.push(Some(f.convergence));
-                    failures.push(None);
-                }
-                Err(reason) => {
-                    alpha.extend(std::iter::repeat_n(nan, k));
-                    scale.push(nan);
-                    rotation.extend([nan; 9]);
-                    angles.extend([nan; 3]);
-                    translation.extend([nan; 2]);
-                    rmse.push(nan);
-                    objective.push(nan);
-                    loss_objective.push(nan);
-                    residuals.extend(std::iter::repeat_n(nan, 2 * n));
-                    iterations.push(-1);
-                    converged.push(false);
-                    ok.push(false);
-                    stops.push(None);
-                    failures.push(Some(format!("fit failed: {reason}")));
-                }
-            }
+/// The columns of a [`BatchFit`] while the workers fill them: plain vectors, written row by
+/// row outside the GIL, that become numpy arrays without a copy (`PyArray1::from_vec`).
+pub(crate) struct BatchColumns {
+    k: usize,
+    n: usize,
+    alpha: Vec<f64>,
+    scale: Vec<f64>,
+    rotation: Vec<f64>,
+    angles: Vec<f64>,
+    translation: Vec<f64>,
+    rmse: Vec<f64>,
+    objective: Vec<f64>,
+    loss_objective: Vec<f64>,
+    residuals: Vec<f64>,
+    iterations: Vec<i64>,
+    converged: Vec<bool>,
+    ok: Vec<bool>,
+    stops: Vec<Option<Convergence>>,
+    failures: Vec<Option<String>>,
+}
+
+/// Rows of a [`BatchColumns`], disjoint from every other `BatchRows`, so that the workers
+/// write their chunks in parallel.
+pub(crate) struct BatchRows<'a> {
+    k: usize,
+    n: usize,
+    alpha: &'a mut [f64],
+    scale: &'a mut [f64],
+    rotation: &'a mut [f64],
+    angles: &'a mut [f64],
+    translation: &'a mut [f64],
+    rmse: &'a mut [f64],
+    objective: &'a mut [f64],
+    loss_objective: &'a mut [f64],
+    residuals: &'a mut [f64],
+    iterations: &'a mut [i64],
+    converged: &'a mut [bool],
+    ok: &'a mut [bool],
+    stops: &'a mut [Option<Convergence>],
+    failures: &'a mut [Option<String>],
+}
+
+/// The first `m` elements of `*s`, leaving the rest in `*s`.
+fn take_front<'a, T>(s: &mut &'a mut [T], m: usize) -> &'a mut [T] {
+    let (front, rest) = std::mem::take(s).split_at_mut(m);
+    *s = rest;
+    front
+}
+
+impl BatchColumns {
+    /// Columns of `rows` rows of K components and N landmarks; every row is written by
+    /// [`BatchRows::set`] before [`BatchColumns::into_batch`] (zeros until then: `calloc`
+    /// pages cost nothing to allocate).
+    pub(crate) fn new(rows: usize, k: usize, n: usize) -> Self {
+        Self {
+            k,
+            n,
+            alpha: vec![0.0; rows * k],
+            scale: vec![0.0; rows],
+            rotation: vec![0.0; rows * 9],
+            angles: vec![0.0; rows * 3],
+            translation: vec![0.0; rows * 2],
+            rmse: vec![0.0; rows],
+            objective: vec![0.0; rows],
+            loss_objective: vec![0.0; rows],
+            residuals: vec![0.0; rows * n * 2],
+            iterations: vec![0; rows],
+            converged: vec![false; rows],
+            ok: vec![false; rows],
+            stops: vec![None; rows],
+            failures: vec![None; rows],
         }
-        Ok(Self {
-            alpha: array(py, alpha, &[rows, k])?.unbind(),
-            scale: array(py, scale, &[rows])?.unbind(),
-            rotation: array(py, rotation, &[rows, 3, 3])?.unbind(),
-            angles: array(py, angles, &[rows, 3])?.unbind(),
-            translation: array(py, translation, &[rows, 2])?.unbind(),
-            rmse: array(py, rmse, &[rows])?.unbind(),
-            objective: array(py, objective, &[rows])?.unbind(),
-            loss_objective: array(py, loss_objective, &[rows])?.unbind(),
-            residuals: array(py, residuals, &[rows, n, 2])?.unbind(),
-            iterations: array(py, iterations, &[rows])?.unbind(),
-            converged: array(py, converged, &[rows])?.unbind(),
-            ok: array(py, ok, &[rows])?.unbind(),
-            stops,
-            failures,
+    }
+
+    /// Every row, to be split between the workers with [`BatchRows::split_front`].
+    pub(crate) fn rows(&mut self) -> BatchRows<'_> {
+        BatchRows {
+            k: self.k,
+            n: self.n,
+            alpha: &mut self.alpha,
+            scale: &mut self.scale,
+            rotation: &mut self.rotation,
+            angles: &mut self.angles,
+            translation: &mut self.translation,
+            rmse: &mut self.rmse,
+            objective: &mut self.objective,
+            loss_objective: &mut self.loss_objective,
+            residuals: &mut self.residuals,
+            iterations: &mut self.iterations,
+            converged: &mut self.converged,
+            ok: &mut self.ok,
+            stops: &mut self.stops,
+            failures: &mut self.failures,
+        }
+    }
+
+    /// The numpy arrays (the vectors handed over, not copied).
+    pub(crate) fn into_batch(self, py: Python<'_>) -> PyResult<BatchFit> {
+        let rows = self.scale.len();
+        let (k, n) = (self.k, self.n);
+        Ok(BatchFit {
+            alpha: array(py, self.alpha, &[rows, k])?.unbind(),
+            scale: array(py, self.scale, &[rows])?.unbind(),
+            rotation: array(py, self.rotation, &[rows, 3, 3])?.unbind(),
+            angles: array(py, self.angles, &[rows, 3])?.unbind(),
+            translation: array(py, self.translation, &[rows, 2])?.unbind(),
+            rmse: array(py, self.rmse, &[rows])?.unbind(),
+            objective: array(py, self.objective, &[rows])?.unbind(),
+            loss_objective: array(py, self.loss_objective, &[rows])?.unbind(),
+            residuals: array(py, self.residuals, &[rows, n, 2])?.unbind(),
+            iterations: array(py, self.iterations, &[rows])?.unbind(),
+            converged: array(py, self.converged, &[rows])?.unbind(),
+            ok: array(py, self.ok, &[rows])?.unbind(),
+            stops: self.stops,
+            failures: self.failures,
         })
+    }
+}
+
+impl<'a> BatchRows<'a> {
+    /// Number of rows.
+    pub(crate) fn len(&self) -> usize {
+        self.scale.len()
+    }
+
+    /// The first `m` rows (at most [`BatchRows::len`]), leaving the others in `self`.
+    pub(crate) fn split_front(&mut self, m: usize) -> BatchRows<'a> {
+        let (k, n) = (self.k, self.n);
+        BatchRows {
+            k,
+            n,
+            alpha: take_front(&mut self.alpha, m * k),
+            scale: take_front(&mut self.scale, m),
+            rotation: take_front(&mut self.rotation, m * 9),
+            angles: take_front(&mut self.angles, m * 3),
+            translation: take_front(&mut self.translation, m * 2),
+            rmse: take_front(&mut self.rmse, m),
+            objective: take_front(&mut self.objective, m),
+            loss_objective: take_front(&mut self.loss_objective, m),
+            residuals: take_front(&mut self.residuals, m * n * 2),
+            iterations: take_front(&mut self.iterations, m),
+            converged: take_front(&mut self.converged, m),
+            ok: take_front(&mut self.ok, m),
+            stops: take_front(&mut self.stops, m),
+            failures: take_front(&mut self.failures, m),
+        }
+    }
+
+    /// Writes row `i` from its result: the fit's values, or NaN (``iterations`` −1) and the
+    /// reason for a failed row. A result with other than K coefficients or N residuals
+    /// (which the fitter never returns) is a failed row rather than a panic.
+    pub(crate) fn set(&mut self, i: usize, r: &Result<FitResult, FitError>) {
+        let (k, n) = (self.k, self.n);
+        match r {
+            Ok(f) if f.alpha.len() == k && f.residuals.len() == n => {
+                self.alpha[i * k..(i + 1) * k].copy_from_slice(&f.alpha);
+                self.scale[i] = f.camera.scale;
+                self.rotation[i * 9..(i + 1) * 9]
+                    .copy_from_slice(f.camera.rotation.rows().as_flattened());
+                self.angles[i * 3..(i + 1) * 3].copy_from_slice(&[
+                    f.angles.pitch,
+                    f.angles.yaw,
+                    f.angles.roll,
+                ]);
+                self.translation[i * 2..(i + 1) * 2].copy_from_slice(&f.camera.translation);
+                self.rmse[i] = f.rmse;
+                self.objective[i] = f.objective;
+                self.loss_objective[i] = f.loss_objective;
+                let res = &mut self.residuals[i * 2 * n..(i + 1) * 2 * n];
+                for (out, r) in res.chunks_exact_mut(2).zip(&f.residuals) {
+                    out.copy_from_slice(&pixel_residual(*r));
+                }
+                self.iterations[i] = i64::try_from(f.iterations).unwrap_or(i64::MAX);
+                self.converged[i] = f.converged();
+                self.ok[i] = true;
+                self.stops[i] = Some(f.convergence);
+                self.failures[i] = None;
+            }
+            Ok(_) => self.fail(i, "fit failed: the result has the wrong size".into()),
+            Err(reason) => self.fail(i, format!("fit failed: {reason}")),
+        }
+    }
+
+    fn fail(&mut self, i: usize, reason: String) {
+        let (k, n) = (self.k, self.n);
+        let nan = f64::NAN;
+        self.alpha[i * k..(i + 1) * k].fill(nan);
+        self.scale[i] = nan;
+        self.rotation[i * 9..(i + 1) * 9].fill(nan);
+        self.angles[i * 3..(i + 1) * 3].fill(nan);
+        self.translation[i * 2..(i + 1) * 2].fill(nan);
+        self.rmse[i] = nan;
+        self.objective[i] = nan;
+        self.loss_objective[i] = nan;
+        self.residuals[i * 2 * n..(i + 1) * 2 * n].fill(nan);
+        self.iterations[i] = -1;
+        self.converged[i] = false;
+        self.ok[i] = false;
+        self.stops[i] = None;
+        self.failures[i] = Some(reason);
     }
 }
 

@@ -17,8 +17,8 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use rayon::prelude::*;
 
-use crate::convert::{Array, array, fit_error, floats, model_error, points_from, shape_text};
-use crate::fit::{BatchFit, Fit, GroupFit};
+use crate::convert::{Array, array, fit_error, floats, model_error, point_from, shape_text};
+use crate::fit::{BatchColumns, BatchFit, Fit, GroupFit};
 
 /// A scheme and the fitter prepared for it (its landmark basis and `G₀`), built once per
 /// scheme and model and shared by every later fit.
@@ -102,6 +102,21 @@ fn fit_one(fitter: &Fitter, l: &Landmarks, options: &FitOptions) -> Result<FitRe
     Ok(out)
 }
 
+/// What a `fit_batch` worker reuses from chunk to chunk and call to call: the lane
+/// workspace, a chunk's landmark sets and its results (whose vectors `fit_many_into`
+/// refills), so that a row allocates nothing.
+#[derive(Default)]
+struct BatchScratch {
+    ws: BatchWorkspace,
+    sets: Vec<Landmarks>,
+    results: Vec<Result<FitResult, FitError>>,
+}
+
+thread_local! {
+    /// One [`BatchScratch`] per worker thread.
+    static BATCH_SCRATCH: RefCell<BatchScratch> = RefCell::new(BatchScratch::default());
+}
+
 /// A rayon pool of `threads` workers, started on first use and kept: starting threads on
 /// every `fit_batch(…, threads=t)` call would cost more than a small batch.
 fn worker_pool(threads: usize) -> PyResult<Arc<rayon::ThreadPool>> {
@@ -125,10 +140,12 @@ fn worker_pool(threads: usize) -> PyResult<Arc<rayon::ThreadPool>> {
 }
 
 /// Rows per `fit_many_into` call of `fit_batch`: about four chunks per worker (for load
-/// balance), a multiple of the 8 SIMD lanes, at least 64 rows.
+/// balance), a multiple of the 8 SIMD lanes, at least 64 rows and at most 1024 (what a
+/// worker's [`BatchScratch`] keeps between calls stays about a megabyte; fitting in
+/// chunks of 504 rather than 2000 rows costs no measurable instructions per row).
 fn batch_chunk(rows: usize, workers: usize) -> usize {
     let per = rows.div_ceil(4 * workers.max(1));
-    per.div_ceil(8).max(8) * 8
+    per.div_ceil(8).clamp(8, 128) * 8
 }
 
 fn frame(image_height: Option<f64>) -> PyResult<ImageFrame> {
@@ -213,17 +230,26 @@ fn landmarks(
     weights: Option<&[f64]>,
     frame: ImageFrame,
 ) -> Landmarks {
-    let mut l = Landmarks::new(
-        points_from(points)
-            .into_iter()
-            .map(|q| q.map(|q| frame.from_pixel(q)))
-            .collect(),
-    );
-    if let Some(w) = weights {
-        l.weights = w.to_vec();
-    }
+    let mut l = Landmarks::new(Vec::new());
+    fill_landmarks(&mut l, points, weights, frame);
     debug_assert_eq!(l.points.len(), p.scheme.len());
     l
+}
+
+/// [`landmarks`] into `l`, reusing its vectors (`fit_batch` refills one set per row of a
+/// chunk instead of allocating two vectors per row).
+fn fill_landmarks(l: &mut Landmarks, points: &[f64], weights: Option<&[f64]>, frame: ImageFrame) {
+    l.points.clear();
+    l.points.extend(
+        points
+            .chunks_exact(2)
+            .map(|q| point_from(q).map(|q| frame.from_pixel(q))),
+    );
+    l.weights.clear();
+    match weights {
+        Some(w) => l.weights.extend_from_slice(w),
+        None => l.weights.resize(l.points.len(), 1.0),
+    }
 }
 
 fn check_points(p: &Prepared, a: &Array<f64>, batch: bool) -> PyResult<()> {
@@ -536,36 +562,51 @@ impl Model {
         };
         let n = p.scheme.len();
         let fitter = &p.fitter;
-        let work = || -> Vec<Result<FitResult, FitError>> {
-            let sets: Vec<Landmarks> = (0..rows)
-                .into_par_iter()
-                .map(|r| {
-                    let frame = ImageFrame { height: heights[r] };
-                    let weights = w.as_ref().map(|w| match w.shape.len() {
-                        1 => w.data.as_slice(),
-                        _ => &w.data[r * n..(r + 1) * n],
-                    });
-                    landmarks(&p, &a.data[r * 2 * n..(r + 1) * 2 * n], weights, frame)
-                })
-                .collect();
+        let mut columns = BatchColumns::new(rows, self.inner.component_count(), n);
+        let points = a.data.as_slice();
+        let weights = w.as_ref().map(|w| (w.shape.len(), w.data.as_slice()));
+        let heights = heights.as_slice();
+        let options = &options;
+        let work = |columns: &mut BatchColumns| {
             let chunk = batch_chunk(rows, rayon::current_num_threads());
-            let mut results = Vec::with_capacity(rows);
-            results.par_extend(
-                sets.par_chunks(chunk)
-                    .map_init(BatchWorkspace::new, |ws, c| {
-                        let mut out = Vec::with_capacity(c.len());
-                        fitter.fit_many_into(c, &options, ws, &mut out);
-                        out
-                    })
-                    .flatten_iter(),
-            );
-            results
+            // Each chunk's rows of the output, written by whichever worker fits the chunk.
+            let mut rest = columns.rows();
+            let mut jobs = Vec::with_capacity(rows.div_ceil(chunk));
+            let mut start = 0;
+            while start < rows {
+                let m = chunk.min(rows - start);
+                jobs.push((start, rest.split_front(m)));
+                start += m;
+            }
+            jobs.into_par_iter().for_each(|(start, mut out)| {
+                let mut fill = |s: &mut BatchScratch| {
+                    let m = out.len();
+                    s.sets.resize_with(m, || Landmarks::new(Vec::new()));
+                    for (i, l) in s.sets.iter_mut().enumerate() {
+                        let r = start + i;
+                        let row_weights = weights.map(|(dims, w)| match dims {
+                            1 => w,
+                            _ => &w[r * n..(r + 1) * n],
+                        });
+                        let frame = ImageFrame { height: heights[r] };
+                        fill_landmarks(l, &points[r * 2 * n..(r + 1) * 2 * n], row_weights, frame);
+                    }
+                    fitter.fit_many_into(&s.sets[..m], options, &mut s.ws, &mut s.results);
+                    for (i, r) in s.results.iter().enumerate() {
+                        out.set(i, r);
+                    }
+                };
+                BATCH_SCRATCH.with(|s| match s.try_borrow_mut() {
+                    Ok(mut s) => fill(&mut s),
+                    Err(_) => fill(&mut BatchScratch::default()),
+                });
+            });
         };
-        let results = py.detach(|| match &pool {
-            Some(pool) => pool.install(work),
-            None => work(),
+        py.detach(|| match &pool {
+            Some(pool) => pool.install(|| work(&mut columns)),
+            None => work(&mut columns),
         });
-        BatchFit::new(py, self.inner.component_count(), n, &results)
+        columns.into_batch(py)
     }
 
     /// Fits one shape to several photos of the same face (eq. 8 summed over the images,
