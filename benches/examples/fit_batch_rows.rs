@@ -42,7 +42,7 @@ fn main() -> Result<(), Error> {
     }
     // As the Python package: the model's options, pixels flipped about H = 500.
     let base = FitOptions::for_model(&setup.model);
-    let fitter = Fitter::new(&setup.model, &setup.scheme, base.clone())?;
+    let fitter = Fitter::new(&setup.model, &setup.scheme, base)?;
     let options = FitOptions {
         method,
         lambda: None,
