@@ -30,6 +30,10 @@ pub const GROUP_COLUMN: &str = "group";
 const CHUNK_ROWS: usize = 4096;
 /// Rows per chunk when a per-vertex output is written (about 80 kB per row for CAFM).
 const CHUNK_ROWS_SHAPES: usize = 256;
+/// The first chunk's rows: the workers wait for it, so it is small, and each later chunk
+/// doubles up to the run's chunk size (a first chunk of 4096 rows kept a one-thread job's
+/// worker idle for its first 20 ms, an eighth of a 10,000-row `--outputs params` job).
+const FIRST_CHUNK_ROWS: usize = 128;
 /// Rows per lane-batched fit call (a worker's unit of work; rows with the same landmark
 /// mask within it share SIMD batches of eight).
 const LANE_ROWS: usize = 64;
@@ -489,14 +493,16 @@ fn stream_rows(
     // two chunks are in flight.
     pool.in_place_scope(|scope| -> Result<(), DatasetError> {
         let mut in_flight: Option<mpsc::Receiver<FittedChunk>> = None;
+        let mut size = chunk_rows.min(FIRST_CHUNK_ROWS);
         loop {
-            let mut chunk: Vec<(InputRow, Option<String>)> = Vec::with_capacity(chunk_rows);
-            for row in reader.by_ref().take(chunk_rows) {
+            let mut chunk: Vec<(InputRow, Option<String>)> = Vec::with_capacity(size);
+            for row in reader.by_ref().take(size) {
                 let row = row?;
                 let name = namer.as_mut().map(|nm| nm.name(&row.image, read));
                 read += 1;
                 chunk.push((row, name));
             }
+            size = (2 * size).min(chunk_rows);
             let next = (!chunk.is_empty()).then(|| {
                 let (tx, rx) = mpsc::channel();
                 scope.spawn(move |_| {

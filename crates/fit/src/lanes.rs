@@ -703,7 +703,6 @@ pub(crate) struct LaneBufs {
     chol: Vec<F8>,
     r: Vec<F8>,
     v: Vec<[F8; NP]>,
-    y: Vec<[F8; NP]>,
     z: Vec<F8>,
     e: Vec<F8>,
     /// One lane's landmark positions, for the scalar affine step.
@@ -752,7 +751,6 @@ impl LaneBufs {
             zeroed(v, len);
         }
         zeroed(&mut self.v, n2);
-        zeroed(&mut self.y, n2);
         zeroed(&mut self.xs, n);
     }
 
@@ -1304,10 +1302,10 @@ fn newton_matrix<const N: usize, S: Lanes>(
             }
         }
     }
-    b.y.copy_from_slice(&b.v);
-    forward6(simd, &b.chol, 2 * n, &mut b.y);
+    // In place: v is dead until the next `linearize` (a 10 KB copy per call saved).
+    forward6(simd, &b.chol, 2 * n, &mut b.v);
     let mut gm = [[F8::default(); NP]; NP];
-    for y in &b.y {
+    for y in &b.v {
         for a in 0..NP {
             for c in 0..=a {
                 gm[a][c] += y[a] * y[c];
