@@ -699,7 +699,6 @@ pub(crate) struct LaneBufs {
     /// Dual coefficient state c (3n) per lane; the result of a fit.
     pub coef: Vec<F8>,
     coeft: Vec<F8>,
-    coefb: Vec<F8>,
     chol: Vec<F8>,
     r: Vec<F8>,
     v: Vec<[F8; NP]>,
@@ -740,7 +739,6 @@ impl LaneBufs {
         for (v, len) in [
             (&mut self.coef, n3),
             (&mut self.coeft, n3),
-            (&mut self.coefb, n3),
             (&mut self.chol, n2 * n2),
             (&mut self.r, n2),
             (&mut self.z, n2),
@@ -1025,7 +1023,8 @@ fn cameras<const N: usize, S: Lanes>(
 type PaperOutcome = Result<(Outcome, Outcome), FitError>;
 
 /// `solver::paper` on eight lanes: (last, best) per lane, the last iterate's coefficients
-/// in `b.coef` and the best one's in `b.coefb`.
+/// in `b.coef` (Exact starts from the best pose alone, so the best coefficients are not
+/// kept).
 #[inline(always)]
 fn paper<const N: usize, S: Lanes>(
     simd: S,
@@ -1093,9 +1092,6 @@ fn paper<const N: usize, S: Lanes>(
             prev[l] = lv;
             if best[l].is_none_or(|bo| lv < bo.objective) {
                 best[l] = Some(out);
-                for (cb, c) in b.coefb.iter_mut().zip(&b.coef) {
-                    cb.0[l] = c.0[l];
-                }
             }
             last[l] = Some(out);
         }
