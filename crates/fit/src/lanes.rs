@@ -344,11 +344,12 @@ fn sym_matvec<const J: usize, const B: usize, const CROSS: bool, S: Lanes>(
             );
             // Rows 3t.. of G, three at a time: their entries start.. are the block rows'
             // columns 3t + a (G is exactly symmetric).
-            for (t, g3) in g.chunks_exact(3 * n).take(n / 3).enumerate() {
+            // (Zipped: no index checked per row triple.)
+            let rows = g.chunks_exact(3 * n).zip(v0).zip(v1).zip(v2);
+            for (((g3, x0), x1), x2) in rows {
                 let col = |a: usize| -> [f64; B] {
                     g3[a * n + start..][..B].try_into().expect("B entries")
                 };
-                let (x0, x1, x2) = (&v0[t], &v1[t], &v2[t]);
                 let (c0, c1, c2) = (col(0), col(1), col(2));
                 axpy(simd, &mut a1, c0, &x1[0]);
                 axpy(simd, &mut a2, c0, &x2[0]);
