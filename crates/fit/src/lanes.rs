@@ -769,22 +769,27 @@ impl LaneBufs {
 /// `Problem::alpha`, dual: `α = diag(σ²)·Bᵀ·c` per lane into `b.alpha` (the same
 /// accumulation order as the scalar loop).
 #[inline(always)]
-fn alpha(p: &Problem, basis: &[f64], b: &mut LaneBufs) {
+fn alpha<S: Lanes>(simd: S, p: &Problem, basis: &[f64], b: &mut LaneBufs) {
     let k = p.k;
     b.alpha.clear();
     b.alpha.resize(k, F8::default());
-    // Four entries of α at a time in registers, each summed over the landmark rows in the
-    // scalar order (α was loaded and stored once per row); the last k mod 4 as before.
+    // W entries of α at a time in registers, each summed over the landmark rows in the
+    // scalar order (α was loaded and stored once per row); the last k mod W as before.
     const W: usize = 4;
     let full = k - k % W;
+    let coef = b.coef[..3 * p.idx.len()].as_chunks::<3>().0;
     for k0 in (0..full).step_by(W) {
         let mut acc = [F8::default(); W];
-        for (i, &ia) in p.idx.iter().enumerate() {
-            for a in 0..3 {
-                let c = b.coef[3 * i + a];
-                let row: &[f64; W] = basis[(3 * ia + a) * k + k0..][..W].try_into().unwrap();
-                for q in 0..W {
-                    acc[q] += F8::splat(row[q]) * c;
+        for (&ia, c3) in p.idx.iter().zip(coef) {
+            let rows = &basis[3 * ia * k..][..3 * k];
+            for (a, c) in c3.iter().enumerate() {
+                let row: &[f64; W] = rows[a * k + k0..][..W].try_into().expect("W entries");
+                let cv = S::v(c);
+                for (x, &g) in acc.iter_mut().zip(row) {
+                    let (xv, gs) = (S::v_mut(x), simd.splat(g));
+                    for h in 0..xv.len() {
+                        xv[h] = simd.add(xv[h], simd.mul(gs, cv[h]));
+                    }
                 }
             }
         }
@@ -1589,7 +1594,7 @@ pub(crate) fn fit_lanes<S: Lanes>(
         9 => paper::<9, S>(simd, p, lp, b, s.iterations, s.tol.rel_tol),
         _ => paper::<0, S>(simd, p, lp, b, s.iterations, s.tol.rel_tol),
     };
-    alpha(p, basis, b);
+    alpha(simd, p, basis, b);
     basis_alpha(simd, basis, p.k, b);
     paper_out.map(|r| r.map(|(last, _)| last))
 }
