@@ -22,7 +22,8 @@
 //! the operations are the same, only the bookkeeping differs (Paper 148k → 133k
 //! instructions per row). The hot loops take the dispatched set's token ([`Lanes`]) and
 //! are written on its vectors: LLVM's vectorisers had re-vectorised some F8 loops across
-//! iterations or lanes, from one build to the next (Paper 133k → 116k).
+//! iterations or lanes, from one build to the next (Paper 133k → 116k; 97.6k with the
+//! kernels fused and zipped since).
 
 // Index-heavy numeric kernels read clearer (and match the formulas) with explicit indices.
 #![allow(clippy::needless_range_loop)]
