@@ -263,17 +263,17 @@ impl Problem {
         let k = self.k;
         alpha.resize(k, 0.0);
         // W entries of α at a time in registers, each summed over the landmark rows
-        // in order (α was loaded and stored once per row); the last k mod W alike.
+        // in order (α was loaded and stored once per row); the last k mod W alike, also
+        // in registers. Each landmark's three basis rows are sliced once per pass.
         const W: usize = 16;
         let full = k - k % W;
         for k0 in (0..full).step_by(W) {
             let mut acc = [0.0f64; W];
             for (i, &ia) in self.idx.iter().enumerate() {
+                let rows = &basis[3 * ia * k..][..3 * k];
                 for a in 0..3 {
                     let c = coef(3 * i + a);
-                    let row: &[f64; W] = basis[(3 * ia + a) * k + k0..][..W]
-                        .try_into()
-                        .expect("W columns");
+                    let row: &[f64; W] = rows[a * k + k0..][..W].try_into().expect("W columns");
                     for (x, b) in acc.iter_mut().zip(row) {
                         *x += b * c;
                     }
@@ -281,14 +281,19 @@ impl Problem {
             }
             alpha[k0..k0 + W].copy_from_slice(&acc);
         }
-        for (i, &ia) in self.idx.iter().enumerate() {
-            for a in 0..3 {
-                let c = coef(3 * i + a);
-                let row = &basis[(3 * ia + a) * k + full..(3 * ia + a + 1) * k];
-                for (al, b) in alpha[full..].iter_mut().zip(row) {
-                    *al += b * c;
+        if full < k {
+            let mut acc = [0.0f64; W];
+            let acc = &mut acc[..k - full];
+            for (i, &ia) in self.idx.iter().enumerate() {
+                let rows = &basis[3 * ia * k..][..3 * k];
+                for a in 0..3 {
+                    let c = coef(3 * i + a);
+                    for (x, b) in acc.iter_mut().zip(&rows[a * k + full..(a + 1) * k]) {
+                        *x += b * c;
+                    }
                 }
             }
+            alpha[full..].copy_from_slice(acc);
         }
         for (al, s2) in alpha.iter_mut().zip(&self.sigma2) {
             *al *= s2;
