@@ -1307,13 +1307,36 @@ fn newton_matrix<const N: usize, S: Lanes>(
     }
     // In place: v is dead until the next `linearize` (a 10 KB copy per call saved).
     forward6(simd, &b.chol, 2 * n, &mut b.v);
+    // gm = Σ yᵀy over the rows, each entry summed in row order; one vector of the lanes
+    // and a few rows of gm at a time, so that its entries stay in registers.
     let mut gm = [[F8::default(); NP]; NP];
-    for y in &b.v {
-        for a in 0..NP {
-            for c in 0..=a {
-                gm[a][c] += y[a] * y[c];
+    #[inline(always)]
+    fn gram<const LO: usize, const HI: usize, S: Lanes>(
+        simd: S,
+        v: &[[F8; NP]],
+        q: usize,
+        gm: &mut [[F8; NP]; NP],
+    ) {
+        let z = simd.splat(0.0);
+        let mut acc = [[z; NP]; NP];
+        for y in v {
+            for a in LO..HI {
+                let ya = S::v(&y[a])[q];
+                for c in 0..=a {
+                    acc[a][c] = simd.add(acc[a][c], simd.mul(ya, S::v(&y[c])[q]));
+                }
             }
         }
+        for a in LO..HI {
+            for c in 0..=a {
+                S::v_mut(&mut gm[a][c])[q] = acc[a][c];
+            }
+        }
+    }
+    for q in 0..S::v(&gm[0][0]).len() {
+        gram::<0, 4, S>(simd, &b.v, q, &mut gm);
+        gram::<4, 5, S>(simd, &b.v, q, &mut gm);
+        gram::<5, 6, S>(simd, &b.v, q, &mut gm);
     }
     for a in 0..NP {
         for c in 0..=a {
