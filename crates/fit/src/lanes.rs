@@ -1217,40 +1217,65 @@ fn curvature<const N: usize, S: Lanes>(
     let n = dim::<N>(p.n);
     let n3 = 3 * n;
     let (f, r) = (pose.f, &pose.r);
-    let zero = F8::default();
-    let half = F8::splat(0.5);
     let mut e = [F8::default(); NP * NP];
-    for i in 0..n {
-        let sf = f * lp.sw[i];
-        let x = b.x[i];
-        let mut c = [[F8::default(); 3]; NC];
-        for k in 0..2 {
-            let rk = r[k];
-            let rr = sf * b.r[2 * i + k];
-            let cols = [
-                [zero, rk[2], -rk[1]],
-                [-rk[2], zero, rk[0]],
-                [rk[1], -rk[0], zero],
-                rk,
-            ];
-            for (cj, col) in c.iter_mut().zip(&cols) {
+    // One vector of the lanes at a time: R's two rows and the six sums of e in registers,
+    // each cⱼ entry computed whole (its two terms, zeros included, in the scalar order)
+    // and stored once. Negation as a product with −1, exact like the scalar `-x`.
+    let (add, sub, mul) = (
+        |a, b| simd.add(a, b),
+        |a, b| simd.sub(a, b),
+        |a, b| simd.mul(a, b),
+    );
+    for q in 0..S::v(&f).len() {
+        let at = |v: &F8| S::v(v)[q];
+        let (z, half, m1) = (simd.splat(0.0), simd.splat(0.5), simd.splat(-1.0));
+        let fq = at(&f);
+        let rk: [[S::V; 3]; 2] = [
+            [at(&r[0][0]), at(&r[0][1]), at(&r[0][2])],
+            [at(&r[1][0]), at(&r[1][1]), at(&r[1][2])],
+        ];
+        let cols: [[[S::V; 3]; NC]; 2] = [0, 1].map(|k| {
+            let r = rk[k];
+            [
+                [z, r[2], mul(m1, r[1])],
+                [mul(m1, r[2]), z, r[0]],
+                [r[1], mul(m1, r[0]), z],
+                r,
+            ]
+        });
+        let mut eq = [z; 6];
+        for i in 0..n {
+            let sf = mul(fq, at(&lp.sw[i]));
+            let x = [at(&b.x[i][0]), at(&b.x[i][1]), at(&b.x[i][2])];
+            let rr = [mul(sf, at(&b.r[2 * i])), mul(sf, at(&b.r[2 * i + 1]))];
+            for j in 0..NC {
                 for a in 0..3 {
-                    cj[a] += rr * col[a];
+                    let c = add(add(z, mul(rr[0], cols[0][j][a])), mul(rr[1], cols[1][j][a]));
+                    S::v_mut(&mut b.cn[j * n3 + 3 * i + a])[q] = c;
                 }
             }
-            let rx = rk[0] * x[0] + rk[1] * x[1] + rk[2] * x[2];
-            for j in 0..3 {
-                for l in j..3 {
-                    let mut v = half * (rk[l] * x[j] + rk[j] * x[l]);
-                    if j == l {
-                        v -= rx;
+            for k in 0..2 {
+                let rk = rk[k];
+                let rx = add(add(mul(rk[0], x[0]), mul(rk[1], x[1])), mul(rk[2], x[2]));
+                let mut t = 0;
+                for j in 0..3 {
+                    for l in j..3 {
+                        let mut v = mul(half, add(mul(rk[l], x[j]), mul(rk[j], x[l])));
+                        if j == l {
+                            v = sub(v, rx);
+                        }
+                        eq[t] = add(eq[t], mul(rr[k], v));
+                        t += 1;
                     }
-                    e[j * NP + l] += rr * v;
                 }
             }
         }
-        for j in 0..NC {
-            b.cn[j * n3 + 3 * i..j * n3 + 3 * i + 3].copy_from_slice(&c[j]);
+        let mut t = 0;
+        for j in 0..3 {
+            for l in j..3 {
+                S::v_mut(&mut e[j * NP + l])[q] = eq[t];
+                t += 1;
+            }
         }
     }
     for j in 0..NC {
