@@ -1137,13 +1137,24 @@ fn linearize<const N: usize>(lp: &LaneProblem, b: &mut LaneBufs, pose: &Poses) {
 
 /// `solver::pose_gradient`.
 #[inline(always)]
-fn pose_gradient<const N: usize>(b: &LaneBufs) -> ([F8; NP], [F8; NP]) {
+fn pose_gradient<const N: usize, S: Lanes>(simd: S, b: &LaneBufs) -> ([F8; NP], [F8; NP]) {
     let mut g = [F8::default(); NP];
     let mut d = [F8::default(); NP];
-    for (v, &r) in b.v.iter().zip(&b.r) {
+    // One vector of the lanes at a time: the twelve sums in registers.
+    for q in 0..S::v(&g[0]).len() {
+        let z = simd.splat(0.0);
+        let (mut gq, mut dq) = ([z; NP], [z; NP]);
+        for (v, r) in b.v.iter().zip(&b.r) {
+            let r = S::v(r)[q];
+            for a in 0..NP {
+                let va = S::v(&v[a])[q];
+                gq[a] = simd.add(gq[a], simd.mul(va, r));
+                dq[a] = simd.add(dq[a], simd.mul(va, va));
+            }
+        }
         for a in 0..NP {
-            g[a] += v[a] * r;
-            d[a] += v[a] * v[a];
+            S::v_mut(&mut g[a])[q] = gq[a];
+            S::v_mut(&mut d[a])[q] = dq[a];
         }
     }
     (g, d)
@@ -1502,7 +1513,7 @@ fn newton_stream<const M: usize, S: Lanes, N, D>(
             let poses: [Pose; LANES] = std::array::from_fn(|l| st[l].pose);
             let pose = Poses::new(&poses);
             linearize::<M>(lp, b, &pose);
-            let (g, d) = pose_gradient::<M>(b);
+            let (g, d) = pose_gradient::<M, S>(simd, b);
             let bound = F8(std::array::from_fn(|l| {
                 tol.grad_tol * tol.grad_tol * st[l].l
             }));
