@@ -14,6 +14,10 @@ the machine's load, so two builds compare in any conditions.
 (`cargo build --release -p cafm-benches --example fit_many_profile` first; release builds
 carry line tables.) `--lines cholesky` splits that kernel by source line. Needs valgrind
 and binutils' addr2line. Valgrind has no AVX-512, so profile the AVX2 or baseline copy.
+
+`--samples` counts perf's cpu-clock samples (4 kHz) inside the lane kernels (`fit_lanes`,
+`exact_group`) instead, and prints nanoseconds per row: time, so it moves with the
+machine's load (and sampling in a VM slows the program), but it sees the AVX-512 copy.
 """
 
 import argparse
@@ -139,9 +143,69 @@ def main():
         "--classes", action="store_true",
         help="split each kernel's count by instruction class (objdump's disassembly)",
     )
+    ap.add_argument(
+        "--samples", action="store_true",
+        help="perf cpu-clock samples of the whole run instead of callgrind's counts (time)",
+    )
     ap.add_argument("command", nargs="+", help="the program and its arguments")
     a = ap.parse_args()
     binary = a.command[0]
+    if a.samples:
+        per_addr = samples(binary, a.command)
+        unit, scale = "ns", 1.0
+    else:
+        per_addr = callgrind(binary, a)
+        unit, scale = "instructions", 1.0
+    if not per_addr:
+        sys.exit(f"no instructions of {binary} were collected (--collect {a.collect!r})")
+    report(binary, per_addr, a, unit, scale)
+
+
+SAMPLE_HZ = 4000
+
+
+def samples(binary, command):
+    """cpu-clock samples per instruction address of `binary` (file addresses: symbol
+    address plus offset, so a position-independent binary maps too)."""
+    syms = {}
+    for line in subprocess.run(
+        ["nm", "--defined-only", binary], capture_output=True, text=True, check=True
+    ).stdout.splitlines():
+        parts = line.split()
+        if len(parts) == 3 and parts[1] in "tTwW":
+            syms.setdefault(parts[2], int(parts[0], 16))
+    per_addr = collections.Counter()
+    with tempfile.TemporaryDirectory() as tmp:
+        data = os.path.join(tmp, "perf.data")
+        run = subprocess.run(
+            ["perf", "record", "-q", "-e", "cpu-clock", "-F", str(SAMPLE_HZ), "-o", data]
+            + command,
+            capture_output=True, text=True,
+        )
+        if run.returncode != 0:
+            sys.exit(f"perf record failed ({run.returncode}):\n{run.stderr[-2000:]}")
+        text = subprocess.run(
+            ["perf", "script", "-i", data, "-F", "period,ip,sym,symoff,dso", "--no-demangle"],
+            capture_output=True, text=True, check=True,
+        ).stdout
+    name = os.path.basename(binary)
+    for line in text.splitlines():
+        m = re.match(r"\s*(\d+)\s+[0-9a-f]+\s+(\S+)\+0x([0-9a-f]+)\s+\((.*)\)", line)
+        if m and os.path.basename(m.group(4)) == name and m.group(2) in syms:
+            per_addr[syms[m.group(2)] + int(m.group(3), 16)] += int(m.group(1))
+    chains = frames(binary, per_addr)
+    inside = ("fit_lanes", "exact_group")
+    return collections.Counter(
+        {
+            addr: ns
+            for addr, ns in per_addr.items()
+            if any(k in f for f, _ in chains.get(addr, []) for k in inside)
+        }
+    )
+
+
+def callgrind(binary, a):
+    """callgrind's self cost (Ir) per instruction address of `binary`."""
     with tempfile.TemporaryDirectory() as tmp:
         out = a.keep or os.path.join(tmp, "callgrind.out")
         run = subprocess.run(
@@ -153,9 +217,11 @@ def main():
         )
         if run.returncode != 0:
             sys.exit(f"valgrind failed ({run.returncode}):\n{run.stderr[-2000:]}")
-        per_addr = costs(out, binary)
-    if not per_addr:
-        sys.exit(f"no instructions of {binary} were collected (--collect {a.collect!r})")
+        return costs(out, binary)
+
+
+def report(binary, per_addr, a, unit, scale):
+    """Prints `per_addr`'s total and its split by kernel (and instruction class)."""
     chains = frames(binary, per_addr)
     keys = [k for k in a.kernels.split(",") if k]
     total = sum(per_addr.values())
@@ -173,12 +239,13 @@ def main():
                 break
         by_kernel[label] += ir
         by_class[label][kinds.get(addr, "?")] += ir
-    print(f"{total / a.per:,.0f} instructions per row in {binary} (collected: {a.collect})")
+    what = "cpu-clock samples in the lane kernels" if a.samples else f"collected: {a.collect}"
+    print(f"{total * scale / a.per:,.0f} {unit} per row in {binary} ({what})")
     for label, ir in by_kernel.most_common(40):
-        line = f"{100 * ir / total:6.2f} %  {ir / a.per:>10,.0f}  {label}"
+        line = f"{100 * ir / total:6.2f} %  {ir * scale / a.per:>10,.0f}  {label}"
         if a.classes:
             split = ", ".join(
-                f"{k} {v / a.per:,.0f}" for k, v in by_class[label].most_common()
+                f"{k} {v * scale / a.per:,.0f}" for k, v in by_class[label].most_common()
             )
             line += f"  ({split})"
         print(line)
