@@ -926,19 +926,39 @@ fn shape_step<const N: usize, S: Lanes>(
     build_base::<N, S>(simd, p, lp, b, pose);
     let ok = factor::<N, S>(simd, p, b);
     let r = &pose.r;
-    for i in 0..dim::<N>(p.n) {
-        let m = p.m[i];
-        for k in 0..2 {
-            let a =
-                r[k][0] * F8::splat(m[0]) + r[k][1] * F8::splat(m[1]) + r[k][2] * F8::splat(m[2]);
-            b.z[2 * i + k] = lp.sw[i] * (pose.f * a + pose.t[k] - lp.u[i][k]);
+    let n = dim::<N>(p.n);
+    // One vector of the lanes at a time, the pose in registers.
+    for h in 0..S::v(&pose.f).len() {
+        let r0 = (S::v(&r[0][0])[h], S::v(&r[0][1])[h], S::v(&r[0][2])[h]);
+        let r1 = (S::v(&r[1][0])[h], S::v(&r[1][1])[h], S::v(&r[1][2])[h]);
+        let (f, t0, t1) = (S::v(&pose.f)[h], S::v(&pose.t[0])[h], S::v(&pose.t[1])[h]);
+        let rows = p.m[..n].iter().zip(&lp.sw[..n]).zip(&lp.u[..n]);
+        for (((m, sw), u), z) in rows.zip(b.z[..2 * n].as_chunks_mut::<2>().0) {
+            let (m0, m1, m2) = (simd.splat(m[0]), simd.splat(m[1]), simd.splat(m[2]));
+            let sw = S::v(sw)[h];
+            for (k, (rk, tk)) in [(r0, t0), (r1, t1)].into_iter().enumerate() {
+                let a = simd.add(
+                    simd.add(simd.mul(rk.0, m0), simd.mul(rk.1, m1)),
+                    simd.mul(rk.2, m2),
+                );
+                let d = simd.sub(simd.add(simd.mul(f, a), tk), S::v(&u[k])[h]);
+                S::v_mut(&mut z[k])[h] = simd.mul(sw, d);
+            }
         }
     }
-    forward1(simd, &b.chol, 2 * dim::<N>(p.n), &mut b.z);
+    forward1(simd, &b.chol, 2 * n, &mut b.z);
     coef_delta::<N, S>(simd, p, lp, b, pose, F8::default());
-    let nan = F8::splat(f64::NAN);
-    for (c, e) in b.coef.iter_mut().zip(&b.e) {
-        *c = F8::select(ok, -*e, nan);
+    // Nearly always every lane is positive definite: then a plain negation (the select
+    // was eight scalar choices per entry).
+    if ok.iter().all(|&o| o) {
+        for (c, e) in b.coef.iter_mut().zip(&b.e) {
+            *c = -*e;
+        }
+    } else {
+        let nan = F8::splat(f64::NAN);
+        for (c, e) in b.coef.iter_mut().zip(&b.e) {
+            *c = F8::select(ok, -*e, nan);
+        }
     }
 }
 
