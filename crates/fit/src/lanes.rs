@@ -905,11 +905,20 @@ fn coef_delta<const N: usize, S: Lanes>(
     backward(simd, &b.chol, 2 * dim::<N>(p.n), &mut b.z);
     let r = &pose.r;
     let d = pose.f / ((F8::splat(1.0) + mu) * F8::splat(p.lambda));
-    for i in 0..dim::<N>(p.n) {
-        let s = d * lp.sw[i];
-        let (z0, z1) = (b.z[2 * i], b.z[2 * i + 1]);
-        for a in 0..3 {
-            b.e[3 * i + a] = s * (r[0][a] * z0 + r[1][a] * z1);
+    let n = dim::<N>(p.n);
+    // One vector of the lanes at a time, R₁₂ in registers.
+    for h in 0..S::v(&d).len() {
+        let r0 = [S::v(&r[0][0])[h], S::v(&r[0][1])[h], S::v(&r[0][2])[h]];
+        let r1 = [S::v(&r[1][0])[h], S::v(&r[1][1])[h], S::v(&r[1][2])[h]];
+        let dh = S::v(&d)[h];
+        let rows = lp.sw[..n].iter().zip(b.z[..2 * n].as_chunks::<2>().0);
+        for ((sw, z), e) in rows.zip(b.e[..3 * n].as_chunks_mut::<3>().0) {
+            let s = simd.mul(dh, S::v(sw)[h]);
+            let (z0, z1) = (S::v(&z[0])[h], S::v(&z[1])[h]);
+            for a in 0..3 {
+                let v = simd.add(simd.mul(r0[a], z0), simd.mul(r1[a], z1));
+                S::v_mut(&mut e[a])[h] = simd.mul(s, v);
+            }
         }
     }
 }
@@ -1132,25 +1141,52 @@ fn paper<const N: usize, S: Lanes>(
 
 /// `solver::linearize`.
 #[inline(always)]
-fn linearize<const N: usize>(lp: &LaneProblem, b: &mut LaneBufs, pose: &Poses) {
-    let (f, r, t) = (pose.f, &pose.r, pose.t);
-    let zero = F8::default();
-    for i in 0..dim::<N>(lp.n) {
-        let x = b.x[i];
-        let s = lp.sw[i];
-        for k in 0..2 {
-            let rk = r[k];
-            let a = rk[0] * x[0] + rk[1] * x[1] + rk[2] * x[2];
-            let row = 2 * i + k;
-            b.r[row] = s * (f * a + t[k] - lp.u[i][k]);
-            let sf = s * f;
-            let v = &mut b.v[row];
-            v[0] = sf * (x[1] * rk[2] - x[2] * rk[1]);
-            v[1] = sf * (x[2] * rk[0] - x[0] * rk[2]);
-            v[2] = sf * (x[0] * rk[1] - x[1] * rk[0]);
-            v[3] = sf * a;
-            v[4] = if k == 0 { s } else { zero };
-            v[5] = if k == 1 { s } else { zero };
+fn linearize<const N: usize, S: Lanes>(simd: S, lp: &LaneProblem, b: &mut LaneBufs, pose: &Poses) {
+    let n = dim::<N>(lp.n);
+    let zero = simd.splat(0.0);
+    // One vector of the lanes at a time, the pose in registers; each value's operations
+    // in the scalar order.
+    for h in 0..S::v(&pose.f).len() {
+        let f = S::v(&pose.f)[h];
+        let rh = [
+            [
+                S::v(&pose.r[0][0])[h],
+                S::v(&pose.r[0][1])[h],
+                S::v(&pose.r[0][2])[h],
+            ],
+            [
+                S::v(&pose.r[1][0])[h],
+                S::v(&pose.r[1][1])[h],
+                S::v(&pose.r[1][2])[h],
+            ],
+        ];
+        let th = [S::v(&pose.t[0])[h], S::v(&pose.t[1])[h]];
+        let rows = b.x[..n].iter().zip(&lp.sw[..n]).zip(&lp.u[..n]);
+        let outs = b.r[..2 * n].as_chunks_mut::<2>().0.iter_mut();
+        let outs = outs.zip(b.v[..2 * n].as_chunks_mut::<2>().0);
+        for (((x, s), u), (res, vs)) in rows.zip(outs) {
+            let x = [S::v(&x[0])[h], S::v(&x[1])[h], S::v(&x[2])[h]];
+            let s = S::v(s)[h];
+            let sf = simd.mul(s, f);
+            for k in 0..2 {
+                let rk = rh[k];
+                let a = simd.add(
+                    simd.add(simd.mul(rk[0], x[0]), simd.mul(rk[1], x[1])),
+                    simd.mul(rk[2], x[2]),
+                );
+                let d = simd.sub(simd.add(simd.mul(f, a), th[k]), S::v(&u[k])[h]);
+                S::v_mut(&mut res[k])[h] = simd.mul(s, d);
+                let v = &mut vs[k];
+                let c0 = simd.sub(simd.mul(x[1], rk[2]), simd.mul(x[2], rk[1]));
+                let c1 = simd.sub(simd.mul(x[2], rk[0]), simd.mul(x[0], rk[2]));
+                let c2 = simd.sub(simd.mul(x[0], rk[1]), simd.mul(x[1], rk[0]));
+                S::v_mut(&mut v[0])[h] = simd.mul(sf, c0);
+                S::v_mut(&mut v[1])[h] = simd.mul(sf, c1);
+                S::v_mut(&mut v[2])[h] = simd.mul(sf, c2);
+                S::v_mut(&mut v[3])[h] = simd.mul(sf, a);
+                S::v_mut(&mut v[4])[h] = if k == 0 { s } else { zero };
+                S::v_mut(&mut v[5])[h] = if k == 1 { s } else { zero };
+            }
         }
     }
 }
@@ -1532,7 +1568,7 @@ fn newton_stream<const M: usize, S: Lanes, N, D>(
         if st.iter().any(|s| s.active && s.fresh) {
             let poses: [Pose; LANES] = std::array::from_fn(|l| st[l].pose);
             let pose = Poses::new(&poses);
-            linearize::<M>(lp, b, &pose);
+            linearize::<M, S>(simd, lp, b, &pose);
             let (g, d) = pose_gradient::<M, S>(simd, b);
             let bound = F8(std::array::from_fn(|l| {
                 tol.grad_tol * tol.grad_tol * st[l].l
