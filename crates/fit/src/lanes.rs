@@ -34,7 +34,7 @@ use pulp::Simd;
 
 use crate::model_data::Pose;
 use crate::problem::{Problem, dim};
-use crate::solver::{Damping, NC, NEWTON_MU0, Outcome, newton_step};
+use crate::solver::{Damping, NC, NEWTON_MU0, Outcome, PIVOT_FLOOR};
 use crate::{FitError, Landmarks};
 
 /// Problems per batch: one AVX-512 register, two AVX2 or four SSE2/NEON registers.
@@ -614,6 +614,42 @@ fn backward<S: Lanes>(simd: S, u: &[F8], n: usize, y: &mut [F8]) {
             y[i]
         };
         y[i] = v * row[i];
+    }
+}
+
+/// [`backward`] one vector of the lanes at a time, the dot's four running sums and the
+/// reductions in registers: for the 6 × 6 Newton systems, whose dots are a few entries
+/// long (on the 26 × 26 factor it is slower than [`backward`]).
+#[inline(always)]
+fn backward_short<S: Lanes>(simd: S, u: &[F8], n: usize, y: &mut [F8]) {
+    let (u, y) = (&u[..n * n], &mut y[..n]);
+    // Each lane's solve is its own; `dot_l`'s operations in its order.
+    for h in 0..S::v(&F8::default()).len() {
+        for i in (0..n).rev() {
+            let row = &u[i * n..(i + 1) * n];
+            let yi = S::v(&y[i])[h];
+            let v = if i + 1 < n {
+                let (a, b) = (&row[i + 2..], &y[i + 2..]);
+                let zero = simd.splat(0.0);
+                let mut acc = [zero; 4];
+                let (ca, cb) = (a.as_chunks::<4>(), b.as_chunks::<4>());
+                for (x, w) in ca.0.iter().zip(cb.0) {
+                    for j in 0..4 {
+                        let p = simd.mul(S::v(&x[j])[h], S::v(&w[j])[h]);
+                        acc[j] = simd.add(acc[j], p);
+                    }
+                }
+                let mut s = simd.add(simd.add(acc[0], acc[1]), simd.add(acc[2], acc[3]));
+                for (x, w) in ca.1.iter().zip(cb.1) {
+                    s = simd.add(s, simd.mul(S::v(x)[h], S::v(w)[h]));
+                }
+                let last = simd.mul(S::v(&row[i + 1])[h], S::v(&y[i + 1])[h]);
+                simd.sub(simd.sub(yi, s), last)
+            } else {
+                yi
+            };
+            S::v_mut(&mut y[i])[h] = simd.mul(v, S::v(&row[i])[h]);
+        }
     }
 }
 
@@ -1445,9 +1481,6 @@ struct NewtonState {
     l: f64,
     damping: Damping,
     fresh: bool,
-    diag: [f64; NP],
-    g: [f64; NP],
-    h: [f64; NP * NP],
     iterations: usize,
     converged: bool,
     active: bool,
@@ -1504,9 +1537,6 @@ fn newton_stream<const M: usize, S: Lanes, N, D>(
         l: 0.0,
         damping: Damping::new(NEWTON_MU0),
         fresh: false,
-        diag: [0.0; NP],
-        g: [0.0; NP],
-        h: [0.0; NP * NP],
         iterations: 0,
         converged: false,
         active: false,
@@ -1514,6 +1544,10 @@ fn newton_stream<const M: usize, S: Lanes, N, D>(
         failed: false,
     };
     let mut st = [idle; LANES];
+    // Each lane's pose gradient, its scaling and its Newton matrix, as of the lane's
+    // last fresh linearisation (the 6 × 6 steps run on the lanes).
+    let (mut gl, mut dl) = ([F8::default(); NP], [F8::default(); NP]);
+    let mut hl = [F8::default(); NP * NP];
     let mut slot: [Option<Start>; LANES] = [None; LANES];
     let mut drained = false;
     loop {
@@ -1580,8 +1614,10 @@ fn newton_stream<const M: usize, S: Lanes, N, D>(
                 if !(s.active && s.fresh) {
                     continue;
                 }
-                s.diag = std::array::from_fn(|a| d[a].0[l]);
-                s.g = std::array::from_fn(|a| g[a].0[l]);
+                for a in 0..NP {
+                    dl[a].0[l] = d[a].0[l];
+                    gl[a].0[l] = g[a].0[l];
+                }
                 if s.l <= 0.0 || sg.0[l] <= bound.0[l] {
                     s.converged = true;
                     s.active = false;
@@ -1595,32 +1631,36 @@ fn newton_stream<const M: usize, S: Lanes, N, D>(
                 let h = newton_matrix::<M, S>(simd, p, lp, b, &pose, &g);
                 for (l, s) in st.iter_mut().enumerate() {
                     if s.active && s.fresh {
-                        s.h = std::array::from_fn(|a| h[a].0[l]);
+                        for (x, y) in hl.iter_mut().zip(&h) {
+                            x.0[l] = y.0[l];
+                        }
                         s.fresh = false;
                     }
                 }
             }
         }
-        // The 6 × 6 steps, per lane with the scalar code.
+        // The 6 × 6 steps, on the lanes (idle lanes compute garbage nobody reads).
         let mut trial_poses: [Pose; LANES] = std::array::from_fn(|l| st[l].pose);
         let mut pred = [0.0; LANES];
         let mut tried = [false; LANES];
+        let mu = F8(std::array::from_fn(|l| st[l].damping.mu));
+        let (dp, q, ok) = newton_steps(simd, &hl, &gl, &dl, mu);
         for (l, s) in st.iter_mut().enumerate() {
             if !s.active {
                 continue;
             }
             s.iterations += 1;
-            match newton_step(&s.h, &s.g, &s.diag, s.damping.mu) {
-                Some((_, q)) if s.l - (s.l + q) <= tol.rel_tol * s.l => {
-                    s.converged = true;
-                    s.active = false;
-                }
-                Some((dp, q)) => {
-                    trial_poses[l] = s.pose.step(&dp);
-                    pred[l] = s.l + q;
-                    tried[l] = true;
-                }
-                None => {}
+            if !ok[l] {
+                continue;
+            }
+            let q = q.0[l];
+            if s.l - (s.l + q) <= tol.rel_tol * s.l {
+                s.converged = true;
+                s.active = false;
+            } else {
+                trial_poses[l] = s.pose.step(&std::array::from_fn(|a| dp[a].0[l]));
+                pred[l] = s.l + q;
+                tried[l] = true;
             }
         }
         let loading: Mask = std::array::from_fn(|l| st[l].loading);
@@ -1681,6 +1721,48 @@ fn newton_stream<const M: usize, S: Lanes, N, D>(
             }
         }
     }
+}
+
+/// [`newton_step`] on the lanes: the damped 6 × 6 system's Cholesky and solves and the
+/// model decrease `q`, each with the scalar code's operations in its order; the mask says
+/// which lanes the scalar code would have given a step (a positive definite system and a
+/// finite step).
+#[inline(always)]
+fn newton_steps<S: Lanes>(
+    simd: S,
+    h: &[F8; NP * NP],
+    g: &[F8; NP],
+    diag: &[F8; NP],
+    mu: F8,
+) -> ([F8; NP], F8, Mask) {
+    let mut s = *h;
+    let mut dp = [F8::default(); NP];
+    for a in 0..NP {
+        s[a * NP + a] += mu * diag[a] + F8::splat(PIVOT_FLOOR);
+        dp[a] = -g[a];
+    }
+    let mut ok = cholesky(simd, &mut s, NP);
+    forward1(simd, &s, NP, &mut dp);
+    backward_short(simd, &s, NP, &mut dp);
+    let mut zero = F8::default();
+    for v in &dp {
+        zero += *v * F8::splat(0.0);
+    }
+    for l in 0..LANES {
+        // Σ v·0 is 0 exactly where every entry is finite.
+        ok[l] &= zero.0[l] == 0.0;
+    }
+    // 2gᵀδ + δᵀHδ with the undamped H (upper triangle).
+    let mut q = F8::default();
+    for a in 0..NP {
+        let mut hd = F8::default();
+        for c in 0..NP {
+            let (lo, hi) = if a <= c { (a, c) } else { (c, a) };
+            hd += h[lo * NP + hi] * dp[c];
+        }
+        q += dp[a] * (F8::splat(2.0) * g[a] + hd);
+    }
+    (dp, q, ok)
 }
 
 /// What a batch fits: the method's settings.
