@@ -2,7 +2,7 @@
 //! bench model with one method and instruction set, nothing else (so that `valgrind
 //! --tool=callgrind` or `perf record` see only the batch):
 //! `cargo run --release -p cafm-benches --example fit_many_profile -- [paper|exact] [COUNT] [ISA] [REPS]`
-//! (ISA: `baseline`, `avx2`, `avx512`, default the dispatcher's choice; `single` fits the same rows
+//! (ISA: `baseline`, `avx2`, default the dispatcher's choice; `single` fits the same rows
 //! one by one with `Fitter::fit_into`, the same-run reference).
 
 /// `println!` that ends quietly on a closed stdout (`… | head -1`) instead of panicking.

@@ -17,7 +17,8 @@ and binutils' addr2line. Valgrind has no AVX-512, so profile the AVX2 or baselin
 
 `--samples` counts perf's cpu-clock samples (4 kHz) inside the lane kernels (`fit_lanes`,
 `exact_group`) instead, and prints nanoseconds per row: time, so it moves with the
-machine's load (and sampling in a VM slows the program), but it sees the AVX-512 copy.
+machine's load (and sampling in a VM slows the program), but it needs no valgrind and
+sees any instruction set.
 """
 
 import argparse

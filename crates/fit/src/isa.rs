@@ -20,18 +20,19 @@ pub enum InstructionSet {
     Baseline,
     /// x86-64-v3: AVX2 (and FMA, which the kernels never use: no contraction).
     Avx2,
-    /// x86-64-v4: AVX-512 (F, BW, CD, DQ, VL); one lane set is one 512-bit vector.
-    Avx512,
 }
 
 impl InstructionSet {
     /// The widest set this CPU supports.
     ///
-    /// AVX-512 where the CPU has it: on this project's Zen 4 machine (which runs 512-bit
-    /// operations as two 256-bit halves) it was as fast as AVX2 for `Paper` and ≈ 10 %
-    /// faster for `Exact` (medians of 11 interleaved runs; an older AVX-512 copy, before
-    /// the kernels were written on explicit vectors, was 10–30 % slower on a Sapphire
-    /// Rapids–class Xeon because LLVM vectorised its loops across the lane arrays).
+    /// There is no AVX-512 copy: built with pulp's `x86-v4` on a Sapphire Rapids–class
+    /// Xeon, it was 10–30 % slower than AVX2 (LLVM vectorised the loops *across* the lane
+    /// arrays with masked gathers and scatters, which AVX2 lacks; with those disabled it
+    /// was still no faster: the kernels are bound by latency and the per-lane scalar
+    /// steps, not vector width). Built again on a Zen 4 EPYC with the kernels on explicit
+    /// vectors (2026-12-20), it was as fast as AVX2 for `Paper` and ≈ 10 % faster for
+    /// `Exact`, but pulp's `x86-v4` feature also switches faer to AVX-512, which changes
+    /// the bits of model building (the committed demo fixture no longer reproduced).
     pub fn detect() -> Self {
         Self::available().last().copied().unwrap_or(Self::Baseline)
     }
@@ -43,19 +44,14 @@ impl InstructionSet {
         if pulp::x86::V3::try_new().is_some() {
             v.push(Self::Avx2);
         }
-        #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
-        if pulp::x86::V4::try_new().is_some() {
-            v.push(Self::Avx512);
-        }
         v
     }
 
-    /// A short name for reports (`baseline`, `avx2`, `avx512`).
+    /// A short name for reports (`baseline`, `avx2`).
     pub fn name(self) -> &'static str {
         match self {
             Self::Baseline => "baseline",
             Self::Avx2 => "avx2",
-            Self::Avx512 => "avx512",
         }
     }
 }
@@ -76,7 +72,7 @@ pub(crate) trait SingleKernel {
 
 /// Runs `k` inside a function compiled for `isa` (None: the widest set this CPU has), so
 /// that the single-fit kernels (the 26 × 26 Cholesky, its solves) get AVX2 when there is
-/// one (AVX-512 too runs the AVX2 copy here: the kernels' vectors are four f64 wide). The instructions differ only in width: no fused multiply-add (Rust never
+/// one. The instructions differ only in width: no fused multiply-add (Rust never
 /// contracts), so every set gives the same bits. The CPU check is a cached load, far
 /// below the cost of one kernel.
 #[inline(always)]
@@ -131,11 +127,6 @@ pub(crate) fn fit_lanes(
     match isa {
         #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
         InstructionSet::Avx2 => match pulp::x86::V3::try_new() {
-            Some(simd) => pulp::Simd::vectorize(simd, k),
-            None => baseline(k),
-        },
-        #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
-        InstructionSet::Avx512 => match pulp::x86::V4::try_new() {
             Some(simd) => pulp::Simd::vectorize(simd, k),
             None => baseline(k),
         },
@@ -198,11 +189,6 @@ pub(crate) fn exact_group<E: FnMut(usize, Result<Outcome, FitError>, &[f64])>(
     match isa {
         #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
         InstructionSet::Avx2 => match pulp::x86::V3::try_new() {
-            Some(simd) => pulp::Simd::vectorize(simd, k),
-            None => exact_baseline(k),
-        },
-        #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
-        InstructionSet::Avx512 => match pulp::x86::V4::try_new() {
             Some(simd) => pulp::Simd::vectorize(simd, k),
             None => exact_baseline(k),
         },

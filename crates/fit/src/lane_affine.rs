@@ -461,21 +461,12 @@ mod tests {
     fn laned_cameras_are_the_scalar_cameras() {
         check(Plain, "baseline");
         #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
-        {
-            match pulp::x86::V3::try_new() {
-                Some(v3) => check(v3, "avx2"),
-                None => cafm_testdata::skip(
-                    "laned_cameras_are_the_scalar_cameras",
-                    "no AVX2 on this CPU, the four-wide form is not checked",
-                ),
-            }
-            match pulp::x86::V4::try_new() {
-                Some(v4) => check(v4, "avx512"),
-                None => cafm_testdata::skip(
-                    "laned_cameras_are_the_scalar_cameras",
-                    "no AVX-512 on this CPU, the eight-wide form is not checked",
-                ),
-            }
+        match pulp::x86::V3::try_new() {
+            Some(v3) => check(v3, "avx2"),
+            None => cafm_testdata::skip(
+                "laned_cameras_are_the_scalar_cameras",
+                "no AVX2 on this CPU, the vector form is not checked",
+            ),
         }
     }
 }

@@ -1973,25 +1973,14 @@ mod tests {
                 want.map(f64::to_bits)
             );
             #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
-            {
-                match pulp::x86::V3::try_new() {
-                    Some(v3) => {
-                        assert_eq!(run(v3, d, bad).0.map(f64::to_bits), want.map(f64::to_bits))
-                    }
-                    None => cafm_testdata::skip(
-                        "flag_bad_pivot_is_the_scalar_test",
-                        "no AVX2 on this CPU, the four-wide form is not checked",
-                    ),
+            match pulp::x86::V3::try_new() {
+                Some(v3) => {
+                    assert_eq!(run(v3, d, bad).0.map(f64::to_bits), want.map(f64::to_bits))
                 }
-                match pulp::x86::V4::try_new() {
-                    Some(v4) => {
-                        assert_eq!(run(v4, d, bad).0.map(f64::to_bits), want.map(f64::to_bits))
-                    }
-                    None => cafm_testdata::skip(
-                        "flag_bad_pivot_is_the_scalar_test",
-                        "no AVX-512 on this CPU, the eight-wide form is not checked",
-                    ),
-                }
+                None => cafm_testdata::skip(
+                    "flag_bad_pivot_is_the_scalar_test",
+                    "no AVX2 on this CPU, the vector form is not checked",
+                ),
             }
         }
     }
