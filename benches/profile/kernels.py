@@ -146,20 +146,16 @@ def main():
     )
     ap.add_argument(
         "--samples", action="store_true",
-        help="perf cpu-clock samples of the whole run instead of callgrind's counts (time)",
+        help="perf cpu-clock time (ns) in the lane kernels instead of callgrind's counts",
     )
     ap.add_argument("command", nargs="+", help="the program and its arguments")
     a = ap.parse_args()
     binary = a.command[0]
-    if a.samples:
-        per_addr = samples(binary, a.command)
-        unit, scale = "ns", 1.0
-    else:
-        per_addr = callgrind(binary, a)
-        unit, scale = "instructions", 1.0
+    per_addr = samples(binary, a.command) if a.samples else callgrind(binary, a)
     if not per_addr:
-        sys.exit(f"no instructions of {binary} were collected (--collect {a.collect!r})")
-    report(binary, per_addr, a, unit, scale)
+        where = "in fit_lanes/exact_group" if a.samples else f"(--collect {a.collect!r})"
+        sys.exit(f"nothing of {binary} was collected {where}")
+    report(binary, per_addr, a, "ns" if a.samples else "instructions")
 
 
 SAMPLE_HZ = 4000
@@ -221,7 +217,7 @@ def callgrind(binary, a):
         return costs(out, binary)
 
 
-def report(binary, per_addr, a, unit, scale):
+def report(binary, per_addr, a, unit):
     """Prints `per_addr`'s total and its split by kernel (and instruction class)."""
     chains = frames(binary, per_addr)
     keys = [k for k in a.kernels.split(",") if k]
@@ -241,12 +237,12 @@ def report(binary, per_addr, a, unit, scale):
         by_kernel[label] += ir
         by_class[label][kinds.get(addr, "?")] += ir
     what = "cpu-clock samples in the lane kernels" if a.samples else f"collected: {a.collect}"
-    print(f"{total * scale / a.per:,.0f} {unit} per row in {binary} ({what})")
+    print(f"{total / a.per:,.0f} {unit} per row in {binary} ({what})")
     for label, ir in by_kernel.most_common(40):
-        line = f"{100 * ir / total:6.2f} %  {ir * scale / a.per:>10,.0f}  {label}"
+        line = f"{100 * ir / total:6.2f} %  {ir / a.per:>10,.0f}  {label}"
         if a.classes:
             split = ", ".join(
-                f"{k} {v * scale / a.per:,.0f}" for k, v in by_class[label].most_common()
+                f"{k} {v / a.per:,.0f}" for k, v in by_class[label].most_common()
             )
             line += f"  ({split})"
         print(line)

@@ -60,7 +60,7 @@ fn and(a: Mask, b: Mask) -> Mask {
 /// Lanes where every value is finite: `Σ v·0` is 0 there and NaN elsewhere (one test per
 /// lane instead of one per value and lane).
 #[inline(always)]
-fn finite(v: &[F8]) -> Mask {
+pub(crate) fn finite(v: &[F8]) -> Mask {
     let mut zero = F8::default();
     for &x in v {
         zero += x * F8::splat(0.0);

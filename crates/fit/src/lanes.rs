@@ -1744,13 +1744,9 @@ fn newton_steps<S: Lanes>(
     let mut ok = cholesky(simd, &mut s, NP);
     forward1(simd, &s, NP, &mut dp);
     backward_short(simd, &s, NP, &mut dp);
-    let mut zero = F8::default();
-    for v in &dp {
-        zero += *v * F8::splat(0.0);
-    }
+    let fin = crate::lane_affine::finite(&dp);
     for l in 0..LANES {
-        // Σ v·0 is 0 exactly where every entry is finite.
-        ok[l] &= zero.0[l] == 0.0;
+        ok[l] &= fin[l];
     }
     // 2gᵀδ + δᵀHδ with the undamped H (upper triangle).
     let mut q = F8::default();
