@@ -306,7 +306,7 @@ fn shipped_cat9_is_the_calibration_of_the_cat_annotations() {
         cal.before.mean, cal.after.mean
     );
     assert!(
-        (cal.before.mean - 0.1883).abs() < 5e-4,
+        (cal.before.mean - 0.1889).abs() < 5e-4,
         "{}",
         cal.before.mean
     );

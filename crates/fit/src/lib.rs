@@ -40,14 +40,15 @@
 //! 2n × 2n dual factor as step (b), or the K × K primal one) plus the pose–α and pose–pose
 //! curvature of the residuals, which Gauss–Newton drops and which made joint
 //! Levenberg–Marquardt converge only linearly (the residuals of a real fit are pixels, not
-//! zero). Steps are damped by `μ·diag(JpᵀJp)`, μ following Nielsen's gain-ratio rule, for
-//! the rare indefinite start; a trial pose costs one shape step, whose factor the next
-//! Hessian reuses. A step is accepted only if L decreases, so `Exact`'s objective is never
-//! above its start's. It stops, `converged = true`, when an accepted step decreases L by
-//! less than `relative_tolerance·L` (or, once successive decreases shrink by a ratio
-//! ρ ≤ 0.1, when the remaining decrease they extrapolate to, `rel·ρ/(1−ρ)`, is below a
-//! third of that), when the Newton decrement (the model's whole predicted decrease) is
-//! below `relative_tolerance·L`, or when the scaled gradient `(Σₖ gₖ²/Hₖₖ)^½` (H the
+//! zero). Steps are damped by `μ·diag(JpᵀJp)`, μ following Nielsen's gain-ratio rule with
+//! Marquardt's factors of ten, for the starts whose first steps overshoot; a trial pose
+//! costs one shape step, whose factor the next Hessian reuses. A step is accepted only if
+//! L decreases, so `Exact`'s objective is never above its start's. It stops,
+//! `converged = true`, when an accepted step decreases L by less than
+//! `relative_tolerance·L` (or, once successive decreases shrink by a ratio ρ ≤ 0.1, when
+//! the remaining decrease they extrapolate to, `rel·ρ/(1−ρ)`, is below a third of that),
+//! when the Newton decrement (the model's whole predicted decrease) is below
+//! `relative_tolerance·L`, or when the scaled gradient `(Σₖ gₖ²/Hₖₖ)^½` (H the
 //! Gauss–Newton diagonal for pose, Λ for α) is below `gradient_tolerance·√L`;
 //! `iterations` counts Algorithm 1 steps plus Newton trials. On the released model it
 //! takes 4–6 trials from one Algorithm 1 step (joint LM took 8–11 from ten), and in the

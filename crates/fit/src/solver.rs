@@ -491,12 +491,18 @@ pub(crate) const PIVOT_FLOOR: f64 = 1e-300;
 /// (a steady, fast linear convergence; slower or erratic progress uses the plain test).
 pub(crate) const MAX_RATE: f64 = 0.1;
 
-/// The damping μ of [`newton`] (Nielsen's gain-ratio rule) and its stopping test on
-/// accepted steps; the lanes keep one per lane.
+/// The damping μ of [`newton`] and its stopping test on accepted steps; the lanes keep
+/// one per lane.
+///
+/// Nielsen's gain-ratio rule on accepted steps, with Marquardt's factors: at most ÷10 after
+/// a step the model predicted well (Nielsen: ÷3), ×10 after a rejection (Nielsen: ×2, ×4,
+/// ×8, …). The rows that need damping at all are those whose first Newton steps from
+/// Algorithm 1's iterate overshoot (L up 1.5–100×); Nielsen's factors took three
+/// rejections to find a step and then four shrinking, over-damped steps to shed μ. On the
+/// bench's 10,000 released-model rows: 6.53 → 6.11 iterations per row.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Damping {
     pub mu: f64,
-    nu: f64,
     /// Relative decrease of the previous accepted step (for the linear-rate stop).
     prev_rel: f64,
 }
@@ -505,7 +511,6 @@ impl Damping {
     pub fn new(mu0: f64) -> Self {
         Self {
             mu: mu0,
-            nu: 2.0,
             prev_rel: f64::INFINITY,
         }
     }
@@ -515,8 +520,7 @@ impl Damping {
     pub fn accept(&mut self, l: f64, lt: f64, pred: f64, rel_tol: f64) -> bool {
         let rho = if l > pred { (l - lt) / (l - pred) } else { 1.0 };
         let rel = (l - lt) / l;
-        self.mu *= (1.0 - (2.0 * rho - 1.0).powi(3)).max(1.0 / 3.0);
-        self.nu = 2.0;
+        self.mu *= (1.0 - (2.0 * rho - 1.0).powi(3)).max(0.1);
         // Near the minimum successive decreases shrink by a steady ratio ρ (Gauss–Newton:
         // linearly; Newton: faster, so this only errs on the safe side), and the whole
         // remaining decrease is about rel·ρ/(1−ρ). Stopping when that is below a third of
@@ -533,8 +537,7 @@ impl Damping {
 
     /// A rejected (or impossible) step: raises μ; false once no trial can change L.
     pub fn reject(&mut self) -> bool {
-        self.mu *= self.nu;
-        self.nu *= 2.0;
+        self.mu *= 10.0;
         !(self.mu >= MAX_DAMPING || self.mu.is_nan())
     }
 }
