@@ -494,8 +494,54 @@ fn cholesky<S: Lanes>(simd: S, a: &mut [F8], n: usize) -> Mask {
                 }
             }
             let (r0, r1, r2, r3) = (&*r0, &*r1, &*r2, &*r3);
-            for (off, row_i) in rows.enumerate() {
-                let i = k + 4 + off;
+            // The trailing rows in pairs (i, i + 1), one vector of the lanes at a time with
+            // both rows' four multipliers in registers: a column's four pivot-row entries
+            // are loaded once for two rows (loads, not arithmetic, bounded this loop).
+            // Each entry gets the same four updates in the same order as alone.
+            let halves = S::v(&r0[k]).len();
+            let trailing = &mut tail[..(n - k - 4) * n];
+            let mut pairs = trailing.chunks_exact_mut(2 * n);
+            let mut i = k + 4;
+            for pair in &mut pairs {
+                let (ri, rj) = pair.split_at_mut(n);
+                let m = n - i - 1;
+                let (di, xi) = ri[i..].split_at_mut(1);
+                let (xi, xj) = (&mut xi[..m], &mut rj[i + 1..][..m]);
+                let (u0, u1, u2, u3) = (
+                    &r0[i + 1..][..m],
+                    &r1[i + 1..][..m],
+                    &r2[i + 1..][..m],
+                    &r3[i + 1..][..m],
+                );
+                let (a0, a1, a2, a3) = (S::v(&r0[i]), S::v(&r1[i]), S::v(&r2[i]), S::v(&r3[i]));
+                let (b0, b1, b2, b3) = (
+                    S::v(&r0[i + 1]),
+                    S::v(&r1[i + 1]),
+                    S::v(&r2[i + 1]),
+                    S::v(&r3[i + 1]),
+                );
+                for h in 0..halves {
+                    let (a0, a1, a2, a3) = (a0[h], a1[h], a2[h], a3[h]);
+                    let (b0, b1, b2, b3) = (b0[h], b1[h], b2[h], b3[h]);
+                    // Row i's diagonal entry, whose column row i + 1 does not reach.
+                    let d = &mut S::v_mut(&mut di[0])[h];
+                    let t = sub(sub(*d, mul(a0, a0)), mul(a1, a1));
+                    *d = sub(sub(t, mul(a2, a2)), mul(a3, a3));
+                    let cols = xi.iter_mut().zip(xj.iter_mut());
+                    let us = u0.iter().zip(u1).zip(u2).zip(u3);
+                    for ((x, y), (((w0, w1), w2), w3)) in cols.zip(us) {
+                        let (w0, w1, w2, w3) = (S::v(w0)[h], S::v(w1)[h], S::v(w2)[h], S::v(w3)[h]);
+                        let xv = &mut S::v_mut(x)[h];
+                        let t = sub(sub(*xv, mul(a0, w0)), mul(a1, w1));
+                        *xv = sub(sub(t, mul(a2, w2)), mul(a3, w3));
+                        let yv = &mut S::v_mut(y)[h];
+                        let t = sub(sub(*yv, mul(b0, w0)), mul(b1, w1));
+                        *yv = sub(sub(t, mul(b2, w2)), mul(b3, w3));
+                    }
+                }
+                i += 2;
+            }
+            if let Some(row_i) = pairs.into_remainder().get_mut(..n) {
                 let (a0, a1, a2, a3) = (r0[i], r1[i], r2[i], r3[i]);
                 // Five slices of one length and one index: a single offset register
                 // instead of five pointers to step (the loop control was a third of the
