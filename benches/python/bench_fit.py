@@ -10,9 +10,10 @@ random pose, 1 px noise, pixels with y down in a 500 × 500 image) are fitted on
 by `cafm.Model.fit` and by eos's `fit_shape_and_pose` (the same full model: 1256 vertices, 49
 components, the mesh's triangles; an identity landmark mapper on vertex-index names, eos's
 default 5 iterations). Then BATCH_ROWS (default 10,000) rows are fitted by one
-`Model.fit_batch` call (all cores, and one worker) and by a Python loop of eos-py. Times are
-wall-clock medians of repeated passes (`time.perf_counter`), reported as ratios, with the load
-average before and after (other work on the machine slows both sides).
+`Model.fit_batch` call (all cores, and one worker) and by a Python loop of eos-py. The two
+sides take turns, three rounds, and each ratio is the median of the rounds' ratios (so that a
+change in the machine's load moves both sides of a ratio alike); wall clock
+(`time.perf_counter`), with the load average before and after.
 
 eos's model: the mean, the basis B·diag(σ) as its "orthonormal" basis with unit eigenvalues
 (so eos's coefficients c are α/σ, as in benches/eos/compare.py), the release's triangles, and
@@ -117,42 +118,53 @@ def main():
           f"{sets_count} sets of 13 landmarks; lambda = {LAMBDA}; {os.cpu_count()} cores; "
           f"load average {load()}")
 
-    # Per call, one set at a time, both from Python.
-    per = {}
-    for method in ("exact", "paper"):
-        s = timed(lambda: [model.fit(p, method=method, image_height=SIZE) for p in sets], 3)
-        per[method] = s / sets_count * 1e6
-    s = timed(lambda: [eos_fit(em, mapper, p) for p in sets], 3)
-    per["eos"] = s / sets_count * 1e6
+    # Per call, one set at a time, both from Python. The sides take turns, round by round,
+    # and each round's ratio is of times measured seconds apart: the machine's load, which
+    # can change several-fold within a minute, then moves both sides of a ratio alike.
+    rounds = 3
+    per = {"exact": [], "paper": [], "eos": []}
+    for _ in range(rounds):
+        for method in ("exact", "paper"):
+            s = timed(lambda: [model.fit(p, method=method, image_height=SIZE) for p in sets], 1)
+            per[method].append(s / sets_count * 1e6)
+        s = timed(lambda: [eos_fit(em, mapper, p) for p in sets], 1)
+        per["eos"].append(s / sets_count * 1e6)
     cafm_rmse = np.mean([model.fit(p, image_height=SIZE).rmse for p in sets])
     eos_rmse_mean = np.mean([eos_rmse(model, eos_fit(em, mapper, p), p) for p in sets])
-    print("per call (median of 3 passes):")
-    print(f"  cafm Model.fit exact      {per['exact']:9.1f} us   landmark RMSE {cafm_rmse:.2f} px")
-    print(f"  cafm Model.fit paper      {per['paper']:9.1f} us")
-    print(f"  eos fit_shape_and_pose    {per['eos']:9.1f} us   landmark RMSE {eos_rmse_mean:.2f} px")
-    print(f"  ratio eos / cafm exact = {per['eos'] / per['exact']:.1f}x, "
-          f"eos / cafm paper = {per['eos'] / per['paper']:.1f}x")
-
-    # A batch: one fit_batch call against a Python loop of eos over the same rows.
-    batch_sets = make_sets(model, rows, seed=2)
-    batch = {}
+    med = {k: statistics.median(v) for k, v in per.items()}
+    print(f"per call (median of {rounds} rounds, the sides taking turns):")
+    print(f"  cafm Model.fit exact      {med['exact']:9.1f} us   landmark RMSE {cafm_rmse:.2f} px")
+    print(f"  cafm Model.fit paper      {med['paper']:9.1f} us")
+    print(f"  eos fit_shape_and_pose    {med['eos']:9.1f} us   landmark RMSE {eos_rmse_mean:.2f} px")
     for method in ("exact", "paper"):
-        batch[method] = timed(
-            lambda: model.fit_batch(batch_sets, method=method, image_height=SIZE), 3)
-        # One worker: the lane path's own speed, without the parallel speed-up.
-        batch[method + "1"] = timed(
-            lambda: model.fit_batch(batch_sets, method=method, image_height=SIZE, threads=1), 3)
+        r = [e / c for e, c in zip(per["eos"], per[method])]
+        print(f"  ratio eos / cafm {method} = {statistics.median(r):.1f}x "
+              f"(rounds: {', '.join(f'{x:.1f}' for x in r)})")
+
+    # A batch: one fit_batch call against a Python loop of eos over the same rows, in turns.
+    batch_sets = make_sets(model, rows, seed=2)
     result = model.fit_batch(batch_sets, image_height=SIZE)
     assert result.ok.all(), [r for r in result.reasons if r][:3]
-    eos_loop = timed(lambda: [eos_fit(em, mapper, p) for p in batch_sets], 1)
-    print(f"{rows} rows:")
+    batch = {"exact": [], "paper": [], "exact1": [], "paper1": [], "eos": []}
+    for _ in range(rounds):
+        for method in ("exact", "paper"):
+            batch[method].append(
+                timed(lambda: model.fit_batch(batch_sets, method=method, image_height=SIZE), 1))
+            # One worker: the lane path's own speed, without the parallel speed-up.
+            batch[method + "1"].append(timed(
+                lambda: model.fit_batch(batch_sets, method=method, image_height=SIZE,
+                                        threads=1), 1))
+        batch["eos"].append(timed(lambda: [eos_fit(em, mapper, p) for p in batch_sets], 1))
+    med = {k: statistics.median(v) for k, v in batch.items()}
+    print(f"{rows} rows (median of {rounds} rounds, the sides taking turns):")
     for method in ("exact", "paper"):
-        print(f"  cafm Model.fit_batch {method}  {batch[method]:8.3f} s (median of 3; "
-              f"1 thread {batch[method + '1']:.3f} s = "
-              f"{batch[method + '1'] / rows * 1e6:.1f} us/row)")
-    print(f"  Python loop of eos          {eos_loop:8.3f} s")
-    print(f"  ratio eos loop / fit_batch exact = {eos_loop / batch['exact']:.0f}x, "
-          f"paper = {eos_loop / batch['paper']:.0f}x")
+        print(f"  cafm Model.fit_batch {method}  {med[method]:8.3f} s "
+              f"(1 thread {med[method + '1']:.3f} s = {med[method + '1'] / rows * 1e6:.1f} us/row)")
+    print(f"  Python loop of eos          {med['eos']:8.3f} s")
+    for method in ("exact", "paper"):
+        r = [e / c for e, c in zip(batch["eos"], batch[method])]
+        print(f"  ratio eos loop / fit_batch {method} = {statistics.median(r):.0f}x "
+              f"(rounds: {', '.join(f'{x:.0f}' for x in r)})")
     print(f"load average {load()}")
 
 
