@@ -139,12 +139,14 @@ fn worker_pool(threads: usize) -> PyResult<Arc<rayon::ThreadPool>> {
     Ok(pool)
 }
 
-/// Rows per `fit_many_into` call of `fit_batch`: about four chunks per worker (for load
-/// balance), a multiple of the 8 SIMD lanes, at least 64 rows and at most 1024 (what a
+/// Rows per `fit_many_into` call of `fit_batch`: about sixteen chunks per worker (for load
+/// balance: `Exact`'s rows take 4 to 40 iterations, and with four chunks per worker one of
+/// two workers sat idle for a tenth of a 10,000-row batch waiting for the other's last
+/// chunk), a multiple of the 8 SIMD lanes, at least 64 rows and at most 1024 (what a
 /// worker's [`BatchScratch`] keeps between calls stays about a megabyte; fitting in
 /// chunks of 504 rather than 2000 rows costs no measurable instructions per row).
 fn batch_chunk(rows: usize, workers: usize) -> usize {
-    let per = rows.div_ceil(4 * workers.max(1));
+    let per = rows.div_ceil(16 * workers.max(1));
     per.div_ceil(8).clamp(8, 128) * 8
 }
 
