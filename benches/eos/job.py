@@ -11,15 +11,19 @@ invocation:
 
 - the whole `target/release/xtask fit-dataset` process (start-up, model load, CSV parse,
   fits, params.csv written) with `--outputs params --threads 1`, for `--method paper` and
-  `--method exact`, best of REPEATS (default 3) runs;
+  `--method exact`;
 - eos on the same sets: 10 iterations of `estimate_orthographic_projection_linear` +
   `fit_shape_to_landmarks_linear` per set (Algorithm 1, the loop of `compare.py`), the
-  Python loop included, once.
+  Python loop included.
 
-Prints seconds per job and the ratios eos / cafm. Needs the released model (CAFM_MODEL_DIR):
+The sides take turns, REPEATS (default 3) rounds of (paper, exact, eos), and each ratio is
+the median of the rounds' ratios: the machine's load can change several-fold within a
+minute, and in turns it moves both sides of a round alike. Prints the median seconds per job
+and the ratios eos / cafm with each round's. Needs the released model (CAFM_MODEL_DIR):
 fit-dataset reads the model from there.
 """
 import os
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -44,34 +48,40 @@ def main():
     compare.cargo("export", work, str(count))
     csv = os.path.join(work, "landmarks.csv")
 
-    cafm_s = {}
-    for method in ["paper", "exact"]:
-        best = float("inf")
-        for r in range(repeats):
-            out = os.path.join(work, f"out-{method}-{r}")
-            cmd = [xtask, "fit-dataset", "--model", model_dir, "--landmarks", csv, "--format", "csv",
-                   "--scheme", "cafm13", "--method", method, "--outputs", "params", "--threads", "1",
-                   "--out", out]
-            t = time.perf_counter()
-            subprocess.run(cmd, check=True, capture_output=True)
-            best = min(best, time.perf_counter() - t)
-            rows = sum(1 for _ in open(os.path.join(out, "params.csv"))) - 1
-            assert rows == count, f"{method}: params.csv has {rows} rows, expected {count}"
-        cafm_s[method] = best
-
     mean, basis, sigma = compare.load_model(os.path.join(work, "model.txt"))
     sets = np.loadtxt(os.path.join(work, "sets.txt"), ndmin=2).reshape(count, -1, 2)
     eos_fit = compare.make_eos_fit(mean, basis, sigma)
-    t = time.perf_counter()
-    for u in sets:
-        eos_fit(u)
-    eos_s = time.perf_counter() - t
 
-    print(f"{count} rows, {mean.shape[0]} landmarks, {basis.shape[1]} components, one thread")
-    print(f"eos (Python bindings) Algorithm 1 loop:        {eos_s:8.3f} s")
+    def cafm_job(method, r):
+        out = os.path.join(work, f"out-{method}-{r}")
+        cmd = [xtask, "fit-dataset", "--model", model_dir, "--landmarks", csv, "--format", "csv",
+               "--scheme", "cafm13", "--method", method, "--outputs", "params", "--threads", "1",
+               "--out", out]
+        t = time.perf_counter()
+        subprocess.run(cmd, check=True, capture_output=True)
+        s = time.perf_counter() - t
+        rows = sum(1 for _ in open(os.path.join(out, "params.csv"))) - 1
+        assert rows == count, f"{method}: params.csv has {rows} rows, expected {count}"
+        return s
+
+    times = {"paper": [], "exact": [], "eos": []}
+    for r in range(repeats):
+        for method in ["paper", "exact"]:
+            times[method].append(cafm_job(method, r))
+        t = time.perf_counter()
+        for u in sets:
+            eos_fit(u)
+        times["eos"].append(time.perf_counter() - t)
+
+    med = {k: statistics.median(v) for k, v in times.items()}
+    print(f"{count} rows, {mean.shape[0]} landmarks, {basis.shape[1]} components, one thread, "
+          f"median of {repeats} rounds in turns")
+    print(f"eos (Python bindings) Algorithm 1 loop:        {med['eos']:8.3f} s")
     for method in ["paper", "exact"]:
-        print(f"cafm fit-dataset --method {method:5s} (whole job): {cafm_s[method]:8.3f} s"
-              f"   eos / cafm = {eos_s / cafm_s[method]:.1f}")
+        r = [e / c for e, c in zip(times["eos"], times[method])]
+        print(f"cafm fit-dataset --method {method:5s} (whole job): {med[method]:8.3f} s"
+              f"   eos / cafm = {statistics.median(r):.1f} "
+              f"(rounds: {', '.join(f'{x:.1f}' for x in r)})")
 
 
 if __name__ == "__main__":
