@@ -94,14 +94,11 @@ def load():
     return ", ".join(f"{x:.1f}" for x in os.getloadavg())
 
 
-def timed(fn, repeats):
-    """Median wall time of `repeats` calls of fn()."""
-    times = []
-    for _ in range(repeats):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return statistics.median(times)
+def timed(fn):
+    """Wall time of one call of fn() (the rounds repeat it, in turns with the other side)."""
+    t = time.perf_counter()
+    fn()
+    return time.perf_counter() - t
 
 
 def main():
@@ -125,9 +122,9 @@ def main():
     per = {"exact": [], "paper": [], "eos": []}
     for _ in range(rounds):
         for method in ("exact", "paper"):
-            s = timed(lambda: [model.fit(p, method=method, image_height=SIZE) for p in sets], 1)
+            s = timed(lambda: [model.fit(p, method=method, image_height=SIZE) for p in sets])
             per[method].append(s / sets_count * 1e6)
-        s = timed(lambda: [eos_fit(em, mapper, p) for p in sets], 1)
+        s = timed(lambda: [eos_fit(em, mapper, p) for p in sets])
         per["eos"].append(s / sets_count * 1e6)
     cafm_rmse = np.mean([model.fit(p, image_height=SIZE).rmse for p in sets])
     eos_rmse_mean = np.mean([eos_rmse(model, eos_fit(em, mapper, p), p) for p in sets])
@@ -149,12 +146,12 @@ def main():
     for _ in range(rounds):
         for method in ("exact", "paper"):
             batch[method].append(
-                timed(lambda: model.fit_batch(batch_sets, method=method, image_height=SIZE), 1))
+                timed(lambda: model.fit_batch(batch_sets, method=method, image_height=SIZE)))
             # One worker: the lane path's own speed, without the parallel speed-up.
             batch[method + "1"].append(timed(
                 lambda: model.fit_batch(batch_sets, method=method, image_height=SIZE,
-                                        threads=1), 1))
-        batch["eos"].append(timed(lambda: [eos_fit(em, mapper, p) for p in batch_sets], 1))
+                                        threads=1)))
+        batch["eos"].append(timed(lambda: [eos_fit(em, mapper, p) for p in batch_sets]))
     med = {k: statistics.median(v) for k, v in batch.items()}
     print(f"{rows} rows (median of {rounds} rounds, the sides taking turns):")
     for method in ("exact", "paper"):
