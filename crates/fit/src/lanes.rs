@@ -1602,43 +1602,20 @@ fn newton_stream<const M: usize, S: Lanes, N, D>(
                 s.active = false;
             }
         }
-        // Retire finished rows, refill their lanes.
-        for l in 0..LANES {
-            if let Some(start) = slot[l]
-                && !st[l].active
-                && !st[l].loading
-            {
-                let s = &st[l];
-                if s.failed {
-                    done(start, Err(FitError::NotFinite), &[]);
-                } else {
-                    // α here, not in `done`: a closure is compiled out of line, as baseline
-                    // code (6.4k instructions per row there against 5.0k here).
-                    alpha_one(p, basis, b, l, alpha);
-                    let o = Outcome {
-                        pose: s.pose,
-                        objective: s.l,
-                        iterations: s.iterations,
-                        converged: s.converged,
-                    };
-                    done(start, Ok(o), alpha);
-                }
-                slot[l] = None;
-            }
-            if slot[l].is_none() && !drained {
-                match next(lp, l) {
-                    Some(start) => {
-                        slot[l] = Some(start);
-                        st[l] = NewtonState {
-                            pose: start.best.pose,
-                            loading: true,
-                            ..idle
-                        };
-                    }
-                    None => drained = true,
-                }
-            }
-        }
+        // Rows that ended in the last shape step (or ran out of iterations) make way.
+        refill(
+            p,
+            basis,
+            lp,
+            b,
+            idle,
+            &mut st,
+            &mut slot,
+            &mut drained,
+            alpha,
+            next,
+            done,
+        );
         if !st.iter().any(|s| s.active || s.loading) {
             if slot.iter().all(Option::is_none) {
                 break;
@@ -1709,6 +1686,28 @@ fn newton_stream<const M: usize, S: Lanes, N, D>(
                 tried[l] = true;
             }
         }
+        // Rows that ended in this linearisation (the Newton decrement, the gradient test)
+        // make way now, so that the shape step below evaluates their successors' starts
+        // instead of idling in their lanes: on the bench's rows 43 % end so, and this
+        // saves each of them a whole pass (a linearisation and a shape step) of its lane.
+        refill(
+            p,
+            basis,
+            lp,
+            b,
+            idle,
+            &mut st,
+            &mut slot,
+            &mut drained,
+            alpha,
+            next,
+            done,
+        );
+        for l in 0..LANES {
+            if st[l].loading {
+                trial_poses[l] = st[l].pose;
+            }
+        }
         let loading: Mask = std::array::from_fn(|l| st[l].loading);
         let swapped = tried.contains(&true) || loading.contains(&true);
         let lt = if swapped {
@@ -1764,6 +1763,65 @@ fn newton_stream<const M: usize, S: Lanes, N, D>(
                 }
             } else if !s.damping.reject() {
                 s.active = false;
+            }
+        }
+    }
+}
+
+/// [`newton_stream`]'s lane turnover: each lane whose row has finished (neither active nor
+/// loading) hands its result to `done`, then takes the next row from `next`, as `idle` but
+/// `loading` for the next shape step; `drained` once `next` has no more.
+#[inline(always)]
+#[allow(clippy::too_many_arguments, reason = "the stream's state, in and out")]
+fn refill<N, D>(
+    p: &Problem,
+    basis: &[f64],
+    lp: &mut LaneProblem,
+    b: &LaneBufs,
+    idle: NewtonState,
+    st: &mut [NewtonState; LANES],
+    slot: &mut [Option<Start>; LANES],
+    drained: &mut bool,
+    alpha: &mut Vec<f64>,
+    next: &mut N,
+    done: &mut D,
+) where
+    N: FnMut(&mut LaneProblem, usize) -> Option<Start>,
+    D: FnMut(Start, Result<Outcome, FitError>, &[f64]),
+{
+    for l in 0..LANES {
+        if let Some(start) = slot[l]
+            && !st[l].active
+            && !st[l].loading
+        {
+            let s = &st[l];
+            if s.failed {
+                done(start, Err(FitError::NotFinite), &[]);
+            } else {
+                // α here, not in `done`: a closure is compiled out of line, as baseline
+                // code (6.4k instructions per row there against 5.0k here).
+                alpha_one(p, basis, b, l, alpha);
+                let o = Outcome {
+                    pose: s.pose,
+                    objective: s.l,
+                    iterations: s.iterations,
+                    converged: s.converged,
+                };
+                done(start, Ok(o), alpha);
+            }
+            slot[l] = None;
+        }
+        if slot[l].is_none() && !*drained {
+            match next(lp, l) {
+                Some(start) => {
+                    slot[l] = Some(start);
+                    st[l] = NewtonState {
+                        pose: start.best.pose,
+                        loading: true,
+                        ..idle
+                    };
+                }
+                None => *drained = true,
             }
         }
     }
