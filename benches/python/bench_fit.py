@@ -12,7 +12,10 @@ components, the mesh's triangles; an identity landmark mapper on vertex-index na
 default 5 iterations). Then BATCH_ROWS (default 10,000) rows are fitted by one
 `Model.fit_batch` call (all cores, and one worker) and by a Python loop of eos-py. The two
 sides take turns, three rounds, and each ratio is the median of the rounds' ratios (so that a
-change in the machine's load moves both sides of a ratio alike); wall clock
+change in the machine's load moves both sides of a ratio alike). Within a round eos's loop runs
+in five slices with one whole cafm measurement before each, and cafm's time is the mean of its
+five: both sides then span the same seconds of the machine (a single 0.05 s batch against a
+6 s loop was at the mercy of whichever busy moment it fell on). Wall clock
 (`time.perf_counter`), with the load average before and after.
 
 eos's model: the mean, the basis B·diag(σ) as its "orthonormal" basis with unit eigenvalues
@@ -101,6 +104,24 @@ def timed(fn):
     return time.perf_counter() - t
 
 
+SLICES = 5
+
+
+def interleaved(cafm, eos_items, eos_fn):
+    """One round: eos_fn over `eos_items` in SLICES slices, each slice preceded by one timed
+    call of every function in the dict `cafm`; returns ({name: mean time of its calls},
+    eos's total time), so that each side is measured over the same stretch of time."""
+    times = {name: [] for name in cafm}
+    total = 0.0
+    size = -(-len(eos_items) // SLICES)
+    for start in range(0, len(eos_items), size):
+        for name, fn in cafm.items():
+            times[name].append(timed(fn))
+        part = eos_items[start:start + size]
+        total += timed(lambda: [eos_fn(p) for p in part])
+    return {name: statistics.mean(v) for name, v in times.items()}, total
+
+
 def main():
     sets_count = int(sys.argv[1]) if len(sys.argv) > 1 else 1000
     rows = int(sys.argv[2]) if len(sys.argv) > 2 else 10_000
@@ -120,12 +141,13 @@ def main():
     # can change several-fold within a minute, then moves both sides of a ratio alike.
     rounds = 3
     per = {"exact": [], "paper": [], "eos": []}
+    calls = {method: (lambda m=method: [model.fit(p, method=m, image_height=SIZE) for p in sets])
+             for method in ("exact", "paper")}
     for _ in range(rounds):
+        cafm_t, eos_t = interleaved(calls, sets, lambda p: eos_fit(em, mapper, p))
         for method in ("exact", "paper"):
-            s = timed(lambda: [model.fit(p, method=method, image_height=SIZE) for p in sets])
-            per[method].append(s / sets_count * 1e6)
-        s = timed(lambda: [eos_fit(em, mapper, p) for p in sets])
-        per["eos"].append(s / sets_count * 1e6)
+            per[method].append(cafm_t[method] / sets_count * 1e6)
+        per["eos"].append(eos_t / sets_count * 1e6)
     cafm_rmse = np.mean([model.fit(p, image_height=SIZE).rmse for p in sets])
     eos_rmse_mean = np.mean([eos_rmse(model, eos_fit(em, mapper, p), p) for p in sets])
     med = {k: statistics.median(v) for k, v in per.items()}
@@ -143,15 +165,19 @@ def main():
     result = model.fit_batch(batch_sets, image_height=SIZE)
     assert result.ok.all(), [r for r in result.reasons if r][:3]
     batch = {"exact": [], "paper": [], "exact1": [], "paper1": [], "eos": []}
+    calls = {}
+    for method in ("exact", "paper"):
+        calls[method] = (lambda m=method:
+                         model.fit_batch(batch_sets, method=m, image_height=SIZE))
+        # One worker: the lane path's own speed, without the parallel speed-up.
+        calls[method + "1"] = (lambda m=method:
+                               model.fit_batch(batch_sets, method=m, image_height=SIZE,
+                                               threads=1))
     for _ in range(rounds):
-        for method in ("exact", "paper"):
-            batch[method].append(
-                timed(lambda: model.fit_batch(batch_sets, method=method, image_height=SIZE)))
-            # One worker: the lane path's own speed, without the parallel speed-up.
-            batch[method + "1"].append(timed(
-                lambda: model.fit_batch(batch_sets, method=method, image_height=SIZE,
-                                        threads=1)))
-        batch["eos"].append(timed(lambda: [eos_fit(em, mapper, p) for p in batch_sets]))
+        cafm_t, eos_t = interleaved(calls, batch_sets, lambda p: eos_fit(em, mapper, p))
+        for name, t in cafm_t.items():
+            batch[name].append(t)
+        batch["eos"].append(eos_t)
     med = {k: statistics.median(v) for k, v in batch.items()}
     print(f"{rows} rows (median of {rounds} rounds, the sides taking turns):")
     for method in ("exact", "paper"):
