@@ -2,7 +2,7 @@
 """The whole fit-dataset job against eos running the same alternating loop, in one run.
 
     pip install eos-py numpy
-    cargo build --release -p xtask -p cafm-benches --example eos_inputs
+    cargo build --release -p xtask   # (with `--example`, cargo would build only the example)
     CAFM_MODEL_DIR=… python3 benches/eos/job.py [COUNT] [REPEATS]   # from the workspace root
 
 Exports COUNT seeded landmark sets (default 10,000) with the Rust example `eos_inputs`
