@@ -1623,8 +1623,11 @@ fn newton_stream<const M: usize, S: Lanes, N, D>(
     // last fresh linearisation (the 6 × 6 steps run on the lanes).
     let (mut gl, mut dl) = ([F8::default(); NP], [F8::default(); NP]);
     let mut hl = [F8::default(); NP * NP];
-    let mut slot: [Option<Start>; LANES] = [None; LANES];
-    let mut drained = false;
+    let mut turn = Turnover {
+        idle,
+        slot: [None; LANES],
+        drained: false,
+    };
     loop {
         for s in st.iter_mut() {
             if s.iterations >= tol.max_iter {
@@ -1632,21 +1635,9 @@ fn newton_stream<const M: usize, S: Lanes, N, D>(
             }
         }
         // Rows that ended in the last shape step (or ran out of iterations) make way.
-        refill(
-            p,
-            basis,
-            lp,
-            b,
-            idle,
-            &mut st,
-            &mut slot,
-            &mut drained,
-            alpha,
-            next,
-            done,
-        );
+        turn.refill(p, basis, lp, b, &mut st, alpha, next, done);
         if !st.iter().any(|s| s.active || s.loading) {
-            if slot.iter().all(Option::is_none) {
+            if turn.slot.iter().all(Option::is_none) {
                 break;
             }
             continue;
@@ -1719,19 +1710,7 @@ fn newton_stream<const M: usize, S: Lanes, N, D>(
         // make way now, so that the shape step below evaluates their successors' starts
         // instead of idling in their lanes: on the bench's rows 43 % end so, and this
         // saves each of them a whole pass (a linearisation and a shape step) of its lane.
-        refill(
-            p,
-            basis,
-            lp,
-            b,
-            idle,
-            &mut st,
-            &mut slot,
-            &mut drained,
-            alpha,
-            next,
-            done,
-        );
+        turn.refill(p, basis, lp, b, &mut st, alpha, next, done);
         for l in 0..LANES {
             if st[l].loading {
                 trial_poses[l] = st[l].pose;
@@ -1797,60 +1776,68 @@ fn newton_stream<const M: usize, S: Lanes, N, D>(
     }
 }
 
-/// [`newton_stream`]'s lane turnover: each lane whose row has finished (neither active nor
-/// loading) hands its result to `done`, then takes the next row from `next`, as `idle` but
-/// `loading` for the next shape step; `drained` once `next` has no more.
-#[inline(always)]
-#[allow(clippy::too_many_arguments, reason = "the stream's state, in and out")]
-fn refill<N, D>(
-    p: &Problem,
-    basis: &[f64],
-    lp: &mut LaneProblem,
-    b: &LaneBufs,
+/// [`newton_stream`]'s lane turnover: the row each lane holds, and whether `next` has run dry.
+struct Turnover {
+    /// A lane's state before its row is loaded.
     idle: NewtonState,
-    st: &mut [NewtonState; LANES],
-    slot: &mut [Option<Start>; LANES],
-    drained: &mut bool,
-    alpha: &mut Vec<f64>,
-    next: &mut N,
-    done: &mut D,
-) where
-    N: FnMut(&mut LaneProblem, usize) -> Option<Start>,
-    D: FnMut(Start, Result<Outcome, FitError>, &[f64]),
-{
-    for l in 0..LANES {
-        if let Some(start) = slot[l]
-            && !st[l].active
-            && !st[l].loading
-        {
-            let s = &st[l];
-            if s.failed {
-                done(start, Err(FitError::NotFinite), &[]);
-            } else {
-                // α here, not in `done`: a closure is compiled out of line, as baseline
-                // code (6.4k instructions per row there against 5.0k here).
-                alpha_one(p, basis, b, l, alpha);
-                let o = Outcome {
-                    pose: s.pose,
-                    objective: s.l,
-                    iterations: s.iterations,
-                    converged: s.converged,
-                };
-                done(start, Ok(o), alpha);
-            }
-            slot[l] = None;
-        }
-        if slot[l].is_none() && !*drained {
-            match next(lp, l) {
-                Some(start) => {
-                    slot[l] = Some(start);
-                    st[l] = NewtonState {
-                        pose: start.best.pose,
-                        loading: true,
-                        ..idle
+    slot: [Option<Start>; LANES],
+    drained: bool,
+}
+
+impl Turnover {
+    /// Each lane whose row has finished (neither active nor loading) hands its result to
+    /// `done`, then takes the next row from `next`, as `idle` but `loading` for the next
+    /// shape step.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments, reason = "the stream's state, in and out")]
+    fn refill<N, D>(
+        &mut self,
+        p: &Problem,
+        basis: &[f64],
+        lp: &mut LaneProblem,
+        b: &LaneBufs,
+        st: &mut [NewtonState; LANES],
+        alpha: &mut Vec<f64>,
+        next: &mut N,
+        done: &mut D,
+    ) where
+        N: FnMut(&mut LaneProblem, usize) -> Option<Start>,
+        D: FnMut(Start, Result<Outcome, FitError>, &[f64]),
+    {
+        for l in 0..LANES {
+            if let Some(start) = self.slot[l]
+                && !st[l].active
+                && !st[l].loading
+            {
+                let s = &st[l];
+                if s.failed {
+                    done(start, Err(FitError::NotFinite), &[]);
+                } else {
+                    // α here, not in `done`: a closure is compiled out of line, as baseline
+                    // code (6.4k instructions per row there against 5.0k here).
+                    alpha_one(p, basis, b, l, alpha);
+                    let o = Outcome {
+                        pose: s.pose,
+                        objective: s.l,
+                        iterations: s.iterations,
+                        converged: s.converged,
                     };
+                    done(start, Ok(o), alpha);
                 }
-                None => *drained = true,
+                self.slot[l] = None;
+            }
+            if self.slot[l].is_none() && !self.drained {
+                match next(lp, l) {
+                    Some(start) => {
+                        self.slot[l] = Some(start);
+                        st[l] = NewtonState {
+                            pose: start.best.pose,
+                            loading: true,
+                            ..self.idle
+                        };
+                    }
+                    None => self.drained = true,
+                }
             }
         }
     }
