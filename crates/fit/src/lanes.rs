@@ -1623,24 +1623,13 @@ fn newton_stream<const M: usize, S: Lanes, N, D>(
     // last fresh linearisation (the 6 × 6 steps run on the lanes).
     let (mut gl, mut dl) = ([F8::default(); NP], [F8::default(); NP]);
     let mut hl = [F8::default(); NP * NP];
-    let mut turn = Turnover {
-        idle,
-        slot: [None; LANES],
-        drained: false,
-    };
+    let mut slot: [Option<Start>; LANES] = [None; LANES];
+    let mut drained = false;
     loop {
         for s in st.iter_mut() {
             if s.iterations >= tol.max_iter {
                 s.active = false;
             }
-        }
-        // Rows that ended in the last shape step (or ran out of iterations) make way.
-        turn.refill(p, basis, lp, b, &mut st, alpha, next, done);
-        if !st.iter().any(|s| s.active || s.loading) {
-            if turn.slot.iter().all(Option::is_none) {
-                break;
-            }
-            continue;
         }
         if st.iter().any(|s| s.active && s.fresh) {
             let poses: [Pose; LANES] = std::array::from_fn(|l| st[l].pose);
@@ -1706,11 +1695,51 @@ fn newton_stream<const M: usize, S: Lanes, N, D>(
                 tried[l] = true;
             }
         }
-        // Rows that ended in this linearisation (the Newton decrement, the gradient test)
-        // make way now, so that the shape step below evaluates their successors' starts
-        // instead of idling in their lanes: on the bench's rows 43 % end so, and this
-        // saves each of them a whole pass (a linearisation and a shape step) of its lane.
-        turn.refill(p, basis, lp, b, &mut st, alpha, next, done);
+        // Retire finished rows and refill their lanes here, just before the shape step, so
+        // that it evaluates the new rows' starts: a row that ends in this linearisation
+        // (the Newton decrement, the gradient test; 43 % on the bench's rows) then costs its
+        // lane no idle pass, and one that ended in the last shape step (or ran out of
+        // iterations) idles through this linearisation only, as it must.
+        for l in 0..LANES {
+            if let Some(start) = slot[l]
+                && !st[l].active
+                && !st[l].loading
+            {
+                let s = &st[l];
+                if s.failed {
+                    done(start, Err(FitError::NotFinite), &[]);
+                } else {
+                    // α here, not in `done`: a closure is compiled out of line, as baseline
+                    // code (6.4k instructions per row there against 5.0k here).
+                    alpha_one(p, basis, b, l, alpha);
+                    let o = Outcome {
+                        pose: s.pose,
+                        objective: s.l,
+                        iterations: s.iterations,
+                        converged: s.converged,
+                    };
+                    done(start, Ok(o), alpha);
+                }
+                slot[l] = None;
+            }
+            if slot[l].is_none() && !drained {
+                match next(lp, l) {
+                    Some(start) => {
+                        slot[l] = Some(start);
+                        st[l] = NewtonState {
+                            pose: start.best.pose,
+                            loading: true,
+                            ..idle
+                        };
+                    }
+                    None => drained = true,
+                }
+            }
+        }
+        if !st.iter().any(|s| s.active || s.loading) {
+            // Every row retired, and `next` has no more.
+            break;
+        }
         for l in 0..LANES {
             if st[l].loading {
                 trial_poses[l] = st[l].pose;
@@ -1771,73 +1800,6 @@ fn newton_stream<const M: usize, S: Lanes, N, D>(
                 }
             } else if !s.damping.reject() {
                 s.active = false;
-            }
-        }
-    }
-}
-
-/// [`newton_stream`]'s lane turnover: the row each lane holds, and whether `next` has run dry.
-struct Turnover {
-    /// A lane's state before its row is loaded.
-    idle: NewtonState,
-    slot: [Option<Start>; LANES],
-    drained: bool,
-}
-
-impl Turnover {
-    /// Each lane whose row has finished (neither active nor loading) hands its result to
-    /// `done`, then takes the next row from `next`, as `idle` but `loading` for the next
-    /// shape step.
-    #[inline(always)]
-    #[allow(clippy::too_many_arguments, reason = "the stream's state, in and out")]
-    fn refill<N, D>(
-        &mut self,
-        p: &Problem,
-        basis: &[f64],
-        lp: &mut LaneProblem,
-        b: &LaneBufs,
-        st: &mut [NewtonState; LANES],
-        alpha: &mut Vec<f64>,
-        next: &mut N,
-        done: &mut D,
-    ) where
-        N: FnMut(&mut LaneProblem, usize) -> Option<Start>,
-        D: FnMut(Start, Result<Outcome, FitError>, &[f64]),
-    {
-        for l in 0..LANES {
-            if let Some(start) = self.slot[l]
-                && !st[l].active
-                && !st[l].loading
-            {
-                let s = &st[l];
-                if s.failed {
-                    done(start, Err(FitError::NotFinite), &[]);
-                } else {
-                    // α here, not in `done`: a closure is compiled out of line, as baseline
-                    // code (6.4k instructions per row there against 5.0k here).
-                    alpha_one(p, basis, b, l, alpha);
-                    let o = Outcome {
-                        pose: s.pose,
-                        objective: s.l,
-                        iterations: s.iterations,
-                        converged: s.converged,
-                    };
-                    done(start, Ok(o), alpha);
-                }
-                self.slot[l] = None;
-            }
-            if self.slot[l].is_none() && !self.drained {
-                match next(lp, l) {
-                    Some(start) => {
-                        self.slot[l] = Some(start);
-                        st[l] = NewtonState {
-                            pose: start.best.pose,
-                            loading: true,
-                            ..self.idle
-                        };
-                    }
-                    None => self.drained = true,
-                }
             }
         }
     }
