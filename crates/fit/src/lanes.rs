@@ -692,42 +692,6 @@ fn backward<S: Lanes>(simd: S, u: &[F8], n: usize, y: &mut [F8]) {
     }
 }
 
-/// [`backward`] one vector of the lanes at a time, the dot's four running sums and the
-/// reductions in registers: for the 6 × 6 Newton systems, whose dots are a few entries
-/// long (on the 26 × 26 factor it is slower than [`backward`]).
-#[inline(always)]
-fn backward_short<S: Lanes>(simd: S, u: &[F8], n: usize, y: &mut [F8]) {
-    let (u, y) = (&u[..n * n], &mut y[..n]);
-    // Each lane's solve is its own; `dot_l`'s operations in its order.
-    for h in 0..S::v(&F8::default()).len() {
-        for i in (0..n).rev() {
-            let row = &u[i * n..(i + 1) * n];
-            let yi = S::v(&y[i])[h];
-            let v = if i + 1 < n {
-                let (a, b) = (&row[i + 2..], &y[i + 2..]);
-                let zero = simd.splat(0.0);
-                let mut acc = [zero; 4];
-                let (ca, cb) = (a.as_chunks::<4>(), b.as_chunks::<4>());
-                for (x, w) in ca.0.iter().zip(cb.0) {
-                    for j in 0..4 {
-                        let p = simd.mul(S::v(&x[j])[h], S::v(&w[j])[h]);
-                        acc[j] = simd.add(acc[j], p);
-                    }
-                }
-                let mut s = simd.add(simd.add(acc[0], acc[1]), simd.add(acc[2], acc[3]));
-                for (x, w) in ca.1.iter().zip(cb.1) {
-                    s = simd.add(s, simd.mul(S::v(x)[h], S::v(w)[h]));
-                }
-                let last = simd.mul(S::v(&row[i + 1])[h], S::v(&y[i + 1])[h]);
-                simd.sub(simd.sub(yi, s), last)
-            } else {
-                yi
-            };
-            S::v_mut(&mut y[i])[h] = simd.mul(v, S::v(&row[i])[h]);
-        }
-    }
-}
-
 /// Eight cameras, one per lane.
 #[derive(Debug, Clone, Copy, Default)]
 struct Poses {
@@ -1825,7 +1789,7 @@ fn newton_steps<S: Lanes>(
     }
     let mut ok = cholesky(simd, &mut s, NP);
     forward1(simd, &s, NP, &mut dp);
-    backward_short(simd, &s, NP, &mut dp);
+    backward(simd, &s, NP, &mut dp);
     let fin = crate::lane_affine::finite(&dp);
     for l in 0..LANES {
         ok[l] &= fin[l];
