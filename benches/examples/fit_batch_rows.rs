@@ -21,10 +21,7 @@ fn main() -> Result<(), Error> {
         return Err(usage.into());
     };
     let rows: usize = rows.parse()?;
-    let method = match args.get(3).map(String::as_str) {
-        Some("paper") => Method::Paper,
-        _ => Method::Exact,
-    };
+    let method: Method = args.get(3).map_or("exact", String::as_str).parse()?;
     let reps: usize = args.get(4).map(|s| s.parse()).transpose()?.unwrap_or(1);
     let chunk: usize = args.get(5).map(|s| s.parse()).transpose()?.unwrap_or(rows);
     let setup = Setup::from_env()?;

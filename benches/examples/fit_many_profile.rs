@@ -22,9 +22,12 @@ use cafm_benches::Setup;
 
 fn main() {
     let mut args = std::env::args().skip(1);
-    let method = match args.next().as_deref() {
-        Some("exact") => Method::Exact,
-        _ => Method::Paper,
+    let method: Method = match args.next().as_deref().unwrap_or("paper").parse() {
+        Ok(m) => m,
+        Err(e) => {
+            eprintln!("fit_many_profile: {e}");
+            std::process::exit(2);
+        }
     };
     let count: usize = args.next().and_then(|s| s.parse().ok()).unwrap_or(2000);
     let isa_name = args.next();

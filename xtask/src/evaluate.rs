@@ -1,6 +1,7 @@
 //! `cargo xtask evaluate` and `cargo xtask calibrate-scheme`: thin CLI glue over
 //! `cafm::eval` (which documents the measures).
 
+use crate::arg;
 use crate::ui::{errln, outln};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -27,29 +28,29 @@ pub struct Input {
     landmarks: PathBuf,
     /// Input format [default: detected: folder → cat9, CSV with image and *_x columns → csv,
     /// else cafm15].
-    #[arg(long, value_parser = ["cafm15", "cat9", "csv"])]
-    format: Option<String>,
+    #[arg(long, value_parser = arg::named::<InputFormat>(&InputFormat::NAMES))]
+    format: Option<InputFormat>,
     /// Landmark scheme: a scheme of the model or a built-in one by name (cafm13, cat9,
     /// cat9-vertex), or a scheme file (.json/.toml); a file's `noise` is used as fit weights
     /// [default: cafm13 for cafm15, cat9 for cat9, the header's for csv].
     #[arg(long, value_name = "NAME|FILE")]
     scheme: Option<String>,
     /// Minimiser of eq. 8.
-    #[arg(long, default_value = "exact", value_parser = ["exact", "paper"])]
-    method: String,
+    #[arg(long, default_value = "exact", value_parser = arg::named::<Method>(&Method::NAMES))]
+    method: Method,
     /// Regularisation weight λ of eq. 8 [default: 3000 for the CAFM release, 1 for models
-    /// built by cafm].
-    #[arg(long, value_name = "L")]
+    /// built by cafm]. Accepted range: 1e-12 to 1e9.
+    #[arg(long, value_name = "L", value_parser = arg::lambda, allow_hyphen_values = true)]
     lambda: Option<f64>,
     /// What errors are divided by: `A,B` (two landmark names), `bbox`, or `auto` (the
     /// inter-ocular distance when the scheme has left_eye and right_eye, else bbox).
     #[arg(long, default_value = "auto", value_name = "A,B|bbox|auto")]
     normalise: String,
     /// Image height H for the flip y ↦ H − y when the input gives none.
-    #[arg(long, value_name = "H")]
+    #[arg(long, value_name = "H", value_parser = arg::positive, allow_hyphen_values = true)]
     image_height: Option<f64>,
     /// Worker threads [default: all cores].
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", value_parser = arg::at_least_one)]
     threads: Option<usize>,
 }
 
@@ -64,8 +65,8 @@ struct Loaded {
 
 fn load(input: &Input) -> anyhow::Result<Loaded> {
     let model = MorphableModel::load(&input.model).context("loading the model")?;
-    let format = match &input.format {
-        Some(f) => f.parse::<InputFormat>()?,
+    let format = match input.format {
+        Some(f) => f,
         None => InputFormat::detect(&input.landmarks)?,
     };
     let (scheme, noise) = match input.scheme.as_deref().or(format.default_scheme()) {
@@ -99,12 +100,8 @@ fn load(input: &Input) -> anyhow::Result<Loaded> {
         ),
     };
     let mut fit = FitOptions::for_model(&model);
-    fit.method = match input.method.as_str() {
-        "paper" => Method::Paper,
-        _ => Method::Exact,
-    };
+    fit.method = input.method;
     if let Some(l) = input.lambda {
-        anyhow::ensure!(l.is_finite() && l > 0.0, "--lambda must be > 0, got {l}");
         fit.lambda = Some(l);
     }
     let normaliser = Normaliser::parse(&input.normalise)?;

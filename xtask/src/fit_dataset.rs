@@ -9,51 +9,12 @@ use cafm::dataset::{
     CAFM_FILES, InputFormat, Job, LANDMARKS_FILE, MESHES_DIR, Outputs, PARAMS_FILE, PROJECTED_FILE,
     Progress, RunOptions, SUMMARY_FILE, SchemeChoice, Summary,
 };
-use cafm::fit::{DEFAULT_LOSS_SCALE, FitOptions, Loss, Method};
+use cafm::fit::{DEFAULT_LOSS_SCALE, FitOptions, LossKind, Method};
 use cafm::model::{MorphableModel, SigmaMeaning};
 
+use crate::arg;
 use crate::guard::Inputs;
 use crate::ui::{self, errln};
-
-/// The smallest λ accepted: the library's [`cafm::fit::MIN_LAMBDA`] (1e-12; σ_noise² for
-/// 1e-6 px landmark noise). Below it the prior is lost to rounding and, with more components
-/// than landmark coordinates, the fit is indeterminate; subnormal λ (1e-320) fails every row.
-pub const LAMBDA_MIN: f64 = cafm::fit::MIN_LAMBDA;
-/// The largest λ accepted: at 1e9 the fitted α is 0 to rounding (the mean shape) for both
-/// the CAFM release and the demo model; larger values only hide a typo.
-pub const LAMBDA_MAX: f64 = 1e9;
-
-/// Parses `--lambda`: a number in [`LAMBDA_MIN`, `LAMBDA_MAX`].
-fn parse_lambda(s: &str) -> Result<f64, String> {
-    let v: f64 = s
-        .trim()
-        .parse()
-        .map_err(|_| format!("not a number: {s:?}"))?;
-    if (LAMBDA_MIN..=LAMBDA_MAX).contains(&v) {
-        Ok(v)
-    } else {
-        Err(format!(
-            "λ = {v:e} is outside [{LAMBDA_MIN:e}, {LAMBDA_MAX:e}] (below, the fit is \
-             indeterminate in floating point; above, α is 0)"
-        ))
-    }
-}
-
-/// Parses a finite positive number (`--image-height`).
-fn positive(s: &str) -> Result<f64, String> {
-    match s.trim().parse::<f64>() {
-        Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
-        _ => Err(format!("expected a positive number, got {s:?}")),
-    }
-}
-
-/// Parses a count that must be at least 1 (`--iterations`, `--threads`).
-fn at_least_one(s: &str) -> Result<usize, String> {
-    match s.trim().parse::<usize>() {
-        Ok(n) if n >= 1 => Ok(n),
-        _ => Err(format!("expected a whole number of at least 1, got {s:?}")),
-    }
-}
 
 /// The demo model and landmarks that `cafm-demo` ships.
 const DEMO_DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../fixtures/demo");
@@ -82,8 +43,8 @@ pub struct Args {
     landmarks: Option<PathBuf>,
     /// Input format [default: detected: folder → cat9, CSV with image and *_x columns → csv,
     /// else cafm15].
-    #[arg(long, value_parser = ["cafm15", "cat9", "csv"])]
-    format: Option<String>,
+    #[arg(long, value_parser = arg::named::<InputFormat>(&InputFormat::NAMES))]
+    format: Option<InputFormat>,
     /// Landmark scheme: a scheme of the model by name, or a scheme file (.json/.toml)
     /// [default: cafm13 for cafm15, cat9 for cat9, the header's for csv].
     #[arg(long, value_name = "cafm13|cat9|FILE")]
@@ -92,18 +53,18 @@ pub struct Args {
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
     /// Minimiser of eq. 8: exact (a stationary point) or paper (Algorithm 1 as published).
-    #[arg(long, default_value = "exact", value_parser = ["exact", "paper"])]
-    method: String,
+    #[arg(long, default_value = "exact", value_parser = arg::named::<Method>(&Method::NAMES))]
+    method: Method,
     /// Regularisation weight λ of eq. 8 [default: the paper's 3000 for the CAFM release,
     /// whose σ only scales the regulariser; 1 (= σ_noise² for 1 px noise) for models built
     /// by cafm, whose σ is the data's spread]. Accepted range: 1e-12 to 1e9.
-    #[arg(long, value_name = "L", value_parser = parse_lambda, allow_hyphen_values = true)]
+    #[arg(long, value_name = "L", value_parser = arg::lambda, allow_hyphen_values = true)]
     lambda: Option<f64>,
     /// Algorithm 1 iterations of `--method paper` (at least 1; exact starts from one).
-    #[arg(long, default_value_t = 10, value_name = "N", value_parser = at_least_one)]
+    #[arg(long, default_value_t = 10, value_name = "N", value_parser = arg::at_least_one)]
     iterations: usize,
     /// Worker threads (at least 1) [default: all cores].
-    #[arg(long, value_name = "N", value_parser = at_least_one)]
+    #[arg(long, value_name = "N", value_parser = arg::at_least_one)]
     threads: Option<usize>,
     /// Comma list of params, projected, landmarks, cafm, uncertainty (vertex_sigma.npy and
     /// sd columns in params.csv; PLY/GLB meshes coloured white to red by the posterior
@@ -113,14 +74,14 @@ pub struct Args {
     outputs: String,
     /// Loss on each landmark's residual: squared (eq. 8), or robust huber|cauchy (IRLS;
     /// needs --method exact); the final weights go to fitted_landmarks.csv.
-    #[arg(long, default_value = "squared", value_parser = ["squared", "huber", "cauchy"])]
-    loss: String,
+    #[arg(long, default_value = "squared", value_parser = arg::named::<LossKind>(&LossKind::NAMES))]
+    loss: LossKind,
     /// Scale of the robust loss in pixels.
     #[arg(long, default_value_t = DEFAULT_LOSS_SCALE, value_name = "PX")]
     loss_scale: f64,
     /// Image height H in pixels for the flip y ↦ H − y when the input gives none
     /// [default: flip about 0].
-    #[arg(long, value_name = "H", value_parser = positive, allow_hyphen_values = true)]
+    #[arg(long, value_name = "H", value_parser = arg::positive, allow_hyphen_values = true)]
     image_height: Option<f64>,
     /// Photos for `overlays` of csv/cafm15 input: this folder joined with the image column
     /// (cat9 photos are found beside their .jpg.cat files).
@@ -148,11 +109,7 @@ fn demo(file: &str, what: &str, flag: &str) -> anyhow::Result<PathBuf> {
 /// Runs the command.
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     // Option values first: a typo is reported before anything is read.
-    let format = args
-        .format
-        .as_deref()
-        .map(str::parse::<InputFormat>)
-        .transpose()?;
+    let format = args.format;
     let outputs = args.outputs.parse::<Outputs>()?;
     let (model_path, landmarks) = match (args.model, args.landmarks) {
         (Some(m), Some(l)) => (m, l),
@@ -198,22 +155,10 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         scheme,
         out,
         fit: FitOptions {
-            method: if args.method == "paper" {
-                Method::Paper
-            } else {
-                Method::Exact
-            },
+            method: args.method,
             lambda: args.lambda,
             iterations: args.iterations,
-            loss: match args.loss.as_str() {
-                "huber" => Loss::Huber {
-                    scale: args.loss_scale,
-                },
-                "cauchy" => Loss::Cauchy {
-                    scale: args.loss_scale,
-                },
-                _ => Loss::Squared,
-            },
+            loss: args.loss.with_scale(args.loss_scale),
             ..FitOptions::for_model(&model)
         },
         threads: args.threads,

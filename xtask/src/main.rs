@@ -5,6 +5,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+mod arg;
 mod evaluate;
 mod fit_dataset;
 mod guard;

@@ -283,27 +283,37 @@ impl<R: Read> Read for LineCap<R> {
     }
 }
 
-impl fmt::Display for InputFormat {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(match self {
+impl InputFormat {
+    /// Every format, in the order of [`InputFormat::NAMES`].
+    pub const ALL: [InputFormat; 3] = [Self::Cafm15, Self::Cat9, Self::Csv];
+    /// The names of [`InputFormat::ALL`] (`--format`, Python's `format=`).
+    pub const NAMES: [&'static str; 3] = [Self::Cafm15.name(), Self::Cat9.name(), Self::Csv.name()];
+
+    /// `cafm15`, `cat9` or `csv`.
+    pub const fn name(self) -> &'static str {
+        match self {
             Self::Cafm15 => "cafm15",
             Self::Cat9 => "cat9",
             Self::Csv => "csv",
-        })
+        }
+    }
+}
+
+impl fmt::Display for InputFormat {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
     }
 }
 
 impl FromStr for InputFormat {
     type Err = DatasetError;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s {
-            "cafm15" => Ok(Self::Cafm15),
-            "cat9" => Ok(Self::Cat9),
-            "csv" => Ok(Self::Csv),
-            _ => Err(DatasetError::Options {
-                message: format!("unknown format {s:?} (expected cafm15, cat9 or csv)"),
-            }),
-        }
+        Self::ALL
+            .into_iter()
+            .find(|f| f.name() == s)
+            .ok_or_else(|| DatasetError::Options {
+                message: format!("unknown format {s:?} (expected {})", Self::NAMES.join(", ")),
+            })
     }
 }
 

@@ -16,7 +16,7 @@ use crate::estimate::OutputEstimate;
 use crate::generation::Commit;
 use crate::grouping::GroupedInput;
 use crate::input::{InputFormat, InputRow, LandmarkReader, csv_scheme_from_header};
-use crate::options::{Progress, RunOptions, SchemeChoice, method_name};
+use crate::options::{Progress, RunOptions, SchemeChoice};
 use crate::output::{MeshNamer, WriterSpec, Writers, push_field};
 use crate::row::{
     RowContext, RowOutput, UNCERTAINTY_COLUMNS, extend_line, landmarks_header, params_header,
@@ -271,7 +271,7 @@ impl<'m> Job<'m> {
         };
         lines.push(format!(
             "fit: method {}, λ = {}, {iterations}, {} threads",
-            method_name(o.fit.method),
+            o.fit.method,
             self.fitter.lambda(&o.fit),
             self.threads()
         ));
@@ -395,7 +395,7 @@ impl<'m> Job<'m> {
                 format: self.format.to_string(),
                 scheme: self.scheme.name.clone(),
                 scheme_file: self.scheme_file.clone(),
-                method: method_name(o.fit.method).to_string(),
+                method: o.fit.method.to_string(),
                 lambda: self.fitter.lambda(&o.fit),
                 iterations: o.fit.iterations,
                 outputs: o.outputs.to_string(),

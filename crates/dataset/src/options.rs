@@ -5,7 +5,7 @@ use std::fmt;
 use std::path::{Path, PathBuf};
 use std::str::FromStr;
 
-use cafm_fit::{FitOptions, Method};
+use cafm_fit::FitOptions;
 use cafm_mesh::MeshFormat;
 
 use crate::error::DatasetError;
@@ -224,13 +224,6 @@ pub struct Progress {
     pub bytes: Option<u64>,
     /// Size of a CSV input.
     pub total_bytes: Option<u64>,
-}
-
-pub(crate) fn method_name(m: Method) -> &'static str {
-    match m {
-        Method::Paper => "paper",
-        _ => "exact",
-    }
 }
 
 #[cfg(test)]

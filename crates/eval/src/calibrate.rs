@@ -661,12 +661,7 @@ fn calibrate_inner(
     };
     let before = crate::evaluate_samples(model, scheme, samples, &base)?;
     let lambdas = if options.lambdas.is_empty() {
-        vec![
-            options
-                .fit
-                .lambda
-                .unwrap_or_else(|| FitOptions::model_lambda(model)),
-        ]
+        vec![options.fit.resolved_lambda(model)]
     } else {
         options.lambdas.clone()
     };
@@ -774,7 +769,7 @@ impl Calibration {
             "rows": self.rows,
             "evaluated_rows": self.evaluated_rows,
             "options": {
-                "method": format!("{:?}", options.fit.method).to_lowercase(),
+                "method": options.fit.method.name(),
                 "lambda": self.lambda,
                 "lambdas_tried": self.trials.iter().map(|t| t.lambda).collect::<Vec<_>>(),
                 "symmetric": options.symmetric,

@@ -569,7 +569,7 @@ impl<'a> Engine<'a> {
                 .map(|l| l.name.clone())
                 .collect(),
             normaliser: self.norm.describe(self.scheme),
-            method: format!("{:?}", self.options.method).to_lowercase(),
+            method: self.options.method.to_string(),
             lambda: self.fitter.lambda(&self.options),
             evaluated: all.len(),
             not_evaluated,

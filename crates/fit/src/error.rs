@@ -32,7 +32,28 @@ pub enum FitError {
         /// What is wrong.
         message: String,
     },
-    /// Options out of range (λ < 0, zero iterations, …).
+    /// λ outside [[`crate::MIN_LAMBDA`], [`crate::MAX_LAMBDA`]] (or not a number).
+    #[error(
+        "λ = {lambda:e} is outside [{min:e}, {max:e}] (below, the fit is indeterminate in \
+         floating point; above, α is 0)",
+        min = crate::MIN_LAMBDA,
+        max = crate::MAX_LAMBDA
+    )]
+    LambdaOutOfRange {
+        /// The λ given.
+        lambda: f64,
+    },
+    /// A name that is not one of an option's values (`--method`, `--loss`, …).
+    #[error("unknown {what} {name:?} (expected {})", expected.join(", "))]
+    UnknownName {
+        /// Which option: `method`, `loss`.
+        what: &'static str,
+        /// The name given.
+        name: String,
+        /// The names accepted.
+        expected: Vec<&'static str>,
+    },
+    /// Options out of range (zero iterations, a negative tolerance, …).
     #[error("invalid fit options: {message}")]
     Options {
         /// What is wrong.
@@ -72,4 +93,21 @@ pub enum FitError {
     /// The model or scheme is unusable.
     #[error(transparent)]
     Model(#[from] ModelError),
+}
+
+/// `s` as the value of `all` whose `name` it is, else [`FitError::UnknownName`].
+pub(crate) fn parse_name<T: Copy>(
+    what: &'static str,
+    s: &str,
+    all: &[T],
+    name: fn(T) -> &'static str,
+) -> Result<T, FitError> {
+    all.iter()
+        .copied()
+        .find(|&v| name(v) == s)
+        .ok_or_else(|| FitError::UnknownName {
+            what,
+            name: s.to_string(),
+            expected: all.iter().map(|&v| name(v)).collect(),
+        })
 }

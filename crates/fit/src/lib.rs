@@ -126,8 +126,10 @@ pub use fitter::{FitWorkspace, Fitter, MIN_LANDMARKS};
 pub use group::GroupFit;
 pub use isa::InstructionSet;
 pub use landmarks::Landmarks;
-pub use loss::{DEFAULT_LOSS_SCALE, Loss};
-pub use options::{DATA_SPREAD_LAMBDA, FitOptions, MIN_LAMBDA, Method, PAPER_LAMBDA};
+pub use loss::{DEFAULT_LOSS_SCALE, Loss, LossKind};
+pub use options::{
+    DATA_SPREAD_LAMBDA, FitOptions, MAX_LAMBDA, MIN_LAMBDA, Method, PAPER_LAMBDA, check_lambda,
+};
 pub use posterior::{CameraSd, Covariance, LandmarkNoise, NoiseSource, Posterior};
 pub use result::{Convergence, FitResult};
 pub use uncertainty::GroupPosterior;

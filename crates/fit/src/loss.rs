@@ -8,6 +8,11 @@
 //! the same gradient as the robust objective at that point, so a fixed point of IRLS is a
 //! stationary point of the robust objective.
 
+use std::fmt;
+use std::str::FromStr;
+
+use crate::FitError;
+
 /// Default scale of the robust losses, in pixels: a few times the 1 px landmark noise the
 /// defaults assume, so clean points keep a weight near 1 and a point 30 px off gets ≈ 1 %.
 pub const DEFAULT_LOSS_SCALE: f64 = 3.0;
@@ -31,7 +36,82 @@ pub enum Loss {
     },
 }
 
+/// Which loss, without its scale: the name a user picks (`--loss`, Python's `loss=`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[non_exhaustive]
+pub enum LossKind {
+    /// [`Loss::Squared`].
+    #[default]
+    Squared,
+    /// [`Loss::Huber`].
+    Huber,
+    /// [`Loss::Cauchy`].
+    Cauchy,
+}
+
+impl LossKind {
+    /// Every kind, in the order of [`LossKind::NAMES`].
+    pub const ALL: [LossKind; 3] = [LossKind::Squared, LossKind::Huber, LossKind::Cauchy];
+    /// The names of [`LossKind::ALL`]: the one list the command line and Python use.
+    pub const NAMES: [&'static str; 3] = [
+        LossKind::Squared.name(),
+        LossKind::Huber.name(),
+        LossKind::Cauchy.name(),
+    ];
+
+    /// `squared`, `huber` or `cauchy`.
+    pub const fn name(self) -> &'static str {
+        match self {
+            LossKind::Squared => "squared",
+            LossKind::Huber => "huber",
+            LossKind::Cauchy => "cauchy",
+        }
+    }
+
+    /// The loss of this kind with scale `c` pixels (ignored for `Squared`).
+    pub const fn with_scale(self, c: f64) -> Loss {
+        match self {
+            LossKind::Squared => Loss::Squared,
+            LossKind::Huber => Loss::Huber { scale: c },
+            LossKind::Cauchy => Loss::Cauchy { scale: c },
+        }
+    }
+}
+
+impl fmt::Display for LossKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for LossKind {
+    type Err = FitError;
+    /// One of [`LossKind::NAMES`]; anything else is [`FitError::UnknownName`].
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        crate::error::parse_name("loss", s, &Self::ALL, Self::name)
+    }
+}
+
+impl fmt::Display for Loss {
+    /// The kind's name, and the scale for a robust loss: `squared`, `cauchy (3 px)`.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.scale() {
+            None => f.write_str(self.kind().name()),
+            Some(c) => write!(f, "{} ({c} px)", self.kind().name()),
+        }
+    }
+}
+
 impl Loss {
+    /// Which loss this is, without its scale.
+    pub const fn kind(self) -> LossKind {
+        match self {
+            Loss::Squared => LossKind::Squared,
+            Loss::Huber { .. } => LossKind::Huber,
+            Loss::Cauchy { .. } => LossKind::Cauchy,
+        }
+    }
+
     /// Huber with [`DEFAULT_LOSS_SCALE`].
     pub const HUBER: Loss = Loss::Huber {
         scale: DEFAULT_LOSS_SCALE,

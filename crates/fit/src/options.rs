@@ -1,5 +1,8 @@
 //! Fitting options: the minimiser, λ of eq. 8 and the stopping rules.
 
+use std::fmt;
+use std::str::FromStr;
+
 use cafm_model::MorphableModel;
 
 use crate::{FitError, Loss};
@@ -14,6 +17,36 @@ pub enum Method {
     Exact,
     /// Algorithm 1 as the paper states it (with a proper rotation).
     Paper,
+}
+
+impl Method {
+    /// Every method, in the order of [`Method::NAMES`].
+    pub const ALL: [Method; 2] = [Method::Exact, Method::Paper];
+    /// The names of [`Method::ALL`]: the one list the command line, Python and the output
+    /// files use.
+    pub const NAMES: [&'static str; 2] = [Method::Exact.name(), Method::Paper.name()];
+
+    /// `exact` or `paper`.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Method::Exact => "exact",
+            Method::Paper => "paper",
+        }
+    }
+}
+
+impl fmt::Display for Method {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for Method {
+    type Err = FitError;
+    /// One of [`Method::NAMES`]; anything else is [`FitError::UnknownName`].
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        crate::error::parse_name("method", s, &Self::ALL, Self::name)
+    }
 }
 
 /// Fitting options. [`FitOptions::default`] is `Exact` (from one Algorithm 1 iteration),
@@ -50,11 +83,15 @@ pub const PAPER_LAMBDA: f64 = 3000.0;
 /// objective for Gaussian landmark noise of variance λ (pixels²), and this is 1 px noise.
 pub const DATA_SPREAD_LAMBDA: f64 = 1.0;
 
-/// Smallest λ accepted. Below it the regulariser is lost in rounding next to the data term
-/// of any realistic fit (pixel residuals, σ of order one), the shape block of eq. 8 is
-/// numerically singular whenever components outnumber landmark coordinates, and every row
-/// would fail; such options are refused up front instead.
+/// Smallest λ accepted (σ_noise² for 1e-6 px landmark noise). Below it the regulariser is
+/// lost in rounding next to the data term of any realistic fit (pixel residuals, σ of order
+/// one), the shape block of eq. 8 is numerically singular whenever components outnumber
+/// landmark coordinates, and every row would fail; such options are refused up front.
 pub const MIN_LAMBDA: f64 = 1e-12;
+
+/// Largest λ accepted: at 1e9 the fitted α is 0 to rounding (the mean shape) for both the
+/// CAFM release and the demo model; larger values only hide a typo.
+pub const MAX_LAMBDA: f64 = 1e9;
 
 impl FitOptions {
     /// The default options with the model's λ written out (`lambda: Some(…)`).
@@ -63,6 +100,12 @@ impl FitOptions {
             lambda: Some(Self::model_lambda(model)),
             ..Self::default()
         }
+    }
+
+    /// The λ these options fit `model` with: [`FitOptions::lambda`] when set, else
+    /// [`FitOptions::model_lambda`]. The one place the default is decided.
+    pub fn resolved_lambda(&self, model: &MorphableModel) -> f64 {
+        self.lambda.unwrap_or_else(|| Self::model_lambda(model))
     }
 
     /// The λ that suits `model`'s σ: [`PAPER_LAMBDA`] for the CAFM release (σ only scales
@@ -91,14 +134,20 @@ impl Default for FitOptions {
     }
 }
 
+/// Checks that λ lies in [[`MIN_LAMBDA`], [`MAX_LAMBDA`]] (the one rule for every caller:
+/// the library, the command line and Python).
+pub fn check_lambda(lambda: f64) -> Result<f64, FitError> {
+    if (MIN_LAMBDA..=MAX_LAMBDA).contains(&lambda) {
+        Ok(lambda)
+    } else {
+        Err(FitError::LambdaOutOfRange { lambda })
+    }
+}
+
 /// Checks `o`, with `lambda` the λ it resolves to.
 pub(crate) fn validate_options(o: &FitOptions, lambda: f64) -> Result<(), FitError> {
     let bad = |message: String| Err(FitError::Options { message });
-    if !(lambda.is_finite() && lambda >= MIN_LAMBDA) {
-        return bad(format!(
-            "λ = {lambda} must be finite and at least {MIN_LAMBDA:e}"
-        ));
-    }
+    check_lambda(lambda)?;
     if o.iterations == 0 {
         return bad("iterations must be at least 1".into());
     }

@@ -21,13 +21,41 @@ pub enum Convergence {
 }
 
 impl Convergence {
-    /// The word written to `params.csv`: `true`, `false` or `fixed`.
+    /// Every state, in the order of [`Convergence::NAMES`].
+    pub const ALL: [Convergence; 3] = [
+        Convergence::Converged,
+        Convergence::NotConverged,
+        Convergence::FixedIterations,
+    ];
+    /// The names of [`Convergence::ALL`] (Python's `Fit.convergence`).
+    pub const NAMES: [&'static str; 3] = [
+        Convergence::Converged.name(),
+        Convergence::NotConverged.name(),
+        Convergence::FixedIterations.name(),
+    ];
+
+    /// `converged`, `not_converged` or `fixed_iterations`.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Convergence::Converged => "converged",
+            Convergence::NotConverged => "not_converged",
+            Convergence::FixedIterations => "fixed_iterations",
+        }
+    }
+
+    /// The word written to `params.csv`'s `converged` column: `true`, `false` or `fixed`.
     pub fn as_str(self) -> &'static str {
         match self {
             Convergence::Converged => "true",
             Convergence::NotConverged => "false",
             Convergence::FixedIterations => "fixed",
         }
+    }
+}
+
+impl std::fmt::Display for Convergence {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
     }
 }
 

@@ -340,24 +340,27 @@ fn invalid_input_gives_typed_errors() {
         })
     ));
 
+    // λ outside [MIN_LAMBDA, MAX_LAMBDA]; subnormal λ (1e-320) was once accepted and then
+    // failed every row.
+    for lambda in [0.0, -1.0, f64::NAN, 1e-320, 2e9, f64::INFINITY] {
+        let opts = FitOptions {
+            lambda: Some(lambda),
+            ..exact()
+        };
+        let same = |l: f64| l.to_bits() == lambda.to_bits();
+        assert!(matches!(
+            fitter.fit_with(&good, &opts),
+            Err(FitError::LambdaOutOfRange { lambda: l }) if same(l)
+        ));
+        assert!(matches!(
+            Fitter::new(&model, &scheme, opts),
+            Err(FitError::LambdaOutOfRange { lambda: l }) if same(l)
+        ));
+    }
+    for lambda in [cafm_fit::MIN_LAMBDA, cafm_fit::MAX_LAMBDA] {
+        assert_eq!(cafm_fit::check_lambda(lambda).ok(), Some(lambda));
+    }
     for opts in [
-        FitOptions {
-            lambda: Some(0.0),
-            ..exact()
-        },
-        FitOptions {
-            lambda: Some(-1.0),
-            ..exact()
-        },
-        FitOptions {
-            lambda: Some(f64::NAN),
-            ..exact()
-        },
-        // Subnormal: accepted once, it failed every row; refused up front now.
-        FitOptions {
-            lambda: Some(1e-320),
-            ..exact()
-        },
         FitOptions {
             iterations: 0,
             ..exact()
@@ -471,4 +474,38 @@ fn default_lambda_is_the_models() {
         };
         assert_eq!(fitter.fit_with(&lm, &explicit).unwrap().lambda, 7.0);
     }
+}
+
+/// Every enum's names parse back to it, and an unknown name is a typed error listing them.
+#[test]
+fn option_names_round_trip() {
+    use cafm_fit::{Convergence, LossKind, Method};
+    for m in Method::ALL {
+        assert_eq!(m.to_string().parse::<Method>().unwrap(), m);
+    }
+    for k in LossKind::ALL {
+        assert_eq!(k.to_string().parse::<LossKind>().unwrap(), k);
+        assert_eq!(k.with_scale(2.5).kind(), k);
+    }
+    assert_eq!(Method::NAMES, ["exact", "paper"]);
+    assert_eq!(LossKind::NAMES, ["squared", "huber", "cauchy"]);
+    assert_eq!(
+        Convergence::ALL.map(Convergence::as_str),
+        ["true", "false", "fixed"]
+    );
+    match "Exact".parse::<Method>() {
+        Err(FitError::UnknownName {
+            what,
+            name,
+            expected,
+        }) => {
+            assert_eq!((what, name.as_str()), ("method", "Exact"));
+            assert_eq!(expected, Method::NAMES);
+        }
+        other => panic!("{other:?}"),
+    }
+    assert!(matches!(
+        "l2".parse::<LossKind>(),
+        Err(FitError::UnknownName { what: "loss", .. })
+    ));
 }

@@ -61,21 +61,6 @@ impl Fit {
     }
 }
 
-fn convergence_name(c: Convergence) -> &'static str {
-    match c {
-        Convergence::Converged => "converged",
-        Convergence::FixedIterations => "fixed_iterations",
-        _ => "not_converged",
-    }
-}
-
-fn method_name(m: Method) -> &'static str {
-    match m {
-        Method::Paper => "paper",
-        _ => "exact",
-    }
-}
-
 /// `projected − observed` of each landmark in pixels (y down, so the y-up frame's y
 /// component changes sign), NaN for the missing ones.
 fn pixel_residuals(residuals: &[Option<[f64; 2]>], out: &mut Vec<f64>) {
@@ -152,7 +137,7 @@ impl Fit {
     /// iteration limit; still the best point found) or ``"fixed_iterations"`` (``"paper"``).
     #[getter]
     fn convergence(&self) -> &'static str {
-        convergence_name(self.result.convergence)
+        Convergence::name(self.result.convergence)
     }
 
     /// The λ of eq. 8 the fit used (the one given, or the model's own).
@@ -164,7 +149,7 @@ impl Fit {
     /// ``"exact"`` or ``"paper"``.
     #[getter]
     fn method(&self) -> &'static str {
-        method_name(self.result.method)
+        Method::name(self.result.method)
     }
 
     /// The scheme fitted.
@@ -267,7 +252,7 @@ impl Fit {
         format!(
             "<cafm.Fit {} scale {:.4}, pitch {:.2}°, yaw {:.2}°, roll {:.2}°, RMSE {:.3} px, \
              objective {:.6}, {} iterations, {}>",
-            method_name(r.method),
+            Method::name(r.method),
             r.camera.scale,
             r.angles.pitch,
             r.angles.yaw,
@@ -275,7 +260,7 @@ impl Fit {
             r.rmse,
             r.objective,
             r.iterations,
-            convergence_name(r.convergence)
+            Convergence::name(r.convergence)
         )
     }
 }
@@ -536,7 +521,10 @@ impl BatchFit {
     /// asked for (the fit itself makes no per-row Python objects).
     #[getter]
     fn convergence(&self) -> Vec<Option<&'static str>> {
-        self.stops.iter().map(|c| c.map(convergence_name)).collect()
+        self.stops
+            .iter()
+            .map(|c| c.map(Convergence::name))
+            .collect()
     }
 
     /// None for fitted rows, else why the row failed; a list made when asked for.
@@ -663,7 +651,7 @@ impl GroupFit {
     /// How the joint refinement stopped (as :attr:`Fit.convergence`).
     #[getter]
     fn convergence(&self) -> &'static str {
-        convergence_name(self.convergence)
+        Convergence::name(self.convergence)
     }
 
     /// The Laplace posterior of the group fit (computed now): the inverse Gauss–Newton
@@ -697,7 +685,7 @@ impl GroupFit {
             self.images.len(),
             self.objective,
             self.iterations,
-            convergence_name(self.convergence)
+            Convergence::name(self.convergence)
         )
     }
 }

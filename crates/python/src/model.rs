@@ -9,7 +9,7 @@ use cafm::camera::ImageFrame;
 use cafm::dataset::SchemeChoice;
 use cafm::fit::{
     BatchWorkspace, DEFAULT_LOSS_SCALE, FitError, FitOptions, FitResult, FitWorkspace, Fitter,
-    Landmarks, Loss, Method,
+    Landmarks, Loss, LossKind, Method,
 };
 use cafm::model::{LandmarkScheme, MorphableModel, Spread};
 use numpy::PyArrayDyn;
@@ -41,29 +41,20 @@ pub struct Model {
     prepared: Mutex<HashMap<String, Arc<Prepared>>>,
 }
 
-/// Parses `"exact"` / `"paper"`.
+/// Parses a method name ([`Method::NAMES`]).
 pub fn parse_method(method: &str) -> PyResult<Method> {
-    match method {
-        "exact" => Ok(Method::Exact),
-        "paper" => Ok(Method::Paper),
-        _ => Err(PyValueError::new_err(format!(
-            "method must be \"exact\" or \"paper\", got {method:?}"
-        ))),
-    }
+    method
+        .parse()
+        .map_err(|e: cafm::fit::FitError| PyValueError::new_err(e.to_string()))
 }
 
-/// Parses `"squared"` / `"huber"` / `"cauchy"` with the robust loss's scale in pixels
+/// Parses a loss name ([`LossKind::NAMES`]) with the robust loss's scale in pixels
 /// (`None`: [`DEFAULT_LOSS_SCALE`], as `cargo xtask fit-dataset --loss-scale`).
 pub fn parse_loss(loss: &str, scale: Option<f64>) -> PyResult<Loss> {
-    let scale = scale.unwrap_or(DEFAULT_LOSS_SCALE);
-    match loss {
-        "squared" => Ok(Loss::Squared),
-        "huber" => Ok(Loss::Huber { scale }),
-        "cauchy" => Ok(Loss::Cauchy { scale }),
-        _ => Err(PyValueError::new_err(format!(
-            "loss must be \"squared\", \"huber\" or \"cauchy\", got {loss:?}"
-        ))),
-    }
+    let kind: LossKind = loss
+        .parse()
+        .map_err(|e: cafm::fit::FitError| PyValueError::new_err(e.to_string()))?;
+    Ok(kind.with_scale(scale.unwrap_or(DEFAULT_LOSS_SCALE)))
 }
 
 /// The fit options of `cargo xtask fit-dataset`: λ `None` is the model's own
@@ -387,7 +378,7 @@ impl Model {
     /// models built by cafm.
     #[getter]
     fn default_lam(&self) -> f64 {
-        FitOptions::model_lambda(&self.inner)
+        FitOptions::default().resolved_lambda(&self.inner)
     }
 
     /// The landmark names of ``scheme``, in order (the rows of ``points`` for :meth:`fit`).

@@ -86,9 +86,9 @@ def test_nan_everywhere_and_too_few(demo, points):
 def test_bad_options(demo, points, tmp_path):
     with pytest.raises(ValueError, match='no landmark scheme "nope".*cat9'):
         demo.fit(points, scheme="nope")
-    with pytest.raises(ValueError, match='method must be "exact" or "paper"'):
+    with pytest.raises(ValueError, match="unknown method"):
         demo.fit(points, scheme="cat9", method="fast")
-    with pytest.raises(ValueError, match="λ = -1 must be finite"):
+    with pytest.raises(ValueError, match="λ = -1e0 is outside"):
         demo.fit(points, scheme="cat9", lam=-1.0)
     with pytest.raises(ValueError, match="image_height must be a positive number"):
         demo.fit(points, scheme="cat9", image_height=-5.0)
