@@ -7,19 +7,8 @@
 use cafm_affine::{AffineCamera, AffineError, COPLANAR_TOL, MIN_POINTS, RANK_TOL, estimate};
 use cafm_camera::{EulerAngles, Rotation, WeakPerspective};
 use proptest::prelude::*;
-use proptest::test_runner::{Config, RngAlgorithm, RngSeed};
 
 const EPS: f64 = f64::EPSILON;
-
-fn config(cases: u32) -> Config {
-    Config {
-        cases,
-        rng_algorithm: RngAlgorithm::ChaCha,
-        rng_seed: RngSeed::Fixed(0x00af_f1e0),
-        failure_persistence: None,
-        ..Config::default()
-    }
-}
 
 fn max_abs(a: &AffineCamera) -> f64 {
     a.rows.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()))
@@ -125,7 +114,7 @@ fn det(a: &[[f64; 3]; 3]) -> f64 {
 }
 
 proptest! {
-    #![proptest_config(config(256))]
+    #![proptest_config(cafm_testdata::proptest_config(256))]
 
     #[test]
     fn recovers_exact_affine_camera(n in MIN_POINTS..20, seed_cloud in cloud(20), a in affine()) {

@@ -4,21 +4,10 @@ use cafm_camera::{
     CameraError, EulerAngles, GIMBAL_LOCK_COS, ImageFrame, Rotation, WeakPerspective,
 };
 use proptest::prelude::*;
-use proptest::test_runner::{Config, RngAlgorithm, RngSeed};
 
 const EPS: f64 = f64::EPSILON;
 
 type M3 = [[f64; 3]; 3];
-
-fn config(cases: u32) -> Config {
-    Config {
-        cases,
-        rng_algorithm: RngAlgorithm::ChaCha,
-        rng_seed: RngSeed::Fixed(0x05ee_dca7),
-        failure_persistence: None,
-        ..Config::default()
-    }
-}
 
 fn matmul(a: &M3, b: &M3) -> M3 {
     let mut c = [[0.0; 3]; 3];
@@ -166,7 +155,7 @@ fn check_round_trip(a: EulerAngles) -> Result<(), TestCaseError> {
 }
 
 proptest! {
-    #![proptest_config(config(512))]
+    #![proptest_config(cafm_testdata::proptest_config(512))]
 
     #[test]
     fn from_angles_is_rz_ry_rx(a in angles(), wrap in -1i32..=1) {

@@ -376,7 +376,7 @@ pub(crate) fn backward_s<S: pulp::Simd>(simd: S, u: &[f64], n: usize, y: &mut [f
 mod tests {
     use super::*;
     use proptest::prelude::*;
-    use proptest::test_runner::{Config, RngAlgorithm, TestCaseError, TestRng, TestRunner};
+    use proptest::test_runner::{RngAlgorithm, TestCaseError, TestRng, TestRunner};
 
     const MAX_N: usize = 64;
 
@@ -407,12 +407,7 @@ mod tests {
 
     /// A deterministic runner: the same cases on every machine and every run.
     fn runner(cases: u32) -> TestRunner {
-        let config = Config {
-            cases,
-            failure_persistence: None,
-            ..Config::default()
-        };
-        TestRunner::new_with_rng(config, TestRng::deterministic_rng(RngAlgorithm::ChaCha))
+        TestRunner::new(cafm_testdata::proptest_config(cases))
     }
 
     /// An SPD test problem of size n with known condition number.

@@ -6,7 +6,6 @@ use cafm_fit::{FitError, FitOptions, FitResult, Fitter, Landmarks, Method, PAPER
 use cafm_model::{LandmarkScheme, MorphableModel};
 use common::*;
 use proptest::prelude::*;
-use proptest::test_runner::{Config, RngSeed};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
@@ -23,15 +22,6 @@ fn paper() -> FitOptions {
     FitOptions {
         method: Method::Paper,
         ..exact()
-    }
-}
-
-fn config(cases: u32) -> Config {
-    Config {
-        cases,
-        rng_seed: RngSeed::Fixed(0xCAF0),
-        failure_persistence: None,
-        ..Config::default()
     }
 }
 
@@ -63,7 +53,7 @@ fn thirteen(k: usize) -> (MorphableModel, LandmarkScheme) {
 }
 
 proptest! {
-    #![proptest_config(config(48))]
+    #![proptest_config(cafm_testdata::proptest_config(48))]
 
     #[test]
     fn exact_never_above_paper(seed in any::<u64>(), big in any::<bool>()) {
@@ -118,7 +108,7 @@ fn exact_below_truth_in_99_percent() {
 }
 
 proptest! {
-    #![proptest_config(config(12))]
+    #![proptest_config(cafm_testdata::proptest_config(12))]
 
     /// Noise-free landmarks on 300 vertices, λ = 1e-6: α, f, R, t are recovered to within
     /// 10× the predicted first-order bias of the regulariser (plus 1e-9 for the stopping rule).

@@ -117,7 +117,7 @@ fn no_alignment_changes_nothing_and_degenerate_shapes_are_named() {
 }
 
 proptest::proptest! {
-    #![proptest_config(proptest::prelude::ProptestConfig { cases: 64, rng_seed: proptest::test_runner::RngSeed::Fixed(7), ..Default::default() })]
+    #![proptest_config(cafm_testdata::proptest_config(64))]
 
     /// Any similarity (scale 0.5–2, any rotation, translation up to ±15) applied to
     /// a generic cloud is recovered exactly by one Procrustes step.

@@ -11,7 +11,6 @@ use cafm_mesh::{
 };
 use common::{bounds, cube, f32_rounded, glb_json, octahedron, uv_sphere};
 use proptest::prelude::*;
-use proptest::test_runner::RngSeed;
 
 /// Compares bit patterns so `-0.0` vs `0.0` or a 1-ulp change would fail.
 fn assert_bit_equal(got: &TriMesh, want: &TriMesh, what: &str) {
@@ -223,17 +222,8 @@ fn meshes(coord: impl Strategy<Value = f64> + Clone) -> impl Strategy<Value = Tr
     })
 }
 
-fn config() -> ProptestConfig {
-    ProptestConfig {
-        cases: 48,
-        rng_seed: RngSeed::Fixed(0x6361_666d),
-        failure_persistence: None,
-        ..ProptestConfig::default()
-    }
-}
-
 proptest! {
-    #![proptest_config(config())]
+    #![proptest_config(cafm_testdata::proptest_config(48))]
 
     /// Any finite f64 (all exponents, subnormals, signed zeros) survives OBJ and PLY.
     #[test]

@@ -2,16 +2,6 @@
 
 use cafm_model::{Landmark, LandmarkScheme, MorphableModel, Provenance};
 use proptest::prelude::*;
-use proptest::test_runner::{Config, RngSeed};
-
-fn config() -> Config {
-    Config {
-        cases: 48,
-        rng_seed: RngSeed::Fixed(0x5eed_cafe),
-        failure_persistence: None,
-        ..Config::default()
-    }
-}
 
 /// Finite f64 drawn from all bit patterns (subnormals, −0, extremes included).
 fn finite() -> impl Strategy<Value = f64> {
@@ -64,7 +54,7 @@ fn model(n: usize, k: usize) -> impl Strategy<Value = MorphableModel> {
 }
 
 proptest! {
-    #![proptest_config(config())]
+    #![proptest_config(cafm_testdata::proptest_config(48))]
 
     /// Every array survives the model file bit for bit, whatever the float values.
     #[test]

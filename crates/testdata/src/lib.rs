@@ -1,4 +1,5 @@
-//! Test support: the one place tests find outside data, and the one way they skip.
+//! Test support: the one place tests find outside data, the one way they skip, and the one
+//! configuration of the property tests ([`proptest_config`]).
 //!
 //! Outside data reaches tests only through environment variables ([`Data::var`]). When a
 //! variable is unset, [`dir`] returns `None` after writing a `skipping: …` line straight to
@@ -94,4 +95,17 @@ pub fn dirs<const N: usize>(needs: [Data; N], test: &str) -> Option<[PathBuf; N]
 pub fn skip(test: &str, why: &str) {
     // A closed or full stderr must not fail the test that only wanted to say it skipped.
     let _ = writeln!(std::io::stderr().lock(), "skipping: {test}: {why}");
+}
+
+/// The configuration of every property test in the project: `cases` cases drawn by ChaCha
+/// from one fixed seed (the same cases on every machine and every run, so a failure
+/// reproduces), and no failure-persistence files written into the source tree.
+pub fn proptest_config(cases: u32) -> proptest::test_runner::Config {
+    proptest::test_runner::Config {
+        cases,
+        rng_algorithm: proptest::test_runner::RngAlgorithm::ChaCha,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(0x6361_666d),
+        failure_persistence: None,
+        ..proptest::test_runner::Config::default()
+    }
 }
