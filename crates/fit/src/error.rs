@@ -32,16 +32,18 @@ pub enum FitError {
         /// What is wrong.
         message: String,
     },
-    /// λ outside [[`crate::MIN_LAMBDA`], [`crate::MAX_LAMBDA`]] (or not a number).
+    /// λ outside the accepted range (or not a number); see `check_lambda`.
     #[error(
         "λ = {lambda:e} is outside [{min:e}, {max:e}] (below, the fit is indeterminate in \
-         floating point; above, α is 0)",
-        min = crate::MIN_LAMBDA,
-        max = crate::MAX_LAMBDA
+         floating point; above, α is 0)"
     )]
     LambdaOutOfRange {
         /// The λ given.
         lambda: f64,
+        /// The smallest λ accepted, `MIN_LAMBDA`.
+        min: f64,
+        /// The largest λ accepted, `MAX_LAMBDA`.
+        max: f64,
     },
     /// A name that is not one of an option's values (`--method`, `--loss`, …).
     #[error("unknown {what} {name:?} (expected {})", expected.join(", "))]

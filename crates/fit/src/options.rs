@@ -140,7 +140,11 @@ pub fn check_lambda(lambda: f64) -> Result<f64, FitError> {
     if (MIN_LAMBDA..=MAX_LAMBDA).contains(&lambda) {
         Ok(lambda)
     } else {
-        Err(FitError::LambdaOutOfRange { lambda })
+        Err(FitError::LambdaOutOfRange {
+            lambda,
+            min: MIN_LAMBDA,
+            max: MAX_LAMBDA,
+        })
     }
 }
 

@@ -340,11 +340,11 @@ fn invalid_input_gives_typed_errors() {
         let same = |l: f64| l.to_bits() == lambda.to_bits();
         assert!(matches!(
             fitter.fit_with(&good, &opts),
-            Err(FitError::LambdaOutOfRange { lambda: l }) if same(l)
+            Err(FitError::LambdaOutOfRange { lambda: l, .. }) if same(l)
         ));
         assert!(matches!(
             Fitter::new(&model, &scheme, opts),
-            Err(FitError::LambdaOutOfRange { lambda: l }) if same(l)
+            Err(FitError::LambdaOutOfRange { lambda: l, .. }) if same(l)
         ));
     }
     for lambda in [cafm_fit::MIN_LAMBDA, cafm_fit::MAX_LAMBDA] {
