@@ -1,6 +1,8 @@
 //! ARCHITECTURE.md states which crate may depend on what; this test reads its crates table
 //! and its dependency rules (the one place they are written) and checks them against
-//! `cargo metadata`, so the document and the code cannot drift apart.
+//! `cargo metadata`, so the document and the code cannot drift apart. The crates outside the
+//! main workspace (the Python package and the fuzz targets, each its own workspace) are read
+//! with `cargo metadata --no-deps` and checked against their rows too.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
@@ -9,7 +11,10 @@ use std::process::Command;
 use serde_json::Value;
 
 /// The kinds of crate the table may name.
-const KINDS: [&str; 5] = ["pure", "files", "facade", "test", "tool"];
+const KINDS: [&str; 6] = ["pure", "files", "facade", "binding", "test", "tool"];
+
+/// The crates that are their own workspace (they link against Python, or libFuzzer).
+const OUTSIDE_WORKSPACES: [&str; 2] = ["crates/python", "fuzz"];
 
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
@@ -172,6 +177,9 @@ fn metadata() -> Workspace {
             .collect();
         members.insert(name, Member { folder, deps });
     }
+    for folder in OUTSIDE_WORKSPACES {
+        members.extend(outside_members(folder));
+    }
     let mut graph: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
     for node in m["resolve"]["nodes"].as_array().expect("resolve.nodes") {
         let from = names[node["id"].as_str().expect("node id")].clone();
@@ -186,6 +194,42 @@ fn metadata() -> Workspace {
         }
     }
     Workspace { members, graph }
+}
+
+/// The packages of the workspace in `folder` (relative to the repository) and their normal
+/// dependencies, from `cargo metadata --no-deps` (no registry needed).
+fn outside_members(folder: &str) -> BTreeMap<String, Member> {
+    let out = Command::new(env!("CARGO"))
+        .args(["metadata", "--no-deps", "--offline", "--format-version", "1"])
+        .current_dir(root().join(folder))
+        .output()
+        .expect("run cargo metadata");
+    assert!(
+        out.status.success(),
+        "cargo metadata in {folder} failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let m: Value = serde_json::from_slice(&out.stdout).expect("cargo metadata JSON");
+    m["packages"]
+        .as_array()
+        .expect("packages")
+        .iter()
+        .map(|p| {
+            let deps = p["dependencies"]
+                .as_array()
+                .expect("dependencies")
+                .iter()
+                .filter(|d| d["kind"].is_null())
+                .map(|d| d["name"].as_str().expect("dependency name").to_string())
+                .collect();
+            let name = p["name"].as_str().expect("name").to_string();
+            let member = Member {
+                folder: folder.to_string(),
+                deps,
+            };
+            (name, member)
+        })
+        .collect()
 }
 
 /// Every package reachable from `from` through normal dependencies.
