@@ -2,6 +2,8 @@
 //! `cafm::eval` (which documents the measures).
 
 use crate::arg;
+use crate::flags::dataset_error;
+use crate::guard::{add_model, check_output};
 use crate::ui::{errln, outln};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -9,7 +11,8 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use anyhow::Context;
-use cafm::dataset::{InputFormat, LandmarkReader, csv_scheme_from_header};
+use cafm::atomic::Inputs;
+use cafm::dataset::{InputFormat, LandmarkInput, LandmarkReader};
 use cafm::eval::{
     CalibrateOptions, EvalOptions, EvalReport, Normaliser, Sample, calibrate, cross_validate,
     evaluate, read_samples, scheme_json,
@@ -58,16 +61,53 @@ struct Loaded {
     model: MorphableModel,
     scheme: LandmarkScheme,
     noise: Option<LandmarkNoise>,
-    format: InputFormat,
     fit: FitOptions,
     normaliser: Normaliser,
 }
 
-fn load(input: &Input) -> anyhow::Result<Loaded> {
+impl Input {
+    /// What the command reads: the model, the landmark file (or a CAT folder's `.cat` files
+    /// and JPEGs), a scheme file.
+    fn inputs(&self) -> Inputs {
+        let mut inputs = Inputs::new();
+        add_model(&mut inputs, &self.model);
+        if self.landmarks.is_dir() {
+            inputs.dir("landmark input", &self.landmarks, true, &|p| {
+                p.extension().and_then(|e| e.to_str()).is_some_and(|e| {
+                    ["cat", "jpg", "jpeg"]
+                        .iter()
+                        .any(|x| e.eq_ignore_ascii_case(x))
+                })
+            });
+        } else {
+            inputs.file("landmark input", &self.landmarks);
+        }
+        if let Some(s) = &self.scheme {
+            inputs.file("scheme file", Path::new(s));
+        }
+        inputs
+    }
+
+    /// Refuses the outputs (files, or `-` for standard output) that would replace an input.
+    fn check_outputs(&self, outputs: &[(&str, Option<&Path>)]) -> anyhow::Result<()> {
+        let inputs = self.inputs();
+        for (flag, path) in outputs {
+            if let Some(p) = path.filter(|p| *p != Path::new("-")) {
+                check_output(&inputs, flag, p)?;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The model, scheme and options, and the rows: read through the input opened once, so a
+/// pipe is read whole although the format and scheme were taken from its first lines.
+fn load(input: &Input) -> anyhow::Result<(Loaded, LandmarkReader)> {
     let model = MorphableModel::load(&input.model).context("loading the model")?;
+    let mut landmarks = LandmarkInput::open(&input.landmarks).map_err(dataset_error)?;
     let format = match input.format {
         Some(f) => f,
-        None => InputFormat::detect(&input.landmarks)?,
+        None => landmarks.detect().map_err(dataset_error)?,
     };
     let (scheme, noise) = match input.scheme.as_deref().or(format.default_scheme()) {
         Some(name) if !name.ends_with(".json") && !name.ends_with(".toml") => {
@@ -95,7 +135,10 @@ fn load(input: &Input) -> anyhow::Result<Loaded> {
         }
         Some(file) => LandmarkScheme::read_with_noise(Path::new(file), model.vertex_count())?,
         None => (
-            csv_scheme_from_header(&input.landmarks, model.schemes())?.clone(),
+            landmarks
+                .scheme_from_header(model.schemes())
+                .map_err(dataset_error)?
+                .clone(),
             None,
         ),
     };
@@ -105,23 +148,17 @@ fn load(input: &Input) -> anyhow::Result<Loaded> {
         fit.lambda = Some(l);
     }
     let normaliser = Normaliser::parse(&input.normalise)?;
-    Ok(Loaded {
+    let rows = landmarks
+        .reader(format, &scheme, input.image_height)
+        .map_err(dataset_error)?;
+    let loaded = Loaded {
         model,
         scheme,
         noise,
-        format,
         fit,
         normaliser,
-    })
-}
-
-fn rows(input: &Input, l: &Loaded) -> anyhow::Result<LandmarkReader> {
-    Ok(LandmarkReader::open(
-        &input.landmarks,
-        l.format,
-        &l.scheme,
-        input.image_height,
-    )?)
+    };
+    Ok((loaded, rows))
 }
 
 /// Writes `text` to `path` atomically (`crate::write::file`), or to standard output for `-`.
@@ -177,8 +214,11 @@ pub fn run_evaluate(args: EvaluateArgs) -> anyhow::Result<ExitCode> {
     if let Some(k) = args.flag {
         anyhow::ensure!(k.is_finite() && k > 0.0, "--flag must be > 0, got {k}");
     }
-    let l = load(&args.input)?;
-    let reader = rows(&args.input, &l)?;
+    args.input.check_outputs(&[
+        ("--json", args.json.as_deref()),
+        ("--flag-out", args.flag.map(|_| args.flag_out.as_path())),
+    ])?;
+    let (l, reader) = load(&args.input)?;
     let opts = EvalOptions {
         fit: l.fit,
         normaliser: l.normaliser.clone(),
@@ -307,8 +347,12 @@ pub fn run_calibrate(args: CalibrateArgs) -> anyhow::Result<ExitCode> {
             out.display()
         );
     }
-    let l = load(&args.input)?;
-    let samples: Vec<Sample> = read_samples(rows(&args.input, &l)?)?;
+    args.input.check_outputs(&[
+        ("--out", args.out.as_deref()),
+        ("--json", args.json.as_deref()),
+    ])?;
+    let (l, rows) = load(&args.input)?;
+    let samples: Vec<Sample> = read_samples(rows)?;
     let options = CalibrateOptions {
         fit: l.fit,
         normaliser: l.normaliser.clone(),

@@ -5,15 +5,12 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::Context;
-use cafm::dataset::{
-    CAFM_FILES, InputFormat, Job, LANDMARKS_FILE, MESHES_DIR, Outputs, PARAMS_FILE, PROJECTED_FILE,
-    Progress, RunOptions, SUMMARY_FILE, SchemeChoice, Summary,
-};
+use cafm::dataset::{InputFormat, Job, Outputs, Progress, RunOptions, SchemeChoice, Summary};
 use cafm::fit::{DEFAULT_LOSS_SCALE, FitOptions, LossKind, Method};
 use cafm::model::{MorphableModel, SigmaMeaning};
 
 use crate::arg;
-use crate::guard::Inputs;
+use crate::flags::dataset_error;
 use crate::ui::{self, errln};
 
 /// The demo model and landmarks that `cafm-demo` ships.
@@ -63,7 +60,8 @@ pub struct Args {
     /// Algorithm 1 iterations of `--method paper` (at least 1; exact starts from one).
     #[arg(long, default_value_t = 10, value_name = "N", value_parser = arg::at_least_one)]
     iterations: usize,
-    /// Worker threads (at least 1) [default: all cores].
+    /// Worker threads (at least 1; at most one per row and 4 per core) [default: all
+    /// cores].
     #[arg(long, value_name = "N", value_parser = arg::at_least_one)]
     threads: Option<usize>,
     /// Comma list of params, projected, landmarks, cafm, uncertainty (vertex_sigma.npy and
@@ -110,7 +108,7 @@ fn demo(file: &str, what: &str, flag: &str) -> anyhow::Result<PathBuf> {
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     // Option values first: a typo is reported before anything is read.
     let format = args.format;
-    let outputs = args.outputs.parse::<Outputs>()?;
+    let outputs = args.outputs.parse::<Outputs>().map_err(dataset_error)?;
     let (model_path, landmarks) = match (args.model, args.landmarks) {
         (Some(m), Some(l)) => (m, l),
         (Some(m), None) => (m, demo("landmarks.csv", "landmarks", "--landmarks")?),
@@ -129,7 +127,6 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         .as_deref()
         .map_or(SchemeChoice::Default, SchemeChoice::parse);
     let out = args.out.clone().unwrap_or_else(|| PathBuf::from("out"));
-    refuse_outputs_over_inputs(&model_path, &landmarks, &scheme, &out)?;
     let model = MorphableModel::load(&model_path).context("loading the model")?;
     errln!(
         "model: {} ({} vertices, {} components)",
@@ -167,7 +164,8 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         images: args.images,
         group_by: args.group_by,
     };
-    let job = Job::prepare(&model, options)?;
+    // The library refuses an output folder over one of the run's inputs, naming both.
+    let job = Job::prepare(&model, options).map_err(dataset_error)?;
     if job.total_rows() == Some(0) {
         anyhow::bail!("{}: no landmark rows to fit", job.landmarks().display());
     }
@@ -197,7 +195,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     if let Some(bar) = &bar {
         bar.finish_and_clear();
     }
-    let summary = summary?;
+    let summary = summary.map_err(dataset_error)?;
     let landmarks = job_landmarks;
     if summary.rows == 0 {
         anyhow::bail!("{}: no landmark rows to fit", landmarks.display());
@@ -213,44 +211,6 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         }
         Ok(())
     })
-}
-
-/// Refuses a run whose outputs (the files in `out` and the `meshes/` folder it replaces)
-/// would replace one of its inputs: the model, the landmark file or the `.cat` files and
-/// JPEGs of a CAT folder, and a scheme file.
-fn refuse_outputs_over_inputs(
-    model: &Path,
-    landmarks: &Path,
-    scheme: &SchemeChoice,
-    out: &Path,
-) -> anyhow::Result<()> {
-    if out.exists() && !out.is_dir() {
-        anyhow::bail!("--out {}: is a file, not a folder", out.display());
-    }
-    let mut inputs = Inputs::new();
-    inputs.model(model);
-    if landmarks.is_dir() {
-        inputs.dir(landmarks, true, &|p| {
-            p.extension().and_then(|e| e.to_str()).is_some_and(|e| {
-                ["cat", "jpg", "jpeg"]
-                    .iter()
-                    .any(|x| e.eq_ignore_ascii_case(x))
-            })
-        });
-    } else {
-        inputs.file(landmarks);
-    }
-    if let SchemeChoice::File(f) = scheme {
-        inputs.file(f);
-    }
-    let names = [PARAMS_FILE, SUMMARY_FILE, PROJECTED_FILE, LANDMARKS_FILE]
-        .into_iter()
-        .chain(CAFM_FILES);
-    for name in names {
-        inputs.check_output("--out", &out.join(name))?;
-    }
-    inputs.check_replaced_dir("--out", &out.join(MESHES_DIR))?;
-    Ok(())
 }
 
 /// The line that ends a run: rows, how many were fitted and how (`Exact` rows whose

@@ -8,6 +8,7 @@ use clap::{Parser, Subcommand};
 mod arg;
 mod evaluate;
 mod fit_dataset;
+mod flags;
 mod guard;
 mod model_cmds;
 mod render;

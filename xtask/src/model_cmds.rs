@@ -10,7 +10,7 @@ use cafm::learn::{
 };
 use cafm::model::MorphableModel;
 
-use crate::guard::{Inputs, check_extension};
+use crate::guard::{add_model, check_extension, check_output, with_model};
 use crate::ui::{self, outln};
 
 /// What `MeshSet::read_dir` reads: OBJ, PLY, glTF and GLB files directly in the folder.
@@ -97,9 +97,9 @@ pub fn build(args: BuildArgs) -> anyhow::Result<ExitCode> {
         (None, None) => Components::default(),
     };
     check_extension("--out", &args.out, &["cafm"])?;
-    Inputs::new()
-        .dir(&args.meshes, false, &is_mesh_file)
-        .check_output("--out", &args.out)?;
+    let mut inputs = cafm::atomic::Inputs::new();
+    inputs.dir("training mesh", &args.meshes, false, &is_mesh_file);
+    check_output(&inputs, "--out", &args.out)?;
     let set = MeshSet::read_dir(&args.meshes)?;
     let (model, summary) = build_model(
         &set,
@@ -127,12 +127,12 @@ pub fn report(args: ReportArgs) -> anyhow::Result<ExitCode> {
     let json_file = args.json.as_deref().filter(|p| *p != Path::new("-"));
     if let Some(p) = json_file {
         check_extension("--json", p, &["json"])?;
-        let mut inputs = Inputs::new();
-        inputs.model(&args.model);
+        let mut inputs = cafm::atomic::Inputs::new();
+        add_model(&mut inputs, &args.model);
         if let Some(meshes) = &args.meshes {
-            inputs.dir(meshes, false, &is_mesh_file);
+            inputs.dir("training mesh", meshes, false, &is_mesh_file);
         }
-        inputs.check_output("--json", p)?;
+        check_output(&inputs, "--json", p)?;
     }
     let model = MorphableModel::load(&args.model)?;
     let set = args.meshes.as_deref().map(MeshSet::read_dir).transpose()?;
@@ -164,9 +164,7 @@ pub fn report(args: ReportArgs) -> anyhow::Result<ExitCode> {
 /// export-gltf: the mean mesh with one morph target per component (one plausible sd).
 pub fn export(args: ExportArgs) -> anyhow::Result<ExitCode> {
     check_extension("--out", &args.out, &["glb"])?;
-    Inputs::new()
-        .model(&args.model)
-        .check_output("--out", &args.out)?;
+    check_output(&with_model(&args.model), "--out", &args.out)?;
     let model = MorphableModel::load(&args.model)?;
     if let Some(k) = args.components {
         let available = model.component_count();

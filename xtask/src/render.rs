@@ -188,6 +188,7 @@ pub fn model(args: ModelArgs) -> anyhow::Result<ExitCode> {
         args.sigmas.is_finite() && args.sigmas >= 0.0,
         "--sigmas must be a non-negative number"
     );
+    crate::guard::check_output(&crate::guard::with_model(&args.model), "--out", &args.out)?;
     let model = MorphableModel::load(&args.model).context("loading the model")?;
     let std = spread_std(&model, args.spread.as_deref())?;
     let grid = component_grid(&model, args.components, &std, args.sigmas, args.cell)?;
@@ -211,6 +212,9 @@ pub fn mesh(args: MeshArgs) -> anyhow::Result<ExitCode> {
             args.view
         );
     };
+    let mut inputs = cafm::atomic::Inputs::new();
+    inputs.file("mesh", &args.mesh);
+    crate::guard::check_output(&inputs, "--out", &args.out)?;
     let mesh = cafm::mesh::read(&args.mesh)
         .with_context(|| format!("reading the mesh {}", args.mesh.display()))?;
     mesh.validate()

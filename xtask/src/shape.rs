@@ -7,7 +7,7 @@ use anyhow::{Context, bail};
 use cafm::mesh::{self, MeshFormat};
 use cafm::model::{MorphableModel, Spread};
 
-use crate::guard::{Inputs, check_extension};
+use crate::guard::{check_extension, check_output, with_model};
 use crate::ui::{self, errln};
 
 /// Arguments of `shape`.
@@ -46,9 +46,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     } else {
         MeshFormat::from_path(&args.out)?
     };
-    Inputs::new()
-        .model(&args.model)
-        .check_output("--out", &args.out)?;
+    check_output(&with_model(&args.model), "--out", &args.out)?;
     let model = MorphableModel::load(&args.model).context("loading the model")?;
     let alpha = match (&args.alpha, args.sample) {
         (Some(alpha), _) => alpha.clone(),

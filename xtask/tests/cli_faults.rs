@@ -720,8 +720,9 @@ impl Drop for Tmpfs {
     }
 }
 
-/// On a full disk every command fails with exit 1 and a message naming the file, the file
-/// it would have replaced is intact, and no temporary is left behind.
+/// On a full disk every command fails with exit 1 and a message naming the file (not the
+/// temporary name it was written under), the file it would have replaced is intact, and no
+/// temporary is left behind.
 #[test]
 fn a_full_disk_is_an_error_naming_the_file_and_the_old_file_survives() {
     let Some(fs) = Tmpfs::mount("64k") else {
@@ -761,6 +762,11 @@ fn a_full_disk_is_an_error_naming_the_file_and_the_old_file_survives() {
         let name = target.file_name().unwrap().to_str().unwrap();
         assert!(err.contains(name), "{args:?}: {err}");
         assert!(err.contains("No space left on device"), "{args:?}: {err}");
+        // The file the user named, never the temporary it was written under (issue 25).
+        assert!(
+            !err.contains(".cafm.partial") && !err.contains("at path"),
+            "{args:?}: {err}"
+        );
         assert_eq!(
             std::fs::read_to_string(target).unwrap(),
             format!("old {name}"),
@@ -999,4 +1005,159 @@ fn landmarks_from_a_pipe_are_read_whole() {
     assert_eq!(status.code(), Some(0), "{err}");
     let params = std::fs::read_to_string(out.join("params.csv")).unwrap();
     assert_eq!(params.lines().count(), 101, "header + 100 demo rows: {err}");
+}
+
+/// Issue 25: `--threads 100000` (or 2³²) on the 100 demo rows started threads without bound
+/// and never finished. The run now caps the workers at the rows and at a few per core, says
+/// so in its description, records what was asked in `summary.json`, and fits every row.
+#[test]
+fn a_huge_thread_count_is_capped_and_said() {
+    let tmp = demo();
+    for asked in ["100000", "4294967296"] {
+        let out = tmp.path().join(format!("out{asked}"));
+        let mut args = fit_args(tmp.path(), &out);
+        args.extend(["--threads".into(), asked.into()]);
+        let o = Command::new(XTASK).args(&args).output().unwrap();
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(0), "{err}");
+        let line = err.lines().find(|l| l.starts_with("fit: ")).unwrap();
+        assert!(
+            line.contains(&format!("({asked} asked, capped at ")),
+            "{line}"
+        );
+        assert!(err.contains("100 rows: 100 fitted"), "{err}");
+        let sum: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+        let threads = sum["timing"]["threads"].as_u64().unwrap();
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get()) as u64;
+        assert!(
+            threads >= 1 && threads <= 4 * cores && threads <= 100,
+            "{threads}"
+        );
+        assert_eq!(sum["timing"]["threads_asked"].to_string(), asked);
+    }
+}
+
+/// Issue 25: a CSV with every field quoted (header included) and one with CR-only line ends
+/// were refused (exit 1); a `.cat` file with a UTF-8 byte-order mark failed its row. Each is
+/// now read as the plain file is: every row fitted, exit 0.
+#[test]
+fn quoted_cr_only_and_bom_inputs_are_read() {
+    let tmp = demo();
+    let d = tmp.path();
+    let text = std::fs::read_to_string(d.join("landmarks.csv")).unwrap();
+    let quoted: String = text
+        .lines()
+        .map(|l| {
+            l.split(',')
+                .map(|f| format!("\"{f}\""))
+                .collect::<Vec<_>>()
+                .join(",")
+                + "\r\n"
+        })
+        .collect();
+    let cases = [
+        ("quoted.csv", quoted.clone()),
+        ("cr.csv", text.replace('\n', "\r")),
+        ("quoted-cr.csv", quoted.replace("\r\n", "\r")),
+    ];
+    for (name, body) in cases {
+        let input = d.join(name);
+        std::fs::write(&input, body).unwrap();
+        let out = d.join(format!("out-{name}"));
+        let mut args = fit_args(d, &out);
+        args[4] = s(&input).to_string();
+        let o = Command::new(XTASK).args(&args).output().unwrap();
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(0), "{name}: {err}");
+        assert!(err.contains("100 rows: 100 fitted"), "{name}: {err}");
+    }
+    // A CAT folder whose one file (the first demo row's points) starts with a byte-order
+    // mark, fitted with the demo model's cat9 scheme.
+    let cats = d.join("cats");
+    std::fs::create_dir(&cats).unwrap();
+    let first: Vec<&str> = text.lines().nth(1).unwrap().split(',').collect();
+    let cat = format!("\u{feff}9 {}\r\n", first[1..19].join(" "));
+    std::fs::write(cats.join("a.jpg.cat"), cat).unwrap();
+    let o = run(&[
+        "fit-dataset",
+        "--model",
+        s(&d.join("model.cafm")),
+        "--landmarks",
+        s(&cats),
+        "--out",
+        s(&d.join("out-cat")),
+        "--outputs",
+        "params",
+    ]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    assert!(err.contains("1 rows: 1 fitted"), "{err}");
+}
+
+/// Outputs of `evaluate`, `calibrate-scheme`, `render-model` and `render-mesh` that would
+/// replace an input are refused like every other command's (issue 25: one guard for all).
+#[test]
+fn every_command_refuses_to_write_over_its_inputs() {
+    let tmp = demo();
+    let d = tmp.path();
+    let (model, landmarks) = (d.join("model.cafm"), d.join("landmarks.csv"));
+    let (m, l) = (s(&model), s(&landmarks));
+    let mesh = d.join("mean.obj");
+    let o = run(&["shape", "--model", m, "--out", s(&mesh)]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let before = |p: &Path| std::fs::read(p).unwrap();
+    let (model_bytes, landmark_bytes, mesh_bytes) =
+        (before(&model), before(&landmarks), before(&mesh));
+    let cases: [(Vec<&str>, &str); 5] = [
+        (
+            vec!["evaluate", "--model", m, "--landmarks", l, "--json", m],
+            "--json",
+        ),
+        (
+            vec![
+                "evaluate",
+                "--model",
+                m,
+                "--landmarks",
+                l,
+                "--flag",
+                "3",
+                "--flag-out",
+                l,
+            ],
+            "--flag-out",
+        ),
+        (
+            vec![
+                "calibrate-scheme",
+                "--model",
+                m,
+                "--landmarks",
+                l,
+                "--folds",
+                "2",
+                "--json",
+                l,
+            ],
+            "--json",
+        ),
+        (vec!["render-model", "--model", m, "--out", m], "--out"),
+        (
+            vec!["render-mesh", "--mesh", s(&mesh), "--out", s(&mesh)],
+            "--out",
+        ),
+    ];
+    for (args, flag) in &cases {
+        let o = run(args);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {err}");
+        assert!(
+            err.contains(&format!("error: {flag} ")) && err.contains("refusing to replace it"),
+            "{args:?}: {err}"
+        );
+    }
+    assert_eq!(before(&model), model_bytes);
+    assert_eq!(before(&landmarks), landmark_bytes);
+    assert_eq!(before(&mesh), mesh_bytes);
 }

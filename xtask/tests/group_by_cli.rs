@@ -76,9 +76,15 @@ fn group_by_refuses_a_missing_column_and_other_formats_with_exit_1() {
         err.contains("grouped.csv") && err.contains("no such column; the header has: image,"),
         "{err}"
     );
+    // The library names no flag; the command line adds the ones the error is about.
+    assert!(err.contains("error: --group-by: "), "{err}");
     let o = fit(dir.path(), &csv, &["--group-by", "cat", "--loss", "cauchy"]);
     assert_eq!(o.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("squared loss"));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("error: --group-by, --loss: ") && err.contains("squared loss"),
+        "{err}"
+    );
     assert!(!dir.path().join("out/params.csv").exists());
 }
 

@@ -1,9 +1,8 @@
-//! Why a file could not be written.
+//! Why a file could not be written, and what was found where it goes.
 
+use std::fmt;
 use std::io;
 use std::path::{Path, PathBuf};
-
-use crate::target::TargetKind;
 
 /// Why a file could not be written. The target is untouched in every case, and the error
 /// names the target (never the temporary file it was being written under).
@@ -82,5 +81,39 @@ impl From<AtomicError> for io::Error {
             AtomicError::NotRegular { .. } => io::ErrorKind::InvalidInput,
         };
         io::Error::new(kind, e)
+    }
+}
+
+/// What a non-regular target is, for the error message.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum TargetKind {
+    /// A symbolic link (dangling or not).
+    Symlink,
+    /// A folder.
+    Directory,
+    /// A named pipe.
+    Fifo,
+    /// A character device such as `/dev/full` or `/dev/null`.
+    CharDevice,
+    /// A block device.
+    BlockDevice,
+    /// A Unix socket.
+    Socket,
+    /// Anything else that is not a regular file.
+    Other,
+}
+
+impl fmt::Display for TargetKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            TargetKind::Symlink => "symbolic link",
+            TargetKind::Directory => "folder",
+            TargetKind::Fifo => "named pipe (FIFO)",
+            TargetKind::CharDevice => "character device",
+            TargetKind::BlockDevice => "block device",
+            TargetKind::Socket => "socket",
+            TargetKind::Other => "special file",
+        })
     }
 }

@@ -39,8 +39,8 @@ pub mod guard;
 mod target;
 mod temp;
 
-pub use error::AtomicError;
+pub use error::{AtomicError, TargetKind};
 pub use file::{AtomicFile, sync_dir, write};
 pub use guard::{Collision, GuardError, Inputs};
-pub use target::{TargetKind, check_target, kind_name};
+pub use target::{check_target, kind_name};
 pub use temp::{TEMP_SUFFIX, is_temp_name, temp_path};

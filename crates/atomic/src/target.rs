@@ -1,46 +1,11 @@
 //! What sits at a path cafm is about to write: a regular file or nothing is fine; anything
 //! else is refused before a byte is written.
 
-use std::fmt;
 use std::fs;
 use std::io;
 use std::path::Path;
 
-use crate::error::AtomicError;
-
-/// What a non-regular target is, for the error message.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-#[non_exhaustive]
-pub enum TargetKind {
-    /// A symbolic link (dangling or not).
-    Symlink,
-    /// A folder.
-    Directory,
-    /// A named pipe.
-    Fifo,
-    /// A character device such as `/dev/full` or `/dev/null`.
-    CharDevice,
-    /// A block device.
-    BlockDevice,
-    /// A Unix socket.
-    Socket,
-    /// Anything else that is not a regular file.
-    Other,
-}
-
-impl fmt::Display for TargetKind {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(match self {
-            TargetKind::Symlink => "symbolic link",
-            TargetKind::Directory => "folder",
-            TargetKind::Fifo => "named pipe (FIFO)",
-            TargetKind::CharDevice => "character device",
-            TargetKind::BlockDevice => "block device",
-            TargetKind::Socket => "socket",
-            TargetKind::Other => "special file",
-        })
-    }
-}
+use crate::error::{AtomicError, TargetKind};
 
 /// Checks that `path` is a regular file or absent, without writing anything. Commands call
 /// this for every output before long work, so a bad `--out` fails at once.

@@ -1,14 +1,31 @@
+//! The errors of a dataset run: [`DatasetError`] (fatal, before anything is written) and
+//! [`RowFailure`] (one row, written to `params.csv` as its `reason`).
+
 use std::fmt;
 use std::path::PathBuf;
 
+use cafm_atomic::GuardError;
 use cafm_fit::FitError;
 use cafm_mesh::MeshError;
 use cafm_model::ModelError;
 
+use crate::format::InputFormat;
+use crate::problems::{ColumnProblem, GroupProblem, HeaderProblem, Occupant};
+use crate::quote::quoted;
+use crate::run_option::RunOption;
+
+/// What the readers expect, shown when a header is not recognised.
+pub(crate) const EXPECTED_HEADERS: &str = "expected a comma-separated UTF-8 header: \
+    `image,<landmark>_x,<landmark>_y,…[,image_height]` (format csv, lower-case landmark \
+    names of the scheme) or the 31 fields `image,x1,y1,…,x15,y15` of format cafm15 \
+    (a header line or directly the first row)";
+
 /// Fatal errors of a dataset run: each stops the run before any output is renamed into place.
 ///
 /// Problems with a single row are not errors of this kind: they become a [`RowFailure`] and the
-/// row is reported as `failed` while the rest is fitted.
+/// row is reported as `failed` while the rest is fitted. The messages speak of options by
+/// their field names ([`RunOption`]); [`DatasetError::options`] says which ones an error is
+/// about, so a command line can name its flags.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum DatasetError {
@@ -20,48 +37,221 @@ pub enum DatasetError {
         /// The underlying error.
         source: std::io::Error,
     },
-    /// A landmark file's header (or a whole input) is unusable.
-    #[error("{path}: {message}")]
-    Input {
-        /// The landmark file or folder.
+    /// A CSV input's first line is not a header the readers know.
+    #[error("{path}: the header was not recognised ({problem}); {EXPECTED_HEADERS}")]
+    HeaderNotRecognised {
+        /// The landmark file.
         path: PathBuf,
-        /// What is wrong, naming the column or field.
-        message: String,
+        /// What was found instead.
+        problem: HeaderProblem,
     },
-    /// The run's options are inconsistent (unknown scheme, bad thread count, …).
-    #[error("invalid options: {message}")]
-    Options {
-        /// What is wrong.
-        message: String,
+    /// A folder was given where a CSV file is read.
+    #[error("{path}: is a folder; a folder is read as format cat9 (*.jpg.cat files)")]
+    IsAFolder {
+        /// The folder.
+        path: PathBuf,
+    },
+    /// A CSV input has a header and nothing else.
+    #[error("{path}: has a header but no rows: nothing to fit")]
+    NoRows {
+        /// The landmark file.
+        path: PathBuf,
+    },
+    /// A `cat9` folder holds no `.cat` file.
+    #[error("{path}: the folder holds no .cat files (searched recursively): nothing to fit")]
+    NoCatFiles {
+        /// The folder.
+        path: PathBuf,
+    },
+    /// A `csv` header's columns do not fit the scheme.
+    #[error("{path}: {problem}")]
+    Column {
+        /// The landmark file.
+        path: PathBuf,
+        /// Which column and what is wrong with it.
+        problem: ColumnProblem,
+    },
+    /// A `csv` header's landmark columns are those of none of the model's schemes.
+    #[error(
+        "{path}: the header's landmark columns{} match none of the model's schemes ({}); \
+         choose the scheme",
+        if *without_group { " (without the group column)" } else { "" },
+        schemes.join(", ")
+    )]
+    NoSchemeMatches {
+        /// The landmark file.
+        path: PathBuf,
+        /// The model's schemes, by name.
+        schemes: Vec<String>,
+        /// Whether the group column was left out of the comparison.
+        without_group: bool,
+    },
+    /// The scheme has more landmarks than the format gives (or none).
+    #[error(
+        "{path}: {format} {} give {given} landmarks; scheme {scheme} has {landmarks}",
+        if *format == InputFormat::Cat9 { "files" } else { "rows" }
+    )]
+    SchemeDoesNotFit {
+        /// The landmark input.
+        path: PathBuf,
+        /// Its format.
+        format: InputFormat,
+        /// Landmarks per row of the format.
+        given: usize,
+        /// The scheme's name.
+        scheme: String,
+        /// The scheme's landmark count.
+        landmarks: usize,
+    },
+    /// A file with the project's csv header read as `cafm15`.
+    #[error(
+        "{path}: the header names the project's csv columns ({header}), which do not fit the \
+         format cafm15 (31 fields: image and 15 x,y pairs); read it as format csv, or let the \
+         format be detected"
+    )]
+    CsvHeaderAsCafm15 {
+        /// The landmark file.
+        path: PathBuf,
+        /// The header's first 120 characters.
+        header: String,
+    },
+    /// A CSV field is not UTF-8.
+    #[error("{path}: line {line}: field {field} is not UTF-8")]
+    NotUtf8 {
+        /// The landmark file.
+        path: PathBuf,
+        /// 1-based line.
+        line: u64,
+        /// 1-based field.
+        field: usize,
+    },
+    /// The CSV parser gave up on the input.
+    #[error("{path}: {}malformed CSV ({detail})", line.map(|l| format!("line {l}: ")).unwrap_or_default())]
+    MalformedCsv {
+        /// The landmark file.
+        path: PathBuf,
+        /// 1-based line, when known.
+        line: Option<u64>,
+        /// The parser's account.
+        detail: String,
+    },
+    /// `cat9` asked of a reader of one byte stream ([`crate::LandmarkReader::from_bytes`]).
+    #[error(
+        "invalid options: format cat9 is a folder of .cat files, not one byte stream; use \
+         InputRow::from_cat9_bytes"
+    )]
+    Cat9NotAByteStream,
+    /// A format name that is not one of [`InputFormat::NAMES`].
+    #[error("invalid options: unknown format {} (expected {})", quoted(name), InputFormat::NAMES.join(", "))]
+    UnknownFormat {
+        /// The name given.
+        name: String,
+    },
+    /// An `outputs` item that is not one of the outputs.
+    #[error(
+        "invalid options: unknown output {} (expected params, projected, landmarks, cafm, \
+         uncertainty, meshes-obj, meshes-ply, meshes-glb or overlays)",
+        quoted(name)
+    )]
+    UnknownOutput {
+        /// The item given.
+        name: String,
+    },
+    /// Two mesh formats asked for.
+    #[error("invalid options: only one meshes-* output may be chosen")]
+    TwoMeshOutputs,
+    /// The `overlays` output of a build without the feature `overlays`.
+    #[error("invalid options: the overlays output needs cafm-dataset's feature `overlays`")]
+    OverlaysNotBuilt,
+    /// The model has no scheme of that name.
+    #[error(
+        "invalid options: the model has no landmark scheme {} (it has: {})",
+        quoted(name),
+        available.join(", ")
+    )]
+    UnknownScheme {
+        /// The name asked for.
+        name: String,
+        /// The model's schemes.
+        available: Vec<String>,
+    },
+    /// `image_height` is not a positive number.
+    #[error("invalid options: image_height must be a positive number, got {value}")]
+    ImageHeight {
+        /// The value given.
+        value: f64,
+    },
+    /// `threads` is 0.
+    #[error("invalid options: threads must be at least 1")]
+    NoThreads,
+    /// The worker threads could not be started.
+    #[error("cannot start {threads} worker threads: {source}")]
+    ThreadPool {
+        /// How many were asked of the system.
+        threads: usize,
+        /// Why they did not start.
+        source: rayon::ThreadPoolBuildError,
+    },
+    /// A grouped run's reader gave fewer rows than the file has records (a bug).
+    #[error("{path}: line {line}: the reader lost a row")]
+    RowsLost {
+        /// The landmark file.
+        path: PathBuf,
+        /// The line of the record without a row.
+        line: u64,
+    },
+    /// A worker thread stopped before handing back its rows.
+    #[error("a worker thread stopped")]
+    WorkerStopped,
+    /// A `group_by` run cannot be done as asked.
+    #[error("{path}: {problem}")]
+    Group {
+        /// The landmark input.
+        path: PathBuf,
+        /// What stands in the way.
+        problem: GroupProblem,
+    },
+    /// Synthetic rows were asked with a noise that is not a finite number.
+    #[error("invalid options: the synthetic rows' noise_px must be finite, got {noise_px}")]
+    SyntheticNoise {
+        /// The noise given.
+        noise_px: f64,
+    },
+    /// Synthetic rows cannot be written in that format for that scheme.
+    #[error("invalid options: cannot write synthetic rows as {format} for scheme {scheme}")]
+    SyntheticFormat {
+        /// The format asked for.
+        format: InputFormat,
+        /// The scheme's name.
+        scheme: String,
     },
     /// Another run holds the output folder's lock (`.cafm.lock`); this run refuses rather than
     /// wait, so the two never mix their outputs.
     #[error(
-        "{path}: another fit-dataset run is writing to this folder (it holds {path}/.cafm.lock); \
-         wait for it to finish or choose another --out"
+        "{path}: another run is writing to this folder (it holds {path}/.cafm.lock); wait for \
+         it to finish or choose another output folder"
     )]
     Locked {
         /// The output folder.
         path: PathBuf,
     },
     /// Something that is not one of cafm's outputs sits where an output goes.
-    #[error("{path}: {message}; refusing to replace it")]
+    #[error("{path}: is not {expected}; refusing to replace it")]
     OutputOccupied {
         /// The path in the output folder.
         path: PathBuf,
-        /// What is there and what was expected.
-        message: String,
+        /// What was expected there.
+        expected: Occupant,
+    },
+    /// The output folder exists and is not a folder (a file, a device such as `/dev/full`).
+    #[error("{path}: is not a folder; the outputs are written into a folder")]
+    OutputNotAFolder {
+        /// The path given as the output folder.
+        path: PathBuf,
     },
     /// The output folder is, or would overwrite, one of the run's inputs.
-    #[error("--out {out}: {input}: {message}; choose another output folder")]
-    OutputIsInput {
-        /// The output folder.
-        out: PathBuf,
-        /// The input.
-        input: PathBuf,
-        /// Which input and how it collides.
-        message: String,
-    },
+    #[error("{0}; choose another output folder")]
+    OutputIsInput(#[from] GuardError),
     /// The disk holding the output folder has less free space than the outputs need.
     #[error(
         "{path}: the outputs need about {needed} bytes ({needed_h}) but only {available} bytes \
@@ -76,6 +266,17 @@ pub enum DatasetError {
         needed: u64,
         /// Free space for this user, plus what leftovers of a killed run would free.
         available: u64,
+    },
+    /// An overlay or the contact sheet could not be drawn.
+    #[cfg(feature = "overlays")]
+    #[error("{path}: {what} not drawn: {source}")]
+    Render {
+        /// The picture's file.
+        path: PathBuf,
+        /// `overlay` or `contact sheet`.
+        what: &'static str,
+        /// Why.
+        source: cafm_render::RenderError,
     },
     /// The model or a scheme is unusable.
     #[error(transparent)]
@@ -93,6 +294,54 @@ impl DatasetError {
         Self::Io {
             path: path.into(),
             source,
+        }
+    }
+
+    /// The options the error is about (empty when it is about a file's content, the model,
+    /// …): what a user would change to get past it.
+    pub fn options(&self) -> &'static [RunOption] {
+        use RunOption as O;
+        match self {
+            Self::NoSchemeMatches { .. }
+            | Self::SchemeDoesNotFit { .. }
+            | Self::UnknownScheme { .. } => &[O::Scheme],
+            Self::CsvHeaderAsCafm15 { .. }
+            | Self::Cat9NotAByteStream
+            | Self::UnknownFormat { .. } => &[O::Format],
+            Self::UnknownOutput { .. } | Self::TwoMeshOutputs | Self::OverlaysNotBuilt => {
+                &[O::Outputs]
+            }
+            Self::ImageHeight { .. } => &[O::ImageHeight],
+            Self::NoThreads | Self::ThreadPool { .. } => &[O::Threads],
+            Self::Group { problem, .. } => problem.options(),
+            Self::Locked { .. }
+            | Self::OutputOccupied { .. }
+            | Self::OutputNotAFolder { .. }
+            | Self::OutputIsInput(_)
+            | Self::DiskSpace { .. } => &[O::Out],
+            _ => &[],
+        }
+    }
+
+    /// The same error with the paths of outputs shown as `f` maps them (a file staged in a
+    /// run's generation folder is shown under the name the user asked for).
+    pub(crate) fn map_output_path(self, f: impl Fn(PathBuf) -> PathBuf) -> Self {
+        match self {
+            Self::Io { path, source } => Self::Io {
+                path: f(path),
+                source,
+            },
+            Self::OutputOccupied { path, expected } => Self::OutputOccupied {
+                path: f(path),
+                expected,
+            },
+            #[cfg(feature = "overlays")]
+            Self::Render { path, what, source } => Self::Render {
+                path: f(path),
+                what,
+                source,
+            },
+            other => other,
         }
     }
 }

@@ -8,7 +8,7 @@ use cafm_mesh::{MeshFormat, TriMesh};
 use cafm_model::MorphableModel;
 
 use crate::error::{DatasetError, human_bytes};
-use crate::output::{
+use crate::names::{
     CAFM_FILES, LANDMARKS_FILE, MESHES_DIR, OVERLAYS_DIR, PARAMS_FILE, PROJECTED_FILE,
     SUMMARY_FILE, VERTEX_SIGMA_FILE,
 };
@@ -107,7 +107,7 @@ pub(crate) fn estimate_csv_rows(path: &Path) -> Option<u64> {
 pub(crate) fn estimate(
     model: &MorphableModel,
     scheme_len: usize,
-    outputs: &crate::Outputs,
+    outputs: &crate::options::Outputs,
     rows: u64,
     rows_exact: bool,
 ) -> OutputEstimate {
@@ -206,7 +206,7 @@ pub(crate) fn available_space(dir: &Path) -> std::io::Result<u64> {
 pub(crate) fn check_space(
     model: &MorphableModel,
     scheme_len: usize,
-    outputs: &crate::Outputs,
+    outputs: &crate::options::Outputs,
     rows: Option<u64>,
     landmarks: &Path,
     out: &Path,

@@ -27,43 +27,17 @@
 //! one (`.cafm-gen-RUN`), and the temporary names of cafm's earlier layout
 //! (`.params.csv.XXXXXX.partial`, `.meshes.XXXXXX.old`, …). Nothing else is touched.
 
-use std::ffi::{OsStr, OsString};
+use std::ffi::OsString;
 use std::fs::{self, File, OpenOptions};
-use std::io::{self, Write as _};
-use std::path::{Component, Path, PathBuf};
+use std::io;
+use std::path::{Path, PathBuf};
 
 use crate::error::DatasetError;
-use crate::output::{
-    CAFM_FILES, LANDMARKS_FILE, MESHES_DIR, OVERLAYS_DIR, PARAMS_FILE, PROJECTED_FILE,
-    SUMMARY_FILE, VERTEX_SIGMA_FILE,
+use crate::failpoint::Failpoint;
+use crate::names::{
+    CURRENT_LINK, GENERATION_PREFIX, LOCK_FILE, generation_run, is_dir_output, is_output_name,
 };
-
-/// The lock file in an output folder.
-pub const LOCK_FILE: &str = ".cafm.lock";
-/// The symlink naming the current generation.
-pub const CURRENT_LINK: &str = "current";
-/// Generation folders are named `.cafm-gen-RUN`.
-pub const GENERATION_PREFIX: &str = ".cafm-gen-";
-/// Test hook: with `CAFM_FAILPOINT_RENAME=N` the process exits with [`FAILPOINT_EXIT`] just
-/// before the Nth rename, link or removal of the commit (counted from 1), as a kill would.
-pub const FAILPOINT_VAR: &str = "CAFM_FAILPOINT_RENAME";
-/// The exit code of a process stopped by [`FAILPOINT_VAR`].
-pub const FAILPOINT_EXIT: i32 = 86;
-
-/// Every top-level name a run can publish.
-fn is_output_name(name: &str) -> bool {
-    [
-        PARAMS_FILE,
-        SUMMARY_FILE,
-        PROJECTED_FILE,
-        LANDMARKS_FILE,
-        MESHES_DIR,
-        OVERLAYS_DIR,
-        VERTEX_SIGMA_FILE,
-    ]
-    .contains(&name)
-        || CAFM_FILES.contains(&name)
-}
+use crate::problems::Occupant;
 
 /// The next run id of `out`: one more than the largest generation there (1 in a fresh
 /// folder). Called under the lock after the clean-up, so it is unique in the folder; it does
@@ -78,51 +52,6 @@ pub(crate) fn next_run_id(out: &Path) -> String {
         })
         .unwrap_or(0);
     (last + 1).to_string()
-}
-
-fn is_run_id(s: &str) -> bool {
-    !s.is_empty() && s.len() <= 20 && s.bytes().all(|b| b.is_ascii_digit())
-}
-
-/// The run id of a generation folder's name (complete, or `….cafm.partial` while being
-/// written), if it is one.
-fn generation_run(name: &OsStr) -> Option<&str> {
-    let run = name.to_str()?.strip_prefix(GENERATION_PREFIX)?;
-    let run = run.strip_suffix(cafm_atomic::TEMP_SUFFIX).unwrap_or(run);
-    is_run_id(run).then_some(run)
-}
-
-/// Counts the commit's steps and stops the process at the one [`FAILPOINT_VAR`] names.
-#[derive(Debug)]
-pub(crate) struct Failpoint {
-    at: Option<u64>,
-    step: u64,
-}
-
-impl Failpoint {
-    /// Reads [`FAILPOINT_VAR`]; honoured only by the commit code.
-    pub(crate) fn from_env() -> Self {
-        Self {
-            at: std::env::var(FAILPOINT_VAR)
-                .ok()
-                .and_then(|v| v.trim().parse().ok()),
-            step: 0,
-        }
-    }
-
-    /// Called before each step; exits like a kill (no destructors, no cleanup) at the chosen one.
-    pub(crate) fn step(&mut self, what: &Path) {
-        self.step += 1;
-        if self.at == Some(self.step) {
-            let _ = writeln!(
-                io::stderr().lock(),
-                "{FAILPOINT_VAR}={}: stopping before {}",
-                self.step,
-                what.display()
-            );
-            std::process::exit(FAILPOINT_EXIT);
-        }
-    }
 }
 
 /// The exclusive lock on an output folder, released when dropped (or when the process dies).
@@ -245,11 +174,6 @@ enum Slot {
     Legacy,
 }
 
-/// Outputs that are folders.
-fn is_dir_output(name: &str) -> bool {
-    name == MESHES_DIR || name == OVERLAYS_DIR
-}
-
 fn slot(out: &Path, name: &str) -> Result<Slot, DatasetError> {
     let path = out.join(name);
     let meta = match fs::symlink_metadata(&path) {
@@ -267,15 +191,10 @@ fn slot(out: &Path, name: &str) -> Result<Slot, DatasetError> {
     }
     Err(DatasetError::OutputOccupied {
         path,
-        message: format!(
-            "is not an output cafm made (expected absent, a symlink to {} or a regular {})",
-            link_target(name).display(),
-            if is_dir_output(name) {
-                "folder"
-            } else {
-                "file"
-            }
-        ),
+        expected: Occupant::Output {
+            link: link_target(name),
+            folder: is_dir_output(name),
+        },
     })
 }
 
@@ -291,9 +210,7 @@ pub(crate) fn check_layout(out: &Path, names: &[&str]) -> Result<(), DatasetErro
         Ok(_) => {
             return Err(DatasetError::OutputOccupied {
                 path: cur,
-                message: format!(
-                    "is not cafm's link to the current generation (a symlink to {GENERATION_PREFIX}RUN)"
-                ),
+                expected: Occupant::CurrentLink,
             });
         }
     }
@@ -301,20 +218,6 @@ pub(crate) fn check_layout(out: &Path, names: &[&str]) -> Result<(), DatasetErro
         slot(out, name)?;
     }
     Ok(())
-}
-
-/// A random `.NAME.XXXXXX.cafm.partial` path in `dir` that does not exist yet.
-fn temp_path(dir: &Path, name: &str) -> PathBuf {
-    const ALNUM: &[u8] = b"abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789";
-    loop {
-        let random: String = (0..6)
-            .map(|_| ALNUM[rand::random_range(0..ALNUM.len())] as char)
-            .collect();
-        let p = dir.join(format!(".{name}.{random}{}", cafm_atomic::TEMP_SUFFIX));
-        if fs::symlink_metadata(&p).is_err() {
-            return p;
-        }
-    }
 }
 
 fn symlink(target: &Path, link: &Path, dir: bool) -> io::Result<()> {
@@ -342,7 +245,7 @@ fn place_link(
     fp: &mut Failpoint,
 ) -> Result<(), DatasetError> {
     let path = out.join(name);
-    let tmp = temp_path(out, name);
+    let tmp = cafm_atomic::temp_path(out, name);
     symlink(target, &tmp, dir).map_err(|e| DatasetError::io(&path, e))?;
     fp.step(&path);
     fs::rename(&tmp, &path).map_err(|e| {
@@ -433,7 +336,7 @@ impl Generation {
             let path = out.join(name);
             if dir {
                 // A folder cannot be renamed over: move it aside under a temporary name.
-                let aside = temp_path(&out, name);
+                let aside = cafm_atomic::temp_path(&out, name);
                 fp.step(&path);
                 if fs::rename(&path, &aside).is_err() {
                     continue;
@@ -471,180 +374,17 @@ impl Drop for Generation {
     }
 }
 
-/// `path` made absolute and free of `.`/`..` and symlinks as far as it exists.
-fn canonical_lenient(path: &Path) -> PathBuf {
-    if let Ok(p) = fs::canonicalize(path) {
-        return p;
-    }
-    let mut rest = Vec::new();
-    let mut p = path;
-    loop {
-        match (p.parent(), p.file_name()) {
-            (Some(parent), Some(name)) => {
-                rest.push(name.to_os_string());
-                p = parent;
-                let base = if p.as_os_str().is_empty() {
-                    Path::new(".")
-                } else {
-                    p
-                };
-                if let Ok(mut c) = fs::canonicalize(base) {
-                    c.extend(rest.iter().rev());
-                    return c;
-                }
-            }
-            _ => return path.to_path_buf(),
-        }
-    }
-}
-
-#[cfg(unix)]
-fn same_file(a: &fs::Metadata, b: &fs::Metadata) -> bool {
-    use std::os::unix::fs::MetadataExt;
-    a.dev() == b.dev() && a.ino() == b.ino()
-}
-
-#[cfg(not(unix))]
-fn same_file(_: &fs::Metadata, _: &fs::Metadata) -> bool {
-    false
-}
-
-/// Refuses an output folder that is one of the run's inputs or would replace one: `out`
-/// itself, any output path (through links, generations, `current`, the lock file), or the
-/// same file (device and inode) as an existing output.
-///
-/// Also refuses an `out` that exists and is not a folder (a file, a device such as
-/// `/dev/full`, a FIFO): `--out` names the output folder.
-pub(crate) fn check_not_inputs(out: &Path, inputs: &[(&str, &Path)]) -> Result<(), DatasetError> {
-    let out_c = canonical_lenient(out);
-    // Existing outputs, resolved (a hard link to an input is the same inode).
-    let mut outputs: Vec<fs::Metadata> = Vec::new();
-    if let Ok(entries) = fs::read_dir(out) {
-        for e in entries.flatten() {
-            let name = e.file_name();
-            let n = name.to_str().unwrap_or("");
-            if (is_output_name(n) || n == CURRENT_LINK || generation_run(&name).is_some())
-                && let Ok(m) = fs::metadata(e.path())
-            {
-                outputs.push(m);
-            }
-        }
-    }
-    for &(what, input) in inputs {
-        let input_c = canonical_lenient(input);
-        let refuse = |why: &str| DatasetError::OutputIsInput {
-            out: out.to_path_buf(),
-            input: input.to_path_buf(),
-            message: format!("the {what} {why}"),
-        };
-        if input_c == out_c {
-            return Err(refuse("is the output folder"));
-        }
-        if let Ok(rel) = input_c.strip_prefix(&out_c)
-            && let Some(Component::Normal(first)) = rel.components().next()
-        {
-            let f = first.to_str().unwrap_or("");
-            if is_output_name(f)
-                || f == CURRENT_LINK
-                || f == LOCK_FILE
-                || generation_run(first).is_some()
-                || cafm_atomic::is_temp_name(first)
-            {
-                return Err(refuse("is one of the outputs, which the run replaces"));
-            }
-        }
-        if let Ok(m) = fs::metadata(input)
-            && outputs.iter().any(|o| same_file(o, &m))
-        {
-            return Err(refuse("is the same file as one of the outputs"));
-        }
-    }
-    // After the input checks: `--out` at an input is better said as such.
-    if let Ok(meta) = fs::metadata(out)
-        && !meta.is_dir()
-    {
-        return Err(DatasetError::OutputOccupied {
-            path: out.to_path_buf(),
-            message: "is not a folder (--out names the folder the outputs go to)".into(),
-        });
-    }
-    Ok(())
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
-    fn legacy_and_generation_names_are_recognised_and_nothing_else() {
+    fn legacy_names_are_recognised_and_nothing_else() {
         assert!(is_legacy_temp_name(".params.csv.AbC123.partial"));
         assert!(is_legacy_temp_name(".meshes.AbC123.old"));
         assert!(is_legacy_temp_name(".Scaler.npy.000000.partial"));
         assert!(!is_legacy_temp_name(".notes.txt.AbC123.partial"));
         assert!(!is_legacy_temp_name(".params.csv.AbC12.partial"));
         assert!(!is_legacy_temp_name("params.csv"));
-        assert_eq!(generation_run(OsStr::new(".cafm-gen-17")), Some("17"));
-        assert_eq!(
-            generation_run(OsStr::new(".cafm-gen-3.cafm.partial")),
-            Some("3")
-        );
-        assert!(generation_run(OsStr::new(".cafm-gen-3.partial")).is_none());
-        assert!(generation_run(OsStr::new(".cafm-gen-1a")).is_none());
-        assert!(generation_run(OsStr::new(".cafm-gen-")).is_none());
-        assert!(generation_run(OsStr::new(".cafm-gen-x y")).is_none());
-        assert!(generation_run(OsStr::new("cafm-gen-1")).is_none());
-    }
-}
-
-/// One run's hold on its output folder, from the lock to the flip: [`Commit::begin`] before
-/// the first byte, [`Commit::finish`] after the last row.
-#[derive(Debug)]
-pub(crate) struct Commit {
-    run: String,
-    generation: Generation,
-    failpoint: Failpoint,
-    // Declared last: released after the generation is published or removed.
-    _lock: OutLock,
-}
-
-impl Commit {
-    /// Locks `out` (refusing if another run holds it), checks that each of `names` (the
-    /// outputs this run publishes) can go there, removes what killed runs left, and creates
-    /// this run's generation folder.
-    pub(crate) fn begin(out: &Path, names: &[String]) -> Result<Self, DatasetError> {
-        let lock = lock(out)?;
-        let plain: Vec<&str> = names.iter().map(|n| n.trim_end_matches('/')).collect();
-        check_layout(out, &plain)?;
-        clean_leftovers(out)?;
-        let run = next_run_id(out);
-        let generation = Generation::create(out, &run)?;
-        Ok(Self {
-            run,
-            generation,
-            failpoint: Failpoint::from_env(),
-            _lock: lock,
-        })
-    }
-
-    /// The run id (`summary.json`'s `run`; the generation is `.cafm-gen-RUN`).
-    pub(crate) fn run(&self) -> &str {
-        &self.run
-    }
-
-    /// The folder the outputs are written to.
-    pub(crate) fn dir(&self) -> &Path {
-        self.generation.dir()
-    }
-
-    /// Finishes the files (`summary` gets the published names and returns `summary.json`'s
-    /// bytes) and publishes the generation; returns the names.
-    pub(crate) fn finish(
-        mut self,
-        writers: crate::output::Writers,
-        summary: impl FnOnce(&[String]) -> Vec<u8>,
-    ) -> Result<Vec<String>, DatasetError> {
-        let names = writers.commit(summary, &mut self.failpoint)?;
-        self.generation.publish(&names, &mut self.failpoint)?;
-        Ok(names)
     }
 }

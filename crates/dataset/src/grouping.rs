@@ -1,4 +1,4 @@
-//! `--group-by COLUMN` ([`crate::RunOptions::group_by`]): rows of a `csv` input that share
+//! Grouped runs ([`crate::RunOptions::group_by`]): rows of a `csv` input that share
 //! the column's value are one object seen in several photos, fitted with one α and a camera
 //! each (`cafm_fit::Fitter::fit_group`: eq. 8 summed over the images, λ counted once).
 //!
@@ -20,7 +20,8 @@ use std::sync::Arc;
 use cafm_model::LandmarkScheme;
 
 use crate::error::{DatasetError, RowFailure};
-use crate::input::{HeightSource, InputFormat, InputRow, LandmarkReader, csv_landmark_columns};
+use crate::input::{HeightSource, InputFormat, InputRow, LandmarkReader, line_ends};
+use crate::problems::GroupProblem;
 
 /// The most rows a `--group-by` run reads (it holds them all in memory).
 pub const MAX_GROUPED_ROWS: usize = 200_000;
@@ -41,10 +42,10 @@ pub(crate) struct GroupedInput {
     pub(crate) groups: Vec<Vec<usize>>,
 }
 
-fn input_err(path: &Path, message: String) -> DatasetError {
-    DatasetError::Input {
+fn group_err(path: &Path, problem: GroupProblem) -> DatasetError {
+    DatasetError::Group {
         path: path.to_path_buf(),
-        message,
+        problem,
     }
 }
 
@@ -81,53 +82,40 @@ pub(crate) fn scheme_from_header<'a>(
     group: usize,
     schemes: &'a [LandmarkScheme],
 ) -> Result<&'a LandmarkScheme, DatasetError> {
-    let mut cols: Vec<&str> = header
+    let columns = header
         .iter()
         .enumerate()
-        .filter(|&(i, h)| i != group && h != "image" && h != "image_height")
-        .map(|(_, h)| h.as_str())
-        .collect();
-    cols.sort_unstable();
-    for scheme in schemes {
-        let mut want = csv_landmark_columns(scheme);
-        want.sort_unstable();
-        if want.iter().map(String::as_str).eq(cols.iter().copied()) {
-            return Ok(scheme);
-        }
-    }
-    let names: Vec<&str> = schemes.iter().map(|s| s.name.as_str()).collect();
-    Err(input_err(
-        path,
-        format!(
-            "the header's landmark columns (without the group column) match none of the \
-             model's schemes ({}); pass --scheme",
-            names.join(", ")
-        ),
-    ))
+        .filter(|&(i, _)| i != group)
+        .map(|(_, h)| h.as_str());
+    crate::input::scheme_matching(path, columns, schemes, true)
 }
 
-fn raw_reader(path: &Path) -> Result<csv::Reader<std::fs::File>, DatasetError> {
+/// The records of the regular file `path`, line ends as [`line_ends`] makes them.
+fn raw_reader(path: &Path) -> Result<csv::Reader<impl std::io::Read>, DatasetError> {
     let meta = std::fs::metadata(path).map_err(|e| DatasetError::io(path, e))?;
     if !meta.is_file() {
-        return Err(input_err(
+        return Err(group_err(
             path,
-            format!(
-                "is {}; --group-by reads the whole input first and needs a regular csv file",
-                cafm_atomic::kind_name(&meta)
-            ),
+            GroupProblem::NotARegularFile {
+                kind: cafm_atomic::kind_name(&meta),
+            },
         ));
     }
     let file = std::fs::File::open(path).map_err(|e| DatasetError::io(path, e))?;
     Ok(csv::ReaderBuilder::new()
         .has_headers(false)
         .flexible(true)
-        .from_reader(file))
+        .from_reader(line_ends(file)))
 }
 
 fn csv_failure(path: &Path, e: csv::Error) -> DatasetError {
     match e.into_kind() {
         csv::ErrorKind::Io(source) => DatasetError::io(path, source),
-        other => input_err(path, format!("malformed CSV ({other:?})")),
+        other => DatasetError::MalformedCsv {
+            path: path.to_path_buf(),
+            line: None,
+            detail: format!("{other:?}"),
+        },
     }
 }
 
@@ -139,13 +127,7 @@ pub(crate) fn group_column(
     column: &str,
 ) -> Result<(Vec<String>, usize), DatasetError> {
     if format != InputFormat::Csv {
-        return Err(DatasetError::Options {
-            message: format!(
-                "--group-by needs the project's csv input (a column naming each row's group); \
-                 {} input is {format}, whose rows carry no such column",
-                path.display()
-            ),
-        });
+        return Err(group_err(path, GroupProblem::NotCsv { format }));
     }
     let mut csv = raw_reader(path)?;
     let mut first = csv::ByteRecord::new();
@@ -153,7 +135,10 @@ pub(crate) fn group_column(
         .read_byte_record(&mut first)
         .map_err(|e| csv_failure(path, e))?
     {
-        return Err(input_err(path, "the file is empty".into()));
+        return Err(DatasetError::HeaderNotRecognised {
+            path: path.to_path_buf(),
+            problem: crate::problems::HeaderProblem::Empty,
+        });
     }
     let mut header: Vec<String> = first.iter().map(text).collect();
     if let Some(h) = header.first_mut() {
@@ -161,19 +146,19 @@ pub(crate) fn group_column(
         *h = h.trim_start_matches('\u{feff}').to_string();
     }
     match header.iter().position(|h| h == column) {
-        Some(_) if column == "image" || column == "image_height" => Err(DatasetError::Options {
-            message: format!(
-                "--group-by {column:?}: that column is read as the row's {column}; name a \
-                 column of its own"
-            ),
-        }),
-        Some(i) => Ok((header, i)),
-        None => Err(input_err(
+        Some(_) if column == "image" || column == "image_height" => Err(group_err(
             path,
-            format!(
-                "--group-by {column:?}: no such column; the header has: {}",
-                header.join(", ")
-            ),
+            GroupProblem::ReservedColumn {
+                column: column.to_string(),
+            },
+        )),
+        Some(i) => Ok((header, i)),
+        None => Err(group_err(
+            path,
+            GroupProblem::NoSuchColumn {
+                column: column.to_string(),
+                header,
+            },
         )),
     }
 }
@@ -192,7 +177,10 @@ pub(crate) fn read_grouped(
         .read_byte_record(&mut header)
         .map_err(|e| csv_failure(path, e))?
     {
-        return Err(input_err(path, "the file is empty".into()));
+        return Err(DatasetError::HeaderNotRecognised {
+            path: path.to_path_buf(),
+            problem: crate::problems::HeaderProblem::Empty,
+        });
     }
     let width = header.len();
     let image_col = header.iter().position(|h| text(h) == "image");
@@ -207,13 +195,11 @@ pub(crate) fn read_grouped(
             .map_err(|e| csv_failure(path, e))?;
         if more {
             if rows.len() + batch.len() >= MAX_GROUPED_ROWS {
-                return Err(input_err(
+                return Err(group_err(
                     path,
-                    format!(
-                        "--group-by holds the whole input in memory and reads at most \
-                         {MAX_GROUPED_ROWS} rows; this file has more (split it so that each \
-                         group's rows are in one file)"
-                    ),
+                    GroupProblem::TooManyRows {
+                        limit: MAX_GROUPED_ROWS,
+                    },
                 ));
             }
             batch.push(record.clone());
@@ -239,10 +225,9 @@ pub(crate) fn read_grouped(
         }
     }
     if rows.is_empty() {
-        return Err(input_err(
-            path,
-            "has a header but no rows: nothing to fit".into(),
-        ));
+        return Err(DatasetError::NoRows {
+            path: path.to_path_buf(),
+        });
     }
     let mut groups: Vec<Vec<usize>> = Vec::new();
     let mut by_key: HashMap<&str, usize> = HashMap::new();
@@ -256,13 +241,13 @@ pub(crate) fn read_grouped(
             groups.len() - 1
         });
         if groups[g].len() == MAX_GROUP_IMAGES {
-            return Err(input_err(
+            return Err(group_err(
                 path,
-                format!(
-                    "line {}: group {key:?} has more than {MAX_GROUP_IMAGES} rows (is the \
-                     --group-by column the right one?)",
-                    rows[i].line
-                ),
+                GroupProblem::GroupTooLarge {
+                    line: rows[i].line,
+                    key: key.clone(),
+                    limit: MAX_GROUP_IMAGES,
+                },
             ));
         }
         groups[g].push(i);
@@ -294,7 +279,7 @@ fn parse_batch(
     let mut w = csv::WriterBuilder::new()
         .flexible(true)
         .from_writer(Vec::new());
-    let write_err = |e: csv::Error| input_err(path, format!("cannot re-encode rows: {e}"));
+    let write_err = |e: csv::Error| DatasetError::io(path, e.into());
     w.write_byte_record(&strip(header)).map_err(write_err)?;
     // Rows of the wrong width are failed here, with the file's own field counts.
     let well_formed: Vec<&csv::ByteRecord> = batch.iter().filter(|r| r.len() == width).collect();
@@ -303,17 +288,20 @@ fn parse_batch(
     }
     let bytes = w
         .into_inner()
-        .map_err(|e| input_err(path, format!("cannot re-encode rows: {e}")))?;
+        .map_err(|e| DatasetError::io(path, e.into_error()))?;
     let mut parsed = if well_formed.is_empty() {
         None
     } else {
         let reader =
             LandmarkReader::from_bytes(path, bytes, Some(InputFormat::Csv), scheme, image_height)
                 .map_err(|e| match e {
-                DatasetError::Input { path, message } => DatasetError::Input {
-                    path,
-                    message: renumber(&message, "(column ", group),
-                },
+                DatasetError::Column { path, mut problem } => {
+                    if let Some(c) = problem.column_mut() {
+                        // Positions counted without the group column, made the file's.
+                        *c += usize::from(*c > group);
+                    }
+                    DatasetError::Column { path, problem }
+                }
                 other => other,
             })?;
         Some(reader)
@@ -348,10 +336,10 @@ fn parse_batch(
         let mut row = match next {
             Some(row) => row?,
             None => {
-                return Err(input_err(
-                    path,
-                    format!("line {line}: the reader lost a row"),
-                ));
+                return Err(DatasetError::RowsLost {
+                    path: path.to_path_buf(),
+                    line,
+                });
             }
         };
         row.file = Arc::clone(file);
@@ -377,10 +365,6 @@ mod tests {
         // Group column at 0-based 2 (1-based 3): stripped 1-based 3 is the file's 4.
         assert_eq!(renumber("field 2 (a_x)", "field ", 2), "field 2 (a_x)");
         assert_eq!(renumber("field 3 (a_y)", "field ", 2), "field 4 (a_y)");
-        assert_eq!(
-            renumber("unknown column \"q\" (column 7): x", "(column ", 2),
-            "unknown column \"q\" (column 8): x"
-        );
         assert_eq!(
             renumber("no digits field x", "field ", 0),
             "no digits field x"

@@ -122,41 +122,54 @@
 //! files at the top level) are replaced by links after the flip, one by one: that one-time
 //! migration is atomic per file, not as a set.
 
+mod commit;
 mod error;
 mod estimate;
+mod failpoint;
+mod format;
 mod generation;
 mod grouping;
 mod input;
 mod job;
 mod jpeg;
+mod names;
 mod npy;
 mod options;
 mod output;
 #[cfg(feature = "overlays")]
 mod overlay;
+mod problems;
+mod quote;
 mod row;
+mod run_option;
 mod summary;
 mod synthetic;
 
+pub use cafm_atomic::{Collision, GuardError};
 pub use error::{DatasetError, RowFailure, human_bytes};
 pub use estimate::{FileEstimate, OutputEstimate};
-pub use generation::{CURRENT_LINK, FAILPOINT_EXIT, FAILPOINT_VAR, GENERATION_PREFIX, LOCK_FILE};
+#[cfg(feature = "failpoints")]
+pub use failpoint::{FAILPOINT_EXIT, FAILPOINT_VAR};
 pub use grouping::{MAX_GROUP_IMAGES, MAX_GROUPED_ROWS};
 pub use input::{
-    CAFM15_PAIRS, CAT9_POINTS, HeightSource, InputFormat, InputRow, LandmarkReader,
+    CAFM15_PAIRS, CAT9_POINTS, HeightSource, InputFormat, InputRow, LandmarkInput, LandmarkReader,
     csv_landmark_columns, csv_scheme_from_header,
 };
 pub use job::{GROUP_COLUMN, Job, run};
 pub use jpeg::jpeg_size;
-pub use options::{Outputs, Progress, RunOptions, SchemeChoice};
-pub use output::{
-    CAFM_FILES, LANDMARKS_FILE, MESHES_DIR, OVERLAYS_DIR, PARAMS_FILE, PROJECTED_FILE, SUMMARY_FILE,
+pub use names::{
+    CAFM_FILES, CURRENT_LINK, GENERATION_PREFIX, LANDMARKS_FILE, LOCK_FILE, MESHES_DIR,
+    OVERLAYS_DIR, PARAMS_FILE, PROJECTED_FILE, SUMMARY_FILE,
 };
+pub use options::{Outputs, Progress, RunOptions, SchemeChoice};
 #[cfg(feature = "overlays")]
 pub use overlay::{
     CANVAS_COLOR, CONTACT_SHEET_FILE, CONTACT_SHEET_MAX, OverlayCaption, OverlayScene, canvas_size,
     draw_overlay, overlay_vertices,
 };
+pub use problems::{ColumnProblem, FieldHint, FoundFields, GroupProblem, HeaderProblem, Occupant};
+pub use quote::{Quoted, quoted};
+pub use run_option::RunOption;
 pub use summary::{
     FailureRecord, HeightCounts, ModelRecord, OptionsRecord, RmseStats, Summary, Timing,
     WarningRecord,

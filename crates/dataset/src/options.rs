@@ -68,9 +68,7 @@ impl FromStr for Outputs {
         for item in s.split(',').map(str::trim).filter(|i| !i.is_empty()) {
             let mesh = |f| {
                 if o.meshes.is_some_and(|m| m != f) {
-                    Err(DatasetError::Options {
-                        message: "only one meshes-* output may be chosen".into(),
-                    })
+                    Err(DatasetError::TwoMeshOutputs)
                 } else {
                     Ok(Some(f))
                 }
@@ -85,18 +83,10 @@ impl FromStr for Outputs {
                 "meshes-ply" => o.meshes = mesh(MeshFormat::PlyBinary)?,
                 "meshes-glb" => o.meshes = mesh(MeshFormat::Glb)?,
                 "overlays" if cfg!(feature = "overlays") => o.overlays = true,
-                "overlays" => {
-                    return Err(DatasetError::Options {
-                        message: "the overlays output needs cafm-dataset's feature `overlays`"
-                            .into(),
-                    });
-                }
+                "overlays" => return Err(DatasetError::OverlaysNotBuilt),
                 _ => {
-                    return Err(DatasetError::Options {
-                        message: format!(
-                            "unknown output {item:?} (expected params, projected, landmarks, \
-                             cafm, uncertainty, meshes-obj, meshes-ply, meshes-glb or overlays)"
-                        ),
+                    return Err(DatasetError::UnknownOutput {
+                        name: item.to_string(),
                     });
                 }
             }
@@ -188,7 +178,7 @@ pub struct RunOptions {
     /// The folder of photos for `overlays` of `csv` and `cafm15` input (joined with the
     /// `image` column); `cat9` photos are found beside their `.jpg.cat` files.
     pub images: Option<PathBuf>,
-    /// `--group-by COLUMN` (`csv` input only): rows sharing this column's value are fitted
+    /// A column of a `csv` input: rows sharing this column's value are fitted
     /// with one shape and a camera each (eq. 8 summed over them, λ once); see the crate docs.
     /// Needs `Method::Exact` and the squared loss.
     pub group_by: Option<String>,
@@ -240,8 +230,14 @@ mod tests {
         assert_eq!(o.to_string(), "params,projected,landmarks,cafm,meshes-glb");
         assert_eq!(Outputs::default().to_string(), "params,cafm");
         assert_eq!("params".parse::<Outputs>().unwrap(), Outputs::PARAMS_ONLY);
-        assert!("params,bogus".parse::<Outputs>().is_err());
-        assert!("meshes-obj,meshes-ply".parse::<Outputs>().is_err());
+        assert!(matches!(
+            "params,bogus".parse::<Outputs>(),
+            Err(DatasetError::UnknownOutput { name }) if name == "bogus"
+        ));
+        assert!(matches!(
+            "meshes-obj,meshes-ply".parse::<Outputs>(),
+            Err(DatasetError::TwoMeshOutputs)
+        ));
     }
 
     #[test]

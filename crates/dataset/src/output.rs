@@ -1,6 +1,6 @@
 //! Output files of a run, each written under a temporary name in the run's generation folder
 //! and renamed into place by [`Writers::commit`] only once the whole run has succeeded; the
-//! generation then becomes visible as a whole (`generation.rs`).
+//! generation then becomes visible as a whole (`generation.rs`, `commit.rs`).
 
 use std::collections::HashSet;
 use std::fmt::Write as _;
@@ -11,32 +11,12 @@ use cafm_atomic::AtomicFile;
 use cafm_mesh::{MeshFormat, TriMesh};
 
 use crate::error::DatasetError;
-use crate::generation::Failpoint;
+use crate::failpoint::Failpoint;
+use crate::names::{
+    CAFM_FILES, LANDMARKS_FILE, MESHES_DIR, OVERLAYS_DIR, PARAMS_FILE, PROJECTED_FILE,
+    SUMMARY_FILE, VERTEX_SIGMA_FILE,
+};
 use crate::npy::NpyWriter;
-
-/// `params.csv`.
-pub const PARAMS_FILE: &str = "params.csv";
-/// `summary.json`.
-pub const SUMMARY_FILE: &str = "summary.json";
-/// `projected.npy`.
-pub const PROJECTED_FILE: &str = "projected.npy";
-/// `vertex_sigma.npy` (`uncertainty` output).
-pub(crate) const VERTEX_SIGMA_FILE: &str = "vertex_sigma.npy";
-/// `fitted_landmarks.csv`.
-pub const LANDMARKS_FILE: &str = "fitted_landmarks.csv";
-/// The folder of per-row meshes.
-pub const MESHES_DIR: &str = "meshes";
-/// The folder of per-row overlays and the contact sheet (`overlays`, feature `overlays`).
-pub const OVERLAYS_DIR: &str = "overlays";
-/// The file names of the reference's arrays (`cafm` output), in this order.
-pub const CAFM_FILES: [&str; 6] = [
-    "Scaler.npy",
-    "Rotation.npy",
-    "Angles.npy",
-    "Translation.npy",
-    "generated_Shape.npy",
-    "transformed_Shape.npy",
-];
 
 /// Shortest round-trip text of a float (Rust's `{:?}`: `3000.0`, `0.1`, `1e-7`).
 #[cfg(test)]
@@ -59,9 +39,9 @@ pub(crate) fn push_field(line: &mut String, text: &str) {
 /// `1e-7`).
 ///
 /// Where `{:?}` prints plain decimals (0 and 1e-4 ≤ |x| < 1e16: every pose and α value in
-/// practice) zmij writes it, about 5× faster (18 against 89 ns per value measured;
-/// formatting was a fifth of a `--method paper` job); outside that range the two lay out
-/// exponents differently and `{:?}` itself writes the value. The digits are the shortest
+/// practice) zmij writes it, as it is several times faster and formatting is a large part of
+/// a `Paper` run; outside that range the two lay out exponents differently and `{:?}`
+/// itself writes the value. The digits are the shortest
 /// that read back to the same f64 either way; only an exact tie between two shortest
 /// candidates (values above 1e8 that are multiples of a power of two) may end in the
 /// other candidate's last digit, as zmij rounds half to even and `{:?}` half up.

@@ -21,7 +21,8 @@ use cafm_render::{
     draw_landmarks, draw_text,
 };
 
-use crate::{DatasetError, InputFormat, InputRow};
+use crate::error::DatasetError;
+use crate::input::{InputFormat, InputRow};
 
 /// The contact sheet's file name inside [`crate::OVERLAYS_DIR`].
 pub const CONTACT_SHEET_FILE: &str = "contact_sheet.png";
@@ -269,9 +270,10 @@ impl OverlayTarget {
 /// Writes the contact sheet into the run's temporary overlays folder.
 pub(crate) fn write_contact_sheet(dir: &Path, sheet: ContactSheet) -> Result<(), DatasetError> {
     let path = dir.join(CONTACT_SHEET_FILE);
-    let err = |e: RenderError| DatasetError::Input {
+    let err = |source: RenderError| DatasetError::Render {
         path: path.clone(),
-        message: format!("contact sheet not drawn: {e}"),
+        what: "contact sheet",
+        source,
     };
     let png = sheet.render().map_err(err)?.encode_png().map_err(err)?;
     write_png(&path, &png)
@@ -300,9 +302,10 @@ pub(crate) fn write_row_overlay(
         None => (None, None),
     };
     let path = dir.join(format!("{name}.png"));
-    let render_err = |e: RenderError| DatasetError::Input {
+    let render_err = |source: RenderError| DatasetError::Render {
         path: path.clone(),
-        message: format!("overlay not drawn: {e}"),
+        what: "overlay",
+        source,
     };
     let img = draw_overlay(photo, scene).map_err(render_err)?;
     let png = img.encode_png().map_err(render_err)?;

@@ -111,6 +111,10 @@ pub struct Timing {
     pub fits_per_second: f64,
     /// Worker threads used.
     pub threads: usize,
+    /// The threads asked for, when fewer were used (at most one per row and a few per core
+    /// of the machine); absent from `summary.json` otherwise.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub threads_asked: Option<usize>,
 }
 
 /// What `summary.json` holds.

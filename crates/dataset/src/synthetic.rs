@@ -78,9 +78,10 @@ pub fn synthetic_rows<'a>(
         .iter()
         .map(|p| (p[0] - c[0]).abs().max((p[1] - c[1]).abs()))
         .fold(1e-9, f64::max);
-    let noise = Normal::new(0.0, spec.noise_px.max(0.0)).map_err(|e| DatasetError::Options {
-        message: format!("noise: {e}"),
-    })?;
+    let noise =
+        Normal::new(0.0, spec.noise_px.max(0.0)).map_err(|_| DatasetError::SyntheticNoise {
+            noise_px: spec.noise_px,
+        })?;
     let mut rng = ChaCha8Rng::seed_from_u64(spec.seed);
     let h = spec.image_height;
     Ok((0..spec.rows).map(move |i| {
@@ -158,11 +159,9 @@ pub fn write_synthetic(
             }
         }
         _ => {
-            return Err(DatasetError::Options {
-                message: format!(
-                    "cannot write synthetic rows as {format} for scheme {}",
-                    scheme.name
-                ),
+            return Err(DatasetError::SyntheticFormat {
+                format,
+                scheme: scheme.name.clone(),
             });
         }
     }

@@ -12,8 +12,9 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
 use cafm_dataset::{
-    CURRENT_LINK, DatasetError, FAILPOINT_EXIT, FAILPOINT_VAR, GENERATION_PREFIX, InputFormat, Job,
-    LOCK_FILE, RunOptions, SyntheticSpec, synthetic_rows, write_synthetic,
+    CURRENT_LINK, Collision, DatasetError, FAILPOINT_EXIT, FAILPOINT_VAR, GENERATION_PREFIX,
+    GuardError, InputFormat, Job, LOCK_FILE, RunOption, RunOptions, SyntheticSpec, synthetic_rows,
+    write_synthetic,
 };
 use cafm_model::{MorphableModel, Spread};
 use common::{synthetic_model, temp_dir};
@@ -250,12 +251,18 @@ fn a_second_run_on_a_locked_folder_is_refused_and_the_first_completes() {
             })
         });
         started_rx.recv().unwrap();
-        let err = cafm_dataset::run(&model, options(&b, &out, "params"), &mut |_| {}).unwrap_err();
-        assert!(matches!(err, DatasetError::Locked { .. }), "{err:?}");
-        let msg = err.to_string();
-        assert!(msg.contains("another fit-dataset run"), "{msg}");
-        assert!(msg.contains(&out.display().to_string()), "{msg}");
+        let result = cafm_dataset::run(&model, options(&b, &out, "params"), &mut |_| {});
+        // Let the first run go before any assertion: a failed one must not leave it waiting.
         go_tx.send(()).unwrap();
+        let err = result.unwrap_err();
+        assert!(matches!(err, DatasetError::Locked { .. }), "{err:?}");
+        assert_eq!(err.options(), [RunOption::Out]);
+        let msg = err.to_string();
+        assert!(
+            msg.contains("another run is writing to this folder"),
+            "{msg}"
+        );
+        assert!(msg.contains(&out.display().to_string()), "{msg}");
         let summary = first.join().unwrap().unwrap();
         assert_eq!(summary.rows, 300);
     });
@@ -366,23 +373,60 @@ fn outputs_that_would_overwrite_inputs_are_refused() {
     // The previous run's fitted landmarks fed back as input into the same folder.
     let fed_back = out.join("fitted_landmarks.csv");
     let err = Job::prepare(&model, options(&fed_back, &out, OUTPUTS)).unwrap_err();
-    assert!(matches!(err, DatasetError::OutputIsInput { .. }), "{err:?}");
+    assert!(
+        matches!(
+            &err,
+            DatasetError::OutputIsInput(GuardError::FolderOverInput {
+                collision: Collision::IsAnOutput,
+                ..
+            })
+        ),
+        "{err:?}"
+    );
     assert!(err.to_string().contains("fitted_landmarks.csv"), "{err}");
+    assert_eq!(err.options(), [RunOption::Out]);
     // The same file reached through the generation folder.
     let via_gen = out
         .join(std::fs::read_link(out.join(CURRENT_LINK)).unwrap())
         .join("fitted_landmarks.csv");
     let err = Job::prepare(&model, options(&via_gen, &out, OUTPUTS)).unwrap_err();
-    assert!(matches!(err, DatasetError::OutputIsInput { .. }), "{err:?}");
+    assert!(
+        matches!(
+            &err,
+            DatasetError::OutputIsInput(GuardError::FolderOverInput {
+                collision: Collision::IsAnOutput,
+                ..
+            })
+        ),
+        "{err:?}"
+    );
     // `--out` at the landmark file itself.
     let err = Job::prepare(&model, options(&a, &a, OUTPUTS)).unwrap_err();
-    assert!(matches!(err, DatasetError::OutputIsInput { .. }), "{err:?}");
+    assert!(
+        matches!(
+            &err,
+            DatasetError::OutputIsInput(GuardError::FolderOverInput {
+                collision: Collision::IsTheFolder,
+                ..
+            })
+        ),
+        "{err:?}"
+    );
     // A hard link: another name for the input, as an old-layout params.csv.
     let legacy = dir.path().join("legacy");
     std::fs::create_dir(&legacy).unwrap();
     std::fs::hard_link(&a, legacy.join("params.csv")).unwrap();
     let err = Job::prepare(&model, options(&a, &legacy, OUTPUTS)).unwrap_err();
-    assert!(matches!(err, DatasetError::OutputIsInput { .. }), "{err:?}");
+    assert!(
+        matches!(
+            &err,
+            DatasetError::OutputIsInput(GuardError::FolderOverInput {
+                collision: Collision::SameFileAs(_),
+                ..
+            })
+        ),
+        "{err:?}"
+    );
     // An input that merely lives in the output folder is fine.
     let beside = input(&model, &out, "beside.csv", 3, 9);
     let s = cafm_dataset::run(&model, options(&beside, &out, OUTPUTS), &mut |_| {}).unwrap();
@@ -570,7 +614,7 @@ fn an_output_folder_that_is_a_file_or_device_is_refused() {
     for out in targets {
         let err = Job::prepare(&model, options(&a, &out, OUTPUTS)).unwrap_err();
         assert!(
-            matches!(err, DatasetError::OutputOccupied { .. }),
+            matches!(&err, DatasetError::OutputNotAFolder { path } if *path == out),
             "{err:?}"
         );
         assert!(err.to_string().contains("is not a folder"), "{err}");

@@ -9,7 +9,7 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 use cafm_camera::{EulerAngles, ImageFrame, Rotation, WeakPerspective};
-use cafm_dataset::{DatasetError, GROUP_COLUMN, RunOptions, Summary};
+use cafm_dataset::{DatasetError, GROUP_COLUMN, GroupProblem, RunOption, RunOptions, Summary};
 use cafm_model::MorphableModel;
 use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
@@ -400,7 +400,16 @@ fn bad_group_options_are_refused_before_anything_is_written() {
     let err = |o: RunOptions| cafm_dataset::run(&model, o, &mut |_| {}).unwrap_err();
     let e = err(options(&path, &out, "params", Some("cat_id")));
     let msg = e.to_string();
-    assert!(matches!(e, DatasetError::Input { .. }), "{msg}");
+    assert!(
+        matches!(
+            &e,
+            DatasetError::Group {
+                problem: GroupProblem::NoSuchColumn { .. },
+                ..
+            }
+        ),
+        "{msg}"
+    );
     assert!(
         msg.contains("grouped.csv") && msg.contains("cat_id"),
         "{msg}"
@@ -409,14 +418,23 @@ fn bad_group_options_are_refused_before_anything_is_written() {
         msg.contains("image, left_eye_x") && msg.contains("subject"),
         "{msg}"
     );
+    let problem = |o: RunOptions| match err(o) {
+        DatasetError::Group { problem, .. } => problem,
+        other => panic!("{other:?}"),
+    };
     let mut o = options(&path, &out, "params", Some("subject"));
     o.fit.loss = cafm_fit::Loss::CAUCHY;
-    assert!(err(o).to_string().contains("squared loss"));
+    let p = problem(o);
+    assert_eq!(p, GroupProblem::NeedsSquaredLoss);
+    assert_eq!(p.options(), [RunOption::GroupBy, RunOption::Loss]);
+    assert!(p.to_string().contains("squared loss"));
     let mut o = options(&path, &out, "params", Some("subject"));
     o.fit.method = cafm_fit::Method::Paper;
-    assert!(err(o).to_string().contains("exact"));
+    assert_eq!(problem(o), GroupProblem::NeedsExact);
     let mut o = options(&path, &out, "params", Some("subject"));
     o.format = Some(cafm_dataset::InputFormat::Cafm15);
-    assert!(err(o).to_string().contains("csv input"));
+    let p = problem(o);
+    assert!(matches!(p, GroupProblem::NotCsv { .. }), "{p:?}");
+    assert!(p.to_string().contains("csv input"));
     assert!(!out.exists() || std::fs::read_dir(&out).unwrap().next().is_none());
 }

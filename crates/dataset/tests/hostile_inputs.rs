@@ -1,6 +1,7 @@
 //! Landmark inputs from issue 8's sweep: FIFOs, headerless cafm15, formats forced on the
-//! wrong file, pipes, unrecognised headers and empty inputs. Each gets the behaviour the
-//! issue asks for, checked here on files built by the test.
+//! wrong file, pipes, unrecognised headers and empty inputs; and issue 25's: every field
+//! quoted, CR-only line ends, a byte-order mark in a `.cat` file. Each gets the behaviour
+//! the issues ask for, checked here on files built by the test.
 
 mod common;
 
@@ -9,7 +10,10 @@ use std::process::Command;
 use std::sync::mpsc;
 use std::time::Duration;
 
-use cafm_dataset::{DatasetError, InputFormat, LandmarkReader, csv_scheme_from_header};
+use cafm_dataset::{
+    DatasetError, FieldHint, HeaderProblem, InputFormat, LandmarkInput, LandmarkReader, RunOption,
+    csv_scheme_from_header,
+};
 use common::{scheme9, scheme13, temp_dir, write};
 
 const TEST_TIMEOUT: Duration = Duration::from_secs(20);
@@ -60,17 +64,13 @@ fn cafm15_row(image: &str, k: usize) -> String {
     r
 }
 
-fn input_message(e: DatasetError, path: &Path) -> String {
-    match &e {
-        DatasetError::Input { path: p, message } => {
-            assert_eq!(p, path, "the error names the file");
-            assert!(e.to_string().starts_with(&path.display().to_string()));
-            message.clone()
-        }
-        other => panic!(
-            "expected an Input error for {}, got {other:?}",
-            path.display()
-        ),
+/// The message of an error about the input `path`, after the `path: ` it starts with.
+fn input_message(e: &DatasetError, path: &Path) -> String {
+    let text = e.to_string();
+    let prefix = format!("{}: ", path.display());
+    match text.strip_prefix(&prefix) {
+        Some(m) => m.to_string(),
+        None => panic!("the error names the file {}: {e:?}", path.display()),
     }
 }
 
@@ -164,12 +164,18 @@ fn cafm15_forced_on_our_csv_says_the_header_does_not_fit() {
         &format!("{}\n{}\n", header9(), row9("a.jpg", 0)),
     );
     let e = LandmarkReader::open(&path, InputFormat::Cafm15, &scheme13(), None).unwrap_err();
-    let m = input_message(e, &path);
+    assert!(matches!(e, DatasetError::CsvHeaderAsCafm15 { .. }), "{e:?}");
+    assert_eq!(e.options(), [RunOption::Format]);
+    let m = input_message(&e, &path);
     assert!(
         m.contains("the header names the project's csv columns")
             && m.contains("do not fit the format cafm15")
-            && m.contains("--format csv"),
+            && m.contains("read it as format csv"),
         "{m}"
+    );
+    assert!(
+        !m.contains("--"),
+        "no command-line flags in the library: {m}"
     );
 }
 
@@ -180,8 +186,13 @@ fn unrecognised_headers_say_so_name_the_file_and_show_what_is_expected() {
     for c in header9().encode_utf16() {
         utf16.extend_from_slice(&c.to_le_bytes());
     }
-    let cases: Vec<(PathBuf, &str)> = vec![
-        (write(dir.path(), "empty.csv", ""), "the file is empty"),
+    type Is = fn(&HeaderProblem) -> bool;
+    let cases: Vec<(PathBuf, &str, Is)> = vec![
+        (
+            write(dir.path(), "empty.csv", ""),
+            "the file is empty",
+            |p| *p == HeaderProblem::Empty,
+        ),
         (
             {
                 let p = dir.path().join("utf16.csv");
@@ -189,6 +200,7 @@ fn unrecognised_headers_say_so_name_the_file_and_show_what_is_expected() {
                 p
             },
             "UTF-16",
+            |p| *p == HeaderProblem::Utf16,
         ),
         (
             write(
@@ -197,6 +209,7 @@ fn unrecognised_headers_say_so_name_the_file_and_show_what_is_expected() {
                 &format!("{}\n", header9().replace(',', "\t")),
             ),
             "separated by tabs",
+            |p| matches!(p, HeaderProblem::Fields(f) if f.hint == Some(FieldHint::Tabs)),
         ),
         (
             write(
@@ -205,6 +218,7 @@ fn unrecognised_headers_say_so_name_the_file_and_show_what_is_expected() {
                 &format!("{}\n{}\n", header9().to_uppercase(), row9("a.jpg", 0)),
             ),
             "lower-case",
+            |p| matches!(p, HeaderProblem::Fields(f) if f.hint == Some(FieldHint::UpperCase)),
         ),
         (
             {
@@ -213,10 +227,16 @@ fn unrecognised_headers_say_so_name_the_file_and_show_what_is_expected() {
                 p
             },
             "no line break",
+            |p| matches!(p, HeaderProblem::NoLineBreak { .. }),
         ),
     ];
-    for (path, hint) in &cases {
-        let m = input_message(InputFormat::detect(path).unwrap_err(), path);
+    for (path, hint, is) in &cases {
+        let e = InputFormat::detect(path).unwrap_err();
+        match &e {
+            DatasetError::HeaderNotRecognised { problem, .. } => assert!(is(problem), "{e:?}"),
+            other => panic!("{}: {other:?}", path.display()),
+        }
+        let m = input_message(&e, path);
         assert!(
             m.starts_with("the header was not recognised") && m.contains(hint),
             "{}: {m}",
@@ -228,11 +248,15 @@ fn unrecognised_headers_say_so_name_the_file_and_show_what_is_expected() {
         );
         // And when the scheme is taken from the header.
         let e = csv_scheme_from_header(path, &[scheme9()]).unwrap_err();
-        assert!(input_message(e, path).contains("not recognised"));
+        assert!(
+            matches!(e, DatasetError::HeaderNotRecognised { .. }),
+            "{e:?}"
+        );
+        assert!(input_message(&e, path).contains("not recognised"));
     }
     let null = Path::new("/dev/null");
     if null.exists() {
-        let m = input_message(InputFormat::detect(null).unwrap_err(), null);
+        let m = input_message(&InputFormat::detect(null).unwrap_err(), null);
         assert!(
             m.contains("the header was not recognised (the file is empty)"),
             "{m}"
@@ -245,12 +269,14 @@ fn empty_inputs_are_errors_at_open_time() {
     let dir = temp_dir("empty-inputs");
     let header_only = write(dir.path(), "h.csv", &format!("{}\n", header9()));
     let e = LandmarkReader::open(&header_only, InputFormat::Csv, &scheme9(), None).unwrap_err();
-    assert!(input_message(e, &header_only).contains("has a header but no rows"));
+    assert!(matches!(e, DatasetError::NoRows { .. }), "{e:?}");
+    assert!(input_message(&e, &header_only).contains("has a header but no rows"));
     let header15 = (1..=15).map(|i| format!(",x{i},y{i}")).collect::<String>();
     let header_only15 = write(dir.path(), "h15.csv", &format!("image{header15}\n"));
     let e =
         LandmarkReader::open(&header_only15, InputFormat::Cafm15, &scheme13(), None).unwrap_err();
-    assert!(input_message(e, &header_only15).contains("has a header but no rows"));
+    assert!(matches!(e, DatasetError::NoRows { .. }), "{e:?}");
+    assert!(input_message(&e, &header_only15).contains("has a header but no rows"));
     let empty = write(dir.path(), "e.csv", "");
     for format in [InputFormat::Csv, InputFormat::Cafm15] {
         let scheme = if format == InputFormat::Csv {
@@ -259,13 +285,24 @@ fn empty_inputs_are_errors_at_open_time() {
             scheme13()
         };
         let e = LandmarkReader::open(&empty, format, &scheme, None).unwrap_err();
-        assert!(input_message(e, &empty).contains("the file is empty"));
+        assert!(
+            matches!(
+                &e,
+                DatasetError::HeaderNotRecognised {
+                    problem: HeaderProblem::Empty,
+                    ..
+                }
+            ),
+            "{e:?}"
+        );
+        assert!(input_message(&e, &empty).contains("the file is empty"));
     }
     let folder = dir.path().join("no-cats");
     std::fs::create_dir(&folder).unwrap();
     write(&folder, "notes.txt", "not a cat file");
     let e = LandmarkReader::open(&folder, InputFormat::Cat9, &scheme9(), None).unwrap_err();
-    assert!(input_message(e, &folder).contains("holds no .cat files"));
+    assert!(matches!(e, DatasetError::NoCatFiles { .. }), "{e:?}");
+    assert!(input_message(&e, &folder).contains("holds no .cat files"));
 }
 
 #[test]
@@ -287,14 +324,15 @@ fn detection_on_a_pipe_does_not_consume_the_header() {
     let writer = std::thread::spawn(move || std::fs::write(&writer_path, text).unwrap());
     let path = fifo.clone();
     let rows = within_timeout("detect, scheme and read on a pipe", move || {
-        // The same three steps, in the same order, as `Job::prepare`.
-        let format = InputFormat::detect(&path).unwrap();
+        // The same three steps, in the same order, as `Job::prepare`, on one opened input.
+        let mut input = LandmarkInput::open(&path).unwrap();
+        let format = input.detect().unwrap();
         assert_eq!(format, InputFormat::Csv);
-        let scheme = csv_scheme_from_header(&path, &[scheme13(), scheme9()])
-            .unwrap()
-            .clone();
+        let schemes = [scheme13(), scheme9()];
+        let scheme = input.scheme_from_header(&schemes).unwrap().clone();
         assert_eq!(scheme.name, "cat9");
-        LandmarkReader::open(&path, format, &scheme, None)
+        input
+            .reader(format, &scheme, None)
             .unwrap()
             .map(Result::unwrap)
             .collect::<Vec<_>>()
@@ -303,4 +341,106 @@ fn detection_on_a_pipe_does_not_consume_the_header() {
     let names: Vec<_> = rows.iter().map(|r| (r.image.as_str(), r.line)).collect();
     assert_eq!(names, [("a.jpg", 2), ("b.jpg", 3)]);
     assert!(rows.iter().all(|r| r.points.is_ok()));
+}
+
+/// Every field quoted, the header's too (as spreadsheet programs and Python's
+/// `csv.QUOTE_ALL` write), reads as the plain file does: detected as `csv`, its scheme taken
+/// from the header, every row parsed; with CR-only line ends as well.
+#[test]
+fn quoted_fields_and_cr_only_line_ends_read_as_the_plain_file() {
+    let dir = temp_dir("quoted");
+    let quote = |line: &str| {
+        line.split(',')
+            .map(|f| format!("\"{f}\""))
+            .collect::<Vec<_>>()
+            .join(",")
+    };
+    let lines = [
+        header9(),
+        row9("a.jpg", 0),
+        row9("b.jpg", 1),
+        row9("c.jpg", 2),
+    ];
+    let plain = lines.join("\n") + "\n";
+    let quoted: String = lines.iter().map(|l| quote(l) + "\r\n").collect();
+    let files = [
+        ("plain.csv", plain.clone()),
+        ("quoted.csv", quoted.clone()),
+        ("cr.csv", plain.replace('\n', "\r")),
+        ("quoted-cr.csv", quoted.replace("\r\n", "\r")),
+        ("bom.csv", format!("\u{feff}{}", plain.replace('\n', "\r"))),
+    ];
+    let mut read = Vec::new();
+    for (name, text) in &files {
+        let path = write(dir.path(), name, text);
+        let mut input = LandmarkInput::open(&path).unwrap();
+        assert_eq!(input.detect().unwrap(), InputFormat::Csv, "{name}");
+        let schemes = [scheme13(), scheme9()];
+        let scheme = input.scheme_from_header(&schemes).unwrap().clone();
+        assert_eq!(scheme.name, "cat9", "{name}");
+        let rows: Vec<_> = input
+            .reader(InputFormat::Csv, &scheme, None)
+            .unwrap()
+            .map(Result::unwrap)
+            .collect();
+        let seen: Vec<_> = rows.iter().map(|r| (r.image.clone(), r.line)).collect();
+        assert_eq!(
+            seen,
+            [
+                ("a.jpg".into(), 2),
+                ("b.jpg".into(), 3),
+                ("c.jpg".into(), 4)
+            ],
+            "{name}: images and line numbers"
+        );
+        read.push(
+            rows.into_iter()
+                .map(|r| r.points.unwrap())
+                .collect::<Vec<_>>(),
+        );
+    }
+    assert!(
+        read.windows(2).all(|w| w[0] == w[1]),
+        "every file gives the same points"
+    );
+    // A failing row of a CR-only file names its own line.
+    let bad = plain.replace("b.jpg,", "b.jpg,x").replace('\n', "\r");
+    let path = write(dir.path(), "bad-cr.csv", &bad);
+    let rows: Vec<_> = LandmarkReader::open(&path, InputFormat::Csv, &scheme9(), None)
+        .unwrap()
+        .map(Result::unwrap)
+        .collect();
+    let reason = rows[1].points.as_ref().unwrap_err().to_string();
+    assert!(
+        reason.contains("bad-cr.csv:3: field 2 (left_eye_x): not a number"),
+        "{reason}"
+    );
+}
+
+/// A `.cat` file that starts with a UTF-8 byte-order mark (as Windows editors write) reads as
+/// the file without it; a mark inside the line is a character of its token, shown by name.
+#[test]
+fn a_byte_order_mark_in_a_cat_file_is_read() {
+    let dir = temp_dir("bom-cat");
+    let line = "9 10 20 30 20 20 30 5 5 8 3 12 6 28 6 32 3 35 5";
+    write(dir.path(), "a.jpg.cat", line);
+    write(dir.path(), "b.jpg.cat", &format!("\u{feff}{line}\r\n"));
+    write(
+        dir.path(),
+        "c.jpg.cat",
+        &line.replacen("9 ", "9 \u{feff}", 1),
+    );
+    let rows: Vec<_> = LandmarkReader::open(dir.path(), InputFormat::Cat9, &scheme9(), None)
+        .unwrap()
+        .map(Result::unwrap)
+        .collect();
+    assert_eq!(rows.len(), 3);
+    assert!(rows[0].points.is_ok());
+    assert_eq!(rows[1].points, rows[0].points);
+    let reason = rows[2].points.as_ref().unwrap_err().to_string();
+    assert!(
+        reason.ends_with("field 2 (x1): not a number: \"<U+FEFF>10\""),
+        "{reason}"
+    );
+    assert!(!reason.contains("\\u{"), "no Rust escapes: {reason}");
 }

@@ -155,8 +155,9 @@ fn csv_header_problems_are_fatal_and_name_the_column() {
     for (i, (header, want)) in cases.iter().enumerate() {
         let path = write(dir.path(), &format!("h{i}.csv"), &format!("{header}\n"));
         match LandmarkReader::open(&path, InputFormat::Csv, &scheme, None) {
-            Err(DatasetError::Input { path: p, message }) => {
+            Err(DatasetError::Column { path: p, problem }) => {
                 assert_eq!(p, path);
+                let message = problem.to_string();
                 assert!(
                     message.contains(want),
                     "{message:?} should contain {want:?}"
@@ -269,7 +270,11 @@ fn scheme_sizes_that_the_format_cannot_give_are_fatal() {
     let dir = temp_dir("cat9-scheme");
     assert!(matches!(
         LandmarkReader::open(dir.path(), InputFormat::Cat9, &scheme13(), None),
-        Err(DatasetError::Input { .. })
+        Err(DatasetError::SchemeDoesNotFit {
+            format: InputFormat::Cat9,
+            landmarks: 13,
+            ..
+        })
     ));
     assert!(matches!(
         LandmarkReader::open(

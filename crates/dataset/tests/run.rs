@@ -678,3 +678,55 @@ fn outputs_default_is_params_and_cafm() {
     assert_eq!(RunOptions::new("x").fit.lambda, None);
     assert_eq!(RunOptions::new("x").out, PathBuf::from("out"));
 }
+
+/// Issue 25: `threads = 100000` (or 2³²) on a handful of rows started threads without bound.
+/// The workers are capped at the rows (counted in a `cat9`-like known input or from a small
+/// CSV's lines) and at a few per core; the description and `summary.json` say so. Without a
+/// cap, neither changes.
+#[test]
+fn asked_threads_are_capped_at_the_rows_and_the_machine() {
+    let model = synthetic_model();
+    let scheme = model.scheme("cafm13").unwrap().clone();
+    let dir = temp_dir("thread-cap");
+    let input = dir.path().join("in.csv");
+    let rows = synthetic_rows(&model, &scheme, exact_spec(5, 3)).unwrap();
+    write_synthetic(&input, InputFormat::Csv, &scheme, rows).unwrap();
+    for asked in [100_000, 4_294_967_296] {
+        let out = dir.path().join(format!("out{asked}"));
+        let mut o = options(&input, &out, "params");
+        o.threads = Some(asked);
+        let job = Job::prepare(&model, o).unwrap();
+        // Five rows and a header line, estimated from the small file's lines: six at most.
+        assert!(job.threads() <= 6, "{} threads", job.threads());
+        assert_eq!(job.threads_asked(), Some(asked));
+        let fit_line = job
+            .describe()
+            .into_iter()
+            .find(|l| l.starts_with("fit: "))
+            .unwrap();
+        assert!(
+            fit_line.ends_with(&format!(
+                "{} threads ({asked} asked, capped at the input's rows (about 6))",
+                job.threads()
+            )),
+            "{fit_line}"
+        );
+        let s = job.run(&mut |_| {}).unwrap();
+        assert_eq!(s.fitted, 5);
+        let json: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+        assert_eq!(json["timing"]["threads_asked"], asked);
+        assert_eq!(json["timing"]["threads"], s.timing.threads);
+    }
+    // Two threads for five rows: no cap, no mention.
+    let out = dir.path().join("out2");
+    let mut o = options(&input, &out, "params");
+    o.threads = Some(2);
+    let job = Job::prepare(&model, o).unwrap();
+    assert_eq!((job.threads(), job.threads_asked()), (2, None));
+    assert!(job.describe().iter().any(|l| l.ends_with(", 2 threads")));
+    job.run(&mut |_| {}).unwrap();
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+    assert!(json["timing"].get("threads_asked").is_none(), "{json}");
+}
