@@ -3,6 +3,7 @@
 
 use std::str::FromStr;
 
+use cafm::dataset::quoted;
 use clap::builder::{PossibleValuesParser, TypedValueParser};
 
 /// A value of an enum given by one of its `names` (`Method::NAMES`, …), parsed by its
@@ -20,7 +21,7 @@ pub fn lambda(s: &str) -> Result<f64, String> {
     let v: f64 = s
         .trim()
         .parse()
-        .map_err(|_| format!("not a number: {s:?}"))?;
+        .map_err(|_| format!("not a number: {}", quoted(s)))?;
     cafm::fit::check_lambda(v).map_err(|e| e.to_string())
 }
 
@@ -28,7 +29,7 @@ pub fn lambda(s: &str) -> Result<f64, String> {
 pub fn positive(s: &str) -> Result<f64, String> {
     match s.trim().parse::<f64>() {
         Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
-        _ => Err(format!("expected a positive number, got {s:?}")),
+        _ => Err(format!("expected a positive number, got {}", quoted(s))),
     }
 }
 
@@ -36,6 +37,9 @@ pub fn positive(s: &str) -> Result<f64, String> {
 pub fn at_least_one(s: &str) -> Result<usize, String> {
     match s.trim().parse::<usize>() {
         Ok(n) if n >= 1 => Ok(n),
-        _ => Err(format!("expected a whole number of at least 1, got {s:?}")),
+        _ => Err(format!(
+            "expected a whole number of at least 1, got {}",
+            quoted(s)
+        )),
     }
 }

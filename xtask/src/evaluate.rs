@@ -126,7 +126,8 @@ fn load(input: &Input) -> anyhow::Result<(Loaded, LandmarkReader)> {
                     let names: Vec<&str> =
                         model.schemes().iter().map(|s| s.name.as_str()).collect();
                     anyhow::bail!(
-                        "no scheme named {name:?}: the model has {}; built-in: {}; or pass a .json/.toml file",
+                        "no scheme named {}: the model has {}; built-in: {}; or pass a .json/.toml file",
+                        cafm::dataset::quoted(name),
                         names.join(", "),
                         cafm::model::BUILTIN_SCHEMES.join(", ")
                     );

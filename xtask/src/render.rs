@@ -79,7 +79,10 @@ fn spread_std(model: &MorphableModel, spread: Option<&str>) -> anyhow::Result<Ve
         Some("sigma") => Spread::Sigma,
         Some(s) => match s.parse::<f64>() {
             Ok(v) if v.is_finite() && v >= 0.0 => Spread::Isotropic(v),
-            _ => bail!("--spread must be `sigma` or a non-negative number, got {s:?}"),
+            _ => bail!(
+                "--spread must be `sigma` or a non-negative number, got {}",
+                cafm::dataset::quoted(s)
+            ),
         },
         None => model.plausible_spread(),
     };
@@ -208,8 +211,8 @@ pub fn model(args: ModelArgs) -> anyhow::Result<ExitCode> {
 pub fn mesh(args: MeshArgs) -> anyhow::Result<ExitCode> {
     let Some(view) = View::from_name(&args.view) else {
         bail!(
-            "--view must be front, side, top or three-quarter, got {:?}",
-            args.view
+            "--view must be front, side, top or three-quarter, got {}",
+            cafm::dataset::quoted(&args.view)
         );
     };
     let mut inputs = cafm::atomic::Inputs::new();

@@ -169,7 +169,8 @@ pub struct RunOptions {
     pub out: PathBuf,
     /// Fitting options (method, λ, iterations).
     pub fit: FitOptions,
-    /// Worker threads; `None` uses every core.
+    /// Worker threads; `None` uses every core. More than the input's rows, or than 4 per
+    /// core of the machine, are not started ([`crate::Job::threads_asked`] says so).
     pub threads: Option<usize>,
     /// Optional outputs.
     pub outputs: Outputs,
