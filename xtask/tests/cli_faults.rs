@@ -1061,13 +1061,16 @@ fn quoted_cr_only_and_bom_inputs_are_read() {
         ("cr.csv", text.replace('\n', "\r")),
         ("quoted-cr.csv", quoted.replace("\r\n", "\r")),
     ];
+    // `fit_args` with another landmark input.
+    let fit = |input: &Path, out: &str| {
+        let mut args = fit_args(d, &d.join(out));
+        args[4] = s(input).to_string();
+        Command::new(XTASK).args(&args).output().unwrap()
+    };
     for (name, body) in cases {
         let input = d.join(name);
         std::fs::write(&input, body).unwrap();
-        let out = d.join(format!("out-{name}"));
-        let mut args = fit_args(d, &out);
-        args[4] = s(&input).to_string();
-        let o = Command::new(XTASK).args(&args).output().unwrap();
+        let o = fit(&input, &format!("out-{name}"));
         let err = stderr(&o);
         assert_eq!(o.status.code(), Some(0), "{name}: {err}");
         assert!(err.contains("100 rows: 100 fitted"), "{name}: {err}");
@@ -1079,17 +1082,7 @@ fn quoted_cr_only_and_bom_inputs_are_read() {
     let first: Vec<&str> = text.lines().nth(1).unwrap().split(',').collect();
     let cat = format!("\u{feff}9 {}\r\n", first[1..19].join(" "));
     std::fs::write(cats.join("a.jpg.cat"), cat).unwrap();
-    let o = run(&[
-        "fit-dataset",
-        "--model",
-        s(&d.join("model.cafm")),
-        "--landmarks",
-        s(&cats),
-        "--out",
-        s(&d.join("out-cat")),
-        "--outputs",
-        "params",
-    ]);
+    let o = fit(&cats, "out-cat");
     let err = stderr(&o);
     assert_eq!(o.status.code(), Some(0), "{err}");
     assert!(err.contains("1 rows: 1 fitted"), "{err}");

@@ -310,22 +310,10 @@ fn canonical_lenient(path: &Path) -> PathBuf {
 mod tests {
     use super::*;
 
-    fn tmp() -> PathBuf {
-        let dir = std::env::temp_dir().join(format!(
-            "cafm-guard-{}-{}",
-            std::process::id(),
-            crate::temp::temp_path(Path::new("."), "t")
-                .file_name()
-                .unwrap()
-                .to_string_lossy()
-        ));
-        fs::create_dir_all(&dir).unwrap();
-        dir
-    }
-
     #[test]
     fn an_input_under_another_name_is_refused() {
-        let dir = tmp();
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path();
         let input = dir.join("m.cafm");
         fs::write(&input, "model").unwrap();
         let mut inputs = Inputs::new();
@@ -360,18 +348,17 @@ mod tests {
             inputs.check_file(&dir.join("sub")),
             Err(GuardError::IsFolder { .. })
         ));
-        fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]
     fn folder_inputs_cover_the_files_picked_and_replaced_folders_their_contents() {
-        let dir = tmp();
-        let d = dir.join("d");
+        let is_obj = |p: &Path| p.extension().is_some_and(|e| e == "obj");
+        let tmp = tempfile::tempdir().unwrap();
+        let d = tmp.path().join("d");
         fs::create_dir_all(d.join("deep")).unwrap();
         for f in ["a.obj", "notes.txt", "deep/b.obj"] {
             fs::write(d.join(f), "x").unwrap();
         }
-        let is_obj = |p: &Path| p.extension().is_some_and(|e| e == "obj");
         let mut flat = Inputs::new();
         flat.dir("meshes", &d, false, &is_obj);
         assert!(flat.check_file(&d.join("a.obj")).is_err());
@@ -384,13 +371,13 @@ mod tests {
             deep.check_replaced_dir(&d.join("deep")),
             Err(GuardError::HoldsInput { .. })
         ));
-        assert!(deep.check_replaced_dir(&dir.join("e")).is_ok());
-        fs::remove_dir_all(&dir).unwrap();
+        assert!(deep.check_replaced_dir(&tmp.path().join("e")).is_ok());
     }
 
     #[test]
     fn an_output_folder_over_an_input_is_refused_and_one_beside_it_is_not() {
-        let dir = tmp();
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path();
         let out = dir.join("out");
         fs::create_dir_all(out.join("gen")).unwrap();
         fs::write(out.join("gen/params.csv"), "p").unwrap();
@@ -417,6 +404,5 @@ mod tests {
         assert!(matches!(collision(&hard), Some(Collision::SameFileAs(_))));
         assert!(check(&out.join("beside.csv")).is_ok());
         assert!(check(&dir.join("nope.csv")).is_ok());
-        fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -79,7 +79,14 @@ fn a_missing_folder_is_an_error_naming_the_target() {
     let err = write(&path, b"x").unwrap_err();
     assert!(matches!(err, AtomicError::Io { .. }), "{err:?}");
     assert_eq!(err.path(), path);
-    assert!(err.to_string().contains("no/such/folder/x.csv"), "{err}");
+    let msg = err.to_string();
+    assert!(msg.contains("no/such/folder/x.csv"), "{msg}");
+    // The file asked for, never the temporary name it would have been written under
+    // (`.x.csv.AbC123.cafm.partial`): issue 25. xtask's full-disk test covers the writes.
+    assert!(
+        !msg.contains(".cafm.partial") && !msg.contains("at path"),
+        "{msg}"
+    );
 }
 
 fn refused(path: &Path, kind: TargetKind) {
@@ -184,72 +191,4 @@ fn device_nodes_are_refused_even_as_root() {
             .is_char_device()
     );
     assert_eq!(names(dir.path()), ["full"]);
-}
-
-/// A small tmpfs, mounted for one test and unmounted (and removed) on drop.
-struct Tmpfs(std::path::PathBuf);
-
-impl Tmpfs {
-    /// Mounts a `size`-byte tmpfs, or `None` where that is not allowed (not root, no mount).
-    fn mount(size: &str) -> Option<Self> {
-        let dir = std::env::temp_dir().join(format!("cafm-atomic-tmpfs-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).ok()?;
-        let ok = Command::new("mount")
-            .args(["-t", "tmpfs", "-o", &format!("size={size}"), "tmpfs"])
-            .arg(&dir)
-            .stderr(std::process::Stdio::null())
-            .status()
-            .is_ok_and(|s| s.success());
-        if !ok {
-            let _ = std::fs::remove_dir(&dir);
-            return None;
-        }
-        Some(Self(dir))
-    }
-}
-
-impl Drop for Tmpfs {
-    fn drop(&mut self) {
-        let _ = Command::new("umount").arg(&self.0).status();
-        let _ = std::fs::remove_dir(&self.0);
-    }
-}
-
-/// On a full disk the error names the file the caller asked for, never the temporary name
-/// it was written under (`.x.json.AbC123.cafm.partial`, a name the user never chose and
-/// that is gone once the write fails), and the old file survives.
-#[test]
-fn a_full_disk_error_names_the_target_not_the_temporary() {
-    let test = "a_full_disk_error_names_the_target_not_the_temporary";
-    let Some(fs) = Tmpfs::mount("64k") else {
-        cafm_testdata::skip(test, "cannot mount a tmpfs here (needs root)");
-        return;
-    };
-    let path = fs.0.join("x.json");
-    write(&path, b"old").unwrap();
-    let mut filler = std::fs::File::create(fs.0.join("filler")).unwrap();
-    while filler.write_all(&[0u8; 4096]).is_ok() {}
-    drop(filler);
-    let big = vec![b'x'; 1 << 20];
-    let errors = [write(&path, &big).unwrap_err().to_string(), {
-        let mut f = AtomicFile::with_capacity(&path, 16).unwrap();
-        let e = f.write_all(&big).unwrap_err();
-        e.to_string()
-    }];
-    for (i, msg) in errors.iter().enumerate() {
-        assert!(
-            !msg.contains(".cafm.partial") && !msg.contains("at path"),
-            "{i}: {msg}"
-        );
-        assert!(msg.contains("No space left on device"), "{i}: {msg}");
-    }
-    assert!(
-        errors[0].starts_with(&path.display().to_string()),
-        "{}",
-        errors[0]
-    );
-    assert_eq!(std::fs::read(&path).unwrap(), b"old");
-    let mut left = names(&fs.0);
-    left.retain(|n| n != "filler");
-    assert_eq!(left, ["x.json"]);
 }

@@ -361,6 +361,16 @@ fn leftovers_of_killed_runs_are_removed_and_nothing_else() {
     assert_eq!(visible_run(&out), 4);
 }
 
+/// How an output folder refused for an input collides with it.
+fn collision(err: &DatasetError) -> Option<&Collision> {
+    match err {
+        DatasetError::OutputIsInput(GuardError::FolderOverInput { collision, .. }) => {
+            Some(collision)
+        }
+        _ => None,
+    }
+}
+
 #[test]
 fn outputs_that_would_overwrite_inputs_are_refused() {
     let model = synthetic_model();
@@ -374,13 +384,7 @@ fn outputs_that_would_overwrite_inputs_are_refused() {
     let fed_back = out.join("fitted_landmarks.csv");
     let err = Job::prepare(&model, options(&fed_back, &out, OUTPUTS)).unwrap_err();
     assert!(
-        matches!(
-            &err,
-            DatasetError::OutputIsInput(GuardError::FolderOverInput {
-                collision: Collision::IsAnOutput,
-                ..
-            })
-        ),
+        matches!(collision(&err), Some(Collision::IsAnOutput)),
         "{err:?}"
     );
     assert!(err.to_string().contains("fitted_landmarks.csv"), "{err}");
@@ -391,25 +395,13 @@ fn outputs_that_would_overwrite_inputs_are_refused() {
         .join("fitted_landmarks.csv");
     let err = Job::prepare(&model, options(&via_gen, &out, OUTPUTS)).unwrap_err();
     assert!(
-        matches!(
-            &err,
-            DatasetError::OutputIsInput(GuardError::FolderOverInput {
-                collision: Collision::IsAnOutput,
-                ..
-            })
-        ),
+        matches!(collision(&err), Some(Collision::IsAnOutput)),
         "{err:?}"
     );
     // `--out` at the landmark file itself.
     let err = Job::prepare(&model, options(&a, &a, OUTPUTS)).unwrap_err();
     assert!(
-        matches!(
-            &err,
-            DatasetError::OutputIsInput(GuardError::FolderOverInput {
-                collision: Collision::IsTheFolder,
-                ..
-            })
-        ),
+        matches!(collision(&err), Some(Collision::IsTheFolder)),
         "{err:?}"
     );
     // A hard link: another name for the input, as an old-layout params.csv.
@@ -418,13 +410,7 @@ fn outputs_that_would_overwrite_inputs_are_refused() {
     std::fs::hard_link(&a, legacy.join("params.csv")).unwrap();
     let err = Job::prepare(&model, options(&a, &legacy, OUTPUTS)).unwrap_err();
     assert!(
-        matches!(
-            &err,
-            DatasetError::OutputIsInput(GuardError::FolderOverInput {
-                collision: Collision::SameFileAs(_),
-                ..
-            })
-        ),
+        matches!(collision(&err), Some(Collision::SameFileAs(_))),
         "{err:?}"
     );
     // An input that merely lives in the output folder is fine.

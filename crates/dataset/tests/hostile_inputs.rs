@@ -411,10 +411,8 @@ fn quoted_fields_and_cr_only_line_ends_read_as_the_plain_file() {
         .map(Result::unwrap)
         .collect();
     let reason = rows[1].points.as_ref().unwrap_err().to_string();
-    assert!(
-        reason.contains("bad-cr.csv:3: field 2 (left_eye_x): not a number"),
-        "{reason}"
-    );
+    let want = "bad-cr.csv:3: field 2 (left_eye_x): not a number";
+    assert!(reason.contains(want), "{reason}");
 }
 
 /// A `.cat` file that starts with a UTF-8 byte-order mark (as Windows editors write) reads as

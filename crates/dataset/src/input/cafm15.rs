@@ -10,7 +10,7 @@ use cafm_model::LandmarkScheme;
 use super::CAFM15_PAIRS;
 use super::InputFormat;
 use super::InputRow;
-use super::cells::{fallback_height, field_text, line_of, parse_number};
+use super::cells::{fallback_height, field_text, line_of, parse_xy};
 use super::header::{is_cafm15_data, is_ours, shown_fields};
 use crate::error::{DatasetError, RowFailure};
 
@@ -68,14 +68,9 @@ pub(crate) fn cafm15_row(
         }
         let mut points = Vec::with_capacity(CAFM15_PAIRS - skip);
         for pair in skip..CAFM15_PAIRS {
-            let mut xy = [0.0; 2];
-            for (c, v) in xy.iter_mut().enumerate() {
-                let col = 1 + 2 * pair + c;
-                *v = parse_number(&record[col]).map_err(|m| {
-                    let axis = if c == 0 { 'x' } else { 'y' };
-                    fail(Some(format!("field {} ({axis}{})", col + 1, pair + 1)), m)
-                })?;
-            }
+            let col = 1 + 2 * pair;
+            let xy = parse_xy([&record[col], &record[col + 1]], col, pair)
+                .map_err(|(field, m)| fail(Some(field), m))?;
             // The released data marks a missing landmark as 0,0.
             points.push(if xy == [0.0, 0.0] { None } else { Some(xy) });
         }

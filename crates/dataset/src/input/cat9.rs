@@ -7,7 +7,7 @@ use std::io::{self, Read};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use super::cells::{fallback_height, parse_number};
+use super::cells::{fallback_height, parse_xy};
 use super::{CAT9_POINTS, HeightSource, InputRow};
 use crate::error::{DatasetError, RowFailure};
 use crate::jpeg::{jpeg_size, jpeg_size_from};
@@ -149,14 +149,9 @@ fn cat9_build(
         }
         let mut points = Vec::with_capacity(CAT9_POINTS);
         for p in 0..CAT9_POINTS {
-            let mut xy = [0.0; 2];
-            for (c, v) in xy.iter_mut().enumerate() {
-                let i = 1 + 2 * p + c;
-                *v = parse_number(tokens[i].as_bytes()).map_err(|m| {
-                    let axis = if c == 0 { 'x' } else { 'y' };
-                    fail(Some(format!("field {} ({axis}{})", i + 1, p + 1)), m)
-                })?;
-            }
+            let i = 1 + 2 * p;
+            let cells = [tokens[i].as_bytes(), tokens[i + 1].as_bytes()];
+            let xy = parse_xy(cells, i, p).map_err(|(field, m)| fail(Some(field), m))?;
             points.push(Some(xy));
         }
         Ok(points)

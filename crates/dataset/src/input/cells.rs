@@ -17,6 +17,24 @@ pub(crate) fn parse_number(bytes: &[u8]) -> Result<f64, String> {
     Ok(v)
 }
 
+/// The point of the numbered pair `pair` (0-based: `x1`/`y1` is 0) from its two cells,
+/// `x_field` the 0-based field of its x; a failure is the field to blame (`field 8 (x3)`)
+/// and what is wrong.
+pub(crate) fn parse_xy(
+    cells: [&[u8]; 2],
+    x_field: usize,
+    pair: usize,
+) -> Result<[f64; 2], (String, String)> {
+    let mut xy = [0.0; 2];
+    for (c, v) in xy.iter_mut().enumerate() {
+        *v = parse_number(cells[c]).map_err(|m| {
+            let axis = if c == 0 { 'x' } else { 'y' };
+            (format!("field {} ({axis}{})", x_field + c + 1, pair + 1), m)
+        })?;
+    }
+    Ok(xy)
+}
+
 /// A positive image height.
 pub(crate) fn parse_height(bytes: &[u8]) -> Result<f64, String> {
     let h = parse_number(bytes)?;

@@ -26,23 +26,42 @@ pub struct LandmarkReader {
     header: bool,
 }
 
+/// The records of a CSV input (`cafm15` or `csv`).
+struct Records {
+    csv: csv::Reader<Source>,
+    file: Arc<Path>,
+    /// The run's fallback image height.
+    height: Option<f64>,
+    record: csv::ByteRecord,
+    /// The first row, read at open time to prove the input is not empty.
+    pending: Option<csv::ByteRecord>,
+}
+
+impl Records {
+    /// The row read at open time, then the CSV's next records (`false` at the end).
+    fn next(&mut self) -> csv::Result<bool> {
+        match self.pending.take() {
+            Some(r) => {
+                self.record = r;
+                Ok(true)
+            }
+            None => self.csv.read_byte_record(&mut self.record),
+        }
+    }
+}
+
+/// How a CSV input's records become rows.
+enum Layout {
+    /// `cafm15`: the pairs per row before the scheme's are skipped.
+    Cafm15 { skip: usize },
+    /// `csv`: columns by name.
+    Project(CsvColumns),
+}
+
 enum ReaderKind {
-    Cafm15 {
-        csv: csv::Reader<Source>,
-        file: Arc<Path>,
-        skip: usize,
-        height: Option<f64>,
-        record: csv::ByteRecord,
-        /// The first row, read at open time to prove the input is not empty.
-        pending: Option<csv::ByteRecord>,
-    },
     Csv {
-        csv: csv::Reader<Source>,
-        file: Arc<Path>,
-        columns: CsvColumns,
-        height: Option<f64>,
-        record: csv::ByteRecord,
-        pending: Option<csv::ByteRecord>,
+        records: Records,
+        layout: Layout,
     },
     Cat9 {
         root: PathBuf,
@@ -172,19 +191,11 @@ impl LandmarkReader {
                 })
             }
         };
-        let (kind, header) = match format {
+        let (layout, header, pending) = match format {
             InputFormat::Cafm15 => {
                 let (skip, header) = cafm15::layout(path, &fields, scheme)?;
                 let pending = if header { next_row(&mut csv)? } else { first };
-                let kind = ReaderKind::Cafm15 {
-                    csv,
-                    file,
-                    skip,
-                    height: image_height,
-                    record: csv::ByteRecord::new(),
-                    pending: Some(pending),
-                };
-                (kind, header)
+                (Layout::Cafm15 { skip }, header, pending)
             }
             InputFormat::Cat9 => return Err(DatasetError::Cat9NotAByteStream),
             InputFormat::Csv => {
@@ -200,21 +211,19 @@ impl LandmarkReader {
                         problem,
                     }
                 })?;
-                let pending = next_row(&mut csv)?;
-                let kind = ReaderKind::Csv {
-                    csv,
-                    file,
-                    columns,
-                    height: image_height,
-                    record: csv::ByteRecord::new(),
-                    pending: Some(pending),
-                };
-                (kind, true)
+                (Layout::Project(columns), true, next_row(&mut csv)?)
             }
+        };
+        let records = Records {
+            csv,
+            file,
+            height: image_height,
+            record: csv::ByteRecord::new(),
+            pending: Some(pending),
         };
         Ok(Self {
             path: path.to_path_buf(),
-            kind,
+            kind: ReaderKind::Csv { records, layout },
             total: None,
             header,
         })
@@ -291,9 +300,7 @@ impl LandmarkReader {
     /// Size of the input in bytes and how far reading has got, for progress of CSV inputs.
     pub fn byte_progress(&self) -> Option<u64> {
         match &self.kind {
-            ReaderKind::Cafm15 { csv, .. } | ReaderKind::Csv { csv, .. } => {
-                Some(csv.position().byte())
-            }
+            ReaderKind::Csv { records, .. } => Some(records.csv.position().byte()),
             ReaderKind::Cat9 { .. } => None,
         }
     }
@@ -306,7 +313,10 @@ impl LandmarkReader {
     /// The format the input is read as (given, or detected by [`Self::from_bytes`]).
     pub fn format(&self) -> InputFormat {
         match &self.kind {
-            ReaderKind::Cafm15 { .. } => InputFormat::Cafm15,
+            ReaderKind::Csv {
+                layout: Layout::Cafm15 { .. },
+                ..
+            } => InputFormat::Cafm15,
             ReaderKind::Csv { .. } => InputFormat::Csv,
             ReaderKind::Cat9 { .. } => InputFormat::Cat9,
         }
@@ -317,52 +327,25 @@ impl Iterator for LandmarkReader {
     type Item = Result<InputRow, DatasetError>;
 
     fn next(&mut self) -> Option<Self::Item> {
-        let path = &self.path;
-        match &mut self.kind {
-            ReaderKind::Cafm15 {
-                csv,
-                file,
-                skip,
-                height,
-                record,
-                pending,
-            } => match next_record(csv, record, pending) {
-                Err(e) => Some(Err(csv_error(path, e))),
-                Ok(false) => None,
-                Ok(true) => Some(Ok(cafm15_row(record, file, *skip, *height))),
-            },
-            ReaderKind::Csv {
-                csv,
-                file,
-                columns,
-                height,
-                record,
-                pending,
-            } => match next_record(csv, record, pending) {
-                Err(e) => Some(Err(csv_error(path, e))),
-                Ok(false) => None,
-                Ok(true) => Some(Ok(csv_row(record, file, columns, *height))),
-            },
+        let read = match &mut self.kind {
+            ReaderKind::Csv { records, layout } => records.next().map(|more| {
+                more.then(|| {
+                    let (r, file, h) = (&records.record, &records.file, records.height);
+                    match layout {
+                        Layout::Cafm15 { skip } => cafm15_row(r, file, *skip, h),
+                        Layout::Project(columns) => csv_row(r, file, columns, h),
+                    }
+                })
+            }),
             ReaderKind::Cat9 {
                 root,
                 files,
                 height,
-            } => files.next().map(|f| Ok(cat9_row(root, &f, *height))),
+            } => return files.next().map(|f| Ok(cat9_row(root, &f, *height))),
+        };
+        match read {
+            Err(e) => Some(Err(csv_error(&self.path, e))),
+            Ok(row) => row.map(Ok),
         }
-    }
-}
-
-/// The row read at open time, then the CSV's next records.
-fn next_record(
-    csv: &mut csv::Reader<Source>,
-    record: &mut csv::ByteRecord,
-    pending: &mut Option<csv::ByteRecord>,
-) -> csv::Result<bool> {
-    match pending.take() {
-        Some(r) => {
-            *record = r;
-            Ok(true)
-        }
-        None => csv.read_byte_record(record),
     }
 }
