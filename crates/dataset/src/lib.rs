@@ -3,7 +3,8 @@
 //!
 //! A run ([`Job::prepare`] then [`Job::run`], or [`run`]) reads a landmark input in chunks,
 //! fits every row with eq. 8 (`cafm_fit::Fitter`, in parallel on a local rayon pool of
-//! `threads` workers), and writes the outputs in input order. The calling thread reads the
+//! `threads` workers: at most one per row and 4 per core, [`Job::threads_asked`] says when
+//! fewer than asked start), and writes the outputs in input order. The calling thread reads the
 //! next chunk and writes the previous one while the pool fits, so at most two chunks are in
 //! flight. Memory stays bounded by the chunk (4096 rows, or 256
 //! when per-vertex outputs are written) plus a few bytes per row for the summary (the RMSE of
@@ -23,6 +24,10 @@
 //!   optional `image_height` column (which wins over `--image-height`); an empty cell pair is a
 //!   missing landmark. Unknown, duplicate or missing columns are fatal errors naming the column.
 //!   Without `--scheme` the model's scheme whose names the header lists is used.
+//!
+//! The CSV formats may quote any field (the header's too), start with a UTF-8 byte-order
+//! mark and end lines with LF, CRLF or CR alone; a `.cat` file may start with a byte-order
+//! mark. A pipe is read once: [`LandmarkInput`] holds what detection read of it.
 //!
 //! Points outside the image or with negative coordinates are real landmarks. The fit does not
 //! depend on H: only t2d's y does.
@@ -59,7 +64,8 @@
 //!   `converged = fixed`), `failed`, `failures` (`row` 0-based index of the output row, `file`,
 //!   `line`, `image`, `reason`), `height_sources` counts, `rmse_px` (`mean`, nearest-rank
 //!   `p95`), `options`, `model` (`path`, `sha256`, …), `files`, `expected_output` (the estimate
-//!   checked before writing) and `timing` (`wall_seconds`, `fits_per_second`, `threads`). Only
+//!   checked before writing) and `timing` (`wall_seconds`, `fits_per_second`, `threads`, and
+//!   `threads_asked` when fewer threads than asked were started). Only
 //!   `timing` depends on the machine or thread count: every other byte of every output is
 //!   identical for any `--threads`.
 //! - `projected.npy` (`projected`): `<f8`, shape `(rows, n, 2)`: every vertex of the fitted
@@ -98,8 +104,8 @@
 //!
 //! A malformed row (wrong column count, not a number, not finite, too few landmarks, or a
 //! degenerate fit) is a failed row and the rest is fitted. An unreadable model or landmark
-//! input, a bad header, bad options, an output folder that is or would overwrite an input
-//! ([`DatasetError::OutputIsInput`]), or too little free disk space for the expected outputs
+//! input, a bad header, bad options ([`DatasetError::options`] names them), an output folder
+//! that is or would overwrite an input ([`DatasetError::OutputIsInput`]), or too little free disk space for the expected outputs
 //! ([`DatasetError::DiskSpace`], [`Job::expected_output`]) is a [`DatasetError`] from
 //! [`Job::prepare`], before anything is written. The command exits with
 //! [`Summary::exit_code`]: 0 when every row was fitted, 2 when some failed, and 1 on a fatal
