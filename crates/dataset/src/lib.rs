@@ -105,8 +105,9 @@
 //! A malformed row (wrong column count, not a number, not finite, too few landmarks, or a
 //! degenerate fit) is a failed row and the rest is fitted. An unreadable model or landmark
 //! input, a bad header, bad options ([`DatasetError::options`] names them), an output folder
-//! that is or would overwrite an input ([`DatasetError::OutputIsInput`]), or too little free disk space for the expected outputs
-//! ([`DatasetError::DiskSpace`], [`Job::expected_output`]) is a [`DatasetError`] from
+//! that is or would overwrite an input ([`DatasetError::OutputIsInput`]), or too little free
+//! disk space for the expected outputs ([`DatasetError::DiskSpace`],
+//! [`Job::expected_output`]) is a [`DatasetError`] from
 //! [`Job::prepare`], before anything is written. The command exits with
 //! [`Summary::exit_code`]: 0 when every row was fitted, 2 when some failed, and 1 on a fatal
 //! error.
