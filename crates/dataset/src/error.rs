@@ -126,7 +126,10 @@ pub enum DatasetError {
         field: usize,
     },
     /// The CSV parser gave up on the input.
-    #[error("{path}: {}malformed CSV ({detail})", line.map(|l| format!("line {l}: ")).unwrap_or_default())]
+    #[error(
+        "{path}: {}malformed CSV ({detail})",
+        line.map(|l| format!("line {l}: ")).unwrap_or_default()
+    )]
     MalformedCsv {
         /// The landmark file.
         path: PathBuf,
@@ -142,7 +145,11 @@ pub enum DatasetError {
     )]
     Cat9NotAByteStream,
     /// A format name that is not one of [`InputFormat::NAMES`].
-    #[error("invalid options: unknown format {} (expected {})", quoted(name), InputFormat::NAMES.join(", "))]
+    #[error(
+        "invalid options: unknown format {} (expected {})",
+        quoted(name),
+        InputFormat::NAMES.join(", ")
+    )]
     UnknownFormat {
         /// The name given.
         name: String,
