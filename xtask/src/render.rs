@@ -79,7 +79,10 @@ fn spread_std(model: &MorphableModel, spread: Option<&str>) -> anyhow::Result<Ve
         Some("sigma") => Spread::Sigma,
         Some(s) => match s.parse::<f64>() {
             Ok(v) if v.is_finite() && v >= 0.0 => Spread::Isotropic(v),
-            _ => bail!("--spread must be `sigma` or a non-negative number, got {s:?}"),
+            _ => bail!(
+                "--spread must be `sigma` or a non-negative number, got {}",
+                cafm::dataset::quoted(s)
+            ),
         },
         None => model.plausible_spread(),
     };
@@ -188,6 +191,7 @@ pub fn model(args: ModelArgs) -> anyhow::Result<ExitCode> {
         args.sigmas.is_finite() && args.sigmas >= 0.0,
         "--sigmas must be a non-negative number"
     );
+    crate::guard::check_output(&crate::guard::with_model(&args.model), "--out", &args.out)?;
     let model = MorphableModel::load(&args.model).context("loading the model")?;
     let std = spread_std(&model, args.spread.as_deref())?;
     let grid = component_grid(&model, args.components, &std, args.sigmas, args.cell)?;
@@ -207,10 +211,13 @@ pub fn model(args: ModelArgs) -> anyhow::Result<ExitCode> {
 pub fn mesh(args: MeshArgs) -> anyhow::Result<ExitCode> {
     let Some(view) = View::from_name(&args.view) else {
         bail!(
-            "--view must be front, side, top or three-quarter, got {:?}",
-            args.view
+            "--view must be front, side, top or three-quarter, got {}",
+            cafm::dataset::quoted(&args.view)
         );
     };
+    let mut inputs = cafm::atomic::Inputs::new();
+    inputs.file("mesh", &args.mesh);
+    crate::guard::check_output(&inputs, "--out", &args.out)?;
     let mesh = cafm::mesh::read(&args.mesh)
         .with_context(|| format!("reading the mesh {}", args.mesh.display()))?;
     mesh.validate()

@@ -79,7 +79,14 @@ fn a_missing_folder_is_an_error_naming_the_target() {
     let err = write(&path, b"x").unwrap_err();
     assert!(matches!(err, AtomicError::Io { .. }), "{err:?}");
     assert_eq!(err.path(), path);
-    assert!(err.to_string().contains("no/such/folder/x.csv"), "{err}");
+    let msg = err.to_string();
+    assert!(msg.contains("no/such/folder/x.csv"), "{msg}");
+    // The file asked for, never the temporary name it would have been written under
+    // (`.x.csv.AbC123.cafm.partial`): issue 25. xtask's full-disk test covers the writes.
+    assert!(
+        !msg.contains(".cafm.partial") && !msg.contains("at path"),
+        "{msg}"
+    );
 }
 
 fn refused(path: &Path, kind: TargetKind) {
