@@ -108,6 +108,23 @@ pub(crate) fn csv_error(path: &Path, e: csv::Error) -> DatasetError {
     }
 }
 
+impl LandmarkInput {
+    /// The reader of the input as `format` for fitting with `scheme` (see
+    /// [`LandmarkReader::open`]).
+    pub fn reader(
+        self,
+        format: InputFormat,
+        scheme: &LandmarkScheme,
+        image_height: Option<f64>,
+    ) -> Result<LandmarkReader, DatasetError> {
+        if format == InputFormat::Cat9 {
+            return LandmarkReader::open_cat9(self.path(), scheme, image_height);
+        }
+        let (path, source) = self.into_source()?;
+        LandmarkReader::from_source(&path, source, format, scheme, image_height)
+    }
+}
+
 impl LandmarkReader {
     /// Opens `path` as `format` for fitting with `scheme`. Header problems (unknown, missing or
     /// duplicate columns, a header that does not fit the format), a scheme that does not fit

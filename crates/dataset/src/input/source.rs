@@ -8,9 +8,9 @@ use std::path::{Path, PathBuf};
 
 use cafm_model::LandmarkScheme;
 
+use super::InputFormat;
 use super::header::{self, header_fields, not_recognised};
 use super::lines::line_end;
-use super::{InputFormat, LandmarkReader};
 use crate::error::DatasetError;
 use crate::problems::HeaderProblem;
 
@@ -100,17 +100,9 @@ impl LandmarkInput {
         )
     }
 
-    /// The reader of the input as `format` for fitting with `scheme` (see
-    /// [`LandmarkReader::open`]).
-    pub fn reader(
-        self,
-        format: InputFormat,
-        scheme: &LandmarkScheme,
-        image_height: Option<f64>,
-    ) -> Result<LandmarkReader, DatasetError> {
-        if format == InputFormat::Cat9 {
-            return LandmarkReader::open_cat9(&self.path, scheme, image_height);
-        }
+    /// The input's bytes from its first one (what detection read included), for the reader;
+    /// a folder has none.
+    pub(crate) fn into_source(self) -> Result<(PathBuf, Source), DatasetError> {
         let source: Source = match self.kind {
             Kind::Folder => return Err(DatasetError::IsAFolder { path: self.path }),
             Kind::Stream(Some((prefix, rest))) => Box::new(io::Cursor::new(prefix).chain(rest)),
@@ -118,7 +110,7 @@ impl LandmarkInput {
                 Box::new(File::open(&self.path).map_err(|e| DatasetError::io(&self.path, e))?)
             }
         };
-        LandmarkReader::from_source(&self.path, source, format, scheme, image_height)
+        Ok((self.path, source))
     }
 
     /// The first `lines` lines (with their line ends; at most [`MAX_HEADER_BYTES`]). A line
