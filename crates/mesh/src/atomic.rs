@@ -5,7 +5,7 @@
 use std::io::Write;
 use std::path::Path;
 
-use crate::MeshError;
+use crate::error::MeshError;
 
 fn atomic_err(e: cafm_atomic::AtomicError) -> MeshError {
     let (path, source) = e.into_parts();

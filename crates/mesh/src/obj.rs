@@ -7,8 +7,10 @@
 use std::io::Write;
 use std::path::Path;
 
+use cafm_trimesh::TriMesh;
+
 use crate::atomic::write_atomic;
-use crate::{MeshError, TriMesh};
+use crate::error::MeshError;
 
 /// Writes a mesh as OBJ atomically (see [`write_obj_to`]).
 pub fn write_obj(path: &Path, mesh: &TriMesh) -> Result<(), MeshError> {

@@ -7,8 +7,10 @@
 use std::io::Write;
 use std::path::Path;
 
+use cafm_trimesh::TriMesh;
+
 use crate::atomic::write_atomic;
-use crate::{MeshError, TriMesh};
+use crate::error::{MeshError, MeshProblem};
 
 /// Writes a mesh as PLY atomically (see [`write_ply_to`]).
 pub fn write_ply(path: &Path, mesh: &TriMesh, binary: bool) -> Result<(), MeshError> {
@@ -47,11 +49,10 @@ pub(crate) fn check_colors(mesh: &TriMesh, colors: &[[u8; 3]]) -> Result<(), Mes
     if colors.len() == mesh.positions.len() {
         Ok(())
     } else {
-        Err(MeshError::invalid(format!(
-            "{} vertex colours for {} vertices",
-            colors.len(),
-            mesh.positions.len()
-        )))
+        Err(MeshError::invalid(MeshProblem::ColorCount {
+            colors: colors.len(),
+            vertices: mesh.positions.len(),
+        }))
     }
 }
 
@@ -71,10 +72,9 @@ fn write_ply_impl(
     mesh.validate()?;
     // `int` indices: vertex indices must fit in i32 (validate bounds them by the count).
     if mesh.positions.len() > i32::MAX as usize + 1 {
-        return Err(MeshError::invalid(format!(
-            "{} vertices exceed the PLY `int` index range",
-            mesh.positions.len()
-        )));
+        return Err(MeshError::invalid(MeshProblem::PlyIndexRange {
+            vertices: mesh.positions.len(),
+        }));
     }
     let io = MeshError::stream;
     let format = if binary {

@@ -1,26 +1,24 @@
-//! Reading meshes from files and from bytes, with the rules that make a mesh from the
-//! internet harmless: regular files only, every read capped by the size the file has,
-//! and glTF buffers taken only from the file itself or from its own folder (see
-//! [`read_bytes`] and [`read`](crate::read)).
+//! Reading meshes from files and from bytes: the reader chosen by extension, the bytes
+//! from a regular file only, and glTF buffers only from the file itself or from its own
+//! folder (see [`read_bytes`] and [`read`](crate::read)).
 
-use std::fs::File;
-use std::io::Read;
 use std::path::Path;
 
-use crate::{MeshError, TriMesh, glb, obj, ply};
+use cafm_trimesh::TriMesh;
+
+use crate::error::MeshError;
+use crate::file::read_regular_file;
+use crate::format::extension;
+use crate::{gltf, obj, ply};
 
 /// The reader for a path's extension (case-insensitive).
 type Parser = fn(&Path, &[u8], Option<&Path>) -> Result<TriMesh, MeshError>;
 
 fn parser(path: &Path) -> Result<Parser, MeshError> {
-    let ext = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(str::to_ascii_lowercase);
-    match ext.as_deref() {
+    match extension(path).as_deref() {
         Some("obj") => Ok(|p, b, _| obj::parse_obj(p, b)),
         Some("ply") => Ok(|p, b, _| ply::parse_ply(p, b)),
-        Some("gltf" | "glb") => Ok(glb::parse_gltf),
+        Some("gltf" | "glb") => Ok(gltf::parse_gltf),
         _ => Err(MeshError::UnsupportedFormat {
             path: path.to_path_buf(),
         }),
@@ -47,35 +45,4 @@ pub(crate) fn read_path(path: &Path) -> Result<TriMesh, MeshError> {
         _ => Path::new("."),
     };
     parse(path, &bytes, Some(folder))
-}
-
-/// The bytes of the regular file `path` (symlinks followed), at most `limit` of them
-/// (`None`: the whole file). The type is checked before opening, so a FIFO is never
-/// opened (which would block) and a device such as `/dev/zero` is never read; the read
-/// is capped by the size the file had when opened.
-pub(crate) fn read_regular_file(path: &Path, limit: Option<u64>) -> Result<Vec<u8>, MeshError> {
-    let io = |source| MeshError::Io {
-        path: path.to_path_buf(),
-        source,
-    };
-    let meta = std::fs::metadata(path).map_err(io)?;
-    if !meta.is_file() {
-        return Err(MeshError::NotRegularFile {
-            path: path.to_path_buf(),
-            kind: cafm_atomic::kind_name(&meta),
-        });
-    }
-    let file = File::open(path).map_err(io)?;
-    // Checked again on the open handle: the path may have been replaced in between.
-    let meta = file.metadata().map_err(io)?;
-    if !meta.is_file() {
-        return Err(MeshError::NotRegularFile {
-            path: path.to_path_buf(),
-            kind: cafm_atomic::kind_name(&meta),
-        });
-    }
-    let cap = limit.map_or(meta.len(), |l| l.min(meta.len()));
-    let mut bytes = Vec::with_capacity(usize::try_from(cap).unwrap_or(0));
-    file.take(cap).read_to_end(&mut bytes).map_err(io)?;
-    Ok(bytes)
 }

@@ -5,7 +5,9 @@ mod common;
 
 use std::path::{Path, PathBuf};
 
-use cafm_mesh::{MeshError, MeshFormat, TriMesh, read, write, write_ply_to};
+use cafm_mesh::{
+    InvalidMeshKind, MeshError, MeshFormat, MeshProblem, TriMesh, read, write, write_ply_to,
+};
 use common::octahedron;
 
 fn format_error(path: &Path) -> String {
@@ -169,20 +171,39 @@ fn invalid_meshes_are_rejected_and_leave_existing_files_untouched() {
         let path = dir.path().join(format!("keep-{format:?}.{ext}"));
         std::fs::write(&path, "precious").unwrap();
         let before = listing(dir.path());
-        let mut bad = vec![(&out_of_range, "triangle 3"), (&non_finite, "vertex 2")];
+        type Want = fn(&MeshProblem) -> bool;
+        let mut bad: Vec<(&TriMesh, &str, Want)> = vec![
+            (&out_of_range, "triangle 3", |p| {
+                matches!(
+                    p,
+                    MeshProblem::Geometry(InvalidMeshKind::IndexOutOfRange { triangle: 3, .. })
+                )
+            }),
+            (&non_finite, "vertex 2", |p| {
+                matches!(
+                    p,
+                    MeshProblem::Geometry(InvalidMeshKind::NonFiniteVertex { vertex: 2, .. })
+                )
+            }),
+        ];
         if format == MeshFormat::Glb {
-            bad.push((&beyond_f32, "f32 range"));
-            bad.push((&empty, "at least one triangle"));
+            bad.push((&beyond_f32, "f32 range", |p| {
+                matches!(p, MeshProblem::OutsideF32 { vertex: 1, .. })
+            }));
+            bad.push((&empty, "at least one triangle", |p| {
+                matches!(p, MeshProblem::NoTriangles)
+            }));
         }
-        for (mesh, want) in bad {
+        for (mesh, want, kind) in bad {
             let e = write(&path, mesh, format).unwrap_err();
             match &e {
                 MeshError::InvalidMesh {
                     path: Some(p),
-                    message,
+                    problem,
                 } => {
                     assert_eq!(p, &path);
-                    assert!(message.contains(want), "{format:?}: {message}");
+                    assert!(kind(problem), "{format:?}: {problem:?}");
+                    assert!(e.to_string().contains(want), "{format:?}: {e}");
                 }
                 other => panic!("{format:?}: {other:?}"),
             }
@@ -307,6 +328,14 @@ fn malformed_gltf_accessors_are_errors_not_panics() {
         { "bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3" },
         { "bufferView": 1, "componentType": 5123, "count": 6, "type": "SCALAR" },
     ]);
-    let m = format_error(&write_gltf(dir.path(), acc, prims));
-    assert!(m.contains("index 3 out of range (3 vertices)"), "{m}");
+    let path = write_gltf(dir.path(), acc, prims);
+    let e = read(&path).unwrap_err();
+    assert!(
+        matches!(&e, MeshError::IndexOutOfRange { path: p, index: 3, vertices: 3, .. } if p == &path),
+        "{e:?}"
+    );
+    assert!(
+        e.to_string().contains("index 3 out of range (3 vertices)"),
+        "{e}"
+    );
 }

@@ -38,6 +38,25 @@ fn every_corpus_and_regression_file_replays_without_panic() {
 }
 
 #[test]
+fn every_regression_file_is_refused() {
+    // Each is a hostile finding (a panic, an allocation of terabytes, a read outside the
+    // folder, a substitution silently dropped): reading it must end in an error.
+    let fuzz = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fuzz/regressions");
+    let mut seen = 0;
+    for target in ["obj", "ply", "glb", "gltf"] {
+        let Ok(entries) = std::fs::read_dir(fuzz.join(target)) else {
+            continue;
+        };
+        for f in entries.map(|e| e.unwrap().path()) {
+            let bytes = std::fs::read(&f).unwrap();
+            assert!(!harness::read(target, &bytes), "{} was read", f.display());
+            seen += 1;
+        }
+    }
+    assert!(seen > 0, "fuzz/regressions holds no mesh file");
+}
+
+#[test]
 fn the_seeds_parse_to_the_meshes_they_hold() {
     let fuzz = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fuzz/corpus");
     for (file, vertices, triangles) in [

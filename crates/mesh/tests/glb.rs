@@ -142,12 +142,35 @@ fn morph_target_errors() {
     let t = morph_targets(&mesh);
     let e = write_glb_with_morph_targets(&path, &mesh, &t, &[1.0]).unwrap_err();
     assert!(
-        matches!(e, cafm_mesh::MeshError::InvalidMorphTargets { .. }),
+        matches!(
+            e,
+            cafm_mesh::MeshError::InvalidMorphTargets {
+                problem: cafm_mesh::MorphProblem::WeightCount {
+                    weights: 1,
+                    targets: 2
+                },
+                ..
+            }
+        ),
         "{e:?}"
     );
     let mut t = morph_targets(&mesh);
     t[0].displacements[3][1] = f64::NAN;
     let e = write_glb_with_morph_targets(&path, &mesh, &t, &[]).unwrap_err();
+    assert!(
+        matches!(
+            &e,
+            cafm_mesh::MeshError::InvalidMorphTargets {
+                problem: cafm_mesh::MorphProblem::NonFinite {
+                    target: 0,
+                    vertex: 3,
+                    ..
+                },
+                ..
+            }
+        ),
+        "{e:?}"
+    );
     assert!(e.to_string().contains("vertex 3"), "{e}");
     assert!(!path.exists());
 }

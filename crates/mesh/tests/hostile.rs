@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use cafm_mesh::{MeshError, TriMesh, read, read_bytes};
+use cafm_mesh::{MeshError, SparseIndexProblem, TriMesh, read, read_bytes};
 use serde_json::{Value, json};
 
 /// A GLB from its JSON and binary chunk (both padded to 4 bytes as the spec requires).
@@ -116,6 +116,155 @@ fn sparse_position_accessor_with_2_pow_40_elements_is_refused_without_allocating
     );
     // The same from memory.
     assert!(read_bytes(&path, &bytes).is_err());
+}
+
+/// A GLB of an `n`-vertex triangle strip whose POSITION accessor is sparse: the entries
+/// `substitutions` (`u32` indices) move their vertices to (9, 9, 9).
+fn sparse_strip_glb(n: usize, substitutions: &[u32]) -> Vec<u8> {
+    let mut bin = Vec::new();
+    for i in 0..n {
+        for c in [i as f32, (i % 2) as f32, 0.0] {
+            bin.extend_from_slice(&c.to_le_bytes());
+        }
+    }
+    let positions = bin.len();
+    for i in 0..n as u32 - 2 {
+        for v in [i, i + 1, i + 2] {
+            bin.extend_from_slice(&v.to_le_bytes());
+        }
+    }
+    let triangles = bin.len() - positions;
+    for i in substitutions {
+        bin.extend_from_slice(&i.to_le_bytes());
+    }
+    for _ in substitutions {
+        for c in [9.0f32; 3] {
+            bin.extend_from_slice(&c.to_le_bytes());
+        }
+    }
+    let k = substitutions.len();
+    let doc = json!({
+        "asset": { "version": "2.0" },
+        "buffers": [{ "byteLength": bin.len() }],
+        "bufferViews": [
+            { "buffer": 0, "byteOffset": 0, "byteLength": positions },
+            { "buffer": 0, "byteOffset": positions, "byteLength": triangles },
+            { "buffer": 0, "byteOffset": positions + triangles, "byteLength": 4 * k },
+            { "buffer": 0, "byteOffset": positions + triangles + 4 * k, "byteLength": 12 * k },
+        ],
+        "accessors": [
+            { "bufferView": 0, "componentType": 5126, "count": n, "type": "VEC3",
+              "min": [0.0, 0.0, 0.0], "max": [9.0, 9.0, 9.0],
+              "sparse": {
+                  "count": k,
+                  "indices": { "bufferView": 2, "componentType": 5125 },
+                  "values": { "bufferView": 3 },
+              } },
+            { "bufferView": 1, "componentType": 5125, "count": 3 * (n - 2), "type": "SCALAR" },
+        ],
+        "meshes": [{ "primitives": [{ "attributes": { "POSITION": 0 }, "indices": 1 }] }],
+    });
+    glb(&doc, &bin)
+}
+
+#[test]
+fn sparse_indices_beyond_the_accessor_or_out_of_order_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("sparse.glb");
+    // The sweep's file: vertex 10⁶ of a 642-vertex mesh, which a reader would drop.
+    std::fs::write(&path, sparse_strip_glb(642, &[1_000_000])).unwrap();
+    let e = read(&path).unwrap_err();
+    assert!(
+        matches!(
+            &e,
+            MeshError::SparseIndex {
+                path: p,
+                accessor: 0,
+                entry: 0,
+                index: 1_000_000,
+                problem: SparseIndexProblem::OutOfRange { count: 642 },
+            } if p == &path
+        ),
+        "{e:?}"
+    );
+    let m = error_of(&path);
+    assert!(m.contains("accessor 0") && m.contains("1000000"), "{m}");
+    // The first index that is not below the accessor's count is the one refused.
+    std::fs::write(&path, sparse_strip_glb(642, &[641, 642])).unwrap();
+    assert!(
+        matches!(
+            read(&path),
+            Err(MeshError::SparseIndex {
+                entry: 1,
+                index: 642,
+                ..
+            })
+        ),
+        "{:?}",
+        read(&path)
+    );
+    // Indices must increase strictly: a repeat or a step back would be dropped too.
+    for (order, entry, previous) in [([5, 3], 1, 5), ([7, 7], 1, 7)] {
+        std::fs::write(&path, sparse_strip_glb(642, &order)).unwrap();
+        let e = read(&path).unwrap_err();
+        assert!(
+            matches!(
+                &e,
+                MeshError::SparseIndex { entry: en, problem: SparseIndexProblem::NotIncreasing { previous: p }, .. }
+                    if *en == entry && *p == previous
+            ),
+            "{order:?}: {e:?}"
+        );
+    }
+    // In range and in order, the substitutions are applied.
+    std::fs::write(&path, sparse_strip_glb(642, &[3, 641])).unwrap();
+    let m = read(&path).unwrap();
+    assert_eq!(m.positions.len(), 642);
+    assert_eq!(m.positions[3], [9.0; 3]);
+    assert_eq!(m.positions[641], [9.0; 3]);
+    assert_eq!(m.positions[4], [4.0, 0.0, 0.0]);
+}
+
+#[test]
+fn dangling_accessors_and_triangle_indices_are_typed_errors() {
+    let bin = triangle_bin();
+    let mut doc = triangle_gltf(json!({ "byteLength": bin.len() }));
+    doc["meshes"][0]["primitives"][0]["indices"] = json!(7);
+    let path = Path::new("dangling.glb");
+    assert!(
+        matches!(
+            read_bytes(path, &glb(&doc, &bin)),
+            Err(MeshError::AccessorIndex {
+                mesh: 0,
+                primitive: 0,
+                accessor: 7,
+                accessors: 2,
+                ..
+            })
+        ),
+        "{:?}",
+        read_bytes(path, &glb(&doc, &bin))
+    );
+    // Index 3 of a 3-vertex triangle.
+    let mut bin = triangle_bin();
+    bin[40..42].copy_from_slice(&3u16.to_le_bytes());
+    let doc = triangle_gltf(json!({ "byteLength": bin.len() }));
+    let e = read_bytes(path, &glb(&doc, &bin)).unwrap_err();
+    assert!(
+        matches!(
+            &e,
+            MeshError::IndexOutOfRange {
+                index: 3,
+                vertices: 3,
+                ..
+            }
+        ),
+        "{e:?}"
+    );
+    assert_eq!(
+        e.to_string(),
+        "dangling.glb: mesh 0 primitive 0: index 3 out of range (3 vertices)"
+    );
 }
 
 #[test]
