@@ -42,7 +42,7 @@ pub use calibrate::{
     CalibrateOptions, Calibration, CrossValidation, DEFAULT_MAX_MOVE_SPACINGS,
     DEFAULT_SIGNIFICANCE, ErrorSummary, LambdaTrial, calibrate, cross_validate, scheme_json,
 };
-pub use error::EvalError;
+pub use error::{EvalError, OptionProblem, RowFailure};
 pub use lolo::{
     EvalOptions, EvalReport, Flag, Normaliser, NotEvaluated, RowEval, Sample, Stats, evaluate,
     evaluate_samples, read_samples,

@@ -4,7 +4,9 @@
 use std::path::PathBuf;
 
 use cafm_dataset::{SyntheticSpec, synthetic_rows};
-use cafm_eval::{CalibrateOptions, EvalError, Sample, calibrate, mirror_map, vertex_spacing};
+use cafm_eval::{
+    CalibrateOptions, EvalError, OptionProblem, Sample, calibrate, mirror_map, vertex_spacing,
+};
 use cafm_fit::FitOptions;
 use cafm_model::{Landmark, LandmarkScheme, MorphableModel};
 
@@ -238,23 +240,58 @@ fn bad_options_are_errors() {
     let model = cafm_demo::demo_model().unwrap();
     let truth = model.scheme("cat9").unwrap().clone();
     let data = rows(&model, &truth, 10, 1.0);
-    for options in [
-        CalibrateOptions {
-            max_move: Some(-1.0),
-            ..CalibrateOptions::default()
-        },
-        CalibrateOptions {
-            lambdas: vec![0.0],
-            ..CalibrateOptions::default()
-        },
-        CalibrateOptions {
-            max_sweeps: 0,
-            ..CalibrateOptions::default()
-        },
-    ] {
+    type Want = fn(&OptionProblem) -> bool;
+    let cases: [(CalibrateOptions, Want); 4] = [
+        (
+            CalibrateOptions {
+                max_move: Some(-1.0),
+                ..CalibrateOptions::default()
+            },
+            |p| matches!(p, OptionProblem::MoveLimit { value } if *value == -1.0),
+        ),
+        (
+            CalibrateOptions {
+                lambdas: vec![0.0],
+                ..CalibrateOptions::default()
+            },
+            |p| matches!(p, OptionProblem::Lambda { value } if *value == 0.0),
+        ),
+        (
+            CalibrateOptions {
+                max_sweeps: 0,
+                ..CalibrateOptions::default()
+            },
+            |p| matches!(p, OptionProblem::NoSweeps),
+        ),
+        (
+            CalibrateOptions {
+                significance: f64::NAN,
+                ..CalibrateOptions::default()
+            },
+            |p| matches!(p, OptionProblem::Significance { .. }),
+        ),
+    ];
+    for (options, want) in cases {
         let e = calibrate(&model, &truth, None, &data, &options).unwrap_err();
-        assert!(matches!(e, EvalError::Options { .. }), "{e}");
+        assert!(
+            matches!(&e, EvalError::Options { problem } if want(problem)),
+            "{e}"
+        );
     }
+    let e = cafm_eval::cross_validate(&model, &truth, None, &data, 11, &Default::default())
+        .unwrap_err();
+    assert!(
+        matches!(
+            e,
+            EvalError::Options {
+                problem: OptionProblem::Folds {
+                    folds: 11,
+                    rows: 10
+                }
+            }
+        ),
+        "{e}"
+    );
 }
 
 /// The shipped `cat9` is what `calibrate-scheme --scheme cat9-vertex --symmetric` makes of

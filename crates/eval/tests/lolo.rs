@@ -5,7 +5,9 @@ use std::path::PathBuf;
 
 use cafm_camera::ImageFrame;
 use cafm_dataset::{InputFormat, LandmarkReader, SyntheticSpec, synthetic_rows};
-use cafm_eval::{EvalError, EvalOptions, Normaliser, Sample, Stats, evaluate, evaluate_samples};
+use cafm_eval::{
+    EvalError, EvalOptions, Normaliser, OptionProblem, Sample, Stats, evaluate, evaluate_samples,
+};
 use cafm_fit::{FitOptions, Fitter, Landmarks};
 use cafm_model::{LandmarkScheme, MorphableModel};
 
@@ -247,7 +249,14 @@ fn rows_that_cannot_be_evaluated_are_reported() {
 
     // Nothing evaluable at all is an error, not an empty report.
     let e = evaluate_samples(&model, &scheme, &rows[1..2], &opts).unwrap_err();
-    assert!(matches!(e, EvalError::NothingEvaluated { .. }), "{e}");
+    match &e {
+        EvalError::NothingEvaluated {
+            rows: 1,
+            first: Some(first),
+        } => assert_eq!(first.image, rows[1].image),
+        other => panic!("{other:?}"),
+    }
+    assert!(e.to_string().contains("1 rows; first:"), "{e}");
 }
 
 #[test]
@@ -259,19 +268,27 @@ fn normaliser_errors_name_the_landmark() {
         normaliser: Normaliser::parse("nose, left_eye").unwrap(),
         ..EvalOptions::default()
     };
-    match evaluate_samples(&model, &scheme, &rows, &opts) {
-        Err(EvalError::Normaliser { scheme: s, message }) => {
-            assert_eq!(s, "cat9");
-            assert!(
-                message.contains("\"nose\"") && message.contains("left_ear_1"),
-                "{message}"
-            );
+    let e = evaluate_samples(&model, &scheme, &rows, &opts).unwrap_err();
+    match &e {
+        EvalError::UnknownLandmark {
+            scheme: s,
+            name,
+            landmarks,
+        } => {
+            assert_eq!((s.as_str(), name.as_str()), ("cat9", "nose"));
+            assert!(landmarks.iter().any(|l| l == "left_ear_1"), "{landmarks:?}");
         }
         other => panic!("{other:?}"),
     }
+    assert!(e.to_string().contains("\"nose\""), "{e}");
     for bad in ["nose", "a,a", ",b", "a,b,c"] {
         assert!(
-            matches!(Normaliser::parse(bad), Err(EvalError::Options { .. })),
+            matches!(
+                Normaliser::parse(bad),
+                Err(EvalError::Options {
+                    problem: OptionProblem::Normaliser { ref text }
+                }) if text == bad
+            ),
             "{bad}"
         );
     }

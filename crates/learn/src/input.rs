@@ -2,7 +2,7 @@
 
 use std::path::{Path, PathBuf};
 
-use cafm_mesh::TriMesh;
+use cafm_mesh::{MAX_ABS_COORDINATE, TriMesh};
 
 use crate::BuildError;
 
@@ -17,13 +17,6 @@ pub struct MeshSet {
     /// The triangles every mesh shares.
     pub triangles: Vec<[u32; 3]>,
 }
-
-/// Largest coordinate magnitude a training mesh may have. Procrustes squares and sums
-/// coordinates (the cross-covariance, the centroid size), which overflow to infinity
-/// near 1e154 and lose all precision long before; no real mesh, in any unit, comes near
-/// 1e12, so anything beyond is a corrupt or hostile file and is refused at read time,
-/// naming the file and the vertex.
-pub(crate) const MAX_ABS_COORDINATE: f64 = 1e12;
 
 /// Extensions [`MeshSet::read_dir`] picks up (compared case-insensitively).
 const MESH_EXTENSIONS: [&str; 4] = ["obj", "ply", "gltf", "glb"];
@@ -65,8 +58,9 @@ impl MeshSet {
 
     /// A set from meshes in memory, checking dense correspondence: every mesh has
     /// the first one's vertex count and exactly its triangles (same indices, same
-    /// order), and finite vertices no larger than 1e12 in magnitude. At least two
-    /// meshes are needed for a model.
+    /// order), and finite vertices no larger than [`MAX_ABS_COORDINATE`] in magnitude (the
+    /// range of the model's shapes too), refused at read time naming the file and the
+    /// vertex. At least two meshes are needed for a model.
     pub fn new(meshes: Vec<(PathBuf, TriMesh)>) -> Result<Self, BuildError> {
         if meshes.len() < 2 {
             return Err(BuildError::TooFewMeshes {

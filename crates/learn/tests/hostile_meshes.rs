@@ -63,3 +63,41 @@ fn procrustes_failures_name_the_mesh() {
         );
     }
 }
+
+#[test]
+fn the_model_makes_no_shape_that_learning_refuses() {
+    use cafm_model::{MAX_ABS_COORDINATE, ModelError, MorphableModel, Provenance};
+    assert_eq!(MAX_ABS_COORDINATE, cafm_mesh::MAX_ABS_COORDINATE);
+    // One component that moves every coordinate by α.
+    let mean = vec![[0.0; 3], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]];
+    let provenance = Provenance {
+        description: "test".into(),
+        path: None,
+        sha256: None,
+    };
+    let model =
+        MorphableModel::new(mean, vec![1.0; 9], vec![1.0], vec![[0, 1, 2]], provenance).unwrap();
+    // The largest shape the model makes is a mesh a model can be learnt from.
+    let edge = model.mesh(&[MAX_ABS_COORDINATE - 1.0]).unwrap();
+    assert_eq!(edge.positions[1][0], MAX_ABS_COORDINATE);
+    let pair = |m: &cafm_mesh::TriMesh| {
+        vec![
+            ("edge.obj".into(), m.clone()),
+            ("mean.obj".into(), model.mesh(&[]).unwrap()),
+        ]
+    };
+    MeshSet::new(pair(&edge)).unwrap();
+    // One step beyond, both refuse it, under the same limit.
+    let e = model.mesh(&[MAX_ABS_COORDINATE]).unwrap_err();
+    assert!(
+        matches!(e, ModelError::ShapeOutOfRange { vertex: 1, axis: 0, limit, .. }
+            if limit == MAX_ABS_COORDINATE),
+        "{e:?}"
+    );
+    let mut beyond = edge.clone();
+    beyond.positions[1][0] = MAX_ABS_COORDINATE + 1.0;
+    assert!(
+        matches!(MeshSet::new(pair(&beyond)), Err(BuildError::CoordinateTooLarge { vertex: 1, limit, .. })
+            if limit == MAX_ABS_COORDINATE)
+    );
+}

@@ -30,7 +30,7 @@ pub use crate::read::read_bytes;
 
 // The mesh type is pure geometry and lives in cafm-trimesh, so pure crates use it
 // without compiling file formats; it is re-exported here so `cafm_mesh::TriMesh` works.
-pub use cafm_trimesh::{InvalidMesh, InvalidMeshKind, TriMesh, vertex_normals};
+pub use cafm_trimesh::{InvalidMesh, InvalidMeshKind, MAX_ABS_COORDINATE, TriMesh, vertex_normals};
 
 /// Reads a mesh, choosing the reader by extension (`.obj`, `.ply`, `.gltf`, `.glb`,
 /// case-insensitive). glTF primitives are taken as stored, without node transforms.

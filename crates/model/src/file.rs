@@ -4,8 +4,10 @@ use std::path::Path;
 
 use sha2::{Digest, Sha256};
 
+use crate::error::{ModelError, ModelFileProblem};
+use crate::model::{MorphableModel, Provenance, SigmaMeaning};
 use crate::release::hex;
-use crate::{LandmarkScheme, ModelError, MorphableModel, Provenance, SigmaMeaning};
+use crate::scheme::LandmarkScheme;
 
 /// The magic bytes that open a project model file.
 ///
@@ -38,10 +40,10 @@ struct Body {
     sigma_meaning: SigmaMeaning,
 }
 
-fn file_err(path: &Path, message: impl Into<String>) -> ModelError {
+fn file_err(path: &Path, problem: ModelFileProblem) -> ModelError {
     ModelError::ModelFile {
         path: path.to_path_buf(),
-        message: message.into(),
+        problem,
     }
 }
 
@@ -118,39 +120,31 @@ impl MorphableModel {
     /// runs here, so no byte sequence makes it panic or allocate more than a small
     /// multiple of its length. The entry point of the model-file fuzz target.
     pub fn from_model_file_bytes(path: &Path, bytes: &[u8]) -> Result<Self, ModelError> {
+        let short = ModelFileProblem::TruncatedHeader {
+            bytes: bytes.len(),
+            header: HEADER_LEN,
+        };
         if bytes.len() < MODEL_FILE_MAGIC.len() && MODEL_FILE_MAGIC.starts_with(bytes) {
-            return Err(file_err(
-                path,
-                format!(
-                    "truncated: {} bytes, the header alone needs {HEADER_LEN}",
-                    bytes.len()
-                ),
-            ));
+            return Err(file_err(path, short));
         }
         if bytes.len() < MODEL_FILE_MAGIC.len() || bytes[..8] != MODEL_FILE_MAGIC {
-            return Err(file_err(
-                path,
-                "not a cafm model file (expected the magic bytes \"CAFMMODL\")",
-            ));
+            return Err(file_err(path, ModelFileProblem::NotAModelFile));
         }
         if bytes.len() < HEADER_LEN {
-            return Err(file_err(
-                path,
-                format!(
-                    "truncated: {} bytes, the header alone needs {HEADER_LEN}",
-                    bytes.len()
-                ),
-            ));
+            return Err(file_err(path, short));
         }
         let version = le_u32(&bytes[8..12]);
         if version > MODEL_FILE_VERSION {
             return Err(file_err(
                 path,
-                format!("written by a newer cafm: version {version} > {MODEL_FILE_VERSION}"),
+                ModelFileProblem::NewerVersion {
+                    version,
+                    supported: MODEL_FILE_VERSION,
+                },
             ));
         }
         if version == 0 {
-            return Err(file_err(path, "invalid format version 0"));
+            return Err(file_err(path, ModelFileProblem::ZeroVersion));
         }
         let len = le_u64(&bytes[12..20]);
         let checksum = &bytes[20..52];
@@ -159,39 +153,45 @@ impl MorphableModel {
         if found < len {
             return Err(file_err(
                 path,
-                format!("truncated: the header announces {len} body bytes, found {found}"),
+                ModelFileProblem::TruncatedBody {
+                    announced: len,
+                    found,
+                },
             ));
         }
         if found > len {
             return Err(file_err(
                 path,
-                format!("{} trailing bytes after the {len}-byte body", found - len),
+                ModelFileProblem::TrailingBytes {
+                    extra: found - len,
+                    announced: len,
+                },
             ));
         }
         let digest = Sha256::digest(body);
         if digest.as_slice() != checksum {
             return Err(file_err(
                 path,
-                format!(
-                    "checksum mismatch: header says {}, body hashes to {}",
-                    hex(checksum),
-                    hex(&digest)
-                ),
+                ModelFileProblem::Checksum {
+                    stored: hex(checksum),
+                    computed: hex(&digest),
+                },
             ));
         }
         let (decoded, used) = decode_body(body).map_err(|e| {
             file_err(
                 path,
-                format!(
-                    "the body (checksum correct) is not a cafm model: {}",
-                    describe_decode_error(&e)
-                ),
+                ModelFileProblem::Decode {
+                    reason: describe_decode_error(&e),
+                },
             )
         })?;
         if used != body.len() {
             return Err(file_err(
                 path,
-                format!("{} unused bytes at the end of the body", body.len() - used),
+                ModelFileProblem::UnusedBytes {
+                    bytes: body.len() - used,
+                },
             ));
         }
         let provenance = Provenance {
@@ -206,12 +206,12 @@ impl MorphableModel {
             decoded.triangles,
             provenance,
         )
-        .map_err(|e| file_err(path, format!("invalid model arrays: {e}")))?
+        .map_err(|e| file_err(path, ModelFileProblem::InvalidArrays(Box::new(e))))?
         .with_sigma_meaning(decoded.sigma_meaning);
         for scheme in decoded.schemes {
             model
                 .add_scheme(scheme)
-                .map_err(|e| file_err(path, format!("invalid stored scheme: {e}")))?;
+                .map_err(|e| file_err(path, ModelFileProblem::InvalidScheme(Box::new(e))))?;
         }
         Ok(model)
     }
@@ -231,7 +231,9 @@ impl MorphableModel {
             bincode::serde::encode_to_vec(&body, bincode::config::standard()).map_err(|e| {
                 ModelError::ModelFile {
                     path: self.provenance.path.clone().unwrap_or_default(),
-                    message: format!("cannot encode the model: {e}"),
+                    problem: ModelFileProblem::Encode {
+                        message: e.to_string(),
+                    },
                 }
             })?;
         let mut out = Vec::with_capacity(HEADER_LEN + body.len());
@@ -248,7 +250,7 @@ impl MorphableModel {
     /// symlink, device, FIFO or folder at `path` is refused.
     pub fn write_model_file(&self, path: &Path) -> Result<(), ModelError> {
         let bytes = self.to_model_file_bytes().map_err(|e| match e {
-            ModelError::ModelFile { message, .. } => file_err(path, message),
+            ModelError::ModelFile { problem, .. } => file_err(path, problem),
             other => other,
         })?;
         cafm_atomic::write(path, &bytes).map_err(|e| {

@@ -26,8 +26,9 @@ mod release;
 mod sample;
 mod scheme;
 
+pub use cafm_trimesh::MAX_ABS_COORDINATE;
 pub use cafm_trimesh::TriMesh;
-pub use error::ModelError;
+pub use error::{ArrayProblem, LandmarkAt, ModelError, ModelFileProblem, SchemeProblem};
 pub use file::{MODEL_FILE_MAGIC, MODEL_FILE_VERSION};
 pub use model::{LandmarkBasis, MorphableModel, Provenance, Shape, SigmaMeaning};
 pub use release::{CAFM_RELEASE_FILES, CAFM_VERTEX_COUNT};

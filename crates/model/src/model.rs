@@ -2,8 +2,11 @@
 
 use std::path::{Path, PathBuf};
 
+use cafm_trimesh::{MAX_ABS_COORDINATE, TriMesh};
+
+use crate::error::{ArrayProblem, ModelError};
 use crate::npy::check_finite;
-use crate::{LandmarkScheme, ModelError, TriMesh};
+use crate::scheme::LandmarkScheme;
 
 /// A shape: one 3D position per model vertex, in the model frame (y up, face towards +z).
 #[derive(Debug, Clone, PartialEq)]
@@ -68,8 +71,8 @@ pub enum SigmaMeaning {
     RegulariserScale,
 }
 
-fn shape_err(message: String) -> ModelError {
-    ModelError::Shape { message }
+fn arrays_err(problem: ArrayProblem) -> ModelError {
+    ModelError::Arrays { problem }
 }
 
 impl MorphableModel {
@@ -87,23 +90,26 @@ impl MorphableModel {
     ) -> Result<Self, ModelError> {
         let n = mean.len();
         if n == 0 {
-            return Err(shape_err("the mean has no vertices".to_string()));
+            return Err(arrays_err(ArrayProblem::EmptyMean));
         }
         let k = sigma.len();
         let expected = k.checked_mul(3 * n);
         if expected != Some(basis.len()) {
-            return Err(shape_err(format!(
-                "basis has {} values, expected K·3n = {k}·{} = {} (K from sigma)",
-                basis.len(),
-                3 * n,
-                expected.map_or_else(|| "overflow".to_string(), |e| e.to_string())
-            )));
+            return Err(arrays_err(ArrayProblem::BasisLength {
+                values: basis.len(),
+                components: k,
+                per_component: 3 * n,
+                expected,
+            }));
         }
         check_finite(Path::new("mean"), mean.as_flattened())?;
         check_finite(Path::new("basis"), &basis)?;
         check_finite(Path::new("sigma"), &sigma)?;
         if let Some((i, s)) = sigma.iter().enumerate().find(|(_, s)| **s <= 0.0) {
-            return Err(shape_err(format!("sigma[{i}] = {s}, expected > 0")));
+            return Err(arrays_err(ArrayProblem::NonPositiveSigma {
+                index: i,
+                value: *s,
+            }));
         }
         for (t, tri) in triangles.iter().enumerate() {
             if let Some(&i) = tri.iter().find(|&&i| i as usize >= n) {
@@ -182,17 +188,6 @@ impl MorphableModel {
         self.sigma_meaning = meaning;
         self
     }
-    /// The spread under which [`MorphableModel::sample`] gives plausible shapes:
-    /// [`Spread::Sigma`](crate::Spread::Sigma) when σ is the data's spread, [`crate::CAFM_PLAUSIBLE_SPREAD`]
-    /// (isotropic) when σ is only a regulariser scale.
-    pub fn plausible_spread(&self) -> crate::Spread {
-        match self.sigma_meaning {
-            SigmaMeaning::DataSpread => crate::Spread::Sigma,
-            SigmaMeaning::RegulariserScale => {
-                crate::Spread::Isotropic(crate::CAFM_PLAUSIBLE_SPREAD)
-            }
-        }
-    }
     /// The landmark schemes the model carries.
     pub fn schemes(&self) -> &[LandmarkScheme] {
         &self.schemes
@@ -214,20 +209,21 @@ impl MorphableModel {
     fn check_alpha(&self, alpha: &[f64]) -> Result<(), ModelError> {
         let k = self.component_count();
         if alpha.len() > k {
-            return Err(ModelError::Coefficients {
-                message: format!("{} coefficients given, the model has K = {k}", alpha.len()),
+            return Err(ModelError::TooManyCoefficients {
+                given: alpha.len(),
+                components: k,
             });
         }
-        if let Some((i, a)) = alpha.iter().enumerate().find(|(_, a)| !a.is_finite()) {
-            return Err(ModelError::Coefficients {
-                message: format!("alpha[{i}] = {a}, expected finite"),
-            });
+        if let Some((index, &value)) = alpha.iter().enumerate().find(|(_, a)| !a.is_finite()) {
+            return Err(ModelError::NonFiniteCoefficient { index, value });
         }
         Ok(())
     }
 
     /// `S(α) = S̄ + Σ αᵢ sᵢ` (eq. 2). `alpha` may be shorter than K (missing are 0);
-    /// longer than K or non-finite is an error.
+    /// longer than K or non-finite is an error, and so is a shape with a coordinate beyond
+    /// ±[`MAX_ABS_COORDINATE`] (or not finite): coefficients that large make no real mesh,
+    /// and a model could not be learnt from it ([`ModelError::ShapeOutOfRange`]).
     ///
     /// Components with αᵢ = 0 are skipped, so `shape(&[])` is the mean bit for bit and
     /// `shape(eᵢ)` is `S̄ + sᵢ` with a single rounding per coordinate.
@@ -241,6 +237,18 @@ impl MorphableModel {
             for (x, &s) in flat.iter_mut().zip(self.component(i)) {
                 *x += a * s;
             }
+        }
+        // Two comparisons per coordinate, beside K multiply-adds each; ±∞ exceeds the limit.
+        if let Some(i) = flat
+            .iter()
+            .position(|x| x.is_nan() || x.abs() > MAX_ABS_COORDINATE)
+        {
+            return Err(ModelError::ShapeOutOfRange {
+                vertex: i / 3,
+                axis: i % 3,
+                value: flat[i],
+                limit: MAX_ABS_COORDINATE,
+            });
         }
         let vertices = flat.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
         Ok(Shape { vertices })

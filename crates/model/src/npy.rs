@@ -10,7 +10,7 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::ModelError;
+use crate::error::ModelError;
 
 /// Axis order of the data, from the header's `fortran_order`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -58,10 +58,11 @@ fn open<'a>(
     })?;
     let descr = header.descr.as_str();
     if !allowed.contains(&descr) {
-        return Err(npy_err(
-            path,
-            format!("expected dtype {}, found {descr}", allowed.join(" or ")),
-        ));
+        return Err(ModelError::NpyDtype {
+            path: path.to_path_buf(),
+            expected: allowed.join(" or "),
+            found: descr.to_string(),
+        });
     }
     let shape = &header.shape;
     // Fortran order only matters when two or more axes are longer than 1; the release's
@@ -111,11 +112,9 @@ pub(crate) fn read_bytes(path: &Path) -> Result<Vec<u8>, ModelError> {
     use std::io::Read;
     let meta = std::fs::metadata(path).map_err(|e| ModelError::io(path, e))?;
     if !meta.is_file() {
-        return Err(npy_err(
-            path,
-            "not a regular file (a folder, FIFO or device); model files are read from \
-             regular files only",
-        ));
+        return Err(ModelError::NotRegularFile {
+            path: path.to_path_buf(),
+        });
     }
     let file = std::fs::File::open(path).map_err(|e| ModelError::io(path, e))?;
     let len = file.metadata().map_err(|e| ModelError::io(path, e))?.len();

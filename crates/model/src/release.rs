@@ -4,8 +4,10 @@ use std::path::Path;
 
 use sha2::{Digest, Sha256};
 
+use crate::error::ModelError;
+use crate::model::{MorphableModel, Provenance, SigmaMeaning};
 use crate::npy::{check_finite, parse_f64, parse_int, read_bytes};
-use crate::{LandmarkScheme, ModelError, MorphableModel, Provenance, SigmaMeaning};
+use crate::scheme::LandmarkScheme;
 
 /// The release files, in the order they are hashed for [`Provenance::sha256`].
 pub const CAFM_RELEASE_FILES: [&str; 4] = ["meanFace.npy", "PCA.npy", "shapeEV.npy", "mesh.npy"];
@@ -17,6 +19,15 @@ fn npy_err(path: &Path, message: String) -> ModelError {
     ModelError::Npy {
         path: path.to_path_buf(),
         message,
+    }
+}
+
+/// A release array of shape `found` where `expected` (in words) was needed.
+fn shape_err(path: &Path, expected: String, found: &[u64]) -> ModelError {
+    ModelError::ArrayShape {
+        path: path.to_path_buf(),
+        expected,
+        found: found.to_vec(),
     }
 }
 
@@ -64,10 +75,7 @@ impl MorphableModel {
         let n3 = match mean.shape.as_slice() {
             [1, m] | [m] => *m,
             s => {
-                return Err(npy_err(
-                    mean_path,
-                    format!("expected shape (1, 3n), found {s:?}"),
-                ));
+                return Err(shape_err(mean_path, "(1, 3n)".into(), s));
             }
         };
         if n3 == 0 || n3 % 3 != 0 {
@@ -84,14 +92,11 @@ impl MorphableModel {
         let k = match pca.shape.as_slice() {
             [k, m] if *m == n3 && *k > 0 => *k,
             s => {
-                return Err(npy_err(
-                    pca_path,
-                    format!(
-                        "expected shape (K, {n3}) with K ≥ 1 (one component per row, as many \
-                         columns as {} has), found {s:?}",
-                        CAFM_RELEASE_FILES[0]
-                    ),
-                ));
+                let expected = format!(
+                    "(K, {n3}) with K ≥ 1 (one component per row, as many columns as {} has)",
+                    CAFM_RELEASE_FILES[0]
+                );
+                return Err(shape_err(pca_path, expected, s));
             }
         };
         check_finite(pca_path, &pca.data)?;
@@ -100,43 +105,40 @@ impl MorphableModel {
         match ev.shape.as_slice() {
             [m, 1] | [m] if *m == k => {}
             s => {
-                return Err(npy_err(
-                    ev_path,
-                    format!(
-                        "expected shape ({k}, 1) or ({k},) (one σ per row of {}), found {s:?}",
-                        CAFM_RELEASE_FILES[1]
-                    ),
-                ));
+                let expected = format!(
+                    "({k}, 1) or ({k},) (one σ per row of {})",
+                    CAFM_RELEASE_FILES[1]
+                );
+                return Err(shape_err(ev_path, expected, s));
             }
         }
         check_finite(ev_path, &ev.data)?;
         if let Some((i, s)) = ev.data.iter().enumerate().find(|(_, s)| **s <= 0.0) {
-            return Err(npy_err(
-                ev_path,
-                format!("expected σ > 0, found σ[{i}] = {s}"),
-            ));
+            return Err(ModelError::NonPositiveSigma {
+                path: ev_path.clone(),
+                index: i,
+                value: *s,
+            });
         }
 
         let mesh = parse_int(mesh_path, bytes[3])?;
         match mesh.shape.as_slice() {
             [t, 3] if *t > 0 => {}
             s => {
-                return Err(npy_err(
-                    mesh_path,
-                    format!("expected shape (T, 3) with T ≥ 1, found {s:?}"),
-                ));
+                return Err(shape_err(mesh_path, "(T, 3) with T ≥ 1".into(), s));
             }
         }
-        let n = (n3 / 3) as u64;
+        let n = n3 / 3;
         let mut triangles = Vec::with_capacity(mesh.data.len() / 3);
         for (t, tri) in mesh.data.chunks_exact(3).enumerate() {
             let mut out = [0u32; 3];
             for (o, &i) in out.iter_mut().zip(tri) {
                 if i < 0 {
-                    return Err(npy_err(
-                        mesh_path,
-                        format!("triangle {t} has negative vertex index {i} (expected 0-based)"),
-                    ));
+                    return Err(ModelError::NegativeTriangleIndex {
+                        path: mesh_path.clone(),
+                        triangle: t,
+                        index: i,
+                    });
                 }
                 if i as u64 >= n {
                     return Err(ModelError::TriangleIndex {

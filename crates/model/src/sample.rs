@@ -4,7 +4,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
-use crate::MorphableModel;
+use crate::model::{MorphableModel, SigmaMeaning};
 
 /// A per-component standard deviation that gives plausible faces with the released CAFM
 /// model: `1/√50 ≈ 0.141`.
@@ -29,6 +29,16 @@ pub enum Spread {
 }
 
 impl MorphableModel {
+    /// The spread under which [`MorphableModel::sample`] gives plausible shapes:
+    /// [`Spread::Sigma`] when σ is the data's spread, [`CAFM_PLAUSIBLE_SPREAD`] (isotropic)
+    /// when σ is only a regulariser scale.
+    pub fn plausible_spread(&self) -> Spread {
+        match self.sigma_meaning {
+            SigmaMeaning::DataSpread => Spread::Sigma,
+            SigmaMeaning::RegulariserScale => Spread::Isotropic(CAFM_PLAUSIBLE_SPREAD),
+        }
+    }
+
     /// K coefficients, `αᵢ = sᵢ·zᵢ` with `zᵢ` standard normal drawn from
     /// `ChaCha8Rng::seed_from_u64(seed)` in component order, and `sᵢ` the spread's std:
     /// σᵢ for [`Spread::Sigma`] (breaks released CAFM faces), `|s|` for

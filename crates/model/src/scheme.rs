@@ -6,7 +6,7 @@ use std::sync::OnceLock;
 
 use serde::Deserialize;
 
-use crate::ModelError;
+use crate::error::{LandmarkAt, ModelError, SchemeProblem};
 
 /// One named landmark: a weighted combination `Σ w·vertex` (weights sum to 1).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -132,24 +132,23 @@ impl LandmarkNoise {
 
     /// Checks there is one σ per landmark of `scheme`, each finite and > 0.
     pub fn validate(&self, scheme: &LandmarkScheme) -> Result<(), ModelError> {
-        let err = |message: String| ModelError::Scheme {
+        let err = |problem: SchemeProblem| ModelError::Scheme {
             scheme: scheme.name.clone(),
             path: None,
-            message,
+            problem,
         };
         if self.sigma.len() != scheme.len() {
-            return Err(err(format!(
-                "{} noise values for {} landmarks",
-                self.sigma.len(),
-                scheme.len()
-            )));
+            return Err(err(SchemeProblem::NoiseCount {
+                noise: self.sigma.len(),
+                landmarks: scheme.len(),
+            }));
         }
-        for (l, &s) in scheme.landmarks.iter().zip(&self.sigma) {
-            if !(s.is_finite() && s > 0.0) {
-                return Err(err(format!(
-                    "landmark {:?}: noise {s}, expected finite and > 0",
-                    l.name
-                )));
+        for (l, &sigma) in scheme.landmarks.iter().zip(&self.sigma) {
+            if !(sigma.is_finite() && sigma > 0.0) {
+                return Err(err(SchemeProblem::NonPositiveNoise {
+                    name: l.name.clone(),
+                    sigma,
+                }));
             }
         }
         Ok(())
@@ -248,15 +247,16 @@ impl LandmarkScheme {
             .file_stem()
             .map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_default();
+        let parse = |message: String| SchemeProblem::Parse { message };
         let raw: RawScheme = match ext.as_deref() {
-            Some("json") => serde_json::from_str(&text).map_err(|e| e.to_string()),
-            Some("toml") => toml::from_str(&text).map_err(|e| e.to_string()),
-            _ => Err("expected a .json or .toml file extension".to_string()),
+            Some("json") => serde_json::from_str(&text).map_err(|e| parse(e.to_string())),
+            Some("toml") => toml::from_str(&text).map_err(|e| parse(e.to_string())),
+            _ => Err(SchemeProblem::Extension),
         }
-        .map_err(|message| ModelError::Scheme {
+        .map_err(|problem| ModelError::Scheme {
             scheme: stem,
             path: Some(path.to_path_buf()),
-            message,
+            problem,
         })?;
         Self::from_raw(raw, vertex_count, Some(path))
     }
@@ -272,22 +272,55 @@ impl LandmarkScheme {
         text: &str,
         vertex_count: usize,
     ) -> Result<(Self, Option<LandmarkNoise>), ModelError> {
-        let raw: RawScheme = serde_json::from_str(text).map_err(|e| ModelError::Scheme {
-            scheme: String::new(),
-            path: None,
-            message: e.to_string(),
-        })?;
+        let raw: RawScheme = serde_json::from_str(text).map_err(|e| parse_error(&e))?;
         Self::from_raw(raw, vertex_count, None)
     }
 
     /// Parses a scheme from TOML text (the file format) and validates it for `vertex_count`.
     pub fn from_toml_str(text: &str, vertex_count: usize) -> Result<Self, ModelError> {
-        let raw: RawScheme = toml::from_str(text).map_err(|e| ModelError::Scheme {
-            scheme: String::new(),
-            path: None,
-            message: e.to_string(),
-        })?;
+        let raw: RawScheme = toml::from_str(text).map_err(|e| parse_error(&e))?;
         Ok(Self::from_raw(raw, vertex_count, None)?.0)
+    }
+
+    /// The scheme file text (JSON, the format read by [`LandmarkScheme::read_with_noise`])
+    /// for this scheme with optional per-landmark noise and a `calibration` record (any
+    /// JSON, kept for people and skipped by the reader): one landmark per line, a
+    /// single weight-1 vertex as `vertex`, floats in shortest round-trip form, so the file
+    /// reads back to the same values.
+    pub fn to_json(
+        &self,
+        noise: Option<&LandmarkNoise>,
+        calibration: Option<&serde_json::Value>,
+    ) -> String {
+        let mut s = format!(
+            "{{\n  \"name\": {},\n  \"landmarks\": [\n",
+            serde_json::Value::from(self.name.as_str())
+        );
+        for (j, l) in self.landmarks.iter().enumerate() {
+            let body = match l.weights.as_slice() {
+                [(v, w)] if *w == 1.0 => format!("\"vertex\": {v}"),
+                ws => {
+                    let pairs: Vec<String> =
+                        ws.iter().map(|(v, w)| format!("[{v}, {w:?}]")).collect();
+                    format!("\"weights\": [{}]", pairs.join(", "))
+                }
+            };
+            let noise = noise
+                .and_then(|n| n.sigma.get(j))
+                .map_or(String::new(), |s| format!(", \"noise\": {s:?}"));
+            s += &format!(
+                "    {{ \"name\": {}, {body}{noise} }}{}\n",
+                serde_json::Value::from(l.name.as_str()),
+                if j + 1 < self.len() { "," } else { "" }
+            );
+        }
+        s += "  ]";
+        if let Some(c) = calibration {
+            let text = serde_json::to_string_pretty(c).unwrap_or_else(|_| "null".into());
+            s += &format!(",\n  \"calibration\": {}", text.replace('\n', "\n  "));
+        }
+        s += "\n}\n";
+        s
     }
 
     fn from_raw(
@@ -295,16 +328,18 @@ impl LandmarkScheme {
         vertex_count: usize,
         path: Option<&Path>,
     ) -> Result<(Self, Option<LandmarkNoise>), ModelError> {
-        let err = |message: String| ModelError::Scheme {
+        let err = |problem: SchemeProblem| ModelError::Scheme {
             scheme: raw.name.clone(),
             path: path.map(Path::to_path_buf),
-            message,
+            problem,
         };
-        let to_u32 = |j: usize, name: &str, v: i64| {
-            u32::try_from(v).map_err(|_| {
-                err(format!(
-                    "landmark {j} ({name:?}): vertex index {v} out of range 0..{vertex_count}"
-                ))
+        let to_u32 = |j: usize, name: &str, vertex: i64| {
+            u32::try_from(vertex).map_err(|_| {
+                err(SchemeProblem::VertexIndex {
+                    at: at(j, name),
+                    vertex,
+                    vertices: vertex_count,
+                })
             })
         };
         let mut landmarks = Vec::with_capacity(raw.landmarks.len());
@@ -316,16 +351,10 @@ impl LandmarkScheme {
                     .map(|&(v, w)| Ok((to_u32(j, &l.name, v)?, w)))
                     .collect::<Result<_, ModelError>>()?,
                 (Some(_), Some(_)) => {
-                    return Err(err(format!(
-                        "landmark {j} ({:?}): give either `vertex` or `weights`, not both",
-                        l.name
-                    )));
+                    return Err(err(SchemeProblem::VertexAndWeights { at: at(j, &l.name) }));
                 }
                 (None, None) => {
-                    return Err(err(format!(
-                        "landmark {j} ({:?}): missing `vertex` or `weights`",
-                        l.name
-                    )));
+                    return Err(err(SchemeProblem::NoVertex { at: at(j, &l.name) }));
                 }
             };
             landmarks.push(Landmark {
@@ -337,10 +366,9 @@ impl LandmarkScheme {
         if with_noise != 0 && with_noise != raw.landmarks.len() {
             let j = raw.landmarks.iter().position(|l| l.noise.is_none());
             let j = j.unwrap_or_default();
-            return Err(err(format!(
-                "landmark {j} ({:?}): no `noise`, which other landmarks give (give it for all or none)",
-                raw.landmarks[j].name
-            )));
+            return Err(err(SchemeProblem::PartialNoise {
+                at: at(j, &raw.landmarks[j].name),
+            }));
         }
         let scheme = LandmarkScheme {
             name: raw.name.clone(),
@@ -355,11 +383,11 @@ impl LandmarkScheme {
         });
         let relocate = |e: ModelError| match e {
             ModelError::Scheme {
-                scheme, message, ..
+                scheme, problem, ..
             } => ModelError::Scheme {
                 scheme,
                 path: path.map(PathBuf::from),
-                message,
+                problem,
             },
             other => other,
         };
@@ -374,53 +402,61 @@ impl LandmarkScheme {
     /// (within [`WEIGHT_SUM_TOLERANCE`]), vertex indices `< vertex_count` and not repeated
     /// within a landmark.
     pub fn validate(&self, vertex_count: usize) -> Result<(), ModelError> {
-        let err = |message: String| ModelError::Scheme {
+        let err = |problem: SchemeProblem| ModelError::Scheme {
             scheme: self.name.clone(),
             path: None,
-            message,
+            problem,
         };
         if self.name.trim().is_empty() {
-            return Err(err("the scheme name is empty".to_string()));
+            return Err(err(SchemeProblem::EmptySchemeName));
         }
         let mut names = HashSet::new();
         for (j, l) in self.landmarks.iter().enumerate() {
-            let at = format!("landmark {j} ({:?})", l.name);
+            let at = || at(j, &l.name);
             if l.name.trim().is_empty() {
-                return Err(err(format!("{at}: empty name")));
+                return Err(err(SchemeProblem::EmptyName { at: at() }));
             }
             if !names.insert(l.name.as_str()) {
-                return Err(err(format!("{at}: duplicate name")));
+                return Err(err(SchemeProblem::DuplicateName { at: at() }));
             }
             if l.weights.is_empty() {
-                return Err(err(format!("{at}: empty weights")));
+                return Err(err(SchemeProblem::EmptyWeights { at: at() }));
             }
             let mut seen = HashSet::new();
             let mut sum = 0.0;
-            for &(v, w) in &l.weights {
-                if v as usize >= vertex_count {
-                    return Err(err(format!(
-                        "{at}: vertex index {v} out of range 0..{vertex_count}"
-                    )));
+            for &(vertex, weight) in &l.weights {
+                if vertex as usize >= vertex_count {
+                    return Err(err(SchemeProblem::VertexIndex {
+                        at: at(),
+                        vertex: i64::from(vertex),
+                        vertices: vertex_count,
+                    }));
                 }
-                if !seen.insert(v) {
-                    return Err(err(format!("{at}: vertex {v} listed twice")));
+                if !seen.insert(vertex) {
+                    return Err(err(SchemeProblem::RepeatedVertex { at: at(), vertex }));
                 }
-                if !w.is_finite() {
-                    return Err(err(format!(
-                        "{at}: weight of vertex {v} is {w}, expected finite"
-                    )));
+                if !weight.is_finite() {
+                    return Err(err(SchemeProblem::NonFiniteWeight {
+                        at: at(),
+                        vertex,
+                        weight,
+                    }));
                 }
-                if w < 0.0 {
-                    return Err(err(format!(
-                        "{at}: weight of vertex {v} is {w}, expected ≥ 0"
-                    )));
+                if weight < 0.0 {
+                    return Err(err(SchemeProblem::NegativeWeight {
+                        at: at(),
+                        vertex,
+                        weight,
+                    }));
                 }
-                sum += w;
+                sum += weight;
             }
             if (sum - 1.0).abs() > WEIGHT_SUM_TOLERANCE {
-                return Err(err(format!(
-                    "{at}: weights sum to {sum}, expected 1 (within {WEIGHT_SUM_TOLERANCE:e})"
-                )));
+                return Err(err(SchemeProblem::WeightSum {
+                    at: at(),
+                    sum,
+                    tolerance: WEIGHT_SUM_TOLERANCE,
+                }));
             }
         }
         Ok(())
@@ -437,5 +473,24 @@ impl LandmarkScheme {
     /// True if the scheme has no landmarks.
     pub fn is_empty(&self) -> bool {
         self.landmarks.is_empty()
+    }
+}
+
+/// Landmark `index` named `name`, as errors name it.
+fn at(index: usize, name: &str) -> LandmarkAt {
+    LandmarkAt {
+        index,
+        name: name.to_string(),
+    }
+}
+
+/// A scheme text that does not parse (no name or file to tell yet).
+fn parse_error(e: &dyn std::fmt::Display) -> ModelError {
+    ModelError::Scheme {
+        scheme: String::new(),
+        path: None,
+        problem: SchemeProblem::Parse {
+            message: e.to_string(),
+        },
     }
 }

@@ -5,7 +5,8 @@ mod common;
 use std::path::Path;
 
 use cafm_model::{
-    LandmarkScheme, MODEL_FILE_MAGIC, MODEL_FILE_VERSION, ModelError, MorphableModel, Provenance,
+    LandmarkScheme, MODEL_FILE_MAGIC, MODEL_FILE_VERSION, ModelError, ModelFileProblem,
+    MorphableModel, Provenance,
 };
 
 /// The tetrahedron model with awkward floats (−0, subnormal, long mantissas) and a scheme.
@@ -91,11 +92,16 @@ fn written() -> (tempfile::TempDir, std::path::PathBuf, Vec<u8>) {
 }
 
 fn rejects(p: &Path, bytes: &[u8]) -> String {
+    problem(p, bytes).to_string()
+}
+
+/// What is wrong with `bytes` as the model file `p`, checking the error names `p`.
+fn problem(p: &Path, bytes: &[u8]) -> ModelFileProblem {
     std::fs::write(p, bytes).unwrap();
     match MorphableModel::read_model_file(p) {
-        Err(ModelError::ModelFile { path, message }) => {
+        Err(ModelError::ModelFile { path, problem }) => {
             assert_eq!(path, p);
-            message
+            problem
         }
         other => panic!("expected a ModelFile error, got {other:?}"),
     }
@@ -119,6 +125,10 @@ fn header_layout_is_as_documented() {
 fn bad_magic() {
     let (_d, p, mut bytes) = written();
     bytes[0] = b'X';
+    assert!(matches!(
+        problem(&p, &bytes),
+        ModelFileProblem::NotAModelFile
+    ));
     assert!(rejects(&p, &bytes).contains("not a cafm model file"));
     // A release .npy or an empty file is not a model file either.
     assert!(rejects(&p, b"\x93NUMPY\x01\x00").contains("not a cafm model file"));
@@ -137,6 +147,15 @@ fn truncated() {
 fn future_version() {
     let (_d, p, mut bytes) = written();
     bytes[8..12].copy_from_slice(&(MODEL_FILE_VERSION + 1).to_le_bytes());
+    assert!(
+        matches!(
+            problem(&p, &bytes),
+            ModelFileProblem::NewerVersion { version, supported: MODEL_FILE_VERSION }
+                if version == MODEL_FILE_VERSION + 1
+        ),
+        "{}",
+        rejects(&p, &bytes)
+    );
     let m = rejects(&p, &bytes);
     assert!(
         m.contains(&format!(
@@ -153,9 +172,17 @@ fn checksum_mismatch_and_trailing_bytes() {
     let (_d, p, mut bytes) = written();
     let last = bytes.len() - 1;
     bytes[last] ^= 1;
+    assert!(matches!(
+        problem(&p, &bytes),
+        ModelFileProblem::Checksum { .. }
+    ));
     assert!(rejects(&p, &bytes).contains("checksum mismatch"));
     bytes[last] ^= 1;
     bytes.push(0);
+    assert!(matches!(
+        problem(&p, &bytes),
+        ModelFileProblem::TrailingBytes { extra: 1, .. }
+    ));
     assert!(rejects(&p, &bytes).contains("1 trailing bytes"));
 }
 
@@ -172,6 +199,15 @@ fn decoded_arrays_are_revalidated() {
     let mut file = bytes[..20].to_vec();
     file.extend_from_slice(&sha2::Sha256::digest(&body));
     file.extend_from_slice(&body);
+    match problem(&p, &file) {
+        ModelFileProblem::InvalidArrays(e) => {
+            assert!(
+                matches!(*e, ModelError::NotFinite { index: 0, .. }),
+                "{e:?}"
+            );
+        }
+        other => panic!("{other:?}"),
+    }
     let m = rejects(&p, &file);
     assert!(m.contains("non-finite value at element 0"), "{m}");
 }

@@ -113,11 +113,14 @@ fn alpha_is_validated() {
     };
     assert!(matches!(
         m.shape(&[0.0; 50]),
-        Err(cafm_model::ModelError::Coefficients { .. })
+        Err(cafm_model::ModelError::TooManyCoefficients {
+            given: 50,
+            components: 49
+        })
     ));
     assert!(matches!(
         m.shape(&[0.0, f64::NAN]),
-        Err(cafm_model::ModelError::Coefficients { .. })
+        Err(cafm_model::ModelError::NonFiniteCoefficient { index: 1, .. })
     ));
     let mesh = m.mesh(&[0.3, -0.2]).unwrap();
     assert_eq!(mesh.positions, m.shape(&[0.3, -0.2]).unwrap().vertices);

@@ -3,7 +3,7 @@
 
 mod common;
 
-use cafm_model::{ModelError, MorphableModel};
+use cafm_model::{ArrayProblem, ModelError, MorphableModel};
 use common::{EV, MEAN, MESH, PCA, Release, npy};
 use sha2::{Digest, Sha256};
 
@@ -110,40 +110,71 @@ fn trailing_bytes() {
 fn wrong_dtype_f32_mean() {
     let mut r = Release::valid();
     r.mean = npy("<f4", &[1, 12], &MEAN.map(|x| x as f32), false);
-    let msg = npy_error(&r, "meanFace.npy");
-    assert!(msg.contains("<f8") && msg.contains("<f4"), "{msg}");
+    match load(&r) {
+        Err(ModelError::NpyDtype {
+            path,
+            expected,
+            found,
+        }) => {
+            assert!(path.ends_with("meanFace.npy"));
+            assert_eq!((expected.as_str(), found.as_str()), ("<f8", "<f4"));
+        }
+        other => panic!("expected NpyDtype, got {other:?}"),
+    }
 }
 
 #[test]
 fn wrong_dtype_big_endian() {
     let mut r = Release::valid();
     r.pca = npy(">f8", &[2, 12], &PCA, false);
-    let msg = npy_error(&r, "PCA.npy");
-    assert!(msg.contains(">f8"), "{msg}");
+    assert!(
+        matches!(load(&r), Err(ModelError::NpyDtype { ref path, ref found, .. })
+            if path.ends_with("PCA.npy") && found == ">f8"),
+        "{:?}",
+        load(&r)
+    );
 }
 
 #[test]
 fn wrong_dtype_float_mesh() {
     let mut r = Release::valid();
     r.mesh = npy("<f8", &[4, 3], &MESH.map(f64::from), false);
-    let msg = npy_error(&r, "mesh.npy");
-    assert!(msg.contains("<i4"), "{msg}");
+    match load(&r) {
+        Err(e @ ModelError::NpyDtype { .. }) => {
+            assert!(e.to_string().contains("<i4"), "{e}");
+        }
+        other => panic!("expected NpyDtype, got {other:?}"),
+    }
 }
 
 #[test]
 fn pca_columns_differ_from_mean() {
     let mut r = Release::valid();
     r.pca = npy("<f8", &[2, 9], &PCA[..18], false);
-    let msg = npy_error(&r, "PCA.npy");
-    assert!(msg.contains("12") && msg.contains("[2, 9]"), "{msg}");
+    match load(&r) {
+        Err(ModelError::ArrayShape {
+            path,
+            expected,
+            found,
+        }) => {
+            assert!(path.ends_with("PCA.npy"));
+            assert!(expected.contains("12"), "{expected}");
+            assert_eq!(found, [2, 9]);
+        }
+        other => panic!("expected ArrayShape, got {other:?}"),
+    }
 }
 
 #[test]
 fn sigma_count_differs_from_pca_rows() {
     let mut r = Release::valid();
     r.ev = npy("<f8", &[3, 1], &[0.5, 0.6, 0.7], false);
-    let msg = npy_error(&r, "shapeEV.npy");
-    assert!(msg.contains("[3, 1]"), "{msg}");
+    assert!(
+        matches!(load(&r), Err(ModelError::ArrayShape { ref path, ref found, .. })
+            if path.ends_with("shapeEV.npy") && found == &[3, 1]),
+        "{:?}",
+        load(&r)
+    );
 }
 
 #[test]
@@ -158,7 +189,12 @@ fn mean_length_not_multiple_of_three() {
 fn mesh_not_triangles() {
     let mut r = Release::valid();
     r.mesh = npy("<i4", &[3, 4], &MESH, false);
-    npy_error(&r, "mesh.npy");
+    assert!(
+        matches!(load(&r), Err(ModelError::ArrayShape { ref path, ref found, .. })
+            if path.ends_with("mesh.npy") && found == &[3, 4]),
+        "{:?}",
+        load(&r)
+    );
 }
 
 #[test]
@@ -195,8 +231,12 @@ fn infinity_in_pca() {
 fn sigma_not_positive() {
     let mut r = Release::valid();
     r.ev = npy("<f8", &[2, 1], &[0.5, 0.0], false);
-    let msg = npy_error(&r, "shapeEV.npy");
-    assert!(msg.contains("σ[1]"), "{msg}");
+    match load(&r) {
+        Err(e @ ModelError::NonPositiveSigma { index: 1, .. }) => {
+            assert!(e.to_string().contains("σ[1]"), "{e}");
+        }
+        other => panic!("expected NonPositiveSigma, got {other:?}"),
+    }
 }
 
 #[test]
@@ -225,8 +265,18 @@ fn negative_triangle_index() {
     let mut mesh = MESH;
     mesh[0] = -1;
     r.mesh = npy("<i4", &[4, 3], &mesh, false);
-    let msg = npy_error(&r, "mesh.npy");
-    assert!(msg.contains("-1"), "{msg}");
+    assert!(
+        matches!(
+            load(&r),
+            Err(ModelError::NegativeTriangleIndex {
+                triangle: 0,
+                index: -1,
+                ..
+            })
+        ),
+        "{:?}",
+        load(&r)
+    );
 }
 
 #[test]
@@ -260,7 +310,9 @@ fn new_checks_arrays() {
             tris.clone(),
             prov()
         ),
-        Err(ModelError::Shape { .. })
+        Err(ModelError::Arrays {
+            problem: ArrayProblem::BasisLength { values: 23, .. }
+        })
     ));
     assert!(matches!(
         MorphableModel::new(
@@ -270,7 +322,9 @@ fn new_checks_arrays() {
             tris.clone(),
             prov()
         ),
-        Err(ModelError::Shape { .. })
+        Err(ModelError::Arrays {
+            problem: ArrayProblem::NonPositiveSigma { index: 1, .. }
+        })
     ));
     let mut bad = PCA.to_vec();
     bad[3] = f64::NAN;
@@ -389,11 +443,11 @@ fn release_files_must_be_regular_files() {
         return;
     }
     match MorphableModel::load_cafm_release(dir.path()) {
-        Err(ModelError::Npy { path, message }) => {
-            assert_eq!(path, mean);
-            assert!(message.contains("not a regular file"), "{message}");
+        Err(e @ ModelError::NotRegularFile { .. }) => {
+            assert!(matches!(&e, ModelError::NotRegularFile { path } if path == &mean));
+            assert!(e.to_string().contains("not a regular file"), "{e}");
         }
-        other => panic!("expected an Npy error, got {other:?}"),
+        other => panic!("expected NotRegularFile, got {other:?}"),
     }
 }
 

@@ -21,5 +21,5 @@
 mod mesh;
 mod normals;
 
-pub use mesh::{InvalidMesh, InvalidMeshKind, TriMesh};
+pub use mesh::{InvalidMesh, InvalidMeshKind, MAX_ABS_COORDINATE, TriMesh};
 pub use normals::vertex_normals;

@@ -2,6 +2,13 @@
 
 use std::path::{Path, PathBuf};
 
+/// Largest coordinate magnitude of a mesh cafm makes or learns from: shapes of the model
+/// (`cafm-model`'s `MorphableModel::shape`) and training meshes (`cafm-learn`) beyond it are
+/// refused. Procrustes squares and sums coordinates, which overflow to infinity near
+/// 1e154 and lose all precision long before; no real mesh, in any unit, comes near 1e12,
+/// so a coordinate beyond it comes from a corrupt file or absurd coefficients.
+pub const MAX_ABS_COORDINATE: f64 = 1e12;
+
 /// A triangle mesh: vertex positions and counter-clockwise triangles (0-based).
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct TriMesh {
