@@ -3,7 +3,7 @@
 use std::fmt;
 use std::str::FromStr;
 
-use crate::BuildError;
+use crate::error::BuildError;
 use crate::linalg::svd3;
 
 /// Which pose differences alignment removes.
@@ -37,9 +37,8 @@ impl FromStr for Alignment {
             "similarity" => Ok(Self::Similarity),
             "rigid" => Ok(Self::Rigid),
             "none" => Ok(Self::None),
-            _ => Err(BuildError::InvalidOption {
-                option: "--align",
-                message: format!("{s:?}: expected similarity, rigid or none"),
+            _ => Err(BuildError::UnknownAlignment {
+                text: s.to_string(),
             }),
         }
     }

@@ -127,13 +127,28 @@ pub enum BuildError {
         /// Available.
         available: usize,
     },
-    /// An option value is out of range.
-    #[error("{option}: {message}")]
-    InvalidOption {
-        /// The option (as on the command line).
-        option: &'static str,
-        /// What is wrong.
-        message: String,
+    /// An alignment name is not `similarity`, `rigid` or `none`.
+    #[error("--align: {text:?}: expected similarity, rigid or none")]
+    UnknownAlignment {
+        /// The name given.
+        text: String,
+    },
+    /// Zero components requested.
+    #[error("--components: must be at least 1")]
+    NoComponents,
+    /// A variance fraction outside (0, 1].
+    #[error("--variance: {value}: must be in (0, 1]")]
+    VarianceRange {
+        /// The fraction given.
+        value: f64,
+    },
+    /// Meshes to measure a model with have another vertex count than the model.
+    #[error("--meshes: meshes have {meshes} vertices, the model {model}")]
+    MeshVertexCount {
+        /// The meshes' vertex count.
+        meshes: usize,
+        /// The model's vertex count.
+        model: usize,
     },
     /// A linear-algebra routine failed (does not converge on NaN input).
     #[error("{what}: singular value decomposition did not converge")]

@@ -5,7 +5,7 @@ use std::path::Path;
 use cafm_mesh::{MorphTarget, TriMesh, write_glb_with_morph_targets};
 use cafm_model::{MorphableModel, Spread};
 
-use crate::BuildError;
+use crate::error::BuildError;
 
 /// The displacement scale of morph target i: one standard deviation of the model's
 /// plausible spread ([`MorphableModel::plausible_spread`]) — σᵢ for models whose σ is the

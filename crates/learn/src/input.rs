@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 
 use cafm_mesh::{MAX_ABS_COORDINATE, TriMesh};
 
-use crate::BuildError;
+use crate::error::BuildError;
 
 /// Meshes in dense correspondence: one vertex list per mesh, the shared triangles,
 /// and where each mesh came from.

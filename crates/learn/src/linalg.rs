@@ -2,7 +2,7 @@
 
 use faer::Mat;
 
-use crate::BuildError;
+use crate::error::BuildError;
 
 /// The thin SVD `A = U·diag(s)·Vᵀ` of a row-major `rows × cols` matrix: the singular
 /// values (non-increasing) and the rows of Vᵀ (right singular vectors), row-major

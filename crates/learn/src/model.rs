@@ -2,7 +2,10 @@
 
 use cafm_model::{MorphableModel, Provenance};
 
-use crate::{Alignment, BuildError, Components, MeshSet, Pca, generalised_procrustes};
+use crate::align::{Alignment, generalised_procrustes};
+use crate::error::BuildError;
+use crate::input::MeshSet;
+use crate::pca::{Components, Pca};
 
 /// Options of [`build_model`].
 #[derive(Debug, Clone, Copy, PartialEq, Default)]

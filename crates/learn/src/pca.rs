@@ -1,7 +1,7 @@
 //! PCA by a thin SVD of the centred data matrix (paper §2.2).
 
-use crate::BuildError;
 use crate::align::mean_shape;
+use crate::error::BuildError;
 use crate::linalg::{dot, numerical_rank, thin_svd_values_vt};
 
 /// How many principal components to keep.
@@ -59,16 +59,10 @@ impl Pca {
         }
         match components {
             Components::Count(0) => {
-                return Err(BuildError::InvalidOption {
-                    option: "--components",
-                    message: "must be at least 1".into(),
-                });
+                return Err(BuildError::NoComponents);
             }
             Components::Variance(v) if !(v > 0.0 && v <= 1.0) => {
-                return Err(BuildError::InvalidOption {
-                    option: "--variance",
-                    message: format!("{v}: must be in (0, 1]"),
-                });
+                return Err(BuildError::VarianceRange { value: v });
             }
             _ => {}
         }

@@ -8,12 +8,11 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
-use crate::model::build_pca;
-use crate::pca::reconstruct;
-use crate::{
-    Alignment, BuildError, BuildOptions, BuildSummary, Components, MeshSet, Pca,
-    generalised_procrustes, procrustes,
-};
+use crate::align::{Alignment, generalised_procrustes, procrustes};
+use crate::error::BuildError;
+use crate::input::MeshSet;
+use crate::model::{BuildOptions, BuildSummary, build_pca};
+use crate::pca::{Components, Pca, reconstruct};
 
 /// Options of [`quality_report`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -282,13 +281,9 @@ pub fn quality_report(
     let (generalisation, specificity) = match meshes {
         Some(set) => {
             if set.vertex_count() != model.vertex_count() {
-                return Err(BuildError::InvalidOption {
-                    option: "--meshes",
-                    message: format!(
-                        "meshes have {} vertices, the model {}",
-                        set.vertex_count(),
-                        model.vertex_count()
-                    ),
+                return Err(BuildError::MeshVertexCount {
+                    meshes: set.vertex_count(),
+                    model: model.vertex_count(),
                 });
             }
             let max_k = model.component_count().min(set.len().saturating_sub(2));

@@ -134,3 +134,17 @@ proptest::proptest! {
         proptest::prop_assert!(rigid.scale == 1.0);
     }
 }
+
+#[test]
+fn an_unknown_alignment_name_is_a_typed_error() {
+    assert_eq!("rigid".parse::<Alignment>().unwrap(), Alignment::Rigid);
+    let e = "similar".parse::<Alignment>().unwrap_err();
+    assert!(
+        matches!(&e, cafm_learn::BuildError::UnknownAlignment { text } if text == "similar"),
+        "{e:?}"
+    );
+    assert!(
+        e.to_string().contains("expected similarity, rigid or none"),
+        "{e}"
+    );
+}

@@ -116,6 +116,18 @@ fn component_selection_by_count_and_variance() {
             available: 5
         })
     ));
+    assert!(matches!(
+        Pca::new(&shapes, Components::Count(0)),
+        Err(cafm_learn::BuildError::NoComponents)
+    ));
+    for v in [0.0, 1.5, f64::NAN] {
+        let e = Pca::new(&shapes, Components::Variance(v)).unwrap_err();
+        assert!(
+            matches!(e, cafm_learn::BuildError::VarianceRange { value } if value.to_bits() == v.to_bits()),
+            "{e:?}"
+        );
+        assert!(e.to_string().starts_with("--variance: "), "{e}");
+    }
     let pca = Pca::new(&shapes, Components::Variance(1.0)).expect("pca");
     let var: Vec<f64> = pca
         .sigma

@@ -178,9 +178,8 @@ impl LandmarkScheme {
     /// barycentric weights) the annotations sit, learned from the vertex definition
     /// `cat9-vertex` by `cargo xtask calibrate-scheme --scheme cat9-vertex --symmetric`
     /// (mirror pairs mirrored, the mouth on the midline; release model, `Exact`, λ = 3000).
-    /// Leave-one-landmark-out error on those annotations falls from 0.188 to 0.158 IOD
-    /// (5-fold cross-validated: 0.159); the file's `calibration` record has the numbers.
-    /// A test recalibrates when the data is configured and compares. The file holds only
+    /// The file's `calibration` record holds the leave-one-landmark-out errors on those
+    /// annotations with the input and the calibrated definition. A test recalibrates when the data is configured and compares. The file holds only
     /// vertex indices and weights.
     ///
     /// `cat9-vertex` ([`LandmarkScheme::builtin`]) keeps the earlier definition: mouth and

@@ -1,6 +1,6 @@
 //! 2D marks: discs, rings, thick segments and landmark sets, clipped to the picture.
 
-use crate::{Image, Rgb};
+use crate::image::{Image, Rgb};
 
 fn finite(p: [f64; 2]) -> bool {
     p[0].is_finite() && p[1].is_finite()

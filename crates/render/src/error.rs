@@ -3,12 +3,14 @@
 #[non_exhaustive]
 pub enum RenderError {
     /// A picture of this size cannot be made (zero, or more than [`crate::MAX_PIXELS`]).
-    #[error("a {width}×{height} picture cannot be made (at most {max} pixels, none empty)", max = crate::MAX_PIXELS)]
+    #[error("a {width}×{height} picture cannot be made (at most {limit} pixels, none empty)")]
     Size {
         /// Requested width.
         width: u64,
         /// Requested height.
         height: u64,
+        /// The most pixels a picture may have ([`crate::MAX_PIXELS`]).
+        limit: u64,
     },
     /// A triangle names a vertex the mesh does not have.
     #[error("triangle {triangle} has vertex index {index}, but the mesh has {vertices} vertices")]
@@ -28,7 +30,13 @@ pub enum RenderError {
         /// Its coordinates.
         position: [f64; 3],
     },
-    /// The bytes are not a picture this crate decodes (JPEG or PNG), or are truncated.
+    /// A JPEG ends before its end-of-image marker (cut short in transfer, say): the
+    /// decoder would fill the missing scan with grey.
+    #[error(
+        "not a readable JPEG or PNG picture: truncated JPEG: no end-of-image marker after the last scan"
+    )]
+    TruncatedJpeg,
+    /// The bytes are not a picture this crate decodes (JPEG or PNG), or are corrupt.
     #[error("not a readable JPEG or PNG picture: {message}")]
     Decode {
         /// The decoder's message.

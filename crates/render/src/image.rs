@@ -1,7 +1,7 @@
 use ::image::codecs::png::{CompressionType, FilterType, PngEncoder};
 use ::image::{ImageEncoder, RgbImage, imageops};
 
-use crate::RenderError;
+use crate::error::RenderError;
 
 /// The largest picture this crate makes or decodes, in pixels (2²⁶, 8192 × 8192): larger
 /// requests are errors, not allocations that take the machine down.
@@ -49,7 +49,11 @@ pub struct Image {
 
 fn check_size(width: u64, height: u64) -> Result<(), RenderError> {
     if width == 0 || height == 0 || width.saturating_mul(height) > MAX_PIXELS {
-        return Err(RenderError::Size { width, height });
+        return Err(RenderError::Size {
+            width,
+            height,
+            limit: MAX_PIXELS,
+        });
     }
     Ok(())
 }
@@ -82,9 +86,7 @@ impl Image {
         let is_jpeg = reader.format() == Some(::image::ImageFormat::Jpeg);
         if is_jpeg && !jpeg_is_complete(bytes) {
             // The decoder fills a truncated scan with grey; a photo cut short is an error.
-            return Err(RenderError::Decode {
-                message: "truncated JPEG: no end-of-image marker after the last scan".into(),
-            });
+            return Err(RenderError::TruncatedJpeg);
         }
         let decoded = reader.decode().map_err(decode_err)?;
         check_size(decoded.width().into(), decoded.height().into())?;

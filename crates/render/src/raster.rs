@@ -2,7 +2,8 @@
 //! evaluated exactly in integers on a 1/256-pixel grid, so the fill rule's ties are decided
 //! the same way by both triangles of a shared edge.
 
-use crate::{Image, RenderError, Rgb};
+use crate::error::RenderError;
+use crate::image::{Image, Rgb};
 
 /// Sub-pixel precision: vertices snap to 1/`SUB` of a pixel.
 const SUB: i64 = 256;

@@ -4,7 +4,7 @@ use std::sync::OnceLock;
 
 use ab_glyph::{Font, FontRef, PxScale, ScaleFont, point};
 
-use crate::{Image, Rgb};
+use crate::image::{Image, Rgb};
 
 static FONT_BYTES: &[u8] = include_bytes!("../fonts/DejaVuSansMono.ttf");
 

@@ -1,6 +1,8 @@
 //! Orthographic views of a model-frame mesh (y up, face towards +z) and framing in a picture.
 
-use crate::{Image, Layer, MeshStyle, RenderError, Rgb, ScreenMesh};
+use crate::error::RenderError;
+use crate::image::{Image, Rgb};
+use crate::raster::{Layer, MeshStyle, ScreenMesh};
 
 /// A direction to look at a model-frame mesh from (orthographic).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -121,8 +121,15 @@ fn truncated_jpegs_are_errors() {
     assert!(Image::decode(&padded).is_ok());
     for cut in [jpeg.len() - 2, jpeg.len() * 2 / 3, jpeg.len() / 2] {
         let e = Image::decode(&jpeg[..cut]).unwrap_err();
-        assert!(matches!(e, RenderError::Decode { .. }), "cut at {cut}: {e}");
+        assert!(
+            matches!(e, RenderError::TruncatedJpeg | RenderError::Decode { .. }),
+            "cut at {cut}: {e}"
+        );
     }
+    // Cut just before its end-of-image marker, the scan is whole but the file is not.
+    let e = Image::decode(&jpeg[..jpeg.len() - 2]).unwrap_err();
+    assert!(matches!(e, RenderError::TruncatedJpeg), "{e:?}");
+    assert!(e.to_string().contains("truncated JPEG"), "{e}");
 }
 
 /// Box averaging: a 2×2 checkerboard of 0 and 255 per 2×2 block averages to 128 (rounded);

@@ -1,6 +1,6 @@
 //! Area-weighted vertex normals.
 
-use crate::TriMesh;
+use crate::mesh::TriMesh;
 
 /// Unit vertex normals, each the normalised sum of the (counter-clockwise) normals of
 /// the triangles around the vertex weighted by triangle area.
