@@ -11,7 +11,8 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
 use crate::convert::{array, dataset_error, floats, integers, mesh_error, model_error};
-use crate::model::{Model, fit_options, parse_loss};
+use crate::model::Model;
+use crate::options::{fit_options, parse_loss};
 
 /// `cargo xtask fit-dataset` from Python: fits every row of a landmark input (a ``cafm15``
 /// CSV, a folder of CAT ``*.jpg.cat`` files, or cafm's CSV) with ``model`` (a

@@ -8,11 +8,17 @@
 //! `ValueError` (bad input) or `OSError` (files) with the Rust message. The doc comments
 //! below are the Python docstrings; `cafm.pyi` holds the type stubs.
 
+mod batch;
 mod convert;
 mod dataset;
 mod fit;
+mod group;
 mod model;
+mod options;
+mod points;
 mod posterior;
+mod prepared;
+mod workers;
 
 use pyo3::prelude::*;
 
@@ -23,8 +29,8 @@ use pyo3::prelude::*;
 fn cafm_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<model::Model>()?;
     m.add_class::<fit::Fit>()?;
-    m.add_class::<fit::BatchFit>()?;
-    m.add_class::<fit::GroupFit>()?;
+    m.add_class::<batch::BatchFit>()?;
+    m.add_class::<group::GroupFit>()?;
     m.add_class::<posterior::Posterior>()?;
     m.add_class::<posterior::GroupPosterior>()?;
     m.add_function(wrap_pyfunction!(dataset::fit_dataset, m)?)?;

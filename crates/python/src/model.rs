@@ -1,33 +1,25 @@
 //! `cafm.Model`: the morphable model of eq. 2 and fitting with it (eq. 8).
 
-use std::cell::RefCell;
 use std::collections::HashMap;
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 
 use cafm::camera::ImageFrame;
 use cafm::dataset::SchemeChoice;
-use cafm::fit::{
-    BatchWorkspace, DEFAULT_LOSS_SCALE, FitError, FitOptions, FitResult, FitWorkspace, Fitter,
-    Landmarks, Loss, LossKind, Method,
-};
+use cafm::fit::{FitOptions, Fitter, Landmarks, Loss};
 use cafm::model::{LandmarkScheme, MorphableModel, Spread};
 use numpy::PyArrayDyn;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-use rayon::prelude::*;
 
-use crate::convert::{Array, array, fit_error, floats, model_error, point_from, shape_text};
-use crate::fit::{BatchColumns, BatchFit, Fit, GroupFit};
-
-/// A scheme and the fitter prepared for it (its landmark basis and `G₀`), built once per
-/// scheme and model and shared by every later fit.
-pub struct Prepared {
-    /// The landmark scheme.
-    pub scheme: LandmarkScheme,
-    /// The fitter for it.
-    pub fitter: Fitter,
-}
+use crate::batch::{BatchColumns, BatchFit};
+use crate::convert::{array, fit_error, floats, model_error};
+use crate::fit::Fit;
+use crate::group::GroupFit;
+use crate::options::{fit_options, frame, heights_of, parse_loss};
+use crate::points::{check_points, landmarks, weights_of};
+use crate::prepared::Prepared;
+use crate::workers::{BatchInput, fit_one, fit_rows, worker_pool};
 
 /// A linear 3D morphable model (eq. 2): ``S(α) = S̄ + Σ αᵢ sᵢ``, with triangles and
 /// landmark schemes.
@@ -39,119 +31,6 @@ pub struct Prepared {
 pub struct Model {
     pub(crate) inner: Arc<MorphableModel>,
     prepared: Mutex<HashMap<String, Arc<Prepared>>>,
-}
-
-/// Parses a method name ([`Method::NAMES`]).
-pub fn parse_method(method: &str) -> PyResult<Method> {
-    method
-        .parse()
-        .map_err(|e: cafm::fit::FitError| PyValueError::new_err(e.to_string()))
-}
-
-/// Parses a loss name ([`LossKind::NAMES`]) with the robust loss's scale in pixels
-/// (`None`: [`DEFAULT_LOSS_SCALE`], as `cargo xtask fit-dataset --loss-scale`).
-pub fn parse_loss(loss: &str, scale: Option<f64>) -> PyResult<Loss> {
-    let kind: LossKind = loss
-        .parse()
-        .map_err(|e: cafm::fit::FitError| PyValueError::new_err(e.to_string()))?;
-    Ok(kind.with_scale(scale.unwrap_or(DEFAULT_LOSS_SCALE)))
-}
-
-/// The fit options of `cargo xtask fit-dataset`: λ `None` is the model's own
-/// (`FitOptions::model_lambda`), 10 Algorithm 1 iterations unless given, the squared loss
-/// of eq. 8 unless a robust one is given.
-pub fn fit_options(
-    model: &MorphableModel,
-    method: &str,
-    lam: Option<f64>,
-    iterations: Option<usize>,
-    loss: Loss,
-) -> PyResult<FitOptions> {
-    let base = FitOptions::for_model(model);
-    Ok(FitOptions {
-        method: parse_method(method)?,
-        lambda: lam,
-        iterations: iterations.unwrap_or(base.iterations),
-        loss,
-        ..base
-    })
-}
-
-thread_local! {
-    /// Scratch memory of single fits, one per thread: `Fitter::fit_with` would allocate a
-    /// fresh workspace on every call.
-    static WORKSPACE: RefCell<FitWorkspace> = RefCell::new(FitWorkspace::new());
-}
-
-/// `fitter.fit_with(l, options)`, with this thread's workspace (same bits).
-fn fit_one(fitter: &Fitter, l: &Landmarks, options: &FitOptions) -> Result<FitResult, FitError> {
-    let mut out = FitResult::empty();
-    WORKSPACE.with(|ws| match ws.try_borrow_mut() {
-        Ok(mut ws) => fitter.fit_into(l, options, &mut ws, &mut out),
-        Err(_) => fitter.fit_into(l, options, &mut FitWorkspace::new(), &mut out),
-    })?;
-    Ok(out)
-}
-
-/// What a `fit_batch` worker reuses from chunk to chunk and call to call: the lane
-/// workspace, a chunk's landmark sets and its results (whose vectors `fit_many_into`
-/// refills), so that a row allocates nothing.
-#[derive(Default)]
-struct BatchScratch {
-    ws: BatchWorkspace,
-    sets: Vec<Landmarks>,
-    results: Vec<Result<FitResult, FitError>>,
-}
-
-thread_local! {
-    /// One [`BatchScratch`] per worker thread.
-    static BATCH_SCRATCH: RefCell<BatchScratch> = RefCell::new(BatchScratch::default());
-}
-
-/// A rayon pool of `threads` workers, started on first use and kept: starting threads on
-/// every `fit_batch(…, threads=t)` call would cost more than a small batch.
-fn worker_pool(threads: usize) -> PyResult<Arc<rayon::ThreadPool>> {
-    static POOLS: Mutex<Vec<(usize, Arc<rayon::ThreadPool>)>> = Mutex::new(Vec::new());
-    if threads == 0 {
-        return Err(PyValueError::new_err("threads must be at least 1"));
-    }
-    let mut pools = POOLS
-        .lock()
-        .unwrap_or_else(std::sync::PoisonError::into_inner);
-    if let Some((_, pool)) = pools.iter().find(|(t, _)| *t == threads) {
-        return Ok(pool.clone());
-    }
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .map_err(|e| PyValueError::new_err(format!("cannot start worker threads: {e}")))?;
-    let pool = Arc::new(pool);
-    pools.push((threads, pool.clone()));
-    Ok(pool)
-}
-
-/// Rows per `fit_many_into` call of `fit_batch`: about sixteen chunks per worker (for load
-/// balance: `Exact`'s rows take 4 to 40 iterations, and with four chunks per worker one of
-/// two workers sat idle for a tenth of a 10,000-row batch waiting for the other's last
-/// chunk), a multiple of the 8 SIMD lanes, at least 64 rows and at most 1024 (what a
-/// worker's [`BatchScratch`] keeps between calls stays about a megabyte; fitting in
-/// chunks of 504 rather than 2000 rows costs no measurable instructions per row).
-fn batch_chunk(rows: usize, workers: usize) -> usize {
-    let per = rows.div_ceil(16 * workers.max(1));
-    per.div_ceil(8).clamp(8, 128) * 8
-}
-
-fn frame(image_height: Option<f64>) -> PyResult<ImageFrame> {
-    if let Some(h) = image_height
-        && !(h.is_finite() && h > 0.0)
-    {
-        return Err(PyValueError::new_err(format!(
-            "image_height must be a positive number, got {h}"
-        )));
-    }
-    Ok(ImageFrame {
-        height: image_height,
-    })
 }
 
 impl Model {
@@ -211,86 +90,9 @@ impl Model {
     }
 }
 
+/// The names of the schemes `model` carries, in order.
 fn scheme_names(model: &MorphableModel) -> Vec<&str> {
     model.schemes().iter().map(|s| s.name.as_str()).collect()
-}
-
-/// Pixel points `(N, 2)` (NaN = missing) of `prepared`'s scheme as landmarks in the y-up
-/// image frame, with optional weights `(N,)`.
-fn landmarks(
-    p: &Prepared,
-    points: &[f64],
-    weights: Option<&[f64]>,
-    frame: ImageFrame,
-) -> Landmarks {
-    let mut l = Landmarks::new(Vec::new());
-    fill_landmarks(&mut l, points, weights, frame);
-    debug_assert_eq!(l.points.len(), p.scheme.len());
-    l
-}
-
-/// [`landmarks`] into `l`, reusing its vectors (`fit_batch` refills one set per row of a
-/// chunk instead of allocating two vectors per row).
-fn fill_landmarks(l: &mut Landmarks, points: &[f64], weights: Option<&[f64]>, frame: ImageFrame) {
-    l.points.clear();
-    l.points.extend(
-        points
-            .chunks_exact(2)
-            .map(|q| point_from(q).map(|q| frame.from_pixel(q))),
-    );
-    l.weights.clear();
-    match weights {
-        Some(w) => l.weights.extend_from_slice(w),
-        None => l.weights.resize(l.points.len(), 1.0),
-    }
-}
-
-fn check_points(p: &Prepared, a: &Array<f64>, batch: bool) -> PyResult<()> {
-    let n = p.scheme.len();
-    let ok = match (batch, a.shape.as_slice()) {
-        (false, [rows, 2]) => *rows == n,
-        (true, [_, rows, 2]) => *rows == n,
-        _ => false,
-    };
-    if ok {
-        return Ok(());
-    }
-    let want = if batch {
-        format!("(rows, {n}, 2)")
-    } else {
-        format!("({n}, 2)")
-    };
-    Err(PyValueError::new_err(format!(
-        "points must have shape {want} (pixel x, y of the {n} landmarks of scheme {}), got {}",
-        p.scheme.name,
-        a.shape_text()
-    )))
-}
-
-fn weights_of(
-    p: &Prepared,
-    weights: Option<&Bound<'_, PyAny>>,
-    rows: Option<usize>,
-) -> PyResult<Option<Array<f64>>> {
-    let Some(w) = weights else { return Ok(None) };
-    let w = floats(w, "weights")?;
-    let n = p.scheme.len();
-    let ok = match (rows, w.shape.as_slice()) {
-        (_, [k]) => *k == n,
-        (Some(r), [rr, k]) => *rr == r && *k == n,
-        _ => false,
-    };
-    if !ok {
-        let want = match rows {
-            None => format!("({n},)"),
-            Some(r) => format!("({n},) or ({r}, {n})"),
-        };
-        return Err(PyValueError::new_err(format!(
-            "weights must have shape {want}, got {}",
-            w.shape_text()
-        )));
-    }
-    Ok(Some(w))
 }
 
 #[pymethods]
@@ -554,50 +356,17 @@ impl Model {
             None => None,
         };
         let n = p.scheme.len();
-        let fitter = &p.fitter;
         let mut columns = BatchColumns::new(rows, self.inner.component_count(), n);
-        let points = a.data.as_slice();
-        let weights = w.as_ref().map(|w| (w.shape.len(), w.data.as_slice()));
-        let heights = heights.as_slice();
-        let options = &options;
-        let work = |columns: &mut BatchColumns| {
-            let chunk = batch_chunk(rows, rayon::current_num_threads());
-            // Each chunk's rows of the output, written by whichever worker fits the chunk.
-            let mut rest = columns.rows();
-            let mut jobs = Vec::with_capacity(rows.div_ceil(chunk));
-            let mut start = 0;
-            while start < rows {
-                let m = chunk.min(rows - start);
-                jobs.push((start, rest.split_front(m)));
-                start += m;
-            }
-            jobs.into_par_iter().for_each(|(start, mut out)| {
-                let mut fill = |s: &mut BatchScratch| {
-                    let m = out.len();
-                    s.sets.resize_with(m, || Landmarks::new(Vec::new()));
-                    for (i, l) in s.sets.iter_mut().enumerate() {
-                        let r = start + i;
-                        let row_weights = weights.map(|(dims, w)| match dims {
-                            1 => w,
-                            _ => &w[r * n..(r + 1) * n],
-                        });
-                        let frame = ImageFrame { height: heights[r] };
-                        fill_landmarks(l, &points[r * 2 * n..(r + 1) * 2 * n], row_weights, frame);
-                    }
-                    fitter.fit_many_into(&s.sets[..m], options, &mut s.ws, &mut s.results);
-                    for (i, r) in s.results.iter().enumerate() {
-                        out.set(i, r);
-                    }
-                };
-                BATCH_SCRATCH.with(|s| match s.try_borrow_mut() {
-                    Ok(mut s) => fill(&mut s),
-                    Err(_) => fill(&mut BatchScratch::default()),
-                });
-            });
+        let input = BatchInput {
+            points: a.data.as_slice(),
+            weights: w.as_ref().map(|w| (w.shape.len(), w.data.as_slice())),
+            heights: heights.as_slice(),
+            n,
         };
+        let fit = |columns: &mut BatchColumns| fit_rows(&p.fitter, &options, &input, columns);
         py.detach(|| match &pool {
-            Some(pool) => pool.install(|| work(&mut columns)),
-            None => work(&mut columns),
+            Some(pool) => pool.install(|| fit(&mut columns)),
+            None => fit(&mut columns),
         });
         columns.into_batch(py)
     }
@@ -656,32 +425,4 @@ impl Model {
             m.provenance().description
         )
     }
-}
-
-/// `image_height` of `fit_batch`: None, one number, or one per row (NaN = unknown).
-fn heights_of(h: Option<&Bound<'_, PyAny>>, rows: usize) -> PyResult<Vec<Option<f64>>> {
-    let Some(h) = h else {
-        return Ok(vec![None; rows]);
-    };
-    let a = floats(h, "image_height")?;
-    let values = match a.shape.as_slice() {
-        [] => vec![a.data[0]; rows],
-        [r] if *r == rows => a.data,
-        _ => {
-            return Err(PyValueError::new_err(format!(
-                "image_height must be a number or have shape ({rows},), got {}",
-                shape_text(&a.shape)
-            )));
-        }
-    };
-    values
-        .into_iter()
-        .map(|v| {
-            if v.is_nan() {
-                Ok(None)
-            } else {
-                frame(Some(v)).map(|f| f.height)
-            }
-        })
-        .collect()
 }
