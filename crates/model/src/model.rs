@@ -238,10 +238,15 @@ impl MorphableModel {
                 *x += a * s;
             }
         }
-        // Two comparisons per coordinate, beside K multiply-adds each; ±∞ exceeds the limit.
-        if let Some(i) = flat
+        // One pass without branches (so it vectorises; NaN and ±∞ fail `<=` too) beside
+        // the K·3n multiply-adds above; the coordinate at fault is sought only on failure.
+        let in_range = flat
             .iter()
-            .position(|x| x.is_nan() || x.abs() > MAX_ABS_COORDINATE)
+            .fold(true, |ok, x| ok & (x.abs() <= MAX_ABS_COORDINATE));
+        if !in_range
+            && let Some(i) = flat
+                .iter()
+                .position(|x| x.is_nan() || x.abs() > MAX_ABS_COORDINATE)
         {
             return Err(ModelError::ShapeOutOfRange {
                 vertex: i / 3,
