@@ -7,7 +7,7 @@ use super::options::CalibrateOptions;
 use super::result::ErrorSummary;
 use super::run::calibrate;
 use crate::error::{EvalError, OptionProblem};
-use crate::lolo::{EvalOptions, EvalReport, Sample};
+use crate::lolo::{EvalOptions, EvalReport, Sample, evaluate_samples};
 
 /// The result of [`cross_validate`].
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -88,7 +88,7 @@ pub fn cross_validate(
             noise: noise.cloned(),
             threads: options.threads,
         };
-        before.push(crate::evaluate_samples(model, scheme, &test, &base)?);
+        before.push(evaluate_samples(model, scheme, &test, &base)?);
         let opts = EvalOptions {
             fit: FitOptions {
                 lambda: Some(cal.lambda),
@@ -97,7 +97,7 @@ pub fn cross_validate(
             noise: cal.noise.clone(),
             ..base
         };
-        after.push(crate::evaluate_samples(model, &cal.scheme, &test, &opts)?);
+        after.push(evaluate_samples(model, &cal.scheme, &test, &opts)?);
         lambdas.push(cal.lambda);
     }
     Ok(CrossValidation {

@@ -10,7 +10,7 @@ pub const DEFAULT_MAX_MOVE_SPACINGS: f64 = 4.0;
 /// Default [`CalibrateOptions::significance`].
 pub const DEFAULT_SIGNIFICANCE: f64 = 10.0;
 
-/// Options of [`calibrate`](crate::calibrate).
+/// Options of [`calibrate`](super::calibrate).
 #[derive(Debug, Clone, PartialEq)]
 pub struct CalibrateOptions {
     /// Fitting options of the leave-one-out fits; `fit.lambda` (or the model's own λ) is

@@ -8,7 +8,7 @@ use super::options::CalibrateOptions;
 use super::prepare::prepare;
 use super::result::{Calibration, ErrorSummary, LambdaTrial};
 use crate::error::{EvalError, OptionProblem};
-use crate::lolo::{EvalOptions, Sample, with_threads};
+use crate::lolo::{EvalOptions, Sample, evaluate_samples, with_threads};
 use crate::surface::{combine, dist2};
 
 /// Calibrates `scheme` to the annotations of `samples`: for each landmark, the point on
@@ -51,7 +51,7 @@ fn calibrate_inner(
         noise: noise.cloned(),
         threads: None,
     };
-    let before = crate::evaluate_samples(model, scheme, samples, &base)?;
+    let before = evaluate_samples(model, scheme, samples, &base)?;
     let lambdas = if options.lambdas.is_empty() {
         vec![options.fit.resolved_lambda(model)]
     } else {
@@ -82,7 +82,7 @@ fn calibrate_inner(
         noise: run.noise.clone(),
         ..base.clone()
     };
-    let after = crate::evaluate_samples(model, &run.scheme, samples, &after_opts)?;
+    let after = evaluate_samples(model, &run.scheme, samples, &after_opts)?;
     let mean = model.mean();
     let moved = run
         .scheme

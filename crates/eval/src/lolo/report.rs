@@ -79,7 +79,7 @@ impl Stats {
     }
 }
 
-/// The result of [`evaluate`](crate::evaluate): statistics per landmark and overall, and every row.
+/// The result of [`evaluate`](super::evaluate): statistics per landmark and overall, and every row.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct EvalReport {
     /// Scheme name.
