@@ -200,7 +200,13 @@ fn metadata() -> Workspace {
 /// dependencies, from `cargo metadata --no-deps` (no registry needed).
 fn outside_members(folder: &str) -> BTreeMap<String, Member> {
     let out = Command::new(env!("CARGO"))
-        .args(["metadata", "--no-deps", "--offline", "--format-version", "1"])
+        .args([
+            "metadata",
+            "--no-deps",
+            "--offline",
+            "--format-version",
+            "1",
+        ])
         .current_dir(root().join(folder))
         .output()
         .expect("run cargo metadata");

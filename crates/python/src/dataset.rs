@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use cafm::dataset::{InputFormat, LandmarkReader, Outputs, RunOptions, SchemeChoice};
+use cafm::dataset::{InputFormat, LandmarkInput, Outputs, RunOptions, SchemeChoice};
 use cafm::mesh::{MeshFormat, TriMesh};
 use cafm::model::{LandmarkScheme, MorphableModel};
 use numpy::PyArrayDyn;
@@ -122,9 +122,11 @@ pub fn read_landmarks<'py>(
     Bound<'py, PyArrayDyn<f64>>,
 )> {
     let builtin = [LandmarkScheme::cafm13(), LandmarkScheme::cat9()];
+    // One open input: detection and the header read from a pipe stay in front of the rows.
+    let mut input = LandmarkInput::open(&path).map_err(dataset_error)?;
     let format = match format {
         Some(f) => f.parse::<InputFormat>().map_err(dataset_error)?,
-        None => InputFormat::detect(&path).map_err(dataset_error)?,
+        None => input.detect().map_err(dataset_error)?,
     };
     let named = |name: &str| {
         builtin
@@ -142,7 +144,8 @@ pub fn read_landmarks<'py>(
         Some(SchemeChoice::Named(n)) => named(&n)?,
         _ => match format.default_scheme() {
             Some(n) => named(n)?,
-            None => cafm::dataset::csv_scheme_from_header(&path, &builtin)
+            None => input
+                .scheme_from_header(&builtin)
                 .map_err(dataset_error)?
                 .clone(),
         },
@@ -150,7 +153,7 @@ pub fn read_landmarks<'py>(
     let n = scheme.len();
     let (names, points, heights) = py
         .detach(|| -> Result<_, cafm::dataset::DatasetError> {
-            let reader = LandmarkReader::open(&path, format, &scheme, image_height)?;
+            let reader = input.reader(format, &scheme, image_height)?;
             let (mut names, mut points, mut heights) = (Vec::new(), Vec::new(), Vec::new());
             for row in reader {
                 let row = row?;

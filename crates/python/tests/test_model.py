@@ -100,3 +100,31 @@ def test_read_landmarks_csv_equals_the_file():
     expected = [[[cell(r[f"{n}_x"]), cell(r[f"{n}_y"])] for n in order] for r in rows]
     assert np.isnan(expected).any()  # the demo rows have missing landmarks
     assert np.array_equal(points, expected, equal_nan=True)
+
+
+def test_read_landmarks_from_a_pipe_equals_the_file(tmp_path):
+    """A named pipe is read once: what format detection and the header read of it are kept
+    for the rows, so every row arrives as from the file."""
+    import os
+    import threading
+
+    from conftest import DEMO_LANDMARKS
+
+    fifo = tmp_path / "landmarks.csv"
+    os.mkfifo(fifo)
+    data = DEMO_LANDMARKS.read_bytes()
+
+    def feed():
+        with open(fifo, "wb") as f:
+            f.write(data)
+
+    writer = threading.Thread(target=feed)
+    writer.start()
+    try:
+        piped = cafm.read_landmarks(fifo)
+    finally:
+        writer.join()
+    names, points, heights = cafm.read_landmarks(DEMO_LANDMARKS)
+    assert piped[0] == names and len(names) == 100
+    assert np.array_equal(piped[1], points, equal_nan=True)
+    assert np.array_equal(piped[2], heights, equal_nan=True)

@@ -117,6 +117,7 @@ impl LandmarkInput {
         scheme: &LandmarkScheme,
         image_height: Option<f64>,
     ) -> Result<LandmarkReader, DatasetError> {
+        check_height(image_height)?;
         if format == InputFormat::Cat9 {
             return LandmarkReader::open_cat9(self.path(), scheme, image_height);
         }
@@ -144,7 +145,6 @@ impl LandmarkReader {
         scheme: &LandmarkScheme,
         image_height: Option<f64>,
     ) -> Result<Self, DatasetError> {
-        check_height(image_height)?;
         LandmarkInput::open(path)?.reader(format, scheme, image_height)
     }
 
