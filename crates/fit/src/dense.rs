@@ -7,10 +7,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use crate::linalg::{backward, cholesky, dot, forward1};
-use crate::model_data::{ModelData, Pose};
-
-/// Number of pose parameters: ω (3), log f, t (2).
-pub(crate) const NP: usize = 6;
+use crate::model_data::{ModelData, NP, Pose};
 
 /// One image's present landmarks (positive weight), gathered.
 #[derive(Debug, Clone, Default)]

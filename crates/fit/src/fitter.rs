@@ -3,14 +3,17 @@
 use cafm_camera::WeakPerspective;
 use cafm_model::{LandmarkNoise, LandmarkScheme, MorphableModel};
 
+use crate::dispatch::InstructionSet;
+use crate::error::FitError;
+use crate::landmarks::Landmarks;
+use crate::loss::Loss;
 use crate::model_data::ModelData;
 use crate::options::validate_options;
+use crate::options::{FitOptions, Method};
 use crate::problem::{self, Problem};
+use crate::result::{Convergence, FitResult};
 use crate::solver::{self, Bufs};
-use crate::{
-    Convergence, FitError, FitOptions, FitResult, InstructionSet, Landmarks, Loss, Method, isa,
-    linalg,
-};
+use crate::{dispatch, linalg};
 
 mod batch;
 pub use batch::BatchWorkspace;
@@ -276,7 +279,7 @@ impl Fitter {
             sq,
             count,
             robust,
-        } = isa::widest(
+        } = dispatch::widest(
             isa,
             ResidualKernel {
                 data: &self.data,
@@ -377,7 +380,7 @@ struct Residuals {
 }
 
 /// [`Fitter::finish`]'s landmark loop (the model's landmarks at α: three K-long dot
-/// products each, the bulk of `finish`), for [`isa::widest`].
+/// products each, the bulk of `finish`), for [`dispatch::widest`].
 struct ResidualKernel<'a> {
     data: &'a ModelData,
     landmarks: &'a Landmarks,
@@ -389,7 +392,7 @@ struct ResidualKernel<'a> {
     out: &'a mut FitResult,
 }
 
-impl isa::SingleKernel for ResidualKernel<'_> {
+impl dispatch::SingleKernel for ResidualKernel<'_> {
     type Output = Residuals;
 
     #[inline(always)]

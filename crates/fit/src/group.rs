@@ -13,10 +13,14 @@
 // Index-heavy numeric kernels read clearer (and match the formulas) with explicit indices.
 #![allow(clippy::needless_range_loop)]
 
-use crate::dense::{self, Image, NP, Spd};
-use crate::model_data::Pose;
-use crate::solver::Outcome;
-use crate::{Convergence, FitError, FitOptions, FitResult, Fitter, Landmarks, Method};
+use crate::dense::{self, Image, Spd};
+use crate::error::FitError;
+use crate::fitter::Fitter;
+use crate::landmarks::Landmarks;
+use crate::model_data::{NP, Pose};
+use crate::options::{FitOptions, Method};
+use crate::result::{Convergence, FitResult};
+use crate::solver::{MAX_DAMPING, Outcome, PIVOT_FLOOR};
 
 /// The result of [`Fitter::fit_group`]: one shape, a camera per image.
 #[derive(Debug, Clone, PartialEq)]
@@ -36,9 +40,6 @@ pub struct GroupFit {
     pub convergence: Convergence,
 }
 
-/// Same as the single fit's: a damping at which no step changes the parameters.
-const MAX_DAMPING: f64 = 1e16;
-const PIVOT_FLOOR: f64 = 1e-300;
 const MU0: f64 = 1e-2;
 
 impl Fitter {

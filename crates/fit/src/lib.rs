@@ -102,12 +102,11 @@
 //! `rmse` is their root mean square (unweighted) over the observed landmarks.
 
 mod dense;
+mod dispatch;
 mod error;
 mod fitter;
 mod group;
-mod isa;
 mod landmarks;
-mod lane_affine;
 mod lanes;
 mod linalg;
 mod loss;
@@ -120,11 +119,11 @@ mod robust;
 mod solver;
 mod uncertainty;
 
+pub use dispatch::InstructionSet;
 pub use error::FitError;
 pub use fitter::BatchWorkspace;
 pub use fitter::{FitWorkspace, Fitter, MIN_LANDMARKS};
 pub use group::GroupFit;
-pub use isa::InstructionSet;
 pub use landmarks::Landmarks;
 pub use loss::{DEFAULT_LOSS_SCALE, Loss, LossKind};
 pub use options::{

@@ -143,7 +143,7 @@ fn axpy<const B: usize>(acc: &mut [f64; B], g: &[f64; B], v: f64) {
 /// contiguous row tails (no reductions, one division per row). Returns false if `A` is
 /// not (numerically) positive definite, leaving `a` partly overwritten.
 ///
-/// Inlined, so that it runs in the instruction set of its caller (`isa::widest`).
+/// Inlined, so that it runs in the instruction set of its caller (`dispatch::widest`).
 #[inline(always)]
 pub(crate) fn cholesky(a: &mut [f64], n: usize) -> bool {
     // Pivots in blocks of 4: each trailing row is read and written once per four rank-1

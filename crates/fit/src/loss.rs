@@ -11,7 +11,7 @@
 use std::fmt;
 use std::str::FromStr;
 
-use crate::FitError;
+use crate::error::FitError;
 
 /// Default scale of the robust losses, in pixels: a few times the 1 px landmark noise the
 /// defaults assume, so clean points keep a weight near 1 and a point 30 px off gets ≈ 1 %.

@@ -1,11 +1,16 @@
 //! The fitter's view of the model and of the camera, shared by the problem set-up and the
 //! minimisers: the landmark part of the model ([`ModelData`]) and the camera being
-//! optimised ([`Pose`]). Nothing here depends on the other modules of the crate, so they
-//! form a chain: `model_data` ← `problem` ← `solver` ← `fitter`.
+//! optimised ([`Pose`]). Nothing here depends on the other modules of the crate but
+//! `linalg`, so they form a chain: `model_data` ← `problem` ← `solver` ← `lanes` ← `fitter`.
 
 use cafm_camera::{Rotation, WeakPerspective};
 
 use crate::linalg;
+
+/// Number of pose parameters: ω (3), log f, t (2).
+pub(crate) const NP: usize = 6;
+/// Rotation and log f: the pose parameters whose second derivatives couple with α.
+pub(crate) const NC: usize = 4;
 
 /// `G₀ = B·diag(σ²)·Bᵀ` precomputed for the dual solve.
 #[derive(Debug, Clone)]
@@ -104,7 +109,7 @@ impl Pose {
     }
 
     /// `R ← R·exp([ω]×)`, `f ← f·exp(δ log f)`, `t ← t + δt`.
-    pub(crate) fn step(&self, d: &[f64; 6]) -> Self {
+    pub(crate) fn step(&self, d: &[f64; NP]) -> Self {
         let rot = self.rot.perturbed([d[0], d[1], d[2]]);
         Self {
             f: self.f * d[3].exp(),

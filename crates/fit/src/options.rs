@@ -5,7 +5,8 @@ use std::str::FromStr;
 
 use cafm_model::MorphableModel;
 
-use crate::{FitError, Loss};
+use crate::error::FitError;
+use crate::loss::Loss;
 
 /// Which minimiser to run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]

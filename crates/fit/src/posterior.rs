@@ -11,8 +11,8 @@
 use cafm_camera::{EulerAngles, WeakPerspective};
 use cafm_model::MorphableModel;
 
-use crate::FitError;
-use crate::dense::NP;
+use crate::error::FitError;
+use crate::model_data::NP;
 
 /// The landmark noise σ_n a posterior is scaled by.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -52,9 +52,9 @@ pub(crate) struct Problem {
 }
 
 /// Clears and zero-fills to `len` (keeps the allocation).
-pub(crate) fn zeroed(v: &mut Vec<f64>, len: usize) {
+pub(crate) fn zeroed<T: Clone + Default>(v: &mut Vec<T>, len: usize) {
     v.clear();
-    v.resize(len, 0.0);
+    v.resize(len, T::default());
 }
 
 /// The landmark count in kernels compiled for a constant one: `N`, or `n` where `N = 0`

@@ -4,7 +4,8 @@
 use cafm_camera::{EulerAngles, Rotation, WeakPerspective};
 use cafm_model::{LandmarkScheme, MorphableModel};
 
-use crate::{FitError, Method};
+use crate::error::FitError;
+use crate::options::Method;
 
 /// How a fit stopped.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]

@@ -20,11 +20,12 @@
 // Index-heavy numeric kernels read clearer (and match the formulas) with explicit indices.
 #![allow(clippy::needless_range_loop)]
 
-use crate::dense::{self, Image, NP, Spd};
-use crate::model_data::{ModelData, Pose};
+use crate::dense::{self, Image, Spd};
+use crate::loss::Loss;
+use crate::model_data::{ModelData, NP, Pose};
+use crate::options::FitOptions;
 use crate::problem::Problem;
-use crate::solver::{self, Bufs, Outcome};
-use crate::{FitOptions, Loss};
+use crate::solver::{self, Bufs, MAX_DAMPING, Outcome};
 
 /// IRLS rounds before the corrected Newton polish (each round is cheap; they bring the
 /// outliers' weights down from the plain fit's in the fast solver).
@@ -236,7 +237,6 @@ fn robust_objective(
     l
 }
 
-const MAX_DAMPING: f64 = 1e16;
 const MU0: f64 = 1e-3;
 
 /// Corrected Gauss–Newton LM on the robust objective from (`start.pose`, `alpha`); updates

@@ -1,10 +1,15 @@
 //! The Laplace posterior at a fit ([`crate::Posterior`]): the dense Gauss–Newton Hessian
 //! over `(ω, log f, t, α)`, formed only when asked for, so plain fits pay nothing.
 
-use crate::dense::{self, Image, NP, Spd};
-use crate::model_data::Pose;
+use crate::dense::{self, Image, Spd};
+use crate::error::FitError;
+use crate::fitter::Fitter;
+use crate::group::GroupFit;
+use crate::landmarks::Landmarks;
+use crate::model_data::{NP, Pose};
+use crate::options::FitOptions;
 use crate::posterior::{Covariance, LandmarkNoise, NoiseSource, Posterior};
-use crate::{FitError, FitOptions, FitResult, Fitter, GroupFit, Landmarks};
+use crate::result::FitResult;
 
 /// The Laplace posterior of a group fit ([`Fitter::group_posterior`]): one shared α and a
 /// camera per image.

@@ -3,11 +3,14 @@
 //! bit-identical to [`Fitter::fit_into`] row by row.
 
 use super::{FitWorkspace, Fitter};
-use crate::isa::{self, InstructionSet};
-use crate::lanes::{LANES, LaneBufs, LaneProblem, Settings, Tolerances};
+use crate::dispatch::InstructionSet;
+use crate::error::FitError;
+use crate::landmarks::Landmarks;
+use crate::lanes::{self, LANES, LaneBufs, LaneProblem, Settings, Tolerances};
 use crate::options::validate_options;
+use crate::options::{FitOptions, Method};
 use crate::problem::{Mode, Problem};
-use crate::{FitError, FitOptions, FitResult, Landmarks, Method};
+use crate::result::FitResult;
 
 /// Reusable scratch memory of [`Fitter::fit_many_into`] (one per thread), and the
 /// instruction set its lane kernels run with.
@@ -188,7 +191,7 @@ impl Fitter {
                         finish(r, &o, &mut res, None).map(|()| res)
                     });
                 };
-                isa::exact_group(
+                lanes::exact_group(
                     ws.isa,
                     &ws.problem,
                     &self.data.basis,
@@ -206,7 +209,7 @@ impl Fitter {
                     &solver_rows[chunk[if l < chunk.len() { l } else { 0 }]]
                 });
                 ws.lanes.setup(&ws.problem, lane_rows);
-                let outcomes = isa::fit_lanes(
+                let outcomes = lanes::fit_lanes(
                     ws.isa,
                     &ws.problem,
                     &self.data.basis,

@@ -1,15 +1,10 @@
-//! Runtime choice of the instruction set the lane kernels ([`crate::lanes`]) run with,
-//! made once per batch workspace, without `unsafe` in this crate: `pulp` checks the CPU
-//! and calls our kernel inside a function compiled with that set's target features; the
-//! kernel is fixed-width `[f64; 8]` lanes, its hot loops written on the set's vectors
-//! (`lanes::Lanes`: pulp's `f64x4` for AVX2, whole F8s left to the compiler in the
-//! baseline copy).
-//! Binaries stay portable (no `target-cpu`): the baseline copy runs anywhere.
-
-use crate::lanes::{self, LANES, LaneBufs, LaneProblem, Settings};
-use crate::problem::Problem;
-use crate::solver::Outcome;
-use crate::{FitError, Landmarks};
+//! The instruction set the kernels run with, and the dispatch into it: [`InstructionSet`]
+//! (chosen once per workspace), [`widest`] for the single-fit kernels and [`vectorize`]
+//! for the lane kernels ([`crate::lanes`]). No `unsafe` in this crate: `pulp` checks the
+//! CPU and calls the kernel inside a function compiled with that set's target features.
+//! The lane kernels work on fixed-width `[f64; 8]` lanes, their hot loops written on the
+//! set's vectors (pulp's `f64x4` for AVX2, whole F8s left to the compiler in the baseline
+//! copy). Binaries stay portable (no `target-cpu`): the baseline copy runs anywhere.
 
 /// The instruction set of [`Fitter::fit_many`](crate::Fitter::fit_many)'s lane kernels.
 /// Every set gives the same bytes; they differ only in speed.
@@ -96,34 +91,15 @@ pub(crate) fn widest<K: SingleKernel>(isa: Option<InstructionSet>, k: K) -> K::O
     k.run(pulp::Scalar::new())
 }
 
-/// One batch's arguments, for `pulp`'s dispatch.
-struct Kernel<'a> {
-    p: &'a Problem,
-    basis: &'a [f64],
-    lp: &'a LaneProblem,
-    b: &'a mut LaneBufs,
-    s: Settings,
-}
-
-impl pulp::WithSimd for Kernel<'_> {
-    type Output = [Result<Outcome, FitError>; LANES];
-
-    #[inline(always)]
-    fn with_simd<S: pulp::Simd>(self, simd: S) -> Self::Output {
-        lanes::fit_lanes(simd, self.p, self.basis, self.lp, self.b, self.s)
-    }
-}
-
-/// [`lanes::fit_lanes`] compiled for `isa` (the baseline copy if the CPU lacks it).
-pub(crate) fn fit_lanes(
+/// Runs the lane kernel `k` inside a function compiled for `isa` if this CPU has it, else
+/// `baseline(k)`, the caller's out-of-line copy for the target's baseline (the lanes run
+/// it on whole F8s, not on [`pulp::Scalar`]).
+#[inline(always)]
+pub(crate) fn vectorize<K: pulp::WithSimd>(
     isa: InstructionSet,
-    p: &Problem,
-    basis: &[f64],
-    lp: &LaneProblem,
-    b: &mut LaneBufs,
-    s: Settings,
-) -> [Result<Outcome, FitError>; LANES] {
-    let k = Kernel { p, basis, lp, b, s };
+    k: K,
+    baseline: impl FnOnce(K) -> K::Output,
+) -> K::Output {
     match isa {
         #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
         InstructionSet::Avx2 => match pulp::x86::V3::try_new() {
@@ -132,72 +108,4 @@ pub(crate) fn fit_lanes(
         },
         _ => baseline(k),
     }
-}
-
-/// The baseline copy, kept out of line so that it is one function like the others.
-#[inline(never)]
-fn baseline(k: Kernel<'_>) -> [Result<Outcome, FitError>; LANES] {
-    lanes::fit_lanes(lanes::Plain, k.p, k.basis, k.lp, k.b, k.s)
-}
-
-/// One mask group's `Exact` fits, for `pulp`'s dispatch.
-struct ExactKernel<'a, E> {
-    p: &'a Problem,
-    basis: &'a [f64],
-    rows: &'a [&'a Landmarks],
-    lp: &'a mut LaneProblem,
-    b: &'a mut LaneBufs,
-    s: Settings,
-    emit: &'a mut E,
-}
-
-impl<E: FnMut(usize, Result<Outcome, FitError>, &[f64])> pulp::WithSimd for ExactKernel<'_, E> {
-    type Output = ();
-
-    #[inline(always)]
-    fn with_simd<S: pulp::Simd>(self, simd: S) -> Self::Output {
-        lanes::exact_group(
-            simd, self.p, self.basis, self.rows, self.lp, self.b, self.s, self.emit,
-        )
-    }
-}
-
-/// [`lanes::exact_group`] compiled for `isa` (the baseline copy if the CPU lacks it).
-#[allow(
-    clippy::too_many_arguments,
-    reason = "the kernel's arguments, plus the set"
-)]
-pub(crate) fn exact_group<E: FnMut(usize, Result<Outcome, FitError>, &[f64])>(
-    isa: InstructionSet,
-    p: &Problem,
-    basis: &[f64],
-    rows: &[&Landmarks],
-    lp: &mut LaneProblem,
-    b: &mut LaneBufs,
-    s: Settings,
-    emit: &mut E,
-) {
-    let k = ExactKernel {
-        p,
-        basis,
-        rows,
-        lp,
-        b,
-        s,
-        emit,
-    };
-    match isa {
-        #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
-        InstructionSet::Avx2 => match pulp::x86::V3::try_new() {
-            Some(simd) => pulp::Simd::vectorize(simd, k),
-            None => exact_baseline(k),
-        },
-        _ => exact_baseline(k),
-    }
-}
-
-/// The baseline copy of [`exact_group`].
-#[inline(never)]
-fn exact_baseline<E: FnMut(usize, Result<Outcome, FitError>, &[f64])>(k: ExactKernel<'_, E>) {
-    lanes::exact_group(lanes::Plain, k.p, k.basis, k.rows, k.lp, k.b, k.s, k.emit)
 }

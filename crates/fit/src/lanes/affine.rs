@@ -10,13 +10,10 @@
 //! Jacobi eigenvalues, a rank-deficient camera) marks the lane, and the caller runs the
 //! scalar code itself on it: rare branches stay in one place, the scalar oracle.
 
-// Index-heavy numeric kernels read clearer (and match the formulas) with explicit indices.
-#![allow(clippy::needless_range_loop)]
-
 use cafm_affine::{AffineCamera, CLEAR_RATIO, COINCIDENT_TOL, MIN_POINTS, RANK_TOL};
 use cafm_camera::{Rotation, WeakPerspective};
 
-use crate::lanes::{F8, LANES, Lanes, Mask};
+use super::f8::{F8, LANES, Lanes, Mask, and, finite};
 
 /// Per lane: `Some(camera)` where the laned common path applies (the scalar
 /// `estimate(x, u, Some(w))?.to_weak_perspective()` returns exactly this), `None` where
@@ -25,7 +22,7 @@ use crate::lanes::{F8, LANES, Lanes, Mask};
 /// Every lane's weights are positive (the rows were grouped by the mask of positive
 /// weights), so no point is skipped.
 #[inline(always)]
-pub(crate) fn weak_perspective<S: Lanes>(
+pub(super) fn weak_perspective<S: Lanes>(
     simd: S,
     x: &[[F8; 3]],
     u: &[[F8; 2]],
@@ -46,30 +43,6 @@ pub(crate) fn weak_perspective<S: Lanes>(
             translation: [t[0].0[l], t[1].0[l]],
         })
     })
-}
-
-#[inline(always)]
-fn and(a: Mask, b: Mask) -> Mask {
-    let mut m = a;
-    for l in 0..LANES {
-        m[l] &= b[l];
-    }
-    m
-}
-
-/// Lanes where every value is finite: `Σ v·0` is 0 there and NaN elsewhere (one test per
-/// lane instead of one per value and lane).
-#[inline(always)]
-pub(crate) fn finite(v: &[F8]) -> Mask {
-    let mut zero = F8::default();
-    for &x in v {
-        zero += x * F8::splat(0.0);
-    }
-    let mut m = [false; LANES];
-    for l in 0..LANES {
-        m[l] = zero.0[l] == 0.0;
-    }
-    m
 }
 
 /// The scalar `estimate_with`'s common path: the 2 × 4 camera per lane, and which lanes
@@ -323,7 +296,7 @@ fn polar(rows: &[[F8; 4]; 2]) -> ([F8; 3], [F8; 3], [F8; 2], F8, F8, Mask) {
 }
 
 /// The scalar path for one lane, for lanes [`weak_perspective`] left to it.
-pub(crate) fn scalar(
+pub(super) fn scalar(
     x: &[[f64; 3]],
     u: &[[f64; 2]],
     w: &[f64],
@@ -334,7 +307,7 @@ pub(crate) fn scalar(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::lanes::Plain;
+    use crate::lanes::f8::Plain;
 
     /// A camera's bits, for exact comparison.
     fn bits(c: &WeakPerspective) -> Vec<u64> {
