@@ -4,7 +4,7 @@ use cafm_camera::WeakPerspective;
 use cafm_model::{LandmarkNoise, LandmarkScheme, MorphableModel};
 
 use crate::dispatch::InstructionSet;
-use crate::error::FitError;
+use crate::error::{FitError, LandmarkProblem, OptionProblem};
 use crate::landmarks::Landmarks;
 use crate::loss::Loss;
 use crate::model_data::ModelData;
@@ -78,10 +78,14 @@ impl Fitter {
         validate_options(&options, options.lambda.unwrap_or(model_lambda))?;
         let lb = model.landmark_basis(scheme)?;
         let data = ModelData::new(lb);
-        if data.sigma.iter().any(|s| !(s.is_finite() && *s > 0.0)) {
+        if let Some((component, &sigma)) = data
+            .sigma
+            .iter()
+            .enumerate()
+            .find(|(_, s)| !(s.is_finite() && **s > 0.0))
+        {
             return Err(FitError::Options {
-                message: "every component σ must be finite and positive (eq. 8 divides by it)"
-                    .into(),
+                problem: OptionProblem::ComponentSigma { component, sigma },
             });
         }
         Ok(Self {
@@ -112,7 +116,7 @@ impl Fitter {
         {
             return Err(FitError::BadLandmark {
                 index,
-                message: format!("noise σ = {s} must be finite and > 0"),
+                problem: LandmarkProblem::NoiseSigma { sigma: *s },
             });
         }
         self.noise_weights = Some(noise.weights());
@@ -346,14 +350,14 @@ impl Fitter {
             if !w.is_finite() || w < 0.0 {
                 return Err(FitError::BadLandmark {
                     index,
-                    message: format!("weight {w} is not finite and non-negative"),
+                    problem: LandmarkProblem::Weight { weight: w },
                 });
             }
             if let Some(p) = p {
                 if !(p[0].is_finite() && p[1].is_finite()) {
                     return Err(FitError::BadLandmark {
                         index,
-                        message: format!("coordinates ({}, {}) are not finite", p[0], p[1]),
+                        problem: LandmarkProblem::Coordinates { x: p[0], y: p[1] },
                     });
                 }
                 if w > 0.0 {

@@ -14,7 +14,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use crate::dense::{self, Image, Spd};
-use crate::error::FitError;
+use crate::error::{FitError, OptionProblem};
 use crate::fitter::Fitter;
 use crate::landmarks::Landmarks;
 use crate::model_data::{NP, Pose};
@@ -64,7 +64,7 @@ impl Fitter {
         }
         if options.method != Method::Exact || !options.loss.is_squared() {
             return Err(FitError::Options {
-                message: "a group fit needs Method::Exact and the squared loss".into(),
+                problem: OptionProblem::GroupMethod,
             });
         }
         let singles = sets

@@ -120,7 +120,7 @@ mod solver;
 mod uncertainty;
 
 pub use dispatch::InstructionSet;
-pub use error::FitError;
+pub use error::{FitError, GroupFailure, LandmarkProblem, OptionProblem};
 pub use fitter::BatchWorkspace;
 pub use fitter::{FitWorkspace, Fitter, MIN_LANDMARKS};
 pub use group::GroupFit;

@@ -5,7 +5,7 @@ use std::str::FromStr;
 
 use cafm_model::MorphableModel;
 
-use crate::error::FitError;
+use crate::error::{FitError, OptionProblem};
 use crate::loss::Loss;
 
 /// Which minimiser to run.
@@ -141,39 +141,41 @@ pub fn check_lambda(lambda: f64) -> Result<f64, FitError> {
     if (MIN_LAMBDA..=MAX_LAMBDA).contains(&lambda) {
         Ok(lambda)
     } else {
-        Err(FitError::LambdaOutOfRange { lambda })
+        Err(FitError::LambdaOutOfRange {
+            lambda,
+            min: MIN_LAMBDA,
+            max: MAX_LAMBDA,
+        })
     }
 }
 
 /// Checks `o`, with `lambda` the λ it resolves to.
 pub(crate) fn validate_options(o: &FitOptions, lambda: f64) -> Result<(), FitError> {
-    let bad = |message: String| Err(FitError::Options { message });
+    let bad = |problem| Err(FitError::Options { problem });
     check_lambda(lambda)?;
     if o.iterations == 0 {
-        return bad("iterations must be at least 1".into());
+        return bad(OptionProblem::Iterations);
     }
     if o.start_iterations == 0 {
-        return bad("start_iterations must be at least 1".into());
+        return bad(OptionProblem::StartIterations);
     }
     if !(o.relative_tolerance.is_finite() && o.relative_tolerance >= 0.0) {
-        return bad(format!(
-            "relative_tolerance = {} must be finite and non-negative",
-            o.relative_tolerance
-        ));
+        return bad(OptionProblem::RelativeTolerance {
+            value: o.relative_tolerance,
+        });
     }
     if !(o.gradient_tolerance.is_finite() && o.gradient_tolerance >= 0.0) {
-        return bad(format!(
-            "gradient_tolerance = {} must be finite and non-negative",
-            o.gradient_tolerance
-        ));
+        return bad(OptionProblem::GradientTolerance {
+            value: o.gradient_tolerance,
+        });
     }
-    if let Some(c) = o.loss.scale()
-        && !(c.is_finite() && c > 0.0)
+    if let Some(scale) = o.loss.scale()
+        && !(scale.is_finite() && scale > 0.0)
     {
-        return bad(format!("loss scale = {c} px must be finite and positive"));
+        return bad(OptionProblem::LossScale { scale });
     }
     if o.method == Method::Paper && !o.loss.is_squared() {
-        return bad("a robust loss needs Method::Exact (Algorithm 1 is kept as published)".into());
+        return bad(OptionProblem::RobustPaper);
     }
     Ok(())
 }

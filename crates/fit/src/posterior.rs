@@ -11,7 +11,7 @@
 use cafm_camera::{EulerAngles, WeakPerspective};
 use cafm_model::MorphableModel;
 
-use crate::error::FitError;
+use crate::error::{FitError, OptionProblem};
 use crate::model_data::NP;
 
 /// The landmark noise σ_n a posterior is scaled by.
@@ -219,19 +219,18 @@ impl Posterior {
     fn check(&self, model: &MorphableModel, vertex: usize) -> Result<(), FitError> {
         if model.component_count() != self.alpha.len() {
             return Err(FitError::Options {
-                message: format!(
-                    "the model has {} components, the posterior {}",
-                    model.component_count(),
-                    self.alpha.len()
-                ),
+                problem: OptionProblem::ComponentCount {
+                    model: model.component_count(),
+                    posterior: self.alpha.len(),
+                },
             });
         }
         if vertex >= model.vertex_count() {
             return Err(FitError::Options {
-                message: format!(
-                    "vertex {vertex} out of range (the model has {})",
-                    model.vertex_count()
-                ),
+                problem: OptionProblem::VertexOutOfRange {
+                    vertex,
+                    vertices: model.vertex_count(),
+                },
             });
         }
         Ok(())

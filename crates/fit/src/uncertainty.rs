@@ -2,7 +2,7 @@
 //! over `(ω, log f, t, α)`, formed only when asked for, so plain fits pay nothing.
 
 use crate::dense::{self, Image, Spd};
-use crate::error::FitError;
+use crate::error::{FitError, OptionProblem};
 use crate::fitter::Fitter;
 use crate::group::GroupFit;
 use crate::landmarks::Landmarks;
@@ -74,7 +74,7 @@ impl Fitter {
         let (k, d) = (md.k, NP + md.k);
         if fit.alpha.len() != k || landmarks.points.len() != md.n {
             return Err(FitError::Options {
-                message: "the fit result does not belong to these landmarks and this fitter".into(),
+                problem: OptionProblem::ForeignFit,
             });
         }
         let robust: Vec<f64> = fit
@@ -99,7 +99,7 @@ impl Fitter {
             LandmarkNoise::Fixed(s) if s.is_finite() && s > 0.0 => (s, NoiseSource::Given),
             LandmarkNoise::Fixed(s) => {
                 return Err(FitError::Options {
-                    message: format!("landmark noise σ_n = {s} must be finite and positive"),
+                    problem: OptionProblem::NoiseSigma { sigma: s },
                 });
             }
             LandmarkNoise::Estimated => {
@@ -158,8 +158,7 @@ impl Fitter {
             || sets.iter().any(|s| s.points.len() != md.n)
         {
             return Err(FitError::Options {
-                message: "the group fit does not belong to these landmark sets and this fitter"
-                    .into(),
+                problem: OptionProblem::ForeignGroupFit,
             });
         }
         let (mut r, mut j) = (Vec::new(), Vec::new());
@@ -212,7 +211,7 @@ impl Fitter {
             LandmarkNoise::Fixed(v) if v.is_finite() && v > 0.0 => (v, NoiseSource::Given),
             LandmarkNoise::Fixed(v) => {
                 return Err(FitError::Options {
-                    message: format!("landmark noise σ_n = {v} must be finite and positive"),
+                    problem: OptionProblem::NoiseSigma { sigma: v },
                 });
             }
             LandmarkNoise::Estimated => {

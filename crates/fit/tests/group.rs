@@ -3,7 +3,7 @@
 mod common;
 
 use cafm_camera::{EulerAngles, Rotation, WeakPerspective};
-use cafm_fit::{FitError, FitOptions, Fitter, Landmarks, Loss, Method};
+use cafm_fit::{FitError, FitOptions, Fitter, Landmarks, Loss, Method, OptionProblem};
 use cafm_model::{LandmarkScheme, MorphableModel};
 use common::*;
 use rand::{Rng, SeedableRng};
@@ -132,7 +132,15 @@ fn group_errors_are_typed() {
         },
     ] {
         let e = fitter.fit_group_with(&[lm.clone(), lm.clone()], &o);
-        assert!(matches!(e, Err(FitError::Options { .. })), "{e:?}");
+        assert!(
+            matches!(
+                e,
+                Err(FitError::Options {
+                    problem: OptionProblem::GroupMethod
+                })
+            ),
+            "{e:?}"
+        );
     }
 }
 

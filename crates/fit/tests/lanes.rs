@@ -9,7 +9,7 @@ mod common;
 
 use cafm_fit::{
     BatchWorkspace, FitError, FitOptions, FitResult, FitWorkspace, Fitter, InstructionSet,
-    Landmarks, Loss, Method,
+    Landmarks, Loss, Method, OptionProblem,
 };
 use cafm_model::{LandmarkScheme, MorphableModel};
 use common::*;
@@ -266,10 +266,12 @@ fn primal_rows_and_bad_options_take_the_single_path() {
         ..FitOptions::default()
     };
     let out = fitter.fit_many(&lms, &bad);
-    assert!(
-        out.iter()
-            .all(|r| matches!(r, Err(FitError::Options { .. })))
-    );
+    assert!(out.iter().all(|r| matches!(
+        r,
+        Err(FitError::Options {
+            problem: OptionProblem::Iterations
+        })
+    )));
 }
 
 #[test]

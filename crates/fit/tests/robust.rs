@@ -6,6 +6,7 @@ mod common;
 use cafm_camera::{EulerAngles, Rotation, WeakPerspective};
 use cafm_fit::{
     DEFAULT_LOSS_SCALE, FitError, FitOptions, FitResult, Fitter, Landmarks, Loss, Method,
+    OptionProblem,
 };
 use cafm_model::{LandmarkScheme, MorphableModel};
 use common::*;
@@ -167,23 +168,40 @@ fn squared_loss_reports_unit_weights() {
 fn bad_loss_options_are_refused() {
     let model = synthetic_model(24, 300, 10);
     let scheme = random_scheme(25, 300, 13);
-    for opts in [
-        FitOptions {
-            method: Method::Paper,
-            loss: Loss::CAUCHY,
-            ..FitOptions::default()
-        },
-        FitOptions {
-            loss: Loss::Huber { scale: 0.0 },
-            ..FitOptions::default()
-        },
-        FitOptions {
-            loss: Loss::Cauchy { scale: f64::NAN },
-            ..FitOptions::default()
-        },
+    let paper = FitOptions {
+        method: Method::Paper,
+        loss: Loss::CAUCHY,
+        ..FitOptions::default()
+    };
+    let e = Fitter::new(&model, &scheme, paper).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            FitError::Options {
+                problem: OptionProblem::RobustPaper
+            }
+        ),
+        "{e}"
+    );
+    for (loss, bad) in [
+        (Loss::Huber { scale: 0.0 }, 0.0),
+        (Loss::Cauchy { scale: -2.0 }, -2.0),
+        (Loss::Cauchy { scale: f64::NAN }, f64::NAN),
     ] {
+        let opts = FitOptions {
+            loss,
+            ..FitOptions::default()
+        };
         let e = Fitter::new(&model, &scheme, opts).unwrap_err();
-        assert!(matches!(e, FitError::Options { .. }), "{e}");
+        assert!(
+            matches!(
+                e,
+                FitError::Options {
+                    problem: OptionProblem::LossScale { scale },
+                } if scale.to_bits() == bad.to_bits()
+            ),
+            "{e}"
+        );
     }
 }
 

@@ -2,7 +2,10 @@
 
 mod common;
 
-use cafm_fit::{FitError, FitOptions, FitResult, Fitter, Landmarks, Method, PAPER_LAMBDA};
+use cafm_fit::{
+    FitError, FitOptions, FitResult, Fitter, LandmarkProblem, Landmarks, Method, OptionProblem,
+    PAPER_LAMBDA,
+};
 use cafm_model::{LandmarkScheme, MorphableModel};
 use common::*;
 use proptest::prelude::*;
@@ -293,22 +296,42 @@ fn invalid_input_gives_typed_errors() {
 
     let mut nan = good.clone();
     nan.points[5] = Some([f64::NAN, 1.0]);
-    assert!(matches!(
-        fitter.fit(&nan),
-        Err(FitError::BadLandmark { index: 5, .. })
-    ));
+    let e = fitter.fit(&nan).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            FitError::BadLandmark {
+                index: 5,
+                problem: LandmarkProblem::Coordinates { x, y: 1.0 },
+            } if x.is_nan()
+        ),
+        "{e:?}"
+    );
+    assert_eq!(
+        e.to_string(),
+        "landmark 5: coordinates (NaN, 1) are not finite"
+    );
     let mut inf = good.clone();
     inf.points[2] = Some([1.0, f64::INFINITY]);
     assert!(matches!(
         fitter.fit(&inf),
-        Err(FitError::BadLandmark { index: 2, .. })
+        Err(FitError::BadLandmark {
+            index: 2,
+            problem: LandmarkProblem::Coordinates {
+                x: 1.0,
+                y: f64::INFINITY
+            },
+        })
     ));
     for bad in [-1.0, f64::NAN, f64::INFINITY] {
         let mut w = good.clone();
         w.weights[6] = bad;
         assert!(matches!(
             fitter.fit(&w),
-            Err(FitError::BadLandmark { index: 6, .. })
+            Err(FitError::BadLandmark {
+                index: 6,
+                problem: LandmarkProblem::Weight { weight },
+            }) if weight.to_bits() == bad.to_bits()
         ));
     }
     let short = Landmarks::new(good.points[..12].to_vec());
@@ -340,39 +363,67 @@ fn invalid_input_gives_typed_errors() {
         let same = |l: f64| l.to_bits() == lambda.to_bits();
         assert!(matches!(
             fitter.fit_with(&good, &opts),
-            Err(FitError::LambdaOutOfRange { lambda: l }) if same(l)
+            Err(FitError::LambdaOutOfRange { lambda: l, min: cafm_fit::MIN_LAMBDA, max: cafm_fit::MAX_LAMBDA }) if same(l)
         ));
         assert!(matches!(
             Fitter::new(&model, &scheme, opts),
-            Err(FitError::LambdaOutOfRange { lambda: l }) if same(l)
+            Err(FitError::LambdaOutOfRange { lambda: l, .. }) if same(l)
         ));
     }
     for lambda in [cafm_fit::MIN_LAMBDA, cafm_fit::MAX_LAMBDA] {
         assert_eq!(cafm_fit::check_lambda(lambda).ok(), Some(lambda));
     }
-    for opts in [
-        FitOptions {
-            iterations: 0,
-            ..exact()
-        },
-        FitOptions {
-            relative_tolerance: f64::NAN,
-            ..exact()
-        },
-        FitOptions {
-            gradient_tolerance: -1.0,
-            ..exact()
-        },
+    for (opts, want) in [
+        (
+            FitOptions {
+                iterations: 0,
+                ..exact()
+            },
+            OptionProblem::Iterations,
+        ),
+        (
+            FitOptions {
+                start_iterations: 0,
+                ..exact()
+            },
+            OptionProblem::StartIterations,
+        ),
+        (
+            FitOptions {
+                relative_tolerance: f64::INFINITY,
+                ..exact()
+            },
+            OptionProblem::RelativeTolerance {
+                value: f64::INFINITY,
+            },
+        ),
+        (
+            FitOptions {
+                gradient_tolerance: -1.0,
+                ..exact()
+            },
+            OptionProblem::GradientTolerance { value: -1.0 },
+        ),
     ] {
         assert!(matches!(
             fitter.fit_with(&good, &opts),
-            Err(FitError::Options { .. })
+            Err(FitError::Options { problem }) if problem == want
         ));
         assert!(matches!(
             Fitter::new(&model, &scheme, opts),
-            Err(FitError::Options { .. })
+            Err(FitError::Options { problem }) if problem == want
         ));
     }
+    let nan_tol = FitOptions {
+        relative_tolerance: f64::NAN,
+        ..exact()
+    };
+    assert!(matches!(
+        fitter.fit_with(&good, &nan_tol),
+        Err(FitError::Options {
+            problem: OptionProblem::RelativeTolerance { value },
+        }) if value.is_nan()
+    ));
     // All landmarks on one point: the camera is degenerate, reported as a camera error.
     let same = Landmarks::new(vec![Some([10.0, 10.0]); 13]);
     assert!(matches!(fitter.fit(&same), Err(FitError::Camera(_))));
