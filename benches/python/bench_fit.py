@@ -15,7 +15,7 @@ sides take turns, three rounds, and each ratio is the median of the rounds' rati
 change in the machine's load moves both sides of a ratio alike). Within a round eos's loop runs
 in five slices with one whole cafm measurement before each, and cafm's time is the mean of its
 five: both sides then span the same seconds of the machine (a single 0.05 s batch against a
-6 s loop was at the mercy of whichever busy moment it fell on). Wall clock
+6 s loop would be at the mercy of whichever busy moment it fell on). Wall clock
 (`time.perf_counter`), with the load average before and after.
 
 eos's model: the mean, the basis B·diag(σ) as its "orthonormal" basis with unit eigenvalues

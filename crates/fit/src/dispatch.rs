@@ -20,14 +20,9 @@ pub enum InstructionSet {
 impl InstructionSet {
     /// The widest set this CPU supports.
     ///
-    /// There is no AVX-512 copy: built with pulp's `x86-v4` on a Sapphire Rapids–class
-    /// Xeon, it was 10–30 % slower than AVX2 (LLVM vectorised the loops *across* the lane
-    /// arrays with masked gathers and scatters, which AVX2 lacks; with those disabled it
-    /// was still no faster: the kernels are bound by latency and the per-lane scalar
-    /// steps, not vector width). Built again on a Zen 4 EPYC with the kernels on explicit
-    /// vectors (2026-12-20), it was as fast as AVX2 for `Paper` and ≈ 10 % faster for
-    /// `Exact`, but pulp's `x86-v4` feature also switches faer to AVX-512, which changes
-    /// the bits of model building (the committed demo fixture no longer reproduced).
+    /// There is no AVX-512 copy: the kernels are bound by latency and by the per-lane
+    /// scalar steps more than by vector width, so it gains little, and pulp's `x86-v4`
+    /// feature also switches faer to AVX-512, which changes the bits of model building.
     pub fn detect() -> Self {
         Self::available().last().copied().unwrap_or(Self::Baseline)
     }

@@ -38,8 +38,8 @@
 //! mean shape and the ridge shape for it), each iteration takes the exact Hessian of that
 //! reduced objective: the Gauss–Newton Schur complement `JpᵀPJp` (P through the same
 //! 2n × 2n dual factor as step (b), or the K × K primal one) plus the pose–α and pose–pose
-//! curvature of the residuals, which Gauss–Newton drops and which made joint
-//! Levenberg–Marquardt converge only linearly (the residuals of a real fit are pixels, not
+//! curvature of the residuals, which Gauss–Newton drops (without it a joint
+//! Levenberg–Marquardt converges only linearly: the residuals of a real fit are pixels, not
 //! zero). Steps are damped by `μ·diag(JpᵀJp)`, μ following Nielsen's gain-ratio rule with
 //! Marquardt's factors of ten, for the starts whose first steps overshoot; a trial pose
 //! costs one shape step, whose factor the next Hessian reuses. A step is accepted only if
@@ -51,7 +51,7 @@
 //! `relative_tolerance·L`, or when the scaled gradient `(Σₖ gₖ²/Hₖₖ)^½` (H the
 //! Gauss–Newton diagonal for pose, Λ for α) is below `gradient_tolerance·√L`;
 //! `iterations` counts Algorithm 1 steps plus Newton trials. On the released model it
-//! takes 4–6 trials from one Algorithm 1 step (joint LM took 8–11 from ten), and in the
+//! takes 4–6 trials from one Algorithm 1 step, and in the
 //! tests it is never above `Paper`'s ten iterations (a property test over random models;
 //! 0 of 5,000 synthetic sets and of the 224 CAT annotations), though a local method from
 //! another start cannot promise that.

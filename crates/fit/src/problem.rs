@@ -263,7 +263,7 @@ impl Problem {
         let k = self.k;
         alpha.resize(k, 0.0);
         // W entries of α at a time in registers, each summed over the landmark rows
-        // in order (α was loaded and stored once per row); the last k mod W alike, also
+        // in order (not loaded and stored once per row); the last k mod W alike, also
         // in registers. Each landmark's three basis rows are sliced once per pass.
         const W: usize = 16;
         let full = k - k % W;

@@ -353,8 +353,8 @@ fn invalid_input_gives_typed_errors() {
         })
     ));
 
-    // λ outside [MIN_LAMBDA, MAX_LAMBDA]; subnormal λ (1e-320) was once accepted and then
-    // failed every row.
+    // λ outside [MIN_LAMBDA, MAX_LAMBDA], subnormal λ (1e-320) included: it would fail
+    // every row.
     for lambda in [0.0, -1.0, f64::NAN, 1e-320, 2e9, f64::INFINITY] {
         let opts = FitOptions {
             lambda: Some(lambda),

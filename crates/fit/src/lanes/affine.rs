@@ -134,7 +134,8 @@ fn affine<S: Lanes>(simd: S, x: &[[F8; 3]], u: &[[F8; 2]], w: &[F8]) -> ([[F8; 4
     let mut s = [F8::default(); 6];
     let mut b = [[F8::default(); 3]; 2];
     // One vector of the lanes at a time (`h`), so that the fourteen sums stay in registers
-    // (all eight lanes at once spilled them); per lane the same operations in the same order.
+    // (all eight lanes at once would spill them); per lane the same operations in the same
+    // order.
     let (add, sub, mul) = (
         |a, b| simd.add(a, b),
         |a, b| simd.sub(a, b),

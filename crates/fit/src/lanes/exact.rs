@@ -151,7 +151,7 @@ fn newton_stream<const M: usize, S: Lanes, N, D>(
         }
         // Retire finished rows and refill their lanes here, just before the shape step, so
         // that it evaluates the new rows' starts: a row that ends in this linearisation
-        // (the Newton decrement, the gradient test; 43 % on the bench's rows) then costs its
+        // (by the Newton decrement or the gradient test, as a large share do) then costs its
         // lane no idle pass, and one that ended in the last shape step (or ran out of
         // iterations) idles through this linearisation only, as it must.
         for l in 0..LANES {
@@ -164,7 +164,7 @@ fn newton_stream<const M: usize, S: Lanes, N, D>(
                     done(start, Err(FitError::NotFinite), &[]);
                 } else {
                     // α here, not in `done`: a closure is compiled out of line, as baseline
-                    // code (6.4k instructions per row there against 5.0k here).
+                    // code.
                     alpha_one(p, basis, b, l, alpha);
                     let o = Outcome {
                         pose: s.pose,
@@ -380,9 +380,9 @@ pub(super) fn exact_group<S: Lanes, E>(
         }
         Err(e) => emit(start.row, Err(e), &[]),
     };
-    // The common landmark count compiled as a constant (see `fit_lanes`; a copy for 9
-    // landmarks here made the compiler vectorise the 13-landmark copy's backward solve
-    // worse: 3.7k → 14.6k instructions per row).
+    // The common landmark count compiled as a constant (see `fit_lanes`; no copy for 9
+    // landmarks here: with one, the compiler vectorises the 13-landmark copy's backward
+    // solve far worse).
     match p.n {
         13 => newton_stream::<13, S, _, _>(
             simd, p, basis, lp, b, s.tol, &mut alpha, &mut next, &mut done,

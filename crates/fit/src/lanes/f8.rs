@@ -171,9 +171,9 @@ pub(super) fn finite(v: &[F8]) -> Mask {
 /// The vector operations the hot lane loops are written in: an F8 as the dispatched
 /// instruction set's vectors (two AVX2 registers: [`pulp::Simd`]'s `f64s`), or as itself
 /// with its operators in the baseline copy ([`Plain`], which the compiler vectorises for
-/// the target's baseline as it always did). A loop of vector operations is left alone by
-/// LLVM's vectorisers, which otherwise re-vectorised some F8 loops across iterations or
-/// lanes (shuffles and spills), depending on what else was inlined beside them.
+/// the target's baseline). A loop of vector operations is left alone by LLVM's
+/// vectorisers, which otherwise re-vectorise some F8 loops across iterations or lanes
+/// (shuffles and spills), depending on what else is inlined beside them.
 pub(crate) trait Lanes: Copy {
     /// One vector.
     type V: Copy;

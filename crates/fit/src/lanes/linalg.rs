@@ -248,8 +248,7 @@ pub(super) fn cholesky<S: Lanes>(simd: S, a: &mut [F8], n: usize) -> Mask {
             if let Some(row_i) = pairs.into_remainder().get_mut(..n) {
                 let (a0, a1, a2, a3) = (r0[i], r1[i], r2[i], r3[i]);
                 // Five slices of one length and one index: a single offset register
-                // instead of five pointers to step (the loop control was a third of the
-                // update's instructions).
+                // instead of five pointers to step.
                 let m = n - i;
                 let (x, u0, u1, u2, u3) = (
                     &mut row_i[i..][..m],
@@ -354,9 +353,8 @@ pub(super) fn forward6<S: Lanes>(simd: S, u: &[F8], n: usize, y: &mut [[F8; NP]]
 }
 
 /// [`crate::linalg::backward`]: each dot [`dot_l`]'s operations in its order, its four
-/// running sums kept as vectors in registers for all of the lanes' vectors at once (through
-/// `dot_l`'s `F8` sums the compiler kept them in memory: 5.4k instructions per row on the
-/// 26 × 26 factor, against 2.9k now).
+/// running sums kept as vectors in registers for all of the lanes' vectors at once
+/// (through `dot_l`'s `F8` sums the compiler keeps them in memory).
 #[inline(always)]
 pub(super) fn backward<S: Lanes>(simd: S, u: &[F8], n: usize, y: &mut [F8]) {
     let (u, y) = (&u[..n * n], &mut y[..n]);

@@ -154,7 +154,7 @@ pub(super) fn alpha<S: Lanes>(simd: S, p: &Problem, basis: &[f64], b: &mut LaneB
     b.alpha.clear();
     b.alpha.resize(k, F8::default());
     // W entries of α at a time in registers, each summed over the landmark rows in the
-    // scalar order (α was loaded and stored once per row); the last k mod W as before.
+    // scalar order (not loaded and stored once per row); the last k mod W one by one.
     const W: usize = 4;
     let full = k - k % W;
     let coef = b.coef[..3 * p.idx.len()].as_chunks::<3>().0;

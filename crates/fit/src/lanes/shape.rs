@@ -154,7 +154,7 @@ pub(super) fn shape_step<const N: usize, S: Lanes>(
     forward1(simd, &b.chol, 2 * n, &mut b.z);
     coef_delta::<N, S>(simd, p, lp, b, pose, F8::default());
     // Nearly always every lane is positive definite: then a plain negation (the select
-    // was eight scalar choices per entry).
+    // is eight scalar choices per entry).
     if ok.iter().all(|&o| o) {
         for (c, e) in b.coef.iter_mut().zip(&b.e) {
             *c = -*e;

@@ -13,15 +13,15 @@ pub(crate) const PIVOT_FLOOR: f64 = 1e-300;
 /// (a steady, fast linear convergence; slower or erratic progress uses the plain test).
 pub(crate) const MAX_RATE: f64 = 0.1;
 
-/// The damping μ of [`newton`](super::exact::newton) and its stopping test on accepted steps; the lanes keep
-/// one per lane.
+/// The damping μ of [`newton`](super::exact::newton) and its stopping test on accepted
+/// steps; the lanes keep one per lane.
 ///
 /// Nielsen's gain-ratio rule on accepted steps, with Marquardt's factors: at most ÷10 after
 /// a step the model predicted well (Nielsen: ÷3), ×10 after a rejection (Nielsen: ×2, ×4,
 /// ×8, …). The rows that need damping at all are those whose first Newton steps from
-/// Algorithm 1's iterate overshoot (L up 1.5–100×); Nielsen's factors took three
-/// rejections to find a step and then four shrinking, over-damped steps to shed μ. On the
-/// bench's 10,000 released-model rows: 6.53 → 6.11 iterations per row.
+/// Algorithm 1's iterate overshoot (L up 1.5–100×); with Nielsen's gentler factors such a
+/// row takes several rejections to find a step and then several over-damped steps to shed
+/// μ.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Damping {
     pub mu: f64,

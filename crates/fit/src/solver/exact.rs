@@ -20,9 +20,9 @@ use super::shape::{Bufs, shape_step};
 /// Each iteration takes the exact Hessian of that reduced objective ([`newton_matrix`]:
 /// the pose–α curvature that Gauss–Newton drops), damped Levenberg–Marquardt style
 /// (`μ·diag(JpᵀJp)`, for the rare indefinite start), and evaluates a trial pose through one
-/// shape step, whose factor the next linearisation reuses. Convergence is quadratic where
-/// the joint Gauss–Newton / Levenberg–Marquardt this replaced was linear: on the released
-/// model from Algorithm 1's first iterate, 4–6 steps against 8–11 from its tenth.
+/// shape step, whose factor the next linearisation reuses. Convergence is quadratic (a
+/// joint Gauss–Newton or Levenberg–Marquardt over pose and α, which drops that curvature,
+/// converges only linearly: the residuals of a real fit are pixels, not zero).
 ///
 /// `b.coef` and `b.x` must hold α*(start.pose) and its shape, and `b.chol` the factor at
 /// that pose, as Algorithm 1's last iterate leaves them (`fresh_start` false); otherwise
