@@ -65,11 +65,22 @@ impl Setup {
 
     /// `count` seeded landmark sets with their true (α, camera).
     pub fn sets(&self, count: usize, seed: u64) -> Vec<(Landmarks, Vec<f64>, WeakPerspective)> {
+        let spread = vec![ALPHA_SPREAD; self.model.component_count()];
+        self.sets_with_spread(count, seed, &spread)
+    }
+
+    /// [`Setup::sets`] with αⱼ of std `spread[j]` instead of [`ALPHA_SPREAD`] (for example
+    /// σⱼ/√λ, the prior eq. 8 implies for λ and 1 px noise).
+    pub fn sets_with_spread(
+        &self,
+        count: usize,
+        seed: u64,
+        spread: &[f64],
+    ) -> Vec<(Landmarks, Vec<f64>, WeakPerspective)> {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let k = self.model.component_count();
         (0..count)
             .map(|_| {
-                let alpha: Vec<f64> = (0..k).map(|_| ALPHA_SPREAD * normal(&mut rng)).collect();
+                let alpha: Vec<f64> = spread.iter().map(|s| s * normal(&mut rng)).collect();
                 let camera = random_camera(&mut rng);
                 // The scheme was validated when the model was built; a failure is a bench bug.
                 let pts = self
@@ -147,6 +158,55 @@ pub fn synthetic_model(seed: u64) -> Result<MorphableModel, ModelError> {
     .with_sigma_meaning(cafm::model::SigmaMeaning::RegulariserScale);
     model.add_scheme(LandmarkScheme::cafm13())?;
     Ok(model)
+}
+
+/// One landmark moved far off, and how far a fit's mesh lands from the truth: the robust
+/// losses' tools (`examples/robust_sets.rs`, `examples/robust_scale_sweep.rs`).
+pub mod robust {
+    use cafm::camera::WeakPerspective;
+    use cafm::fit::{FitResult, Landmarks};
+    use cafm::model::MorphableModel;
+    use rand::Rng;
+
+    /// Moves a random present landmark of `lm` 30–80 px in a random direction; returns its
+    /// index (None if no landmark is present).
+    pub fn move_one(lm: &mut Landmarks, rng: &mut impl Rng) -> Option<usize> {
+        let present: Vec<usize> = (0..lm.points.len())
+            .filter(|&i| lm.points[i].is_some())
+            .collect();
+        let i = *present.get(rng.random_range(0..present.len().max(1)))?;
+        let (dist, angle) = (
+            rng.random_range(30.0..80.0),
+            rng.random_range(0.0..std::f64::consts::TAU),
+        );
+        let p = lm.points[i].as_mut()?;
+        p[0] += dist * f64::cos(angle);
+        p[1] += dist * f64::sin(angle);
+        Some(i)
+    }
+
+    /// Every vertex of the mesh of `alpha`, projected by `camera`.
+    pub fn projected_mesh(
+        model: &MorphableModel,
+        alpha: &[f64],
+        camera: &WeakPerspective,
+    ) -> Vec<[f64; 2]> {
+        match model.shape(alpha) {
+            Ok(mesh) => mesh.vertices.iter().map(|&v| camera.project(v)).collect(),
+            Err(_) => Vec::new(),
+        }
+    }
+
+    /// Root mean square distance (px) between the projected mesh of `fit` and `truth`.
+    pub fn mesh_error(model: &MorphableModel, fit: &FitResult, truth: &[[f64; 2]]) -> f64 {
+        let mesh = projected_mesh(model, &fit.alpha, &fit.camera);
+        let sum: f64 = mesh
+            .iter()
+            .zip(truth)
+            .map(|(a, b)| (a[0] - b[0]).hypot(a[1] - b[1]).powi(2))
+            .sum();
+        (sum / mesh.len().max(1) as f64).sqrt()
+    }
 }
 
 /// A deliberately plain Algorithm 1 used as the benches' baseline: it solves the primal

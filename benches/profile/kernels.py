@@ -2,7 +2,7 @@
 """Instructions per solver kernel, through the inlining.
 
 The fit kernels are `#[inline(always)]` and compiled into one dispatched function per
-instruction set (`cafm_fit::isa`), so callgrind and perf see a single symbol. This script
+instruction set (`cafm_fit`'s `dispatch` module), so callgrind and perf see a single symbol. This script
 runs callgrind with per-instruction counts, asks `addr2line -i` for each instruction's
 chain of inlined frames, and charges the instruction to the innermost frame whose
 function name contains one of the kernel names. Counts, not time: they do not depend on
@@ -30,8 +30,8 @@ import sys
 import tempfile
 
 KERNELS = (
-    # Inlined frames carry their short names: the lane kernels (lanes.rs, lane_affine.rs)
-    # and their scalar namesakes (solver.rs, linalg.rs, problem.rs) share these.
+    # Inlined frames carry their short names: the lane kernels (lanes/) and their scalar
+    # namesakes (solver/, linalg.rs, problem.rs) share these.
     "cholesky,build_base,sym_matvec,forward1,forward6,forward8,backward,coef_delta,"
     "curvature,newton_matrix,scaled_gradient,linearize,pose_gradient,newton_step,"
     "shape_step,objective,affine,polar,from_two_rows,estimate,alpha,ResidualKernel,"

@@ -1,10 +1,10 @@
 """A scipy reference for cafm's robust fits (issue 11): the same corrupted landmark sets,
 fitted with ``scipy.optimize.least_squares(loss=..., f_scale=3)`` on eq. 8's residuals.
 
-The sets come from the Rust test that measures the bound (one line per corrupted set: true α,
+The sets come from `benches/examples/robust_sets.rs` (one line per corrupted set: true α,
 f, R, t; the clean and the corrupted 13 points; cafm's plain, Cauchy and Huber fits):
 
-    CAFM_MODEL_DIR=… cargo test -p cafm-fit --test robust -- --ignored dump
+    CAFM_MODEL_DIR=… cargo run --release -p cafm-benches --example robust_sets -- 50
     pip install numpy scipy
     CAFM_MODEL_DIR=… python3 benches/python/robust_reference.py "${TMPDIR:-/tmp}/cafm_robust_sets_50.txt" 50 [SETS]
 

@@ -2,8 +2,10 @@
 //! every result (α, camera, residuals, objective, iterations, convergence, or the error)
 //! of every row must be what `Fitter::fit_with` returns for that row alone, for both
 //! methods and for every instruction set this CPU has (forced through the dispatcher).
-//! The scalar path, itself the same with every set, is the oracle; `{:?}` of an f64 is its shortest round-trip form, so
-//! equal strings mean equal bits (NaN aside, which no successful fit contains).
+//! The scalar path, itself the same with every set, is the oracle; `{:?}` of an f64 is its
+//! shortest round-trip form, so equal strings mean equal bits (NaN aside, which no
+//! successful fit contains). On a CPU with the baseline set alone there is nothing to
+//! compare across sets: the tests say `skipping:` for that part and check the rest.
 
 mod common;
 
@@ -47,24 +49,34 @@ fn rows(
         .collect()
 }
 
-/// Every instruction set with its workspace.
-fn workspaces() -> Vec<BatchWorkspace> {
+/// Every instruction set this CPU has, narrowest first; with the baseline alone, `test`
+/// says on stderr that the comparison across sets is skipped.
+fn instruction_sets(test: &str) -> Vec<InstructionSet> {
     let sets = InstructionSet::available();
     assert_eq!(sets[0], InstructionSet::Baseline);
     assert_eq!(*sets.last().unwrap(), InstructionSet::detect());
-    sets.into_iter()
-        .map(|isa| BatchWorkspace::with_instruction_set(isa).expect("available"))
-        .collect()
+    if sets.len() == 1 {
+        cafm_testdata::skip(
+            test,
+            "only the baseline instruction set on this CPU: no comparison across sets",
+        );
+    }
+    sets
 }
 
 fn show(r: &Result<FitResult, FitError>) -> String {
     format!("{r:?}")
 }
 
-/// The single fits of `rows`, the same with every instruction set (the oracle).
-fn single_fits(fitter: &Fitter, rows: &[Landmarks], o: &FitOptions) -> Vec<String> {
+/// The single fits of `rows`, the same with every set of `sets` (the oracle).
+fn single_fits(
+    sets: &[InstructionSet],
+    fitter: &Fitter,
+    rows: &[Landmarks],
+    o: &FitOptions,
+) -> Vec<String> {
     let mut oracle: Option<Vec<String>> = None;
-    for isa in InstructionSet::available() {
+    for &isa in sets {
         let mut ws = FitWorkspace::with_instruction_set(isa).unwrap();
         assert_eq!(ws.instruction_set(), isa);
         let fits: Vec<String> = rows
@@ -94,10 +106,12 @@ fn single_fits(fitter: &Fitter, rows: &[Landmarks], o: &FitOptions) -> Vec<Strin
     fits
 }
 
-/// Asserts that the batch results equal the single fits, row by row, for every set.
-fn check(fitter: &Fitter, rows: &[Landmarks], o: &FitOptions) {
-    let single = single_fits(fitter, rows, o);
-    for mut ws in workspaces() {
+/// Asserts that the batch results equal the single fits, row by row, for every set of
+/// `sets`.
+fn check(sets: &[InstructionSet], fitter: &Fitter, rows: &[Landmarks], o: &FitOptions) {
+    let single = single_fits(sets, fitter, rows, o);
+    for &isa in sets {
+        let mut ws = BatchWorkspace::with_instruction_set(isa).expect("available");
         let mut out = Vec::new();
         // Twice through the same workspace and output: reuse must not leak state.
         for pass in 0..2 {
@@ -119,6 +133,7 @@ fn check(fitter: &Fitter, rows: &[Landmarks], o: &FitOptions) {
 
 #[test]
 fn random_missing_landmarks_both_methods() {
+    let sets = instruction_sets("random_missing_landmarks_both_methods");
     let (model, scheme) = thirteen(49);
     let fitter = Fitter::new(&model, &scheme, FitOptions::default()).unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(99);
@@ -149,18 +164,19 @@ fn random_missing_landmarks_both_methods() {
         }
     }
     for method in [Method::Paper, Method::Exact] {
-        check(&fitter, &lms, &opts(method));
+        check(&sets, &fitter, &lms, &opts(method));
     }
 }
 
 #[test]
 fn batch_sizes_around_the_lane_count() {
+    let sets = instruction_sets("batch_sizes_around_the_lane_count");
     let (model, scheme) = thirteen(49);
     let fitter = Fitter::new(&model, &scheme, FitOptions::default()).unwrap();
     let all = rows(&model, &scheme, 1000, 8);
     for count in [0, 1, 7, 8, 9, 1000] {
         for method in [Method::Paper, Method::Exact] {
-            check(&fitter, &all[..count], &opts(method));
+            check(&sets, &fitter, &all[..count], &opts(method));
         }
     }
 }
@@ -170,6 +186,7 @@ fn batch_sizes_around_the_lane_count() {
 /// times still get the single path's bits, and so does every row after them in the lane.
 #[test]
 fn refilled_lanes_at_the_refinement_limits() {
+    let sets = instruction_sets("refilled_lanes_at_the_refinement_limits");
     let (model, scheme) = thirteen(49);
     let fitter = Fitter::new(&model, &scheme, FitOptions::default()).unwrap();
     let lms = rows(&model, &scheme, 37, 5);
@@ -178,7 +195,7 @@ fn refilled_lanes_at_the_refinement_limits() {
             max_refinement_iterations: max,
             ..opts(Method::Exact)
         };
-        check(&fitter, &lms, &o);
+        check(&sets, &fitter, &lms, &o);
     }
 }
 
@@ -187,6 +204,7 @@ fn refilled_lanes_at_the_refinement_limits() {
 /// first).
 #[test]
 fn exact_from_one_or_several_algorithm_1_steps() {
+    let sets = instruction_sets("exact_from_one_or_several_algorithm_1_steps");
     let (model, scheme) = thirteen(49);
     let fitter = Fitter::new(&model, &scheme, FitOptions::default()).unwrap();
     let lms = rows(&model, &scheme, 29, 6);
@@ -195,12 +213,13 @@ fn exact_from_one_or_several_algorithm_1_steps() {
             start_iterations: start,
             ..opts(Method::Exact)
         };
-        check(&fitter, &lms, &o);
+        check(&sets, &fitter, &lms, &o);
     }
 }
 
 #[test]
 fn a_failing_row_does_not_disturb_its_lane_mates() {
+    let sets = instruction_sets("a_failing_row_does_not_disturb_its_lane_mates");
     let (model, scheme) = thirteen(49);
     let fitter = Fitter::new(&model, &scheme, FitOptions::default()).unwrap();
     let mut lms = rows(&model, &scheme, 16, 21);
@@ -228,7 +247,7 @@ fn a_failing_row_does_not_disturb_its_lane_mates() {
             assert!(out[i].is_err(), "row {i}: {:?}", out[i]);
         }
         assert!(out[0].is_ok() && out[15].is_ok());
-        check(&fitter, &lms, &o);
+        check(&sets, &fitter, &lms, &o);
     }
 }
 
@@ -236,6 +255,7 @@ fn a_failing_row_does_not_disturb_its_lane_mates() {
 /// the same bits with every instruction set too.
 #[test]
 fn robust_and_primal_single_fits_with_every_instruction_set() {
+    let sets = instruction_sets("robust_and_primal_single_fits_with_every_instruction_set");
     let (model, scheme) = thirteen(49);
     let fitter = Fitter::new(&model, &scheme, FitOptions::default()).unwrap();
     let lms = rows(&model, &scheme, 12, 8);
@@ -244,23 +264,24 @@ fn robust_and_primal_single_fits_with_every_instruction_set() {
             loss,
             ..opts(Method::Exact)
         };
-        single_fits(&fitter, &lms, &o);
+        single_fits(&sets, &fitter, &lms, &o);
     }
     let (model, scheme) = thirteen(10);
     let fitter = Fitter::new(&model, &scheme, FitOptions::default()).unwrap();
     let lms = rows(&model, &scheme, 12, 9);
     for method in [Method::Paper, Method::Exact] {
-        single_fits(&fitter, &lms, &opts(method));
+        single_fits(&sets, &fitter, &lms, &opts(method));
     }
 }
 
 #[test]
 fn primal_rows_and_bad_options_take_the_single_path() {
+    let sets = instruction_sets("primal_rows_and_bad_options_take_the_single_path");
     // K = 10 < 2·13: the primal solve, fitted row by row inside the batch.
     let (model, scheme) = thirteen(10);
     let fitter = Fitter::new(&model, &scheme, FitOptions::default()).unwrap();
     let lms = rows(&model, &scheme, 20, 4);
-    check(&fitter, &lms, &opts(Method::Exact));
+    check(&sets, &fitter, &lms, &opts(Method::Exact));
     let bad = FitOptions {
         iterations: 0,
         ..FitOptions::default()
@@ -279,6 +300,7 @@ fn released_model_rows() {
     let Some(model) = real_model("released_model_rows") else {
         return;
     };
+    let sets = instruction_sets("released_model_rows");
     // Both schemes' full rows take the kernels compiled for their landmark count (13, 9);
     // the rows missing a point take the ones for any count.
     for name in ["cafm13", "cat9"] {
@@ -289,7 +311,7 @@ fn released_model_rows() {
             lm.points[7] = None;
         }
         for method in [Method::Paper, Method::Exact] {
-            check(&fitter, &lms, &opts(method));
+            check(&sets, &fitter, &lms, &opts(method));
         }
     }
 }

@@ -4,10 +4,7 @@
 mod common;
 
 use cafm_camera::{EulerAngles, Rotation, WeakPerspective};
-use cafm_fit::{
-    DEFAULT_LOSS_SCALE, FitError, FitOptions, FitResult, Fitter, Landmarks, Loss, Method,
-    OptionProblem,
-};
+use cafm_fit::{FitError, FitOptions, FitResult, Fitter, Landmarks, Loss, Method, OptionProblem};
 use cafm_model::{LandmarkScheme, MorphableModel};
 use common::*;
 use rand::{Rng, SeedableRng};
@@ -224,49 +221,19 @@ struct Errors {
     clean: [f64; 3],
 }
 
-/// One line of numbers per corrupted set for the scipy reference
-/// (`benches/python/robust_reference.py`): true α, f, R (row-major), t; the clean and the
-/// corrupted points (x, y per landmark); then α, f, R, t of the plain, Cauchy and Huber fits.
-fn dump_line(
-    alpha: &[f64],
-    cam: &WeakPerspective,
-    sets: [&Landmarks; 2],
-    fits: &[FitResult],
-) -> String {
-    let mut v: Vec<f64> = Vec::new();
-    let camera = |a: &[f64], c: &WeakPerspective, v: &mut Vec<f64>| {
-        v.extend_from_slice(a);
-        v.push(c.scale);
-        v.extend(c.rotation.rows().iter().flatten());
-        v.extend(c.translation);
-    };
-    camera(alpha, cam, &mut v);
-    for lm in sets {
-        v.extend(lm.points.iter().flat_map(|p| p.unwrap()));
-    }
-    for r in fits {
-        camera(&r.alpha, &r.camera, &mut v);
-    }
-    let cells: Vec<String> = v.iter().map(|x| format!("{x:?}")).collect();
-    cells.join(" ") + "\n"
-}
-
 fn moved_landmark_run(
     model: &MorphableModel,
     scheme: &LandmarkScheme,
     lambda: f64,
     seed: u64,
-    scale: f64,
-    mut dump: Option<&mut String>,
 ) -> Errors {
     let fitter = Fitter::new(model, scheme, with_loss(Loss::Squared, lambda)).unwrap();
-    let losses = [Loss::Squared, Loss::Cauchy { scale }, Loss::Huber { scale }];
+    let losses = [Loss::Squared, Loss::CAUCHY, Loss::HUBER];
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut corrupted = [0.0; 3];
     let mut clean = [0.0; 3];
     let mut plain_uncorrupted = 0.0;
     let (mut nc, mut nk) = (0usize, 0usize);
-    let mut moved_least = [0usize; 3];
     for set in 0..1000 {
         let alpha: Vec<f64> = model
             .sigma()
@@ -301,18 +268,8 @@ fn moved_landmark_run(
             let dist = rng.random_range(30.0..80.0);
             corrupt(&mut bad, i, dist, &mut rng);
             plain_uncorrupted += projected_error(model, &fit(&lm, Loss::Squared), &truth);
-            let mut fits = Vec::new();
             for (l, &loss) in losses.iter().enumerate() {
-                let r = fit(&bad, loss);
-                corrupted[l] += projected_error(model, &r, &truth);
-                let w: Vec<f64> = r.robust_weights.iter().map(|w| w.unwrap()).collect();
-                if l > 0 && (0..13).all(|j| w[i] <= w[j]) {
-                    moved_least[l] += 1;
-                }
-                fits.push(r);
-            }
-            if let Some(d) = dump.as_deref_mut() {
-                d.push_str(&dump_line(&alpha, &cam, [&lm, &bad], &fits));
+                corrupted[l] += projected_error(model, &fit(&bad, loss), &truth);
             }
             nc += 1;
         } else {
@@ -323,33 +280,11 @@ fn moved_landmark_run(
         }
     }
     let (ncf, nkf) = (nc as f64, nk as f64);
-    let e = Errors {
+    Errors {
         corrupted: corrupted.map(|v| v / ncf),
         plain_uncorrupted: plain_uncorrupted / ncf,
         clean: clean.map(|v| v / nkf),
-    };
-    let pu = e.plain_uncorrupted;
-    eprintln!(
-        "λ = {lambda}: corrupted sets ({nc}): plain on the uncorrupted data {pu:.2} px; on the \
-         corrupted: plain {:.2}, Cauchy({scale} px) {:.2} ({:.2}×), Huber({scale} px) {:.2} ({:.2}×) px; \
-         moved point given the least weight: Cauchy {}/{nc}, Huber {}/{nc}",
-        e.corrupted[0],
-        e.corrupted[1],
-        e.corrupted[1] / pu,
-        e.corrupted[2],
-        e.corrupted[2] / pu,
-        moved_least[1],
-        moved_least[2]
-    );
-    eprintln!(
-        "λ = {lambda}: clean sets ({nk}): plain {:.3}, Cauchy {:.3} ({:+.1} %), Huber {:.3} ({:+.1} %) px",
-        e.clean[0],
-        e.clean[1],
-        100.0 * (e.clean[1] / e.clean[0] - 1.0),
-        e.clean[2],
-        100.0 * (e.clean[2] / e.clean[0] - 1.0),
-    );
-    e
+    }
 }
 
 /// 1,000 synthetic sets on the released model (cafm13, α from the prior eq. 8 implies for
@@ -357,10 +292,9 @@ fn moved_landmark_run(
 /// for two priors: the paper's λ = 3000 and λ = 50 (shapes as varied as the model's
 /// plausible spread 1/√50). On the corrupted sets Cauchy (default scale) keeps the
 /// projected-mesh error within 1.3× the plain fit's on the same sets uncorrupted (the
-/// issue's bound; measured 1.07× and 1.26×, Huber 1.48× and 2.96×); on the clean sets
-/// robust and plain differ by < 5 %. The scipy reference on the same sets
-/// (`benches/python/robust_reference.py`, per-coordinate Cauchy at 3 px) reaches 1.54×
-/// at λ = 50 even when started at the truth.
+/// issue's bound), and Huber beats the plain fit; on the clean sets robust and plain differ
+/// by < 5 %. The same run at other loss scales, and sets for the scipy reference, are
+/// tools in `benches/` (`robust_scale_sweep`, `robust_sets`).
 #[test]
 fn robust_losses_resist_a_moved_landmark() {
     let Some(dir) = cafm_testdata::dir(
@@ -374,8 +308,8 @@ fn robust_losses_resist_a_moved_landmark() {
         .scheme("cafm13")
         .cloned()
         .unwrap_or_else(LandmarkScheme::cafm13);
-    let stiff = moved_landmark_run(&model, &scheme, 3000.0, 27, DEFAULT_LOSS_SCALE, None);
-    let soft = moved_landmark_run(&model, &scheme, 50.0, 28, DEFAULT_LOSS_SCALE, None);
+    let stiff = moved_landmark_run(&model, &scheme, 3000.0, 27);
+    let soft = moved_landmark_run(&model, &scheme, 50.0, 28);
     for e in [&stiff, &soft] {
         assert!(
             e.corrupted[1] <= 1.3 * e.plain_uncorrupted,
@@ -384,63 +318,19 @@ fn robust_losses_resist_a_moved_landmark() {
             e.plain_uncorrupted
         );
         // Huber is reported, and must at least beat the plain fit.
-        assert!(e.corrupted[2] < e.corrupted[0]);
+        assert!(
+            e.corrupted[2] < e.corrupted[0],
+            "corrupted sets, [plain, Cauchy, Huber]: {:?} px",
+            e.corrupted
+        );
     }
     for e in [&stiff, &soft] {
         for l in 1..3 {
             assert!(
                 (e.clean[l] / e.clean[0] - 1.0).abs() < 0.05,
-                "{:?}",
+                "clean sets, [plain, Cauchy, Huber]: {:?} px",
                 e.clean
             );
         }
-    }
-}
-
-/// Writes the corrupted sets of the λ = 50 run and the fits to
-/// `$TMPDIR/cafm_robust_sets_50.txt` for `benches/python/robust_reference.py` (not run by
-/// default: `cargo test -p cafm-fit --test robust -- --ignored dump`).
-#[test]
-#[ignore]
-fn dump_sets_for_the_scipy_reference() {
-    let Some(dir) = cafm_testdata::dir(
-        cafm_testdata::Data::Model,
-        "dump_sets_for_the_scipy_reference",
-    ) else {
-        return;
-    };
-    let model = MorphableModel::load_cafm_release(&dir).unwrap();
-    let scheme = model
-        .scheme("cafm13")
-        .cloned()
-        .unwrap_or_else(LandmarkScheme::cafm13);
-    let mut text = String::new();
-    moved_landmark_run(
-        &model,
-        &scheme,
-        50.0,
-        28,
-        DEFAULT_LOSS_SCALE,
-        Some(&mut text),
-    );
-    let path = std::env::temp_dir().join("cafm_robust_sets_50.txt");
-    std::fs::write(&path, text).unwrap();
-    eprintln!("wrote {}", path.display());
-}
-
-/// The λ = 50 run at several loss scales (not run by default; measured: Cauchy 1.5 px
-/// 1.20× with clean sets +4.6 %, 2 px 1.19× / +1.3 %, 3 px 1.26× / +0.1 %).
-#[test]
-#[ignore]
-fn scale_sweep() {
-    let Some(model) = real_model("scale_sweep") else {
-        return;
-    };
-    let scheme = model
-        .scheme("cafm13")
-        .cloned()
-        .unwrap_or_else(LandmarkScheme::cafm13);
-    for scale in [1.5, 2.0, 3.0] {
-        moved_landmark_run(&model, &scheme, 50.0, 28, scale, None);
     }
 }
