@@ -354,11 +354,13 @@ impl Fitter {
                 });
             }
             if let Some(p) = p {
-                if !(p[0].is_finite() && p[1].is_finite()) {
-                    return Err(FitError::BadLandmark {
-                        index,
-                        problem: LandmarkProblem::Coordinates { x: p[0], y: p[1] },
-                    });
+                // One test per coordinate, each with its exit: as one test of both (`&&`),
+                // the compiler tests the second coordinate before leaving on the first.
+                if !p[0].is_finite() {
+                    return Err(bad_coordinates(l, index));
+                }
+                if !p[1].is_finite() {
+                    return Err(bad_coordinates(l, index));
                 }
                 if w > 0.0 {
                     usable += 1;
@@ -372,6 +374,23 @@ impl Fitter {
             });
         }
         Ok(())
+    }
+}
+
+/// The error of landmark `index`'s point in `l`, built (and its coordinates read) out of
+/// the way of [`Fitter::validate_landmarks`]'s loop, which runs for every row.
+#[cold]
+#[inline(never)]
+fn bad_coordinates(l: &Landmarks, index: usize) -> FitError {
+    let [x, y] = l
+        .points
+        .get(index)
+        .copied()
+        .flatten()
+        .unwrap_or([f64::NAN; 2]);
+    FitError::BadLandmark {
+        index,
+        problem: LandmarkProblem::Coordinates { x, y },
     }
 }
 
