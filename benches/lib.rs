@@ -164,9 +164,37 @@ pub fn synthetic_model(seed: u64) -> Result<MorphableModel, ModelError> {
 /// losses' tools (`examples/robust_sets.rs`, `examples/robust_scale_sweep.rs`).
 pub mod robust {
     use cafm::camera::WeakPerspective;
-    use cafm::fit::{FitResult, Landmarks};
+    use cafm::fit::{FitOptions, FitResult, Landmarks, Loss};
     use cafm::model::MorphableModel;
     use rand::Rng;
+
+    use crate::Setup;
+
+    /// The default options with λ = `lambda` and `loss`.
+    pub fn options(lambda: f64, loss: Loss) -> FitOptions {
+        FitOptions {
+            lambda: Some(lambda),
+            loss,
+            ..FitOptions::default()
+        }
+    }
+
+    /// [`Setup::sets_with_spread`] with α from the prior eq. 8 implies for λ and 1 px
+    /// noise: αⱼ ~ N(0, σⱼ²/λ).
+    pub fn prior_sets(
+        setup: &Setup,
+        count: usize,
+        seed: u64,
+        lambda: f64,
+    ) -> Vec<(Landmarks, Vec<f64>, WeakPerspective)> {
+        let spread: Vec<f64> = setup
+            .model
+            .sigma()
+            .iter()
+            .map(|s| s / lambda.sqrt())
+            .collect();
+        setup.sets_with_spread(count, seed, &spread)
+    }
 
     /// Moves a random present landmark of `lm` 30–80 px in a random direction; returns its
     /// index (None if no landmark is present).

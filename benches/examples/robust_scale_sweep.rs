@@ -11,9 +11,9 @@
 //! landmark got the smallest robust weight, and the clean sets' change against the plain
 //! fit.
 
-use cafm::fit::{FitOptions, Fitter, Loss};
+use cafm::fit::{Fitter, Loss};
 use cafm_benches::Setup;
-use cafm_benches::robust::{mesh_error, move_one, projected_mesh};
+use cafm_benches::robust::{mesh_error, move_one, options, prior_sets, projected_mesh};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
@@ -41,19 +41,8 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
     }
     let setup = Setup::from_env()?;
     println!("{}, λ = {lambda}, {count} sets", setup.describe());
-    let options = |loss| FitOptions {
-        lambda: Some(lambda),
-        loss,
-        ..FitOptions::default()
-    };
-    let fitter = Fitter::new(&setup.model, &setup.scheme, options(Loss::Squared))?;
-    let spread: Vec<f64> = setup
-        .model
-        .sigma()
-        .iter()
-        .map(|s| s / lambda.sqrt())
-        .collect();
-    let sets = setup.sets_with_spread(count, 28, &spread);
+    let fitter = Fitter::new(&setup.model, &setup.scheme, options(lambda, Loss::Squared))?;
+    let sets = prior_sets(&setup, count, 28, lambda);
     for scale in scales {
         let losses = [Loss::Squared, Loss::Cauchy { scale }, Loss::Huber { scale }];
         let mut rng = ChaCha8Rng::seed_from_u64(29);
@@ -64,17 +53,21 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
             let truth = projected_mesh(&setup.model, alpha, camera);
             if n % 5 != 0 {
                 for (e, &loss) in clean.error.iter_mut().zip(&losses) {
-                    *e += mesh_error(&setup.model, &fitter.fit_with(lm, &options(loss))?, &truth);
+                    *e += mesh_error(
+                        &setup.model,
+                        &fitter.fit_with(lm, &options(lambda, loss))?,
+                        &truth,
+                    );
                 }
                 clean.sets += 1;
                 continue;
             }
-            let plain = fitter.fit_with(lm, &options(Loss::Squared))?;
+            let plain = fitter.fit_with(lm, &options(lambda, Loss::Squared))?;
             uncorrupted += mesh_error(&setup.model, &plain, &truth);
             let mut bad = lm.clone();
             let moved = move_one(&mut bad, &mut rng).ok_or("a set without landmarks")?;
             for (l, &loss) in losses.iter().enumerate() {
-                let fit = fitter.fit_with(&bad, &options(loss))?;
+                let fit = fitter.fit_with(&bad, &options(lambda, loss))?;
                 corrupted.error[l] += mesh_error(&setup.model, &fit, &truth);
                 let w = |j: usize| fit.robust_weights[j].unwrap_or(f64::NAN);
                 if (0..bad.points.len()).all(|j| w(moved) <= w(j)) {

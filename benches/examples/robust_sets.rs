@@ -12,9 +12,9 @@
 use std::io::Write as _;
 
 use cafm::camera::WeakPerspective;
-use cafm::fit::{FitOptions, FitResult, Fitter, Landmarks, Loss};
+use cafm::fit::{FitResult, Fitter, Landmarks, Loss};
 use cafm_benches::Setup;
-use cafm_benches::robust::move_one;
+use cafm_benches::robust::{move_one, options, prior_sets};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
@@ -39,25 +39,14 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         Into::into,
     );
     let setup = Setup::from_env()?;
-    let options = |loss| FitOptions {
-        lambda: Some(lambda),
-        loss,
-        ..FitOptions::default()
-    };
-    let fitter = Fitter::new(&setup.model, &setup.scheme, options(Loss::Squared))?;
-    let spread: Vec<f64> = setup
-        .model
-        .sigma()
-        .iter()
-        .map(|s| s / lambda.sqrt())
-        .collect();
+    let fitter = Fitter::new(&setup.model, &setup.scheme, options(lambda, Loss::Squared))?;
     let mut rng = ChaCha8Rng::seed_from_u64(28);
     let mut text = String::new();
-    for (clean, alpha, camera) in setup.sets_with_spread(count, 28, &spread) {
+    for (clean, alpha, camera) in prior_sets(&setup, count, 28, lambda) {
         let mut bad = clean.clone();
         move_one(&mut bad, &mut rng);
         let fits = [Loss::Squared, Loss::CAUCHY, Loss::HUBER]
-            .map(|loss| fitter.fit_with(&bad, &options(loss)))
+            .map(|loss| fitter.fit_with(&bad, &options(lambda, loss)))
             .into_iter()
             .collect::<Result<Vec<_>, _>>()?;
         text.push_str(&dump_line(&alpha, &camera, [&clean, &bad], &fits));

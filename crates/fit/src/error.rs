@@ -1,5 +1,7 @@
 //! The errors of fitting.
 
+use std::sync::Arc;
+
 use cafm_model::ModelError;
 
 /// Errors of fitting.
@@ -207,12 +209,13 @@ pub enum OptionProblem {
 }
 
 /// Why a group fit failed ([`FitError::GroupFailed`]).
-#[derive(Debug, thiserror::Error)]
+#[derive(Debug, Clone, thiserror::Error)]
 #[non_exhaustive]
 pub enum GroupFailure {
-    /// The joint fit of the whole group failed with this error.
+    /// The joint fit of the whole group failed with this error (shared: every member of
+    /// the group reports it).
     #[error(transparent)]
-    Fit(Box<FitError>),
+    Fit(Arc<FitError>),
     /// The member's landmarks could not be read, so it was not in the group's fit.
     #[error("the row's points did not parse")]
     Unreadable,
@@ -281,7 +284,7 @@ mod tests {
                 "the group fit failed: the row was not fitted",
             ),
             (
-                group(GroupFailure::Fit(Box::new(FitError::EmptyGroup))),
+                group(GroupFailure::Fit(Arc::new(FitError::EmptyGroup))),
                 "the group fit failed: a group fit needs at least one landmark set",
             ),
             (
