@@ -3,14 +3,17 @@
 use cafm_camera::WeakPerspective;
 use cafm_model::{LandmarkNoise, LandmarkScheme, MorphableModel};
 
+use crate::dispatch::InstructionSet;
+use crate::error::{FitError, LandmarkProblem, OptionProblem};
+use crate::landmarks::Landmarks;
+use crate::loss::Loss;
 use crate::model_data::ModelData;
 use crate::options::validate_options;
+use crate::options::{FitOptions, Method};
 use crate::problem::{self, Problem};
+use crate::result::{Convergence, FitResult};
 use crate::solver::{self, Bufs};
-use crate::{
-    Convergence, FitError, FitOptions, FitResult, InstructionSet, Landmarks, Loss, Method, isa,
-    linalg,
-};
+use crate::{dispatch, linalg};
 
 mod batch;
 pub use batch::BatchWorkspace;
@@ -75,10 +78,14 @@ impl Fitter {
         validate_options(&options, options.lambda.unwrap_or(model_lambda))?;
         let lb = model.landmark_basis(scheme)?;
         let data = ModelData::new(lb);
-        if data.sigma.iter().any(|s| !(s.is_finite() && *s > 0.0)) {
+        if let Some((component, &sigma)) = data
+            .sigma
+            .iter()
+            .enumerate()
+            .find(|(_, s)| !(s.is_finite() && **s > 0.0))
+        {
             return Err(FitError::Options {
-                message: "every component σ must be finite and positive (eq. 8 divides by it)"
-                    .into(),
+                problem: OptionProblem::ComponentSigma { component, sigma },
             });
         }
         Ok(Self {
@@ -109,7 +116,7 @@ impl Fitter {
         {
             return Err(FitError::BadLandmark {
                 index,
-                message: format!("noise σ = {s} must be finite and > 0"),
+                problem: LandmarkProblem::NoiseSigma { sigma: *s },
             });
         }
         self.noise_weights = Some(noise.weights());
@@ -276,7 +283,7 @@ impl Fitter {
             sq,
             count,
             robust,
-        } = isa::widest(
+        } = dispatch::widest(
             isa,
             ResidualKernel {
                 data: &self.data,
@@ -343,15 +350,17 @@ impl Fitter {
             if !w.is_finite() || w < 0.0 {
                 return Err(FitError::BadLandmark {
                     index,
-                    message: format!("weight {w} is not finite and non-negative"),
+                    problem: LandmarkProblem::Weight { weight: w },
                 });
             }
             if let Some(p) = p {
-                if !(p[0].is_finite() && p[1].is_finite()) {
-                    return Err(FitError::BadLandmark {
-                        index,
-                        message: format!("coordinates ({}, {}) are not finite", p[0], p[1]),
-                    });
+                // One test per coordinate, each with its exit: as one test of both (`&&`),
+                // the compiler tests the second coordinate before leaving on the first.
+                if !p[0].is_finite() {
+                    return Err(bad_coordinates(l, index));
+                }
+                if !p[1].is_finite() {
+                    return Err(bad_coordinates(l, index));
                 }
                 if w > 0.0 {
                     usable += 1;
@@ -368,6 +377,23 @@ impl Fitter {
     }
 }
 
+/// The error of landmark `index`'s point in `l`, built (and its coordinates read) out of
+/// the way of [`Fitter::validate_landmarks`]'s loop, which runs for every row.
+#[cold]
+#[inline(never)]
+fn bad_coordinates(l: &Landmarks, index: usize) -> FitError {
+    let [x, y] = l
+        .points
+        .get(index)
+        .copied()
+        .flatten()
+        .unwrap_or([f64::NAN; 2]);
+    FitError::BadLandmark {
+        index,
+        problem: LandmarkProblem::Coordinates { x, y },
+    }
+}
+
 /// The sums [`Fitter::finish`] needs from the residuals.
 struct Residuals {
     data: f64,
@@ -377,7 +403,7 @@ struct Residuals {
 }
 
 /// [`Fitter::finish`]'s landmark loop (the model's landmarks at α: three K-long dot
-/// products each, the bulk of `finish`), for [`isa::widest`].
+/// products each, the bulk of `finish`), for [`dispatch::widest`].
 struct ResidualKernel<'a> {
     data: &'a ModelData,
     landmarks: &'a Landmarks,
@@ -389,7 +415,7 @@ struct ResidualKernel<'a> {
     out: &'a mut FitResult,
 }
 
-impl isa::SingleKernel for ResidualKernel<'_> {
+impl dispatch::SingleKernel for ResidualKernel<'_> {
     type Output = Residuals;
 
     #[inline(always)]

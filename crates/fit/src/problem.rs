@@ -52,9 +52,9 @@ pub(crate) struct Problem {
 }
 
 /// Clears and zero-fills to `len` (keeps the allocation).
-pub(crate) fn zeroed(v: &mut Vec<f64>, len: usize) {
+pub(crate) fn zeroed<T: Clone + Default>(v: &mut Vec<T>, len: usize) {
     v.clear();
-    v.resize(len, 0.0);
+    v.resize(len, T::default());
 }
 
 /// The landmark count in kernels compiled for a constant one: `N`, or `n` where `N = 0`
@@ -263,7 +263,7 @@ impl Problem {
         let k = self.k;
         alpha.resize(k, 0.0);
         // W entries of α at a time in registers, each summed over the landmark rows
-        // in order (α was loaded and stored once per row); the last k mod W alike, also
+        // in order (not loaded and stored once per row); the last k mod W alike, also
         // in registers. Each landmark's three basis rows are sliced once per pass.
         const W: usize = 16;
         let full = k - k % W;
