@@ -95,13 +95,6 @@ pub enum FitError {
         /// Why.
         reason: GroupFailure,
     },
-    /// [`FitError::GroupFailed`] as free text, for callers that build it themselves; it
-    /// is to go once they build [`FitError::GroupFailed`] instead.
-    #[error("the group fit failed: {message}")]
-    Group {
-        /// Why.
-        message: String,
-    },
     /// The model or scheme is unusable.
     #[error(transparent)]
     Model(#[from] ModelError),

@@ -1,7 +1,9 @@
 //! The grouped run ([`crate::RunOptions::group_by`]): every group fitted on the pool with one
 //! α, then the rows formatted and written in input order.
 
-use cafm_fit::{FitError, FitResult, Landmarks};
+use std::sync::Arc;
+
+use cafm_fit::{FitError, FitResult, GroupFailure, Landmarks};
 use rayon::prelude::*;
 
 use super::stream::Sink;
@@ -52,8 +54,8 @@ pub(super) fn grouped_rows(
                 .into_par_iter()
                 .zip(names.par_iter())
                 .map(|(i, name)| {
-                    let missing = FitError::Group {
-                        message: "the row was not fitted".into(),
+                    let missing = FitError::GroupFailed {
+                        reason: GroupFailure::NotFitted,
                     };
                     let fit = match &fits[i] {
                         Some(Ok(r)) => Ok(r),
@@ -98,8 +100,8 @@ fn fit_members(
             Some(l) => active.push((i, l)),
             None => out.push((
                 i,
-                Err(FitError::Group {
-                    message: "the row's points did not parse".into(),
+                Err(FitError::GroupFailed {
+                    reason: GroupFailure::Unreadable,
                 }),
             )),
         }
@@ -121,14 +123,10 @@ fn fit_members(
                 out.push((i, Err(*source)));
             }
             Err(e) => {
-                let message = e.to_string();
+                let shared = Arc::new(e);
                 out.extend(active.drain(..).map(|(i, _)| {
-                    (
-                        i,
-                        Err(FitError::Group {
-                            message: message.clone(),
-                        }),
-                    )
+                    let reason = GroupFailure::Fit(Arc::clone(&shared));
+                    (i, Err(FitError::GroupFailed { reason }))
                 }));
             }
         }
