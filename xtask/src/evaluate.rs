@@ -148,7 +148,7 @@ fn load(input: &Input) -> anyhow::Result<(Loaded, LandmarkReader)> {
     if let Some(l) = input.lambda {
         fit.lambda = Some(l);
     }
-    let normaliser = Normaliser::parse(&input.normalise)?;
+    let normaliser = Normaliser::parse(&input.normalise).context("--normalise")?;
     let rows = landmarks
         .reader(format, &scheme, input.image_height)
         .map_err(dataset_error)?;

@@ -2,6 +2,7 @@
 //! has its command-line flag, and a dataset error is shown with the flags it is about.
 
 use cafm::dataset::{DatasetError, RunOption};
+use cafm::learn::BuildError;
 
 /// The flag of an option of `fit-dataset` (and of `evaluate`, which shares the input's).
 pub fn flag(option: RunOption) -> &'static str {
@@ -32,6 +33,27 @@ pub fn dataset_error(e: DatasetError) -> anyhow::Error {
     }
 }
 
+/// The flag a model-building error is about, if one (`build-model`, `model-report`).
+fn learn_flag(e: &BuildError) -> Option<&'static str> {
+    match e {
+        BuildError::TooManyComponents { .. } | BuildError::NoComponents => Some("--components"),
+        BuildError::UnknownAlignment { .. } => Some("--align"),
+        BuildError::VarianceRange { .. } => Some("--variance"),
+        BuildError::MeshVertexCount { .. } => Some("--meshes"),
+        _ => None,
+    }
+}
+
+/// `e` for the command line, led by the flag it is about (`--align: alignment "x": …`).
+pub fn learn_error(e: BuildError) -> anyhow::Error {
+    let flag = learn_flag(&e);
+    let e = anyhow::Error::new(e);
+    match flag {
+        Some(flag) => e.context(flag),
+        None => e,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -50,5 +72,10 @@ mod tests {
         );
         let e = dataset_error(DatasetError::IsAFolder { path: "d".into() });
         assert!(crate::ui::chain_message(&e).starts_with("d: is a folder"));
+        let e = learn_error(BuildError::VarianceRange { value: 2.0 });
+        assert_eq!(
+            crate::ui::chain_message(&e),
+            "--variance: the variance fraction 2 must be in (0, 1]"
+        );
     }
 }

@@ -10,6 +10,7 @@ use cafm::learn::{
 };
 use cafm::model::MorphableModel;
 
+use crate::flags;
 use crate::guard::{add_model, check_extension, check_output, with_model};
 use crate::ui::{self, outln};
 
@@ -90,7 +91,7 @@ pub struct DemoArgs {
 
 /// build-model: read, check, align, PCA, write.
 pub fn build(args: BuildArgs) -> anyhow::Result<ExitCode> {
-    let alignment: Alignment = args.align.parse()?;
+    let alignment: Alignment = args.align.parse().map_err(flags::learn_error)?;
     let components = match (args.components, args.variance) {
         (Some(k), _) => Components::Count(k),
         (None, Some(v)) => Components::Variance(v),
@@ -107,7 +108,8 @@ pub fn build(args: BuildArgs) -> anyhow::Result<ExitCode> {
             alignment,
             components,
         },
-    )?;
+    )
+    .map_err(flags::learn_error)?;
     model.write_model_file(&args.out)?;
     ui::after_work(ExitCode::SUCCESS, || {
         outln!(
@@ -146,7 +148,7 @@ pub fn report(args: ReportArgs) -> anyhow::Result<ExitCode> {
         samples: args.samples,
         seed: args.seed,
     };
-    let report = quality_report(&model, set.as_ref(), &options)?;
+    let report = quality_report(&model, set.as_ref(), &options).map_err(flags::learn_error)?;
     let json = serde_json::to_string_pretty(&report)?;
     if let Some(p) = json_file {
         crate::write::file(p, (json.clone() + "\n").as_bytes())?;

@@ -8,6 +8,8 @@ use anyhow::{Context, bail};
 use cafm::model::{MorphableModel, Spread};
 use cafm::render::{Framing, Image, Layer, MeshStyle, Rgb, ScreenMesh, View, draw_text};
 
+use crate::ui::{self, errln};
+
 const BACKGROUND: Rgb = Rgb([250, 250, 250]);
 const LABEL: Rgb = Rgb([20, 20, 20]);
 const SURFACE: MeshStyle = MeshStyle {
@@ -196,15 +198,16 @@ pub fn model(args: ModelArgs) -> anyhow::Result<ExitCode> {
     let std = spread_std(&model, args.spread.as_deref())?;
     let grid = component_grid(&model, args.components, &std, args.sigmas, args.cell)?;
     crate::write::file(&args.out, &grid.encode_png()?)?;
-    eprintln!(
-        "wrote {} ({}×{}: mean and ±{}·spread for {} components, front and side)",
-        args.out.display(),
-        grid.width(),
-        grid.height(),
-        args.sigmas,
-        args.components.min(model.component_count())
-    );
-    Ok(ExitCode::SUCCESS)
+    ui::after_work(ExitCode::SUCCESS, || {
+        errln!(
+            "wrote {} ({}×{}: mean and ±{}·spread for {} components, front and side)",
+            args.out.display(),
+            grid.width(),
+            grid.height(),
+            args.sigmas,
+            args.components.min(model.component_count())
+        )
+    })
 }
 
 /// Runs `render-mesh`.
@@ -236,15 +239,16 @@ pub fn mesh(args: MeshArgs) -> anyhow::Result<ExitCode> {
         BACKGROUND,
     )?;
     crate::write::file(&args.out, &img.encode_png()?)?;
-    eprintln!(
-        "wrote {} ({}×{}, {} view, {} triangles)",
-        args.out.display(),
-        img.width(),
-        img.height(),
-        view.name(),
-        mesh.triangles.len()
-    );
-    Ok(ExitCode::SUCCESS)
+    ui::after_work(ExitCode::SUCCESS, || {
+        errln!(
+            "wrote {} ({}×{}, {} view, {} triangles)",
+            args.out.display(),
+            img.width(),
+            img.height(),
+            view.name(),
+            mesh.triangles.len()
+        )
+    })
 }
 
 const REPO: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
@@ -306,19 +310,22 @@ pub fn docs(args: DocsArgs) -> anyhow::Result<ExitCode> {
                 std::fs::create_dir_all(dir)?;
             }
             crate::write::file(&path, &bytes)?;
-            eprintln!("wrote {file}");
+            errln!("wrote {file}")?;
         }
     }
     if stale.is_empty() {
-        if args.check {
-            eprintln!("docs pictures are current");
-        }
-        Ok(ExitCode::SUCCESS)
+        ui::after_work(ExitCode::SUCCESS, || {
+            if args.check {
+                errln!("docs pictures are current")?;
+            }
+            Ok(())
+        })
     } else {
-        eprintln!(
-            "stale: {} (regenerate with `cargo xtask render-docs`)",
-            stale.join(", ")
-        );
-        Ok(ExitCode::from(1))
+        ui::after_work(ExitCode::from(1), || {
+            errln!(
+                "stale: {} (regenerate with `cargo xtask render-docs`)",
+                stale.join(", ")
+            )
+        })
     }
 }

@@ -71,7 +71,10 @@ fn spread_for(model: &MorphableModel, spread: Option<&str>) -> anyhow::Result<Sp
         Some("sigma") => Spread::Sigma,
         Some(s) => match s.parse::<f64>() {
             Ok(v) if v.is_finite() && v >= 0.0 => Spread::Isotropic(v),
-            _ => bail!("--spread must be `sigma` or a non-negative number, got {s:?}"),
+            _ => bail!(
+                "--spread must be `sigma` or a non-negative number, got {}",
+                cafm::dataset::quoted(s)
+            ),
         },
         None => model.plausible_spread(),
     })

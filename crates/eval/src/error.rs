@@ -68,7 +68,7 @@ pub struct RowFailure {
 #[non_exhaustive]
 pub enum OptionProblem {
     /// A normaliser text is neither `A,B` (two different names), `bbox` nor `auto`.
-    #[error("--normalise {text:?}: expected two different landmark names `A,B`, `bbox` or `auto`")]
+    #[error("normaliser {text:?}: expected two different landmark names `A,B`, `bbox` or `auto`")]
     Normaliser {
         /// The text given.
         text: String,

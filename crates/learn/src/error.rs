@@ -119,7 +119,7 @@ pub enum BuildError {
     },
     /// More components requested than the data has.
     #[error(
-        "--components {requested}: the data has only {available} (at most meshes − 1, and numerically non-zero)"
+        "{requested} components asked: the data has only {available} (at most meshes − 1, and numerically non-zero)"
     )]
     TooManyComponents {
         /// Requested.
@@ -128,22 +128,22 @@ pub enum BuildError {
         available: usize,
     },
     /// An alignment name is not `similarity`, `rigid` or `none`.
-    #[error("--align: {text:?}: expected similarity, rigid or none")]
+    #[error("alignment {text:?}: expected similarity, rigid or none")]
     UnknownAlignment {
         /// The name given.
         text: String,
     },
     /// Zero components requested.
-    #[error("--components: must be at least 1")]
+    #[error("the number of components must be at least 1")]
     NoComponents,
     /// A variance fraction outside (0, 1].
-    #[error("--variance: {value}: must be in (0, 1]")]
+    #[error("the variance fraction {value} must be in (0, 1]")]
     VarianceRange {
         /// The fraction given.
         value: f64,
     },
     /// Meshes to measure a model with have another vertex count than the model.
-    #[error("--meshes: meshes have {meshes} vertices, the model {model}")]
+    #[error("the meshes have {meshes} vertices, the model {model}")]
     MeshVertexCount {
         /// The meshes' vertex count.
         meshes: usize,

@@ -126,7 +126,7 @@ fn component_selection_by_count_and_variance() {
             matches!(e, cafm_learn::BuildError::VarianceRange { value } if value.to_bits() == v.to_bits()),
             "{e:?}"
         );
-        assert!(e.to_string().starts_with("--variance: "), "{e}");
+        assert!(e.to_string().starts_with("the variance fraction "), "{e}");
     }
     let pca = Pca::new(&shapes, Components::Variance(1.0)).expect("pca");
     let var: Vec<f64> = pca
