@@ -146,6 +146,45 @@ fn with_closed(args: &[String], stream: &str) -> Output {
     c.output().unwrap()
 }
 
+/// The render commands print their closing line after the picture is written: with stderr
+/// closed they end quietly with 0 and the picture is there.
+#[test]
+fn render_commands_with_stderr_closed_end_quietly_with_0() {
+    let tmp = demo();
+    let model = tmp.path().join("model.cafm");
+    let mesh = tmp.path().join("mean.obj");
+    let o = run(&["shape", "--model", s(&model), "--out", s(&mesh)]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    for (args, out) in [
+        (
+            vec!["render-model", "--model", s(&model), "--components", "1"],
+            tmp.path().join("grid.png"),
+        ),
+        (
+            vec![
+                "render-mesh",
+                "--mesh",
+                s(&mesh),
+                "--width",
+                "64",
+                "--height",
+                "64",
+            ],
+            tmp.path().join("mesh.png"),
+        ),
+    ] {
+        let mut args: Vec<String> = args.into_iter().map(String::from).collect();
+        args.extend(["--out".into(), s(&out).into()]);
+        let o = with_closed(&args, "stderr");
+        assert_no_panic(&o);
+        assert_eq!(o.status.code(), Some(0), "{args:?}");
+        assert!(
+            std::fs::metadata(&out).is_ok_and(|m| m.len() > 0),
+            "{args:?}"
+        );
+    }
+}
+
 #[test]
 fn model_report_into_a_closed_pipe_ends_quietly_with_0() {
     let tmp = demo();
