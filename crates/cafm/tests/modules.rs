@@ -338,10 +338,11 @@ fn read_module(file: &Path, path: ModPath, modules: &mut BTreeMap<ModPath, Modul
             }
             let text = code[i..j].trim_end_matches(':');
             let segs: Vec<&str> = text.split("::").collect();
-            if segs.len() > 1 && !is_in_use_item(&code, i) {
-                if let Some(abs) = absolute(&path, &m.children, &segs) {
-                    m.named.push(abs);
-                }
+            if segs.len() > 1
+                && !is_in_use_item(&code, i)
+                && let Some(abs) = absolute(&path, &m.children, &segs)
+            {
+                m.named.push(abs);
             }
             i = j.max(i + 1);
         } else {
