@@ -31,7 +31,11 @@ cargo clippy --manifest-path crates/python/Cargo.toml --all-targets --quiet -- -
 echo "== python: pytest crates/python/tests"
 rc=0
 # Run from the tests folder so `import cafm` is the installed wheel, not a source folder.
-(cd crates/python/tests && "$py" -m pytest -q -rs -p no:cacheprovider .) || rc=$?
+# A hung test fails the step after 20 minutes instead of eating the whole CI budget.
+(cd crates/python/tests && timeout 1200 "$py" -m pytest -q -rs -p no:cacheprovider .) || rc=$?
+if [ "$rc" -eq 124 ]; then
+  echo "python: pytest did not finish within 1200 s (a test hangs)" >&2
+fi
 if [ "$rc" -eq 5 ]; then
   echo "python: pytest collected no tests" >&2
   exit 1

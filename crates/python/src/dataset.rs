@@ -106,7 +106,8 @@ pub fn fit_dataset<'py>(
 /// the image names (list of str), float64 ``(rows, N, 2)`` pixel points (NaN = missing;
 /// a row that cannot be read is all NaN) and float64 ``(rows,)`` heights (NaN = unknown).
 /// ``format`` and ``scheme`` are as for :func:`fit_dataset` (``cafm13``/``cat9`` built in);
-/// ``image_height`` is the fallback H.
+/// ``image_height`` is the fallback H. The GIL is released while it reads, so the input may
+/// be a named pipe fed by another Python thread.
 #[pyfunction]
 #[pyo3(signature = (path, format=None, scheme=None, image_height=None))]
 #[allow(clippy::type_complexity, reason = "the Python tuple it returns")]
@@ -121,52 +122,56 @@ pub fn read_landmarks<'py>(
     Bound<'py, PyArrayDyn<f64>>,
     Bound<'py, PyArrayDyn<f64>>,
 )> {
-    let builtin = [LandmarkScheme::cafm13(), LandmarkScheme::cat9()];
-    // One open input: detection and the header read from a pipe stay in front of the rows.
-    let mut input = LandmarkInput::open(&path).map_err(dataset_error)?;
-    let format = match format {
-        Some(f) => f.parse::<InputFormat>().map_err(dataset_error)?,
-        None => input.detect().map_err(dataset_error)?,
-    };
-    let named = |name: &str| {
-        builtin
-            .iter()
-            .find(|s| s.name == name)
-            .cloned()
-            .ok_or_else(|| {
-                PyValueError::new_err(format!(
-                    "unknown scheme {name:?} (built in: cafm13, cat9; or a .json/.toml file)"
-                ))
-            })
-    };
-    let scheme = match scheme.map(SchemeChoice::parse) {
-        Some(SchemeChoice::File(f)) => LandmarkScheme::read(&f, usize::MAX).map_err(model_error)?,
-        Some(SchemeChoice::Named(n)) => named(&n)?,
-        _ => match format.default_scheme() {
-            Some(n) => named(n)?,
-            None => input
-                .scheme_from_header(&builtin)
-                .map_err(dataset_error)?
-                .clone(),
-        },
-    };
-    let n = scheme.len();
-    let (names, points, heights) = py
-        .detach(|| -> Result<_, cafm::dataset::DatasetError> {
-            let reader = input.reader(format, &scheme, image_height)?;
-            let (mut names, mut points, mut heights) = (Vec::new(), Vec::new(), Vec::new());
-            for row in reader {
-                let row = row?;
-                match &row.points {
-                    Ok(p) => points.extend(p.iter().flat_map(|q| q.unwrap_or([f64::NAN; 2]))),
-                    Err(_) => points.extend(std::iter::repeat_n(f64::NAN, 2 * n)),
-                }
-                heights.push(row.height.unwrap_or(f64::NAN));
-                names.push(row.image);
+    // Every read (open, detection, header, rows) runs without the GIL: a pipe fed by another
+    // Python thread would otherwise block that thread's writes for ever.
+    let (names, points, heights, n) = py.detach(|| -> PyResult<_> {
+        let builtin = [LandmarkScheme::cafm13(), LandmarkScheme::cat9()];
+        // One open input: detection and the header read from a pipe stay in front of the rows.
+        let mut input = LandmarkInput::open(&path).map_err(dataset_error)?;
+        let format = match format {
+            Some(f) => f.parse::<InputFormat>().map_err(dataset_error)?,
+            None => input.detect().map_err(dataset_error)?,
+        };
+        let named = |name: &str| {
+            builtin
+                .iter()
+                .find(|s| s.name == name)
+                .cloned()
+                .ok_or_else(|| {
+                    PyValueError::new_err(format!(
+                        "unknown scheme {name:?} (built in: cafm13, cat9; or a .json/.toml file)"
+                    ))
+                })
+        };
+        let scheme = match scheme.map(SchemeChoice::parse) {
+            Some(SchemeChoice::File(f)) => {
+                LandmarkScheme::read(&f, usize::MAX).map_err(model_error)?
             }
-            Ok((names, points, heights))
-        })
-        .map_err(dataset_error)?;
+            Some(SchemeChoice::Named(n)) => named(&n)?,
+            _ => match format.default_scheme() {
+                Some(n) => named(n)?,
+                None => input
+                    .scheme_from_header(&builtin)
+                    .map_err(dataset_error)?
+                    .clone(),
+            },
+        };
+        let n = scheme.len();
+        let reader = input
+            .reader(format, &scheme, image_height)
+            .map_err(dataset_error)?;
+        let (mut names, mut points, mut heights) = (Vec::new(), Vec::new(), Vec::new());
+        for row in reader {
+            let row = row.map_err(dataset_error)?;
+            match &row.points {
+                Ok(p) => points.extend(p.iter().flat_map(|q| q.unwrap_or([f64::NAN; 2]))),
+                Err(_) => points.extend(std::iter::repeat_n(f64::NAN, 2 * n)),
+            }
+            heights.push(row.height.unwrap_or(f64::NAN));
+            names.push(row.image);
+        }
+        Ok((names, points, heights, n))
+    })?;
     let rows = names.len();
     Ok((
         names,

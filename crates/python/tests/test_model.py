@@ -104,9 +104,13 @@ def test_read_landmarks_csv_equals_the_file():
 
 def test_read_landmarks_from_a_pipe_equals_the_file(tmp_path):
     """A named pipe is read once: what format detection and the header read of it are kept
-    for the rows, so every row arrives as from the file."""
+    for the rows, so every row arrives as from the file. The writer is a Python thread that
+    starts after read_landmarks is blocked opening the pipe, so the read must release the GIL
+    (a watchdog ends the process with a traceback if it does not, rather than hanging CI)."""
+    import faulthandler
     import os
     import threading
+    import time
 
     from conftest import DEMO_LANDMARKS
 
@@ -115,14 +119,17 @@ def test_read_landmarks_from_a_pipe_equals_the_file(tmp_path):
     data = DEMO_LANDMARKS.read_bytes()
 
     def feed():
+        time.sleep(0.3)  # let the reader block in open() first
         with open(fifo, "wb") as f:
             f.write(data)
 
     writer = threading.Thread(target=feed)
     writer.start()
+    faulthandler.dump_traceback_later(60, exit=True)
     try:
         piped = cafm.read_landmarks(fifo)
     finally:
+        faulthandler.cancel_dump_traceback_later()
         writer.join()
     names, points, heights = cafm.read_landmarks(DEMO_LANDMARKS)
     assert piped[0] == names and len(names) == 100
