@@ -210,4 +210,21 @@ impl Image {
             })?;
         Ok(out)
     }
+
+    /// The picture as baseline JPEG bytes at `quality` (1–100, clamped): small pictures of
+    /// photos, such as thumbnails. Deterministic, like [`Image::encode_png`].
+    pub fn encode_jpeg(&self, quality: u8) -> Result<Vec<u8>, RenderError> {
+        let mut out = Vec::with_capacity(self.inner.as_raw().len() / 8 + 1024);
+        ::image::codecs::jpeg::JpegEncoder::new_with_quality(&mut out, quality.clamp(1, 100))
+            .write_image(
+                self.inner.as_raw(),
+                self.width(),
+                self.height(),
+                ::image::ExtendedColorType::Rgb8,
+            )
+            .map_err(|e| RenderError::Encode {
+                message: e.to_string(),
+            })?;
+        Ok(out)
+    }
 }
