@@ -14,6 +14,7 @@ mod model_cmds;
 mod render;
 mod shape;
 mod ui;
+mod view;
 mod write;
 
 /// CAFM project commands.
@@ -57,6 +58,8 @@ enum Command {
     RenderMesh(render::MeshArgs),
     /// Regenerate (or --check) the README's pictures in docs/ from the demo model.
     RenderDocs(render::DocsArgs),
+    /// Browse a fitted run in the browser: every row, sortable, each fit in 3D.
+    View(view::Args),
 }
 
 fn main() -> ExitCode {
@@ -76,6 +79,7 @@ fn main() -> ExitCode {
         Command::RenderModel(args) => render::model(args),
         Command::RenderMesh(args) => render::mesh(args),
         Command::RenderDocs(args) => render::docs(args),
+        Command::View(args) => view::run(args),
     };
     result.unwrap_or_else(|err| ui::fail(&err))
 }

@@ -68,6 +68,9 @@ pub use cafm_model as model;
 #[cfg(feature = "render")]
 pub use cafm_render as render;
 pub use cafm_synth as synth;
+/// The run viewer behind `cargo xtask view` (feature `view`, off by default).
+#[cfg(feature = "view")]
+pub use cafm_view as view;
 
 pub use prelude::*;
 
