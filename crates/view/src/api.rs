@@ -22,9 +22,11 @@ pub(crate) fn file_url(rel: &str) -> String {
 /// One row as `/api/rows` and `/api/row` give it: every `params.csv` field, then `row` (its
 /// 0-based index), `lolo` (mean leave-one-landmark-out error, if evaluated), `flagged`,
 /// `uncertainty` (largest angle sd, degrees, with the `uncertainty` output), and the URLs of
-/// its `thumb`, `overlay`, `mesh` and `texture` (`null` where the run has none).
-pub(crate) fn row_json(snap: &Snapshot, row: usize) -> Value {
-    let mut m = snap.table.fields(row);
+/// its `thumb`, `overlay`, `mesh` and `texture` (`null` where the run has none). Only the
+/// keys in `only`, when it is not empty.
+pub(crate) fn row_json(snap: &Snapshot, row: usize, only: &[String]) -> Value {
+    let keep = |k: &str| only.is_empty() || only.iter().any(|f| f == k);
+    let mut m = snap.table.fields(row, &keep);
     let num = |x: f64| serde_json::Number::from_f64(x).map_or(Value::Null, Value::Number);
     let url = |f: &Option<Box<str>>| {
         f.as_deref()
@@ -41,6 +43,7 @@ pub(crate) fn row_json(snap: &Snapshot, row: usize) -> Value {
     m.insert("overlay".into(), url(&snap.overlays[row]));
     m.insert("mesh".into(), url(&snap.meshes[row]));
     m.insert("texture".into(), url(&snap.textures[row]));
+    m.retain(|k, _| keep(k));
     Value::Object(m)
 }
 
@@ -51,7 +54,7 @@ pub(crate) fn rows(snap: &Snapshot, q: &Query) -> Value {
         .iter()
         .skip(q.offset)
         .take(q.limit)
-        .map(|&r| row_json(snap, r as usize))
+        .map(|&r| row_json(snap, r as usize, &q.fields))
         .collect();
     json!({
         "run": snap.generation.id,
@@ -101,7 +104,7 @@ pub(crate) fn row(snap: &Snapshot, q: &Query, points: Option<Vec<Point>>) -> Opt
     }
     Some(json!({
         "run": snap.generation.id,
-        "row": row_json(snap, row),
+        "row": row_json(snap, row, &[]),
         "position": pos,
         "total": order.len(),
         "prev": neighbour(pos.and_then(|p| p.checked_sub(1))),
@@ -133,30 +136,52 @@ fn histogram(values: impl Iterator<Item = f64>) -> Value {
     json!({"lo": lo, "hi": hi, "counts": counts})
 }
 
+/// `/api/summary`'s bytes, made once per snapshot.
+pub(crate) fn summary_bytes(snap: &Snapshot) -> std::sync::Arc<Vec<u8>> {
+    std::sync::Arc::clone(
+        snap.summary_json
+            .get_or_init(|| std::sync::Arc::new(summary(snap).to_string().into_bytes())),
+    )
+}
+
 /// `/api/summary`: the run's `summary.json`, counts, what the run holds, and histograms
 /// of RMSE, the three angles and the scale over the fitted rows.
 pub(crate) fn summary(snap: &Snapshot) -> Value {
     let t = &snap.table;
     let n = t.len;
-    let ok: Vec<usize> = (0..n).filter(|&r| !query::failed(snap, r)).collect();
-    let count = |f: &dyn Fn(usize) -> bool| (0..n).filter(|&r| f(r)).count();
+    let failed: Vec<bool> = (0..n).map(|r| query::failed(snap, r)).collect();
+    let ok: Vec<usize> = (0..n).filter(|&r| !failed[r]).collect();
     let mut hist = Map::new();
     for col in ["rmse_px", "pitch", "yaw", "roll", "scale"] {
-        hist.insert(col.into(), histogram(ok.iter().map(|&r| t.num(col, r))));
+        let values = t
+            .column(col)
+            .map(|c| ok.iter().map(|&r| c.num(r)).collect::<Vec<f64>>());
+        hist.insert(
+            col.into(),
+            histogram(values.unwrap_or_default().into_iter()),
+        );
     }
-    let rmse: Vec<f64> = ok
-        .iter()
-        .map(|&r| t.num("rmse_px", r))
-        .filter(|x| x.is_finite())
-        .collect();
+    let rmse: Vec<f64> = t
+        .column("rmse_px")
+        .map(|c| {
+            ok.iter()
+                .map(|&r| c.num(r))
+                .filter(|x| x.is_finite())
+                .collect()
+        })
+        .unwrap_or_default();
     let mean_rmse = (!rmse.is_empty()).then(|| rmse.iter().sum::<f64>() / rmse.len() as f64);
+    let unconverged = t
+        .column("converged")
+        .map_or(0, |c| ok.iter().filter(|&&r| c.text(r) == "false").count());
+    let flagged = (0..n).filter(|&r| snap.flagged(r)).count();
     json!({
         "run": snap.generation.id,
         "rows": n,
         "fitted": ok.len(),
         "failed": n - ok.len(),
-        "unconverged": count(&|r| query::unconverged(snap, r)),
-        "flagged": count(&|r| snap.flagged(r)),
+        "unconverged": unconverged,
+        "flagged": flagged,
         "mean_rmse_px": mean_rmse,
         "columns": t.names,
         "has": {

@@ -83,8 +83,9 @@ impl Stopper {
 }
 
 impl Viewer {
-    /// Checks that `out` holds a fitted run and listens on `host:port` (`port` 0: a free
-    /// one). Errors: [`ViewError::NoFolder`], [`ViewError::NoRun`], [`ViewError::Bind`].
+    /// Checks that `out` holds a fitted run, reads it, and listens on `host:port` (`port` 0:
+    /// a free one). Errors: [`ViewError::NoFolder`], [`ViewError::NoRun`],
+    /// [`ViewError::Params`] (a `params.csv` that is not fit-dataset's), [`ViewError::Bind`].
     pub fn bind(out: &Path, host: &str, port: u16) -> Result<Viewer, ViewError> {
         generation::check_out(out)?;
         let out = std::path::absolute(out).map_err(|e| ViewError::io(out, e))?;
@@ -107,9 +108,12 @@ impl Viewer {
         } else {
             bound
         };
+        let state = State::new(out, THUMB_BUDGET);
+        // Read the run now: its errors are the command's, and the first page is quick.
+        api::summary_bytes(&*state.snapshot()?);
         Ok(Viewer {
             server: Arc::new(server),
-            state: Arc::new(State::new(out, THUMB_BUDGET)),
+            state: Arc::new(state),
             url: format!("http://{shown}/"),
             public: !ip.is_loopback(),
             stop: Arc::new(AtomicBool::new(false)),

@@ -29,6 +29,8 @@ pub(crate) struct Query {
     pub(crate) limit: usize,
     /// `/api/row`'s image key.
     pub(crate) image: Option<String>,
+    /// Only these keys of each row (`fields=image,rmse_px,…`); every key when empty.
+    pub(crate) fields: Vec<String>,
 }
 
 /// Why a query string was refused (a 400).
@@ -75,6 +77,13 @@ impl Query {
                 "offset" => q.offset = number(&v)?,
                 "limit" => q.limit = number(&v)?.min(MAX_LIMIT),
                 "image" => q.image = Some(v),
+                "fields" => {
+                    q.fields = v
+                        .split(',')
+                        .filter(|f| !f.is_empty())
+                        .map(str::to_string)
+                        .collect()
+                }
                 // Cache busters and the like are ignored, as browsers expect.
                 _ => {}
             }

@@ -114,7 +114,11 @@ pub(crate) fn route(state: &State, method: &str, url: &str) -> Reply {
     };
     match path {
         "/" | "/index.html" => page(assets::INDEX_HTML),
-        "/api/summary" => Reply::json(&crate::api::summary(&snap), &run),
+        "/api/summary" => {
+            let mut r = Reply::new(200, JSON, Body::Shared(crate::api::summary_bytes(&snap)));
+            r.run = Some(run);
+            r
+        }
         "/api/rows" if !query::sortable(&snap, &q.sort) => {
             Reply::error(400, &format!("cannot sort by `{}`", q.sort))
         }

@@ -54,6 +54,8 @@ pub(crate) struct Snapshot {
     pub(crate) orders: Mutex<HashMap<String, Arc<Vec<u32>>>>,
     /// Byte offsets of `fitted_landmarks.csv`'s records (built on first use).
     pub(crate) landmark_index: Mutex<Option<Arc<crate::landmarks::Index>>>,
+    /// `/api/summary`'s answer (made on first use: it does not change within a generation).
+    pub(crate) summary_json: std::sync::OnceLock<Arc<Vec<u8>>>,
 }
 
 /// The names in `dir` (a folder of the run), for cheap existence checks.
@@ -115,6 +117,7 @@ impl Snapshot {
             textures,
             orders: Mutex::new(HashMap::new()),
             landmark_index: Mutex::new(None),
+            summary_json: std::sync::OnceLock::new(),
         })
     }
 
@@ -139,6 +142,9 @@ impl Snapshot {
 
     /// Whether the row is flagged: by the evaluation's QC or by a `summary.json` warning.
     pub(crate) fn flagged(&self, row: usize) -> bool {
+        if self.eval.flagged.is_empty() && self.warned.is_empty() {
+            return false;
+        }
         let image = self.table.image(row);
         self.eval.flagged.contains(image) || self.warned.contains(image)
     }

@@ -170,11 +170,12 @@ impl Table {
         self.column(name).map_or(f64::NAN, |c| c.num(row))
     }
 
-    /// Every field of the row, as `params.csv` names them.
-    pub(crate) fn fields(&self, row: usize) -> Map<String, Value> {
+    /// The fields of the row whose names `keep` accepts, as `params.csv` names them.
+    pub(crate) fn fields(&self, row: usize, keep: &dyn Fn(&str) -> bool) -> Map<String, Value> {
         self.names
             .iter()
             .zip(&self.columns)
+            .filter(|(n, _)| keep(n))
             .map(|(n, c)| (n.clone(), c.json(row)))
             .collect()
     }
@@ -254,8 +255,8 @@ mod tests {
         assert_eq!(t.image(1), "b,1.jpg");
         assert_eq!(t.num("rmse_px", 0), 1.5);
         assert!(t.num("rmse_px", 1).is_nan());
-        assert_eq!(t.fields(1)["rmse_px"], Value::Null);
-        assert_eq!(t.fields(0)["odd"], Value::String("2".into()));
+        assert_eq!(t.fields(1, &|_| true)["rmse_px"], Value::Null);
+        assert_eq!(t.fields(0, &|_| true)["odd"], Value::String("2".into()));
         assert_eq!(t.by_image["b,1.jpg"], 1);
         assert!(matches!(
             Table::read(&tmp.path().join("none.csv")),

@@ -2,7 +2,9 @@
 // virtually scrolled grid over /api/rows pages (only the cards in view exist in the DOM).
 import { getJSON, fmt, el, orderParams, rowHref, statusOf } from './common.js';
 
-const CARD_W = 192, CARD_H = 234, PAGE = 200, OVERSCAN = 2;
+const CARD_W = 192, CARD_H = 234, PAGE = 120, OVERSCAN = 2;
+// What a card shows: the rest of each row stays on the server.
+const FIELDS = 'image,status,converged,flagged,rmse_px,thumb';
 const scroller = document.getElementById('scroller');
 const spacer = document.getElementById('spacer');
 const pages = new Map();      // page number -> Promise of rows
@@ -76,7 +78,7 @@ function page(n) {
   if (!pages.has(n)) {
     const g = generation;
     const qs = new URLSearchParams(order);
-    qs.set('offset', n * PAGE); qs.set('limit', PAGE);
+    qs.set('offset', n * PAGE); qs.set('limit', PAGE); qs.set('fields', FIELDS);
     pages.set(n, getJSON(`/api/rows?${qs}`).then((r) => {
       if (g === generation && r.total !== total) { total = r.total; layout(); }
       return r.rows;
