@@ -70,8 +70,8 @@ fn responses_never_mix_two_runs_while_a_new_run_commits() {
         })
         .collect();
     // Runs alternate between 50 and 100 rows: run id k has 50 rows when k is even.
-    for k in 2..=5 {
-        let landmarks = (k % 2 == 0).then_some(half.as_path());
+    for k in 2u64..=5 {
+        let landmarks = k.is_multiple_of(2).then_some(half.as_path());
         fit(&out, "params,landmarks", landmarks);
     }
     done.store(true, Ordering::SeqCst);
@@ -81,7 +81,7 @@ fn responses_never_mix_two_runs_while_a_new_run_commits() {
     let seen = seen.lock().unwrap();
     for (run, rows) in seen.iter() {
         let k: u64 = run.parse().unwrap();
-        let want = if k % 2 == 0 { 50 } else { 100 };
+        let want = if k.is_multiple_of(2) { 50 } else { 100 };
         assert!(
             rows.iter().all(|&r| r == want),
             "run {run}: rows {rows:?}, want {want}"

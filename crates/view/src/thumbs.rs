@@ -108,7 +108,7 @@ mod tests {
         for (got, want) in [(l, [10, 20, 250]), (r, [200, 30, 40])] {
             for c in 0..3 {
                 assert!(
-                    (got[c] as i32 - want[c] as i32).abs() <= 12,
+                    (got[c] as i32 - want[c]).abs() <= 12,
                     "{got:?} vs {want:?}"
                 );
             }
