@@ -8,13 +8,13 @@ use std::collections::HashMap;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 
-use view_support::{Tmp, demo_subset, fit, get, serve};
+use view_support::{demo_subset, fit, get, serve, tmp};
 
 #[test]
 fn responses_never_mix_two_runs_while_a_new_run_commits() {
-    let tmp = Tmp::new("generations");
-    let out = tmp.0.join("out");
-    let half = demo_subset(&tmp.0, 50);
+    let dir = tmp();
+    let out = dir.path().join("out");
+    let half = demo_subset(dir.path(), 50);
     fit(&out, "params,landmarks", None);
     let (_server, addr) = serve(&out, &[]);
     assert_eq!(get(addr, "/api/summary").json()["rows"], 100);

@@ -6,28 +6,32 @@ mod view_support;
 
 use std::process::{Command, Stdio};
 
-use view_support::{Tmp, XTASK, fit, get, raw, request, serve};
+use std::net::SocketAddr;
+use std::path::Path;
+
+use view_support::{Reaped, XTASK, fit, get, raw, request, serve, tmp};
 
 /// A secret outside the run, and links to it from inside the run.
 const SECRET: &str = "SECRET-OUTSIDE-THE-RUN-7f3a";
 
-fn run_with_links(tmp: &Tmp) -> std::path::PathBuf {
-    let out = tmp.0.join("out");
+/// A demo run in `dir/out` with links out of it to `dir/secret.txt`, served.
+fn served_run_with_links(dir: &Path) -> (Reaped, SocketAddr) {
+    let out = dir.join("out");
     fit(&out, "params,landmarks,meshes-glb", None);
-    std::fs::write(tmp.0.join("secret.txt"), SECRET).unwrap();
+    std::fs::write(dir.join("secret.txt"), SECRET).unwrap();
     let generation = std::fs::read_link(out.join("current")).unwrap();
     let gen_dir = out.join(generation);
-    std::os::unix::fs::symlink(tmp.0.join("secret.txt"), gen_dir.join("meshes/leak.glb")).unwrap();
-    std::os::unix::fs::symlink(&tmp.0, gen_dir.join("up")).unwrap();
-    std::os::unix::fs::symlink(tmp.0.join("secret.txt"), out.join("leak.json")).unwrap();
-    out
+    std::os::unix::fs::symlink(dir.join("secret.txt"), gen_dir.join("meshes/leak.glb")).unwrap();
+    std::os::unix::fs::symlink(dir, gen_dir.join("up")).unwrap();
+    std::os::unix::fs::symlink(dir.join("secret.txt"), out.join("leak.json")).unwrap();
+    serve(&out, &[])
 }
 
 #[test]
 fn no_spelling_of_a_path_reaches_outside_the_run() {
-    let tmp = Tmp::new("traversal");
-    let out = run_with_links(&tmp);
-    let (_server, addr) = serve(&out, &[]);
+    let dir = tmp();
+    let (_server, addr) = served_run_with_links(dir.path());
+    let secret = dir.path().join("secret.txt");
     let targets = [
         "/files/../secret.txt",
         "/files/..%2fsecret.txt",
@@ -43,8 +47,8 @@ fn no_spelling_of_a_path_reaches_outside_the_run() {
         "/files/meshes/%2e%2e/%2e%2e/secret.txt",
         "/files//etc/passwd",
         "/files/%2fetc%2fpasswd",
-        &format!("/files/{}", tmp.0.join("secret.txt").display()),
-        &format!("/files/%2f{}", tmp.0.join("secret.txt").display()),
+        &format!("/files/{}", secret.display()),
+        &format!("/files/%2f{}", secret.display()),
         "/files/secret.txt%00.csv",
         "/files/params.csv%00",
         "/files/meshes/leak.glb",
@@ -95,8 +99,8 @@ fn no_spelling_of_a_path_reaches_outside_the_run() {
 
 #[test]
 fn only_get_and_head_and_malformed_requests_get_a_4xx() {
-    let tmp = Tmp::new("methods");
-    let out = tmp.0.join("out");
+    let dir = tmp();
+    let out = dir.path().join("out");
     fit(&out, "params", None);
     let (_server, addr) = serve(&out, &[]);
     for method in [
@@ -147,9 +151,8 @@ fn only_get_and_head_and_malformed_requests_get_a_4xx() {
 
 #[test]
 fn a_flood_from_many_threads_is_answered_in_full() {
-    let tmp = Tmp::new("flood");
-    let out = run_with_links(&tmp);
-    let (_server, addr) = serve(&out, &[]);
+    let dir = tmp();
+    let (_server, addr) = served_run_with_links(dir.path());
     let targets = [
         "/",
         "/api/summary",
@@ -189,10 +192,10 @@ fn a_flood_from_many_threads_is_answered_in_full() {
 
 #[test]
 fn a_folder_without_a_run_is_a_clear_error_and_a_public_host_a_warning() {
-    let tmp = Tmp::new("errors");
+    let dir = tmp();
     for (out, want) in [
-        (tmp.0.join("missing"), "no such folder"),
-        (tmp.0.clone(), "no fitted run"),
+        (dir.path().join("missing"), "no such folder"),
+        (dir.path().to_path_buf(), "no fitted run"),
     ] {
         let o = Command::new(XTASK)
             .arg("view")
@@ -205,7 +208,7 @@ fn a_folder_without_a_run_is_a_clear_error_and_a_public_host_a_warning() {
         assert!(err.contains(want), "{err}");
         assert!(o.stdout.is_empty());
     }
-    let out = tmp.0.join("out");
+    let out = dir.path().join("out");
     fit(&out, "params", None);
     let (mut server, addr) = serve(&out, &["--host", "0.0.0.0"]);
     assert_eq!(addr.ip().to_string(), "127.0.0.1");

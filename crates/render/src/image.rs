@@ -198,16 +198,9 @@ impl Image {
     /// picture always gives the same bytes.
     pub fn encode_png(&self) -> Result<Vec<u8>, RenderError> {
         let mut out = Vec::with_capacity(self.inner.as_raw().len() / 2 + 1024);
-        PngEncoder::new_with_quality(&mut out, CompressionType::Fast, FilterType::Adaptive)
-            .write_image(
-                self.inner.as_raw(),
-                self.width(),
-                self.height(),
-                ::image::ExtendedColorType::Rgb8,
-            )
-            .map_err(|e| RenderError::Encode {
-                message: e.to_string(),
-            })?;
+        let encoder =
+            PngEncoder::new_with_quality(&mut out, CompressionType::Fast, FilterType::Adaptive);
+        self.encode_with(encoder)?;
         Ok(out)
     }
 
@@ -215,16 +208,19 @@ impl Image {
     /// photos, such as thumbnails. Deterministic, like [`Image::encode_png`].
     pub fn encode_jpeg(&self, quality: u8) -> Result<Vec<u8>, RenderError> {
         let mut out = Vec::with_capacity(self.inner.as_raw().len() / 8 + 1024);
-        ::image::codecs::jpeg::JpegEncoder::new_with_quality(&mut out, quality.clamp(1, 100))
-            .write_image(
-                self.inner.as_raw(),
-                self.width(),
-                self.height(),
-                ::image::ExtendedColorType::Rgb8,
-            )
+        let encoder =
+            ::image::codecs::jpeg::JpegEncoder::new_with_quality(&mut out, quality.clamp(1, 100));
+        self.encode_with(encoder)?;
+        Ok(out)
+    }
+
+    /// The RGB bytes through `encoder`.
+    fn encode_with(&self, encoder: impl ImageEncoder) -> Result<(), RenderError> {
+        let (w, h) = (self.width(), self.height());
+        encoder
+            .write_image(self.inner.as_raw(), w, h, ::image::ExtendedColorType::Rgb8)
             .map_err(|e| RenderError::Encode {
                 message: e.to_string(),
-            })?;
-        Ok(out)
+            })
     }
 }

@@ -22,9 +22,11 @@ FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-
          "--disable-background-networking", "--disable-component-update", "--disable-sync",
          "--window-size=1280,900"]
 
+# Resolves with the time at which every image of the page has loaded (or failed).
 IMAGES = ("const done = arguments[0];"
-          "Promise.all([...document.images].map((i) => i.decode().catch(() => {})))"
-          ".then(() => done(performance.now()));")
+          "const poll = () => [...document.images].every((i) => i.complete)"
+          " ? done(performance.now()) : setTimeout(poll, 5);"
+          "poll();")
 
 
 def memory(pid):

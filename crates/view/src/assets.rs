@@ -70,12 +70,18 @@ pub(crate) const ASSETS: &[Asset] = &[
     ),
 ];
 
-/// The index page.
-pub(crate) const INDEX_HTML: &[u8] =
-    include_bytes!(concat!(env!("CARGO_MANIFEST_DIR"), "/web/index.html"));
-/// The row page.
-pub(crate) const ROW_HTML: &[u8] =
-    include_bytes!(concat!(env!("CARGO_MANIFEST_DIR"), "/web/row.html"));
+/// The index page: the shared head, then its body.
+pub(crate) const INDEX_HTML: &[u8] = concat!(
+    include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/web/head.html")),
+    include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/web/index.html"))
+)
+.as_bytes();
+/// The row page: the shared head, then its body.
+pub(crate) const ROW_HTML: &[u8] = concat!(
+    include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/web/head.html")),
+    include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/web/row.html"))
+)
+.as_bytes();
 
 /// The embedded file at `/assets/NAME`.
 pub(crate) fn find(name: &str) -> Option<&'static Asset> {

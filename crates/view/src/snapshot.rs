@@ -58,6 +58,15 @@ pub(crate) struct Snapshot {
     pub(crate) summary_json: std::sync::OnceLock<Arc<Vec<u8>>>,
 }
 
+/// The `image` of every object in the JSON list `list` (none when it is not a list).
+fn images_of(list: &Value) -> HashSet<Box<str>> {
+    let items = list.as_array().map_or(&[][..], Vec::as_slice);
+    items
+        .iter()
+        .filter_map(|w| w["image"].as_str().map(Box::from))
+        .collect()
+}
+
 /// The names in `dir` (a folder of the run), for cheap existence checks.
 fn names_in(dir: &Path) -> HashSet<String> {
     fs::read_dir(dir)
@@ -97,12 +106,7 @@ impl Snapshot {
             .ok()
             .and_then(|b| serde_json::from_slice(&b).ok())
             .unwrap_or(Value::Null);
-        let warned = summary["warnings"]
-            .as_array()
-            .into_iter()
-            .flatten()
-            .filter_map(|w| w["image"].as_str().map(Box::from))
-            .collect();
+        let warned = images_of(&summary["warnings"]);
         let meshes = per_row_files(dir, MESHES_DIR, &table.stems, &["glb", "ply", "obj"]);
         let overlays = per_row_files(dir, OVERLAYS_DIR, &table.stems, &["jpg", "jpeg", "png"]);
         let textures = per_row_files(dir, "textures", &table.stems, &["png", "jpg", "jpeg"]);
@@ -194,12 +198,7 @@ fn find_evaluation(out: &Path, gen_dir: &Path) -> Evaluation {
                 lolo.insert(image.into(), e.iter().sum::<f64>() / e.len() as f64);
             }
         }
-        let flagged = report["flags"]
-            .as_array()
-            .into_iter()
-            .flatten()
-            .filter_map(|f| f["image"].as_str().map(Box::from))
-            .collect();
+        let flagged = images_of(&report["flags"]);
         let file = path
             .strip_prefix(out)
             .ok()

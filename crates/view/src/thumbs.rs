@@ -107,10 +107,7 @@ mod tests {
         let (l, r) = (back.pixel(40, 90).0, back.pixel(320, 90).0);
         for (got, want) in [(l, [10, 20, 250]), (r, [200, 30, 40])] {
             for c in 0..3 {
-                assert!(
-                    (got[c] as i32 - want[c]).abs() <= 12,
-                    "{got:?} vs {want:?}"
-                );
+                assert!((got[c] as i32 - want[c]).abs() <= 12, "{got:?} vs {want:?}");
             }
         }
         let cache = Thumbs::new(t.len() * 2 + 10);

@@ -89,7 +89,7 @@ function page(n) {
 
 function card(row) {
   const thumb = el('div', { class: 'thumb' });
-  if (row.thumb) thumb.append(el('img', { src: row.thumb, alt: row.image, loading: 'lazy' }));
+  if (row.thumb) thumb.append(el('img', { src: row.thumb, alt: row.image }));
   else thumb.append(row.status === 'ok' ? 'no overlay' : 'failed');
   const st = statusOf(row);
   return el('a', { class: 'card', href: rowHref(row.image, order), title: row.image },

@@ -7,29 +7,16 @@ use std::io::{BufRead, BufReader, Read, Write};
 use std::net::{SocketAddr, TcpStream};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Duration;
 
 pub const XTASK: &str = env!("CARGO_BIN_EXE_xtask");
 
-/// A fresh folder under the system temp dir, removed when dropped.
-pub struct Tmp(pub PathBuf);
-
-impl Tmp {
-    pub fn new(tag: &str) -> Tmp {
-        static COUNT: AtomicUsize = AtomicUsize::new(0);
-        let n = COUNT.fetch_add(1, Ordering::Relaxed);
-        let p = std::env::temp_dir().join(format!("cafm-view-{tag}-{}-{n}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&p);
-        std::fs::create_dir_all(&p).unwrap();
-        Tmp(p)
-    }
-}
-
-impl Drop for Tmp {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
+/// A fresh folder, removed when dropped.
+pub fn tmp() -> tempfile::TempDir {
+    tempfile::Builder::new()
+        .prefix("cafm-view-")
+        .tempdir()
+        .unwrap()
 }
 
 /// A child process killed and reaped when dropped.
