@@ -352,3 +352,7 @@ def read_landmarks(
 
 def write_mesh(path: _Path, vertices: _Floats, triangles: npt.ArrayLike) -> None:
     """Writes a mesh (.obj, .ply binary, .glb by extension), atomically."""
+
+
+def view(out: _Path, *, host: str = "127.0.0.1", port: int = 0) -> str:
+    """Serves the fitted run in ``out`` to the browser on a background thread; returns its URL."""

@@ -17,7 +17,8 @@ trap 'rm -rf "$venv"' EXIT
 python3 -m venv "$venv"
 py="$venv/bin/python"
 echo "== python: fresh venv $venv ($("$py" --version))"
-"$py" -m pip install --quiet --disable-pip-version-check maturin pytest numpy
+# selenium drives Chromium in the viewer's browser test (test_view_browser.py).
+"$py" -m pip install --quiet --disable-pip-version-check maturin pytest numpy selenium
 
 echo "== python: pip install ./crates/python (maturin, release, abi3)"
 start=$SECONDS

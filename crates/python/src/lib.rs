@@ -18,6 +18,7 @@ mod options;
 mod points;
 mod posterior;
 mod prepared;
+mod view;
 mod workers;
 
 use pyo3::prelude::*;
@@ -36,6 +37,7 @@ fn cafm_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(dataset::fit_dataset, m)?)?;
     m.add_function(wrap_pyfunction!(dataset::read_landmarks, m)?)?;
     m.add_function(wrap_pyfunction!(dataset::write_mesh, m)?)?;
+    view::register(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }
