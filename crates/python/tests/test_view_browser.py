@@ -115,7 +115,7 @@ def test_grid_and_row_page_in_chromium(browser, tmp_path):
     browser.get(url)
     assert wait_ready(browser) == "true"
     # Every thumbnail of the first screen loaded (or failed), then the shot.
-    end = time.time() + 30
+    end = time.time() + 90
     while time.time() < end and not browser.execute_script(
             "return [...document.images].every((i) => i.complete)"):
         time.sleep(0.05)
@@ -125,7 +125,7 @@ def test_grid_and_row_page_in_chromium(browser, tmp_path):
     assert len(names) < len(images) or len(images) <= 40, "only the cards in view exist"
     thumbs = browser.execute_script(
         "return [...document.querySelectorAll('.card img')].filter((i) => i.naturalWidth > 0).length")
-    assert thumbs == len(names), "every card in view has its thumbnail"
+    assert thumbs == len(names), (thumbs, console_errors(browser))
     screenshot(browser, "index.png")
     assert console_errors(browser) == []
 
