@@ -103,6 +103,13 @@ return {drawn: drawn, total: d.length / 4, colours: colours.size};
 """
 
 
+def card_names(browser):
+    """The names on the grid's cards, read in one script: the grid re-renders as it filters,
+    so element handles found in one call may be gone by the next."""
+    return browser.execute_script(
+        "return [...document.querySelectorAll('.card .name')].map((e) => e.textContent.trim())")
+
+
 def test_grid_and_row_page_in_chromium(browser, tmp_path):
     out = tmp_path / "run"
     cafm.fit_dataset(str(DEMO_MODEL), str(DEMO_LANDMARKS), str(out),
@@ -119,7 +126,7 @@ def test_grid_and_row_page_in_chromium(browser, tmp_path):
     while time.time() < end and not browser.execute_script(
             "return [...document.images].every((i) => i.complete)"):
         time.sleep(0.05)
-    names = [e.text for e in browser.find_elements("css selector", ".card .name")]
+    names = card_names(browser)
     assert names, "the grid shows cards"
     assert names == images[:len(names)], "the grid names the rows, in RMSE order"
     assert len(names) < len(images) or len(images) <= 40, "only the cards in view exist"
@@ -134,7 +141,7 @@ def test_grid_and_row_page_in_chromium(browser, tmp_path):
     box.send_keys(images[3])
     end = time.time() + 20
     while time.time() < end:
-        shown = [e.text for e in browser.find_elements("css selector", ".card .name")]
+        shown = card_names(browser)
         if shown == [images[3]]:
             break
         time.sleep(0.05)
