@@ -14,11 +14,11 @@ use anyhow::Context;
 use cafm::atomic::Inputs;
 use cafm::dataset::{InputFormat, LandmarkInput, LandmarkReader};
 use cafm::eval::{
-    CalibrateOptions, EvalOptions, EvalReport, Normaliser, Sample, calibrate, cross_validate,
-    evaluate, read_samples, scheme_json,
+    CalibrateOptions, EvalOptions, EvalReport, Normaliser, Sample, calibrate, check_swaps,
+    cross_validate, evaluate, evaluate_samples, read_samples, scheme_json, swaps_csv,
 };
 use cafm::fit::{FitOptions, Method};
-use cafm::model::{LandmarkNoise, LandmarkScheme, MorphableModel};
+use cafm::model::{LandmarkNoise, LandmarkScheme, MorphableModel, Symmetry};
 
 /// What both commands read: model, landmarks, scheme, fit options.
 #[derive(clap::Args)]
@@ -61,6 +61,8 @@ struct Loaded {
     model: MorphableModel,
     scheme: LandmarkScheme,
     noise: Option<LandmarkNoise>,
+    /// The scheme's symmetric pairs: a file's `pairs`, or a built-in scheme's own.
+    symmetry: Option<Symmetry>,
     fit: FitOptions,
     normaliser: Normaliser,
 }
@@ -109,6 +111,7 @@ fn load(input: &Input) -> anyhow::Result<(Loaded, LandmarkReader)> {
         Some(f) => f,
         None => landmarks.detect().map_err(dataset_error)?,
     };
+    let mut symmetry = None;
     let (scheme, noise) = match input.scheme.as_deref().or(format.default_scheme()) {
         Some(name) if !name.ends_with(".json") && !name.ends_with(".toml") => {
             let builtin = LandmarkScheme::builtin_with_noise(name);
@@ -134,7 +137,11 @@ fn load(input: &Input) -> anyhow::Result<(Loaded, LandmarkReader)> {
                 }
             }
         }
-        Some(file) => LandmarkScheme::read_with_noise(Path::new(file), model.vertex_count())?,
+        Some(file) => {
+            let read = LandmarkScheme::read_full(Path::new(file), model.vertex_count())?;
+            symmetry = read.symmetry;
+            (read.scheme, read.noise)
+        }
         None => (
             landmarks
                 .scheme_from_header(model.schemes())
@@ -152,10 +159,12 @@ fn load(input: &Input) -> anyhow::Result<(Loaded, LandmarkReader)> {
     let rows = landmarks
         .reader(format, &scheme, input.image_height)
         .map_err(dataset_error)?;
+    let symmetry = symmetry.or_else(|| Symmetry::builtin(&scheme));
     let loaded = Loaded {
         model,
         scheme,
         noise,
+        symmetry,
         fit,
         normaliser,
     };
@@ -197,6 +206,11 @@ pub struct EvaluateArgs {
     /// Where the flags go, as CSV (image,landmark,error,predicted_x,predicted_y).
     #[arg(long, default_value = "flags.csv", value_name = "FILE|-")]
     flag_out: PathBuf,
+    /// With --flag and a scheme with symmetric pairs: where the rows far better with a
+    /// label swap (eyes, ears, mirror) go, as CSV (image,line,swap,objective,
+    /// swapped_objective,rmse,swapped_rmse) [default: swaps.csv beside --flag-out].
+    #[arg(long, value_name = "FILE")]
+    swap_out: Option<PathBuf>,
 }
 
 /// Runs `evaluate`.
@@ -215,9 +229,15 @@ pub fn run_evaluate(args: EvaluateArgs) -> anyhow::Result<ExitCode> {
     if let Some(k) = args.flag {
         anyhow::ensure!(k.is_finite() && k > 0.0, "--flag must be > 0, got {k}");
     }
+    let swap_out = args.flag.map(|_| match &args.swap_out {
+        Some(p) => p.clone(),
+        None if args.flag_out == Path::new("-") => PathBuf::from("swaps.csv"),
+        None => args.flag_out.with_file_name("swaps.csv"),
+    });
     args.input.check_outputs(&[
         ("--json", args.json.as_deref()),
         ("--flag-out", args.flag.map(|_| args.flag_out.as_path())),
+        ("--swap-out", swap_out.as_deref()),
     ])?;
     let (l, reader) = load(&args.input)?;
     let opts = EvalOptions {
@@ -227,7 +247,16 @@ pub fn run_evaluate(args: EvaluateArgs) -> anyhow::Result<ExitCode> {
         threads: args.input.threads,
     };
     let start = Instant::now();
-    let report = evaluate(&l.model, &l.scheme, reader, &opts)?;
+    // The swap check needs the rows again: with --flag they are read into memory once.
+    let (report, swaps) = match (args.flag, &l.symmetry) {
+        (Some(_), Some(symmetry)) => {
+            let samples = read_samples(reader)?;
+            let report = evaluate_samples(&l.model, &l.scheme, &samples, &opts)?;
+            let swaps = check_swaps(&l.model, &l.scheme, symmetry, &samples, &opts)?;
+            (report, Some(swaps))
+        }
+        _ => (evaluate(&l.model, &l.scheme, reader, &opts)?, None),
+    };
     let wall = start.elapsed().as_secs_f64();
     let flags = args.flag.map(|k| report.flagged(k));
     // Everything is computed before anything is written.
@@ -251,6 +280,20 @@ pub fn run_evaluate(args: EvaluateArgs) -> anyhow::Result<ExitCode> {
             "{} annotations above {k} × their landmark's median → {}",
             flags.len(),
             args.flag_out.display()
+        )?;
+    }
+    if let (Some(swaps), Some(path)) = (&swaps, &swap_out) {
+        write_out(path, &swaps_csv(swaps))?;
+        let named: Vec<String> = swaps
+            .iter()
+            .map(|s| format!("{} ({})", s.image, s.swap))
+            .collect();
+        errln!(
+            "{} rows far better with a label swap{}{} → {}",
+            swaps.len(),
+            if named.is_empty() { "" } else { ": " },
+            named.join(", "),
+            path.display()
         )?;
     }
     let skipped = report.per_row.iter().filter(|r| r.reason.is_some()).count();

@@ -37,6 +37,7 @@ mod calibrate;
 mod error;
 mod lolo;
 mod surface;
+mod swaps;
 
 pub use calibrate::{
     CalibrateOptions, Calibration, CrossValidation, DEFAULT_MAX_MOVE_SPACINGS,
@@ -48,3 +49,4 @@ pub use lolo::{
     evaluate_samples, read_samples,
 };
 pub use surface::{mirror_map, vertex_spacing};
+pub use swaps::{SwapFlag, check_swaps, swaps_csv};

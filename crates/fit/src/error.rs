@@ -95,6 +95,18 @@ pub enum FitError {
         /// Why.
         reason: GroupFailure,
     },
+    /// [`crate::Fitter::estimate_noise`]: the rows leave too few residual degrees of
+    /// freedom (what the pose and shape do not absorb) to estimate the noise from.
+    #[error(
+        "too few residuals to estimate the landmark noise: {dof:.1} degrees of freedom, at \
+         least {needed} needed (more rows or more landmarks per row)"
+    )]
+    TooFewResiduals {
+        /// Residual degrees of freedom of the rows given.
+        dof: f64,
+        /// Needed ([`crate::MIN_NOISE_DOF`]).
+        needed: f64,
+    },
     /// The model or scheme is unusable.
     #[error(transparent)]
     Model(#[from] ModelError),

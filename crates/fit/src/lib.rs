@@ -116,7 +116,9 @@ mod posterior;
 mod problem;
 mod result;
 mod robust;
+mod scale;
 mod solver;
+mod swap;
 mod uncertainty;
 
 pub use dispatch::InstructionSet;
@@ -131,4 +133,6 @@ pub use options::{
 };
 pub use posterior::{CameraSd, Covariance, LandmarkNoise, NoiseSource, Posterior};
 pub use result::{Convergence, FitResult};
+pub use scale::{MIN_NOISE_DOF, NoiseEstimate};
+pub use swap::{SWAP_RATIO, SwapCheck, SwapFit};
 pub use uncertainty::GroupPosterior;

@@ -73,7 +73,10 @@ pub struct FitResult {
     pub residuals: Vec<Option<[f64; 2]>>,
     /// Root mean square landmark distance over the present landmarks (pixels).
     pub rmse: f64,
-    /// The objective L(p) of eq. 8 at the result.
+    /// The objective L(p) of eq. 8 at the result: the *squared* data term
+    /// `Σ wᵢeᵢ² + λ Σ (αⱼ/σⱼ)²`, whatever the loss. For a robust loss this is not what was
+    /// minimised (that is [`FitResult::loss_objective`]); it is the value to compare with
+    /// plain fits.
     pub objective: f64,
     /// The λ of eq. 8 the fit used (the options' or the model's own).
     pub lambda: f64,
@@ -87,8 +90,10 @@ pub struct FitResult {
     /// distance e (1 for the squared loss; near 0 for points the fit distrusted; None for
     /// missing landmarks). The fit's effective weight is this times the landmark weight.
     pub robust_weights: Vec<Option<f64>>,
-    /// The objective actually minimised: `Σ wᵢ·ρ(eᵢ) + λ Σ (αⱼ/σⱼ)²` (equal to
-    /// `objective` for the squared loss).
+    /// The objective actually minimised: `Σ wᵢ·ρ(eᵢ) + λ Σ (αⱼ/σⱼ)²` with ρ the options'
+    /// [`crate::Loss`] of each landmark's residual distance eᵢ (equal to
+    /// [`FitResult::objective`] for the squared loss, ρ(e) = e²). Robust fits are compared
+    /// with each other on this value.
     pub loss_objective: f64,
 }
 

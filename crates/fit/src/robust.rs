@@ -141,8 +141,6 @@ pub(crate) fn fit(
         options.relative_tolerance,
         options.gradient_tolerance,
     );
-    let plain_coef = b.coef.clone();
-    let base = p.w.clone();
     let mut iterations = plain.iterations;
     let mut cands: Vec<(Pose, Vec<f64>)> = Vec::with_capacity(2 + im.idx.len());
     let mut a = Vec::new();
@@ -155,25 +153,21 @@ pub(crate) fn fit(
     // Huber never lets a point go (its influence stays linear), so the basin the
     // leave-one-out starts escape is Cauchy's: for Huber they tripled the cost and moved the
     // λ = 50 error only from 2.96× to 2.85× the uncorrupted plain fit's.
-    let left_out = if matches!(loss, Loss::Cauchy { .. }) {
-        p.n
-    } else {
-        0
-    };
-    for i in 0..left_out {
-        if base[i] == 0.0 {
-            continue;
+    if matches!(loss, Loss::Cauchy { .. }) {
+        let mut left = weights.to_vec();
+        for i in 0..weights.len() {
+            if weights[i] == 0.0 || points[i].is_none() {
+                continue;
+            }
+            left[i] = 0.0;
+            let fresh = fresh_fit(md, p, b, points, &left, lambda, options);
+            left[i] = weights[i];
+            if let Some(o) = fresh {
+                iterations += o.iterations;
+                p.alpha(md, &b.coef, &mut a);
+                cands.push((o.pose, a.clone()));
+            }
         }
-        p.w.copy_from_slice(&base);
-        p.w[i] *= 1e-6;
-        for (sw, w) in p.sw.iter_mut().zip(&p.w) {
-            *sw = w.sqrt();
-        }
-        b.coef.copy_from_slice(&plain_coef);
-        let o = solver::newton(p, b, &plain, true, mi, rel, grad);
-        iterations += o.iterations;
-        p.alpha(md, &b.coef, &mut a);
-        cands.push((o.pose, a.clone()));
     }
     let mut ranked: Vec<(f64, Pose, Vec<f64>)> = cands
         .into_iter()
@@ -193,6 +187,47 @@ pub(crate) fn fit(
     *alpha = a;
     o.iterations = iterations;
     o
+}
+
+/// A fresh `Exact` fit of `points` with `weights` (one landmark's weight 0): Algorithm 1's
+/// first [`FitOptions::start_iterations`] iterates on the remaining points, then
+/// `Exact`'s Newton steps, exactly as a plain fit of those points would run (coefficients
+/// left in `b.coef`). None when Algorithm 1 fails on them (fewer than four usable points,
+/// a degenerate configuration): that candidate is then skipped.
+fn fresh_fit(
+    md: &ModelData,
+    p: &mut Problem,
+    b: &mut Bufs,
+    points: &[Option<[f64; 2]>],
+    weights: &[f64],
+    lambda: f64,
+    options: &FitOptions,
+) -> Option<Outcome> {
+    let usable = points
+        .iter()
+        .zip(weights)
+        .filter(|(u, w)| u.is_some() && **w > 0.0)
+        .count();
+    if usable < cafm_affine::MIN_POINTS {
+        return None;
+    }
+    p.setup(md, points, weights, lambda, None);
+    b.resize(p);
+    let a1 = options.start_iterations;
+    let (last, best) = solver::paper(p, b, a1, options.relative_tolerance).ok()?;
+    let held = best.iterations == a1 && last.iterations == a1;
+    b.coef.copy_from_slice(&b.coefb);
+    let mut o = solver::newton(
+        p,
+        b,
+        &best,
+        !held,
+        options.max_refinement_iterations,
+        options.relative_tolerance,
+        options.gradient_tolerance,
+    );
+    o.iterations += best.iterations;
+    Some(o)
 }
 
 /// `(φ'(s), φ''(s))` of `φ(s) = ρ(√s)`.

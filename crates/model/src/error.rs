@@ -401,4 +401,33 @@ pub enum SchemeProblem {
         /// Its σ.
         sigma: f64,
     },
+    /// A symmetric pair (`pairs` of a scheme file) names a landmark the scheme lacks.
+    #[error("pair {pair} ({part}): no landmark named {name:?}")]
+    PairName {
+        /// Index of the pair in `pairs`.
+        pair: usize,
+        /// The pair's part.
+        part: String,
+        /// The name given.
+        name: String,
+    },
+    /// A landmark is in two symmetric pairs, or paired with itself.
+    #[error("pair {pair} ({part}): landmark {name:?} is already paired")]
+    PairRepeats {
+        /// Index of the pair in `pairs`.
+        pair: usize,
+        /// The pair's part.
+        part: String,
+        /// The landmark paired twice.
+        name: String,
+    },
+    /// A symmetric pair's part name is empty or `mirror` (the name of every part swapped
+    /// at once).
+    #[error("pair {pair}: part name {part:?} is empty or reserved")]
+    PairPart {
+        /// Index of the pair in `pairs`.
+        pair: usize,
+        /// The part name given.
+        part: String,
+    },
 }

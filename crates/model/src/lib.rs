@@ -33,4 +33,7 @@ pub use file::{MODEL_FILE_MAGIC, MODEL_FILE_VERSION};
 pub use model::{LandmarkBasis, MorphableModel, Provenance, Shape, SigmaMeaning};
 pub use release::{CAFM_RELEASE_FILES, CAFM_VERTEX_COUNT};
 pub use sample::{CAFM_PLAUSIBLE_SPREAD, Spread};
-pub use scheme::{BUILTIN_SCHEMES, Landmark, LandmarkNoise, LandmarkScheme, WEIGHT_SUM_TOLERANCE};
+pub use scheme::{
+    BUILTIN_SCHEMES, Landmark, LandmarkNoise, LandmarkScheme, MIRROR, SchemeFile, SymmetricPart,
+    Symmetry, WEIGHT_SUM_TOLERANCE,
+};

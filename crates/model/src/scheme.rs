@@ -68,6 +68,18 @@ struct RawScheme {
     #[serde(default)]
     #[allow(dead_code, reason = "parsed only to accept and skip the record")]
     calibration: Option<serde::de::IgnoredAny>,
+    /// Left–right mirror pairs ([`Symmetry`]).
+    #[serde(default)]
+    pairs: Option<Vec<RawPair>>,
+}
+
+/// One `pairs` entry of a scheme file: two landmark names and the part they belong to.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawPair {
+    part: String,
+    left: String,
+    right: String,
 }
 
 #[derive(Deserialize)]
@@ -237,27 +249,8 @@ impl LandmarkScheme {
         path: &Path,
         vertex_count: usize,
     ) -> Result<(Self, Option<LandmarkNoise>), ModelError> {
-        let text = std::fs::read_to_string(path).map_err(|e| ModelError::io(path, e))?;
-        let ext = path
-            .extension()
-            .and_then(|e| e.to_str())
-            .map(str::to_ascii_lowercase);
-        let stem = path
-            .file_stem()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_default();
-        let parse = |message: String| SchemeProblem::Parse { message };
-        let raw: RawScheme = match ext.as_deref() {
-            Some("json") => serde_json::from_str(&text).map_err(|e| parse(e.to_string())),
-            Some("toml") => toml::from_str(&text).map_err(|e| parse(e.to_string())),
-            _ => Err(SchemeProblem::Extension),
-        }
-        .map_err(|problem| ModelError::Scheme {
-            scheme: stem,
-            path: Some(path.to_path_buf()),
-            problem,
-        })?;
-        Self::from_raw(raw, vertex_count, Some(path))
+        let file = Self::read_full(path, vertex_count)?;
+        Ok((file.scheme, file.noise))
     }
 
     /// Parses a scheme from JSON text (the file format) and validates it for `vertex_count`.
@@ -271,8 +264,8 @@ impl LandmarkScheme {
         text: &str,
         vertex_count: usize,
     ) -> Result<(Self, Option<LandmarkNoise>), ModelError> {
-        let raw: RawScheme = serde_json::from_str(text).map_err(|e| parse_error(&e))?;
-        Self::from_raw(raw, vertex_count, None)
+        let file = Self::from_json_str_full(text, vertex_count)?;
+        Ok((file.scheme, file.noise))
     }
 
     /// Parses a scheme from TOML text (the file format) and validates it for `vertex_count`.
@@ -327,6 +320,49 @@ impl LandmarkScheme {
         vertex_count: usize,
         path: Option<&Path>,
     ) -> Result<(Self, Option<LandmarkNoise>), ModelError> {
+        let file = Self::from_raw_full(raw, vertex_count, path)?;
+        Ok((file.scheme, file.noise))
+    }
+
+    /// Reads a scheme file with everything it gives: the scheme, its per-landmark noise
+    /// and its symmetric pairs (the file's `pairs`, each `{ "part": …, "left": …,
+    /// "right": … }` by landmark name; see [`Symmetry`]). A file without `pairs` reads as
+    /// before, with `symmetry` None.
+    pub fn read_full(path: &Path, vertex_count: usize) -> Result<SchemeFile, ModelError> {
+        let text = std::fs::read_to_string(path).map_err(|e| ModelError::io(path, e))?;
+        let ext = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase);
+        let stem = path
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let parse = |message: String| SchemeProblem::Parse { message };
+        let raw: RawScheme = match ext.as_deref() {
+            Some("json") => serde_json::from_str(&text).map_err(|e| parse(e.to_string())),
+            Some("toml") => toml::from_str(&text).map_err(|e| parse(e.to_string())),
+            _ => Err(SchemeProblem::Extension),
+        }
+        .map_err(|problem| ModelError::Scheme {
+            scheme: stem,
+            path: Some(path.to_path_buf()),
+            problem,
+        })?;
+        Self::from_raw_full(raw, vertex_count, Some(path))
+    }
+
+    /// [`LandmarkScheme::read_full`] of JSON text.
+    pub fn from_json_str_full(text: &str, vertex_count: usize) -> Result<SchemeFile, ModelError> {
+        let raw: RawScheme = serde_json::from_str(text).map_err(|e| parse_error(&e))?;
+        Self::from_raw_full(raw, vertex_count, None)
+    }
+
+    fn from_raw_full(
+        raw: RawScheme,
+        vertex_count: usize,
+        path: Option<&Path>,
+    ) -> Result<SchemeFile, ModelError> {
         let err = |problem: SchemeProblem| ModelError::Scheme {
             scheme: raw.name.clone(),
             path: path.map(Path::to_path_buf),
@@ -394,7 +430,21 @@ impl LandmarkScheme {
         if let Some(n) = &noise {
             n.validate(&scheme).map_err(relocate)?;
         }
-        Ok((scheme, noise))
+        let symmetry = match &raw.pairs {
+            Some(pairs) => {
+                let named: Vec<(&str, &str, &str)> = pairs
+                    .iter()
+                    .map(|p| (p.part.as_str(), p.left.as_str(), p.right.as_str()))
+                    .collect();
+                Some(Symmetry::from_names(&scheme, &named).map_err(relocate)?)
+            }
+            None => None,
+        };
+        Ok(SchemeFile {
+            scheme,
+            noise,
+            symmetry,
+        })
     }
 
     /// Checks names are unique and non-empty, weights finite, non-negative and summing to 1
@@ -491,5 +541,148 @@ fn parse_error(e: &dyn std::fmt::Display) -> ModelError {
         problem: SchemeProblem::Parse {
             message: e.to_string(),
         },
+    }
+}
+
+/// Everything a scheme file gives ([`LandmarkScheme::read_full`]).
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub struct SchemeFile {
+    /// The landmarks.
+    pub scheme: LandmarkScheme,
+    /// Per-landmark noise, when the file gives `noise`.
+    pub noise: Option<LandmarkNoise>,
+    /// The symmetric pairs, when the file gives `pairs`.
+    pub symmetry: Option<Symmetry>,
+}
+
+/// The name of the hypothesis that swaps every pair at once ([`Symmetry::hypotheses`]);
+/// no part may take it.
+pub const MIRROR: &str = "mirror";
+
+/// The landmarks of one part of the face (`eyes`, `ears`) that mirror each other.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct SymmetricPart {
+    /// The part's name.
+    pub name: String,
+    /// `(left, right)` landmark indices: the left–right mirror maps one onto the other.
+    pub pairs: Vec<(usize, usize)>,
+}
+
+/// A scheme's left–right symmetry: which landmarks mirror each other, grouped by part.
+/// A label swap (an annotator exchanging the eyes, the ears, or mirroring the whole face)
+/// is one of [`Symmetry::hypotheses`]. `cafm13`, `cat9` and `cat9-vertex` ship with theirs
+/// ([`Symmetry::builtin`]); a scheme file lists them as
+/// `"pairs": [{ "part": "eyes", "left": "left_eye", "right": "right_eye" }, …]`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Symmetry {
+    /// The parts, in the order first named.
+    pub parts: Vec<SymmetricPart>,
+}
+
+/// The built-in schemes' pairs: (part, left, right) by landmark name.
+const CAFM13_PAIRS: [(&str, &str, &str); 5] = [
+    ("eyes", "left_eye_upper", "right_eye_upper"),
+    ("eyes", "left_eye_lower", "right_eye_lower"),
+    ("ears", "left_ear_outer", "right_ear_outer"),
+    ("ears", "left_ear_tip", "right_ear_tip"),
+    ("ears", "left_ear_inner", "right_ear_inner"),
+];
+/// CAT's ears are listed left to right in the image, so the mirror of `left_ear_1` (the
+/// left ear's outer base) is `right_ear_3` (as the calibrated `cat9` weights are).
+const CAT9_PAIRS: [(&str, &str, &str); 4] = [
+    ("eyes", "left_eye", "right_eye"),
+    ("ears", "left_ear_1", "right_ear_3"),
+    ("ears", "left_ear_2", "right_ear_2"),
+    ("ears", "left_ear_3", "right_ear_1"),
+];
+
+impl Symmetry {
+    /// The pairs of a built-in scheme (by its name: `cafm13`, `cat9`, `cat9-vertex`), when
+    /// `scheme` has the landmark names they need; None for other schemes.
+    pub fn builtin(scheme: &LandmarkScheme) -> Option<Self> {
+        let pairs: &[(&str, &str, &str)] = match scheme.name.as_str() {
+            "cafm13" => &CAFM13_PAIRS,
+            "cat9" | "cat9-vertex" => &CAT9_PAIRS,
+            _ => return None,
+        };
+        Self::from_names(scheme, pairs).ok()
+    }
+
+    /// Pairs `(part, left, right)` by landmark name. Errors: a name the scheme lacks, a
+    /// landmark in two pairs (or paired with itself), an empty part name or [`MIRROR`].
+    pub fn from_names(
+        scheme: &LandmarkScheme,
+        pairs: &[(&str, &str, &str)],
+    ) -> Result<Self, ModelError> {
+        let err = |problem: SchemeProblem| ModelError::Scheme {
+            scheme: scheme.name.clone(),
+            path: None,
+            problem,
+        };
+        let mut seen = HashSet::new();
+        let mut parts: Vec<SymmetricPart> = Vec::new();
+        for (pair, &(part, left, right)) in pairs.iter().enumerate() {
+            if part.trim().is_empty() || part == MIRROR {
+                return Err(err(SchemeProblem::PairPart {
+                    pair,
+                    part: part.to_owned(),
+                }));
+            }
+            let mut index = |name: &str| {
+                let i = scheme.position(name).ok_or_else(|| {
+                    err(SchemeProblem::PairName {
+                        pair,
+                        part: part.to_owned(),
+                        name: name.to_owned(),
+                    })
+                })?;
+                if !seen.insert(i) {
+                    return Err(err(SchemeProblem::PairRepeats {
+                        pair,
+                        part: part.to_owned(),
+                        name: name.to_owned(),
+                    }));
+                }
+                Ok(i)
+            };
+            let (l, r) = (index(left)?, index(right)?);
+            match parts.iter_mut().find(|p| p.name == part) {
+                Some(p) => p.pairs.push((l, r)),
+                None => parts.push(SymmetricPart {
+                    name: part.to_owned(),
+                    pairs: vec![(l, r)],
+                }),
+            }
+        }
+        Ok(Self { parts })
+    }
+
+    /// The label-swap hypotheses for a scheme of `landmarks` landmarks: each part's pairs
+    /// exchanged, then (with more than one part) every pair at once, named [`MIRROR`].
+    /// Each is `(name, π)` with π a permutation: the swapped row's landmark i is the
+    /// observed row's landmark `π[i]`.
+    pub fn hypotheses(&self, landmarks: usize) -> Vec<(String, Vec<usize>)> {
+        let swap = |parts: &[&SymmetricPart]| {
+            let mut pi: Vec<usize> = (0..landmarks).collect();
+            for part in parts {
+                for &(l, r) in &part.pairs {
+                    if l < landmarks && r < landmarks {
+                        pi.swap(l, r);
+                    }
+                }
+            }
+            pi
+        };
+        let mut out: Vec<(String, Vec<usize>)> = self
+            .parts
+            .iter()
+            .map(|p| (p.name.clone(), swap(&[p])))
+            .collect();
+        if self.parts.len() > 1 {
+            let all: Vec<&SymmetricPart> = self.parts.iter().collect();
+            out.push((MIRROR.to_owned(), swap(&all)));
+        }
+        out
     }
 }

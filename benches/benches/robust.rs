@@ -1,0 +1,91 @@
+//! The cost of a robust fit (issue 28's fresh leave-one-out starts) against the plain
+//! `Exact` fit of the same sets, in the same run: Cauchy and Huber at the default 3 px on
+//! the prior sets of λ = 18, 50 and 3000 (13 landmarks, 49 components, α from the prior eq.
+//! 8 implies for λ and 1 px noise), every fifth set with one point moved 30–80 px.
+//!
+//! Uses the released model if `CAFM_MODEL_DIR` is set, else a random model of the same
+//! size. A same-run calibration prints µs per fit and the ratio to the plain `Exact` fit
+//! before criterion runs: `cargo bench -p cafm-benches --bench robust`.
+
+use std::hint::black_box;
+use std::time::{Duration, Instant};
+
+use cafm::fit::{Fitter, Landmarks, Loss};
+use cafm_benches::Setup;
+use cafm_benches::robust::{move_one, options, prior_sets};
+use criterion::{Criterion, Throughput};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+/// Mean µs per call of `f` over `count` inputs, repeated for about `budget`.
+fn time_per(budget: Duration, count: usize, mut f: impl FnMut(usize)) -> f64 {
+    let start = Instant::now();
+    let mut n = 0usize;
+    while start.elapsed() < budget {
+        for i in 0..count {
+            f(i);
+        }
+        n += count;
+    }
+    start.elapsed().as_secs_f64() * 1e6 / n as f64
+}
+
+fn main() {
+    let setup = Setup::from_env().expect("bench model");
+    println!("bench model: {}", setup.describe());
+    let budget = Duration::from_millis(1500);
+    let mut c = Criterion::default()
+        .warm_up_time(Duration::from_millis(500))
+        .measurement_time(Duration::from_secs(2))
+        .configure_from_args();
+    for lambda in [18.0, 50.0, 3000.0] {
+        let fitter = Fitter::new(&setup.model, &setup.scheme, options(lambda, Loss::Squared))
+            .expect("fitter");
+        let mut rng = ChaCha8Rng::seed_from_u64(31);
+        let sets: Vec<Landmarks> = prior_sets(&setup, 200, 30, lambda)
+            .into_iter()
+            .enumerate()
+            .map(|(i, (mut lm, _, _))| {
+                if i % 5 == 0 {
+                    move_one(&mut lm, &mut rng);
+                }
+                lm
+            })
+            .collect();
+        let n = sets.len();
+        let runs = [
+            ("Exact", Loss::Squared),
+            ("Huber", Loss::HUBER),
+            ("Cauchy", Loss::CAUCHY),
+        ];
+        let us: Vec<f64> = runs
+            .iter()
+            .map(|&(_, loss)| {
+                let o = options(lambda, loss);
+                time_per(budget, n, |i| {
+                    black_box(fitter.fit_with(&sets[i], &o).expect("fit"));
+                })
+            })
+            .collect();
+        for ((name, _), t) in runs.iter().zip(&us) {
+            println!(
+                "calibration: λ = {lambda}: {name}: {t:.2} µs/fit ({:.2}× plain Exact)",
+                t / us[0]
+            );
+        }
+        let mut g = c.benchmark_group(format!("robust_lambda_{lambda}"));
+        g.throughput(Throughput::Elements(1));
+        for (name, loss) in runs {
+            let o = options(lambda, loss);
+            let mut i = 0;
+            g.bench_function(name, |b| {
+                b.iter(|| {
+                    i = (i + 1) % n;
+                    fitter.fit_with(black_box(&sets[i]), &o).expect("fit")
+                })
+            });
+        }
+        g.finish();
+    }
+    c.final_summary();
+}
