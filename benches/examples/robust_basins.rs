@@ -45,8 +45,7 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         let (mut nc, mut nk) = (0usize, 0usize);
         let mut uncorrupted = 0.0;
         let mut text = String::new();
-        for (n, (lm, alpha, camera)) in prior_sets(&setup, count, 28, lambda).iter().enumerate()
-        {
+        for (n, (lm, alpha, camera)) in prior_sets(&setup, count, 28, lambda).iter().enumerate() {
             let truth = projected_mesh(&setup.model, alpha, camera);
             let mut row = lm.clone();
             let bad = n % 5 == 0;

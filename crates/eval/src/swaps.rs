@@ -89,8 +89,7 @@ pub fn check_swaps(
 /// (RFC 4180 quoting for names with commas, quotes or line breaks; shortest round-trip
 /// floats).
 pub fn swaps_csv(flags: &[SwapFlag]) -> String {
-    let mut out =
-        String::from("image,line,swap,objective,swapped_objective,rmse,swapped_rmse\n");
+    let mut out = String::from("image,line,swap,objective,swapped_objective,rmse,swapped_rmse\n");
     for f in flags {
         let image = if f.image.contains([',', '"', '\n', '\r']) {
             format!("\"{}\"", f.image.replace('"', "\"\""))

@@ -65,7 +65,10 @@ impl Fitter {
     /// [`MIN_NOISE_DOF`] residual degrees of freedom (a dataset too small to estimate
     /// from); [`OptionProblem::ForeignFit`] for a row whose set or fit does not have this
     /// fitter's landmark and component counts.
-    pub fn estimate_noise(&self, rows: &[(&Landmarks, &FitResult)]) -> Result<NoiseEstimate, FitError> {
+    pub fn estimate_noise(
+        &self,
+        rows: &[(&Landmarks, &FitResult)],
+    ) -> Result<NoiseEstimate, FitError> {
         let md = self.model_data();
         let d = NP + md.k;
         let mut z: Vec<f64> = Vec::new();

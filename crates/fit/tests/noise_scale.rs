@@ -31,7 +31,14 @@ fn dataset(
                     z * s * sigma / lambda.sqrt()
                 })
                 .collect();
-            let lm = observe(model, scheme, &alpha, &random_camera(&mut rng), sigma, &mut rng);
+            let lm = observe(
+                model,
+                scheme,
+                &alpha,
+                &random_camera(&mut rng),
+                sigma,
+                &mut rng,
+            );
             let fit = fitter.fit(&lm).unwrap();
             (lm, fit)
         })
@@ -67,10 +74,7 @@ fn noise_estimate_recovers_known_noise() {
             );
             assert!((est.loss_scale() - 3.0 * est.sigma).abs() < 1e-12);
             assert_eq!(est.rows, 60);
-            let rms = (data
-                .iter()
-                .map(|(_, f)| f.rmse * f.rmse / 2.0)
-                .sum::<f64>()
+            let rms = (data.iter().map(|(_, f)| f.rmse * f.rmse / 2.0).sum::<f64>()
                 / data.len() as f64)
                 .sqrt();
             eprintln!("  plain RMS per coordinate {rms}");

@@ -49,7 +49,14 @@ fn run(
                 z * s / lambda.sqrt()
             })
             .collect();
-        let lm = observe(model, scheme, &alpha, &random_camera(&mut rng), 1.0, &mut rng);
+        let lm = observe(
+            model,
+            scheme,
+            &alpha,
+            &random_camera(&mut rng),
+            1.0,
+            &mut rng,
+        );
         let fit = fitter.fit(&lm).unwrap();
         let check = fitter.check_swaps(&lm, &fit, symmetry, &opts).unwrap();
         assert_eq!(check.hypotheses.len(), 3);
