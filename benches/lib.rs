@@ -101,6 +101,20 @@ impl Setup {
     }
 }
 
+/// Mean µs per call of `f` over `count` inputs, repeated for about `budget` (the benches'
+/// same-run calibration before criterion runs).
+pub fn time_per(budget: std::time::Duration, count: usize, mut f: impl FnMut(usize)) -> f64 {
+    let start = std::time::Instant::now();
+    let mut n = 0usize;
+    while start.elapsed() < budget {
+        for i in 0..count {
+            f(i);
+        }
+        n += count;
+    }
+    start.elapsed().as_secs_f64() * 1e6 / n.max(1) as f64
+}
+
 fn normal(rng: &mut impl Rng) -> f64 {
     StandardNormal.sample(rng)
 }

@@ -8,27 +8,14 @@
 //! before criterion runs: `cargo bench -p cafm-benches --bench robust`.
 
 use std::hint::black_box;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use cafm::fit::{Fitter, Landmarks, Loss};
-use cafm_benches::Setup;
 use cafm_benches::robust::{move_one, options, prior_sets};
+use cafm_benches::{Setup, time_per};
 use criterion::{Criterion, Throughput};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-
-/// Mean µs per call of `f` over `count` inputs, repeated for about `budget`.
-fn time_per(budget: Duration, count: usize, mut f: impl FnMut(usize)) -> f64 {
-    let start = Instant::now();
-    let mut n = 0usize;
-    while start.elapsed() < budget {
-        for i in 0..count {
-            f(i);
-        }
-        n += count;
-    }
-    start.elapsed().as_secs_f64() * 1e6 / n as f64
-}
 
 fn main() {
     let setup = Setup::from_env().expect("bench model");

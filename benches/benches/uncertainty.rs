@@ -8,10 +8,10 @@
 //! before criterion runs: `cargo bench -p cafm-benches --bench uncertainty`.
 
 use std::hint::black_box;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use cafm::fit::{FitOptions, Fitter, LandmarkNoise, Landmarks, Loss};
-use cafm_benches::Setup;
+use cafm_benches::{Setup, time_per};
 use criterion::{Criterion, Throughput};
 
 fn with_loss(loss: Loss) -> FitOptions {
@@ -19,19 +19,6 @@ fn with_loss(loss: Loss) -> FitOptions {
         loss,
         ..FitOptions::default()
     }
-}
-
-/// Mean µs per call of `f` over `count` inputs, repeated for about `budget`.
-fn time_per(budget: Duration, count: usize, mut f: impl FnMut(usize)) -> f64 {
-    let start = Instant::now();
-    let mut n = 0usize;
-    while start.elapsed() < budget {
-        for i in 0..count {
-            f(i);
-        }
-        n += count;
-    }
-    start.elapsed().as_secs_f64() * 1e6 / n as f64
 }
 
 fn main() {

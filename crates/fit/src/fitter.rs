@@ -222,23 +222,7 @@ impl Fitter {
         let (last, best) = solver::paper(p, b, a1, options.relative_tolerance)?;
         let outcome = match options.method {
             Method::Paper => last,
-            Method::Exact => {
-                // The buffers hold the last iterate (its α*, shape and factor) when the
-                // run went the full count and ended on its best.
-                let held = best.iterations == a1 && last.iterations == a1;
-                b.coef.copy_from_slice(&b.coefb);
-                let mut o = solver::newton(
-                    p,
-                    b,
-                    &best,
-                    !held,
-                    options.max_refinement_iterations,
-                    options.relative_tolerance,
-                    options.gradient_tolerance,
-                );
-                o.iterations += best.iterations;
-                o
-            }
+            Method::Exact => solver::exact_after(p, b, (last, best), a1, options),
         };
         let outcome = if options.method == Method::Exact && !options.loss.is_squared() {
             crate::robust::fit(

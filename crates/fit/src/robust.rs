@@ -214,20 +214,8 @@ fn fresh_fit(
     p.setup(md, points, weights, lambda, None);
     b.resize(p);
     let a1 = options.start_iterations;
-    let (last, best) = solver::paper(p, b, a1, options.relative_tolerance).ok()?;
-    let held = best.iterations == a1 && last.iterations == a1;
-    b.coef.copy_from_slice(&b.coefb);
-    let mut o = solver::newton(
-        p,
-        b,
-        &best,
-        !held,
-        options.max_refinement_iterations,
-        options.relative_tolerance,
-        options.gradient_tolerance,
-    );
-    o.iterations += best.iterations;
-    Some(o)
+    let runs = solver::paper(p, b, a1, options.relative_tolerance).ok()?;
+    Some(solver::exact_after(p, b, runs, a1, options))
 }
 
 /// `(φ'(s), φ''(s))` of `φ(s) = ρ(√s)`.

@@ -29,3 +29,29 @@ pub(crate) use exact::newton;
 pub(crate) use outcome::Outcome;
 pub(crate) use paper::paper;
 pub(crate) use shape::Bufs;
+
+/// `Exact` after Algorithm 1's `a1` start iterations ([`paper()`]'s `(last, best)`): Newton
+/// from the best iterate (its coefficients copied from `b.coefb`), reusing the buffers'
+/// shape and factor when the run went the full count and ended on its best. Iterations
+/// count both stages.
+pub(crate) fn exact_after(
+    p: &crate::problem::Problem,
+    b: &mut Bufs,
+    (last, best): (Outcome, Outcome),
+    a1: usize,
+    options: &crate::options::FitOptions,
+) -> Outcome {
+    let held = best.iterations == a1 && last.iterations == a1;
+    b.coef.copy_from_slice(&b.coefb);
+    let mut o = newton(
+        p,
+        b,
+        &best,
+        !held,
+        options.max_refinement_iterations,
+        options.relative_tolerance,
+        options.gradient_tolerance,
+    );
+    o.iterations += best.iterations;
+    o
+}

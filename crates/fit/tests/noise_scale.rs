@@ -7,7 +7,6 @@ use cafm_fit::{FitError, FitOptions, FitResult, Fitter, Landmarks, MIN_NOISE_DOF
 use common::*;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use rand_distr::{Distribution, StandardNormal};
 
 /// `rows` sets with noise `sigma` px, α from the prior eq. 8 implies for that noise and λ
 /// (αⱼ ~ N(0, σⱼ²σ²/λ)), and their plain fits.
@@ -23,14 +22,7 @@ fn dataset(
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     (0..rows)
         .map(|_| {
-            let alpha: Vec<f64> = model
-                .sigma()
-                .iter()
-                .map(|s| {
-                    let z: f64 = StandardNormal.sample(&mut rng);
-                    z * s * sigma / lambda.sqrt()
-                })
-                .collect();
+            let alpha = prior_alpha(model, lambda, sigma, &mut rng);
             let lm = observe(
                 model,
                 scheme,

@@ -8,7 +8,6 @@ use cafm_model::{LandmarkScheme, MIRROR, MorphableModel, Symmetry};
 use common::*;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use rand_distr::{Distribution, StandardNormal};
 
 /// The row with hypothesis `name`'s labels exchanged (what a mistaken annotator writes).
 fn plant(lm: &Landmarks, symmetry: &Symmetry, name: &str) -> Landmarks {
@@ -41,14 +40,7 @@ fn run(
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut counts = [0; 4];
     for _ in 0..rows {
-        let alpha: Vec<f64> = model
-            .sigma()
-            .iter()
-            .map(|s| {
-                let z: f64 = StandardNormal.sample(&mut rng);
-                z * s / lambda.sqrt()
-            })
-            .collect();
+        let alpha = prior_alpha(model, lambda, 1.0, &mut rng);
         let lm = observe(
             model,
             scheme,

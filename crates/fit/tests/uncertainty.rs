@@ -13,7 +13,6 @@ use cafm_model::{LandmarkScheme, MorphableModel};
 use common::*;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use rand_distr::{Distribution, StandardNormal};
 
 fn release(test: &str) -> Option<(MorphableModel, LandmarkScheme)> {
     let dir = cafm_testdata::dir(cafm_testdata::Data::Model, test)?;
@@ -23,18 +22,6 @@ fn release(test: &str) -> Option<(MorphableModel, LandmarkScheme)> {
         .cloned()
         .unwrap_or_else(LandmarkScheme::cafm13);
     Some((model, scheme))
-}
-
-/// α from the prior eq. 8 implies: `αⱼ ~ N(0, σⱼ²·σ_n²/λ)`.
-fn prior_alpha(rng: &mut impl Rng, model: &MorphableModel, noise: f64, lambda: f64) -> Vec<f64> {
-    model
-        .sigma()
-        .iter()
-        .map(|s| {
-            let z: f64 = StandardNormal.sample(rng);
-            z * s * noise / lambda.sqrt()
-        })
-        .collect()
 }
 
 fn camera(rng: &mut impl Rng, max_yaw: f64) -> WeakPerspective {
@@ -225,7 +212,7 @@ fn estimated_noise_has_the_right_degrees_of_freedom() {
     let cases = 400;
     let (mut mean, mut local) = (0.0, 0);
     for _ in 0..cases {
-        let alpha = prior_alpha(&mut rng, &model, noise, lambda);
+        let alpha = prior_alpha(&model, lambda, noise, &mut rng);
         let cam = camera(&mut rng, 45.0);
         let lm = observe(&model, &scheme, &alpha, &cam, noise, &mut rng);
         let (fit, post) = fitter
@@ -318,7 +305,7 @@ fn calibrated_on_release_model() {
     let mut bands: Vec<(Tally, Tally)> = (0..3).map(|_| Default::default()).collect();
     let cases = 1000;
     for _ in 0..cases {
-        let alpha = prior_alpha(&mut rng, &model, noise, lambda);
+        let alpha = prior_alpha(&model, lambda, noise, &mut rng);
         let cam = camera(&mut rng, 60.0);
         let lm = observe(&model, &scheme, &alpha, &cam, noise, &mut rng);
         let (fit, post) = fitter
@@ -427,7 +414,7 @@ fn sigma_grows_away_from_landmarks() {
     let mut count = vec![0usize; nr];
     let cases = 100;
     for _ in 0..cases {
-        let alpha = prior_alpha(&mut rng, &model, noise, lambda);
+        let alpha = prior_alpha(&model, lambda, noise, &mut rng);
         let cam = camera(&mut rng, 60.0);
         let lm = observe(&model, &scheme, &alpha, &cam, noise, &mut rng);
         let (fit, post) = fitter
@@ -521,7 +508,7 @@ fn laplace_under_stress() {
         let mut rng = ChaCha8Rng::seed_from_u64(13);
         let (mut za, mut zv) = (Tally::default(), Tally::default());
         for _ in 0..300 {
-            let alpha = prior_alpha(&mut rng, &model, noise, lambda);
+            let alpha = prior_alpha(&model, lambda, noise, &mut rng);
             let cam = cam_fn(&mut rng);
             let lm = observe(&model, scheme, &alpha, &cam, noise, &mut rng);
             let (fit, post) = fitter

@@ -327,3 +327,22 @@ pub fn predicted_bias(
     }
     g.iter().fold(0.0, |m, v| m.max(v.abs()))
 }
+
+/// α drawn from the prior eq. 8 implies for λ and landmark noise `noise` px:
+/// αⱼ ~ N(0, σⱼ²·noise²/λ).
+#[allow(dead_code, reason = "shared by some of the test files")]
+pub fn prior_alpha(
+    model: &MorphableModel,
+    lambda: f64,
+    noise: f64,
+    rng: &mut impl Rng,
+) -> Vec<f64> {
+    model
+        .sigma()
+        .iter()
+        .map(|s| {
+            let z: f64 = StandardNormal.sample(rng);
+            z * s * noise / lambda.sqrt()
+        })
+        .collect()
+}
