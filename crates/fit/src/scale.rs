@@ -121,7 +121,7 @@ impl Fitter {
         }
         let mid = z.len() / 2;
         let (_, &mut median, _) = z.select_nth_unstable_by(mid, f64::total_cmp);
-        let median = if z.len() % 2 == 0 {
+        let median = if z.len().is_multiple_of(2) {
             let below = z[..mid].iter().fold(f64::NEG_INFINITY, |a, &b| a.max(b));
             0.5 * (median + below)
         } else {

@@ -36,7 +36,7 @@ fn run(
         lambda: Some(lambda),
         ..FitOptions::default()
     };
-    let fitter = Fitter::new(model, scheme, opts.clone()).unwrap();
+    let fitter = Fitter::new(model, scheme, opts).unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut counts = [0; 4];
     for _ in 0..rows {
