@@ -45,8 +45,9 @@
 //! evaluation and scheme calibration), [`learn`] (models from meshes, quality
 //! measures, glTF morph targets), [`atomic`] (the one way cafm writes a file: temporary
 //! file, renamed into place), [`synth`] (procedural heads) and [`demo`] (the project's
-//! own demo model and landmarks, built from those heads); with the feature `render`, `render`
-//! (pictures of models and fits) and fit-dataset's `overlays` output. The everyday types are
+//! own demo model and landmarks, built from those heads), [`uv`] (the model's UV atlas);
+//! with the feature `render`, `render` (pictures of models and fits), `texture` (textures
+//! of fitted heads from photos) and fit-dataset's `overlays` and `texture` outputs. The everyday types are
 //! in [`prelude`] and at the crate root.
 //!
 //! The paper's Algorithm 1 does not minimise its own objective (eq. 8); it is kept as
@@ -68,6 +69,10 @@ pub use cafm_model as model;
 #[cfg(feature = "render")]
 pub use cafm_render as render;
 pub use cafm_synth as synth;
+/// Textures of fitted heads from photos (feature `render`, off by default).
+#[cfg(feature = "render")]
+pub use cafm_texture as texture;
+pub use cafm_uv as uv;
 
 pub use prelude::*;
 

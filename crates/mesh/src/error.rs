@@ -144,6 +144,25 @@ pub enum MeshProblem {
     /// A GLB needs at least one triangle.
     #[error("a GLB needs at least one triangle (glTF accessors cannot be empty)")]
     NoTriangles,
+    /// A per-vertex attribute has not one value per vertex.
+    #[error("{attribute} has {got} values for {vertices} vertices")]
+    AttributeCount {
+        /// The attribute (`TEXCOORD_0`, `NORMAL`).
+        attribute: &'static str,
+        /// Values given.
+        got: usize,
+        /// Vertices of the mesh.
+        vertices: usize,
+    },
+    /// A texture coordinate is not finite.
+    #[error("vertex {vertex} has a texture coordinate that is not finite")]
+    NonFiniteUv {
+        /// The vertex.
+        vertex: usize,
+    },
+    /// The texture given is not PNG bytes.
+    #[error("the texture is not a PNG (no PNG signature)")]
+    NotPng,
     /// A vertex leaves the `f32` range that glTF stores.
     #[error("vertex {vertex} {position:?} is outside the f32 range of glTF")]
     OutsideF32 {

@@ -1,6 +1,7 @@
 //! Triangle-mesh I/O for CAFM: read OBJ, PLY and glTF/GLB (via gltf); write
 //! OBJ, PLY (ASCII and binary little-endian) and binary glTF with normals and optional
-//! morph targets. Every writer to a path writes a temporary file and renames it, so a
+//! morph targets, and textured meshes (GLB with `TEXCOORD_0` and an embedded PNG; OBJ with
+//! `vt`, a `.mtl` and the PNG beside it). Every writer to a path writes a temporary file and renames it, so a
 //! failed or interrupted write never leaves a half-written file.
 //!
 //! OBJ and PLY store positions as shortest round-trip decimal (resp. `double`), so a mesh
@@ -21,10 +22,11 @@ use std::path::Path;
 pub use crate::error::{MeshError, MeshProblem, MorphProblem, SparseIndexProblem};
 pub use crate::format::MeshFormat;
 pub use crate::gltf::{
-    MorphTarget, write_glb, write_glb_colored, write_glb_colored_to, write_glb_to,
-    write_glb_with_morph_targets, write_glb_with_morph_targets_to,
+    GlbTexture, MorphTarget, write_glb, write_glb_colored, write_glb_colored_to,
+    write_glb_textured, write_glb_textured_to, write_glb_to, write_glb_with_morph_targets,
+    write_glb_with_morph_targets_to,
 };
-pub use crate::obj::{write_obj, write_obj_to};
+pub use crate::obj::{write_obj, write_obj_textured, write_obj_to};
 pub use crate::ply::{write_ply, write_ply_colored, write_ply_colored_to, write_ply_to};
 pub use crate::read::read_bytes;
 

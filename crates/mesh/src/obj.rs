@@ -47,6 +47,69 @@ pub fn write_obj_to(w: &mut dyn Write, mesh: &TriMesh) -> Result<(), MeshError> 
     w.flush().map_err(io)
 }
 
+/// Writes a textured mesh as OBJ with its material and texture beside it, each file
+/// atomically: `NAME.png` (the given PNG bytes), `NAME.mtl` (one material, `map_Kd
+/// NAME.png`, white diffuse, no specular) and `NAME.obj` (`mtllib`, `usemtl`, `v`, then
+/// `vt u 1−v` per vertex, OBJ's `v` growing upwards, then `f a/a b/b c/c`). `path` names the
+/// OBJ; the others take its stem. The mesh is the one the texture coordinates belong to
+/// (split at UV seams), so vertex `k` is `v` line `k` and `vt` line `k`.
+pub fn write_obj_textured(
+    path: &Path,
+    mesh: &TriMesh,
+    uv: &[[f32; 2]],
+    png: &[u8],
+) -> Result<(), MeshError> {
+    mesh.validate().map_err(|e| e.at(path))?;
+    if uv.len() != mesh.positions.len() {
+        return Err(
+            MeshError::invalid(crate::error::MeshProblem::AttributeCount {
+                attribute: "vt",
+                got: uv.len(),
+                vertices: mesh.positions.len(),
+            })
+            .at(path),
+        );
+    }
+    if let Some(vertex) = uv.iter().position(|p| !p.iter().all(|c| c.is_finite())) {
+        return Err(MeshError::invalid(crate::error::MeshProblem::NonFiniteUv { vertex }).at(path));
+    }
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "mesh".into());
+    let png_path = path.with_extension("png");
+    let mtl_path = path.with_extension("mtl");
+    write_atomic(&png_path, |w| w.write_all(png).map_err(MeshError::stream))?;
+    write_atomic(&mtl_path, |w| {
+        write!(
+            w,
+            "# cafm material\nnewmtl cafm\nKa 1 1 1\nKd 1 1 1\nKs 0 0 0\nd 1\nillum 1\nmap_Kd {stem}.png\n"
+        )
+        .map_err(MeshError::stream)
+    })?;
+    write_atomic(path, |w| {
+        let io = MeshError::stream;
+        writeln!(
+            w,
+            "# cafm mesh: {} vertices, {} triangles, textured\nmtllib {stem}.mtl\nusemtl cafm",
+            mesh.positions.len(),
+            mesh.triangles.len()
+        )
+        .map_err(io)?;
+        for [x, y, z] in &mesh.positions {
+            writeln!(w, "v {x:?} {y:?} {z:?}").map_err(io)?;
+        }
+        for [u, v] in uv {
+            writeln!(w, "vt {:?} {:?}", f64::from(*u), 1.0 - f64::from(*v)).map_err(io)?;
+        }
+        for t in &mesh.triangles {
+            let [a, b, c] = t.map(|i| u64::from(i) + 1);
+            writeln!(w, "f {a}/{a} {b}/{b} {c}/{c}").map_err(io)?;
+        }
+        w.flush().map_err(io)
+    })
+}
+
 /// Parses OBJ: `v x y z [w]` (extra values such as vertex colours ignored) and
 /// `f v[/vt][/vn] …` with 1-based or negative (relative) indices; polygons are
 /// fan-triangulated. Needs at least one face.

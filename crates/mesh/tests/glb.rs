@@ -6,8 +6,8 @@ use std::path::Path;
 use std::process::Command;
 
 use cafm_mesh::{
-    MorphTarget, TriMesh, vertex_normals, write_glb, write_glb_with_morph_targets,
-    write_glb_with_morph_targets_to,
+    GlbTexture, MorphTarget, TriMesh, vertex_normals, write_glb, write_glb_textured,
+    write_glb_with_morph_targets, write_glb_with_morph_targets_to, write_obj_textured,
 };
 use common::{bounds, cube, glb_json, octahedron, uv_sphere};
 
@@ -175,6 +175,106 @@ fn morph_target_errors() {
     assert!(!path.exists());
 }
 
+/// A small checker texture as PNG bytes, and a sphere's texture coordinates (longitude,
+/// latitude).
+fn texture_and_uv(mesh: &TriMesh) -> (Vec<u8>, Vec<[f32; 2]>) {
+    let mut img = cafm_render::RgbaImage::new(16, 16, [0; 4]).unwrap();
+    for (i, p) in img.pixels_mut().iter_mut().enumerate() {
+        let on = ((i % 16) / 4 + (i / 16) / 4) % 2 == 0;
+        *p = if on {
+            [200, 120, 40, 255]
+        } else {
+            [30, 60, 160, 255]
+        };
+    }
+    let uv = mesh
+        .positions
+        .iter()
+        .map(|p| {
+            let r = norm(*p);
+            let lon = p[2].atan2(p[0]) / std::f64::consts::TAU + 0.5;
+            let lat = (p[1] / r).clamp(-1.0, 1.0).acos() / std::f64::consts::PI;
+            [lon as f32, lat as f32]
+        })
+        .collect();
+    (img.encode_png().unwrap(), uv)
+}
+
+#[test]
+fn textured_glb_carries_texcoords_and_an_embedded_png() {
+    let dir = tempfile::tempdir().unwrap();
+    let mesh = uv_sphere(1.0, 8, 16);
+    let (png, uv) = texture_and_uv(&mesh);
+    let path = dir.path().join("t.glb");
+    let tex = GlbTexture {
+        uv: &uv,
+        png: &png,
+        normals: None,
+    };
+    write_glb_textured(&path, &mesh, &tex).unwrap();
+    let bytes = std::fs::read(&path).unwrap();
+    let json = glb_json(&bytes);
+    let prim = &json["meshes"][0]["primitives"][0];
+    assert!(prim["attributes"]["TEXCOORD_0"].is_number());
+    assert_eq!(prim["material"], 0);
+    assert_eq!(
+        json["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"]["index"],
+        0
+    );
+    assert_eq!(json["images"][0]["mimeType"], "image/png");
+    // The embedded image is our PNG, byte for byte.
+    let view = &json["bufferViews"][json["images"][0]["bufferView"].as_u64().unwrap() as usize];
+    let bin_start = 12 + 8 + u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize + 8;
+    let off = bin_start + view["byteOffset"].as_u64().unwrap() as usize;
+    let len = view["byteLength"].as_u64().unwrap() as usize;
+    assert_eq!(&bytes[off..off + len], &png[..]);
+    // The readers keep reading it: the same triangles and (f32) positions.
+    let back = cafm_mesh::read(&path).unwrap();
+    assert_eq!(back.triangles, mesh.triangles);
+    assert_eq!(back.positions, common::f32_rounded(&mesh).positions);
+    // Bad input is an error, and nothing is written.
+    let bad = dir.path().join("bad.glb");
+    let short = GlbTexture {
+        uv: &uv[1..],
+        png: &png,
+        normals: None,
+    };
+    assert!(write_glb_textured(&bad, &mesh, &short).is_err());
+    let not_png = GlbTexture {
+        uv: &uv,
+        png: b"GIF89a",
+        normals: None,
+    };
+    assert!(write_glb_textured(&bad, &mesh, &not_png).is_err());
+    assert!(!bad.exists());
+}
+
+#[test]
+fn textured_obj_has_vt_a_material_and_the_png_beside_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let mesh = uv_sphere(1.0, 6, 12);
+    let (png, uv) = texture_and_uv(&mesh);
+    let path = dir.path().join("cat.obj");
+    write_obj_textured(&path, &mesh, &uv, &png).unwrap();
+    let text = std::fs::read_to_string(&path).unwrap();
+    assert!(text.contains("mtllib cat.mtl\nusemtl cafm\n"), "{text}");
+    assert_eq!(
+        text.lines().filter(|l| l.starts_with("vt ")).count(),
+        mesh.positions.len()
+    );
+    let first_vt = text.lines().find(|l| l.starts_with("vt ")).unwrap();
+    let v: Vec<f64> = first_vt[3..]
+        .split(' ')
+        .map(|x| x.parse().unwrap())
+        .collect();
+    assert_eq!(v, vec![f64::from(uv[0][0]), 1.0 - f64::from(uv[0][1])]);
+    let mtl = std::fs::read_to_string(dir.path().join("cat.mtl")).unwrap();
+    assert!(mtl.contains("map_Kd cat.png"), "{mtl}");
+    assert_eq!(std::fs::read(dir.path().join("cat.png")).unwrap(), png);
+    // The OBJ reader reads it back bit for bit.
+    assert_eq!(cafm_mesh::read(&path).unwrap(), mesh);
+}
+
 /// Writes the GLBs the validator checks; returns their paths.
 fn validator_inputs(dir: &Path) -> Vec<std::path::PathBuf> {
     let plain = dir.join("plain.glb");
@@ -184,7 +284,17 @@ fn validator_inputs(dir: &Path) -> Vec<std::path::PathBuf> {
     let morph = dir.join("morph.glb");
     let mesh = uv_sphere(2.0, 8, 16);
     write_glb_with_morph_targets(&morph, &mesh, &morph_targets(&mesh), &[0.5, 0.0]).unwrap();
-    vec![plain, cube_path, morph]
+    let textured = dir.join("textured.glb");
+    let mesh = uv_sphere(1.0, 12, 24);
+    let (png, uv) = texture_and_uv(&mesh);
+    let normals = vertex_normals(&mesh);
+    let tex = GlbTexture {
+        uv: &uv,
+        png: &png,
+        normals: Some(&normals),
+    };
+    write_glb_textured(&textured, &mesh, &tex).unwrap();
+    vec![plain, cube_path, morph, textured]
 }
 
 /// Runs the Khronos glTF validator (tests/gltf_validate.mjs) when

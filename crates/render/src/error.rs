@@ -30,6 +30,14 @@ pub enum RenderError {
         /// Its coordinates.
         position: [f64; 3],
     },
+    /// A textured mesh has not one texture coordinate per vertex.
+    #[error("a textured mesh has {uv} texture coordinates for {vertices} vertices")]
+    UvCount {
+        /// Texture coordinates given.
+        uv: usize,
+        /// Vertices of the mesh.
+        vertices: usize,
+    },
     /// A JPEG ends before its end-of-image marker (cut short in transfer, say): the
     /// decoder would fill the missing scan with grey.
     #[error(

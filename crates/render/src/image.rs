@@ -34,7 +34,7 @@ impl Rgb {
 /// Whether an end-of-image marker (FF D9) follows the last start-of-scan marker (FF DA). In
 /// entropy-coded data every FF byte is followed by 00 or a restart marker, so neither marker
 /// occurs inside a scan; a file cut anywhere after its headers has no EOI after its last SOS.
-fn jpeg_is_complete(bytes: &[u8]) -> bool {
+pub(crate) fn jpeg_is_complete(bytes: &[u8]) -> bool {
     let Some(sos) = bytes.windows(2).rposition(|w| w == [0xFF, 0xDA]) else {
         return false;
     };
@@ -47,7 +47,7 @@ pub struct Image {
     inner: RgbImage,
 }
 
-fn check_size(width: u64, height: u64) -> Result<(), RenderError> {
+pub(crate) fn check_size(width: u64, height: u64) -> Result<(), RenderError> {
     if width == 0 || height == 0 || width.saturating_mul(height) > MAX_PIXELS {
         return Err(RenderError::Size {
             width,
@@ -93,6 +93,11 @@ impl Image {
         Ok(Image {
             inner: decoded.into_rgb8(),
         })
+    }
+
+    /// Wraps decoded pixels (already checked against [`MAX_PIXELS`]).
+    pub(crate) fn from_rgb8(inner: RgbImage) -> Image {
+        Image { inner }
     }
 
     /// Width in pixels.

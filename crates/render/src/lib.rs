@@ -11,6 +11,9 @@
 //!   (input points as rings, fitted points as discs, the residual between them as a segment).
 //! - Text: [`draw_text`] and [`draw_caption`] with an embedded DejaVu Sans Mono (its licence
 //!   is `fonts/LICENSE-DejaVu.txt` beside the font).
+//! - Textures: [`RgbaImage`] (bilinear sampling, RGBA PNG) and [`Layer::draw_textured`]
+//!   (per-pixel texture coordinates, bilinear texture sampling); [`Photo::decode`] decodes a
+//!   photo to texture from, saying what it found (greyscale, 16-bit, CMYK, EXIF rotation).
 //! - Views of a model-frame mesh ([`View`], [`Framing`]) and [`render_mesh`] for one picture.
 //!
 //! Screen coordinates are image pixels (x right, y down, origin at the top-left corner of
@@ -36,13 +39,19 @@
 mod draw;
 mod error;
 mod image;
+mod photo;
 mod raster;
+mod rgba;
 mod text;
+mod textured;
 mod view;
 
 pub use crate::draw::{LandmarkStyle, draw_landmarks, fill_disc, line, ring};
 pub use crate::error::RenderError;
 pub use crate::image::{Image, MAX_PIXELS, Rgb};
+pub use crate::photo::{Photo, PhotoNote};
 pub use crate::raster::{Layer, MeshStyle, ScreenMesh, scan_triangle};
+pub use crate::rgba::RgbaImage;
 pub use crate::text::{draw_caption, draw_text, text_width};
+pub use crate::textured::TexturedMesh;
 pub use crate::view::{Framing, View, render_mesh};

@@ -55,10 +55,10 @@ impl Default for MeshStyle {
 /// picture by [`Layer::composite_over`]. Pixels no triangle covered stay transparent.
 #[derive(Debug, Clone)]
 pub struct Layer {
-    width: u32,
-    height: u32,
-    color: Vec<Rgb>,
-    depth: Vec<f64>,
+    pub(crate) width: u32,
+    pub(crate) height: u32,
+    pub(crate) color: Vec<Rgb>,
+    pub(crate) depth: Vec<f64>,
 }
 
 #[derive(Clone, Copy)]
@@ -175,9 +175,35 @@ pub fn scan_triangle(
     -area.signum() as i8
 }
 
+/// Checks a mesh before it is drawn: coordinates finite, indices in range.
+pub(crate) fn check_mesh(mesh: &ScreenMesh<'_>) -> Result<(), RenderError> {
+    let n = mesh.vertices.len();
+    if let Some((vertex, p)) = mesh
+        .vertices
+        .iter()
+        .enumerate()
+        .find(|(_, p)| !p.iter().all(|c| c.is_finite()))
+    {
+        return Err(RenderError::NonFinite {
+            vertex,
+            position: *p,
+        });
+    }
+    for (triangle, t) in mesh.triangles.iter().enumerate() {
+        if let Some(&index) = t.iter().find(|&&i| i as usize >= n) {
+            return Err(RenderError::TriangleIndex {
+                triangle,
+                index,
+                vertices: n,
+            });
+        }
+    }
+    Ok(())
+}
+
 /// +1 for a front face (counter-clockwise as the picture is seen, i.e. a negative [`edge`]
 /// area in y-down pixels), −1 for a back face, 0 when degenerate or far off.
-fn facing(xy: [[f64; 2]; 3]) -> i64 {
+pub(crate) fn facing(xy: [[f64; 2]; 3]) -> i64 {
     match xy.map(snap) {
         [Some(a), Some(b), Some(c)] => -edge(a, b, c.x, c.y).signum(),
         _ => 0,
@@ -186,7 +212,7 @@ fn facing(xy: [[f64; 2]; 3]) -> i64 {
 
 /// Area-weighted vertex normals in the y-up frame `(x, −y_pixel, depth)`, outward for
 /// counter-clockwise triangles.
-fn vertex_normals(mesh: &ScreenMesh<'_>) -> Vec<[f64; 3]> {
+pub(crate) fn vertex_normals(mesh: &ScreenMesh<'_>) -> Vec<[f64; 3]> {
     let up = |i: u32| {
         let v = mesh.vertices[i as usize];
         [v[0], -v[1], v[2]]
@@ -267,27 +293,7 @@ impl Layer {
         mesh: &ScreenMesh<'_>,
         style: &MeshStyle,
     ) -> Result<(), RenderError> {
-        let n = mesh.vertices.len();
-        if let Some((vertex, p)) = mesh
-            .vertices
-            .iter()
-            .enumerate()
-            .find(|(_, p)| !p.iter().all(|c| c.is_finite()))
-        {
-            return Err(RenderError::NonFinite {
-                vertex,
-                position: *p,
-            });
-        }
-        for (triangle, t) in mesh.triangles.iter().enumerate() {
-            if let Some(&index) = t.iter().find(|&&i| i as usize >= n) {
-                return Err(RenderError::TriangleIndex {
-                    triangle,
-                    index,
-                    vertices: n,
-                });
-            }
-        }
+        check_mesh(mesh)?;
         let normals = vertex_normals(mesh);
         let (w, h) = (self.width, self.height);
         let ambient = style.ambient.clamp(0.0, 1.0);

@@ -8,6 +8,7 @@ mod write;
 
 pub(crate) use read::parse_gltf;
 pub use write::{
-    MorphTarget, write_glb, write_glb_colored, write_glb_colored_to, write_glb_to,
-    write_glb_with_morph_targets, write_glb_with_morph_targets_to,
+    GlbTexture, MorphTarget, write_glb, write_glb_colored, write_glb_colored_to,
+    write_glb_textured, write_glb_textured_to, write_glb_to, write_glb_with_morph_targets,
+    write_glb_with_morph_targets_to,
 };

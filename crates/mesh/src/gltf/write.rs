@@ -1,5 +1,5 @@
 //! Writing binary glTF 2.0 (GLB): `f32` positions, unit normals, `u32` indices, and
-//! optional vertex colours or morph targets.
+//! optional vertex colours, morph targets, or texture coordinates and an embedded texture.
 
 use std::io::Write;
 use std::path::Path;
@@ -53,7 +53,7 @@ pub fn write_glb_with_morph_targets(
     targets: &[MorphTarget],
     default_weights: &[f64],
 ) -> Result<(), MeshError> {
-    let glb = encode_glb(mesh, targets, default_weights, None).map_err(|e| e.at(path))?;
+    let glb = encode_glb(mesh, targets, default_weights, None, None).map_err(|e| e.at(path))?;
     write_atomic(path, |w| w.write_all(&glb).map_err(MeshError::stream))
 }
 
@@ -70,7 +70,7 @@ pub fn write_glb_with_morph_targets_to(
     targets: &[MorphTarget],
     default_weights: &[f64],
 ) -> Result<(), MeshError> {
-    let glb = encode_glb(mesh, targets, default_weights, None)?;
+    let glb = encode_glb(mesh, targets, default_weights, None, None)?;
     w.write_all(&glb).map_err(MeshError::stream)?;
     w.flush().map_err(MeshError::stream)
 }
@@ -78,7 +78,7 @@ pub fn write_glb_with_morph_targets_to(
 /// Writes a mesh with one sRGB colour per vertex as GLB atomically (see
 /// [`write_glb_colored_to`]).
 pub fn write_glb_colored(path: &Path, mesh: &TriMesh, colors: &[[u8; 3]]) -> Result<(), MeshError> {
-    let glb = encode_glb(mesh, &[], &[], Some(colors)).map_err(|e| e.at(path))?;
+    let glb = encode_glb(mesh, &[], &[], Some(colors), None).map_err(|e| e.at(path))?;
     write_atomic(path, |w| w.write_all(&glb).map_err(MeshError::stream))
 }
 
@@ -91,9 +91,75 @@ pub fn write_glb_colored_to(
     mesh: &TriMesh,
     colors: &[[u8; 3]],
 ) -> Result<(), MeshError> {
-    let glb = encode_glb(mesh, &[], &[], Some(colors))?;
+    let glb = encode_glb(mesh, &[], &[], Some(colors), None)?;
     w.write_all(&glb).map_err(MeshError::stream)?;
     w.flush().map_err(MeshError::stream)
+}
+
+/// A texture for a GLB: one texture coordinate per vertex and the PNG the material's
+/// `baseColorTexture` embeds.
+#[derive(Debug, Clone, Copy)]
+pub struct GlbTexture<'a> {
+    /// `[u, v]` per vertex, `(0, 0)` the image's top-left corner (glTF's convention).
+    pub uv: &'a [[f32; 2]],
+    /// The PNG bytes.
+    pub png: &'a [u8],
+    /// Unit normals per vertex to store instead of the mesh's own: a mesh split at UV
+    /// seams keeps the normals of the unsplit surface, so seams do not show as creases.
+    pub normals: Option<&'a [[f64; 3]]>,
+}
+
+/// Writes a textured mesh as GLB atomically (see [`write_glb_textured_to`]).
+pub fn write_glb_textured(
+    path: &Path,
+    mesh: &TriMesh,
+    texture: &GlbTexture<'_>,
+) -> Result<(), MeshError> {
+    let glb = encode_glb(mesh, &[], &[], None, Some(texture)).map_err(|e| e.at(path))?;
+    write_atomic(path, |w| w.write_all(&glb).map_err(MeshError::stream))
+}
+
+/// As [`write_glb_to`], with a `TEXCOORD_0` attribute (`f32` VEC2) and one material whose
+/// `pbrMetallicRoughness.baseColorTexture` is the embedded PNG (`image/png` in the binary
+/// chunk; linear filtering with mipmaps, clamped at the edges; metallic 0, roughness 1;
+/// opaque, so the texture's alpha is not drawn). Fails unless there is one texture
+/// coordinate (and normal, when given) per vertex, all finite, and the PNG starts with the
+/// PNG signature.
+pub fn write_glb_textured_to(
+    w: &mut dyn Write,
+    mesh: &TriMesh,
+    texture: &GlbTexture<'_>,
+) -> Result<(), MeshError> {
+    let glb = encode_glb(mesh, &[], &[], None, Some(texture))?;
+    w.write_all(&glb).map_err(MeshError::stream)?;
+    w.flush().map_err(MeshError::stream)
+}
+
+/// Checks a texture against its mesh.
+fn check_texture(mesh: &TriMesh, t: &GlbTexture<'_>) -> Result<(), MeshError> {
+    let n = mesh.positions.len();
+    let count = |got: usize, what: &'static str| {
+        if got == n {
+            Ok(())
+        } else {
+            Err(MeshError::invalid(MeshProblem::AttributeCount {
+                attribute: what,
+                got,
+                vertices: n,
+            }))
+        }
+    };
+    count(t.uv.len(), "TEXCOORD_0")?;
+    if let Some(normals) = t.normals {
+        count(normals.len(), "NORMAL")?;
+    }
+    if let Some(vertex) = t.uv.iter().position(|p| !p.iter().all(|c| c.is_finite())) {
+        return Err(MeshError::invalid(MeshProblem::NonFiniteUv { vertex }));
+    }
+    if !t.png.starts_with(b"\x89PNG\r\n\x1a\n") {
+        return Err(MeshError::invalid(MeshProblem::NotPng));
+    }
+    Ok(())
 }
 
 /// An 8-bit sRGB channel as the linear value glTF's `COLOR_0` holds.
@@ -104,6 +170,16 @@ fn srgb_to_linear(c: u8) -> f32 {
     } else {
         ((c + 0.055) / 1.055).powf(2.4)
     }) as f32
+}
+
+/// A normal as a unit `f32` vector (zero stays zero).
+fn unit_f32(v: [f64; 3]) -> [f32; 3] {
+    let l = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    if l > 0.0 && l.is_finite() {
+        v.map(|x| (x / l) as f32)
+    } else {
+        [0.0; 3]
+    }
 }
 
 /// `v` as `f32`, or `None` when it leaves the `f32` range (finite `f64` only).
@@ -143,8 +219,12 @@ fn encode_glb(
     targets: &[MorphTarget],
     default_weights: &[f64],
     colors: Option<&[[u8; 3]]>,
+    texture: Option<&GlbTexture<'_>>,
 ) -> Result<Vec<u8>, MeshError> {
     mesh.validate()?;
+    if let Some(t) = texture {
+        check_texture(mesh, t)?;
+    }
     if let Some(c) = colors {
         crate::ply::check_colors(mesh, c)?;
     }
@@ -212,10 +292,13 @@ fn encode_glb(
     if let Some(&weight) = default_weights.iter().find(|w| !w.is_finite()) {
         return Err(MeshError::morph(MorphProblem::NonFiniteWeight { weight }));
     }
-    let normals: Vec<[f32; 3]> = vertex_normals(mesh)
-        .into_iter()
-        .map(|v| v.map(|x| x as f32))
-        .collect();
+    let normals: Vec<[f32; 3]> = match texture.and_then(|t| t.normals) {
+        Some(given) => given.iter().map(|v| unit_f32(*v)).collect(),
+        None => vertex_normals(mesh)
+            .into_iter()
+            .map(|v| v.map(|x| x as f32))
+            .collect(),
+    };
 
     // Binary chunk layout: positions | normals | indices | target displacements. Every
     // element is 4 bytes, so every view starts 4-byte aligned as accessors require.
@@ -224,12 +307,16 @@ fn encode_glb(
     let mut views = Vec::new();
     let mut accessors = Vec::new();
     let mut view = |bin: &Vec<u8>, start: usize, target: u32| {
-        views.push(json!({
+        let mut v = json!({
             "buffer": 0,
             "byteOffset": start,
             "byteLength": bin.len() - start,
-            "target": target,
-        }));
+        });
+        // An image's view has no target (glTF 2.0 §3.6.2.2).
+        if target != 0 {
+            v["target"] = json!(target);
+        }
+        views.push(v);
         views.len() - 1
     };
 
@@ -287,6 +374,29 @@ fn encode_glb(
         }));
         primitive["attributes"]["COLOR_0"] = json!(accessors.len() - 1);
     }
+    let mut images = None;
+    if let Some(t) = texture {
+        let start = bin.len();
+        for p in t.uv {
+            for x in p {
+                bin.extend_from_slice(&x.to_le_bytes());
+            }
+        }
+        let v = view(&bin, start, ARRAY_BUFFER);
+        accessors.push(json!({
+            "bufferView": v, "componentType": FLOAT, "count": n, "type": "VEC2",
+        }));
+        primitive["attributes"]["TEXCOORD_0"] = json!(accessors.len() - 1);
+        primitive["material"] = json!(0);
+        let start = bin.len();
+        bin.extend_from_slice(t.png);
+        let v = view(&bin, start, 0);
+        // Keep the next view 4-byte aligned.
+        while bin.len() % 4 != 0 {
+            bin.push(0);
+        }
+        images = Some(json!([{ "bufferView": v, "mimeType": "image/png" }]));
+    }
     let mut gl_mesh = json!({ "primitives": [] });
     if !targets.is_empty() {
         primitive["targets"] = Value::Array(target_refs);
@@ -301,7 +411,13 @@ fn encode_glb(
     }
     gl_mesh["primitives"] = json!([primitive]);
 
-    let root = json!({
+    // Padding before the length is taken, so the buffer's byteLength is the chunk's.
+    if texture.is_some() {
+        while bin.len() % 4 != 0 {
+            bin.push(0);
+        }
+    }
+    let mut root = json!({
         "asset": { "version": "2.0", "generator": "cafm" },
         "scene": 0,
         "scenes": [{ "nodes": [0] }],
@@ -311,6 +427,22 @@ fn encode_glb(
         "bufferViews": views,
         "accessors": accessors,
     });
+    if let Some(images) = images {
+        root["images"] = images;
+        // LINEAR, LINEAR_MIPMAP_LINEAR, CLAMP_TO_EDGE.
+        root["samplers"] = json!([{
+            "magFilter": 9729, "minFilter": 9987, "wrapS": 33071, "wrapT": 33071,
+        }]);
+        root["textures"] = json!([{ "sampler": 0, "source": 0 }]);
+        root["materials"] = json!([{
+            "name": "cafm texture",
+            "pbrMetallicRoughness": {
+                "baseColorTexture": { "index": 0 },
+                "metallicFactor": 0.0,
+                "roughnessFactor": 1.0,
+            },
+        }]);
+    }
     let mut json_bytes = serde_json::to_vec(&root).map_err(|e| {
         MeshError::invalid(MeshProblem::Json {
             message: e.to_string(),

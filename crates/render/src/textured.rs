@@ -1,0 +1,78 @@
+//! Textured meshes: per-pixel texture coordinates interpolated across each triangle (exact
+//! for the weak-perspective and orthographic views this crate draws, which have no
+//! perspective division) and the texture sampled bilinearly.
+
+use crate::error::RenderError;
+use crate::raster::{
+    Layer, MeshStyle, ScreenMesh, check_mesh, facing, scan_triangle, vertex_normals,
+};
+use crate::rgba::RgbaImage;
+
+/// A screen-space mesh with one texture coordinate per vertex (`[u, v]`, `(0, 0)` the
+/// texture's top-left corner, glTF's convention) and its texture.
+#[derive(Debug, Clone, Copy)]
+pub struct TexturedMesh<'a> {
+    /// The mesh in screen coordinates (see [`ScreenMesh`]).
+    pub mesh: ScreenMesh<'a>,
+    /// One texture coordinate per vertex of `mesh`.
+    pub uv: &'a [[f32; 2]],
+    /// The texture (its alpha is ignored: the surface is opaque).
+    pub texture: &'a RgbaImage,
+}
+
+impl Layer {
+    /// Draws a textured mesh with the z-buffer, as [`Layer::draw_mesh`] does, the texture's
+    /// colour taking the albedo's place: `texture · (ambient + (1 − ambient)·max(0, n·l))`,
+    /// so `ambient = 1` draws the texture unlit, its colours exactly (what a synthetic photo
+    /// of a painted head needs). The wireframe option is ignored.
+    pub fn draw_textured(
+        &mut self,
+        textured: &TexturedMesh<'_>,
+        style: &MeshStyle,
+    ) -> Result<(), RenderError> {
+        let mesh = &textured.mesh;
+        check_mesh(mesh)?;
+        if textured.uv.len() != mesh.vertices.len() {
+            return Err(RenderError::UvCount {
+                uv: textured.uv.len(),
+                vertices: mesh.vertices.len(),
+            });
+        }
+        let normals = vertex_normals(mesh);
+        let (w, h) = (self.width, self.height);
+        let ambient = style.ambient.clamp(0.0, 1.0);
+        for t in mesh.triangles {
+            let v = t.map(|i| mesh.vertices[i as usize]);
+            let xy = v.map(|p| [p[0], p[1]]);
+            let facing = facing(xy);
+            if facing == 0 || (style.cull_back_faces && facing < 0) {
+                continue;
+            }
+            let (flip, tint) = if facing < 0 { (-1.0, 0.6) } else { (1.0, 1.0) };
+            let nv = t.map(|i| normals[i as usize]);
+            let uv = t.map(|i| textured.uv[i as usize].map(f64::from));
+            let (color, depth) = (&mut self.color, &mut self.depth);
+            scan_triangle(xy, w, h, |x, y, b| {
+                let z = b[0] * v[0][2] + b[1] * v[1][2] + b[2] * v[2][2];
+                let i = y as usize * w as usize + x as usize;
+                if z > depth[i] {
+                    depth[i] = z;
+                    let mut nn = [0.0; 3];
+                    for k in 0..3 {
+                        nn[k] = b[0] * nv[0][k] + b[1] * nv[1][k] + b[2] * nv[2][k];
+                    }
+                    let len = (nn[0] * nn[0] + nn[1] * nn[1] + nn[2] * nn[2]).sqrt();
+                    let cos = if len > 0.0 { flip * nn[2] / len } else { 0.0 };
+                    let shade = tint * (ambient + (1.0 - ambient) * cos.max(0.0));
+                    let p = [
+                        b[0] * uv[0][0] + b[1] * uv[1][0] + b[2] * uv[2][0],
+                        b[0] * uv[0][1] + b[1] * uv[1][1] + b[2] * uv[2][1],
+                    ];
+                    let c = textured.texture.sample(p);
+                    color[i] = crate::Rgb(c.map(|a| (a * shade + 0.5).clamp(0.0, 255.0) as u8));
+                }
+            });
+        }
+        Ok(())
+    }
+}
