@@ -67,7 +67,9 @@ pub struct Args {
     /// Comma list of params, projected, landmarks, cafm, uncertainty (vertex_sigma.npy and
     /// sd columns in params.csv; PLY/GLB meshes coloured white to red by the posterior
     /// sd), meshes-obj|meshes-ply|meshes-glb, overlays
-    /// (overlays/NAME.png per fitted row and overlays/contact_sheet.png).
+    /// (overlays/NAME.png per fitted row and overlays/contact_sheet.png), texture
+    /// (textures/NAME.png from each photo, RGBA in the model's UV atlas; GLB and OBJ meshes
+    /// then carry it; one texture per group with --group-by).
     #[arg(long, default_value = "params,cafm", value_name = "LIST")]
     outputs: String,
     /// Loss on each landmark's residual: squared (eq. 8), or robust huber|cauchy (IRLS;
@@ -81,7 +83,7 @@ pub struct Args {
     /// [default: flip about 0].
     #[arg(long, value_name = "H", value_parser = arg::positive, allow_hyphen_values = true)]
     image_height: Option<f64>,
-    /// Photos for `overlays` of csv/cafm15 input: this folder joined with the image column
+    /// Photos for `overlays` and `texture` of csv/cafm15 input: this folder joined with the image column
     /// (cat9 photos are found beside their .jpg.cat files).
     #[arg(long, value_name = "DIR")]
     images: Option<PathBuf>,
@@ -90,6 +92,9 @@ pub struct Args {
     /// exact and --loss squared; the input is read whole, at most 200,000 rows).
     #[arg(long, value_name = "COLUMN")]
     group_by: Option<String>,
+    /// Side of each texture of the `texture` output, in texels (512 to 8192).
+    #[arg(long, default_value_t = 1024, value_name = "TEXELS")]
+    texture_size: u32,
 }
 
 fn demo(file: &str, what: &str, flag: &str) -> anyhow::Result<PathBuf> {
@@ -163,6 +168,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         image_height: args.image_height,
         images: args.images,
         group_by: args.group_by,
+        texture_size: args.texture_size,
     };
     // The library refuses an output folder over one of the run's inputs, naming both.
     let job = Job::prepare(&model, options).map_err(dataset_error)?;

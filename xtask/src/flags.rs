@@ -17,6 +17,7 @@ pub fn flag(option: RunOption) -> &'static str {
         RunOption::Outputs => "--outputs",
         RunOption::ImageHeight => "--image-height",
         RunOption::GroupBy => "--group-by",
+        RunOption::TextureSize => "--texture-size",
         _ => "an option",
     }
 }

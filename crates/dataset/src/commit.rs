@@ -147,6 +147,7 @@ mod tests {
             meshes: None,
             vertex_sigma_vertices: None,
             overlays: false,
+            textures: false,
         };
         let writers = Writers::create(commit.dir(), &spec).unwrap();
         std::fs::create_dir(commit.dir().join(crate::names::SUMMARY_FILE)).unwrap();

@@ -170,6 +170,42 @@ pub enum DatasetError {
     /// The `overlays` output of a build without the feature `overlays`.
     #[error("invalid options: the overlays output needs cafm-dataset's feature `overlays`")]
     OverlaysNotBuilt,
+    /// The `texture` output of a build without the feature `texture`.
+    #[error("invalid options: the texture output needs cafm-dataset's feature `texture`")]
+    TextureNotBuilt,
+    /// A texture size outside what a run makes.
+    #[error("invalid options: a texture size of {size} texels is outside {min}..={max}")]
+    TextureSize {
+        /// The size asked for.
+        size: u32,
+        /// The smallest.
+        min: u32,
+        /// The largest.
+        max: u32,
+    },
+    /// Textures of this size on this many workers need more memory than the budget.
+    #[error(
+        "invalid options: {size}×{size} textures on {workers} workers need {} of memory, over \
+         the budget of {}; use a smaller texture size or fewer threads",
+        human_bytes(*needed),
+        human_bytes(*budget)
+    )]
+    TextureMemory {
+        /// The texture side.
+        size: u32,
+        /// Worker threads.
+        workers: usize,
+        /// Bytes needed.
+        needed: u64,
+        /// The budget.
+        budget: u64,
+    },
+    /// The model's atlas or a texture could not be made.
+    #[error("texture: {message}")]
+    Texture {
+        /// Why.
+        message: String,
+    },
     /// The model has no scheme of that name.
     #[error(
         "invalid options: the model has no landmark scheme {} (it has: {})",
@@ -315,9 +351,12 @@ impl DatasetError {
             Self::CsvHeaderAsCafm15 { .. }
             | Self::Cat9NotAByteStream
             | Self::UnknownFormat { .. } => &[O::Format],
-            Self::UnknownOutput { .. } | Self::TwoMeshOutputs | Self::OverlaysNotBuilt => {
-                &[O::Outputs]
-            }
+            Self::UnknownOutput { .. }
+            | Self::TwoMeshOutputs
+            | Self::OverlaysNotBuilt
+            | Self::TextureNotBuilt => &[O::Outputs],
+            Self::TextureSize { .. } => &[O::TextureSize],
+            Self::TextureMemory { .. } => &[O::TextureSize, O::Threads],
             Self::ImageHeight { .. } => &[O::ImageHeight],
             Self::NoThreads | Self::ThreadPool { .. } => &[O::Threads],
             Self::Group { problem, .. } => problem.options(),

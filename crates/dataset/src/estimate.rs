@@ -10,7 +10,7 @@ use cafm_model::MorphableModel;
 use crate::error::{DatasetError, human_bytes};
 use crate::names::{
     CAFM_FILES, LANDMARKS_FILE, MESHES_DIR, OVERLAYS_DIR, PARAMS_FILE, PROJECTED_FILE,
-    SUMMARY_FILE, VERTEX_SIGMA_FILE,
+    SUMMARY_FILE, TEXTURES_DIR, VERTEX_SIGMA_FILE,
 };
 
 /// Bytes of a float in the CSV outputs: Rust's shortest round-trip text is at most 24
@@ -108,6 +108,7 @@ pub(crate) fn estimate(
     model: &MorphableModel,
     scheme_len: usize,
     outputs: &crate::options::Outputs,
+    texture_size: u32,
     rows: u64,
     rows_exact: bool,
 ) -> OutputEstimate {
@@ -147,6 +148,15 @@ pub(crate) fn estimate(
         // An overlay PNG of a CAT photo (about 500 × 375) is 0.57 MB on average, plus a
         // contact sheet of at most 64 thumbnails.
         files.push((format!("{OVERLAYS_DIR}/"), rows * OVERLAY_BYTES + (8 << 20)));
+    }
+    if outputs.texture {
+        // An RGBA PNG of a texture: half its raw size, which the fills' smooth colour keeps
+        // it under; textured GLB and OBJ meshes carry (or sit beside) a copy.
+        let png = 2 * u64::from(texture_size) * u64::from(texture_size);
+        files.push((format!("{TEXTURES_DIR}/"), rows * png));
+        if let Some(last) = files.iter_mut().find(|f| f.0 == format!("{MESHES_DIR}/")) {
+            last.1 += rows * png;
+        }
     }
     files.push((SUMMARY_FILE.to_string(), FIXED));
     let files: Vec<FileEstimate> = files
@@ -207,6 +217,7 @@ pub(crate) fn check_space(
     model: &MorphableModel,
     scheme_len: usize,
     outputs: &crate::options::Outputs,
+    texture_size: u32,
     rows: Option<u64>,
     landmarks: &Path,
     out: &Path,
@@ -215,7 +226,7 @@ pub(crate) fn check_space(
         Some(r) => (r, true),
         None => (estimate_csv_rows(landmarks).unwrap_or(0), false),
     };
-    let expected = estimate(model, scheme_len, outputs, rows, exact);
+    let expected = estimate(model, scheme_len, outputs, texture_size, rows, exact);
     let free = available_space(out).map_err(|e| DatasetError::io(out, e))?;
     let reclaimable: u64 = crate::generation::leftovers(out)
         .iter()

@@ -98,6 +98,16 @@
 //!   A missing or unreadable photo is a `warnings` entry in `summary.json` (`row`, `file`,
 //!   `image`, `reason`), never a failed row.
 //!
+//! - `textures/NAME.png` (`texture`, feature `texture`): per fitted row, its head's RGBA
+//!   texture from its photo in the model's UV atlas, [`RunOptions::texture_size`] texels a
+//!   side (alpha 255 seen, 192 mirrored, 128 filled, 64 the dilated margin, 0 no
+//!   information; see `cafm-texture`). With `meshes-glb` each GLB carries `TEXCOORD_0` and a
+//!   material embedding the PNG; with `meshes-obj` each OBJ gets `NAME.mtl` and `NAME.png`
+//!   beside it; meshes are split at the atlas's seams, triangles kept. With
+//!   [`RunOptions::group_by`] a group's rows share one texture blended from all its photos,
+//!   written under the first row's name. Photo problems are `warnings`, never failures; a
+//!   texture size beyond the memory budget ([`TEXTURE_MEMORY_BUDGET`]) is refused first.
+//!
 //! Failed rows are NaN rows in every `.npy` and have no mesh or overlay.
 //!
 //! # Errors and exit codes
@@ -151,6 +161,8 @@ mod row;
 mod run_option;
 mod summary;
 mod synthetic;
+#[cfg(feature = "texture")]
+mod texture;
 
 pub use cafm_atomic::{Collision, GuardError};
 pub use error::{DatasetError, RowFailure, human_bytes};
@@ -166,7 +178,7 @@ pub use job::{GROUP_COLUMN, Job, run};
 pub use jpeg::jpeg_size;
 pub use names::{
     CAFM_FILES, CURRENT_LINK, GENERATION_PREFIX, LANDMARKS_FILE, LOCK_FILE, MESHES_DIR,
-    OVERLAYS_DIR, PARAMS_FILE, PROJECTED_FILE, SUMMARY_FILE,
+    OVERLAYS_DIR, PARAMS_FILE, PROJECTED_FILE, SUMMARY_FILE, TEXTURES_DIR,
 };
 pub use options::{Outputs, Progress, RunOptions, SchemeChoice};
 #[cfg(feature = "overlays")]
@@ -182,3 +194,5 @@ pub use summary::{
     WarningRecord,
 };
 pub use synthetic::{SyntheticRow, SyntheticSpec, synthetic_rows, write_synthetic};
+#[cfg(feature = "texture")]
+pub use texture::{DEFAULT_TEXTURE_SIZE, MIN_RUN_TEXTURE_SIZE, TEXTURE_MEMORY_BUDGET};

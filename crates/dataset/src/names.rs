@@ -17,6 +17,8 @@ pub const LANDMARKS_FILE: &str = "fitted_landmarks.csv";
 pub const MESHES_DIR: &str = "meshes";
 /// The folder of per-row overlays and the contact sheet (`overlays`, feature `overlays`).
 pub const OVERLAYS_DIR: &str = "overlays";
+/// The folder of per-row textures (`texture`, feature `texture`).
+pub const TEXTURES_DIR: &str = "textures";
 /// The file names of the reference's arrays (`cafm` output), in this order.
 pub const CAFM_FILES: [&str; 6] = [
     "Scaler.npy",
@@ -43,6 +45,7 @@ pub(crate) fn is_output_name(name: &str) -> bool {
         LANDMARKS_FILE,
         MESHES_DIR,
         OVERLAYS_DIR,
+        TEXTURES_DIR,
         VERTEX_SIGMA_FILE,
     ]
     .contains(&name)
@@ -51,7 +54,7 @@ pub(crate) fn is_output_name(name: &str) -> bool {
 
 /// Outputs that are folders.
 pub(crate) fn is_dir_output(name: &str) -> bool {
-    name == MESHES_DIR || name == OVERLAYS_DIR
+    name == MESHES_DIR || name == OVERLAYS_DIR || name == TEXTURES_DIR
 }
 
 fn is_run_id(s: &str) -> bool {

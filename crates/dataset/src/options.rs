@@ -27,6 +27,8 @@ pub struct Outputs {
     pub uncertainty: bool,
     /// `overlays/NAME.png` per fitted row and `overlays/contact_sheet.png` (feature `overlays`).
     pub overlays: bool,
+    /// `textures/NAME.png` per fitted row, and textured meshes (feature `texture`).
+    pub texture: bool,
 }
 
 impl Default for Outputs {
@@ -39,6 +41,7 @@ impl Default for Outputs {
             meshes: None,
             uncertainty: false,
             overlays: false,
+            texture: false,
         }
     }
 }
@@ -52,17 +55,18 @@ impl Outputs {
         meshes: None,
         uncertainty: false,
         overlays: false,
+        texture: false,
     };
 
     pub(crate) fn needs_shape(&self) -> bool {
-        self.projected || self.cafm || self.meshes.is_some() || self.overlays
+        self.projected || self.cafm || self.meshes.is_some() || self.overlays || self.texture
     }
 }
 
 impl FromStr for Outputs {
     type Err = DatasetError;
     /// A comma list of `params`, `projected`, `landmarks`, `cafm`, `uncertainty`, `meshes-obj`,
-    /// `meshes-ply`, `meshes-glb`, `overlays` (`params` is implied).
+    /// `meshes-ply`, `meshes-glb`, `overlays`, `texture` (`params` is implied).
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         let mut o = Outputs::PARAMS_ONLY;
         for item in s.split(',').map(str::trim).filter(|i| !i.is_empty()) {
@@ -84,6 +88,8 @@ impl FromStr for Outputs {
                 "meshes-glb" => o.meshes = mesh(MeshFormat::Glb)?,
                 "overlays" if cfg!(feature = "overlays") => o.overlays = true,
                 "overlays" => return Err(DatasetError::OverlaysNotBuilt),
+                "texture" if cfg!(feature = "texture") => o.texture = true,
+                "texture" => return Err(DatasetError::TextureNotBuilt),
                 _ => {
                     return Err(DatasetError::UnknownOutput {
                         name: item.to_string(),
@@ -116,6 +122,9 @@ impl fmt::Display for Outputs {
         }?;
         if self.overlays {
             f.write_str(",overlays")?;
+        }
+        if self.texture {
+            f.write_str(",texture")?;
         }
         Ok(())
     }
@@ -183,6 +192,9 @@ pub struct RunOptions {
     /// with one shape and a camera each (eq. 8 summed over them, λ once); see the crate docs.
     /// Needs `Method::Exact` and the squared loss.
     pub group_by: Option<String>,
+    /// The side of each texture of the `texture` output, in texels (512 to 8192; default
+    /// 1024).
+    pub texture_size: u32,
 }
 
 impl RunOptions {
@@ -200,6 +212,7 @@ impl RunOptions {
             image_height: None,
             images: None,
             group_by: None,
+            texture_size: 1024,
         }
     }
 }

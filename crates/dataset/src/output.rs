@@ -14,7 +14,7 @@ use crate::error::DatasetError;
 use crate::failpoint::Failpoint;
 use crate::names::{
     CAFM_FILES, LANDMARKS_FILE, MESHES_DIR, OVERLAYS_DIR, PARAMS_FILE, PROJECTED_FILE,
-    SUMMARY_FILE, VERTEX_SIGMA_FILE,
+    SUMMARY_FILE, TEXTURES_DIR, VERTEX_SIGMA_FILE,
 };
 use crate::npy::NpyWriter;
 
@@ -81,6 +81,7 @@ pub(crate) struct Writers {
     meshes: Option<(PathBuf, MeshFormat)>,
     vertex_sigma: Option<NpyWriter<TempWriter>>,
     overlays: Option<PathBuf>,
+    textures: Option<PathBuf>,
 }
 
 /// Which optional outputs to open and the array sizes they need.
@@ -92,6 +93,7 @@ pub(crate) struct WriterSpec<'a> {
     pub meshes: Option<MeshFormat>,
     pub vertex_sigma_vertices: Option<usize>,
     pub overlays: bool,
+    pub textures: bool,
 }
 
 impl WriterSpec<'_> {
@@ -116,6 +118,9 @@ impl WriterSpec<'_> {
         }
         if self.overlays {
             names.push(format!("{OVERLAYS_DIR}/"));
+        }
+        if self.textures {
+            names.push(format!("{TEXTURES_DIR}/"));
         }
         names.push(SUMMARY_FILE.into());
         names
@@ -185,7 +190,15 @@ impl Writers {
         } else {
             None
         };
+        let textures = if spec.textures {
+            let d = out.join(TEXTURES_DIR);
+            std::fs::create_dir(&d).map_err(|e| DatasetError::io(&d, e))?;
+            Some(d)
+        } else {
+            None
+        };
         Ok(Self {
+            textures,
             out: out.to_path_buf(),
             params,
             projected,
@@ -201,6 +214,12 @@ impl Writers {
     #[cfg(feature = "overlays")]
     pub(crate) fn overlay_dir(&self) -> Option<&Path> {
         self.overlays.as_deref()
+    }
+
+    /// The folder textures go to.
+    #[cfg(feature = "texture")]
+    pub(crate) fn texture_dir(&self) -> Option<&Path> {
+        self.textures.as_deref()
     }
 
     /// The folder meshes go to, and their format.
@@ -318,6 +337,9 @@ impl Writers {
         }
         if self.overlays.is_some() {
             names.push(format!("{OVERLAYS_DIR}/"));
+        }
+        if self.textures.is_some() {
+            names.push(format!("{TEXTURES_DIR}/"));
         }
         names.push(SUMMARY_FILE.to_string());
         let mut summary_file = temp_in(&out, SUMMARY_FILE)?;

@@ -281,7 +281,7 @@ pub(crate) fn write_contact_sheet(dir: &Path, sheet: ContactSheet) -> Result<(),
 
 /// Writes a PNG into the generation's overlays folder atomically (`cafm-atomic`), as meshes
 /// are; the folder is fsynced once when the run is published.
-fn write_png(path: &Path, png: &[u8]) -> Result<(), DatasetError> {
+pub(crate) fn write_png(path: &Path, png: &[u8]) -> Result<(), DatasetError> {
     use std::io::Write as _;
     let mut f = cafm_atomic::AtomicFile::create(path)?;
     f.write_all(png).map_err(|e| DatasetError::io(path, e))?;

@@ -101,6 +101,9 @@ pub(crate) struct RowOutput {
     pub(crate) vertex_sigma: Option<Vec<f64>>,
     #[cfg(feature = "overlays")]
     pub(crate) overlay: Option<crate::overlay::RowOverlay>,
+    /// Photo problems of the row's texture (feature `texture`).
+    #[cfg(feature = "texture")]
+    pub(crate) texture_problems: Vec<crate::overlay::PhotoProblem>,
     pub(crate) failure: Option<String>,
     pub(crate) rmse: f64,
     /// How the fit stopped (`None` for a failed row).
@@ -115,6 +118,8 @@ pub(crate) struct RowContext<'a> {
     pub(crate) mesh_dir: Option<(PathBuf, MeshFormat)>,
     #[cfg(feature = "overlays")]
     pub(crate) overlay: Option<crate::overlay::OverlayTarget>,
+    #[cfg(feature = "texture")]
+    pub(crate) texture: Option<crate::texture::TextureTarget>,
 }
 
 pub(crate) fn push_height(line: &mut String, row: &InputRow) {
@@ -157,6 +162,8 @@ impl RowContext<'_> {
             vertex_sigma: None,
             #[cfg(feature = "overlays")]
             overlay: None,
+            #[cfg(feature = "texture")]
+            texture_problems: Vec::new(),
             failure: Some(reason),
             rmse: f64::NAN,
             convergence: None,
@@ -177,12 +184,14 @@ impl RowContext<'_> {
     }
 
     /// Formats everything a row contributes from its fit (`fit` is not looked at for a row
-    /// whose points did not parse).
+    /// whose points did not parse). `shared_texture`: the PNG of the row's group texture,
+    /// already written (a grouped run's `texture`), used instead of the row's own.
     pub(crate) fn output(
         &self,
         row: &InputRow,
         mesh_name: Option<&str>,
         fit: Result<&FitResult, &FitError>,
+        shared_texture: Option<&[u8]>,
     ) -> Result<RowOutput, DatasetError> {
         let fail = |message: String| RowFailure {
             file: row.file.to_path_buf(),
@@ -305,6 +314,25 @@ impl RowContext<'_> {
             )?),
             _ => None,
         };
+        #[cfg(feature = "texture")]
+        let mut texture_problems = Vec::new();
+        #[cfg(feature = "texture")]
+        let texture_png = match (&shape, &self.texture, mesh_name) {
+            (Some(s), Some(target), Some(name)) => {
+                let t = match shared_texture {
+                    Some(png) => crate::texture::RowTexture {
+                        png: png.to_vec(),
+                        problems: Vec::new(),
+                    },
+                    None => target.row(row, name, &s.vertices, &result.camera)?,
+                };
+                texture_problems = t.problems;
+                Some(t.png)
+            }
+            _ => None,
+        };
+        #[cfg(not(feature = "texture"))]
+        let _ = shared_texture;
         if let (Some(s), Some((dir, format)), Some(name)) = (&shape, &self.mesh_dir, mesh_name) {
             let mesh = TriMesh {
                 positions: s.vertices.clone(),
@@ -315,6 +343,13 @@ impl RowContext<'_> {
             let colors = vertex_sigma
                 .as_deref()
                 .map(crate::output::uncertainty_colors);
+            #[cfg(feature = "texture")]
+            if let (Some(target), Some(png)) = (&self.texture, &texture_png) {
+                target.write_mesh(&path, &mesh, *format, png)?;
+            } else {
+                crate::output::write_mesh(&path, &mesh, *format, colors.as_deref())?;
+            }
+            #[cfg(not(feature = "texture"))]
             crate::output::write_mesh(&path, &mesh, *format, colors.as_deref())?;
         }
         Ok(RowOutput {
@@ -325,6 +360,8 @@ impl RowContext<'_> {
             vertex_sigma,
             #[cfg(feature = "overlays")]
             overlay,
+            #[cfg(feature = "texture")]
+            texture_problems,
             failure: None,
             rmse: result.rmse,
             convergence: Some(result.convergence),

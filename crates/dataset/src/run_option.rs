@@ -27,6 +27,8 @@ pub enum RunOption {
     ImageHeight,
     /// [`crate::RunOptions::group_by`].
     GroupBy,
+    /// [`crate::RunOptions::texture_size`].
+    TextureSize,
 }
 
 impl RunOption {
@@ -43,6 +45,7 @@ impl RunOption {
             Self::Outputs => "outputs",
             Self::ImageHeight => "image_height",
             Self::GroupBy => "group_by",
+            Self::TextureSize => "texture_size",
         }
     }
 }

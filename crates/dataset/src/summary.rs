@@ -227,6 +227,15 @@ impl Tally {
             }
             self.sheet.push(self.rows, overlay);
         }
+        #[cfg(feature = "texture")]
+        for p in out.texture_problems {
+            self.warnings.push(WarningRecord {
+                row: self.rows,
+                file: p.file,
+                image: row.image.clone(),
+                reason: p.reason,
+            });
+        }
         match out.failure {
             Some(reason) => self.failures.push(FailureRecord {
                 row: self.rows,

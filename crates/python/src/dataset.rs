@@ -24,7 +24,8 @@ use crate::options::{fit_options, parse_loss};
 /// ``scheme`` (a model scheme name or a ``.json``/``.toml`` file; None: the format's),
 /// ``method``, ``lam`` (None: the model's own λ), ``iterations``, ``threads`` (None: every
 /// core), ``outputs`` (comma list of ``params``, ``projected``, ``landmarks``, ``cafm``,
-/// ``uncertainty``, ``meshes-obj|ply|glb``, ``overlays``), ``loss`` (``"squared"``,
+/// ``uncertainty``, ``meshes-obj|ply|glb``, ``overlays``, ``texture``), ``texture_size``
+/// (texels, 512 to 8192, default 1024), ``loss`` (``"squared"``,
 /// ``"huber"``, ``"cauchy"``) and ``loss_scale`` (pixels, default 3), ``image_height``
 /// (fallback H) and ``images`` (the photo folder of ``overlays`` for csv/cafm15 input,
 /// joined with the image column; cat9 photos are found beside their ``.jpg.cat`` files) and
@@ -33,7 +34,7 @@ use crate::options::{fit_options, parse_loss};
 /// The GIL is released while it runs. Raises OSError for unreadable or unwritable files and
 /// ValueError for bad headers or options; nothing is written then.
 #[pyfunction]
-#[pyo3(signature = (model, landmarks, out, *, format=None, scheme=None, method="exact", lam=None, iterations=None, threads=None, outputs="params,cafm", image_height=None, loss="squared", loss_scale=None, images=None, group_by=None))]
+#[pyo3(signature = (model, landmarks, out, *, format=None, scheme=None, method="exact", lam=None, iterations=None, threads=None, outputs="params,cafm", image_height=None, loss="squared", loss_scale=None, images=None, group_by=None, texture_size=1024))]
 #[allow(
     clippy::too_many_arguments,
     reason = "the CLI's options as keyword arguments"
@@ -55,6 +56,7 @@ pub fn fit_dataset<'py>(
     loss_scale: Option<f64>,
     images: Option<PathBuf>,
     group_by: Option<String>,
+    texture_size: u32,
 ) -> PyResult<Bound<'py, PyAny>> {
     let owned;
     let model: &MorphableModel = match model.cast::<Model>() {
@@ -93,6 +95,7 @@ pub fn fit_dataset<'py>(
         image_height,
         images,
         group_by,
+        texture_size,
     };
     let summary = py
         .detach(|| cafm::dataset::run(model, options, &mut |_| {}))

@@ -74,7 +74,11 @@ pub(crate) fn extract(
             vertices: &screen,
             triangles: &triangles,
         },
-        &MeshStyle::default(),
+        // Every triangle, whatever its winding: the nearest surface is what hides another.
+        &MeshStyle {
+            cull_back_faces: false,
+            ..MeshStyle::default()
+        },
     )?;
     // Normals in the camera frame (y up, z towards the viewer).
     let mesh = cafm_trimesh::TriMesh {

@@ -71,6 +71,8 @@ pub struct Job<'m> {
     workers: Workers,
     total_bytes: Option<u64>,
     expected: OutputEstimate,
+    #[cfg(feature = "texture")]
+    layout: Option<cafm_texture::Layout>,
     started: Instant,
 }
 
@@ -137,6 +139,7 @@ impl<'m> Job<'m> {
             model,
             scheme.len(),
             &options.outputs,
+            options.texture_size,
             input.total_rows(),
             path,
             &options.out,
@@ -146,6 +149,14 @@ impl<'m> Job<'m> {
             Some((expected.rows, expected.rows_exact)),
             cores(),
         )?;
+        #[cfg(feature = "texture")]
+        let layout = if options.outputs.texture {
+            let threads = workers.threads.unwrap_or_else(cores);
+            crate::texture::check_texture_size(options.texture_size, threads)?;
+            Some(crate::texture::prepare_layout(model, options.texture_size)?)
+        } else {
+            None
+        };
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(workers.threads.unwrap_or(0))
             .thread_name(|i| format!("fit-dataset-{i}"))
@@ -166,6 +177,8 @@ impl<'m> Job<'m> {
             workers,
             total_bytes,
             expected,
+            #[cfg(feature = "texture")]
+            layout,
             started,
         })
     }
@@ -236,6 +249,7 @@ impl<'m> Job<'m> {
             meshes: outputs.meshes,
             vertex_sigma_vertices: outputs.uncertainty.then_some(n),
             overlays: outputs.overlays,
+            textures: outputs.texture,
         };
         let commit = Commit::begin(&self.options.out, &spec.names())?;
         let shown = commit.shown().clone();
@@ -287,8 +301,19 @@ impl<'m> Job<'m> {
                     format: self.format,
                     images: self.options.images.clone(),
                 }),
+            #[cfg(feature = "texture")]
+            texture: match (writers.texture_dir(), self.layout.take()) {
+                (Some(dir), Some(layout)) => Some(crate::texture::TextureTarget {
+                    dir: dir.to_path_buf(),
+                    layout,
+                    format: self.format,
+                    images: self.options.images.clone(),
+                }),
+                _ => None,
+            },
         };
-        let mut namer = (outputs.meshes.is_some() || outputs.overlays).then(MeshNamer::default);
+        let mut namer = (outputs.meshes.is_some() || outputs.overlays || outputs.texture)
+            .then(MeshNamer::default);
         let mut tally = Tally::default();
         let mut groups = None;
         let mut sink = stream::Sink {

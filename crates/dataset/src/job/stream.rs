@@ -113,7 +113,7 @@ fn fit_chunk(ctx: &RowContext<'_>, chunk: Vec<(InputRow, Option<String>)>) -> Fi
                 ctx.fitter.fit_many_into(observed, options, ws, fits);
                 part.iter()
                     .zip(fits.iter())
-                    .map(|((row, name), fit)| ctx.output(row, name.as_deref(), fit.as_ref()))
+                    .map(|((row, name), fit)| ctx.output(row, name.as_deref(), fit.as_ref(), None))
                     .collect::<Vec<_>>()
             },
         )
