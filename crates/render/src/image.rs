@@ -58,6 +58,29 @@ pub(crate) fn check_size(width: u64, height: u64) -> Result<(), RenderError> {
     Ok(())
 }
 
+/// A reader of JPEG or PNG bytes (the format read from the bytes) with this crate's limits
+/// (sides up to 2¹⁶, at most `max_alloc` bytes); a JPEG cut short is an error here, as the
+/// decoder would fill its missing scan with grey.
+pub(crate) fn open_reader(
+    bytes: &[u8],
+    max_alloc: u64,
+) -> Result<::image::ImageReader<std::io::Cursor<&[u8]>>, RenderError> {
+    let mut reader = ::image::ImageReader::new(std::io::Cursor::new(bytes))
+        .with_guessed_format()
+        .map_err(|e| RenderError::Decode {
+            message: e.to_string(),
+        })?;
+    let mut limits = ::image::Limits::default();
+    limits.max_image_width = Some(1 << 16);
+    limits.max_image_height = Some(1 << 16);
+    limits.max_alloc = Some(max_alloc);
+    reader.limits(limits);
+    if reader.format() == Some(::image::ImageFormat::Jpeg) && !jpeg_is_complete(bytes) {
+        return Err(RenderError::TruncatedJpeg);
+    }
+    Ok(reader)
+}
+
 impl Image {
     /// A `width × height` picture filled with `fill`.
     pub fn new(width: u32, height: u32, fill: Rgb) -> Result<Image, RenderError> {
@@ -73,21 +96,7 @@ impl Image {
         let decode_err = |e: ::image::ImageError| RenderError::Decode {
             message: e.to_string(),
         };
-        let mut reader = ::image::ImageReader::new(std::io::Cursor::new(bytes))
-            .with_guessed_format()
-            .map_err(|e| RenderError::Decode {
-                message: e.to_string(),
-            })?;
-        let mut limits = ::image::Limits::default();
-        limits.max_image_width = Some(1 << 16);
-        limits.max_image_height = Some(1 << 16);
-        limits.max_alloc = Some(MAX_PIXELS * 4);
-        reader.limits(limits);
-        let is_jpeg = reader.format() == Some(::image::ImageFormat::Jpeg);
-        if is_jpeg && !jpeg_is_complete(bytes) {
-            // The decoder fills a truncated scan with grey; a photo cut short is an error.
-            return Err(RenderError::TruncatedJpeg);
-        }
+        let reader = open_reader(bytes, MAX_PIXELS * 4)?;
         let decoded = reader.decode().map_err(decode_err)?;
         check_size(decoded.width().into(), decoded.height().into())?;
         Ok(Image {

@@ -4,7 +4,7 @@
 use ::image::{ColorType, ImageDecoder, metadata::Orientation};
 
 use crate::error::RenderError;
-use crate::image::{Image, MAX_PIXELS, check_size, jpeg_is_complete};
+use crate::image::{Image, MAX_PIXELS, check_size, open_reader};
 
 /// Something about a photo's encoding that its decoding changed or left as it was.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -50,19 +50,7 @@ impl Photo {
         let err = |e: ::image::ImageError| RenderError::Decode {
             message: e.to_string(),
         };
-        let mut reader = ::image::ImageReader::new(std::io::Cursor::new(bytes))
-            .with_guessed_format()
-            .map_err(|e| RenderError::Decode {
-                message: e.to_string(),
-            })?;
-        let mut limits = ::image::Limits::default();
-        limits.max_image_width = Some(1 << 16);
-        limits.max_image_height = Some(1 << 16);
-        limits.max_alloc = Some(MAX_PIXELS * 8);
-        reader.limits(limits);
-        if reader.format() == Some(::image::ImageFormat::Jpeg) && !jpeg_is_complete(bytes) {
-            return Err(RenderError::TruncatedJpeg);
-        }
+        let reader = open_reader(bytes, MAX_PIXELS * 8)?;
         let mut decoder = reader.into_decoder().map_err(err)?;
         let (w, h) = decoder.dimensions();
         check_size(w.into(), h.into())?;

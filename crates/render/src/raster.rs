@@ -175,6 +175,30 @@ pub fn scan_triangle(
     -area.signum() as i8
 }
 
+/// The Lambert shade at barycentric weights `b` of a triangle with vertex normals `nv`:
+/// `tint · (ambient + (1 − ambient)·max(0, flip·n_z/|n|))`.
+pub(crate) fn shade(b: [f64; 3], nv: [[f64; 3]; 3], flip: f64, tint: f64, ambient: f64) -> f64 {
+    let mut nn = [0.0; 3];
+    for k in 0..3 {
+        nn[k] = b[0] * nv[0][k] + b[1] * nv[1][k] + b[2] * nv[2][k];
+    }
+    let len = (nn[0] * nn[0] + nn[1] * nn[1] + nn[2] * nn[2]).sqrt();
+    let cos = if len > 0.0 { flip * nn[2] / len } else { 0.0 };
+    tint * (ambient + (1.0 - ambient) * cos.max(0.0))
+}
+
+/// Whether a triangle is drawn with this style, and how: `(flip, tint)`, `(1, 1)` for a
+/// front face, `(−1, 0.6)` for a back face drawn from its own side; `None` for a degenerate
+/// triangle or a culled back face (decided from the snapped area, so culling agrees with
+/// the fill rule).
+pub(crate) fn side(style: &MeshStyle, xy: [[f64; 2]; 3]) -> Option<(f64, f64)> {
+    let facing = facing(xy);
+    if facing == 0 || (style.cull_back_faces && facing < 0) {
+        return None;
+    }
+    Some(if facing < 0 { (-1.0, 0.6) } else { (1.0, 1.0) })
+}
+
 /// Checks a mesh before it is drawn: coordinates finite, indices in range.
 pub(crate) fn check_mesh(mesh: &ScreenMesh<'_>) -> Result<(), RenderError> {
     let n = mesh.vertices.len();
@@ -303,11 +327,9 @@ impl Layer {
             let v = t.map(|i| mesh.vertices[i as usize]);
             let xy = v.map(|p| [p[0], p[1]]);
             // Decided from the snapped area, so culling agrees with the fill rule.
-            let facing = facing(xy);
-            if facing == 0 || (style.cull_back_faces && facing < 0) {
+            let Some((flip, tint)) = side(style, xy) else {
                 continue;
-            }
-            let (flip, tint) = if facing < 0 { (-1.0, 0.6) } else { (1.0, 1.0) };
+            };
             let nv = t.map(|i| normals[i as usize]);
             let (color, depth) = (&mut self.color, &mut self.depth);
             scan_triangle(xy, w, h, |x, y, b| {
@@ -315,13 +337,7 @@ impl Layer {
                 let i = y as usize * w as usize + x as usize;
                 if z > depth[i] {
                     depth[i] = z;
-                    let mut nn = [0.0; 3];
-                    for k in 0..3 {
-                        nn[k] = b[0] * nv[0][k] + b[1] * nv[1][k] + b[2] * nv[2][k];
-                    }
-                    let len = (nn[0] * nn[0] + nn[1] * nn[1] + nn[2] * nn[2]).sqrt();
-                    let cos = if len > 0.0 { flip * nn[2] / len } else { 0.0 };
-                    let shade = tint * (ambient + (1.0 - ambient) * cos.max(0.0));
+                    let shade = shade(b, nv, flip, tint, ambient);
                     // `as u8` saturates; shade·albedo ≥ 0, so + ½ rounds (f64::round is a
                     // libm call on baseline x86-64).
                     color[i] = Rgb(albedo.map(|a| (a * shade + 0.5) as u8));

@@ -4,7 +4,7 @@
 
 use crate::error::RenderError;
 use crate::raster::{
-    Layer, MeshStyle, ScreenMesh, check_mesh, facing, scan_triangle, vertex_normals,
+    Layer, MeshStyle, ScreenMesh, check_mesh, scan_triangle, shade, side, vertex_normals,
 };
 use crate::rgba::RgbaImage;
 
@@ -44,11 +44,9 @@ impl Layer {
         for t in mesh.triangles {
             let v = t.map(|i| mesh.vertices[i as usize]);
             let xy = v.map(|p| [p[0], p[1]]);
-            let facing = facing(xy);
-            if facing == 0 || (style.cull_back_faces && facing < 0) {
+            let Some((flip, tint)) = side(style, xy) else {
                 continue;
-            }
-            let (flip, tint) = if facing < 0 { (-1.0, 0.6) } else { (1.0, 1.0) };
+            };
             let nv = t.map(|i| normals[i as usize]);
             let uv = t.map(|i| textured.uv[i as usize].map(f64::from));
             let (color, depth) = (&mut self.color, &mut self.depth);
@@ -57,13 +55,7 @@ impl Layer {
                 let i = y as usize * w as usize + x as usize;
                 if z > depth[i] {
                     depth[i] = z;
-                    let mut nn = [0.0; 3];
-                    for k in 0..3 {
-                        nn[k] = b[0] * nv[0][k] + b[1] * nv[1][k] + b[2] * nv[2][k];
-                    }
-                    let len = (nn[0] * nn[0] + nn[1] * nn[1] + nn[2] * nn[2]).sqrt();
-                    let cos = if len > 0.0 { flip * nn[2] / len } else { 0.0 };
-                    let shade = tint * (ambient + (1.0 - ambient) * cos.max(0.0));
+                    let shade = shade(b, nv, flip, tint, ambient);
                     let p = [
                         b[0] * uv[0][0] + b[1] * uv[1][0] + b[2] * uv[2][0],
                         b[0] * uv[0][1] + b[1] * uv[1][1] + b[2] * uv[2][1],
