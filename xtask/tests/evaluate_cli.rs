@@ -86,12 +86,20 @@ fn evaluate_writes_the_report_and_flags() {
         csv.starts_with("image,landmark,error,predicted_x,predicted_y\n"),
         "{csv}"
     );
+    // --flag also writes the label-swap check beside the flags (header only when no row fits
+    // far better swapped).
+    let swaps = std::fs::read_to_string(dir.path().join("swaps.csv")).unwrap();
+    assert!(
+        swaps.starts_with("image,line,swap,objective,swapped_objective,rmse,swapped_rmse\n"),
+        "{swaps}"
+    );
     // No temporary file is left behind.
-    let names: Vec<String> = std::fs::read_dir(dir.path())
+    let mut names: Vec<String> = std::fs::read_dir(dir.path())
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
         .collect();
-    assert_eq!(names.len(), 2, "{names:?}");
+    names.sort();
+    assert_eq!(names, ["flags.csv", "lolo.json", "swaps.csv"]);
 }
 
 #[test]
