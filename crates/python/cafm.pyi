@@ -333,11 +333,12 @@ def fit_dataset(
     loss_scale: Optional[float] = None,
     images: Optional[_Path] = None,
     group_by: Optional[str] = None,
+    texture_size: int = 1024,
 ) -> Dict[str, Any]:
     """cargo xtask fit-dataset from Python: fits every row of a landmark input and writes
     params.csv, summary.json and the chosen outputs in out. Returns summary.json as a dict.
     outputs: comma list of params, projected, landmarks, cafm, uncertainty,
-    meshes-obj|ply|glb, overlays. loss/loss_scale: as --loss/--loss-scale. images: the
+    meshes-obj|ply|glb, overlays, texture (texture_size² RGBA PNGs, as --texture-size). loss/loss_scale: as --loss/--loss-scale. images: the
     photo folder of overlays for csv/cafm15 input (as --images). group_by: a csv column
     whose rows share one shape and get a camera each (as --group-by)."""
 

@@ -121,18 +121,24 @@ def test_grid_and_row_page_in_chromium(browser, tmp_path):
 
     browser.get(url)
     assert wait_ready(browser) == "true"
-    # Every thumbnail of the first screen loaded (or failed), then the shot.
+    # Every card of the first screen shows its decoded thumbnail. Cards, images and their
+    # state are read in one script: the virtual grid may rebuild its cards (new <img>
+    # elements, not yet loaded) between two calls.
+    state = "const c = [...document.querySelectorAll('.card')]; return {" \
+        "names: c.map((e) => e.querySelector('.name').textContent.trim()), " \
+        "loaded: c.filter((e) => { const i = e.querySelector('img'); " \
+        "return i && i.complete && i.naturalWidth > 0; }).length};"
     end = time.time() + 90
-    while time.time() < end and not browser.execute_script(
-            "return [...document.images].every((i) => i.complete)"):
+    while True:
+        seen = browser.execute_script(state)
+        if (seen["names"] and seen["loaded"] == len(seen["names"])) or time.time() > end:
+            break
         time.sleep(0.05)
-    names = card_names(browser)
+    names = seen["names"]
     assert names, "the grid shows cards"
     assert names == images[:len(names)], "the grid names the rows, in RMSE order"
     assert len(names) < len(images) or len(images) <= 40, "only the cards in view exist"
-    thumbs = browser.execute_script(
-        "return [...document.querySelectorAll('.card img')].filter((i) => i.naturalWidth > 0).length")
-    assert thumbs == len(names), (thumbs, console_errors(browser))
+    assert seen["loaded"] == len(names), (seen["loaded"], len(names), console_errors(browser))
     screenshot(browser, "index.png")
     assert console_errors(browser) == []
 
