@@ -181,6 +181,7 @@ pub use names::{
     OVERLAYS_DIR, PARAMS_FILE, PROJECTED_FILE, SUMMARY_FILE, TEXTURES_DIR,
 };
 pub use options::{Outputs, Progress, RunOptions, SchemeChoice};
+pub use output::MeshNamer;
 #[cfg(feature = "overlays")]
 pub use overlay::{
     CANVAS_COLOR, CONTACT_SHEET_FILE, CONTACT_SHEET_MAX, OverlayCaption, OverlayScene, canvas_size,

@@ -398,9 +398,11 @@ pub(crate) fn uncertainty_colors(sd: &[f64]) -> Vec<[u8; 3]> {
         .collect()
 }
 
-/// Gives each row a distinct, safe mesh file name derived from its image name.
+/// Gives each row a distinct, safe file stem derived from its image name: the stem of its
+/// mesh, overlay and texture files. Given the rows in `params.csv` order it reproduces a run's
+/// names, which is how `cafm-view` finds a row's files.
 #[derive(Debug, Default)]
-pub(crate) struct MeshNamer {
+pub struct MeshNamer {
     used: HashSet<String>,
 }
 
@@ -408,7 +410,7 @@ impl MeshNamer {
     /// `image` without its last extension, every character outside `[A-Za-z0-9._-]` replaced by
     /// `_`, no leading dot, at most 120 characters, made unique (case-insensitively, for
     /// case-insensitive file systems) with a `-2`, `-3`, … suffix.
-    pub(crate) fn name(&mut self, image: &str, row: u64) -> String {
+    pub fn name(&mut self, image: &str, row: u64) -> String {
         let stem = match image.rsplit_once('.') {
             Some((stem, ext)) if !stem.is_empty() && !ext.contains(['/', '\\']) => stem,
             _ => image,

@@ -2,9 +2,10 @@
 //! NaN), other cells as text; plus each row's file stem, as fit-dataset names meshes and
 //! overlays.
 
-use std::collections::{HashMap, HashSet};
+use std::collections::HashMap;
 use std::path::Path;
 
+use cafm_dataset::MeshNamer;
 use serde_json::{Map, Value};
 
 use crate::error::ViewError;
@@ -131,7 +132,8 @@ impl Table {
             len += 1;
         }
         let mut by_image = HashMap::with_capacity(len);
-        let mut namer = StemNamer::default();
+        // fit-dataset's own namer, given the rows in params.csv order, yields each row's stem.
+        let mut namer = MeshNamer::default();
         let mut stems = Vec::with_capacity(len);
         for row in 0..len {
             let image = columns[0].text(row);
@@ -181,55 +183,13 @@ impl Table {
     }
 }
 
-/// fit-dataset's file stems for meshes and overlays, given to every row in `params.csv`
-/// order: the image key without its last extension, every character outside
-/// `[A-Za-z0-9._-]` as `_`, no leading dot, at most 120 characters, `rowN` when nothing is
-/// left, and `-2`, `-3`, … for a stem already taken (compared case-insensitively). The
-/// writer is `cafm_dataset`'s `MeshNamer` (private there); the xtask tests check that every
-/// file this predicts exists in a real run.
-#[derive(Debug, Default)]
-struct StemNamer {
-    taken: HashSet<String>,
-}
-
-impl StemNamer {
-    fn name(&mut self, image: &str, row: u64) -> String {
-        let stem = image
-            .rsplit_once('.')
-            .filter(|(s, ext)| !s.is_empty() && !ext.contains(['/', '\\']))
-            .map_or(image, |(s, _)| s);
-        let safe: String = stem
-            .chars()
-            .map(|c| {
-                if c.is_ascii_alphanumeric() || "-_.".contains(c) {
-                    c
-                } else {
-                    '_'
-                }
-            })
-            .take(120)
-            .collect();
-        let base = match safe.trim_start_matches('.') {
-            "" => format!("row{row}"),
-            s => s.to_string(),
-        };
-        let mut candidate = base.clone();
-        let mut k = 2u64;
-        while !self.taken.insert(candidate.to_ascii_lowercase()) {
-            candidate = format!("{base}-{k}");
-            k += 1;
-        }
-        candidate
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
     fn stems_follow_fit_datasets_rules() {
-        let mut n = StemNamer::default();
+        let mut n = MeshNamer::default();
         assert_eq!(n.name("CAT_00/00000001_000.jpg", 0), "CAT_00_00000001_000");
         assert_eq!(
             n.name("cat_00/00000001_000.png", 1),
