@@ -40,7 +40,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             args.out.display()
         )?;
     }
-    viewer.serve();
+    viewer.serve()?;
     // The URL was the work's output; a closed stderr now loses nothing.
     let _ = errln!("stopped");
     Ok(ExitCode::SUCCESS)

@@ -190,6 +190,45 @@ fn a_flood_from_many_threads_is_answered_in_full() {
     assert_eq!(answered, 32 * 20);
 }
 
+/// Connections opened together and kept alive, as a browser opens six at once for a grid of
+/// thumbnails: every one is answered, twice, within seconds. (tiny_http 0.12 lost the new
+/// connection when one arrived while its idle threads were being woken, and a kept-alive
+/// connection held its thread for good: about one burst in three left a request unanswered.)
+#[test]
+fn bursts_of_kept_alive_connections_are_each_answered() {
+    use std::io::{BufReader, Write};
+    let dir = tmp();
+    let out = dir.path().join("out");
+    fit(&out, "params", None);
+    let (_server, addr) = serve(&out, &[]);
+    let req = format!("GET /api/rows?limit=2 HTTP/1.1\r\nHost: {addr}\r\n\r\n");
+    for round in 0..40 {
+        let mut conns: Vec<_> = (0..12)
+            .map(|_| std::net::TcpStream::connect(addr).unwrap())
+            .collect();
+        for s in &mut conns {
+            s.set_read_timeout(Some(std::time::Duration::from_secs(10)))
+                .unwrap();
+            s.write_all(req.as_bytes()).unwrap();
+        }
+        let mut readers: Vec<_> = conns.into_iter().map(BufReader::new).collect();
+        for again in 0..2 {
+            for (i, r) in readers.iter_mut().enumerate() {
+                let got = view_support::read_response(r);
+                let status = got.as_ref().map(|g| g.status);
+                assert_eq!(
+                    status,
+                    Some(200),
+                    "round {round}, connection {i}, request {again}"
+                );
+                if again == 0 {
+                    r.get_mut().write_all(req.as_bytes()).unwrap();
+                }
+            }
+        }
+    }
+}
+
 #[test]
 fn a_folder_without_a_run_is_a_clear_error_and_a_public_host_a_warning() {
     let dir = tmp();

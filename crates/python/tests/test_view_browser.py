@@ -138,14 +138,9 @@ def test_grid_and_row_page_in_chromium(browser, tmp_path):
     assert names, "the grid shows cards"
     assert names == images[:len(names)], "the grid names the rows, in RMSE order"
     assert len(names) < len(images) or len(images) <= 40, "only the cards in view exist"
-    # Every card should show its thumbnail. One in about three runs here one of 30 stayed
-    # unloaded for the whole 90 s with no console error: a request the server or browser
-    # never finishes, not yet explained (noted on issue 27). Until it is, a missing one is a
-    # warning that pytest prints in its summary, and at least all but one must load.
-    if seen["loaded"] != len(names):
-        import warnings
-        warnings.warn(f"viewer: {seen['loaded']} of {len(names)} thumbnails loaded in 90 s")
-    assert seen["loaded"] >= len(names) - 1, (seen["loaded"], len(names), console_errors(browser))
+    # Every card shows its thumbnail. (Until the server moved off tiny_http 0.12, about one
+    # run in three left one unloaded: its pool lost a connection opened in a burst.)
+    assert seen["loaded"] == len(names), (seen["loaded"], len(names), console_errors(browser))
     screenshot(browser, "index.png")
     assert console_errors(browser) == []
 

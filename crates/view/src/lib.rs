@@ -13,12 +13,16 @@
 //! Every response is read from the generation `OUT/current` named when the request arrived,
 //! so the viewer keeps answering while a new `fit-dataset` replaces the run and never mixes
 //! two runs in one response; `X-Cafm-Run` names the run each response came from. Nothing
-//! outside the run is served (see `files`), and only GET and HEAD are accepted.
+//! outside the run is served (see `files`), and only GET and HEAD are accepted. A request
+//! whose `Host` is not a name of the bound address is refused (403), so a page whose DNS name
+//! was rebound to `127.0.0.1` cannot read the run; a viewer on `0.0.0.0` or `::` checks none.
+//! The HTTP is hyper's (HTTP/1.1, kept-alive connections) on a tokio runtime of one thread;
+//! requests are answered on its blocking pool.
 //!
 //! ```no_run
 //! let viewer = cafm_view::Viewer::bind("out".as_ref(), "127.0.0.1", 0)?;
 //! println!("{}", viewer.url());
-//! viewer.serve();
+//! viewer.serve()?;
 //! # Ok::<(), cafm_view::ViewError>(())
 //! ```
 
@@ -27,9 +31,11 @@ mod assets;
 mod error;
 mod files;
 mod generation;
+mod hosts;
 mod landmarks;
 mod query;
 mod routes;
+mod server;
 mod snapshot;
 mod state;
 mod table;
@@ -38,28 +44,26 @@ mod thumbs;
 use std::net::{IpAddr, SocketAddr};
 use std::path::Path;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::Duration;
+use std::sync::atomic::Ordering;
 
 pub use error::ViewError;
 
-use routes::{Body, Reply};
+use hosts::Hosts;
+use server::{Shared, Stop};
 use state::State;
 
-/// Worker threads answering requests (thumbnails are made on them).
+/// Threads of the blocking pool that answers requests (thumbnails are made on them).
 const WORKERS: usize = 8;
 /// Memory for thumbnails: about 10,000 of them.
 const THUMB_BUDGET: usize = 256 << 20;
-/// How often a waiting worker checks whether it was asked to stop.
-const POLL: Duration = Duration::from_millis(100);
 
 /// A server bound to its address, not yet answering.
 pub struct Viewer {
-    server: Arc<tiny_http::Server>,
-    state: Arc<State>,
+    listener: std::net::TcpListener,
+    shared: Arc<Shared>,
     url: String,
     public: bool,
-    stop: Arc<AtomicBool>,
+    stop: Arc<Stop>,
 }
 
 impl std::fmt::Debug for Viewer {
@@ -72,20 +76,24 @@ impl std::fmt::Debug for Viewer {
 
 /// Stops a serving [`Viewer`] from another thread (a Ctrl-C handler, a test).
 #[derive(Debug, Clone)]
-pub struct Stopper(Arc<AtomicBool>);
+pub struct Stopper(Arc<Stop>);
 
 impl Stopper {
-    /// Asks the server to stop: [`Viewer::serve`] returns within a tenth of a second, after
-    /// the requests in progress are answered.
+    /// Asks the server to stop: [`Viewer::serve`] stops accepting connections at once and
+    /// returns when the requests in progress are answered (after at most two seconds).
     pub fn stop(&self) {
-        self.0.store(true, Ordering::SeqCst);
+        self.0.flag.store(true, Ordering::SeqCst);
+        // A permit: wakes the accept loop even if it is not waiting yet.
+        self.0.wake.notify_one();
     }
 }
 
 impl Viewer {
     /// Checks that `out` holds a fitted run, reads it, and listens on `host:port` (`port` 0:
-    /// a free one). Errors: [`ViewError::NoFolder`], [`ViewError::NoRun`],
-    /// [`ViewError::Params`] (a `params.csv` that is not fit-dataset's), [`ViewError::Bind`].
+    /// a free one). Requests are answered only for the names of that address (see the
+    /// crate docs on `Host`). Errors: [`ViewError::NoFolder`],
+    /// [`ViewError::NoRun`], [`ViewError::Params`] (a `params.csv` that is not
+    /// fit-dataset's), [`ViewError::Bind`].
     pub fn bind(out: &Path, host: &str, port: u16) -> Result<Viewer, ViewError> {
         generation::check_out(out)?;
         let out = std::path::absolute(out).map_err(|e| ViewError::io(out, e))?;
@@ -97,12 +105,9 @@ impl Viewer {
         let ip: IpAddr = host
             .parse()
             .map_err(|_| bind_err("not an IP address (e.g. 127.0.0.1, ::1, 0.0.0.0)".into()))?;
-        let server = tiny_http::Server::http(SocketAddr::new(ip, port))
+        let listener = std::net::TcpListener::bind(SocketAddr::new(ip, port))
             .map_err(|e| bind_err(e.to_string()))?;
-        let bound = server
-            .server_addr()
-            .to_ip()
-            .ok_or_else(|| bind_err("not an IP socket".into()))?;
+        let bound = listener.local_addr().map_err(|e| bind_err(e.to_string()))?;
         let shown = if ip.is_unspecified() {
             SocketAddr::new(IpAddr::from([127, 0, 0, 1]), bound.port())
         } else {
@@ -112,11 +117,14 @@ impl Viewer {
         // Read the run now: its errors are the command's, and the first page is quick.
         api::summary_bytes(&*state.snapshot()?);
         Ok(Viewer {
-            server: Arc::new(server),
-            state: Arc::new(state),
+            listener,
+            shared: Arc::new(Shared {
+                state,
+                hosts: Hosts::for_bind(ip, bound.port()),
+            }),
             url: format!("http://{shown}/"),
             public: !ip.is_loopback(),
-            stop: Arc::new(AtomicBool::new(false)),
+            stop: Arc::new(Stop::default()),
         })
     }
 
@@ -135,29 +143,24 @@ impl Viewer {
         Stopper(Arc::clone(&self.stop))
     }
 
-    /// Answers requests on worker threads until stopped. A malformed request gets its 4xx
-    /// and the server goes on; a client that goes away mid-response is dropped quietly.
-    pub fn serve(self) {
-        std::thread::scope(|s| {
-            for _ in 0..WORKERS {
-                s.spawn(|| {
-                    while !self.stop.load(Ordering::SeqCst) {
-                        match self.server.recv_timeout(POLL) {
-                            Ok(Some(request)) => answer(&self.state, request),
-                            Ok(None) => {}
-                            Err(_) => std::thread::sleep(POLL),
-                        }
-                    }
-                });
-            }
-        });
+    /// Answers requests until stopped. A malformed request gets its 4xx and the server goes
+    /// on; a client that goes away mid-response is dropped quietly. Errors:
+    /// [`ViewError::Bind`] when the server's threads cannot be started.
+    pub fn serve(self) -> Result<(), ViewError> {
+        let addr = self.url.clone();
+        server::run(self.listener, self.shared, self.stop, WORKERS).map_err(|e| ViewError::Bind {
+            addr,
+            reason: format!("cannot start the server: {e}"),
+        })
     }
 
     /// Serves on a background thread; the returned handle stops it when dropped.
     pub fn spawn(self) -> Running {
         let stopper = self.stopper();
         let url = self.url.clone();
-        let thread = std::thread::spawn(move || self.serve());
+        let thread = std::thread::spawn(move || {
+            let _ = self.serve();
+        });
         Running {
             url,
             stopper,
@@ -197,57 +200,4 @@ impl Drop for Running {
     fn drop(&mut self) {
         self.halt();
     }
-}
-
-fn header(name: &str, value: &str) -> tiny_http::Header {
-    tiny_http::Header::from_bytes(name.as_bytes(), value.as_bytes()).expect("ASCII header")
-}
-
-/// Answers one request; an I/O error writing it means the client left.
-fn answer(state: &State, request: tiny_http::Request) {
-    let method = request.method().as_str().to_string();
-    let reply = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        routes::route(state, &method, request.url())
-    }))
-    .unwrap_or_else(|_| Reply::error(500, "internal error"));
-    let mut headers = vec![
-        header("Content-Type", reply.mime),
-        header("Cache-Control", reply.cache),
-        header("X-Content-Type-Options", "nosniff"),
-        header("Referrer-Policy", "no-referrer"),
-        header(
-            "Content-Security-Policy",
-            "default-src 'self'; img-src 'self' blob: data:; script-src 'self' 'unsafe-inline'; \
-             style-src 'self' 'unsafe-inline'; connect-src 'self' blob: data:; frame-ancestors 'none'",
-        ),
-    ];
-    if let Some(run) = &reply.run {
-        headers.push(header("X-Cafm-Run", run));
-    }
-    if reply.allow {
-        headers.push(header("Allow", "GET, HEAD"));
-    }
-    let status = tiny_http::StatusCode(reply.status);
-    let _ = match reply.body {
-        Body::Bytes(b) => respond(request, status, headers, &b[..]),
-        Body::Shared(b) => respond(request, status, headers, &b[..]),
-        Body::Static(b) => respond(request, status, headers, b),
-        Body::File(f, len) => request.respond(
-            tiny_http::Response::new(status, headers, f, Some(len as usize), None)
-                .with_chunked_threshold(usize::MAX),
-        ),
-    };
-}
-
-fn respond(
-    request: tiny_http::Request,
-    status: tiny_http::StatusCode,
-    headers: Vec<tiny_http::Header>,
-    body: &[u8],
-) -> std::io::Result<()> {
-    // Content-Length, never chunked: the length is known, and HEAD reports it.
-    request.respond(
-        tiny_http::Response::new(status, headers, body, Some(body.len()), None)
-            .with_chunked_threshold(usize::MAX),
-    )
 }

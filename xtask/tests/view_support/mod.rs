@@ -151,3 +151,33 @@ pub fn request(addr: SocketAddr, method: &str, target: &str) -> Response {
 pub fn get(addr: SocketAddr, target: &str) -> Response {
     request(addr, "GET", target)
 }
+
+/// Reads one response from a kept-alive connection: the head, then `Content-Length` bytes.
+/// `None` when the connection closed or timed out before a whole response came.
+pub fn read_response(s: &mut BufReader<TcpStream>) -> Option<Response> {
+    let mut head = Vec::new();
+    while !head.ends_with(b"\r\n\r\n") {
+        let n = s.read_until(b'\n', &mut head).ok()?;
+        if n == 0 {
+            return None;
+        }
+    }
+    let head = String::from_utf8_lossy(&head).into_owned();
+    let mut lines = head.trim_end().split("\r\n");
+    let status = lines.next()?.split(' ').nth(1)?.parse().ok()?;
+    let headers: Vec<(String, String)> = lines
+        .filter_map(|l| l.split_once(':'))
+        .map(|(n, v)| (n.trim().to_ascii_lowercase(), v.trim().to_string()))
+        .collect();
+    let len: usize = headers
+        .iter()
+        .find(|(n, _)| n == "content-length")
+        .and_then(|(_, v)| v.parse().ok())?;
+    let mut body = vec![0; len];
+    s.read_exact(&mut body).ok()?;
+    Some(Response {
+        status,
+        headers,
+        body,
+    })
+}
