@@ -229,6 +229,99 @@ fn bursts_of_kept_alive_connections_are_each_answered() {
     }
 }
 
+/// A link inside the run swapped between a file of the run and the secret outside it, as
+/// fast as a thread can, while it is asked for: never a byte of the secret.
+#[test]
+fn a_link_swapped_while_it_is_served_never_leaks() {
+    let dir = tmp();
+    let (_server, addr) = served_run_with_links(dir.path());
+    let gen_dir = std::fs::canonicalize(dir.path().join("out/current")).unwrap();
+    let link = gen_dir.join("swap.csv");
+    let (inside, outside) = (gen_dir.join("params.csv"), dir.path().join("secret.txt"));
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let swapper = {
+        let (link, stop) = (link.clone(), stop.clone());
+        std::thread::spawn(move || {
+            let tmp_link = link.with_extension("tmp");
+            let mut flips = 0u64;
+            while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+                let target = if flips.is_multiple_of(2) {
+                    &outside
+                } else {
+                    &inside
+                };
+                let _ = std::fs::remove_file(&tmp_link);
+                std::os::unix::fs::symlink(target, &tmp_link).unwrap();
+                std::fs::rename(&tmp_link, &link).unwrap();
+                flips += 1;
+            }
+            flips
+        })
+    };
+    let (mut served, mut refused) = (0, 0);
+    for _ in 0..400 {
+        let r = get(addr, "/files/swap.csv");
+        assert!(!String::from_utf8_lossy(&r.body).contains(SECRET), "leaked");
+        match r.status {
+            200 => served += 1,
+            404 => refused += 1,
+            s => panic!("status {s}"),
+        }
+    }
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    let flips = swapper.join().unwrap();
+    assert!(
+        flips > 100 && served > 0 && refused > 0,
+        "{flips} flips, {served} served, {refused} refused"
+    );
+}
+
+/// DNS rebinding: a loopback viewer answers its own names with the port and refuses any
+/// other `Host`; one on `0.0.0.0` answers any.
+#[test]
+fn requests_for_another_host_are_refused() {
+    let dir = tmp();
+    let out = dir.path().join("out");
+    fit(&out, "params", None);
+    let (_server, addr) = serve(&out, &[]);
+    let port = addr.port();
+    let ask = |host: Option<&str>| {
+        let host = host.map_or(String::new(), |h| format!("Host: {h}\r\n"));
+        let req = format!("GET /api/summary HTTP/1.1\r\n{host}Connection: close\r\n\r\n");
+        raw(addr, req.as_bytes()).unwrap()
+    };
+    for ok in [
+        format!("127.0.0.1:{port}"),
+        format!("localhost:{port}"),
+        format!("LocalHost:{port}"),
+        format!("[::1]:{port}"),
+    ] {
+        let r = ask(Some(&ok));
+        assert_eq!(r.status, 200, "{ok}");
+        assert_eq!(r.json()["rows"], 100);
+    }
+    for bad in [
+        format!("evil.example:{port}"),
+        format!("127.0.0.1.evil.example:{port}"),
+        "127.0.0.1".to_string(),
+        format!("localhost:{}", port.wrapping_add(1)),
+    ] {
+        let r = ask(Some(&bad));
+        assert_eq!(r.status, 403, "{bad}");
+        assert!(
+            !String::from_utf8_lossy(&r.body).contains("\"rows\""),
+            "{bad}"
+        );
+    }
+    assert_eq!(ask(None).status, 400);
+    let (_public, public) = serve(&out, &["--host", "0.0.0.0"]);
+    let req = format!(
+        "GET /api/summary HTTP/1.1\r\nHost: cat-box.local:{}\r\nConnection: close\r\n\r\n",
+        public.port()
+    );
+    assert_eq!(raw(public, req.as_bytes()).unwrap().status, 200);
+}
+
 #[test]
 fn a_folder_without_a_run_is_a_clear_error_and_a_public_host_a_warning() {
     let dir = tmp();

@@ -1,14 +1,49 @@
 //! The JSON of `/api/summary`, `/api/rows` and `/api/row`: built from one snapshot, so one
-//! response never mixes two runs.
+//! response never mixes two runs. A row's object keeps `params.csv`'s column order (then the
+//! viewer's own keys): [`Ordered`] writes keys as pushed, where serde_json's map sorts them.
 
+use serde::Serialize;
+use serde::ser::SerializeMap;
 use serde_json::{Map, Value, json};
 
+use crate::given::Given;
 use crate::landmarks::Point;
 use crate::query::{self, Query};
 use crate::snapshot::Snapshot;
 
 /// Bins of each histogram in `/api/summary`.
 const BINS: usize = 24;
+
+/// A JSON object whose keys stay in the order they were pushed. (serde_json's `Map` is
+/// sorted unless its `preserve_order` feature is on, and that feature would reorder every
+/// other crate's JSON in the workspace build.)
+#[derive(Debug, Default, Clone, PartialEq)]
+pub(crate) struct Ordered(Vec<(String, Value)>);
+
+impl Ordered {
+    /// Sets `key` (in place when present, else last).
+    fn insert(&mut self, key: &str, value: Value) {
+        match self.0.iter_mut().find(|(k, _)| k == key) {
+            Some(slot) => slot.1 = value,
+            None => self.0.push((key.to_string(), value)),
+        }
+    }
+}
+
+impl Serialize for Ordered {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        let mut m = s.serialize_map(Some(self.0.len()))?;
+        for (k, v) in &self.0 {
+            m.serialize_entry(k, v)?;
+        }
+        m.end()
+    }
+}
+
+/// `value` as JSON bytes (serializing values already built cannot fail).
+pub(crate) fn to_bytes(value: &impl Serialize) -> Vec<u8> {
+    serde_json::to_vec(value).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}").into_bytes())
+}
 
 /// `/files/…` URL of a file of the run (each segment percent-encoded).
 pub(crate) fn file_url(rel: &str) -> String {
@@ -19,54 +54,129 @@ pub(crate) fn file_url(rel: &str) -> String {
     format!("/files/{}", segs.join("/"))
 }
 
-/// One row as `/api/rows` and `/api/row` give it: every `params.csv` field, then `row` (its
-/// 0-based index), `lolo` (mean leave-one-landmark-out error, if evaluated), `flagged`,
-/// `uncertainty` (largest angle sd, degrees, with the `uncertainty` output), and the URLs of
-/// its `thumb`, `overlay`, `mesh` and `texture` (`null` where the run has none). Only the
-/// keys in `only`, when it is not empty.
-pub(crate) fn row_json(snap: &Snapshot, row: usize, only: &[String]) -> Value {
+/// One row as `/api/rows` and `/api/row` give it: every `params.csv` field in the file's
+/// order, then `row` (its 0-based index), `lolo` (mean leave-one-landmark-out error, if
+/// evaluated), `flagged`, `uncertainty` (largest angle sd, degrees, with the `uncertainty`
+/// output), and the URLs of its `thumb`, `overlay`, `mesh` and `texture` (`null` where the
+/// run has none). Only the keys in `only`, when it is not empty.
+pub(crate) fn row_json(snap: &Snapshot, row: usize, only: &[String]) -> Ordered {
     let keep = |k: &str| only.is_empty() || only.iter().any(|f| f == k);
-    let mut m = snap.table.fields(row, &keep);
+    let mut m = Ordered(snap.table.fields(row, &keep));
     let num = |x: f64| serde_json::Number::from_f64(x).map_or(Value::Null, Value::Number);
     let url = |f: &Option<Box<str>>| {
         f.as_deref()
             .map_or(Value::Null, |r| Value::String(file_url(r)))
     };
-    m.insert("row".into(), json!(row));
-    m.insert("lolo".into(), num(snap.lolo(row)));
-    m.insert("flagged".into(), Value::Bool(snap.flagged(row)));
-    m.insert("uncertainty".into(), num(query::uncertainty(snap, row)));
+    m.insert("row", json!(row));
+    m.insert("lolo", num(snap.lolo(row)));
+    m.insert("flagged", Value::Bool(snap.flagged(row)));
+    m.insert("uncertainty", num(query::uncertainty(snap, row)));
     let thumb = snap.overlays[row]
         .as_ref()
         .map(|_| format!("/thumb/{row}?run={}", snap.generation.id));
-    m.insert("thumb".into(), thumb.map_or(Value::Null, Value::String));
-    m.insert("overlay".into(), url(&snap.overlays[row]));
-    m.insert("mesh".into(), url(&snap.meshes[row]));
-    m.insert("texture".into(), url(&snap.textures[row]));
-    m.retain(|k, _| keep(k));
-    Value::Object(m)
+    m.insert("thumb", thumb.map_or(Value::Null, Value::String));
+    m.insert("overlay", url(&snap.overlays[row]));
+    m.insert("mesh", url(&snap.meshes[row]));
+    m.insert("texture", url(&snap.textures[row]));
+    m.0.retain(|(k, _)| keep(k));
+    m
 }
 
-/// `/api/rows`: one page of the query's order.
-pub(crate) fn rows(snap: &Snapshot, q: &Query) -> Value {
+/// `/api/rows`'s answer.
+#[derive(Serialize)]
+struct RowsPage<'a> {
+    run: &'a str,
+    total: usize,
+    offset: usize,
+    rows: Vec<Ordered>,
+}
+
+/// `/api/rows`: one page of the query's order, as JSON bytes.
+pub(crate) fn rows(snap: &Snapshot, q: &Query) -> Vec<u8> {
     let order = query::order(snap, q);
-    let page: Vec<Value> = order
+    let rows = order
         .iter()
         .skip(q.offset)
         .take(q.limit)
         .map(|&r| row_json(snap, r as usize, &q.fields))
         .collect();
-    json!({
-        "run": snap.generation.id,
-        "total": order.len(),
-        "offset": q.offset,
-        "rows": page,
+    to_bytes(&RowsPage {
+        run: &snap.generation.id,
+        total: order.len(),
+        offset: q.offset,
+        rows,
     })
 }
 
-/// `/api/row`: one row with its place in the query's order, its fitted landmarks and its
-/// files; `None` when the image is not in the run.
-pub(crate) fn row(snap: &Snapshot, q: &Query, points: Option<Vec<Point>>) -> Option<Value> {
+/// `/api/row`'s answer.
+#[derive(Serialize)]
+struct RowPage<'a> {
+    run: &'a str,
+    row: Ordered,
+    position: Option<usize>,
+    total: usize,
+    prev: Value,
+    next: Value,
+    order: String,
+    landmarks: Vec<Value>,
+    residual: Value,
+    files: Vec<Value>,
+}
+
+/// Each fitted landmark with its given position (the input's) and the residual between
+/// them, and the summary of the residuals (`rmse_px` over the landmarks with both, and why
+/// there are no given positions when there are none).
+fn landmarks(
+    points: Vec<Point>,
+    given: Result<Vec<Option<[f64; 2]>>, String>,
+) -> (Vec<Value>, Value) {
+    let num = |x: f64| serde_json::Number::from_f64(x).map_or(Value::Null, Value::Number);
+    let (given, why) = match given {
+        Ok(g) => (g, Value::Null),
+        Err(why) => (Vec::new(), Value::String(why)),
+    };
+    let (mut sum, mut n) = (0.0, 0usize);
+    let list = points
+        .into_iter()
+        .enumerate()
+        .map(|(k, p)| {
+            let g = given.get(k).copied().flatten();
+            let d = match (p.x, p.y, g) {
+                (Some(x), Some(y), Some([gx, gy])) => Some((x - gx, y - gy)),
+                _ => None,
+            };
+            if let Some((dx, dy)) = d {
+                sum += dx * dx + dy * dy;
+                n += 1;
+            }
+            json!({
+                "name": p.name,
+                "x": p.x,
+                "y": p.y,
+                "given_x": g.map_or(Value::Null, |g| num(g[0])),
+                "given_y": g.map_or(Value::Null, |g| num(g[1])),
+                "dx": d.map_or(Value::Null, |d| num(d.0)),
+                "dy": d.map_or(Value::Null, |d| num(d.1)),
+                "residual_px": d.map_or(Value::Null, |(dx, dy)| num(dx.hypot(dy))),
+            })
+        })
+        .collect();
+    let rmse = (n > 0).then(|| (sum / n as f64).sqrt());
+    (
+        list,
+        json!({"landmarks": n, "rmse_px": rmse, "given_missing": why}),
+    )
+}
+
+/// `/api/row`: one row with its place in the query's order, its fitted landmarks (with
+/// their given positions and residuals, from `given`) and its files, as JSON bytes; `None`
+/// when the image is not in the run.
+pub(crate) fn row(
+    snap: &Snapshot,
+    q: &Query,
+    points: Option<Vec<Point>>,
+    given: Result<&Given, String>,
+) -> Option<Vec<u8>> {
     let image = q.image.as_deref()?;
     let row = *snap.table.by_image.get(image)? as usize;
     let order = query::order(snap, q);
@@ -76,11 +186,7 @@ pub(crate) fn row(snap: &Snapshot, q: &Query, points: Option<Vec<Point>>) -> Opt
             Value::String(snap.table.image(r as usize).to_string())
         })
     };
-    let landmarks: Vec<Value> = points
-        .unwrap_or_default()
-        .into_iter()
-        .map(|p| json!({"name": p.name, "x": p.x, "y": p.y}))
-        .collect();
+    let (landmarks, residual) = landmarks(points.unwrap_or_default(), given.map(|g| g.row(row)));
     let mut files = Vec::new();
     for (what, f) in [
         ("overlay", &snap.overlays[row]),
@@ -102,16 +208,17 @@ pub(crate) fn row(snap: &Snapshot, q: &Query, points: Option<Vec<Point>>) -> Opt
             files.push(json!({"what": "run", "name": name, "url": file_url(name)}));
         }
     }
-    Some(json!({
-        "run": snap.generation.id,
-        "row": row_json(snap, row, &[]),
-        "position": pos,
-        "total": order.len(),
-        "prev": neighbour(pos.and_then(|p| p.checked_sub(1))),
-        "next": neighbour(pos.map(|p| p + 1)),
-        "order": q.order_string(),
-        "landmarks": landmarks,
-        "files": files,
+    Some(to_bytes(&RowPage {
+        run: &snap.generation.id,
+        row: row_json(snap, row, &[]),
+        position: pos,
+        total: order.len(),
+        prev: neighbour(pos.and_then(|p| p.checked_sub(1))),
+        next: neighbour(pos.map(|p| p + 1)),
+        order: q.order_string(),
+        landmarks,
+        residual,
+        files,
     }))
 }
 

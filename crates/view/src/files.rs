@@ -2,9 +2,12 @@
 //!
 //! Each segment is percent-decoded once and refused when it is empty, `.` or `..`, holds a
 //! NUL, `/` or `\`, or starts with a dot (the lock, the generations and temporary names are
-//! not the run's files). The path is then resolved with every symlink followed and must
-//! still lie inside the generation (or, for a report beside the run, be a regular file
-//! directly in `OUT`): a symlink inside the run that points out is refused like `..`.
+//! not the run's files). The file is then opened, and the path resolved with every symlink
+//! followed must lie inside the generation (or, for a report beside the run, be a regular
+//! file directly in `OUT`) and be the file that was opened: a symlink inside the run that
+//! points out is refused like `..`, also when it is swapped in between the check and the
+//! open. Unix checks the opened file by device and inode (Linux lists a folder through its
+//! open descriptor); other platforms check the path just before opening it.
 
 use std::fs::{self, File};
 use std::path::{Path, PathBuf};
@@ -60,15 +63,13 @@ pub(crate) fn find(out: &Path, gen_dir: &Path, segs: &[String]) -> Result<Found,
         return Err(Refused::NotFound);
     };
     let base = fs::canonicalize(base).map_err(|_| Refused::NotFound)?;
-    let real = fs::canonicalize(&path).map_err(|_| Refused::NotFound)?;
-    if !real.starts_with(&base) {
-        return Err(Refused::NotFound);
-    }
-    // The resolved path has no symlink left; what is opened is what was checked.
-    let meta = fs::metadata(&real).map_err(|_| Refused::NotFound)?;
+    // Opened first, then checked: what is served is the file opened, so a symlink swapped
+    // in after the check cannot redirect it.
+    let file = File::open(&path).map_err(|_| Refused::NotFound)?;
+    let (file, real) = verify(file, &path, &base)?;
+    let meta = file.metadata().map_err(|_| Refused::NotFound)?;
     if meta.is_dir() {
-        let mut entries: Vec<(String, bool, u64)> = fs::read_dir(&real)
-            .map_err(|_| Refused::NotFound)?
+        let mut entries: Vec<(String, bool, u64)> = list(&file, &real)?
             .flatten()
             .filter_map(|e| {
                 let name = e.file_name().into_string().ok()?;
@@ -82,9 +83,50 @@ pub(crate) fn find(out: &Path, gen_dir: &Path, segs: &[String]) -> Result<Found,
     if !meta.is_file() {
         return Err(Refused::NotFound);
     }
-    let file = File::open(&real).map_err(|_| Refused::NotFound)?;
-    let len = file.metadata().map_err(|_| Refused::NotFound)?.len();
-    Ok(Found::File(file, len, real))
+    Ok(Found::File(file, meta.len(), real))
+}
+
+/// The open `file` and its real path, if `path` (what was opened) resolves inside `base`
+/// (canonical) to that same file.
+fn verify(file: File, path: &Path, base: &Path) -> Result<(File, PathBuf), Refused> {
+    let real = fs::canonicalize(path).map_err(|_| Refused::NotFound)?;
+    if real.starts_with(base) && same_file(&file, &real) {
+        Ok((file, real))
+    } else {
+        Err(Refused::NotFound)
+    }
+}
+
+/// Whether the open `file` is the file at `real` (a path with no symlink left, inside the
+/// run). On Unix by device and inode: a file opened through a link that pointed out of
+/// the run is another inode than the one inside it. Elsewhere the path was checked just
+/// before it was opened, and that is all.
+#[cfg(unix)]
+fn same_file(file: &File, real: &Path) -> bool {
+    use std::os::unix::fs::MetadataExt;
+    match (file.metadata(), fs::metadata(real)) {
+        (Ok(a), Ok(b)) => (a.dev(), a.ino()) == (b.dev(), b.ino()),
+        _ => false,
+    }
+}
+
+#[cfg(not(unix))]
+fn same_file(_file: &File, _real: &Path) -> bool {
+    true
+}
+
+/// The entries of the open folder `dir`: on Linux read through the descriptor itself
+/// (`/proc/self/fd/N`), so the listing is of the folder checked; elsewhere of `real`.
+fn list(dir: &File, real: &Path) -> Result<fs::ReadDir, Refused> {
+    #[cfg(target_os = "linux")]
+    {
+        use std::os::fd::AsRawFd;
+        if let Ok(r) = fs::read_dir(format!("/proc/self/fd/{}", dir.as_raw_fd())) {
+            return Ok(r);
+        }
+    }
+    let _ = dir;
+    fs::read_dir(real).map_err(|_| Refused::NotFound)
 }
 
 /// The `Content-Type` for a file name.
@@ -137,6 +179,29 @@ mod tests {
         assert_eq!(segments("meshes/a%20b.glb").unwrap(), ["meshes", "a b.glb"]);
         // Decoded once: `%252e` is the name `%2e`, which is not a traversal.
         assert_eq!(segments("%252e%252e").unwrap(), ["%2e%2e"]);
+    }
+
+    #[test]
+    fn a_link_swapped_between_open_and_check_is_refused() {
+        let out = tempfile::tempdir().unwrap();
+        let secret = tempfile::tempdir().unwrap();
+        fs::write(secret.path().join("secret.txt"), "secret").unwrap();
+        let gen_dir = out.path().join(".cafm-gen-1");
+        fs::create_dir_all(&gen_dir).unwrap();
+        fs::write(gen_dir.join("inside.csv"), "inside").unwrap();
+        let link = gen_dir.join("swap.csv");
+        std::os::unix::fs::symlink(secret.path().join("secret.txt"), &link).unwrap();
+        // Opened while the link pointed out; by the check it points in.
+        let opened = File::open(&link).unwrap();
+        fs::remove_file(&link).unwrap();
+        std::os::unix::fs::symlink(gen_dir.join("inside.csv"), &link).unwrap();
+        let base = fs::canonicalize(&gen_dir).unwrap();
+        assert_eq!(verify(opened, &link, &base).err(), Some(Refused::NotFound));
+        let opened = File::open(&link).unwrap();
+        assert!(
+            verify(opened, &link, &base).is_ok(),
+            "a link inside the run is served"
+        );
     }
 
     #[test]

@@ -31,6 +31,7 @@ mod assets;
 mod error;
 mod files;
 mod generation;
+mod given;
 mod hosts;
 mod landmarks;
 mod query;

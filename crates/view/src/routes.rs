@@ -4,8 +4,6 @@
 use std::fs::File;
 use std::sync::Arc;
 
-use serde_json::Value;
-
 use crate::assets;
 use crate::files::{self, Found, Refused};
 use crate::query::{self, Query};
@@ -57,8 +55,8 @@ impl Reply {
         }
     }
 
-    fn json(v: &Value, run: &str) -> Reply {
-        let mut r = Reply::new(200, JSON, Body::Bytes(v.to_string().into_bytes()));
+    fn json(bytes: Vec<u8>, run: &str) -> Reply {
+        let mut r = Reply::new(200, JSON, Body::Bytes(bytes));
         r.run = Some(run.to_string());
         r
     }
@@ -122,7 +120,7 @@ pub(crate) fn route(state: &State, method: &str, url: &str) -> Reply {
         "/api/rows" if !query::sortable(&snap, &q.sort) => {
             Reply::error(400, &format!("cannot sort by `{}`", q.sort))
         }
-        "/api/rows" => Reply::json(&crate::api::rows(&snap, &q), &run),
+        "/api/rows" => Reply::json(crate::api::rows(&snap, &q), &run),
         "/api/row" => {
             let Some(image) = q.image.as_deref() else {
                 return Reply::error(400, "/api/row needs ?image=KEY");
@@ -136,8 +134,10 @@ pub(crate) fn route(state: &State, method: &str, url: &str) -> Reply {
             let points = state
                 .landmark_index(&snap)
                 .and_then(|ix| ix.points(&snap.generation.dir, row as usize, image));
-            match crate::api::row(&snap, &q, points) {
-                Some(v) => Reply::json(&v, &run),
+            let given = state.given(&snap);
+            let given = given.as_deref().map_err(Clone::clone);
+            match crate::api::row(&snap, &q, points, given) {
+                Some(v) => Reply::json(v, &run),
                 None => Reply::error(404, "no such image in the run"),
             }
         }

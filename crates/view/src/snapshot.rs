@@ -54,6 +54,8 @@ pub(crate) struct Snapshot {
     pub(crate) orders: Mutex<HashMap<String, Arc<Vec<u32>>>>,
     /// Byte offsets of `fitted_landmarks.csv`'s records (built on first use).
     pub(crate) landmark_index: Mutex<Option<Arc<crate::landmarks::Index>>>,
+    /// The landmarks the run was fitted to, or why they cannot be read (on first use).
+    pub(crate) given: std::sync::OnceLock<Result<Arc<crate::given::Given>, String>>,
     /// `/api/summary`'s answer (made on first use: it does not change within a generation).
     pub(crate) summary_json: std::sync::OnceLock<Arc<Vec<u8>>>,
 }
@@ -121,6 +123,7 @@ impl Snapshot {
             textures,
             orders: Mutex::new(HashMap::new()),
             landmark_index: Mutex::new(None),
+            given: std::sync::OnceLock::new(),
             summary_json: std::sync::OnceLock::new(),
         })
     }

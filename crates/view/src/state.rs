@@ -6,6 +6,7 @@ use std::sync::{Arc, Mutex};
 
 use crate::error::ViewError;
 use crate::generation;
+use crate::given::Given;
 use crate::landmarks::Index;
 use crate::snapshot::Snapshot;
 use crate::thumbs::Thumbs;
@@ -67,6 +68,13 @@ impl State {
             }
         }
         Err(last.expect("at least one attempt"))
+    }
+
+    /// The landmarks the snapshot's run was fitted to (read on first use), or why not.
+    pub(crate) fn given(&self, snap: &Snapshot) -> Result<Arc<Given>, String> {
+        snap.given
+            .get_or_init(|| Given::load(&snap.summary, &snap.table).map(Arc::new))
+            .clone()
     }
 
     /// The snapshot's `fitted_landmarks.csv` index (built on first use).

@@ -6,7 +6,7 @@ use std::collections::HashMap;
 use std::path::Path;
 
 use cafm_dataset::MeshNamer;
-use serde_json::{Map, Value};
+use serde_json::Value;
 
 use crate::error::ViewError;
 
@@ -172,8 +172,9 @@ impl Table {
         self.column(name).map_or(f64::NAN, |c| c.num(row))
     }
 
-    /// The fields of the row whose names `keep` accepts, as `params.csv` names them.
-    pub(crate) fn fields(&self, row: usize, keep: &dyn Fn(&str) -> bool) -> Map<String, Value> {
+    /// The fields of the row whose names `keep` accepts, as `params.csv` names and orders
+    /// them.
+    pub(crate) fn fields(&self, row: usize, keep: &dyn Fn(&str) -> bool) -> Vec<(String, Value)> {
         self.names
             .iter()
             .zip(&self.columns)
@@ -215,8 +216,15 @@ mod tests {
         assert_eq!(t.image(1), "b,1.jpg");
         assert_eq!(t.num("rmse_px", 0), 1.5);
         assert!(t.num("rmse_px", 1).is_nan());
-        assert_eq!(t.fields(1, &|_| true)["rmse_px"], Value::Null);
-        assert_eq!(t.fields(0, &|_| true)["odd"], Value::String("2".into()));
+        let f1 = t.fields(1, &|_| true);
+        let names: Vec<&str> = f1.iter().map(|(n, _)| n.as_str()).collect();
+        assert_eq!(
+            names,
+            ["image", "status", "rmse_px", "odd"],
+            "the file's order"
+        );
+        assert_eq!(f1[2].1, Value::Null);
+        assert_eq!(t.fields(0, &|_| true)[3].1, Value::String("2".into()));
         assert_eq!(t.by_image["b,1.jpg"], 1);
         assert!(matches!(
             Table::read(&tmp.path().join("none.csv")),

@@ -1,5 +1,5 @@
-// One row: overlay, the fitted mesh in 3D (three.js, orbit controls), camera, fitted
-// landmarks, files, and the previous and next rows of the order it was opened from.
+// One row: overlay (with the landmarks marked), the fitted mesh in 3D (three.js, orbit
+// controls), camera, each landmark's fitted and given position and residual, files, and the previous and next rows of the order it was opened from.
 import * as THREE from 'three';
 import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
 import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
@@ -35,11 +35,43 @@ function cameraTable(row) {
   t.replaceChildren(...rows.map(([k, v]) => el('tr', {}, el('th', {}, k), el('td', { class: 'n' }, String(v)))));
 }
 
-function landmarkTable(points) {
+// Each landmark: fitted and given position and the residual between them (pixels, y down).
+function landmarkTable(points, residual) {
   const t = document.getElementById('landmarks');
   if (!points.length) { t.replaceChildren(el('tr', {}, el('td', {}, 'no fitted_landmarks.csv in this run'))); return; }
-  t.replaceChildren(el('tr', {}, el('th', {}, 'landmark'), el('th', {}, 'x'), el('th', {}, 'y')),
-    ...points.map((p) => el('tr', {}, el('td', {}, p.name), el('td', { class: 'n' }, fmt(p.x, 1)), el('td', { class: 'n' }, fmt(p.y, 1)))));
+  const n = (x, d = 1) => el('td', { class: 'n' }, fmt(x, d));
+  const head = el('tr', {}, ...['landmark', 'fitted x', 'fitted y', 'given x', 'given y', 'residual (px)'].map((h) => el('th', {}, h)));
+  const rows = points.map((p) => el('tr', {}, el('td', {}, p.name), n(p.x), n(p.y), n(p.given_x), n(p.given_y), n(p.residual_px, 2)));
+  const foot = residual.rmse_px === null
+    ? el('tr', {}, el('td', { colspan: 6, class: 'note' }, residual.given_missing ? `given positions: ${residual.given_missing}` : 'no landmark has both positions'))
+    : el('tr', { class: 'total' }, el('th', { colspan: 5 }, `RMSE over ${residual.landmarks} landmarks`), n(residual.rmse_px, 3));
+  t.replaceChildren(head, ...rows, foot);
+}
+
+// Given (blue ring) and fitted (red dot) landmarks over the overlay, joined by the residual:
+// overlays are drawn in the photo's pixels, so the SVG's viewBox is the picture's size.
+function landmarkMarks(img, points) {
+  const ns = 'http://www.w3.org/2000/svg';
+  const svg = document.createElementNS(ns, 'svg');
+  svg.setAttribute('class', 'marks');
+  svg.setAttribute('viewBox', `0 0 ${img.naturalWidth} ${img.naturalHeight}`);
+  const r = Math.max(img.naturalWidth, img.naturalHeight) / 160;
+  const add = (tag, attrs, parent) => {
+    const e = document.createElementNS(ns, tag);
+    for (const [k, v] of Object.entries(attrs)) e.setAttribute(k, v);
+    parent.append(e); return e;
+  };
+  for (const p of points) {
+    if (p.x === null || p.y === null) continue;
+    const g = add('g', {}, svg);
+    add('title', {}, g).textContent = `${p.name}: residual ${fmt(p.residual_px)} px`;
+    if (p.given_x !== null) {
+      add('line', { x1: p.given_x, y1: p.given_y, x2: p.x, y2: p.y, class: 'res' }, g);
+      add('circle', { cx: p.given_x, cy: p.given_y, r: r * 1.6, class: 'given' }, g);
+    }
+    add('circle', { cx: p.x, cy: p.y, r, class: 'fitted' }, g);
+  }
+  img.after(svg);
 }
 
 function loadMesh(url) {
@@ -130,10 +162,16 @@ async function main() {
   document.getElementById('position').textContent = r.position === null ? 'not in this order' : `${r.position + 1} of ${r.total}`;
   nav('prev', r.prev); nav('next', r.next);
   const ov = document.getElementById('overlay');
-  if (row.overlay) ov.append(el('img', { src: row.overlay, alt: `overlay of ${row.image}` }));
+  if (row.overlay) {
+    const img = el('img', { src: row.overlay, alt: `overlay of ${row.image}` });
+    const frame = el('div', { class: 'frame' }, img);
+    ov.append(frame);
+    const mark = () => { if (r.landmarks.length) landmarkMarks(img, r.landmarks); };
+    if (img.complete && img.naturalWidth) mark(); else img.addEventListener('load', mark, { once: true });
+  }
   else ov.append(el('p', { class: 'note' }, 'No overlay in this run (fit with --outputs …,overlays).'));
   cameraTable(row);
-  landmarkTable(r.landmarks);
+  landmarkTable(r.landmarks, r.residual);
   document.getElementById('files').replaceChildren(
     ...r.files.map((f) => el('li', {}, el('a', { href: f.url }, f.name), ` (${f.what})`)));
   await show3d(row);
