@@ -251,3 +251,50 @@ fn jpeg_overlays_have_thumbnails_and_row_pages() {
         );
     }
 }
+
+#[test]
+fn a_run_without_meshes_gets_them_made_from_alpha_and_its_model() {
+    let dir = tmp();
+    let input = demo_subset(dir.path(), 4);
+    let (bare, with) = (dir.path().join("bare"), dir.path().join("with"));
+    fit(&bare, "params", Some(&input));
+    fit(&with, "params,meshes-glb", Some(&input));
+    let (_server, addr) = serve(&bare, &[]);
+    let rows = get(addr, "/api/rows?sort=name").json();
+    for row in rows["rows"].as_array().unwrap() {
+        let url = row["mesh"].as_str().unwrap();
+        assert!(url.starts_with("/mesh/"), "{url}");
+        let made = get(addr, url);
+        assert_eq!(
+            (made.status, made.header("content-type")),
+            (200, Some("model/gltf-binary"))
+        );
+        // Byte for byte what fit-dataset's meshes-glb wrote for the same row.
+        let stem = row["image"].as_str().unwrap().trim_end_matches(".png");
+        let written = std::fs::read(with.join(format!("meshes/{stem}.glb"))).unwrap();
+        assert_eq!(made.body, written, "{stem}");
+        // Cached: the same bytes again.
+        assert_eq!(get(addr, url).body, written);
+    }
+    assert_eq!(get(addr, "/mesh/99.glb").status, 404);
+    assert_eq!(get(addr, "/mesh/x.glb").status, 400);
+    // A run whose model is gone says it has no meshes.
+    let model = dir.path().join("model.cafm");
+    std::fs::copy(repo().join("fixtures/demo/model.cafm"), &model).unwrap();
+    let gone = dir.path().join("gone");
+    let o = std::process::Command::new(view_support::XTASK)
+        .args(["fit-dataset", "--out"])
+        .arg(&gone)
+        .args(["--outputs", "params", "--model"])
+        .arg(&model)
+        .arg("--landmarks")
+        .arg(&input)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    std::fs::remove_file(&model).unwrap();
+    let (_gone_server, gone_addr) = serve(&gone, &[]);
+    let r = get(gone_addr, "/api/row?image=demo_000.png").json();
+    assert!(r["row"]["mesh"].is_null());
+    assert_eq!(get(gone_addr, "/mesh/0.glb").status, 404);
+}

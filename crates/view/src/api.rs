@@ -76,7 +76,9 @@ pub(crate) fn row_json(snap: &Snapshot, row: usize, only: &[String]) -> Ordered 
         .map(|_| format!("/thumb/{row}?run={}", snap.generation.id));
     m.insert("thumb", thumb.map_or(Value::Null, Value::String));
     m.insert("overlay", url(&snap.overlays[row]));
-    m.insert("mesh", url(&snap.meshes[row]));
+    let made = (snap.makes_meshes && snap.table.text("status", row) == "ok")
+        .then(|| Value::String(format!("/mesh/{row}.glb?run={}", snap.generation.id)));
+    m.insert("mesh", made.unwrap_or_else(|| url(&snap.meshes[row])));
     m.insert("texture", url(&snap.textures[row]));
     m.0.retain(|(k, _)| keep(k));
     m

@@ -34,6 +34,7 @@ mod generation;
 mod given;
 mod hosts;
 mod landmarks;
+mod made;
 mod query;
 mod routes;
 mod server;

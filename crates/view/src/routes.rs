@@ -154,6 +154,9 @@ pub(crate) fn route(state: &State, method: &str, url: &str) -> Reply {
             if let Some(rest) = path.strip_prefix("/thumb/") {
                 return thumb(state, &snap, rest, qs);
             }
+            if let Some(rest) = path.strip_prefix("/mesh/") {
+                return made_mesh(state, &snap, rest);
+            }
             if path == "/files" || path.starts_with("/files/") {
                 return file(state, &snap, path.strip_prefix("/files").unwrap_or(""));
             }
@@ -183,6 +186,31 @@ fn thumb(state: &State, snap: &crate::snapshot::Snapshot, rest: &str, qs: &str) 
             r
         }
         None => Reply::error(404, "the overlay is not a readable picture"),
+    }
+}
+
+/// `/mesh/ROW.glb`: the row's mesh made from its α and the run's model.
+fn made_mesh(state: &State, snap: &crate::snapshot::Snapshot, rest: &str) -> Reply {
+    let Some(Ok(row)) = rest.strip_suffix(".glb").map(str::parse::<u32>) else {
+        return Reply::error(400, "/mesh/ needs ROW.glb");
+    };
+    if !snap.makes_meshes || row as usize >= snap.table.len {
+        return Reply::error(404, "the run has no mesh to make for this row");
+    }
+    let maker = match state.maker(snap) {
+        Ok(m) => m,
+        Err(why) => return Reply::error(404, &why),
+    };
+    let made = state.made.get_with(&snap.generation.id, row, || {
+        maker.glb(&snap.table, row as usize)
+    });
+    match made {
+        Some(bytes) => {
+            let mut r = Reply::new(200, "model/gltf-binary", Body::Shared(bytes));
+            r.run = Some(snap.generation.id.clone());
+            r
+        }
+        None => Reply::error(404, "the row has no fitted coefficients"),
     }
 }
 

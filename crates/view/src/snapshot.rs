@@ -54,6 +54,11 @@ pub(crate) struct Snapshot {
     pub(crate) orders: Mutex<HashMap<String, Arc<Vec<u32>>>>,
     /// Byte offsets of `fitted_landmarks.csv`'s records (built on first use).
     pub(crate) landmark_index: Mutex<Option<Arc<crate::landmarks::Index>>>,
+    /// Whether the run wrote no meshes but names a model that exists: its meshes are made
+    /// on request (`/mesh/ROW.glb`).
+    pub(crate) makes_meshes: bool,
+    /// The model that makes them, or why it cannot (read on first use).
+    pub(crate) maker: std::sync::OnceLock<Result<Arc<crate::made::Maker>, String>>,
     /// The landmarks the run was fitted to, or why they cannot be read (on first use).
     pub(crate) given: std::sync::OnceLock<Result<Arc<crate::given::Given>, String>>,
     /// `/api/summary`'s answer (made on first use: it does not change within a generation).
@@ -112,6 +117,10 @@ impl Snapshot {
         let meshes = per_row_files(dir, MESHES_DIR, &table.stems, &["glb", "ply", "obj"]);
         let overlays = per_row_files(dir, OVERLAYS_DIR, &table.stems, &["jpg", "jpeg", "png"]);
         let textures = per_row_files(dir, "textures", &table.stems, &["png", "jpg", "jpeg"]);
+        let makes_meshes = meshes.iter().all(Option::is_none)
+            && summary["model"]["path"]
+                .as_str()
+                .is_some_and(|p| Path::new(p).exists());
         Ok(Snapshot {
             eval: find_evaluation(out, dir),
             generation,
@@ -123,6 +132,8 @@ impl Snapshot {
             textures,
             orders: Mutex::new(HashMap::new()),
             landmark_index: Mutex::new(None),
+            makes_meshes,
+            maker: std::sync::OnceLock::new(),
             given: std::sync::OnceLock::new(),
             summary_json: std::sync::OnceLock::new(),
         })

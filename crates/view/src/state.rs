@@ -8,12 +8,16 @@ use crate::error::ViewError;
 use crate::generation;
 use crate::given::Given;
 use crate::landmarks::Index;
+use crate::made::Maker;
 use crate::snapshot::Snapshot;
 use crate::thumbs::Thumbs;
 
 /// How many times a request re-resolves `current` when the generation it named vanished
 /// before it was read (a newer run committed twice meanwhile).
 const RETRIES: usize = 3;
+
+/// Memory for meshes made on request (a demo mesh is 30 kB, a release one about 0.5 MB).
+const MADE_BUDGET: usize = 64 << 20;
 
 /// The server's state, shared by its worker threads.
 #[derive(Debug)]
@@ -26,6 +30,8 @@ pub(crate) struct State {
     loading: Mutex<()>,
     /// Thumbnails.
     pub(crate) thumbs: Thumbs,
+    /// Meshes made on request for a run without meshes.
+    pub(crate) made: Thumbs,
 }
 
 impl State {
@@ -36,6 +42,7 @@ impl State {
             current: Mutex::new(None),
             loading: Mutex::new(()),
             thumbs: Thumbs::new(thumb_budget),
+            made: Thumbs::new(MADE_BUDGET),
         }
     }
 
@@ -74,6 +81,13 @@ impl State {
     pub(crate) fn given(&self, snap: &Snapshot) -> Result<Arc<Given>, String> {
         snap.given
             .get_or_init(|| Given::load(&snap.summary, &snap.table).map(Arc::new))
+            .clone()
+    }
+
+    /// The model that makes the snapshot's meshes (read on first use), or why there is none.
+    pub(crate) fn maker(&self, snap: &Snapshot) -> Result<Arc<Maker>, String> {
+        snap.maker
+            .get_or_init(|| Maker::load(&snap.summary, &snap.table).map(Arc::new))
             .clone()
     }
 

@@ -56,12 +56,23 @@ impl Thumbs {
     /// The thumbnail of row `row` of generation `id`, made from the file `source` if not
     /// cached. `None` when the file cannot be read or is not a picture.
     pub(crate) fn get(&self, id: &str, row: u32, source: &Path) -> Option<Arc<Vec<u8>>> {
+        self.get_with(id, row, || make(&std::fs::read(source).ok()?).ok())
+    }
+
+    /// The bytes kept for row `row` of generation `id`, made by `make` if not cached (the
+    /// cache also keeps the meshes a run without meshes has made on request).
+    pub(crate) fn get_with(
+        &self,
+        id: &str,
+        row: u32,
+        make: impl FnOnce() -> Option<Vec<u8>>,
+    ) -> Option<Arc<Vec<u8>>> {
         let key = (id.to_string(), row);
         if let Some(t) = self.lock().map.get(&key) {
             return Some(Arc::clone(t));
         }
-        // Made outside the lock: two requests for one new thumbnail may both make it.
-        let thumb = Arc::new(make(&std::fs::read(source).ok()?).ok()?);
+        // Made outside the lock: two requests for one new entry may both make it.
+        let thumb = Arc::new(make()?);
         let mut inner = self.lock();
         if thumb.len() > self.budget {
             return Some(thumb);

@@ -75,7 +75,7 @@ function landmarkMarks(img, points) {
 }
 
 function loadMesh(url) {
-  const ext = url.split('.').pop().toLowerCase();
+  const ext = url.split('?')[0].split('.').pop().toLowerCase();
   return new Promise((resolve, reject) => {
     if (ext === 'glb' || ext === 'gltf') {
       new GLTFLoader().load(url, (g) => resolve(g.scene), undefined, reject);
@@ -96,7 +96,7 @@ async function show3d(row) {
   const note = document.getElementById('meshnote');
   if (!row.mesh) {
     note.textContent = row.status === 'ok'
-      ? 'This run has no meshes: fit with --outputs …,meshes-glb to see the fit in 3D.'
+      ? 'This run has no meshes, and the model its summary.json names is not at hand to make them: fit with --outputs …,meshes-glb to see the fit in 3D.'
       : 'The fit failed: no mesh.';
     box.remove();
     document.body.dataset.mesh = 'none';
@@ -144,7 +144,8 @@ async function show3d(row) {
   const colours = [];
   if (row.texture) colours.push('textured');
   object.traverse((o) => { if (o.isMesh && o.geometry.hasAttribute('color')) colours.push('coloured by posterior sd: white surest, red least sure'); });
-  note.textContent = `${row.mesh.split('/').pop()}${colours.length ? ' · ' + [...new Set(colours)].join(' · ') : ''}`;
+  if (row.mesh.startsWith('/mesh/')) colours.push("made by the viewer from params.csv's α and the run's model (the run wrote no meshes)");
+  note.textContent = `${row.mesh.split('?')[0].split('/').pop()}${colours.length ? ' · ' + [...new Set(colours)].join(' · ') : ''}`;
   document.body.dataset.mesh = 'drawn';
 }
 
