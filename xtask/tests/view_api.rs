@@ -35,6 +35,39 @@ impl<'de> serde::Deserialize<'de> for Keys {
     }
 }
 
+/// The first `n` demo rows fitted with `outputs` into `dir/out` and served.
+fn served_subset(
+    dir: &std::path::Path,
+    n: usize,
+    outputs: &str,
+) -> (
+    view_support::Reaped,
+    std::net::SocketAddr,
+    std::path::PathBuf,
+) {
+    let (out, _) = fit_subset(dir, n, outputs);
+    let (server, addr) = serve(&out, &[]);
+    (server, addr, out)
+}
+
+/// The first `n` demo rows fitted with `outputs` into `dir/out`: the run and the input.
+fn fit_subset(
+    dir: &std::path::Path,
+    n: usize,
+    outputs: &str,
+) -> (std::path::PathBuf, std::path::PathBuf) {
+    let out = dir.join("out");
+    let input = demo_subset(dir, n);
+    fit(&out, outputs, Some(&input));
+    (out, input)
+}
+
+/// Every row of the served run, by name.
+fn rows_by_name(addr: std::net::SocketAddr) -> Vec<Value> {
+    let page = get(addr, "/api/rows?sort=name&limit=1000").json();
+    page["rows"].as_array().unwrap().clone()
+}
+
 /// The demo input's landmarks by image: `name → (x, y)` where both cells are present.
 fn demo_input() -> HashMap<String, HashMap<String, (f64, f64)>> {
     let text = std::fs::read_to_string(repo().join("fixtures/demo/landmarks.csv")).unwrap();
@@ -59,14 +92,10 @@ fn demo_input() -> HashMap<String, HashMap<String, (f64, f64)>> {
 #[test]
 fn each_landmark_has_its_given_position_and_residual_and_their_rmse_is_the_fit() {
     let dir = tmp();
-    let out = dir.path().join("out");
-    let input = demo_subset(dir.path(), 12);
-    fit(&out, "params,landmarks", Some(&input));
-    let (_server, addr) = serve(&out, &[]);
+    let (_server, addr, _) = served_subset(dir.path(), 12, "params,landmarks");
     let given = demo_input();
-    let rows = get(addr, "/api/rows?limit=100&sort=name").json();
     let mut missing_seen = 0;
-    for row in rows["rows"].as_array().unwrap() {
+    for row in &rows_by_name(addr) {
         let image = row["image"].as_str().unwrap();
         let r = get(addr, &format!("/api/row?image={image}")).json();
         let want = &given[image];
@@ -115,9 +144,7 @@ fn each_landmark_has_its_given_position_and_residual_and_their_rmse_is_the_fit()
 #[test]
 fn without_its_input_a_row_says_why_and_keeps_its_fitted_landmarks() {
     let dir = tmp();
-    let out = dir.path().join("out");
-    let input = demo_subset(dir.path(), 3);
-    fit(&out, "params,landmarks", Some(&input));
+    let (out, input) = fit_subset(dir.path(), 3, "params,landmarks");
     std::fs::remove_file(&input).unwrap();
     let (_server, addr) = serve(&out, &[]);
     let r = get(addr, "/api/row?image=demo_001.png").json();
@@ -136,10 +163,7 @@ fn without_its_input_a_row_says_why_and_keeps_its_fitted_landmarks() {
 #[test]
 fn rows_keep_the_column_order_of_params_csv() {
     let dir = tmp();
-    let out = dir.path().join("out");
-    let input = demo_subset(dir.path(), 4);
-    fit(&out, "params,uncertainty", Some(&input));
-    let (_server, addr) = serve(&out, &[]);
+    let (_server, addr, out) = served_subset(dir.path(), 4, "params,uncertainty");
     let header: Vec<String> = std::fs::read_to_string(out.join("params.csv"))
         .unwrap()
         .lines()
@@ -195,9 +219,7 @@ fn rows_keep_the_column_order_of_params_csv() {
 #[test]
 fn jpeg_overlays_have_thumbnails_and_row_pages() {
     let dir = tmp();
-    let out = dir.path().join("out");
-    let input = demo_subset(dir.path(), 3);
-    fit(&out, "params,landmarks,overlays", Some(&input));
+    let (out, _) = fit_subset(dir.path(), 3, "params,landmarks,overlays");
     // As `fit-dataset --overlay-format jpeg` writes them: overlays/NAME.jpg.
     let overlays = out.join("current/overlays");
     let mut names = Vec::new();
@@ -219,15 +241,10 @@ fn jpeg_overlays_have_thumbnails_and_row_pages() {
     assert_eq!(names.len(), 3);
     let (_server, addr) = serve(&out, &[]);
     assert_eq!(get(addr, "/api/summary").json()["has"]["overlays"], true);
-    let rows = get(addr, "/api/rows?sort=name").json();
-    for row in rows["rows"].as_array().unwrap() {
+    for row in &rows_by_name(addr) {
         let overlay = row["overlay"].as_str().unwrap();
         assert!(overlay.ends_with(".jpg"), "{overlay}");
-        let file = get(addr, overlay);
-        assert_eq!(
-            (file.status, file.header("content-type")),
-            (200, Some("image/jpeg"))
-        );
+        let file = view_support::get_ok(addr, overlay, "image/jpeg");
         let thumb = get(addr, row["thumb"].as_str().unwrap());
         assert_eq!(thumb.status, 200);
         let t = cafm::render::Image::decode(&thumb.body).unwrap();
@@ -260,15 +277,10 @@ fn a_run_without_meshes_gets_them_made_from_alpha_and_its_model() {
     fit(&bare, "params", Some(&input));
     fit(&with, "params,meshes-glb", Some(&input));
     let (_server, addr) = serve(&bare, &[]);
-    let rows = get(addr, "/api/rows?sort=name").json();
-    for row in rows["rows"].as_array().unwrap() {
+    for row in &rows_by_name(addr) {
         let url = row["mesh"].as_str().unwrap();
         assert!(url.starts_with("/mesh/"), "{url}");
-        let made = get(addr, url);
-        assert_eq!(
-            (made.status, made.header("content-type")),
-            (200, Some("model/gltf-binary"))
-        );
+        let made = view_support::get_ok(addr, url, "model/gltf-binary");
         // Byte for byte what fit-dataset's meshes-glb wrote for the same row.
         let stem = row["image"].as_str().unwrap().trim_end_matches(".png");
         let written = std::fs::read(with.join(format!("meshes/{stem}.glb"))).unwrap();
@@ -297,4 +309,51 @@ fn a_run_without_meshes_gets_them_made_from_alpha_and_its_model() {
     let r = get(gone_addr, "/api/row?image=demo_000.png").json();
     assert!(r["row"]["mesh"].is_null());
     assert_eq!(get(gone_addr, "/mesh/0.glb").status, 404);
+}
+
+/// The JSON chunk of a GLB.
+fn glb_json(glb: &[u8]) -> Value {
+    assert_eq!(&glb[..4], b"glTF");
+    let len = u32::from_le_bytes(glb[12..16].try_into().unwrap()) as usize;
+    assert_eq!(&glb[16..20], b"JSON");
+    serde_json::from_slice(&glb[20..20 + len]).unwrap()
+}
+
+#[test]
+fn a_texture_without_a_glb_to_carry_it_goes_on_a_made_mesh() {
+    let dir = tmp();
+    let input = demo_subset(dir.path(), 2);
+    let out = dir.path().join("out");
+    fit(&out, "params,meshes-ply", Some(&input));
+    // A texture for the first row, as `texture` writes them beside PLY meshes.
+    let png = {
+        let mut img = cafm::render::Image::new(64, 64, cafm::render::Rgb([200, 120, 40])).unwrap();
+        img.fill_rect(0, 0, 32, 32, cafm::render::Rgb([20, 40, 220]), 1.0);
+        img.encode_png().unwrap()
+    };
+    let textures = out.join("current/textures");
+    std::fs::create_dir_all(&textures).unwrap();
+    std::fs::write(textures.join("demo_000.png"), &png).unwrap();
+    let (_server, addr) = serve(&out, &[]);
+    let rows = rows_by_name(addr);
+    let (first, second) = (&rows[0], &rows[1]);
+    assert_eq!(first["texture"], "/files/textures/demo_000.png");
+    let textured = get(addr, first["mesh"].as_str().unwrap()).body;
+    let json = glb_json(&textured);
+    assert_eq!(json["images"].as_array().map(Vec::len), Some(1), "{json}");
+    assert!(json["meshes"][0]["primitives"][0]["attributes"]["TEXCOORD_0"].is_number());
+    // The texture is embedded as it is.
+    assert!(
+        textured.windows(png.len()).any(|w| w == png),
+        "the PNG is in the GLB"
+    );
+    // The row without a texture gets the plain mesh, as meshes-glb would write it.
+    let plain = get(addr, second["mesh"].as_str().unwrap()).body;
+    assert!(glb_json(&plain).get("images").is_none());
+    let with = dir.path().join("with");
+    fit(&with, "params,meshes-glb", Some(&input));
+    assert_eq!(
+        plain,
+        std::fs::read(with.join("meshes/demo_001.glb")).unwrap()
+    );
 }

@@ -198,9 +198,7 @@ fn a_flood_from_many_threads_is_answered_in_full() {
 fn bursts_of_kept_alive_connections_are_each_answered() {
     use std::io::{BufReader, Write};
     let dir = tmp();
-    let out = dir.path().join("out");
-    fit(&out, "params", None);
-    let (_server, addr) = serve(&out, &[]);
+    let (_server, addr, _) = view_support::fit_and_serve(dir.path(), "params");
     let req = format!("GET /api/rows?limit=2 HTTP/1.1\r\nHost: {addr}\r\n\r\n");
     for round in 0..40 {
         let mut conns: Vec<_> = (0..12)
@@ -281,9 +279,7 @@ fn a_link_swapped_while_it_is_served_never_leaks() {
 #[test]
 fn requests_for_another_host_are_refused() {
     let dir = tmp();
-    let out = dir.path().join("out");
-    fit(&out, "params", None);
-    let (_server, addr) = serve(&out, &[]);
+    let (_server, addr, out) = view_support::fit_and_serve(dir.path(), "params");
     let port = addr.port();
     let ask = |host: Option<&str>| {
         let host = host.map_or(String::new(), |h| format!("Host: {h}\r\n"));

@@ -181,13 +181,20 @@ mod tests {
         assert_eq!(segments("%252e%252e").unwrap(), ["%2e%2e"]);
     }
 
-    #[test]
-    fn a_link_swapped_between_open_and_check_is_refused() {
+    /// A run folder, a folder outside it holding `secret.txt`, and the generation folder
+    /// (with `sub`, which may be empty, made inside it).
+    fn run_and_secret(sub: &str) -> (tempfile::TempDir, tempfile::TempDir, PathBuf) {
         let out = tempfile::tempdir().unwrap();
         let secret = tempfile::tempdir().unwrap();
         fs::write(secret.path().join("secret.txt"), "secret").unwrap();
         let gen_dir = out.path().join(".cafm-gen-1");
-        fs::create_dir_all(&gen_dir).unwrap();
+        fs::create_dir_all(gen_dir.join(sub)).unwrap();
+        (out, secret, gen_dir)
+    }
+
+    #[test]
+    fn a_link_swapped_between_open_and_check_is_refused() {
+        let (_out, secret, gen_dir) = run_and_secret("");
         fs::write(gen_dir.join("inside.csv"), "inside").unwrap();
         let link = gen_dir.join("swap.csv");
         std::os::unix::fs::symlink(secret.path().join("secret.txt"), &link).unwrap();
@@ -206,11 +213,7 @@ mod tests {
 
     #[test]
     fn a_symlink_out_of_the_run_is_not_followed() {
-        let out = tempfile::tempdir().unwrap();
-        let secret = tempfile::tempdir().unwrap();
-        fs::write(secret.path().join("secret.txt"), "secret").unwrap();
-        let gen_dir = out.path().join(".cafm-gen-1");
-        fs::create_dir_all(gen_dir.join("meshes")).unwrap();
+        let (out, secret, gen_dir) = run_and_secret("meshes");
         fs::write(gen_dir.join("meshes/a.obj"), "v 0 0 0\n").unwrap();
         std::os::unix::fs::symlink(secret.path(), gen_dir.join("meshes/out")).unwrap();
         std::os::unix::fs::symlink(secret.path().join("secret.txt"), gen_dir.join("s.txt"))

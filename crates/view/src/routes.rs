@@ -201,8 +201,12 @@ fn made_mesh(state: &State, snap: &crate::snapshot::Snapshot, rest: &str) -> Rep
         Ok(m) => m,
         Err(why) => return Reply::error(404, &why),
     };
+    // The row's texture, when the run has one, goes on the mesh.
+    let texture = snap.textures[row as usize]
+        .as_deref()
+        .and_then(|rel| std::fs::read(snap.generation.dir.join(rel)).ok());
     let made = state.made.get_with(&snap.generation.id, row, || {
-        maker.glb(&snap.table, row as usize)
+        maker.glb(&snap.table, row as usize, texture.as_deref())
     });
     match made {
         Some(bytes) => {

@@ -54,8 +54,8 @@ pub(crate) struct Snapshot {
     pub(crate) orders: Mutex<HashMap<String, Arc<Vec<u32>>>>,
     /// Byte offsets of `fitted_landmarks.csv`'s records (built on first use).
     pub(crate) landmark_index: Mutex<Option<Arc<crate::landmarks::Index>>>,
-    /// Whether the run wrote no meshes but names a model that exists: its meshes are made
-    /// on request (`/mesh/ROW.glb`).
+    /// Whether the run wrote no meshes (or textures but no GLBs) and names a model that
+    /// exists: its meshes are made on request (`/mesh/ROW.glb`, textured where it can).
     pub(crate) makes_meshes: bool,
     /// The model that makes them, or why it cannot (read on first use).
     pub(crate) maker: std::sync::OnceLock<Result<Arc<crate::made::Maker>, String>>,
@@ -117,7 +117,12 @@ impl Snapshot {
         let meshes = per_row_files(dir, MESHES_DIR, &table.stems, &["glb", "ply", "obj"]);
         let overlays = per_row_files(dir, OVERLAYS_DIR, &table.stems, &["jpg", "jpeg", "png"]);
         let textures = per_row_files(dir, "textures", &table.stems, &["png", "jpg", "jpeg"]);
-        let makes_meshes = meshes.iter().all(Option::is_none)
+        // Made when the run wrote none, or wrote textures but no GLBs to carry them.
+        let wrote_glb = summary["options"]["outputs"]
+            .as_str()
+            .is_some_and(|o| o.split(',').any(|x| x == "meshes-glb"));
+        let untextured = textures.iter().any(Option::is_some) && !wrote_glb;
+        let makes_meshes = (meshes.iter().all(Option::is_none) || untextured)
             && summary["model"]["path"]
                 .as_str()
                 .is_some_and(|p| Path::new(p).exists());

@@ -91,6 +91,26 @@ pub fn serve(out: &Path, extra: &[&str]) -> (Reaped, SocketAddr) {
     (Reaped(child), addr)
 }
 
+/// The demo run with `outputs` fitted into `dir/out` and served: the server, its address
+/// and the run folder.
+pub fn fit_and_serve(dir: &Path, outputs: &str) -> (Reaped, SocketAddr, PathBuf) {
+    let out = dir.join("out");
+    fit(&out, outputs, None);
+    let (server, addr) = serve(&out, &[]);
+    (server, addr, out)
+}
+
+/// `GET target`, which must answer 200 with `content_type`.
+pub fn get_ok(addr: SocketAddr, target: &str, content_type: &str) -> Response {
+    let r = get(addr, target);
+    assert_eq!(
+        (r.status, r.header("content-type")),
+        (200, Some(content_type)),
+        "{target}"
+    );
+    r
+}
+
 /// A response: status, headers (lower-case names) and body.
 #[derive(Debug)]
 pub struct Response {
