@@ -145,7 +145,8 @@ async function show3d(row) {
   if (row.texture) colours.push('textured');
   object.traverse((o) => { if (o.isMesh && o.geometry.hasAttribute('color')) colours.push('coloured by posterior sd: white surest, red least sure'); });
   if (row.mesh.startsWith('/mesh/')) colours.push("made by the viewer from params.csv's α and the run's model (the run wrote no meshes)");
-  note.textContent = `${row.mesh.split('?')[0].split('/').pop()}${colours.length ? ' · ' + [...new Set(colours)].join(' · ') : ''}`;
+  const meshName = row.mesh.startsWith('/mesh/') ? `the mesh of ${row.image}` : row.mesh.split('/').pop();
+  note.textContent = `${meshName}${colours.length ? ' · ' + [...new Set(colours)].join(' · ') : ''}`;
   document.body.dataset.mesh = 'drawn';
 }
 
