@@ -4,8 +4,6 @@
 use std::fs::File;
 use std::sync::Arc;
 
-use serde_json::Value;
-
 use crate::assets;
 use crate::files::{self, Found, Refused};
 use crate::query::{self, Query};
@@ -57,8 +55,8 @@ impl Reply {
         }
     }
 
-    fn json(v: &Value, run: &str) -> Reply {
-        let mut r = Reply::new(200, JSON, Body::Bytes(v.to_string().into_bytes()));
+    fn json(bytes: Vec<u8>, run: &str) -> Reply {
+        let mut r = Reply::new(200, JSON, Body::Bytes(bytes));
         r.run = Some(run.to_string());
         r
     }
@@ -122,7 +120,7 @@ pub(crate) fn route(state: &State, method: &str, url: &str) -> Reply {
         "/api/rows" if !query::sortable(&snap, &q.sort) => {
             Reply::error(400, &format!("cannot sort by `{}`", q.sort))
         }
-        "/api/rows" => Reply::json(&crate::api::rows(&snap, &q), &run),
+        "/api/rows" => Reply::json(crate::api::rows(&snap, &q), &run),
         "/api/row" => {
             let Some(image) = q.image.as_deref() else {
                 return Reply::error(400, "/api/row needs ?image=KEY");
@@ -136,8 +134,10 @@ pub(crate) fn route(state: &State, method: &str, url: &str) -> Reply {
             let points = state
                 .landmark_index(&snap)
                 .and_then(|ix| ix.points(&snap.generation.dir, row as usize, image));
-            match crate::api::row(&snap, &q, points) {
-                Some(v) => Reply::json(&v, &run),
+            let given = state.given(&snap);
+            let given = given.as_deref().map_err(Clone::clone);
+            match crate::api::row(&snap, &q, points, given) {
+                Some(v) => Reply::json(v, &run),
                 None => Reply::error(404, "no such image in the run"),
             }
         }
@@ -153,6 +153,9 @@ pub(crate) fn route(state: &State, method: &str, url: &str) -> Reply {
             }
             if let Some(rest) = path.strip_prefix("/thumb/") {
                 return thumb(state, &snap, rest, qs);
+            }
+            if let Some(rest) = path.strip_prefix("/mesh/") {
+                return made_mesh(state, &snap, rest);
             }
             if path == "/files" || path.starts_with("/files/") {
                 return file(state, &snap, path.strip_prefix("/files").unwrap_or(""));
@@ -183,6 +186,35 @@ fn thumb(state: &State, snap: &crate::snapshot::Snapshot, rest: &str, qs: &str) 
             r
         }
         None => Reply::error(404, "the overlay is not a readable picture"),
+    }
+}
+
+/// `/mesh/ROW.glb`: the row's mesh made from its α and the run's model.
+fn made_mesh(state: &State, snap: &crate::snapshot::Snapshot, rest: &str) -> Reply {
+    let Some(Ok(row)) = rest.strip_suffix(".glb").map(str::parse::<u32>) else {
+        return Reply::error(400, "/mesh/ needs ROW.glb");
+    };
+    if !snap.makes_meshes || row as usize >= snap.table.len {
+        return Reply::error(404, "the run has no mesh to make for this row");
+    }
+    let maker = match state.maker(snap) {
+        Ok(m) => m,
+        Err(why) => return Reply::error(404, &why),
+    };
+    // The row's texture, when the run has one, goes on the mesh.
+    let texture = snap.textures[row as usize]
+        .as_deref()
+        .and_then(|rel| std::fs::read(snap.generation.dir.join(rel)).ok());
+    let made = state.made.get_with(&snap.generation.id, row, || {
+        maker.glb(&snap.table, row as usize, texture.as_deref())
+    });
+    match made {
+        Some(bytes) => {
+            let mut r = Reply::new(200, "model/gltf-binary", Body::Shared(bytes));
+            r.run = Some(snap.generation.id.clone());
+            r
+        }
+        None => Reply::error(404, "the row has no fitted coefficients"),
     }
 }
 
