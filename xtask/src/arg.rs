@@ -43,3 +43,23 @@ pub fn at_least_one(s: &str) -> Result<usize, String> {
         )),
     }
 }
+
+/// The value of `--loss-scale`: a robust loss's scale in pixels, or `auto`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum LossScale {
+    /// This many pixels.
+    Fixed(f64),
+    /// Chosen from the data: 3σ̂ from a first pass of plain fits (`RunOptions::auto_loss_scale`).
+    Auto,
+}
+
+/// `--loss-scale`: `auto`, or a number the library checks (a scale ≤ 0 is its error).
+pub fn loss_scale(s: &str) -> Result<LossScale, String> {
+    match s.trim() {
+        "auto" => Ok(LossScale::Auto),
+        t => t
+            .parse::<f64>()
+            .map(LossScale::Fixed)
+            .map_err(|_| format!("expected a number of pixels or auto, got {}", quoted(s))),
+    }
+}

@@ -5,11 +5,13 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::Context;
-use cafm::dataset::{InputFormat, Job, Outputs, Progress, RunOptions, SchemeChoice, Summary};
+use cafm::dataset::{
+    InputFormat, Job, Outputs, OverlayFormat, Progress, RunOptions, SchemeChoice, Summary,
+};
 use cafm::fit::{DEFAULT_LOSS_SCALE, FitOptions, LossKind, Method};
 use cafm::model::{MorphableModel, SigmaMeaning};
 
-use crate::arg;
+use crate::arg::{self, LossScale};
 use crate::flags::dataset_error;
 use crate::ui::{self, errln};
 
@@ -76,9 +78,25 @@ pub struct Args {
     /// needs --method exact); the final weights go to fitted_landmarks.csv.
     #[arg(long, default_value = "squared", value_parser = arg::named::<LossKind>(&LossKind::NAMES))]
     loss: LossKind,
-    /// Scale of the robust loss in pixels.
-    #[arg(long, default_value_t = DEFAULT_LOSS_SCALE, value_name = "PX")]
-    loss_scale: f64,
+    /// Scale of the robust loss in pixels, or auto: a first pass fits every row with the
+    /// squared loss, the landmark noise σ̂ is estimated from their residuals (MAD of the
+    /// studentised residuals) and the scale is 3σ̂ (recorded in summary.json; the input is
+    /// read twice, so not a pipe; a dataset too small to estimate from is an error)
+    /// [default: 3].
+    #[arg(long, value_name = "PX|auto", value_parser = arg::loss_scale)]
+    loss_scale: Option<LossScale>,
+    /// Check every fitted row for swapped labels: refit it with each mirror pair of the
+    /// scheme exchanged (eyes, ears, the whole face); rows whose swapped fit has an
+    /// objective below half their own are listed in swaps.csv (image,line,swap,objective,
+    /// swapped_objective,rmse,swapped_rmse) and counted in summary.json's swap_flags. No
+    /// row's fit is replaced. Needs a scheme with pairs (cafm13, cat9, or a file's `pairs`).
+    #[arg(long)]
+    check_swaps: bool,
+    /// Picture format of the overlays drawn on photos: png, or jpeg (overlays/NAME.jpg,
+    /// quality 85, several times smaller). Rows drawn on a blank canvas (no photo) and the
+    /// contact sheet are always PNG.
+    #[arg(long, default_value = "png", value_parser = arg::named::<OverlayFormat>(&OverlayFormat::NAMES))]
+    overlay_format: OverlayFormat,
     /// Image height H in pixels for the flip y ↦ H − y when the input gives none
     /// [default: flip about 0].
     #[arg(long, value_name = "H", value_parser = arg::positive, allow_hyphen_values = true)]
@@ -151,6 +169,12 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         )?;
     }
     let out_given = args.out.is_some();
+    let auto_scale = args.loss_scale == Some(LossScale::Auto);
+    if auto_scale && args.loss == LossKind::Squared {
+        errln!("--loss-scale auto: the squared loss has no scale; pass --loss cauchy or huber")?;
+    } else if auto_scale {
+        errln!("loss scale auto: a first pass of plain fits over every row…")?;
+    }
     let options = RunOptions {
         landmarks,
         format,
@@ -160,7 +184,10 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             method: args.method,
             lambda: args.lambda,
             iterations: args.iterations,
-            loss: args.loss.with_scale(args.loss_scale),
+            loss: args.loss.with_scale(match args.loss_scale {
+                Some(LossScale::Fixed(px)) => px,
+                _ => DEFAULT_LOSS_SCALE,
+            }),
             ..FitOptions::for_model(&model)
         },
         threads: args.threads,
@@ -169,6 +196,9 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         images: args.images,
         group_by: args.group_by,
         texture_size: args.texture_size,
+        auto_loss_scale: auto_scale,
+        check_swaps: args.check_swaps,
+        overlay_format: args.overlay_format,
     };
     // The library refuses an output folder over one of the run's inputs, naming both.
     let job = Job::prepare(&model, options).map_err(dataset_error)?;
@@ -209,6 +239,29 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     // The outputs are committed: from here a closed pipe loses only these lines.
     ui::after_work(ExitCode::from(summary.exit_code()), || {
         errln!("{}", closing_line(&summary))?;
+        if let Some(line) = scale_line(&summary) {
+            errln!("{line}")?;
+        }
+        if let Some(n) = summary.swap_flags {
+            errln!(
+                "label-swap check: {n} row(s) fit far better with a mirror pair swapped (swaps.csv)"
+            )?;
+            for f in summary.swaps.iter().take(10) {
+                errln!(
+                    "  row {} ({}): {} swapped, objective {:.1} → {:.1}, RMSE {:.2} → {:.2} px",
+                    f.row,
+                    f.image,
+                    f.swap,
+                    f.objective,
+                    f.swapped_objective,
+                    f.rmse,
+                    f.swapped_rmse
+                )?;
+            }
+            if summary.swaps.len() > 10 {
+                errln!("  … {} more in swaps.csv", summary.swaps.len() - 10)?;
+            }
+        }
         for f in summary.failures.iter().take(10) {
             errln!("  failed row {} ({}): {}", f.row, f.image, f.reason)?;
         }
@@ -247,6 +300,22 @@ fn closing_line(s: &Summary) -> String {
         s.timing.wall_seconds,
         s.timing.fits_per_second
     )
+}
+
+/// A robust run's line on its scale: chosen (`auto`) with the estimate behind it, or given,
+/// and the share of points the fit let go.
+fn scale_line(s: &Summary) -> Option<String> {
+    let scale = s.options.loss_scale?;
+    let share = s.robust_weights.map_or(0.0, |w| 100.0 * w.share_below());
+    let low = cafm::dataset::LOW_WEIGHT;
+    Some(match &s.noise_estimate {
+        Some(n) => format!(
+            "loss scale auto: {} × σ̂ = {scale:.3} px (σ̂ = {:.3} px from {} residuals, {:.0} dof); \
+             {share:.1} % of points weighted below {low}",
+            DEFAULT_LOSS_SCALE, n.sigma, n.residuals, n.dof
+        ),
+        None => format!("loss scale {scale} px; {share:.1} % of points weighted below {low}"),
+    })
 }
 
 fn fmt_opt(v: Option<f64>) -> String {

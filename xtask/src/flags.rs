@@ -18,6 +18,9 @@ pub fn flag(option: RunOption) -> &'static str {
         RunOption::ImageHeight => "--image-height",
         RunOption::GroupBy => "--group-by",
         RunOption::TextureSize => "--texture-size",
+        RunOption::AutoLossScale => "--loss-scale auto",
+        RunOption::CheckSwaps => "--check-swaps",
+        RunOption::OverlayFormat => "--overlay-format",
         _ => "an option",
     }
 }

@@ -148,6 +148,7 @@ mod tests {
             vertex_sigma_vertices: None,
             overlays: false,
             textures: false,
+            swaps: false,
         };
         let writers = Writers::create(commit.dir(), &spec).unwrap();
         std::fs::create_dir(commit.dir().join(crate::names::SUMMARY_FILE)).unwrap();

@@ -321,6 +321,46 @@ pub enum DatasetError {
         /// Why.
         source: cafm_render::RenderError,
     },
+    /// `overlay_format` is not `png` or `jpeg`.
+    #[error("invalid options: unknown overlay format {name:?} (expected png or jpeg)")]
+    UnknownOverlayFormat {
+        /// The name given.
+        name: String,
+    },
+    /// `auto_loss_scale` on an input that cannot be read twice.
+    #[error(
+        "{path}: auto_loss_scale reads the input twice (a first pass of plain fits); give a \
+         file or a folder, not a pipe, or a fixed loss scale"
+    )]
+    AutoScaleNeedsAFile {
+        /// The landmark input.
+        path: PathBuf,
+    },
+    /// `auto_loss_scale`: the first pass's fits leave too few residuals to estimate the noise.
+    #[error(
+        "{path}: auto_loss_scale: the plain fits of {rows} row(s) leave {dof:.1} residual \
+         degrees of freedom, fewer than the {needed} needed to estimate the landmark noise; \
+         give a fixed loss scale or more rows"
+    )]
+    TooFewResiduals {
+        /// The landmark input.
+        path: PathBuf,
+        /// Rows fitted in the first pass.
+        rows: usize,
+        /// Their residual degrees of freedom.
+        dof: f64,
+        /// Needed ([`cafm_fit::MIN_NOISE_DOF`]).
+        needed: f64,
+    },
+    /// `check_swaps` with a scheme that names no symmetric pairs.
+    #[error(
+        "invalid options: check_swaps needs the scheme's symmetric pairs, and scheme {scheme:?} \
+         has none (cafm13 and cat9 have built-in pairs; a scheme file lists them as `pairs`)"
+    )]
+    NoSymmetry {
+        /// The scheme's name.
+        scheme: String,
+    },
     /// The model or a scheme is unusable.
     #[error(transparent)]
     Model(#[from] ModelError),
@@ -356,6 +396,9 @@ impl DatasetError {
             | Self::OverlaysNotBuilt
             | Self::TextureNotBuilt => &[O::Outputs],
             Self::TextureSize { .. } => &[O::TextureSize],
+            Self::UnknownOverlayFormat { .. } => &[O::OverlayFormat],
+            Self::AutoScaleNeedsAFile { .. } | Self::TooFewResiduals { .. } => &[O::AutoLossScale],
+            Self::NoSymmetry { .. } => &[O::CheckSwaps, O::Scheme],
             Self::TextureMemory { .. } => &[O::TextureSize, O::Threads],
             Self::ImageHeight { .. } => &[O::ImageHeight],
             Self::NoThreads | Self::ThreadPool { .. } => &[O::Threads],

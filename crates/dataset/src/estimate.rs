@@ -12,6 +12,7 @@ use crate::names::{
     CAFM_FILES, LANDMARKS_FILE, MESHES_DIR, OVERLAYS_DIR, PARAMS_FILE, PROJECTED_FILE,
     SUMMARY_FILE, TEXTURES_DIR, VERTEX_SIGMA_FILE,
 };
+use crate::options::{OverlayFormat, RunOptions};
 
 /// Bytes of a float in the CSV outputs: Rust's shortest round-trip text is at most 24
 /// characters (`-1.2345678901234567e-300`), typically about 19; plus the comma.
@@ -25,6 +26,10 @@ const BLOCK: u64 = 4096;
 const FIXED: u64 = 16 * 1024;
 /// One overlay PNG (the 200 CAT photos' overlays average 0.57 MB).
 const OVERLAY_BYTES: u64 = 600_000;
+/// One overlay JPEG at [`crate::OVERLAY_JPEG_QUALITY`] (`--overlay-format jpeg`): measured
+/// on the overlays of the 200 CAT photos (`CAFM_CAT9_PHOTOS_DIR`, `fit-dataset --outputs
+/// params,overlays --overlay-format jpeg`), JPEG_MEAN_PLACEHOLDER, rounded up.
+const OVERLAY_JPEG_BYTES: u64 = 100_000;
 /// The fixed-length header of every `.npy` file written.
 const NPY_HEADER: u64 = crate::npy::HEADER_LEN as u64;
 
@@ -107,11 +112,12 @@ pub(crate) fn estimate_csv_rows(path: &Path) -> Option<u64> {
 pub(crate) fn estimate(
     model: &MorphableModel,
     scheme_len: usize,
-    outputs: &crate::options::Outputs,
-    texture_size: u32,
+    options: &RunOptions,
     rows: u64,
     rows_exact: bool,
 ) -> OutputEstimate {
+    let outputs = &options.outputs;
+    let texture_size = options.texture_size;
     let n = model.vertex_count() as u64;
     let k = model.component_count() as u64;
     let mut files = Vec::new();
@@ -120,6 +126,10 @@ pub(crate) fn estimate(
         PARAMS_FILE.to_string(),
         rows * (CSV_NAME + (23 + k) * CSV_FLOAT),
     ));
+    if !options.fit.loss.is_squared() {
+        // `loss_objective`.
+        files[0].1 += rows * CSV_FLOAT;
+    }
     if outputs.projected {
         files.push((PROJECTED_FILE.to_string(), NPY_HEADER + rows * 16 * n));
     }
@@ -146,8 +156,13 @@ pub(crate) fn estimate(
     }
     if outputs.overlays {
         // An overlay PNG of a CAT photo (about 500 × 375) is 0.57 MB on average, plus a
-        // contact sheet of at most 64 thumbnails.
-        files.push((format!("{OVERLAYS_DIR}/"), rows * OVERLAY_BYTES + (8 << 20)));
+        // contact sheet of at most 64 thumbnails (always PNG). Rows without a photo are PNG
+        // in either format; a run is estimated as if every row had one.
+        let per_row = match options.overlay_format {
+            OverlayFormat::Png => OVERLAY_BYTES,
+            OverlayFormat::Jpeg => OVERLAY_JPEG_BYTES,
+        };
+        files.push((format!("{OVERLAYS_DIR}/"), rows * per_row + (8 << 20)));
     }
     if outputs.texture {
         // An RGBA PNG of a texture: half its raw size, which the fills' smooth colour keeps
@@ -216,17 +231,15 @@ pub(crate) fn available_space(dir: &Path) -> std::io::Result<u64> {
 pub(crate) fn check_space(
     model: &MorphableModel,
     scheme_len: usize,
-    outputs: &crate::options::Outputs,
-    texture_size: u32,
+    options: &RunOptions,
     rows: Option<u64>,
-    landmarks: &Path,
-    out: &Path,
 ) -> Result<OutputEstimate, DatasetError> {
+    let (landmarks, out) = (&options.landmarks, &options.out);
     let (rows, exact) = match rows {
         Some(r) => (r, true),
         None => (estimate_csv_rows(landmarks).unwrap_or(0), false),
     };
-    let expected = estimate(model, scheme_len, outputs, texture_size, rows, exact);
+    let expected = estimate(model, scheme_len, options, rows, exact);
     let free = available_space(out).map_err(|e| DatasetError::io(out, e))?;
     let reclaimable: u64 = crate::generation::leftovers(out)
         .iter()

@@ -150,6 +150,7 @@ mod input;
 mod job;
 mod jpeg;
 mod names;
+mod noise;
 mod npy;
 mod options;
 mod output;
@@ -160,6 +161,7 @@ mod quote;
 mod row;
 mod run_option;
 mod summary;
+mod swaps;
 mod synthetic;
 #[cfg(feature = "texture")]
 mod texture;
@@ -178,14 +180,15 @@ pub use job::{GROUP_COLUMN, Job, run};
 pub use jpeg::jpeg_size;
 pub use names::{
     CAFM_FILES, CURRENT_LINK, GENERATION_PREFIX, LANDMARKS_FILE, LOCK_FILE, MESHES_DIR,
-    OVERLAYS_DIR, PARAMS_FILE, PROJECTED_FILE, SUMMARY_FILE, TEXTURES_DIR,
+    OVERLAYS_DIR, PARAMS_FILE, PROJECTED_FILE, SUMMARY_FILE, SWAPS_FILE, TEXTURES_DIR,
 };
-pub use options::{Outputs, Progress, RunOptions, SchemeChoice};
+pub use noise::{LOW_WEIGHT, NOISE_MAX_ROWS, NoiseRecord, RobustWeights};
+pub use options::{Outputs, OverlayFormat, Progress, RunOptions, SchemeChoice};
 pub use output::MeshNamer;
 #[cfg(feature = "overlays")]
 pub use overlay::{
-    CANVAS_COLOR, CONTACT_SHEET_FILE, CONTACT_SHEET_MAX, OverlayCaption, OverlayScene, canvas_size,
-    draw_overlay, overlay_vertices,
+    CANVAS_COLOR, CONTACT_SHEET_FILE, CONTACT_SHEET_MAX, OVERLAY_JPEG_QUALITY, OverlayCaption,
+    OverlayScene, canvas_size, draw_overlay, overlay_vertices,
 };
 pub use problems::{ColumnProblem, FieldHint, FoundFields, GroupProblem, HeaderProblem, Occupant};
 pub use quote::{Quoted, quoted};
@@ -194,6 +197,7 @@ pub use summary::{
     FailureRecord, HeightCounts, ModelRecord, OptionsRecord, RmseStats, Summary, Timing,
     WarningRecord,
 };
+pub use swaps::SwapRecord;
 pub use synthetic::{SyntheticRow, SyntheticSpec, synthetic_rows, write_synthetic};
 #[cfg(feature = "texture")]
 pub use texture::{DEFAULT_TEXTURE_SIZE, MIN_RUN_TEXTURE_SIZE, TEXTURE_MEMORY_BUDGET};

@@ -13,6 +13,8 @@ pub const PROJECTED_FILE: &str = "projected.npy";
 pub(crate) const VERTEX_SIGMA_FILE: &str = "vertex_sigma.npy";
 /// `fitted_landmarks.csv`.
 pub const LANDMARKS_FILE: &str = "fitted_landmarks.csv";
+/// `swaps.csv`: the rows flagged by the label-swap check (`check_swaps`).
+pub const SWAPS_FILE: &str = "swaps.csv";
 /// The folder of per-row meshes.
 pub const MESHES_DIR: &str = "meshes";
 /// The folder of per-row overlays and the contact sheet (`overlays`, feature `overlays`).
@@ -47,6 +49,7 @@ pub(crate) fn is_output_name(name: &str) -> bool {
         OVERLAYS_DIR,
         TEXTURES_DIR,
         VERTEX_SIGMA_FILE,
+        SWAPS_FILE,
     ]
     .contains(&name)
         || CAFM_FILES.contains(&name)

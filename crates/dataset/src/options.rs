@@ -195,6 +195,68 @@ pub struct RunOptions {
     /// The side of each texture of the `texture` output, in texels (512 to 8192; default
     /// 1024).
     pub texture_size: u32,
+    /// With a robust `fit.loss` (Huber or Cauchy): replace its scale by one chosen from the
+    /// data. A first pass fits every row with the squared loss, the noise σ̂ is estimated
+    /// from their residuals ([`cafm_fit::Fitter::estimate_noise`]: the MAD of the
+    /// studentised residuals) and the run uses the scale 3σ̂
+    /// ([`cafm_fit::NoiseEstimate::loss_scale`]); `summary.json` records it. The input is
+    /// read twice, so it must be a file or a folder (not a pipe); at most
+    /// [`crate::NOISE_MAX_ROWS`] rows enter the estimate. Ignored for the squared loss.
+    pub auto_loss_scale: bool,
+    /// Check each fitted row for swapped labels: refit it under each mirror hypothesis of
+    /// the scheme's symmetric pairs (eyes swapped, ears swapped, the whole face mirrored,
+    /// [`cafm_fit::Fitter::check_swaps`]) and list in `swaps.csv` the rows whose best
+    /// swapped fit has an objective below [`cafm_fit::SWAP_RATIO`] times their own. A row's
+    /// fit is never replaced. The pairs come from the scheme file (`pairs`) or, for
+    /// `cafm13` and `cat9`, the built-in ones.
+    pub check_swaps: bool,
+    /// The picture format of each row's overlay drawn on its photo (`overlays` output);
+    /// rows drawn on a blank canvas and the contact sheet are always PNG.
+    pub overlay_format: OverlayFormat,
+}
+
+/// The file format of an overlay drawn on a photo ([`RunOptions::overlay_format`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum OverlayFormat {
+    /// Lossless PNG (`overlays/NAME.png`).
+    #[default]
+    Png,
+    /// JPEG at a fixed quality ([`crate::OVERLAY_JPEG_QUALITY`]; `overlays/NAME.jpg`), the
+    /// format of the photos themselves and several times smaller than PNG for them.
+    Jpeg,
+}
+
+impl OverlayFormat {
+    /// The accepted names, in order: `png`, `jpeg`.
+    pub const NAMES: [&'static str; 2] = ["png", "jpeg"];
+
+    /// The name (`png`, `jpeg`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Png => "png",
+            Self::Jpeg => "jpeg",
+        }
+    }
+}
+
+impl fmt::Display for OverlayFormat {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for OverlayFormat {
+    type Err = DatasetError;
+    /// `png` or `jpeg` (`jpg` is accepted too).
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "png" => Ok(Self::Png),
+            "jpeg" | "jpg" => Ok(Self::Jpeg),
+            _ => Err(DatasetError::UnknownOverlayFormat {
+                name: s.to_string(),
+            }),
+        }
+    }
 }
 
 impl RunOptions {
@@ -213,6 +275,9 @@ impl RunOptions {
             images: None,
             group_by: None,
             texture_size: 1024,
+            auto_loss_scale: false,
+            check_swaps: false,
+            overlay_format: OverlayFormat::Png,
         }
     }
 }

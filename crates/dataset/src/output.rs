@@ -14,7 +14,7 @@ use crate::error::DatasetError;
 use crate::failpoint::Failpoint;
 use crate::names::{
     CAFM_FILES, LANDMARKS_FILE, MESHES_DIR, OVERLAYS_DIR, PARAMS_FILE, PROJECTED_FILE,
-    SUMMARY_FILE, TEXTURES_DIR, VERTEX_SIGMA_FILE,
+    SUMMARY_FILE, SWAPS_FILE, TEXTURES_DIR, VERTEX_SIGMA_FILE,
 };
 use crate::npy::NpyWriter;
 
@@ -82,6 +82,7 @@ pub(crate) struct Writers {
     vertex_sigma: Option<NpyWriter<TempWriter>>,
     overlays: Option<PathBuf>,
     textures: Option<PathBuf>,
+    swaps: Option<TempWriter>,
 }
 
 /// Which optional outputs to open and the array sizes they need.
@@ -94,6 +95,8 @@ pub(crate) struct WriterSpec<'a> {
     pub vertex_sigma_vertices: Option<usize>,
     pub overlays: bool,
     pub textures: bool,
+    /// `swaps.csv` (`check_swaps`).
+    pub swaps: bool,
 }
 
 impl WriterSpec<'_> {
@@ -112,6 +115,9 @@ impl WriterSpec<'_> {
         }
         if self.vertex_sigma_vertices.is_some() {
             names.push(VERTEX_SIGMA_FILE.into());
+        }
+        if self.swaps {
+            names.push(SWAPS_FILE.into());
         }
         if self.meshes.is_some() {
             names.push(format!("{MESHES_DIR}/"));
@@ -197,8 +203,17 @@ impl Writers {
         } else {
             None
         };
+        let swaps = if spec.swaps {
+            let mut w = temp_in(out, SWAPS_FILE)?;
+            w.write_all(crate::swaps::SWAPS_HEADER.as_bytes())
+                .map_err(io(&out.join(SWAPS_FILE)))?;
+            Some(w)
+        } else {
+            None
+        };
         Ok(Self {
             textures,
+            swaps,
             out: out.to_path_buf(),
             params,
             projected,
@@ -238,6 +253,15 @@ impl Writers {
         if let Some(w) = &mut self.landmarks {
             w.write_all(line.as_bytes())
                 .map_err(|e| DatasetError::io(self.out.join(LANDMARKS_FILE), e))?;
+        }
+        Ok(())
+    }
+
+    /// Appends a line to `swaps.csv` (when the run writes it).
+    pub(crate) fn write_swap(&mut self, line: &str) -> Result<(), DatasetError> {
+        if let Some(w) = &mut self.swaps {
+            w.write_all(line.as_bytes())
+                .map_err(|e| DatasetError::io(self.out.join(SWAPS_FILE), e))?;
         }
         Ok(())
     }
@@ -322,6 +346,9 @@ impl Writers {
                 w.finish()
                     .map_err(|e| DatasetError::io(out.join(VERTEX_SIGMA_FILE), e))?,
             );
+        }
+        if let Some(w) = self.swaps {
+            staged.push(w);
         }
         let mut names: Vec<String> = staged
             .iter()

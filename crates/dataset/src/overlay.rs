@@ -23,6 +23,12 @@ use cafm_render::{
 
 use crate::error::DatasetError;
 use crate::input::{InputFormat, InputRow};
+use crate::options::OverlayFormat;
+
+/// The JPEG quality of overlays drawn on photos with [`OverlayFormat::Jpeg`]: fixed, so a
+/// run's bytes are the same every time; at 85 the landmark markers and the caption stay
+/// sharp to the eye.
+pub const OVERLAY_JPEG_QUALITY: u8 = 85;
 
 /// The contact sheet's file name inside [`crate::OVERLAYS_DIR`].
 pub const CONTACT_SHEET_FILE: &str = "contact_sheet.png";
@@ -222,6 +228,8 @@ pub(crate) struct OverlayTarget {
     pub(crate) dir: PathBuf,
     pub(crate) format: InputFormat,
     pub(crate) images: Option<PathBuf>,
+    /// The file format of overlays drawn on a photo.
+    pub(crate) encoding: OverlayFormat,
 }
 
 impl OverlayTarget {
@@ -261,7 +269,7 @@ impl OverlayTarget {
             triangles: model.triangles(),
         };
         let photo = photo_path(row, self.format, self.images.as_deref());
-        let mut out = write_row_overlay(&self.dir, name, photo, &scene)?;
+        let mut out = write_row_overlay(&self.dir, name, photo, &scene, self.encoding)?;
         out.rmse = fit.rmse;
         Ok(out)
     }
@@ -279,8 +287,9 @@ pub(crate) fn write_contact_sheet(dir: &Path, sheet: ContactSheet) -> Result<(),
     write_png(&path, &png)
 }
 
-/// Writes a PNG into the generation's overlays folder atomically (`cafm-atomic`), as meshes
-/// are; the folder is fsynced once when the run is published.
+/// Writes a picture (PNG or JPEG bytes) into the generation's overlays or textures folder
+/// atomically (`cafm-atomic`), as meshes are; the folder is fsynced once when the run is
+/// published.
 pub(crate) fn write_png(path: &Path, png: &[u8]) -> Result<(), DatasetError> {
     use std::io::Write as _;
     let mut f = cafm_atomic::AtomicFile::create(path)?;
@@ -288,28 +297,37 @@ pub(crate) fn write_png(path: &Path, png: &[u8]) -> Result<(), DatasetError> {
     Ok(f.commit_without_dir_sync()?)
 }
 
-/// Draws a row's overlay and writes `dir/NAME.png` (`dir` is the overlays folder of the
-/// run's generation, published as a whole at the end).
+/// Draws a row's overlay and writes `dir/NAME.png`, or `dir/NAME.jpg` when it is drawn on
+/// a photo and `encoding` is JPEG (a blank canvas stays PNG: flat colour and thin lines
+/// are what JPEG blurs and PNG packs small). `dir` is the overlays folder of the run's
+/// generation, published as a whole at the end.
 pub(crate) fn write_row_overlay(
     dir: &Path,
     name: &str,
     photo: Option<PathBuf>,
     scene: &OverlayScene<'_>,
+    encoding: OverlayFormat,
 ) -> Result<RowOverlay, DatasetError> {
     let (photo, problem) = match photo.map(|p| load_photo(&p, scene.height)) {
         Some(Ok(img)) => (Some(img), None),
         Some(Err(problem)) => (None, Some(problem)),
         None => (None, None),
     };
-    let path = dir.join(format!("{name}.png"));
+    let jpeg = photo.is_some() && encoding == OverlayFormat::Jpeg;
+    let path = dir.join(format!("{name}.{}", if jpeg { "jpg" } else { "png" }));
     let render_err = |source: RenderError| DatasetError::Render {
         path: path.clone(),
         what: "overlay",
         source,
     };
     let img = draw_overlay(photo, scene).map_err(render_err)?;
-    let png = img.encode_png().map_err(render_err)?;
-    write_png(&path, &png)?;
+    let bytes = if jpeg {
+        img.encode_jpeg(OVERLAY_JPEG_QUALITY)
+    } else {
+        img.encode_png()
+    }
+    .map_err(render_err)?;
+    write_png(&path, &bytes)?;
     Ok(RowOverlay {
         name: name.to_string(),
         rmse: f64::NAN,

@@ -7,13 +7,15 @@ use std::path::PathBuf;
 use cafm_camera::ImageFrame;
 use cafm_fit::{Convergence, FitError, FitResult, Fitter, LandmarkNoise, Landmarks};
 use cafm_mesh::{MeshFormat, TriMesh};
-use cafm_model::{LandmarkScheme, MorphableModel};
+use cafm_model::{LandmarkScheme, MorphableModel, Symmetry};
 
 use crate::error::{DatasetError, RowFailure};
 use crate::input::InputRow;
+use crate::noise::RobustWeights;
 use crate::options::Outputs;
 use crate::options::mesh_extension;
 use crate::output::{CafmRow, push_field, push_num};
+use crate::swaps::SwapRecord;
 
 /// The numeric columns of `params.csv` between `reason` and `alpha_0`.
 const PARAM_COLUMNS: [&str; 20] = [
@@ -39,9 +41,25 @@ const PARAM_COLUMNS: [&str; 20] = [
     "image_height",
 ];
 
-pub(crate) fn params_header(k: usize) -> String {
+/// The column after `objective` in a robust run's `params.csv`: the objective the robust fit
+/// minimised, `Σ wᵢ ρ(eᵢ) + λ Σ (α/σ)²` ([`FitResult::loss_objective`]); `objective` stays
+/// eq. 8's squared value at the result. A squared-loss run has no such column.
+pub(crate) const LOSS_OBJECTIVE_COLUMN: &str = "loss_objective";
+
+/// `params.csv`'s header for `k` components; `robust` adds [`LOSS_OBJECTIVE_COLUMN`] after
+/// `objective`.
+pub(crate) fn params_header(k: usize, robust: bool) -> String {
     let mut h = String::from("image,status,reason,");
-    h.push_str(&PARAM_COLUMNS.join(","));
+    for (i, c) in PARAM_COLUMNS.iter().enumerate() {
+        if i > 0 {
+            h.push(',');
+        }
+        h.push_str(c);
+        if robust && *c == "objective" {
+            h.push(',');
+            h.push_str(LOSS_OBJECTIVE_COLUMN);
+        }
+    }
     h.push_str(",height_source");
     for j in 0..k {
         h.push_str(&format!(",alpha_{j}"));
@@ -108,6 +126,10 @@ pub(crate) struct RowOutput {
     pub(crate) rmse: f64,
     /// How the fit stopped (`None` for a failed row).
     pub(crate) convergence: Option<Convergence>,
+    /// A robust run's count of points weighted below [`crate::LOW_WEIGHT`].
+    pub(crate) weights: RobustWeights,
+    /// The row's label-swap flag (`check_swaps`).
+    pub(crate) swap: Option<SwapRecord>,
 }
 
 pub(crate) struct RowContext<'a> {
@@ -116,6 +138,8 @@ pub(crate) struct RowContext<'a> {
     pub(crate) fitter: &'a Fitter,
     pub(crate) outputs: Outputs,
     pub(crate) mesh_dir: Option<(PathBuf, MeshFormat)>,
+    /// The scheme's pairs, when each row is checked for swapped labels (`check_swaps`).
+    pub(crate) symmetry: Option<&'a Symmetry>,
     #[cfg(feature = "overlays")]
     pub(crate) overlay: Option<crate::overlay::OverlayTarget>,
     #[cfg(feature = "texture")]
@@ -129,13 +153,19 @@ pub(crate) fn push_height(line: &mut String, row: &InputRow) {
 }
 
 impl RowContext<'_> {
+    /// Whether the run's loss is robust (Huber or Cauchy): its `params.csv` has
+    /// [`LOSS_OBJECTIVE_COLUMN`] and its fitted landmarks the weights.
+    pub(crate) fn robust(&self) -> bool {
+        !self.fitter.options().loss.is_squared()
+    }
+
     pub(crate) fn failure_output(&self, row: &InputRow, reason: String) -> RowOutput {
         let mut params = String::with_capacity(128);
         push_field(&mut params, &row.image);
         params.push_str(",failed,");
         push_field(&mut params, &reason);
         // Empty numeric cells up to image_height, then the height, its source and empty α.
-        params.push_str(&",".repeat(PARAM_COLUMNS.len()));
+        params.push_str(&",".repeat(PARAM_COLUMNS.len() + usize::from(self.robust())));
         push_height(&mut params, row);
         params.push(',');
         params.push_str(row.height_source.as_str());
@@ -167,20 +197,15 @@ impl RowContext<'_> {
             failure: Some(reason),
             rmse: f64::NAN,
             convergence: None,
+            weights: RobustWeights::default(),
+            swap: None,
         }
     }
 
     /// The row's landmarks in the y-up image frame, for the fitter; `None` when its points
     /// did not parse ([`RowContext::output`] then writes the failure).
     pub(crate) fn observed(&self, row: &InputRow) -> Option<Landmarks> {
-        let points = row.points.as_ref().ok()?;
-        let frame = ImageFrame { height: row.height };
-        Some(Landmarks::new(
-            points
-                .iter()
-                .map(|p| p.map(|q| frame.from_pixel(q)))
-                .collect(),
-        ))
+        observed_landmarks(row)
     }
 
     /// Formats everything a row contributes from its fit (`fit` is not looked at for a row
@@ -265,7 +290,7 @@ impl RowContext<'_> {
             (Some(s), true) => Some(cafm_row(result, s)),
             _ => None,
         };
-        let mut params = params_line(row, result);
+        let mut params = params_line(row, result, self.robust());
         let vertex_sigma = if self.outputs.uncertainty {
             let observed = self
                 .observed(row)
@@ -365,8 +390,30 @@ impl RowContext<'_> {
             failure: None,
             rmse: result.rmse,
             convergence: Some(result.convergence),
+            weights: if self.robust() {
+                RobustWeights::count(&result.robust_weights)
+            } else {
+                RobustWeights::default()
+            },
+            swap: self.symmetry.and_then(|sym| {
+                let observed = observed_landmarks(row)?;
+                crate::swaps::check_row(self.fitter, sym, row, &observed, result)
+            }),
         })
     }
+}
+
+/// A row's landmarks in the y-up image frame the fitter sees; `None` when its points did
+/// not parse.
+pub(crate) fn observed_landmarks(row: &InputRow) -> Option<Landmarks> {
+    let points = row.points.as_ref().ok()?;
+    let frame = ImageFrame { height: row.height };
+    Some(Landmarks::new(
+        points
+            .iter()
+            .map(|p| p.map(|q| frame.from_pixel(q)))
+            .collect(),
+    ))
 }
 
 fn fit_is_finite(r: &FitResult) -> bool {
@@ -380,7 +427,7 @@ fn fit_is_finite(r: &FitResult) -> bool {
         && r.objective.is_finite()
 }
 
-fn params_line(row: &InputRow, r: &FitResult) -> String {
+fn params_line(row: &InputRow, r: &FitResult, robust: bool) -> String {
     let mut line = String::with_capacity(64 + 24 * (20 + r.alpha.len()));
     push_field(&mut line, &row.image);
     line.push_str(",ok,,");
@@ -389,6 +436,9 @@ fn params_line(row: &InputRow, r: &FitResult) -> String {
     let mut values = vec![c.scale, a.pitch, a.yaw, a.roll];
     values.extend(c.rotation.rows().iter().flatten());
     values.extend([c.translation[0], c.translation[1], r.rmse, r.objective]);
+    if robust {
+        values.push(r.loss_objective);
+    }
     for v in values {
         push_num(&mut line, v);
         line.push(',');
@@ -487,12 +537,15 @@ mod tests {
 
     #[test]
     fn params_header_has_the_stated_columns() {
-        let h = params_header(3);
+        let h = params_header(3, false);
         assert_eq!(
             h,
             "image,status,reason,scale,pitch,yaw,roll,r00,r01,r02,r10,r11,r12,r20,r21,r22,tx,ty,\
              rmse_px,objective,iterations,converged,image_height,height_source,alpha_0,alpha_1,\
              alpha_2\n"
         );
+        let robust = params_header(1, true);
+        assert!(robust.contains(",rmse_px,objective,loss_objective,iterations,"));
+        assert_eq!(robust.split(',').count(), h.split(',').count() - 2 + 1);
     }
 }

@@ -29,6 +29,12 @@ pub enum RunOption {
     GroupBy,
     /// [`crate::RunOptions::texture_size`].
     TextureSize,
+    /// [`crate::RunOptions::auto_loss_scale`].
+    AutoLossScale,
+    /// [`crate::RunOptions::check_swaps`].
+    CheckSwaps,
+    /// [`crate::RunOptions::overlay_format`].
+    OverlayFormat,
 }
 
 impl RunOption {
@@ -46,6 +52,9 @@ impl RunOption {
             Self::ImageHeight => "image_height",
             Self::GroupBy => "group_by",
             Self::TextureSize => "texture_size",
+            Self::AutoLossScale => "auto_loss_scale",
+            Self::CheckSwaps => "check_swaps",
+            Self::OverlayFormat => "overlay_format",
         }
     }
 }

@@ -7,8 +7,10 @@ use cafm_fit::Convergence;
 use crate::error::DatasetError;
 use crate::estimate::OutputEstimate;
 use crate::input::{HeightSource, InputRow};
+use crate::noise::{NoiseRecord, RobustWeights};
 use crate::output::Writers;
 use crate::row::RowOutput;
+use crate::swaps::SwapRecord;
 
 /// One failed row in the summary.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -84,6 +86,13 @@ pub struct OptionsRecord {
     /// `--group-by`, if given; absent from `summary.json` otherwise.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub group_by: Option<String>,
+    /// The robust loss (`huber`, `cauchy`); absent for the squared loss.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub loss: Option<String>,
+    /// The robust loss's scale in pixels, given or chosen (`auto_loss_scale`); absent for
+    /// the squared loss.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub loss_scale: Option<f64>,
 }
 
 /// The model as recorded in `summary.json`.
@@ -149,6 +158,21 @@ pub struct Summary {
     pub height_sources: HeightCounts,
     /// Landmark RMSE of the fitted rows.
     pub rmse_px: RmseStats,
+    /// The first pass's noise estimate and the scale chosen (`auto_loss_scale`); absent
+    /// otherwise.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub noise_estimate: Option<NoiseRecord>,
+    /// A robust run's points weighted below [`crate::LOW_WEIGHT`]; absent for the squared
+    /// loss.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub robust_weights: Option<RobustWeights>,
+    /// Rows flagged by the label-swap check (`check_swaps`, listed in `swaps.csv`); absent
+    /// without it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub swap_flags: Option<u64>,
+    /// Those rows, in row order (in `swaps.csv`, not in `summary.json`).
+    #[serde(skip)]
+    pub swaps: Vec<SwapRecord>,
     /// The options.
     pub options: OptionsRecord,
     /// The model.
@@ -194,6 +218,8 @@ pub(crate) struct Tally {
     pub(crate) heights: HeightCounts,
     pub(crate) not_converged: u64,
     pub(crate) fixed_iterations: u64,
+    pub(crate) weights: RobustWeights,
+    pub(crate) swaps: Vec<SwapRecord>,
 }
 
 impl Tally {
@@ -245,6 +271,12 @@ impl Tally {
                 reason,
             }),
             None => {
+                self.weights.add(out.weights);
+                if let Some(mut swap) = out.swap {
+                    swap.row = self.rows;
+                    w.write_swap(&swap.csv_line())?;
+                    self.swaps.push(swap);
+                }
                 self.rmse.push(out.rmse);
                 match out.convergence {
                     Some(Convergence::NotConverged) => self.not_converged += 1,

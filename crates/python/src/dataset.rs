@@ -12,7 +12,7 @@ use pyo3::prelude::*;
 
 use crate::convert::{array, dataset_error, floats, integers, mesh_error, model_error};
 use crate::model::Model;
-use crate::options::{fit_options, parse_loss};
+use crate::options::{fit_options, parse_loss, parse_loss_scale};
 
 /// `cargo xtask fit-dataset` from Python: fits every row of a landmark input (a ``cafm15``
 /// CSV, a folder of CAT ``*.jpg.cat`` files, or cafm's CSV) with ``model`` (a
@@ -26,7 +26,12 @@ use crate::options::{fit_options, parse_loss};
 /// core), ``outputs`` (comma list of ``params``, ``projected``, ``landmarks``, ``cafm``,
 /// ``uncertainty``, ``meshes-obj|ply|glb``, ``overlays``, ``texture``), ``texture_size``
 /// (texels, 512 to 8192, default 1024), ``loss`` (``"squared"``,
-/// ``"huber"``, ``"cauchy"``) and ``loss_scale`` (pixels, default 3), ``image_height``
+/// ``"huber"``, ``"cauchy"``) and ``loss_scale`` (pixels, default 3, or ``"auto"``: a first
+/// pass of plain fits, the noise σ̂ from their residuals and the scale 3σ̂, recorded in
+/// ``summary["options"]["loss_scale"]`` and ``summary["noise_estimate"]``; a dataset too
+/// small to estimate from raises ValueError), ``check_swaps`` (refit each row with its
+/// mirror pairs swapped; flagged rows in ``swaps.csv`` and ``summary["swap_flags"]``),
+/// ``overlay_format`` (``"png"`` or ``"jpeg"`` for overlays drawn on photos), ``image_height``
 /// (fallback H) and ``images`` (the photo folder of ``overlays`` for csv/cafm15 input,
 /// joined with the image column; cat9 photos are found beside their ``.jpg.cat`` files) and
 /// ``group_by`` (a csv column: rows sharing its value get one shape and a camera each, as
@@ -34,7 +39,7 @@ use crate::options::{fit_options, parse_loss};
 /// The GIL is released while it runs. Raises OSError for unreadable or unwritable files and
 /// ValueError for bad headers or options; nothing is written then.
 #[pyfunction]
-#[pyo3(signature = (model, landmarks, out, *, format=None, scheme=None, method="exact", lam=None, iterations=None, threads=None, outputs="params,cafm", image_height=None, loss="squared", loss_scale=None, images=None, group_by=None, texture_size=1024))]
+#[pyo3(signature = (model, landmarks, out, *, format=None, scheme=None, method="exact", lam=None, iterations=None, threads=None, outputs="params,cafm", image_height=None, loss="squared", loss_scale=None, images=None, group_by=None, texture_size=1024, check_swaps=false, overlay_format="png"))]
 #[allow(
     clippy::too_many_arguments,
     reason = "the CLI's options as keyword arguments"
@@ -53,11 +58,14 @@ pub fn fit_dataset<'py>(
     outputs: &str,
     image_height: Option<f64>,
     loss: &str,
-    loss_scale: Option<f64>,
+    loss_scale: Option<&Bound<'py, PyAny>>,
     images: Option<PathBuf>,
     group_by: Option<String>,
     texture_size: u32,
+    check_swaps: bool,
+    overlay_format: &str,
 ) -> PyResult<Bound<'py, PyAny>> {
+    let (loss_scale, auto_loss_scale) = parse_loss_scale(loss_scale)?;
     let owned;
     let model: &MorphableModel = match model.cast::<Model>() {
         Ok(m) => {
@@ -96,6 +104,9 @@ pub fn fit_dataset<'py>(
         images,
         group_by,
         texture_size,
+        auto_loss_scale,
+        check_swaps,
+        overlay_format: overlay_format.parse().map_err(dataset_error)?,
     };
     let summary = py
         .detach(|| cafm::dataset::run(model, options, &mut |_| {}))

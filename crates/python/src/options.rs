@@ -25,6 +25,27 @@ pub fn parse_loss(loss: &str, scale: Option<f64>) -> PyResult<Loss> {
     Ok(kind.with_scale(scale.unwrap_or(DEFAULT_LOSS_SCALE)))
 }
 
+/// A `loss_scale` argument: a number of pixels, `"auto"` (chosen from the data, as
+/// `--loss-scale auto`: `Some(None)` here) or None (the default). Returns the fixed scale
+/// and whether it is `auto`.
+pub fn parse_loss_scale(scale: Option<&Bound<'_, PyAny>>) -> PyResult<(Option<f64>, bool)> {
+    let Some(scale) = scale.filter(|s| !s.is_none()) else {
+        return Ok((None, false));
+    };
+    if let Ok(s) = scale.extract::<String>() {
+        return match s.as_str() {
+            "auto" => Ok((None, true)),
+            _ => Err(PyValueError::new_err(format!(
+                "loss_scale must be a number of pixels or \"auto\", got {s:?}"
+            ))),
+        };
+    }
+    let px: f64 = scale.extract().map_err(|_| {
+        PyValueError::new_err("loss_scale must be a number of pixels or \"auto\"")
+    })?;
+    Ok((Some(px), false))
+}
+
 /// The fit options of `cargo xtask fit-dataset`: λ `None` is the model's own
 /// (`FitOptions::model_lambda`), 10 Algorithm 1 iterations unless given, the squared loss
 /// of eq. 8 unless a robust one is given.

@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use cafm_fit::Fitter;
-use cafm_model::{LandmarkScheme, MorphableModel};
+use cafm_model::{LandmarkScheme, MorphableModel, Symmetry};
 use sha2::Digest;
 
 use crate::commit::Commit;
@@ -20,6 +20,7 @@ use crate::estimate::OutputEstimate;
 use crate::grouping::GroupedInput;
 use crate::input::{InputFormat, LandmarkInput, LandmarkReader};
 use crate::names::is_replaced_by_a_run;
+use crate::noise::NoiseRecord;
 use crate::options::{Progress, RunOptions, SchemeChoice};
 use crate::output::{MeshNamer, WriterSpec, Writers};
 use crate::row::{
@@ -67,6 +68,10 @@ pub struct Job<'m> {
     scheme_file: Option<PathBuf>,
     input: Input,
     fitter: Fitter,
+    /// The scheme's pairs, when rows are checked for swapped labels.
+    symmetry: Option<Symmetry>,
+    /// The first pass's estimate (`auto_loss_scale` with a robust loss).
+    noise: Option<NoiseRecord>,
     pool: rayon::ThreadPool,
     workers: Workers,
     total_bytes: Option<u64>,
@@ -105,11 +110,14 @@ impl<'m> Job<'m> {
             }
             None => None,
         };
+        let mut file_symmetry = None;
         let (scheme, scheme_file) = match &options.scheme {
-            SchemeChoice::File(file) => (
-                LandmarkScheme::read(file, model.vertex_count())?,
-                Some(file.clone()),
-            ),
+            SchemeChoice::File(file) => {
+                // As `LandmarkScheme::read`, keeping the file's pairs for `check_swaps`.
+                let read = LandmarkScheme::read_full(file, model.vertex_count())?;
+                file_symmetry = read.symmetry;
+                (read.scheme, Some(file.clone()))
+            }
             SchemeChoice::Named(name) => (named_scheme(model, name)?, None),
             SchemeChoice::Default => match (format.default_scheme(), &group) {
                 (Some(name), _) => (named_scheme(model, name)?, None),
@@ -129,21 +137,26 @@ impl<'m> Job<'m> {
             },
             None => Input::Stream(landmarks.reader(format, &scheme, options.image_height)?),
         };
-        let fitter = Fitter::new(model, &scheme, options.fit)?;
+        let symmetry = if options.check_swaps {
+            let sym = file_symmetry.or_else(|| Symmetry::builtin(&scheme));
+            Some(sym.ok_or_else(|| DatasetError::NoSymmetry {
+                scheme: scheme.name.clone(),
+            })?)
+        } else {
+            None
+        };
+        let auto_scale = options.auto_loss_scale && !options.fit.loss.is_squared();
+        if auto_scale && !(path.is_file() || path.is_dir()) {
+            return Err(DatasetError::AutoScaleNeedsAFile { path: path.clone() });
+        }
+        let mut fitter = Fitter::new(model, &scheme, options.fit)?;
         let total_bytes = match format {
             InputFormat::Cat9 => None,
             _ => std::fs::metadata(path).ok().map(|m| m.len()),
         };
         check_output_folder(model, &options, scheme_file.as_deref())?;
-        let expected = crate::estimate::check_space(
-            model,
-            scheme.len(),
-            &options.outputs,
-            options.texture_size,
-            input.total_rows(),
-            path,
-            &options.out,
-        )?;
+        let expected =
+            crate::estimate::check_space(model, scheme.len(), &options, input.total_rows())?;
         let workers = Workers::choose(
             options.threads,
             Some((expected.rows, expected.rows_exact)),
@@ -165,6 +178,18 @@ impl<'m> Job<'m> {
                 threads: workers.threads.unwrap_or_else(cores),
                 source,
             })?;
+        let mut options = options;
+        let noise = if auto_scale {
+            // A second reader of the same file: the run's own is still at its first row.
+            let path = &options.landmarks;
+            let reader = LandmarkReader::open(path, format, &scheme, options.image_height)?;
+            let noise = crate::noise::first_pass(&pool, &fitter, &options.fit, reader, path)?;
+            options.fit.loss = options.fit.loss.kind().with_scale(noise.loss_scale);
+            fitter = Fitter::new(model, &scheme, options.fit)?;
+            Some(noise)
+        } else {
+            None
+        };
         Ok(Self {
             model,
             options,
@@ -173,6 +198,8 @@ impl<'m> Job<'m> {
             scheme_file,
             input,
             fitter,
+            symmetry,
+            noise,
             pool,
             workers,
             total_bytes,
@@ -214,6 +241,18 @@ impl<'m> Job<'m> {
         self.input.total_rows()
     }
 
+    /// The loss the rows are fitted with: the options' own, or with the scale the first
+    /// pass chose ([`RunOptions::auto_loss_scale`]).
+    pub fn loss(&self) -> cafm_fit::Loss {
+        self.options.fit.loss
+    }
+
+    /// The first pass's noise estimate and the scale chosen, for a robust run with
+    /// [`RunOptions::auto_loss_scale`].
+    pub fn noise_estimate(&self) -> Option<&NoiseRecord> {
+        self.noise.as_ref()
+    }
+
     /// The expected size of the outputs, checked against the free space by [`Job::prepare`];
     /// [`OutputEstimate::describe`] is the line to print before running.
     pub fn expected_output(&self) -> &OutputEstimate {
@@ -226,7 +265,8 @@ impl<'m> Job<'m> {
         let model = self.model;
         let n = model.vertex_count();
         let outputs = self.options.outputs;
-        let mut params_header = params_header(model.component_count());
+        let robust = !self.options.fit.loss.is_squared();
+        let mut params_header = params_header(model.component_count(), robust);
         if outputs.uncertainty {
             let cells: String = UNCERTAINTY_COLUMNS
                 .iter()
@@ -250,6 +290,7 @@ impl<'m> Job<'m> {
             vertex_sigma_vertices: outputs.uncertainty.then_some(n),
             overlays: outputs.overlays,
             textures: outputs.texture,
+            swaps: self.symmetry.is_some(),
         };
         let commit = Commit::begin(&self.options.out, &spec.names())?;
         let shown = commit.shown().clone();
@@ -293,6 +334,7 @@ impl<'m> Job<'m> {
             fitter: &self.fitter,
             outputs,
             mesh_dir: writers.mesh_dir().map(|(d, f)| (d.to_path_buf(), f)),
+            symmetry: self.symmetry.as_ref(),
             #[cfg(feature = "overlays")]
             overlay: writers
                 .overlay_dir()
@@ -300,6 +342,7 @@ impl<'m> Job<'m> {
                     dir: dir.to_path_buf(),
                     format: self.format,
                     images: self.options.images.clone(),
+                    encoding: self.options.overlay_format,
                 }),
             #[cfg(feature = "texture")]
             texture: match (writers.texture_dir(), self.layout.take()) {
@@ -353,8 +396,11 @@ impl<'m> Job<'m> {
             heights,
             not_converged,
             fixed_iterations,
+            weights,
+            swaps,
             ..
         } = tally;
+        let robust = !self.options.fit.loss.is_squared();
         let o = &self.options;
         let provenance = self.model.provenance();
         Summary {
@@ -369,6 +415,10 @@ impl<'m> Job<'m> {
             warnings,
             height_sources: heights,
             rmse_px: rmse_stats(&mut rmse),
+            noise_estimate: self.noise,
+            robust_weights: robust.then_some(weights),
+            swap_flags: self.symmetry.is_some().then_some(swaps.len() as u64),
+            swaps,
             options: OptionsRecord {
                 landmarks: o.landmarks.clone(),
                 format: self.format.to_string(),
@@ -380,6 +430,8 @@ impl<'m> Job<'m> {
                 outputs: o.outputs.to_string(),
                 image_height: o.image_height,
                 group_by: o.group_by.clone(),
+                loss: robust.then(|| o.fit.loss.kind().to_string()),
+                loss_scale: o.fit.loss.scale(),
             },
             model: ModelRecord {
                 path: provenance.path.clone(),
