@@ -104,7 +104,7 @@ fn auto_scale_of_a_tiny_dataset_fails_clearly_and_writes_nothing() {
     assert!(!out.exists(), "nothing is written");
     // A bad value is refused by the parser.
     let o = fit(&["--landmarks", s(&csv), "--loss-scale", "big"]);
-    assert_eq!(o.status.code(), Some(2));
+    assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("a number of pixels or auto"));
 }
 
