@@ -28,8 +28,9 @@ const FIXED: u64 = 16 * 1024;
 const OVERLAY_BYTES: u64 = 600_000;
 /// One overlay JPEG at [`crate::OVERLAY_JPEG_QUALITY`] (`--overlay-format jpeg`): measured
 /// on the overlays of the 200 CAT photos (`CAFM_CAT9_PHOTOS_DIR`, `fit-dataset --outputs
-/// params,overlays --overlay-format jpeg`), JPEG_MEAN_PLACEHOLDER, rounded up.
-const OVERLAY_JPEG_BYTES: u64 = 100_000;
+/// params,overlays --overlay-format jpeg`): 87.2 kB on average (17.44 MB for 200), against
+/// 562 kB for their PNGs; rounded up.
+const OVERLAY_JPEG_BYTES: u64 = 90_000;
 /// The fixed-length header of every `.npy` file written.
 const NPY_HEADER: u64 = crate::npy::HEADER_LEN as u64;
 
