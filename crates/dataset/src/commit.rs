@@ -148,7 +148,7 @@ mod tests {
             vertex_sigma_vertices: None,
             overlays: false,
             textures: false,
-            swaps: false,
+            swaps_header: None,
         };
         let writers = Writers::create(commit.dir(), &spec).unwrap();
         std::fs::create_dir(commit.dir().join(crate::names::SUMMARY_FILE)).unwrap();

@@ -10,7 +10,6 @@ use rayon::prelude::*;
 
 use crate::error::DatasetError;
 use crate::input::LandmarkReader;
-use crate::row::observed_landmarks;
 
 /// Rows the first pass of `auto_loss_scale` fits at most (the input's first rows): the
 /// estimate is a median over two residual components per landmark, so 100,000 rows pin it
@@ -91,7 +90,7 @@ pub(crate) fn first_pass(
 ) -> Result<NoiseRecord, DatasetError> {
     let mut observed = Vec::new();
     for row in reader.take(NOISE_MAX_ROWS) {
-        if let Some(lm) = observed_landmarks(&row?) {
+        if let Some(lm) = row?.observed() {
             observed.push(lm);
         }
     }

@@ -95,8 +95,8 @@ pub(crate) struct WriterSpec<'a> {
     pub vertex_sigma_vertices: Option<usize>,
     pub overlays: bool,
     pub textures: bool,
-    /// `swaps.csv` (`check_swaps`).
-    pub swaps: bool,
+    /// `swaps.csv`'s header (`check_swaps`).
+    pub swaps_header: Option<&'a str>,
 }
 
 impl WriterSpec<'_> {
@@ -116,7 +116,7 @@ impl WriterSpec<'_> {
         if self.vertex_sigma_vertices.is_some() {
             names.push(VERTEX_SIGMA_FILE.into());
         }
-        if self.swaps {
+        if self.swaps_header.is_some() {
             names.push(SWAPS_FILE.into());
         }
         if self.meshes.is_some() {
@@ -203,13 +203,14 @@ impl Writers {
         } else {
             None
         };
-        let swaps = if spec.swaps {
-            let mut w = temp_in(out, SWAPS_FILE)?;
-            w.write_all(crate::swaps::SWAPS_HEADER.as_bytes())
-                .map_err(io(&out.join(SWAPS_FILE)))?;
-            Some(w)
-        } else {
-            None
+        let swaps = match spec.swaps_header {
+            Some(header) => {
+                let mut w = temp_in(out, SWAPS_FILE)?;
+                w.write_all(header.as_bytes())
+                    .map_err(io(&out.join(SWAPS_FILE)))?;
+                Some(w)
+            }
+            None => None,
         };
         Ok(Self {
             textures,

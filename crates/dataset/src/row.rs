@@ -205,7 +205,7 @@ impl RowContext<'_> {
     /// The row's landmarks in the y-up image frame, for the fitter; `None` when its points
     /// did not parse ([`RowContext::output`] then writes the failure).
     pub(crate) fn observed(&self, row: &InputRow) -> Option<Landmarks> {
-        observed_landmarks(row)
+        row.observed()
     }
 
     /// Formats everything a row contributes from its fit (`fit` is not looked at for a row
@@ -396,24 +396,11 @@ impl RowContext<'_> {
                 RobustWeights::default()
             },
             swap: self.symmetry.and_then(|sym| {
-                let observed = observed_landmarks(row)?;
+                let observed = row.observed()?;
                 crate::swaps::check_row(self.fitter, sym, row, &observed, result)
             }),
         })
     }
-}
-
-/// A row's landmarks in the y-up image frame the fitter sees; `None` when its points did
-/// not parse.
-pub(crate) fn observed_landmarks(row: &InputRow) -> Option<Landmarks> {
-    let points = row.points.as_ref().ok()?;
-    let frame = ImageFrame { height: row.height };
-    Some(Landmarks::new(
-        points
-            .iter()
-            .map(|p| p.map(|q| frame.from_pixel(q)))
-            .collect(),
-    ))
 }
 
 fn fit_is_finite(r: &FitResult) -> bool {

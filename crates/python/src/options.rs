@@ -40,9 +40,9 @@ pub fn parse_loss_scale(scale: Option<&Bound<'_, PyAny>>) -> PyResult<(Option<f6
             ))),
         };
     }
-    let px: f64 = scale.extract().map_err(|_| {
-        PyValueError::new_err("loss_scale must be a number of pixels or \"auto\"")
-    })?;
+    let px: f64 = scale
+        .extract()
+        .map_err(|_| PyValueError::new_err("loss_scale must be a number of pixels or \"auto\""))?;
     Ok((Some(px), false))
 }
 

@@ -101,6 +101,23 @@ pub struct InputRow {
     pub points: Result<Vec<Option<[f64; 2]>>, RowFailure>,
 }
 
+impl InputRow {
+    /// The row's landmarks in the y-up image frame the fitter sees; `None` when its points
+    /// did not parse.
+    pub(crate) fn observed(&self) -> Option<cafm_fit::Landmarks> {
+        let points = self.points.as_ref().ok()?;
+        let frame = cafm_camera::ImageFrame {
+            height: self.height,
+        };
+        Some(cafm_fit::Landmarks::new(
+            points
+                .iter()
+                .map(|p| p.map(|q| frame.from_pixel(q)))
+                .collect(),
+        ))
+    }
+}
+
 /// The first of `schemes` whose landmark columns are exactly those of the CSV at `path`
 /// (used when a `csv` input is given without a scheme). On a pipe, see
 /// [`LandmarkInput::scheme_from_header`].

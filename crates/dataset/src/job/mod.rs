@@ -290,7 +290,10 @@ impl<'m> Job<'m> {
             vertex_sigma_vertices: outputs.uncertainty.then_some(n),
             overlays: outputs.overlays,
             textures: outputs.texture,
-            swaps: self.symmetry.is_some(),
+            swaps_header: self
+                .symmetry
+                .is_some()
+                .then_some(crate::swaps::SWAPS_HEADER),
         };
         let commit = Commit::begin(&self.options.out, &spec.names())?;
         let shown = commit.shown().clone();
