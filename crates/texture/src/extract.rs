@@ -89,64 +89,83 @@ pub(crate) fn extract(
         .into_iter()
         .map(|v| cam.rotation.apply(v))
         .collect();
-    // Sampling density per triangle: photo pixels per texel.
     let size = f64::from(layout.size());
-    let density: Vec<f64> = atlas
-        .triangles
-        .iter()
-        .map(|t| {
-            let s = t.map(|i| screen[atlas.source[i as usize] as usize]);
-            let q = t.map(|i| atlas.uv[i as usize].map(|c| f64::from(c) * size));
-            let a_screen = area2(s.map(|p| [p[0], p[1]]));
-            let a_uv = area2(q);
-            if a_uv > 0.0 { a_screen / a_uv } else { 0.0 }
-        })
-        .collect();
     let texels = layout.texels();
-    let mut stats = ViewStats::default();
-    for i in 0..(layout.size() as usize * layout.size() as usize) {
-        let Some((t, _)) = texels.get(i) else {
-            continue;
-        };
-        stats.inside += 1;
-        let (Some(p), Some(nv)) = (
-            texels.interpolate(atlas, i, &screen),
-            texels.interpolate(atlas, i, &normals),
-        ) else {
-            continue;
-        };
-        let len = (nv[0] * nv[0] + nv[1] * nv[1] + nv[2] * nv[2]).sqrt();
-        if len <= 0.0 {
-            continue;
-        }
-        let cos = nv[2] / len;
-        if cos < MIN_COS || p[0] < 0.0 || p[1] < 0.0 || p[0] >= f64::from(w) || p[1] >= height {
-            continue;
-        }
-        // The surface's depth changes by tan θ per pixel: allow one pixel and a half of it.
-        let tol = 1.0 + 1.5 * (1.0 - cos * cos).sqrt() / cos;
-        // The four pixels the bilinear sample reads must show this surface: not another
-        // surface in front, not the background beside the silhouette.
-        let (bx, by) = ((p[0] - 0.5).floor(), (p[1] - 0.5).floor());
-        let visible = [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)]
-            .iter()
-            .all(|(dx, dy)| {
-                let (x, y) = (
-                    (bx + dx).clamp(0.0, f64::from(w) - 1.0),
-                    (by + dy).clamp(0.0, height - 1.0),
-                );
-                zbuffer
-                    .get(x as u32, y as u32)
-                    .is_some_and(|(_, z)| p[2] >= z - tol)
-            });
-        if !visible {
+    let (wf, hf) = (f64::from(w), height);
+    let mut stats = ViewStats {
+        seen: 0,
+        inside: texels.inside_count(),
+    };
+    for (t, tri) in atlas.triangles.iter().enumerate() {
+        let corner = tri.map(|i| atlas.source[i as usize] as usize);
+        let s = corner.map(|v| screen[v]);
+        let nv = corner.map(|v| normals[v]);
+        // Whole triangles no texel of which can be kept: every corner's normal facing away
+        // (the interpolated normal then faces away too, its weights being non-negative),
+        // or every corner beyond one side of the photo.
+        if nv.iter().all(|n| n[2] <= 0.0)
+            || s.iter().all(|p| p[0] < 0.0)
+            || s.iter().all(|p| p[1] < 0.0)
+            || s.iter().all(|p| p[0] >= wf)
+            || s.iter().all(|p| p[1] >= hf)
+        {
             continue;
         }
-        stats.seen += 1;
-        let colour = view.photo.sample([p[0], p[1]]);
-        keep(i, colour, cos * density[t].min(1.0));
+        // Sampling density: photo pixels per texel.
+        let q = tri.map(|i| atlas.uv[i as usize].map(|c| f64::from(c) * size));
+        let a_screen = area2(s.map(|p| [p[0], p[1]]));
+        let a_uv = area2(q);
+        let density = if a_uv > 0.0 { a_screen / a_uv } else { 0.0 };
+        for (i, b) in texels.of_triangle(t) {
+            let p = interpolate(b, &s);
+            let nv = interpolate(b, &nv);
+            let len = (nv[0] * nv[0] + nv[1] * nv[1] + nv[2] * nv[2]).sqrt();
+            if len <= 0.0 {
+                continue;
+            }
+            let cos = nv[2] / len;
+            if cos < MIN_COS || p[0] < 0.0 || p[1] < 0.0 || p[0] >= wf || p[1] >= hf {
+                continue;
+            }
+            // The surface's depth changes by tan θ per pixel: allow one pixel and a half of it.
+            let tol = 1.0 + 1.5 * (1.0 - cos * cos).sqrt() / cos;
+            // The four pixels the bilinear sample reads must show this surface: not another
+            // surface in front, not the background beside the silhouette.
+            let (bx, by) = ((p[0] - 0.5).floor(), (p[1] - 0.5).floor());
+            let visible =
+                [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)]
+                    .iter()
+                    .all(|(dx, dy)| {
+                        let (x, y) = (
+                            (bx + dx).clamp(0.0, wf - 1.0),
+                            (by + dy).clamp(0.0, hf - 1.0),
+                        );
+                        zbuffer
+                            .get(x as u32, y as u32)
+                            .is_some_and(|(_, z)| p[2] >= z - tol)
+                    });
+            if !visible {
+                continue;
+            }
+            stats.seen += 1;
+            let colour = view.photo.sample([p[0], p[1]]);
+            keep(i, colour, cos * density.min(1.0));
+        }
     }
     Ok(stats)
+}
+
+/// The point with barycentric weights `w` of a triangle with corner values `v` (the same
+/// sums, in the same order, as [`crate::TexelMap::interpolate`]).
+#[inline]
+fn interpolate(w: [f32; 3], v: &[[f64; 3]; 3]) -> [f64; 3] {
+    let mut p = [0.0; 3];
+    for k in 0..3 {
+        for c in 0..3 {
+            p[c] += f64::from(w[k]) * v[k][c];
+        }
+    }
+    p
 }
 
 /// Twice the unsigned area of a 2D triangle.

@@ -93,54 +93,35 @@ pub(crate) fn fill(
             }
         }
     }
-    // Dilation: rings of texels outside the charts take the mean of their chart neighbours.
-    let mut ring_alpha = alpha.clone();
-    for _ in 0..layout.dilation() {
-        let mut next = Vec::new();
-        for y in 0..size {
-            for x in 0..size {
-                let i = y * size + x;
-                if texels.inside(i) || ring_alpha[i] != EMPTY {
-                    continue;
-                }
-                let (mut sum, mut count) = ([0.0f32; 3], 0);
-                for (dx, dy) in [
-                    (-1i64, 0i64),
-                    (1, 0),
-                    (0, -1),
-                    (0, 1),
-                    (-1, -1),
-                    (1, -1),
-                    (-1, 1),
-                    (1, 1),
-                ] {
-                    let (nx, ny) = (x as i64 + dx, y as i64 + dy);
-                    if nx < 0 || ny < 0 || nx >= size as i64 || ny >= size as i64 {
-                        continue;
-                    }
-                    let j = ny as usize * size + nx as usize;
-                    if ring_alpha[j] != EMPTY {
+    // Dilation: rings of texels outside the charts take the mean of their chart neighbours
+    // (none when no photo saw the head: then nothing inside the charts is known either).
+    let mut out_alpha = alpha;
+    if any {
+        let rings = layout.rings();
+        for ring in 0..rings.count() {
+            let next: Vec<(usize, [f32; 3])> = rings
+                .ring(ring)
+                .map(|(i, neighbours)| {
+                    let mut sum = [0.0f32; 3];
+                    for &j in neighbours {
                         for k in 0..3 {
-                            sum[k] += colour[j][k];
+                            sum[k] += colour[j as usize][k];
                         }
-                        count += 1;
                     }
-                }
-                if count > 0 {
-                    next.push((i, sum.map(|s| s / count as f32)));
-                }
+                    (i, sum.map(|s| s / neighbours.len() as f32))
+                })
+                .collect();
+            for (i, c) in next {
+                colour[i] = c;
+                out_alpha[i] = DILATED;
+                stats.dilated += 1;
             }
-        }
-        for (i, c) in next {
-            colour[i] = c;
-            ring_alpha[i] = DILATED;
-            stats.dilated += 1;
         }
     }
     let mut image = RgbaImage::new(size as u32, size as u32, [0; 4])?;
     for (i, px) in image.pixels_mut().iter_mut().enumerate() {
         let c = colour[i].map(|v| (v + 0.5).clamp(0.0, 255.0) as u8);
-        *px = [c[0], c[1], c[2], ring_alpha[i]];
+        *px = [c[0], c[1], c[2], out_alpha[i]];
     }
     Ok(Texture { image, stats })
 }
@@ -162,7 +143,12 @@ fn pull_push(size: usize, colour: &[[f32; 3]], known: &[bool]) -> Vec<[f32; 3]> 
         let mut nw = vec![0.0f32; half * half];
         for y in 0..*s {
             for x in 0..*s {
-                let (i, j) = (y * s + x, (y / 2) * half + x / 2);
+                let i = y * s + x;
+                // A texel of weight 0 adds exactly nothing (its colour is finite).
+                if w[i] == 0.0 {
+                    continue;
+                }
+                let j = (y / 2) * half + x / 2;
                 for k in 0..3 {
                     nc[j][k] += w[i] * c[i][k];
                 }
@@ -182,18 +168,16 @@ fn pull_push(size: usize, colour: &[[f32; 3]], known: &[bool]) -> Vec<[f32; 3]> 
         let (upper, lower) = levels.split_at_mut(l + 1);
         let (s, c, w) = &mut upper[l];
         let (cs, cc, _) = &lower[0];
-        for y in 0..*s {
-            for x in 0..*s {
+        // Where texel x of this level samples the coarser one: the same for every row (and,
+        // for y, every column), so computed once per level.
+        let taps: Vec<Tap> = (0..*s).map(|x| Tap::new(*cs, x)).collect();
+        for (y, ty) in taps.iter().enumerate() {
+            for (x, tx) in taps.iter().enumerate() {
                 let i = y * *s + x;
                 if w[i] >= 1.0 {
                     continue;
                 }
-                let coarse = sample(
-                    *cs,
-                    cc,
-                    (x as f32 + 0.5) / 2.0 - 0.5,
-                    (y as f32 + 0.5) / 2.0 - 0.5,
-                );
+                let coarse = sample(*cs, cc, tx, ty);
                 for k in 0..3 {
                     c[i][k] = w[i] * c[i][k] + (1.0 - w[i]) * coarse[k];
                 }
@@ -204,18 +188,118 @@ fn pull_push(size: usize, colour: &[[f32; 3]], known: &[bool]) -> Vec<[f32; 3]> 
     levels.swap_remove(0).1
 }
 
-/// Bilinear sample of a square level at texel-centre coordinates, clamped.
-fn sample(s: usize, c: &[[f32; 3]], x: f32, y: f32) -> [f32; 3] {
-    let m = (s - 1) as f32;
-    let (x, y) = (x.clamp(0.0, m), y.clamp(0.0, m));
-    let (x0, y0) = (x.floor() as usize, y.floor() as usize);
-    let (x1, y1) = ((x0 + 1).min(s - 1), (y0 + 1).min(s - 1));
-    let (fx, fy) = (x - x0 as f32, y - y0 as f32);
+/// One axis of a bilinear tap into a square level of side `s`: texel `i` of the finer level
+/// reads the coarser one at `(i + ½)/2 − ½` (texel-centre coordinates), clamped.
+struct Tap {
+    lo: usize,
+    hi: usize,
+    frac: f32,
+}
+
+impl Tap {
+    fn new(s: usize, i: usize) -> Tap {
+        let m = (s - 1) as f32;
+        let t = ((i as f32 + 0.5) / 2.0 - 0.5).clamp(0.0, m);
+        let lo = t.floor() as usize;
+        Tap {
+            lo,
+            hi: (lo + 1).min(s - 1),
+            frac: t - lo as f32,
+        }
+    }
+}
+
+/// Bilinear sample of a square level at the taps `x`, `y`.
+#[inline]
+fn sample(s: usize, c: &[[f32; 3]], x: &Tap, y: &Tap) -> [f32; 3] {
+    let (fx, fy) = (x.frac, y.frac);
     let mut out = [0.0; 3];
     for k in 0..3 {
-        let top = c[y0 * s + x0][k] * (1.0 - fx) + c[y0 * s + x1][k] * fx;
-        let bottom = c[y1 * s + x0][k] * (1.0 - fx) + c[y1 * s + x1][k] * fx;
+        let top = c[y.lo * s + x.lo][k] * (1.0 - fx) + c[y.lo * s + x.hi][k] * fx;
+        let bottom = c[y.hi * s + x.lo][k] * (1.0 - fx) + c[y.hi * s + x.hi][k] * fx;
         out[k] = top * (1.0 - fy) + bottom * fy;
     }
     out
+}
+
+/// The dilation's rings, fixed by the atlas alone (every chart texel has a colour once any
+/// texel was seen): ring `r` holds the texels outside the charts that are not in an earlier
+/// ring and touch (8-neighbourhood) a chart texel or an earlier ring's texel, each with
+/// those neighbours, in row-major order.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Rings {
+    /// Per ring, the range of `texels` it holds.
+    rings: Vec<std::ops::Range<usize>>,
+    /// Ring texels, ring after ring.
+    texels: Vec<u32>,
+    /// `neighbours[starts[k]..starts[k + 1]]` are ring texel `k`'s known neighbours.
+    starts: Vec<u32>,
+    neighbours: Vec<u32>,
+}
+
+/// The 8-neighbourhood, in the order the dilation sums it.
+const NEIGHBOURS: [(i64, i64); 8] = [
+    (-1, 0),
+    (1, 0),
+    (0, -1),
+    (0, 1),
+    (-1, -1),
+    (1, -1),
+    (-1, 1),
+    (1, 1),
+];
+
+impl Rings {
+    /// `count` rings around the chart texels (`inside(i)`) of a `size × size` texture.
+    pub(crate) fn new(size: usize, count: u32, inside: impl Fn(usize) -> bool) -> Rings {
+        let mut known: Vec<bool> = (0..size * size).map(inside).collect();
+        let mut out = Rings {
+            starts: vec![0],
+            ..Rings::default()
+        };
+        for _ in 0..count {
+            let first = out.texels.len();
+            for y in 0..size {
+                for x in 0..size {
+                    let i = y * size + x;
+                    if known[i] {
+                        continue;
+                    }
+                    let before = out.neighbours.len();
+                    for (dx, dy) in NEIGHBOURS {
+                        let (nx, ny) = (x as i64 + dx, y as i64 + dy);
+                        if nx < 0 || ny < 0 || nx >= size as i64 || ny >= size as i64 {
+                            continue;
+                        }
+                        let j = ny as usize * size + nx as usize;
+                        if known[j] {
+                            out.neighbours.push(j as u32);
+                        }
+                    }
+                    if out.neighbours.len() > before {
+                        out.texels.push(i as u32);
+                        out.starts.push(out.neighbours.len() as u32);
+                    }
+                }
+            }
+            for &i in &out.texels[first..] {
+                known[i as usize] = true;
+            }
+            out.rings.push(first..out.texels.len());
+        }
+        out
+    }
+
+    /// How many rings.
+    pub(crate) fn count(&self) -> usize {
+        self.rings.len()
+    }
+
+    /// Ring `r`'s texels, each with its known neighbours.
+    pub(crate) fn ring(&self, r: usize) -> impl Iterator<Item = (usize, &[u32])> + '_ {
+        self.rings[r].clone().map(|k| {
+            let range = self.starts[k] as usize..self.starts[k + 1] as usize;
+            (self.texels[k] as usize, &self.neighbours[range])
+        })
+    }
 }

@@ -3,6 +3,7 @@
 use cafm_uv::{LAYOUT_SIZE, PADDING, UvAtlas};
 
 use crate::error::TextureError;
+use crate::fill::Rings;
 use crate::mirror::mirror_texels;
 use crate::texels::TexelMap;
 
@@ -11,7 +12,8 @@ pub const MIN_TEXTURE_SIZE: u32 = 64;
 /// The largest texture side made (8192² texels, the rasteriser's picture limit).
 pub const MAX_TEXTURE_SIZE: u32 = 8192;
 
-/// An atlas at one texture size: the texel map, each texel's mirror, the dilation width.
+/// An atlas at one texture size: the texel map, each texel's mirror, the dilation width and
+/// its rings. Everything here depends on the model and the size only, never on a photo.
 #[derive(Debug, Clone)]
 pub struct Layout {
     atlas: UvAtlas,
@@ -19,6 +21,7 @@ pub struct Layout {
     texels: TexelMap,
     mirror: Vec<u32>,
     dilation: u32,
+    rings: Rings,
 }
 
 impl Layout {
@@ -50,12 +53,14 @@ impl Layout {
         let mirror = mirror_texels(atlas, &texels, mean);
         // Half the space between charts, so two dilated charts never meet.
         let dilation = (PADDING * size / LAYOUT_SIZE).max(1);
+        let rings = Rings::new(size as usize, dilation, |i| texels.inside(i));
         Ok(Layout {
             atlas: atlas.clone(),
             vertex_count: mean.len(),
             texels,
             mirror,
             dilation,
+            rings,
         })
     }
 
@@ -89,9 +94,15 @@ impl Layout {
         self.dilation
     }
 
-    /// Bytes a layout of this size holds (texel map and mirror, 20 per texel).
+    /// The dilation's rings.
+    pub(crate) fn rings(&self) -> &Rings {
+        &self.rings
+    }
+
+    /// Bytes a layout of this size holds (texel map, texels by triangle, mirror and the
+    /// dilation rings: 28 per texel, the rings' share bounded generously).
     pub fn bytes(size: u32) -> u64 {
-        20 * u64::from(size) * u64::from(size)
+        28 * u64::from(size) * u64::from(size)
     }
 
     /// Bytes one texture in the making holds (accumulator, fill pyramid and the RGBA

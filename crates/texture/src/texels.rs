@@ -9,12 +9,18 @@ const NONE: u32 = u32::MAX;
 /// For every texel of a `size × size` texture (row-major from the top-left), the atlas
 /// triangle whose texture-space interior holds the texel's centre and the barycentric
 /// weights of that centre (the same top-left fill rule as the rasteriser, so a texel belongs
-/// to at most one triangle).
+/// to at most one triangle), and the texels grouped by triangle, so that a photo's
+/// per-triangle work (its corners' projection, normals, sampling density) is done once per
+/// triangle rather than once per texel.
 #[derive(Debug, Clone)]
 pub struct TexelMap {
     size: u32,
     triangle: Vec<u32>,
     weights: Vec<[f32; 3]>,
+    /// Texel indices ordered by triangle, row-major within one triangle.
+    by_triangle: Vec<u32>,
+    /// `by_triangle[starts[t]..starts[t + 1]]` are triangle `t`'s texels.
+    starts: Vec<u32>,
 }
 
 impl TexelMap {
@@ -35,11 +41,42 @@ impl TexelMap {
                 weights[i] = b.map(|w| w as f32);
             });
         }
+        // Grouped by triangle from the final map (a later triangle overlapping an earlier
+        // one in texture space owns the texels it covered last).
+        let mut starts = vec![0u32; atlas.triangles.len() + 1];
+        for &t in &triangle {
+            if t != NONE {
+                starts[t as usize + 1] += 1;
+            }
+        }
+        for t in 0..atlas.triangles.len() {
+            starts[t + 1] += starts[t];
+        }
+        let mut next = starts.clone();
+        let mut by_triangle = vec![0u32; starts[atlas.triangles.len()] as usize];
+        for (i, &t) in triangle.iter().enumerate() {
+            if t != NONE {
+                by_triangle[next[t as usize] as usize] = i as u32;
+                next[t as usize] += 1;
+            }
+        }
         TexelMap {
             size,
             triangle,
             weights,
+            by_triangle,
+            starts,
         }
+    }
+
+    /// The texels of atlas triangle `t` (indices, row-major), each with its weights.
+    #[inline]
+    pub fn of_triangle(&self, t: usize) -> impl Iterator<Item = (usize, [f32; 3])> + '_ {
+        let range = self.starts[t] as usize..self.starts[t + 1] as usize;
+        self.by_triangle[range].iter().map(|&i| {
+            let i = i as usize;
+            (i, self.weights[i])
+        })
     }
 
     /// The texture's side in texels.
@@ -62,7 +99,7 @@ impl TexelMap {
 
     /// How many texels lie inside the charts.
     pub fn inside_count(&self) -> usize {
-        self.triangle.iter().filter(|&&t| t != NONE).count()
+        self.by_triangle.len()
     }
 
     /// The point of texel `index` on a surface with these model-vertex values (positions,
