@@ -20,6 +20,38 @@ const SURFACE: MeshStyle = MeshStyle {
     wireframe: None,
 };
 
+/// A textured surface: lit enough that the texture's colours read as they are.
+const TEXTURED: MeshStyle = MeshStyle {
+    ambient: 0.55,
+    ..SURFACE
+};
+
+/// The model's UV atlas (`cafm::uv`), as `fit-dataset --outputs texture` lays textures out.
+fn model_atlas(model: &MorphableModel) -> anyhow::Result<cafm::uv::UvAtlas> {
+    cafm::uv::UvAtlas::unwrap(&cafm::mesh::TriMesh {
+        positions: model.mean().to_vec(),
+        triangles: model.triangles().to_vec(),
+    })
+    .context("unwrapping the model's UV atlas")
+}
+
+/// The mesh's positions on the atlas's vertices: a mesh of the model's vertices and
+/// triangles is split at the seams; one already split (a textured GLB or OBJ of
+/// `fit-dataset`) is used as it is. `None` for a mesh of neither kind.
+fn on_atlas(
+    mesh: &cafm::mesh::TriMesh,
+    model: &MorphableModel,
+    atlas: &cafm::uv::UvAtlas,
+) -> Option<Vec<[f64; 3]>> {
+    if mesh.positions.len() == model.vertex_count() && mesh.triangles == model.triangles() {
+        Some(atlas.split(&mesh.positions))
+    } else if mesh.positions.len() == atlas.vertex_count() && mesh.triangles == atlas.triangles {
+        Some(mesh.positions.clone())
+    } else {
+        None
+    }
+}
+
 /// Arguments of `render-model`.
 #[derive(clap::Args)]
 pub struct ModelArgs {
@@ -63,6 +95,15 @@ pub struct MeshArgs {
     /// Draw the triangle edges too.
     #[arg(long)]
     wireframe: bool,
+    /// A texture in the model's UV atlas (a PNG of `fit-dataset --outputs texture`): the
+    /// mesh is drawn with it. Needs `--model`.
+    #[arg(long, requires = "model")]
+    texture: Option<PathBuf>,
+    /// The model whose atlas the texture is laid out in (a CAFM release folder or a cafm
+    /// model file). The mesh is that model's (its vertices, as `meshes-ply` writes them) or
+    /// already split at the atlas's seams (as textured `meshes-glb`/`meshes-obj` are).
+    #[arg(long)]
+    model: Option<PathBuf>,
     /// The PNG to write.
     #[arg(long)]
     out: PathBuf,
@@ -220,6 +261,12 @@ pub fn mesh(args: MeshArgs) -> anyhow::Result<ExitCode> {
     };
     let mut inputs = cafm::atomic::Inputs::new();
     inputs.file("mesh", &args.mesh);
+    if let Some(t) = &args.texture {
+        inputs.file("texture", t);
+    }
+    if let Some(m) = &args.model {
+        inputs.file("model", m);
+    }
     crate::guard::check_output(&inputs, "--out", &args.out)?;
     let mesh = cafm::mesh::read(&args.mesh)
         .with_context(|| format!("reading the mesh {}", args.mesh.display()))?;
@@ -229,15 +276,51 @@ pub fn mesh(args: MeshArgs) -> anyhow::Result<ExitCode> {
         wireframe: args.wireframe.then_some(Rgb([90, 70, 50])),
         ..SURFACE
     };
-    let img = cafm::render::render_mesh(
-        &mesh.positions,
-        &mesh.triangles,
-        view,
-        args.width,
-        args.height,
-        &style,
-        BACKGROUND,
-    )?;
+    let img = match (&args.texture, &args.model) {
+        (Some(texture), Some(model)) => {
+            let model = MorphableModel::load(model).context("loading the model")?;
+            let bytes = std::fs::read(texture)
+                .with_context(|| format!("reading the texture {}", texture.display()))?;
+            let texture = cafm::render::RgbaImage::decode(&bytes)
+                .with_context(|| format!("decoding the texture {}", texture.display()))?;
+            let atlas = model_atlas(&model)?;
+            let positions = on_atlas(&mesh, &model, &atlas).with_context(|| {
+                format!(
+                    "the mesh {} is not of this model: {} vertices and {} triangles, the \
+                     model has {} vertices ({} split at its atlas's seams) and {} triangles",
+                    args.mesh.display(),
+                    mesh.positions.len(),
+                    mesh.triangles.len(),
+                    model.vertex_count(),
+                    atlas.vertex_count(),
+                    model.triangles().len()
+                )
+            })?;
+            let uv_mesh = cafm::render::UvMesh {
+                positions: &positions,
+                triangles: &atlas.triangles,
+                uv: &atlas.uv,
+                texture: &texture,
+            };
+            cafm::render::render_textured(
+                &uv_mesh,
+                view,
+                args.width,
+                args.height,
+                &TEXTURED,
+                BACKGROUND,
+            )?
+        }
+        _ => cafm::render::render_mesh(
+            &mesh.positions,
+            &mesh.triangles,
+            view,
+            args.width,
+            args.height,
+            &style,
+            BACKGROUND,
+        )?,
+    };
     crate::write::file(&args.out, &img.encode_png()?)?;
     ui::after_work(ExitCode::SUCCESS, || {
         errln!(
@@ -256,6 +339,144 @@ const REPO: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
 pub const DOCS_COMPONENTS: &str = "docs/demo_components.png";
 /// The README's overlay on a canvas.
 pub const DOCS_OVERLAY: &str = "docs/demo_overlay.png";
+/// The README's textured head.
+pub const DOCS_TEXTURE: &str = "docs/demo_texture.png";
+
+/// The README's textured head, from the demo model only: its mean head off by half a σ,
+/// painted with `cafm::texture::paint_procedural`, drawn unlit at yaw 25° into a "photo";
+/// the fit of that photo's true cat9 landmarks; the texture extracted from the photo (texels
+/// nothing saw shown pale); the fitted head drawn with it from the three-quarter view and
+/// from the side (where the mirror and pull-push fills show).
+pub fn texture_strip(model: &MorphableModel) -> anyhow::Result<Image> {
+    use cafm::camera::{EulerAngles, Rotation, WeakPerspective};
+    use cafm::render::{RgbaImage, TexturedMesh, UvMesh};
+    use cafm::texture::{Accumulator, Layout, PhotoView};
+    const CELL: u32 = 280;
+    const TEX: u32 = 512;
+    let mean = model.mean().to_vec();
+    let atlas = model_atlas(model)?;
+    let layout = Layout::new(&atlas, &mean, TEX)?;
+    let painted = cafm::texture::paint_procedural(&layout, &mean)?;
+    let alpha: Vec<f64> = model
+        .sigma()
+        .iter()
+        .enumerate()
+        .map(|(k, s)| {
+            if k < 6 {
+                0.5 * s * if k % 2 == 0 { 1.0 } else { -1.0 }
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    let shape = model.shape(&alpha)?.vertices;
+    let (lo, hi) = shape.iter().fold((f64::MAX, f64::MIN), |(lo, hi), p| {
+        (lo.min(p[1]), hi.max(p[1]))
+    });
+    let camera = WeakPerspective {
+        scale: 0.8 * f64::from(CELL) / (hi - lo),
+        rotation: Rotation::from_angles(EulerAngles {
+            pitch: 5.0,
+            yaw: 25.0,
+            roll: 0.0,
+        }),
+        translation: [f64::from(CELL) / 2.0, f64::from(CELL) / 2.0],
+    };
+    let h = f64::from(CELL);
+    let screen: Vec<[f64; 3]> = atlas
+        .split(&shape)
+        .iter()
+        .map(|&p| {
+            let q = camera.posed(p);
+            [q[0], h - q[1], q[2]]
+        })
+        .collect();
+    let mut layer = Layer::new(CELL, CELL);
+    layer.draw_textured(
+        &TexturedMesh {
+            mesh: ScreenMesh {
+                vertices: &screen,
+                triangles: &atlas.triangles,
+            },
+            uv: &atlas.uv,
+            texture: &painted,
+        },
+        &MeshStyle {
+            ambient: 1.0,
+            ..SURFACE
+        },
+    )?;
+    let mut photo = Image::new(CELL, CELL, Rgb([96, 96, 96]))?;
+    layer.composite_over(&mut photo, 1.0);
+    // Fit the photo's true landmarks, then take the texture from it.
+    let scheme = model
+        .scheme("cat9")
+        .context("the demo model carries cat9")?;
+    let points = model
+        .landmarks(scheme, &alpha)?
+        .into_iter()
+        .map(|p| Some(camera.project(p)))
+        .collect();
+    let fitter = cafm::fit::Fitter::new(model, scheme, cafm::fit::FitOptions::for_model(model))?;
+    let fit = fitter.fit(&cafm::fit::Landmarks::new(points))?;
+    let fitted = model.shape(&fit.alpha)?.vertices;
+    let mut acc = Accumulator::new(&layout);
+    acc.add(
+        &layout,
+        &PhotoView {
+            shape: &fitted,
+            camera: &fit.camera,
+            photo: &photo,
+        },
+    )?;
+    let texture = acc.finish(&layout)?.image;
+    // The atlas as a picture: seen texels as they are, filled ones paler, empty space light.
+    let mut shown = RgbaImage::new(TEX, TEX, [0; 4])?;
+    for (p, q) in shown.pixels_mut().iter_mut().zip(texture.pixels()) {
+        let pale = |c: u8, k: f64| (f64::from(c) * k + 235.0 * (1.0 - k)) as u8;
+        let k = match q[3] {
+            cafm::texture::SEEN => 1.0,
+            cafm::texture::EMPTY => 0.0,
+            _ => 0.45,
+        };
+        *p = [pale(q[0], k), pale(q[1], k), pale(q[2], k), 255];
+    }
+    let atlas_picture = shown.to_rgb()?.resized(CELL, CELL)?;
+    let positions = atlas.split(&fitted);
+    let uv_mesh = UvMesh {
+        positions: &positions,
+        triangles: &atlas.triangles,
+        uv: &atlas.uv,
+        texture: &texture,
+    };
+    let label_h = 22;
+    let mut strip = Image::new(4 * CELL, CELL + label_h, BACKGROUND)?;
+    let panels = [
+        (photo, "photo (painted demo head)"),
+        (atlas_picture, "texture (pale: filled)"),
+        (
+            cafm::render::render_textured(
+                &uv_mesh,
+                View::ThreeQuarter,
+                CELL,
+                CELL,
+                &TEXTURED,
+                BACKGROUND,
+            )?,
+            "fitted, textured",
+        ),
+        (
+            cafm::render::render_textured(&uv_mesh, View::Side, CELL, CELL, &TEXTURED, BACKGROUND)?,
+            "from the side",
+        ),
+    ];
+    for (i, (pic, label)) in panels.iter().enumerate() {
+        let x = i as u32 * CELL;
+        strip.blit(pic, i64::from(x), i64::from(label_h));
+        draw_text(&mut strip, f64::from(x) + 6.0, 3.0, 15.0, label, LABEL);
+    }
+    Ok(strip)
+}
 
 /// The README's pictures, made from the demo model only (never from the CAFM release or the
 /// CAT photos): its component grid, and the overlay `fit-dataset --outputs overlays` draws
@@ -293,7 +514,12 @@ fn docs_pictures() -> anyhow::Result<Vec<(&'static str, Vec<u8>)>> {
         })
     });
     let _ = std::fs::remove_dir_all(&tmp);
-    Ok(vec![(DOCS_COMPONENTS, grid), (DOCS_OVERLAY, overlay?)])
+    let texture = texture_strip(&model)?.encode_png()?;
+    Ok(vec![
+        (DOCS_COMPONENTS, grid),
+        (DOCS_OVERLAY, overlay?),
+        (DOCS_TEXTURE, texture),
+    ])
 }
 
 /// Runs `render-docs`.

@@ -104,6 +104,32 @@ impl Image {
         })
     }
 
+    /// A `width × height` picture from raw pixels: `channels` (3, RGB, or 4, RGBA whose
+    /// alpha is dropped) bytes per pixel, row-major from the top-left. `None` when the
+    /// length is not `width · height · channels`; an error for a size [`Image::new`]
+    /// refuses.
+    pub fn from_raw(
+        width: u32,
+        height: u32,
+        channels: usize,
+        bytes: &[u8],
+    ) -> Result<Option<Image>, RenderError> {
+        check_size(width.into(), height.into())?;
+        let n = width as usize * height as usize;
+        if !(channels == 3 || channels == 4) || bytes.len() != n * channels {
+            return Ok(None);
+        }
+        let rgb: Vec<u8> = if channels == 3 {
+            bytes.to_vec()
+        } else {
+            bytes
+                .chunks_exact(4)
+                .flat_map(|p| [p[0], p[1], p[2]])
+                .collect()
+        };
+        Ok(RgbImage::from_raw(width, height, rgb).map(Image::from_rgb8))
+    }
+
     /// Wraps decoded pixels (already checked against [`MAX_PIXELS`]).
     pub(crate) fn from_rgb8(inner: RgbImage) -> Image {
         Image { inner }

@@ -54,4 +54,4 @@ pub use crate::raster::{Layer, MeshStyle, ScreenMesh, scan_triangle};
 pub use crate::rgba::RgbaImage;
 pub use crate::text::{draw_caption, draw_text, text_width};
 pub use crate::textured::TexturedMesh;
-pub use crate::view::{Framing, View, render_mesh};
+pub use crate::view::{Framing, UvMesh, View, render_mesh, render_textured};

@@ -32,6 +32,25 @@ impl RgbaImage {
         })
     }
 
+    /// Decodes a PNG or JPEG as 8-bit RGBA (grey and RGB get alpha 255, 16 bits are
+    /// rounded). Truncated or corrupt data is an error, never a partial picture.
+    pub fn decode(bytes: &[u8]) -> Result<RgbaImage, RenderError> {
+        let reader = crate::image::open_reader(bytes, MAX_PIXELS * 8)?;
+        let decoded = reader.decode().map_err(|e| RenderError::Decode {
+            message: e.to_string(),
+        })?;
+        let (width, height) = (decoded.width(), decoded.height());
+        let mut out = RgbaImage::new(width, height, [0; 4])?;
+        for (p, q) in out
+            .pixels
+            .iter_mut()
+            .zip(decoded.into_rgba8().as_raw().chunks_exact(4))
+        {
+            *p = [q[0], q[1], q[2], q[3]];
+        }
+        Ok(out)
+    }
+
     /// Width in pixels.
     pub fn width(&self) -> u32 {
         self.width

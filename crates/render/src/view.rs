@@ -147,3 +147,46 @@ pub fn render_mesh(
     layer.composite_over(&mut img, 1.0);
     Ok(img)
 }
+
+/// A model-frame mesh with one texture coordinate per vertex and its texture, for
+/// [`render_textured`].
+#[derive(Debug, Clone, Copy)]
+pub struct UvMesh<'a> {
+    /// Vertex positions, model frame.
+    pub positions: &'a [[f64; 3]],
+    /// Triangles over the vertices.
+    pub triangles: &'a [[u32; 3]],
+    /// One texture coordinate per vertex (`(0, 0)` the texture's top-left, v down).
+    pub uv: &'a [[f32; 2]],
+    /// The texture.
+    pub texture: &'a crate::RgbaImage,
+}
+
+/// [`render_mesh`] with the texture's colour as the albedo ([`Layer::draw_textured`]).
+pub fn render_textured(
+    mesh: &UvMesh<'_>,
+    view: View,
+    width: u32,
+    height: u32,
+    style: &MeshStyle,
+    background: Rgb,
+) -> Result<Image, RenderError> {
+    let mut img = Image::new(width, height, background)?;
+    let viewed: Vec<[f64; 3]> = mesh.positions.iter().map(|&p| view.apply(p)).collect();
+    let framing = Framing::fit(&viewed, width, height, 0.05);
+    let screen: Vec<[f64; 3]> = viewed.iter().map(|&p| framing.to_screen(p)).collect();
+    let mut layer = Layer::new(width, height);
+    layer.draw_textured(
+        &crate::TexturedMesh {
+            mesh: ScreenMesh {
+                vertices: &screen,
+                triangles: mesh.triangles,
+            },
+            uv: mesh.uv,
+            texture: mesh.texture,
+        },
+        style,
+    )?;
+    layer.composite_over(&mut img, 1.0);
+    Ok(img)
+}
