@@ -47,6 +47,10 @@ class Model:
     def triangles(self) -> npt.NDArray[np.int64]:
         """Triangles, int64 (m, 3), 0-based, counter-clockwise seen from outside."""
     @property
+    def uv(self) -> "UvAtlas":
+        """The model's UV atlas, unwrapped from the mean shape on first use (deterministic)
+        and kept with this object; every texture of the model is laid out in it."""
+    @property
     def schemes(self) -> List[str]:
         """Names of the landmark schemes the model carries (cafm13, cat9 for the release)."""
     @property
@@ -167,6 +171,13 @@ class Fit:
         """H used for the y flip, or None."""
     def shape(self) -> npt.NDArray[np.float64]:
         """S(alpha), (n, 3), model frame."""
+    def texture(self, photo: Union[_Path, npt.NDArray[np.uint8]], size: int = 1024) -> npt.NDArray[np.uint8]:
+        """The fitted head's texture from photo (a JPEG/PNG path, or a uint8 (H, W, 3|4)
+        array of the image the landmarks were given on), in Model.uv: uint8 (size, size, 4)
+        RGBA, row 0 at v = 0. Alpha 255 seen, 192 mirrored, 128 filled, 64 dilated margin,
+        0 no information. Converted greyscale/16-bit/CMYK photos and unapplied EXIF
+        orientations emit a UserWarning. ValueError when image_height differs from the
+        photo's height."""
     def projected(self) -> npt.NDArray[np.float64]:
         """Every vertex projected by eq. 3, (n, 2), pixels (y down)."""
     def landmarks(self) -> npt.NDArray[np.float64]:
@@ -189,6 +200,32 @@ class Fit:
         """The Laplace posterior at this fit, computed on request: sigma_n^2 (J^T J +
         diag(0, Lambda))^-1 over (omega, log f, t2d, alpha). noise: sigma_n in pixels (1) or
         "estimated" (L / (2n - 6))."""
+
+class UvAtlas:
+    """A model's UV atlas: each atlas vertex copies one model vertex (source) and has one
+    texture coordinate; triangles are the model's (same count, order, corners) over atlas
+    vertices, seam vertices split once per chart, as fit_dataset's textured GLB/OBJ are.
+    uv in [0, 1], (0, 0) the texture's top-left corner, v down (glTF TEXCOORD_0; OBJ vt is
+    (u, 1 - v))."""
+
+    @property
+    def uv(self) -> npt.NDArray[np.float64]:
+        """Texture coordinates per atlas vertex, (A, 2)."""
+    @property
+    def source(self) -> npt.NDArray[np.int64]:
+        """The model vertex each atlas vertex copies, (A,): positions[source] splits."""
+    @property
+    def triangles(self) -> npt.NDArray[np.int64]:
+        """The model's triangles over atlas vertices, (m, 3)."""
+    @property
+    def corner_uv(self) -> npt.NDArray[np.float64]:
+        """Texture coordinates per triangle corner, (m, 3, 2): uv[triangles]."""
+    @property
+    def chart(self) -> npt.NDArray[np.int64]:
+        """The chart of each atlas vertex, (A,)."""
+    @property
+    def chart_count(self) -> int:
+        """How many charts."""
 
 class Posterior:
     """The Laplace posterior of a fit (Fit.posterior()): covariance over the 6 + K variables

@@ -172,6 +172,53 @@ impl Fit {
         )
     }
 
+    /// The fitted head's texture from ``photo``, in the model's UV atlas (``Model.uv``):
+    /// uint8 ``(size, size, 4)`` RGBA, row 0 at ``v = 0`` (glTF's convention), as
+    /// ``fit_dataset``'s ``texture`` output writes it. ``photo`` is a path to a JPEG or PNG
+    /// (greyscale, 16-bit and CMYK are converted, an EXIF orientation is not applied: each
+    /// emits a ``UserWarning``) or a uint8 ``(H, W, 3)`` / ``(H, W, 4)`` array, the image
+    /// the landmarks were given on. Alpha: 255 seen in the photo, 192 from the mirror
+    /// texel, 128 filled inside a chart, 64 the dilated margin, 0 no information.
+    /// ``size``: 64–8192 texels. ValueError when the fit's ``image_height`` differs from the
+    /// photo's height (the landmarks would not line up).
+    #[pyo3(signature = (photo, size=1024))]
+    fn texture<'py>(
+        &self,
+        py: Python<'py>,
+        photo: &Bound<'py, PyAny>,
+        size: u32,
+    ) -> PyResult<Bound<'py, PyArrayDyn<u8>>> {
+        let (image, notes) = crate::texture::read_photo(photo)?;
+        for note in notes {
+            let warnings = py.import("warnings")?;
+            warnings.call_method1("warn", (format!("texture: {note}"),))?;
+        }
+        let photo_h = f64::from(image.height());
+        if let Some(h) = self.frame.height
+            && (h - photo_h).abs() > 0.5
+        {
+            return Err(pyo3::exceptions::PyValueError::new_err(format!(
+                "the fit's image_height is {h} but the photo is {}×{}: the landmarks would \
+                 not line up",
+                image.width(),
+                image.height()
+            )));
+        }
+        // The fit's y-up frame is `h − y_pixel` (h = 0 when no height was given); the
+        // extraction's is `H − y_pixel` with H the photo's height.
+        let mut camera = self.result.camera;
+        camera.translation[1] += photo_h - self.frame.height.unwrap_or(0.0);
+        let shape = self.result.shape(&self.model).map_err(fit_error)?.vertices;
+        let model = &*self.model;
+        let textures = &self.prepared.textures;
+        let rgba = py.detach(|| -> PyResult<Vec<u8>> {
+            let layout = textures.layout(model, size)?;
+            crate::texture::extract(&layout, &shape, &camera, &image)
+        })?;
+        let n = size as usize;
+        array(py, rgba, &[n, n, 4])
+    }
+
     /// Every vertex of ``S(α)`` projected by eq. 3, float64 ``(n, 2)`` in pixels (y down).
     fn projected<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
         let p = self.result.projected(&self.model).map_err(fit_error)?;

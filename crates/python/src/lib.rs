@@ -18,6 +18,7 @@ mod options;
 mod points;
 mod posterior;
 mod prepared;
+mod texture;
 mod view;
 mod workers;
 
@@ -34,6 +35,7 @@ fn cafm_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<group::GroupFit>()?;
     m.add_class::<posterior::Posterior>()?;
     m.add_class::<posterior::GroupPosterior>()?;
+    m.add_class::<texture::UvLayout>()?;
     m.add_function(wrap_pyfunction!(dataset::fit_dataset, m)?)?;
     m.add_function(wrap_pyfunction!(dataset::read_landmarks, m)?)?;
     m.add_function(wrap_pyfunction!(dataset::write_mesh, m)?)?;

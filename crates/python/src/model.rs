@@ -19,6 +19,7 @@ use crate::group::GroupFit;
 use crate::options::{fit_options, frame, heights_of, parse_loss};
 use crate::points::{check_points, landmarks, weights_of};
 use crate::prepared::Prepared;
+use crate::texture::{TextureCache, UvLayout};
 use crate::workers::{BatchInput, fit_one, fit_rows, worker_pool};
 
 /// A linear 3D morphable model (eq. 2): ``S(α) = S̄ + Σ αᵢ sᵢ``, with triangles and
@@ -31,6 +32,7 @@ use crate::workers::{BatchInput, fit_one, fit_rows, worker_pool};
 pub struct Model {
     pub(crate) inner: Arc<MorphableModel>,
     prepared: Mutex<HashMap<String, Arc<Prepared>>>,
+    textures: Arc<TextureCache>,
 }
 
 impl Model {
@@ -38,6 +40,7 @@ impl Model {
         Self {
             inner: Arc::new(model),
             prepared: Mutex::new(HashMap::new()),
+            textures: Arc::new(TextureCache::default()),
         }
     }
 
@@ -69,6 +72,7 @@ impl Model {
         let p = Arc::new(Prepared {
             scheme: scheme_value,
             fitter,
+            textures: self.textures.clone(),
         });
         cache.insert(scheme.to_string(), p.clone());
         Ok(p)
@@ -153,6 +157,17 @@ impl Model {
         let t = self.inner.triangles();
         let data = t.as_flattened().iter().map(|&i| i64::from(i)).collect();
         array(py, data, &[t.len(), 3])
+    }
+
+    /// The model's UV atlas (:class:`UvAtlas`), unwrapped from the mean shape on first use
+    /// (deterministic: the same model always gets the same bits) and kept with this object.
+    /// Every texture of the model (``Fit.texture``, ``fit_dataset``'s ``texture`` output)
+    /// is laid out in it.
+    #[getter]
+    fn uv(&self, py: Python<'_>) -> PyResult<UvLayout> {
+        let model = &*self.inner;
+        let atlas = py.detach(|| self.textures.atlas(model))?;
+        Ok(UvLayout::new(atlas))
     }
 
     /// Names of the landmark schemes the model carries (``["cafm13", "cat9"]`` for the
