@@ -9,12 +9,11 @@
 //! The ratios are printed after criterion's numbers.
 
 use std::hint::black_box;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use cafm::camera::{EulerAngles, Rotation, WeakPerspective};
-use cafm::mesh::TriMesh;
-use cafm::render::{Image, Layer, MeshStyle, Photo, Rgb, ScreenMesh, TexturedMesh};
-use cafm::texture::{Accumulator, Layout, PhotoView, paint_procedural};
+use cafm::render::{Image, Photo, Rgb};
+use cafm::texture::{Accumulator, Layout, PhotoView, paint_procedural, photograph};
 use cafm::uv::UvAtlas;
 use criterion::Criterion;
 
@@ -22,23 +21,11 @@ const SIZE: u32 = 1024;
 const PHOTO_W: u32 = 500;
 const PHOTO_H: u32 = 375;
 
-fn mean_secs(n: usize, mut f: impl FnMut()) -> f64 {
-    f();
-    let start = Instant::now();
-    for _ in 0..n {
-        f();
-    }
-    start.elapsed().as_secs_f64() / n as f64
-}
-
 fn main() {
     let model = cafm::demo::demo_model().expect("the demo model");
-    let mean = model.mean().to_vec();
-    let atlas = UvAtlas::unwrap(&TriMesh {
-        positions: mean.clone(),
-        triangles: model.triangles().to_vec(),
-    })
-    .expect("an atlas");
+    let mean_mesh = model.mesh(&[]).expect("the mean shape");
+    let atlas = UvAtlas::unwrap(&mean_mesh).expect("an atlas");
+    let mean = mean_mesh.positions;
     let layout = Layout::new(&atlas, &mean, SIZE).expect("a layout");
     let painted = paint_procedural(&layout, &mean).expect("a painting");
     // The head fills most of the photo's height, turned 20°.
@@ -54,30 +41,15 @@ fn main() {
         }),
         translation: [250.0, 187.5],
     };
-    let screen: Vec<[f64; 3]> = atlas
-        .split(&mean)
-        .iter()
-        .map(|&p| {
-            let q = camera.posed(p);
-            [q[0], f64::from(PHOTO_H) - q[1], q[2]]
-        })
-        .collect();
-    let mut layer = Layer::new(PHOTO_W, PHOTO_H);
-    layer
-        .draw_textured(
-            &TexturedMesh {
-                mesh: ScreenMesh {
-                    vertices: &screen,
-                    triangles: &atlas.triangles,
-                },
-                uv: &atlas.uv,
-                texture: &painted,
-            },
-            &MeshStyle::default(),
-        )
-        .expect("drawn");
-    let mut drawn = Image::new(PHOTO_W, PHOTO_H, Rgb([90, 90, 90])).expect("a picture");
-    layer.composite_over(&mut drawn, 1.0);
+    let drawn = photograph(
+        &layout,
+        &mean,
+        &camera,
+        &painted,
+        [PHOTO_W, PHOTO_H],
+        Rgb([90, 90, 90]),
+    )
+    .expect("a photo");
     let jpeg = drawn.encode_jpeg(90).expect("a JPEG");
     let photo = Photo::decode(&jpeg).expect("decoded").image;
     let texture = |photo: &Image| {
@@ -115,25 +87,31 @@ fn main() {
     g.bench_function("extract", |b| b.iter(|| texture(black_box(&photo))));
     g.finish();
 
-    let decode = mean_secs(20, || {
-        black_box(Photo::decode(&jpeg).expect("decoded"));
-    });
-    let encode = mean_secs(10, || {
-        black_box(done.image.encode_png().expect("encoded"));
-    });
-    let extract = mean_secs(10, || {
-        black_box(texture(&photo));
-    });
-    let layout_once = mean_secs(1, || {
-        black_box(Layout::new(&atlas, &mean, SIZE).expect("a layout"));
-    });
+    let budget = Duration::from_secs(1);
+    let decode = 1e-6
+        * cafm_benches::time_per(budget, 10, |_| {
+            black_box(Photo::decode(&jpeg).expect("decoded"));
+        });
+    let encode = 1e-6
+        * cafm_benches::time_per(budget, 4, |_| {
+            black_box(done.image.encode_png().expect("encoded"));
+        });
+    let extract = 1e-6
+        * cafm_benches::time_per(budget, 4, |_| {
+            black_box(texture(&photo));
+        });
+    let once = Duration::from_millis(1);
+    let layout_once = 1e-6
+        * cafm_benches::time_per(once, 1, |_| {
+            black_box(Layout::new(&atlas, &mean, SIZE).expect("a layout"));
+        });
     println!(
         "layout (once per model and size): {:.0} ms",
         layout_once * 1e3
     );
     println!(
         "ratio: decode {:.2} ms + encode {:.2} ms = baseline {:.2} ms; extract {:.2} ms = \
-         {:.2}× the baseline",
+         {:.2}× the baseline (means over 1 s each)",
         decode * 1e3,
         encode * 1e3,
         (decode + encode) * 1e3,

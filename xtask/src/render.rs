@@ -305,8 +305,7 @@ pub fn mesh(args: MeshArgs) -> anyhow::Result<ExitCode> {
             cafm::render::render_textured(
                 &uv_mesh,
                 view,
-                args.width,
-                args.height,
+                [args.width, args.height],
                 &TEXTURED,
                 BACKGROUND,
             )?
@@ -342,14 +341,13 @@ pub const DOCS_OVERLAY: &str = "docs/demo_overlay.png";
 /// The README's textured head.
 pub const DOCS_TEXTURE: &str = "docs/demo_texture.png";
 
-/// The README's textured head, from the demo model only: its mean head off by half a σ,
-/// painted with `cafm::texture::paint_procedural`, drawn unlit at yaw 25° into a "photo";
+/// The README's textured head, from the demo model only: its mean head, painted with `cafm::texture::paint_procedural`, drawn unlit at yaw 25° into a "photo";
 /// the fit of that photo's true cat9 landmarks; the texture extracted from the photo (texels
 /// nothing saw shown pale); the fitted head drawn with it from the three-quarter view and
 /// from the side (where the mirror and pull-push fills show).
 pub fn texture_strip(model: &MorphableModel) -> anyhow::Result<Image> {
     use cafm::camera::{EulerAngles, Rotation, WeakPerspective};
-    use cafm::render::{RgbaImage, TexturedMesh, UvMesh};
+    use cafm::render::{RgbaImage, UvMesh};
     use cafm::texture::{Accumulator, Layout, PhotoView};
     const CELL: u32 = 280;
     const TEX: u32 = 512;
@@ -357,19 +355,7 @@ pub fn texture_strip(model: &MorphableModel) -> anyhow::Result<Image> {
     let atlas = model_atlas(model)?;
     let layout = Layout::new(&atlas, &mean, TEX)?;
     let painted = cafm::texture::paint_procedural(&layout, &mean)?;
-    let alpha: Vec<f64> = model
-        .sigma()
-        .iter()
-        .enumerate()
-        .map(|(k, s)| {
-            if k < 6 {
-                0.5 * s * if k % 2 == 0 { 1.0 } else { -1.0 }
-            } else {
-                0.0
-            }
-        })
-        .collect();
-    let shape = model.shape(&alpha)?.vertices;
+    let shape = mean.clone();
     let (lo, hi) = shape.iter().fold((f64::MAX, f64::MIN), |(lo, hi), p| {
         (lo.min(p[1]), hi.max(p[1]))
     });
@@ -382,38 +368,20 @@ pub fn texture_strip(model: &MorphableModel) -> anyhow::Result<Image> {
         }),
         translation: [f64::from(CELL) / 2.0, f64::from(CELL) / 2.0],
     };
-    let h = f64::from(CELL);
-    let screen: Vec<[f64; 3]> = atlas
-        .split(&shape)
-        .iter()
-        .map(|&p| {
-            let q = camera.posed(p);
-            [q[0], h - q[1], q[2]]
-        })
-        .collect();
-    let mut layer = Layer::new(CELL, CELL);
-    layer.draw_textured(
-        &TexturedMesh {
-            mesh: ScreenMesh {
-                vertices: &screen,
-                triangles: &atlas.triangles,
-            },
-            uv: &atlas.uv,
-            texture: &painted,
-        },
-        &MeshStyle {
-            ambient: 1.0,
-            ..SURFACE
-        },
+    let photo = cafm::texture::photograph(
+        &layout,
+        &shape,
+        &camera,
+        &painted,
+        [CELL, CELL],
+        Rgb([96, 96, 96]),
     )?;
-    let mut photo = Image::new(CELL, CELL, Rgb([96, 96, 96]))?;
-    layer.composite_over(&mut photo, 1.0);
     // Fit the photo's true landmarks, then take the texture from it.
     let scheme = model
         .scheme("cat9")
         .context("the demo model carries cat9")?;
     let points = model
-        .landmarks(scheme, &alpha)?
+        .landmarks(scheme, &[])?
         .into_iter()
         .map(|p| Some(camera.project(p)))
         .collect();
@@ -458,15 +426,20 @@ pub fn texture_strip(model: &MorphableModel) -> anyhow::Result<Image> {
             cafm::render::render_textured(
                 &uv_mesh,
                 View::ThreeQuarter,
-                CELL,
-                CELL,
+                [CELL, CELL],
                 &TEXTURED,
                 BACKGROUND,
             )?,
             "fitted, textured",
         ),
         (
-            cafm::render::render_textured(&uv_mesh, View::Side, CELL, CELL, &TEXTURED, BACKGROUND)?,
+            cafm::render::render_textured(
+                &uv_mesh,
+                View::Side,
+                [CELL, CELL],
+                &TEXTURED,
+                BACKGROUND,
+            )?,
             "from the side",
         ),
     ];

@@ -12,7 +12,7 @@ use std::process::Command;
 
 use cafm::camera::{EulerAngles, Rotation, WeakPerspective};
 use cafm::model::MorphableModel;
-use cafm::render::{Image, Layer, MeshStyle, Rgb, RgbaImage, ScreenMesh, TexturedMesh};
+use cafm::render::{Image, Rgb, RgbaImage};
 use cafm::texture::{Layout, paint_procedural};
 use cafm::uv::UvAtlas;
 
@@ -45,39 +45,19 @@ fn camera(yaw: f64, size: f64) -> WeakPerspective {
 /// The painted mean head drawn unlit at `camera` over grey.
 fn photo(
     model: &MorphableModel,
-    atlas: &UvAtlas,
+    layout: &Layout,
     paint: &RgbaImage,
     cam: &WeakPerspective,
 ) -> Image {
-    let h = f64::from(PHOTO);
-    let screen: Vec<[f64; 3]> = atlas
-        .split(model.mean())
-        .iter()
-        .map(|&p| {
-            let q = cam.posed(p);
-            [q[0], h - q[1], q[2]]
-        })
-        .collect();
-    let mut layer = Layer::new(PHOTO, PHOTO);
-    layer
-        .draw_textured(
-            &TexturedMesh {
-                mesh: ScreenMesh {
-                    vertices: &screen,
-                    triangles: &atlas.triangles,
-                },
-                uv: &atlas.uv,
-                texture: paint,
-            },
-            &MeshStyle {
-                ambient: 1.0,
-                ..MeshStyle::default()
-            },
-        )
-        .unwrap();
-    let mut img = Image::new(PHOTO, PHOTO, Rgb([90, 90, 90])).unwrap();
-    layer.composite_over(&mut img, 1.0);
-    img
+    cafm::texture::photograph(
+        layout,
+        model.mean(),
+        cam,
+        paint,
+        [PHOTO, PHOTO],
+        Rgb([90, 90, 90]),
+    )
+    .unwrap()
 }
 
 /// A PNG of one 8- or 16-bit channel or three (colour type 0 or 2), stored uncompressed: the
@@ -211,12 +191,12 @@ fn run(meshes: &str) -> Run {
     std::fs::create_dir_all(&photos).unwrap();
     let s = f64::from(PHOTO);
     for (i, yaw) in [-20.0, 0.0, 25.0].into_iter().enumerate() {
-        let img = photo(&model, &atlas, &paint, &camera(yaw, s));
+        let img = photo(&model, &layout, &paint, &camera(yaw, s));
         let name = format!("good_{i}.jpg");
         std::fs::write(photos.join(&name), img.encode_jpeg(92).unwrap()).unwrap();
         row(&name, yaw, s);
     }
-    let front = photo(&model, &atlas, &paint, &camera(0.0, s));
+    let front = photo(&model, &layout, &paint, &camera(0.0, s));
     let jpeg = front.encode_jpeg(92).unwrap();
     let (grey, wide) = grey_and_wide(&front);
     std::fs::write(photos.join("grey.png"), grey).unwrap();
@@ -252,6 +232,34 @@ fn run(meshes: &str) -> Run {
         out,
         _tmp: tmp,
     }
+}
+
+/// `render-mesh --texture` from the side at 200 × 200, with `--model` when given.
+fn render_textured(
+    mesh: &Path,
+    texture: &Path,
+    model: Option<&str>,
+    out: &Path,
+) -> std::process::Output {
+    let mut args = vec![
+        "render-mesh",
+        "--mesh",
+        mesh.to_str().unwrap(),
+        "--texture",
+        texture.to_str().unwrap(),
+        "--view",
+        "side",
+        "--width",
+        "200",
+        "--height",
+        "200",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    if let Some(m) = model {
+        args.extend(["--model", m]);
+    }
+    xtask(&args)
 }
 
 /// Width, height, bit depth and colour type of a PNG.
@@ -303,17 +311,12 @@ fn textures_meshes_and_warnings_for_every_photo() {
             "{s}.png"
         );
     }
-    let o = xtask(&[
-        "render-mesh",
-        "--mesh",
-        obj.out.join("meshes/good_1.obj").to_str().unwrap(),
-        "--texture",
-        obj.out.join("meshes/good_1.png").to_str().unwrap(),
-        "--model",
-        DEMO_MODEL,
-        "--out",
-        obj.out.join("obj.png").to_str().unwrap(),
-    ]);
+    let o = render_textured(
+        &obj.out.join("meshes/good_1.obj"),
+        &obj.out.join("meshes/good_1.png"),
+        Some(DEMO_MODEL),
+        &obj.out.join("obj.png"),
+    );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(r.out.join("summary.json")).unwrap())
@@ -395,23 +398,7 @@ fn textures_meshes_and_warnings_for_every_photo() {
     let glb = r.out.join("meshes/good_1.glb");
     let png = r.out.join("textures/good_1.png");
     let pic = r.out.join("side.png");
-    let o = xtask(&[
-        "render-mesh",
-        "--mesh",
-        glb.to_str().unwrap(),
-        "--texture",
-        png.to_str().unwrap(),
-        "--model",
-        r.model.to_str().unwrap(),
-        "--view",
-        "side",
-        "--width",
-        "200",
-        "--height",
-        "200",
-        "--out",
-        pic.to_str().unwrap(),
-    ]);
+    let o = render_textured(&glb, &png, r.model.to_str(), &pic);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let drawn = RgbaImage::decode(&std::fs::read(&pic).unwrap()).unwrap();
     let colours: std::collections::HashSet<[u8; 4]> = drawn.pixels().iter().copied().collect();
@@ -421,15 +408,7 @@ fn textures_meshes_and_warnings_for_every_photo() {
         colours.len()
     );
     // Without --model the texture is refused by the argument parser.
-    let o = xtask(&[
-        "render-mesh",
-        "--mesh",
-        glb.to_str().unwrap(),
-        "--texture",
-        png.to_str().unwrap(),
-        "--out",
-        pic.to_str().unwrap(),
-    ]);
+    let o = render_textured(&glb, &png, None, &pic);
     assert!(!o.status.success());
 
     // The Khronos validator accepts every GLB (no error).

@@ -133,9 +133,7 @@ pub fn render_mesh(
     background: Rgb,
 ) -> Result<Image, RenderError> {
     let mut img = Image::new(width, height, background)?;
-    let viewed: Vec<[f64; 3]> = positions.iter().map(|&p| view.apply(p)).collect();
-    let framing = Framing::fit(&viewed, width, height, 0.05);
-    let screen: Vec<[f64; 3]> = viewed.iter().map(|&p| framing.to_screen(p)).collect();
+    let screen = framed(positions, view, width, height);
     let mut layer = Layer::new(width, height);
     layer.draw_mesh(
         &ScreenMesh {
@@ -163,18 +161,17 @@ pub struct UvMesh<'a> {
 }
 
 /// [`render_mesh`] with the texture's colour as the albedo ([`Layer::draw_textured`]).
+/// `size` is `[width, height]` in pixels.
 pub fn render_textured(
     mesh: &UvMesh<'_>,
     view: View,
-    width: u32,
-    height: u32,
+    size: [u32; 2],
     style: &MeshStyle,
     background: Rgb,
 ) -> Result<Image, RenderError> {
+    let [width, height] = size;
     let mut img = Image::new(width, height, background)?;
-    let viewed: Vec<[f64; 3]> = mesh.positions.iter().map(|&p| view.apply(p)).collect();
-    let framing = Framing::fit(&viewed, width, height, 0.05);
-    let screen: Vec<[f64; 3]> = viewed.iter().map(|&p| framing.to_screen(p)).collect();
+    let screen = framed(mesh.positions, view, width, height);
     let mut layer = Layer::new(width, height);
     layer.draw_textured(
         &crate::TexturedMesh {
@@ -189,4 +186,12 @@ pub fn render_textured(
     )?;
     layer.composite_over(&mut img, 1.0);
     Ok(img)
+}
+
+/// Model-frame positions seen from `view` in screen coordinates, fitted into
+/// `width × height` with a 5 % margin.
+fn framed(positions: &[[f64; 3]], view: View, width: u32, height: u32) -> Vec<[f64; 3]> {
+    let viewed: Vec<[f64; 3]> = positions.iter().map(|&p| view.apply(p)).collect();
+    let framing = Framing::fit(&viewed, width, height, 0.05);
+    viewed.iter().map(|&p| framing.to_screen(p)).collect()
 }

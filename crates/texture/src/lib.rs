@@ -43,5 +43,5 @@ pub use crate::error::TextureError;
 pub use crate::extract::{PhotoView, ViewStats};
 pub use crate::fill::{DILATED, EMPTY, FILLED, MIRRORED, SEEN, Texture, TextureStats};
 pub use crate::layout::{Layout, MAX_TEXTURE_SIZE, MIN_TEXTURE_SIZE};
-pub use crate::paint::paint_procedural;
+pub use crate::paint::{paint_procedural, photograph};
 pub use crate::texels::TexelMap;

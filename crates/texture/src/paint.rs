@@ -1,7 +1,8 @@
 //! A procedural texture painted in the atlas: a known colour for every surface point, for
 //! synthetic truth tests and the README's demo picture.
 
-use cafm_render::RgbaImage;
+use cafm_camera::WeakPerspective;
+use cafm_render::{Image, Layer, MeshStyle, Rgb, RgbaImage, ScreenMesh, TexturedMesh};
 
 use crate::error::TextureError;
 use crate::layout::Layout;
@@ -74,4 +75,52 @@ fn colour_at(p: [f64; 3], k: f64, lo: [f64; 3], hi: [f64; 3]) -> [u8; 4] {
         v * (1.0 - pale) + 235.0 * pale
     };
     [mix(r) as u8, mix(g) as u8, mix(b) as u8, 255]
+}
+
+/// A synthetic photo of a painted head: `shape` (one position per model vertex) posed by
+/// `camera` (eq. 3, y-up frame, `y_pixel = H − y`) and drawn unlit with `painted` (a texture
+/// in the layout's atlas) into a `size[0] × size[1]` picture over `background`, so that
+/// every pixel of the head has exactly the painted colour of the surface point it shows.
+pub fn photograph(
+    layout: &Layout,
+    shape: &[[f64; 3]],
+    camera: &WeakPerspective,
+    painted: &RgbaImage,
+    size: [u32; 2],
+    background: Rgb,
+) -> Result<Image, TextureError> {
+    let atlas = layout.atlas();
+    if shape.len() != layout.vertex_count() {
+        return Err(TextureError::VertexCount {
+            got: shape.len(),
+            expected: layout.vertex_count(),
+        });
+    }
+    let h = f64::from(size[1]);
+    let screen: Vec<[f64; 3]> = atlas
+        .split(shape)
+        .iter()
+        .map(|&p| {
+            let q = camera.posed(p);
+            [q[0], h - q[1], q[2]]
+        })
+        .collect();
+    let mut layer = Layer::new(size[0], size[1]);
+    layer.draw_textured(
+        &TexturedMesh {
+            mesh: ScreenMesh {
+                vertices: &screen,
+                triangles: &atlas.triangles,
+            },
+            uv: &atlas.uv,
+            texture: painted,
+        },
+        &MeshStyle {
+            ambient: 1.0,
+            ..MeshStyle::default()
+        },
+    )?;
+    let mut img = Image::new(size[0], size[1], background)?;
+    layer.composite_over(&mut img, 1.0);
+    Ok(img)
 }

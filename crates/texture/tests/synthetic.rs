@@ -5,8 +5,8 @@
 use cafm_camera::{EulerAngles, Rotation, WeakPerspective};
 use cafm_fit::{FitOptions, Fitter, Landmarks};
 use cafm_model::MorphableModel;
-use cafm_render::{Image, Layer, MeshStyle, Rgb, RgbaImage, ScreenMesh, TexturedMesh};
-use cafm_texture::{Accumulator, Layout, PhotoView, SEEN, Texture, paint_procedural};
+use cafm_render::{Image, Rgb, RgbaImage};
+use cafm_texture::{Accumulator, Layout, PhotoView, SEEN, Texture, paint_procedural, photograph};
 use cafm_trimesh::TriMesh;
 use cafm_uv::UvAtlas;
 
@@ -85,36 +85,15 @@ fn camera(yaw: f64) -> WeakPerspective {
 
 /// The painted head drawn unlit at `camera` over grey: a photo whose colours are the truth.
 fn photo(s: &Setup, shape: &[[f64; 3]], camera: &WeakPerspective) -> Image {
-    let atlas = s.layout.atlas();
-    let screen: Vec<[f64; 3]> = atlas
-        .split(shape)
-        .iter()
-        .map(|&p| {
-            let q = camera.posed(p);
-            [q[0], f64::from(PHOTO) - q[1], q[2]]
-        })
-        .collect();
-    let mut layer = Layer::new(PHOTO, PHOTO);
-    let style = MeshStyle {
-        ambient: 1.0,
-        ..MeshStyle::default()
-    };
-    layer
-        .draw_textured(
-            &TexturedMesh {
-                mesh: ScreenMesh {
-                    vertices: &screen,
-                    triangles: &atlas.triangles,
-                },
-                uv: &atlas.uv,
-                texture: &s.truth,
-            },
-            &style,
-        )
-        .expect("drawn");
-    let mut img = Image::new(PHOTO, PHOTO, Rgb([90, 90, 90])).expect("a picture");
-    layer.composite_over(&mut img, 1.0);
-    img
+    photograph(
+        &s.layout,
+        shape,
+        camera,
+        &s.truth,
+        [PHOTO, PHOTO],
+        Rgb([90, 90, 90]),
+    )
+    .expect("a photo")
 }
 
 /// Fits the true landmarks of the photo at `yaw` and adds it to `acc`.
