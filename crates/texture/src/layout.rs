@@ -3,8 +3,8 @@
 use cafm_uv::{LAYOUT_SIZE, PADDING, UvAtlas};
 
 use crate::error::TextureError;
-use crate::fill::Rings;
 use crate::mirror::mirror_texels;
+use crate::rings::Rings;
 use crate::texels::TexelMap;
 
 /// The smallest texture side made.

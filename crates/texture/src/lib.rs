@@ -36,6 +36,7 @@ mod fill;
 mod layout;
 mod mirror;
 mod paint;
+mod rings;
 mod texels;
 
 pub use crate::accumulate::{Accumulator, BLEND_POWER};
