@@ -36,6 +36,7 @@ mod fill;
 mod layout;
 mod mirror;
 mod paint;
+mod rings;
 mod texels;
 
 pub use crate::accumulate::{Accumulator, BLEND_POWER};
@@ -43,5 +44,5 @@ pub use crate::error::TextureError;
 pub use crate::extract::{PhotoView, ViewStats};
 pub use crate::fill::{DILATED, EMPTY, FILLED, MIRRORED, SEEN, Texture, TextureStats};
 pub use crate::layout::{Layout, MAX_TEXTURE_SIZE, MIN_TEXTURE_SIZE};
-pub use crate::paint::paint_procedural;
+pub use crate::paint::{paint_procedural, photograph};
 pub use crate::texels::TexelMap;
