@@ -10,6 +10,8 @@
 //! compare two builds) and `python3 benches/eos/compare.py [COUNT]` (needs
 //! `pip install eos-py numpy`; compares with eos on the same inputs).
 
+pub mod basins;
+
 use cafm::camera::{EulerAngles, Rotation, WeakPerspective};
 use cafm::fit::Landmarks;
 use cafm::model::{LandmarkScheme, ModelError, MorphableModel, Provenance};

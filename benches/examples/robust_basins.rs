@@ -44,14 +44,18 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         let (mut corrupted, mut clean) = ([0.0; 3], [0.0; 3]);
         let (mut nc, mut nk) = (0usize, 0usize);
         let mut uncorrupted = 0.0;
+        // Corrupted sets: (set, Cauchy error, plain error uncorrupted).
+        let mut per_set: Vec<(usize, f64, f64)> = Vec::new();
         let mut text = String::new();
         for (n, (lm, alpha, camera)) in prior_sets(&setup, count, 28, lambda).iter().enumerate() {
             let truth = projected_mesh(&setup.model, alpha, camera);
             let mut row = lm.clone();
             let bad = n % 5 == 0;
+            let mut plain_error = 0.0;
             if bad {
                 let plain = fitter.fit_with(lm, &options(lambda, Loss::Squared))?;
-                uncorrupted += mesh_error(&setup.model, &plain, &truth);
+                plain_error = mesh_error(&setup.model, &plain, &truth);
+                uncorrupted += plain_error;
                 move_one(&mut row, &mut rng).ok_or("a set without landmarks")?;
             }
             let mut cauchy = None;
@@ -64,6 +68,9 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
                     clean[l] += e;
                 }
                 if l == 1 {
+                    if bad {
+                        per_set.push((n, e, plain_error));
+                    }
                     cauchy = Some(fit);
                 }
             }
@@ -99,6 +106,27 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
             h / base,
             100.0 * (kc / kp - 1.0),
             100.0 * (kh / kp - 1.0),
+        );
+        // The sets that carry the excess: the largest Cauchy errors over the uncorrupted
+        // plain fit's, and the ratio without them.
+        per_set.sort_by(|a, b| (b.1 - b.2).total_cmp(&(a.1 - a.2)));
+        let worst: Vec<String> = per_set
+            .iter()
+            .take(8)
+            .map(|(n, e, p)| format!("set {n}: {e:.2} px (plain uncorrupted {p:.2})"))
+            .collect();
+        println!("  largest excess: {}", worst.join("; "));
+        let rest = &per_set[per_set.len().min(8)..];
+        let (ce, pe) = rest.iter().fold((0.0, 0.0), |(a, b), s| (a + s.1, b + s.2));
+        println!(
+            "  without those {}: Cauchy {:.3}× plain uncorrupted; median Cauchy/plain {:.3}",
+            per_set.len().min(8),
+            ce / pe,
+            {
+                let mut r: Vec<f64> = per_set.iter().map(|s| s.1 / s.2).collect();
+                r.sort_by(f64::total_cmp);
+                r.get(r.len() / 2).copied().unwrap_or(f64::NAN)
+            }
         );
         let out = std::env::temp_dir().join(format!("cafm_robust_basins_{lambda}.txt"));
         std::fs::File::create(&out)?.write_all(text.as_bytes())?;

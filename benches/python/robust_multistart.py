@@ -6,7 +6,8 @@ residual distance, c = 3 px), written as a sum of squares for
 ``scipy.optimize.least_squares`` (a trust-region reflective method): landmark i contributes
 the 2-vector ``dᵢ·√ρ(eᵢ)/eᵢ`` (squared norm ρ(eᵢ), smooth in dᵢ), the prior ``√λ·α/σ``.
 Starts, none from cafm's robust machinery: the truth; α = 0 with the rotation on a
-yaw × roll grid (yaw −60…60° by 30°, roll 0° or ``CAFM_MULTISTART_ROLLS``) and f, t by
+yaw × roll grid (yaw −60…60° by 30°, roll 0° or ``CAFM_MULTISTART_ROLLS``; ``CAFM_MULTISTART_ONLY``
+picks sets by line) and f, t by
 linear least squares of the mean shape; and cafm's own Cauchy fit (polished, to check it
 is stationary). The sets
 come from ``benches/examples/robust_basins.rs``:
@@ -149,6 +150,10 @@ def grid_starts(mean, u):
 def main():
     path, lam = sys.argv[1], float(sys.argv[2])
     rows = np.loadtxt(path, ndmin=2)
+    # CAFM_MULTISTART_ONLY="740,510": only those sets (0-based lines of the file).
+    only = os.environ.get("CAFM_MULTISTART_ONLY")
+    if only:
+        rows = rows[[int(v) for v in only.split(",")]]
     if len(sys.argv) > 4 and sys.argv[4] == "1":
         rows = rows[rows[:, 0] > 0.5]
     if len(sys.argv) > 3:
@@ -175,6 +180,8 @@ def main():
 
             err_cafm.append(mesh(fit))
             err_best.append(mesh(best_s))
+            if only:
+                print(f"  set: cafm objective {ours_re:.4f}, scipy lowest {best:.4f}; mesh error cafm {mesh(fit):.2f} px, scipy lowest {mesh(best_s):.2f} px")
         if abs(ours_re - ours) > 1e-6 * abs(ours):
             print(f"  warning: cafm's loss_objective {ours} ≠ recomputed {ours_re}")
     n = len(rows)
