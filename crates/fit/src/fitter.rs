@@ -16,6 +16,7 @@ use crate::solver::{self, Bufs};
 use crate::{dispatch, linalg};
 
 mod batch;
+mod robust_batch;
 pub use batch::BatchWorkspace;
 
 /// Precomputed fitting state for one model and scheme; cheap to share across threads
@@ -186,9 +187,11 @@ impl Fitter {
         workspace: &mut FitWorkspace,
         out: &mut FitResult,
     ) -> Result<(), FitError> {
-        self.fit_mode(landmarks, options, workspace, out, None)
+        self.fit_mode(landmarks, options, workspace, out, None, None)
     }
 
+    /// The fit, in `mode` if given; `loo`: a robust loss's leave-one-out fits already made
+    /// (see `robust::fit`), else computed there.
     pub(crate) fn fit_mode(
         &self,
         landmarks: &Landmarks,
@@ -196,6 +199,7 @@ impl Fitter {
         ws: &mut FitWorkspace,
         out: &mut FitResult,
         mode: Option<problem::Mode>,
+        loo: Option<&[crate::robust::Candidate]>,
     ) -> Result<(), FitError> {
         let lambda = self.lambda(options);
         validate_options(options, lambda)?;
@@ -234,6 +238,7 @@ impl Fitter {
                 options,
                 lambda,
                 outcome,
+                loo,
                 &mut out.alpha,
             )
         } else {
@@ -523,7 +528,7 @@ mod tests {
                 let mut ws = FitWorkspace::new();
                 let mut out = FitResult::empty();
                 fitter
-                    .fit_mode(&lm, &opts, &mut ws, &mut out, Some(mode))
+                    .fit_mode(&lm, &opts, &mut ws, &mut out, Some(mode), None)
                     .unwrap();
                 assert_eq!(ws.problem.mode, mode);
                 res.push(out);

@@ -106,6 +106,9 @@ pub(crate) fn irls(
     Outcome { iterations, ..o }
 }
 
+/// A leave-one-out start: the fresh fit's outcome and its α.
+pub(crate) type Candidate = Option<(Outcome, Vec<f64>)>;
+
 /// Candidates polished by [`polish`] (the lowest robust objectives among the starts).
 const POLISHED: usize = 2;
 
@@ -122,6 +125,10 @@ const POLISHED: usize = 2;
 /// robust objective are polished ([`polish`]) and the lower result kept: a stationary
 /// point of the robust objective, never above the plain fit's robust objective. Writes α
 /// into `alpha`.
+///
+/// `loo`: the leave-one-out fits already made (element i: the fresh fit without landmark
+/// i, as [`fresh_fit`] makes it, or None where it failed), as [`crate::Fitter::fit_many`]
+/// computes them for many rows at once in the lanes; None: computed here.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn fit(
     md: &ModelData,
@@ -132,6 +139,7 @@ pub(crate) fn fit(
     options: &FitOptions,
     lambda: f64,
     plain: Outcome,
+    loo: Option<&[Candidate]>,
     alpha: &mut Vec<f64>,
 ) -> Outcome {
     let loss = options.loss;
@@ -159,13 +167,21 @@ pub(crate) fn fit(
             if weights[i] == 0.0 || points[i].is_none() {
                 continue;
             }
-            left[i] = 0.0;
-            let fresh = fresh_fit(md, p, b, points, &left, lambda, options);
-            left[i] = weights[i];
-            if let Some(o) = fresh {
+            let fresh = match loo {
+                Some(given) => given.get(i).cloned().flatten(),
+                None => {
+                    left[i] = 0.0;
+                    let fresh = fresh_fit(md, p, b, points, &left, lambda, options);
+                    left[i] = weights[i];
+                    fresh.map(|o| {
+                        p.alpha(md, &b.coef, &mut a);
+                        (o, a.clone())
+                    })
+                }
+            };
+            if let Some((o, a)) = fresh {
                 iterations += o.iterations;
-                p.alpha(md, &b.coef, &mut a);
-                cands.push((o.pose, a.clone()));
+                cands.push((o.pose, a));
             }
         }
     }
@@ -194,7 +210,7 @@ pub(crate) fn fit(
 /// `Exact`'s Newton steps, exactly as a plain fit of those points would run (coefficients
 /// left in `b.coef`). None when Algorithm 1 fails on them (fewer than four usable points,
 /// a degenerate configuration): that candidate is then skipped.
-fn fresh_fit(
+pub(crate) fn fresh_fit(
     md: &ModelData,
     p: &mut Problem,
     b: &mut Bufs,

@@ -315,3 +315,43 @@ fn released_model_rows() {
         }
     }
 }
+
+/// A Cauchy batch runs every row's leave-one-out fits through the lanes (issue 28) and
+/// gives the single path's bits: rows with moved points, missing landmarks, zero and
+/// unequal weights, a row too short for leave-one-out starts, an invalid row, and
+/// (K = 10) rows whose leave-one-out fits are primal, which compute them one by one.
+#[test]
+fn cauchy_batches_its_leave_one_out_fits() {
+    let sets = instruction_sets("cauchy_batches_its_leave_one_out_fits");
+    let o = FitOptions {
+        loss: Loss::Cauchy { scale: 3.0 },
+        ..opts(Method::Exact)
+    };
+    let mut rng = ChaCha8Rng::seed_from_u64(41);
+    for k in [49, 10] {
+        let (model, scheme) = thirteen(k);
+        let fitter = Fitter::new(&model, &scheme, FitOptions::default()).unwrap();
+        let mut lms = rows(&model, &scheme, 24, 42);
+        for (r, lm) in lms.iter_mut().enumerate() {
+            if r % 3 == 0 {
+                let j = rng.random_range(0..13);
+                if let Some(p) = lm.points[j].as_mut() {
+                    p[0] += 60.0;
+                }
+            }
+            if r % 4 == 1 {
+                lm.points[r % 13] = None;
+            }
+            if r % 5 == 2 {
+                lm.weights[(r + 3) % 13] = 0.0;
+                lm.weights[(r + 5) % 13] = 1.7;
+            }
+        }
+        // Four points: the leave-one-out fits would have three, too few for Algorithm 1.
+        for j in 4..13 {
+            lms[7].points[j] = None;
+        }
+        lms[9].points[2] = Some([f64::NAN, 1.0]);
+        check(&sets, &fitter, &lms, &o);
+    }
+}

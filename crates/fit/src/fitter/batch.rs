@@ -17,7 +17,7 @@ use crate::result::FitResult;
 #[derive(Debug, Clone)]
 pub struct BatchWorkspace {
     isa: InstructionSet,
-    scalar: FitWorkspace,
+    pub(super) scalar: FitWorkspace,
     problem: Problem,
     lanes: LaneProblem,
     bufs: LaneBufs,
@@ -81,7 +81,9 @@ impl Fitter {
     /// results are reused), with the scratch memory of `workspace`.
     ///
     /// Rows the lanes do not cover (invalid rows, which get their error, and rows with so
-    /// many landmarks that the primal K × K solve applies) are fitted one by one.
+    /// many landmarks that the primal K × K solve applies) are fitted one by one. With
+    /// the Cauchy loss the rows' leave-one-out starts run through the lanes and the rest
+    /// of each robust fit row by row; Huber fits are row by row.
     pub fn fit_many_into(
         &self,
         rows: &[Landmarks],
@@ -118,12 +120,20 @@ impl Fitter {
             }
             None => rows,
         };
+        if options.method == Method::Exact
+            && matches!(options.loss, crate::loss::Loss::Cauchy { .. })
+            && validate_options(options, lambda).is_ok()
+        {
+            self.fit_many_cauchy(rows, solver_rows, options, ws, out);
+            return;
+        }
         let n_all = self.data.n;
         let words = n_all.div_ceil(64).max(1);
         ws.order.clear();
         ws.masks.clear();
         ws.masks.resize(words * rows.len(), 0);
-        // Robust losses (Exact) run their own reweighting loop: the single-row path.
+        // Huber (Exact) runs its own reweighting loop: the single-row path (it has no
+        // leave-one-out starts to batch). Cauchy is `fit_many_cauchy`, above.
         let options_ok = validate_options(options, lambda).is_ok()
             && (options.loss.is_squared() || options.method != Method::Exact);
         for (r, lm) in rows.iter().enumerate() {
