@@ -80,11 +80,7 @@ impl<'a> Problem<'a> {
             .enumerate()
             .filter_map(|(i, (p, &w))| p.filter(|_| w > 0.0).map(|p| (i, p, w)))
             .collect();
-        Self {
-            basis,
-            lambda,
-            obs,
-        }
+        Self { basis, lambda, obs }
     }
 
     fn k(&self) -> usize {
@@ -213,7 +209,12 @@ impl<'a> Problem<'a> {
             r,
             f: s.f * delta[3].exp(),
             t: [s.t[0] + delta[4], s.t[1] + delta[5]],
-            alpha: s.alpha.iter().zip(&delta[6..]).map(|(a, d)| a + d).collect(),
+            alpha: s
+                .alpha
+                .iter()
+                .zip(&delta[6..])
+                .map(|(a, d)| a + d)
+                .collect(),
         }
     }
 
@@ -273,7 +274,11 @@ impl<'a> Problem<'a> {
         for &(i, u, w) in &self.obs {
             let x = self.basis.mean[i];
             for c in 0..2 {
-                let row = [dot3(r[c], x), f64::from(u8::from(c == 0)), f64::from(u8::from(c == 1))];
+                let row = [
+                    dot3(r[c], x),
+                    f64::from(u8::from(c == 0)),
+                    f64::from(u8::from(c == 1)),
+                ];
                 for p in 0..3 {
                     b[p] += w * row[p] * u[c];
                     for q in 0..3 {
@@ -419,7 +424,12 @@ pub struct Check {
 
 /// Minimises `problem` from each of `starts` and from the grid ([`grid`]), and compares
 /// the lowest minimum with `exact` (cafm's fit of the same problem).
-pub fn check(problem: &Problem, exact: &FitResult, starts: Vec<State>, angles: &[[f64; 3]]) -> Check {
+pub fn check(
+    problem: &Problem,
+    exact: &FitResult,
+    starts: Vec<State>,
+    angles: &[[f64; 3]],
+) -> Check {
     let ours = State::of_fit(exact);
     let e = problem.objective(&ours);
     let mut all = starts;

@@ -5,7 +5,9 @@
 //!
 //! Uses the released model if `CAFM_MODEL_DIR` is set, else a random model of the same
 //! size. A same-run calibration prints µs per fit and the ratio to the plain `Exact` fit
-//! before criterion runs: `cargo bench -p cafm-benches --bench robust`.
+//! before criterion runs: `cargo bench -p cafm-benches --bench robust`. The `_fit_many`
+//! entries fit the 200 sets as one `Fitter::fit_many` batch (Cauchy's leave-one-out fits
+//! in the lanes; criterion's throughput is per row).
 
 use std::hint::black_box;
 use std::time::Duration;
@@ -60,6 +62,24 @@ fn main() {
                 t / us[0]
             );
         }
+        // The batch path (`fit_many`): Cauchy's leave-one-out fits run through the lanes.
+        let batch: Vec<f64> = [Loss::Squared, Loss::CAUCHY]
+            .iter()
+            .map(|&loss| {
+                let o = options(lambda, loss);
+                time_per(budget, 1, |_| {
+                    black_box(fitter.fit_many(&sets, &o));
+                }) / n as f64
+            })
+            .collect();
+        println!(
+            "calibration: λ = {lambda}: fit_many: Exact {:.2} µs/row, Cauchy {:.2} µs/row \
+             ({:.2}× fit_many Exact, {:.2}× single-row Exact)",
+            batch[0],
+            batch[1],
+            batch[1] / batch[0],
+            batch[1] / us[0]
+        );
         let mut g = c.benchmark_group(format!("robust_lambda_{lambda}"));
         g.throughput(Throughput::Elements(1));
         for (name, loss) in runs {
@@ -71,6 +91,14 @@ fn main() {
                     fitter.fit_with(black_box(&sets[i]), &o).expect("fit")
                 })
             });
+        }
+        for (name, loss) in [
+            ("Exact_fit_many", Loss::Squared),
+            ("Cauchy_fit_many", Loss::CAUCHY),
+        ] {
+            let o = options(lambda, loss);
+            g.throughput(Throughput::Elements(n as u64));
+            g.bench_function(name, |b| b.iter(|| fitter.fit_many(black_box(&sets), &o)));
         }
         g.finish();
     }

@@ -55,8 +55,10 @@ fn run() -> Result<(), Error> {
     for s in &samples {
         let Ok(points) = &s.points else { continue };
         let frame = ImageFrame { height: s.height };
-        let up: Vec<Option<[f64; 2]>> =
-            points.iter().map(|p| p.map(|p| frame.from_pixel(p))).collect();
+        let up: Vec<Option<[f64; 2]>> = points
+            .iter()
+            .map(|p| p.map(|p| frame.from_pixel(p)))
+            .collect();
         let lm = Landmarks {
             weights: vec![1.0; up.len()],
             points: up,

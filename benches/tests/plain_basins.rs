@@ -1,0 +1,86 @@
+//! Issue 28: cafm's plain `Exact` fits of the CAT annotations are the lowest minimum of
+//! eq. 8 an independent multi-start minimiser finds (`cafm_benches::basins`), and
+//! stationary. A lean subset (a debug build of the minimiser): the first rows of
+//! the annotations with their 9 landmarks, from 15 grid starts
+//! (yaw −60…60° by 30° × roll −90, 0, 90°), `Paper`'s solution and `Exact`'s own. The
+//! whole set (224 rows × 45 grid starts, 9-point and leave-one-out fits) is
+//! `cargo run --release -p cafm-benches --example plain_basins`.
+
+use cafm::camera::ImageFrame;
+use cafm::dataset::{InputFormat, LandmarkReader};
+use cafm::fit::{FitOptions, Fitter, Landmarks, Method};
+use cafm::model::{LandmarkScheme, MorphableModel};
+use cafm_benches::basins::{Problem, State, check};
+
+/// Rows of the annotations checked (of 224).
+const ROWS: usize = 12;
+
+#[test]
+fn exact_fits_of_cat_annotations_are_the_lowest_stationary_minimum() {
+    let Some([model_dir, cat9]) = cafm_testdata::dirs(
+        [cafm_testdata::Data::Model, cafm_testdata::Data::Cat9],
+        "exact_fits_of_cat_annotations_are_the_lowest_stationary_minimum",
+    ) else {
+        return;
+    };
+    let model = MorphableModel::load(&model_dir).unwrap();
+    let scheme = LandmarkScheme::cat9();
+    let reader = LandmarkReader::open(&cat9, InputFormat::Cat9, &scheme, None).unwrap();
+    let samples = cafm::eval::read_samples(reader).unwrap();
+    let options = FitOptions::for_model(&model);
+    let paper = FitOptions {
+        method: Method::Paper,
+        ..options
+    };
+    let fitter = Fitter::new(&model, &scheme, options).unwrap();
+    let basis = model.landmark_basis(&scheme).unwrap();
+    let lambda = fitter.lambda(&options);
+    let mut angles = Vec::new();
+    for yaw in [-60.0, -30.0, 0.0, 30.0, 60.0] {
+        for roll in [-90.0, 0.0, 90.0] {
+            angles.push([yaw, 0.0, roll]);
+        }
+    }
+    let mut checked = 0;
+    for s in samples.iter().take(ROWS) {
+        let points = s.points.as_ref().unwrap();
+        let frame = ImageFrame { height: s.height };
+        let full = Landmarks {
+            points: points
+                .iter()
+                .map(|p| p.map(|p| frame.from_pixel(p)))
+                .collect(),
+            weights: vec![1.0; points.len()],
+        };
+        // The 9-point fits only: 12 of the 2016 leave-one-out fits are known to sit in a
+        // higher basin (benches/README.md, issue 28), until they get a guard.
+        let rows = vec![(None::<usize>, full)];
+        for (j, lm) in rows {
+            let exact = fitter.fit(&lm).unwrap();
+            let p = Problem::new(&basis, &lm, lambda);
+            let starts = vec![
+                State::of_fit(&exact),
+                State::of_fit(&fitter.fit_with(&lm, &paper).unwrap()),
+            ];
+            let c = check(&p, &exact, starts, &angles);
+            // The objective is eq. 8 as cafm computes it, no start reaches a lower
+            // minimum, and Exact's result is stationary.
+            let match_ = (c.exact - c.reported).abs() / c.reported;
+            for (what, value, bound) in [
+                ("recomputed objective's relative difference", match_, 1e-9),
+                ("gap to the lowest minimum", c.gap, 1e-9),
+                ("decrement", c.decrement, 1e-10),
+            ] {
+                assert!(
+                    value <= bound,
+                    "{} (left out {j:?}): {what} {value:e} > {bound:e} (Exact {}, lowest {})",
+                    s.image,
+                    c.exact,
+                    c.lowest
+                );
+            }
+            checked += 1;
+        }
+    }
+    assert_eq!(checked, ROWS);
+}
