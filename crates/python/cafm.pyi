@@ -8,7 +8,7 @@ and field.
 """
 
 from os import PathLike
-from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
+from typing import Any, Dict, List, Literal, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -353,6 +353,9 @@ class BatchFit:
         """None for fitted rows, else why the row failed (a list made on access)."""
     def __len__(self) -> int: ...
 
+def fit_dataset(...)`'s
+# `loss_scale` line and add the two keyword arguments after `texture_size`.
+
 def fit_dataset(
     model: Union[Model, _Path],
     landmarks: _Path,
@@ -367,17 +370,24 @@ def fit_dataset(
     outputs: str = "params,cafm",
     image_height: Optional[float] = None,
     loss: str = "squared",
-    loss_scale: Optional[float] = None,
+    loss_scale: Union[float, Literal["auto"], None] = None,
     images: Optional[_Path] = None,
     group_by: Optional[str] = None,
     texture_size: int = 1024,
+    check_swaps: bool = False,
+    overlay_format: Literal["png", "jpeg"] = "png",
 ) -> Dict[str, Any]:
     """cargo xtask fit-dataset from Python: fits every row of a landmark input and writes
     params.csv, summary.json and the chosen outputs in out. Returns summary.json as a dict.
     outputs: comma list of params, projected, landmarks, cafm, uncertainty,
-    meshes-obj|ply|glb, overlays, texture (texture_size² RGBA PNGs, as --texture-size). loss/loss_scale: as --loss/--loss-scale. images: the
-    photo folder of overlays for csv/cafm15 input (as --images). group_by: a csv column
-    whose rows share one shape and get a camera each (as --group-by)."""
+    meshes-obj|ply|glb, overlays, texture (texture_size² RGBA PNGs, as --texture-size).
+    loss/loss_scale: as --loss/--loss-scale; loss_scale="auto" fits every row plainly
+    first and uses 3σ̂ of their residuals (summary["options"]["loss_scale"],
+    summary["noise_estimate"]; ValueError for a dataset too small to estimate from).
+    check_swaps: as --check-swaps (swaps.csv, summary["swap_flags"]). overlay_format: as
+    --overlay-format (jpeg for overlays drawn on photos). images: the photo folder of
+    overlays for csv/cafm15 input (as --images). group_by: a csv column whose rows share
+    one shape and get a camera each (as --group-by)."""
 
 def read_landmarks(
     path: _Path,
