@@ -445,7 +445,7 @@ pub fn check(
             best = Some(m);
         }
     }
-    let best = best.map_or_else(|| problem.minimise(ours.clone()), |b| b);
+    let best = best.unwrap_or_else(|| problem.minimise(ours.clone()));
     Check {
         exact: e,
         reported: exact.objective,

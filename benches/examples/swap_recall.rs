@@ -32,6 +32,9 @@ fn swapped(lm: &Landmarks, pi: &[usize]) -> Landmarks {
     }
 }
 
+/// One row's outcome: the clean row flagged, then per hypothesis (found by name, flagged).
+type RowOutcome = (bool, Vec<(bool, bool)>);
+
 fn run() -> Result<(), Error> {
     let rows: usize = std::env::args().nth(1).map_or(Ok(1000), |s| s.parse())?;
     let model = MorphableModel::load(std::path::Path::new(&std::env::var("CAFM_MODEL_DIR")?))?;
@@ -44,8 +47,7 @@ fn run() -> Result<(), Error> {
         let lambda = fitter.lambda(&options);
         let hyps = symmetry.hypotheses(scheme.len());
         let names: Vec<String> = hyps.iter().map(|(n, _)| n.clone()).collect();
-        // Per row: clean flagged, then per hypothesis (found by name, flagged at all).
-        let per_row: Vec<Result<(bool, Vec<(bool, bool)>), Error>> = (0..rows)
+        let per_row: Vec<Result<RowOutcome, Error>> = (0..rows)
             .into_par_iter()
             .map(|r| {
                 let mut rng = ChaCha8Rng::seed_from_u64(1_000 + r as u64);

@@ -3,7 +3,8 @@
 //! changed pixels cover the projected mesh), determinism for 1 and N threads, and bad photos
 //! (corrupt, missing, wrong --images folder) giving warnings and every other output.
 
-use std::collections::HashMap;
+mod common;
+
 use std::path::{Path, PathBuf};
 
 use cafm_dataset::{
@@ -13,6 +14,7 @@ use cafm_dataset::{
 use cafm_fit::FitOptions;
 use cafm_model::MorphableModel;
 use cafm_render::{Image, LandmarkStyle};
+use common::read_csv;
 
 fn options(landmarks: &Path, out: &Path, outputs: &str, threads: usize) -> RunOptions {
     let mut o = RunOptions::new(landmarks);
@@ -20,20 +22,6 @@ fn options(landmarks: &Path, out: &Path, outputs: &str, threads: usize) -> RunOp
     o.outputs = outputs.parse().unwrap();
     o.threads = Some(threads);
     o
-}
-
-fn read_csv(path: &Path) -> Vec<HashMap<String, String>> {
-    let mut r = csv::Reader::from_path(path).unwrap();
-    let header: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
-    r.records()
-        .map(|rec| {
-            header
-                .iter()
-                .cloned()
-                .zip(rec.unwrap().iter().map(String::from))
-                .collect()
-        })
-        .collect()
 }
 
 fn read_npy(path: &Path) -> (Vec<u64>, Vec<f64>) {

@@ -9,22 +9,11 @@ use std::path::Path;
 
 use cafm_dataset::{
     DatasetError, InputFormat, RunOptions, SchemeChoice, Summary, SyntheticRow, SyntheticSpec,
-    synthetic_rows, write_synthetic,
+    write_synthetic,
 };
 use cafm_fit::{Loss, LossKind};
 use cafm_model::{LandmarkScheme, MorphableModel, Spread};
-use common::{synthetic_model, temp_dir};
-
-fn synth(
-    model: &MorphableModel,
-    scheme: &LandmarkScheme,
-    spec: SyntheticSpec,
-) -> Vec<SyntheticRow> {
-    synthetic_rows(model, scheme, spec)
-        .unwrap()
-        .map(Result::unwrap)
-        .collect()
-}
+use common::{read_csv, synth, synthetic_model, temp_dir};
 
 fn spec(rows: usize, seed: u64, noise_px: f64) -> SyntheticSpec {
     SyntheticSpec {
@@ -52,20 +41,6 @@ fn options(landmarks: &Path, out: &Path, outputs: &str, loss: Loss) -> RunOption
 }
 
 /// A CSV file as one map per row.
-fn read_csv(path: &Path) -> Vec<HashMap<String, String>> {
-    let mut r = csv::Reader::from_path(path).unwrap();
-    let header: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
-    r.records()
-        .map(|rec| {
-            header
-                .iter()
-                .cloned()
-                .zip(rec.unwrap().iter().map(String::from))
-                .collect()
-        })
-        .collect()
-}
-
 fn num(row: &HashMap<String, String>, key: &str) -> f64 {
     row[key]
         .parse()

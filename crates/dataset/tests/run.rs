@@ -13,7 +13,7 @@ use cafm_dataset::{
 };
 use cafm_fit::{FitOptions, Method};
 use cafm_model::{LandmarkScheme, MorphableModel, Spread};
-use common::{synthetic_model, temp_dir};
+use common::{synth, synthetic_model, temp_dir};
 
 /// Every option of the run given explicitly.
 fn options(landmarks: &Path, out: &Path, outputs: &str) -> RunOptions {
@@ -58,17 +58,6 @@ fn read_npy(path: &Path) -> (Vec<u64>, Vec<f64>) {
     assert_eq!(npy.order(), npyz::Order::C);
     let shape = npy.shape().to_vec();
     (shape, npy.into_vec::<f64>().unwrap())
-}
-
-fn synth(
-    model: &MorphableModel,
-    scheme: &LandmarkScheme,
-    spec: SyntheticSpec,
-) -> Vec<SyntheticRow> {
-    synthetic_rows(model, scheme, spec)
-        .unwrap()
-        .map(Result::unwrap)
-        .collect()
 }
 
 fn exact_spec(rows: usize, seed: u64) -> SyntheticSpec {

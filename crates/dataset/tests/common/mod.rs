@@ -1,7 +1,10 @@
 //! Shared test helpers: a small synthetic model with `cafm13` and `cat9` schemes, temp folders.
 #![allow(dead_code)]
 
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
+
+use cafm_dataset::{SyntheticRow, SyntheticSpec, synthetic_rows};
 
 use cafm_model::{Landmark, LandmarkScheme, MorphableModel, Provenance};
 
@@ -147,4 +150,31 @@ pub fn fake_jpeg(width: u16, height: u16) -> Vec<u8> {
     v.extend_from_slice(&width.to_be_bytes());
     v.extend_from_slice(&[3, 1, 0x22, 0, 2, 0x11, 1, 3, 0x11, 1, 0xFF, 0xD9]);
     v
+}
+
+/// Every synthetic row `spec` draws (none is expected to fail).
+pub fn synth(
+    model: &MorphableModel,
+    scheme: &LandmarkScheme,
+    spec: SyntheticSpec,
+) -> Vec<SyntheticRow> {
+    synthetic_rows(model, scheme, spec)
+        .unwrap()
+        .map(Result::unwrap)
+        .collect()
+}
+
+/// A CSV file as one map (column name → cell) per record.
+pub fn read_csv(path: &Path) -> Vec<HashMap<String, String>> {
+    let mut r = csv::Reader::from_path(path).unwrap();
+    let header: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
+    r.records()
+        .map(|rec| {
+            header
+                .iter()
+                .cloned()
+                .zip(rec.unwrap().iter().map(String::from))
+                .collect()
+        })
+        .collect()
 }
