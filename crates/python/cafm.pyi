@@ -353,9 +353,6 @@ class BatchFit:
         """None for fitted rows, else why the row failed (a list made on access)."""
     def __len__(self) -> int: ...
 
-def fit_dataset(...)`'s
-# `loss_scale` line and add the two keyword arguments after `texture_size`.
-
 def fit_dataset(
     model: Union[Model, _Path],
     landmarks: _Path,
