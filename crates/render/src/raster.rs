@@ -318,10 +318,31 @@ impl Layer {
         style: &MeshStyle,
     ) -> Result<(), RenderError> {
         check_mesh(mesh)?;
+        let albedo = style.albedo.0.map(f64::from);
+        // `as u8` saturates; shade·albedo ≥ 0, so + ½ rounds (f64::round is a libm call on
+        // baseline x86-64).
+        let drawn = self.fill_mesh(mesh, style, |_, _, shade| {
+            Rgb(albedo.map(|a| (a * shade + 0.5) as u8))
+        });
+        if let Some(wire) = style.wireframe {
+            self.draw_wireframe(&drawn, wire);
+        }
+        Ok(())
+    }
+
+    /// Fills `mesh`'s triangles through the z-buffer, culled and tinted as `style` says
+    /// (the mesh is checked by the caller). `paint(triangle, barycentrics, shade)` gives a
+    /// pixel's colour, `shade` being the Lambert term with `style.ambient`. Returns the drawn
+    /// triangles when `style` asks for a wireframe, else nothing.
+    pub(crate) fn fill_mesh(
+        &mut self,
+        mesh: &ScreenMesh<'_>,
+        style: &MeshStyle,
+        mut paint: impl FnMut(&[u32; 3], [f64; 3], f64) -> Rgb,
+    ) -> Vec<[[f64; 3]; 3]> {
         let normals = vertex_normals(mesh);
         let (w, h) = (self.width, self.height);
         let ambient = style.ambient.clamp(0.0, 1.0);
-        let albedo = style.albedo.0.map(f64::from);
         let mut drawn = Vec::new();
         for t in mesh.triangles {
             let v = t.map(|i| mesh.vertices[i as usize]);
@@ -337,20 +358,14 @@ impl Layer {
                 let i = y as usize * w as usize + x as usize;
                 if z > depth[i] {
                     depth[i] = z;
-                    let shade = shade(b, nv, flip, tint, ambient);
-                    // `as u8` saturates; shade·albedo ≥ 0, so + ½ rounds (f64::round is a
-                    // libm call on baseline x86-64).
-                    color[i] = Rgb(albedo.map(|a| (a * shade + 0.5) as u8));
+                    color[i] = paint(t, b, shade(b, nv, flip, tint, ambient));
                 }
             });
             if style.wireframe.is_some() {
                 drawn.push(v);
             }
         }
-        if let Some(wire) = style.wireframe {
-            self.draw_wireframe(&drawn, wire);
-        }
-        Ok(())
+        drawn
     }
 
     /// Edges of the drawn triangles, where they are on the visible surface (within a small

@@ -3,9 +3,7 @@
 //! perspective division) and the texture sampled bilinearly.
 
 use crate::error::RenderError;
-use crate::raster::{
-    Layer, MeshStyle, ScreenMesh, check_mesh, scan_triangle, shade, side, vertex_normals,
-};
+use crate::raster::{Layer, MeshStyle, ScreenMesh, check_mesh};
 use crate::rgba::RgbaImage;
 
 /// A screen-space mesh with one texture coordinate per vertex (`[u, v]`, `(0, 0)` the
@@ -38,33 +36,16 @@ impl Layer {
                 vertices: mesh.vertices.len(),
             });
         }
-        let normals = vertex_normals(mesh);
-        let (w, h) = (self.width, self.height);
-        let ambient = style.ambient.clamp(0.0, 1.0);
-        for t in mesh.triangles {
-            let v = t.map(|i| mesh.vertices[i as usize]);
-            let xy = v.map(|p| [p[0], p[1]]);
-            let Some((flip, tint)) = side(style, xy) else {
-                continue;
-            };
-            let nv = t.map(|i| normals[i as usize]);
+        // The wireframe's triangles are not kept: the option is ignored here.
+        self.fill_mesh(mesh, style, |t, b, shade| {
             let uv = t.map(|i| textured.uv[i as usize].map(f64::from));
-            let (color, depth) = (&mut self.color, &mut self.depth);
-            scan_triangle(xy, w, h, |x, y, b| {
-                let z = b[0] * v[0][2] + b[1] * v[1][2] + b[2] * v[2][2];
-                let i = y as usize * w as usize + x as usize;
-                if z > depth[i] {
-                    depth[i] = z;
-                    let shade = shade(b, nv, flip, tint, ambient);
-                    let p = [
-                        b[0] * uv[0][0] + b[1] * uv[1][0] + b[2] * uv[2][0],
-                        b[0] * uv[0][1] + b[1] * uv[1][1] + b[2] * uv[2][1],
-                    ];
-                    let c = textured.texture.sample(p);
-                    color[i] = crate::Rgb(c.map(|a| (a * shade + 0.5).clamp(0.0, 255.0) as u8));
-                }
-            });
-        }
+            let p = [
+                b[0] * uv[0][0] + b[1] * uv[1][0] + b[2] * uv[2][0],
+                b[0] * uv[0][1] + b[1] * uv[1][1] + b[2] * uv[2][1],
+            ];
+            let c = textured.texture.sample(p);
+            crate::Rgb(c.map(|a| (a * shade + 0.5).clamp(0.0, 255.0) as u8))
+        });
         Ok(())
     }
 }
