@@ -4,17 +4,18 @@
 //! grid, from cafm's `Paper` solution and from `Exact`'s own), and is it stationary?
 //!
 //! `CAFM_MODEL_DIR=… CAFM_CAT9_DIR=… cargo run --release -p cafm-benches --example
-//! plain_basins -- [SCHEME] [lolo] [ROWS]`: SCHEME `cat9` (default, the shipped one
+//! plain_basins -- [SCHEME] [lolo [unguarded]] [ROWS]`: SCHEME `cat9` (default, the shipped one
 //! `evaluate` uses) or `cat9-vertex` (`calibrate-scheme`'s start); `lolo` checks the
 //! 8-point fits with each landmark left out in turn (what `evaluate` and
-//! `calibrate-scheme` run) instead of the 9-point fits.
+//! `calibrate-scheme` run, `Fitter::leave_one_out`; `unguarded`: the fresh fits alone)
+//! instead of the 9-point fits.
 //!
 //! Prints the rows whose `Exact` result is above the lowest minimum by more than 1e-9
 //! relative, the largest gap and decrement, and the counts.
 
 use cafm::camera::ImageFrame;
 use cafm::dataset::{InputFormat, LandmarkReader};
-use cafm::fit::{FitOptions, Fitter, Landmarks, Method};
+use cafm::fit::{FitOptions, FitWorkspace, Fitter, Landmarks, Method};
 use cafm::model::{LandmarkScheme, MorphableModel};
 use cafm_benches::basins::{Problem, State, check, grid};
 use rayon::prelude::*;
@@ -50,7 +51,8 @@ fn run() -> Result<(), Error> {
     let basis = model.landmark_basis(&scheme)?;
     let lambda = fitter.lambda(&options);
     let angles = grid();
-    // Every problem: (row name, left-out landmark, landmarks).
+    let unguarded = args.iter().any(|a| a == "unguarded");
+    // Every problem: (row name, left-out landmark, landmarks, cafm's fit of them).
     let mut problems = Vec::new();
     for s in &samples {
         let Ok(points) = &s.points else { continue };
@@ -64,15 +66,28 @@ fn run() -> Result<(), Error> {
             points: up,
         };
         if lolo {
-            for j in 0..lm.points.len() {
-                if lm.points[j].is_some() {
+            let fits = if unguarded {
+                let fresh = |j: usize| {
                     let mut l = lm.clone();
                     l.points[j] = None;
-                    problems.push((s.image.clone(), Some(j), l));
+                    fitter.fit(&l)
+                };
+                (0..lm.points.len())
+                    .map(|j| lm.points[j].map(|_| fresh(j)))
+                    .collect()
+            } else {
+                fitter.leave_one_out(&lm, &options, &mut FitWorkspace::new())
+            };
+            for (j, fit) in fits.into_iter().enumerate() {
+                if let Some(fit) = fit {
+                    let mut l = lm.clone();
+                    l.points[j] = None;
+                    problems.push((s.image.clone(), Some(j), l, fit));
                 }
             }
         } else {
-            problems.push((s.image.clone(), None, lm));
+            let fit = fitter.fit(&lm);
+            problems.push((s.image.clone(), None, lm, fit));
         }
     }
     let paper = FitOptions {
@@ -81,14 +96,14 @@ fn run() -> Result<(), Error> {
     };
     let results: Vec<_> = problems
         .par_iter()
-        .map(|(name, j, lm)| {
-            let exact = fitter.fit(lm).ok()?;
+        .map(|(name, j, lm, fit)| {
+            let exact = fit.as_ref().ok()?;
             let p = Problem::new(&basis, lm, lambda);
-            let mut starts = vec![State::of_fit(&exact)];
+            let mut starts = vec![State::of_fit(exact)];
             if let Ok(pp) = fitter.fit_with(lm, &paper) {
                 starts.push(State::of_fit(&pp));
             }
-            let c = check(&p, &exact, starts, &angles);
+            let c = check(&p, exact, starts, &angles);
             Some((name.clone(), *j, c))
         })
         .collect();

@@ -294,17 +294,12 @@ fn bad_options_are_errors() {
     );
 }
 
-/// The shipped `cat9` is what `calibrate-scheme --scheme cat9-vertex --symmetric` makes of
-/// the CAT annotations (the command calls `calibrate` with these options), and its
-/// leave-one-out error on them is the recorded one.
-#[test]
-fn shipped_cat9_is_the_calibration_of_the_cat_annotations() {
-    let Some([model_dir, cat9]) = cafm_testdata::dirs(
+/// The CAT annotations read with `cat9-vertex`, and the model (None: data not configured).
+fn cat9_rows(test: &str) -> Option<(MorphableModel, LandmarkScheme, Vec<Sample>)> {
+    let [model_dir, cat9] = cafm_testdata::dirs(
         [cafm_testdata::Data::Model, cafm_testdata::Data::Cat9],
-        "shipped_cat9_is_the_calibration_of_the_cat_annotations",
-    ) else {
-        return;
-    };
+        test,
+    )?;
     let model = MorphableModel::load(&model_dir).unwrap();
     let start = LandmarkScheme::builtin("cat9-vertex").unwrap();
     let reader =
@@ -316,21 +311,35 @@ fn shipped_cat9_is_the_calibration_of_the_cat_annotations() {
         224,
         "the shipped scheme was calibrated on 224 rows"
     );
+    Some((model, start, samples))
+}
+
+/// Calibrates `cat9-vertex` on the CAT rows as `calibrate-scheme --symmetric` does, with
+/// `fit`, and checks the result is the shipped `cat9` (vertices, weights within `tol`).
+fn calibrates_to_the_shipped_cat9(
+    model: &MorphableModel,
+    start: &LandmarkScheme,
+    samples: &[Sample],
+    fit: FitOptions,
+    tol: f64,
+) -> cafm_eval::Calibration {
     let options = CalibrateOptions {
-        fit: FitOptions::for_model(&model),
+        fit,
         symmetric: true,
         ..CalibrateOptions::default()
     };
-    let cal = calibrate(&model, &start, None, &samples, &options).unwrap();
+    let cal = calibrate(model, start, None, samples, &options).unwrap();
     let shipped = LandmarkScheme::cat9();
+    let mut worst = 0.0f64;
     for (got, want) in cal.scheme.landmarks.iter().zip(&shipped.landmarks) {
         assert_eq!(got.name, want.name);
         let gv: Vec<u32> = got.weights.iter().map(|w| w.0).collect();
         let wv: Vec<u32> = want.weights.iter().map(|w| w.0).collect();
         assert_eq!(gv, wv, "{}: vertices", got.name);
         for (g, w) in got.weights.iter().zip(&want.weights) {
+            worst = worst.max((g.1 - w.1).abs());
             assert!(
-                (g.1 - w.1).abs() < 1e-9,
+                (g.1 - w.1).abs() < tol,
                 "{}: weight {} vs {}",
                 got.name,
                 g.1,
@@ -338,14 +347,52 @@ fn shipped_cat9_is_the_calibration_of_the_cat_annotations() {
             );
         }
     }
+    eprintln!("cat9 calibration: largest weight difference from the shipped file {worst:.1e}");
+    cal
+}
+
+/// The shipped `cat9` is what `calibrate-scheme --scheme cat9-vertex --symmetric` makes of
+/// the CAT annotations (the command calls `calibrate` with these options), and its
+/// leave-one-out error on them is the recorded one.
+#[test]
+fn shipped_cat9_is_the_calibration_of_the_cat_annotations() {
+    let Some((model, start, samples)) =
+        cat9_rows("shipped_cat9_is_the_calibration_of_the_cat_annotations")
+    else {
+        return;
+    };
+    let cal = calibrates_to_the_shipped_cat9(
+        &model,
+        &start,
+        &samples,
+        FitOptions::for_model(&model),
+        1e-9,
+    );
     eprintln!(
         "cat9 calibration: training LOLO {:.4} → {:.4}",
         cal.before.mean, cal.after.mean
     );
     assert!(
-        (cal.before.mean - 0.1889).abs() < 5e-4,
+        (cal.before.mean - 0.1884).abs() < 5e-4,
         "{}",
         cal.before.mean
     );
     assert!(cal.after.mean < 0.160, "{}", cal.after.mean);
+}
+
+/// The leave-one-out fits reach their lowest minimum (`Fitter::leave_one_out`), not the
+/// basin `Exact`'s path happens to land in: started differently (three Algorithm 1
+/// iterations before Newton instead of one), the calibration is the shipped file again (weights within 1e-6; 1.5e-8 measured). With the fresh fits alone
+/// the same change moved weights by 0.022.
+#[test]
+fn shipped_cat9_does_not_depend_on_exacts_path() {
+    let Some((model, start, samples)) = cat9_rows("shipped_cat9_does_not_depend_on_exacts_path")
+    else {
+        return;
+    };
+    let fit = FitOptions {
+        start_iterations: 3,
+        ..FitOptions::for_model(&model)
+    };
+    calibrates_to_the_shipped_cat9(&model, &start, &samples, fit, 1e-6);
 }

@@ -17,7 +17,9 @@ use crate::{dispatch, linalg};
 
 mod batch;
 mod robust_batch;
+mod starts;
 pub use batch::BatchWorkspace;
+pub use starts::{START_GAIN, START_TURN_DEGREES, turned_starts};
 
 /// Precomputed fitting state for one model and scheme; cheap to share across threads
 /// (`Send + Sync`, immutable during fits).
@@ -40,6 +42,8 @@ pub struct FitWorkspace {
     bufs: Bufs,
     /// Row weights times the noise weights.
     weights: Vec<f64>,
+    /// The candidate [`Fitter::fit_with_starts_into`] is not keeping.
+    pub(super) spare: Option<Box<FitResult>>,
 }
 
 impl FitWorkspace {
@@ -187,11 +191,13 @@ impl Fitter {
         workspace: &mut FitWorkspace,
         out: &mut FitResult,
     ) -> Result<(), FitError> {
-        self.fit_mode(landmarks, options, workspace, out, None, None)
+        self.fit_mode(landmarks, options, workspace, out, None, None, None)
     }
 
     /// The fit, in `mode` if given; `loo`: a robust loss's leave-one-out fits already made
-    /// (see `robust::fit`), else computed there.
+    /// (see `robust::fit`), else computed there; `start`: `Exact`'s Newton steps from that
+    /// camera instead of Algorithm 1's start.
+    #[allow(clippy::too_many_arguments, reason = "the fit's parts, each used once")]
     pub(crate) fn fit_mode(
         &self,
         landmarks: &Landmarks,
@@ -200,6 +206,7 @@ impl Fitter {
         out: &mut FitResult,
         mode: Option<problem::Mode>,
         loo: Option<&[crate::robust::Candidate]>,
+        start: Option<&WeakPerspective>,
     ) -> Result<(), FitError> {
         let lambda = self.lambda(options);
         validate_options(options, lambda)?;
@@ -208,6 +215,7 @@ impl Fitter {
             problem: p,
             bufs: b,
             weights: noisy,
+            spare: _,
         } = ws;
         let weights: &[f64] = match &self.noise_weights {
             Some(nw) => {
@@ -219,14 +227,32 @@ impl Fitter {
         };
         p.setup(&self.data, &landmarks.points, weights, lambda, mode);
         b.resize(p);
-        let a1 = match options.method {
-            Method::Paper => options.iterations,
-            Method::Exact => options.start_iterations,
-        };
-        let (last, best) = solver::paper(p, b, a1, options.relative_tolerance)?;
-        let outcome = match options.method {
-            Method::Paper => last,
-            Method::Exact => solver::exact_after(p, b, (last, best), a1, options),
+        let outcome = match start {
+            Some(camera) => solver::newton(
+                p,
+                b,
+                &solver::Outcome {
+                    pose: crate::model_data::Pose::from_camera(camera),
+                    objective: f64::INFINITY,
+                    iterations: 0,
+                    converged: false,
+                },
+                true,
+                options.max_refinement_iterations,
+                options.relative_tolerance,
+                options.gradient_tolerance,
+            ),
+            None => {
+                let a1 = match options.method {
+                    Method::Paper => options.iterations,
+                    Method::Exact => options.start_iterations,
+                };
+                let (last, best) = solver::paper(p, b, a1, options.relative_tolerance)?;
+                match options.method {
+                    Method::Paper => last,
+                    Method::Exact => solver::exact_after(p, b, (last, best), a1, options),
+                }
+            }
         };
         let outcome = if options.method == Method::Exact && !options.loss.is_squared() {
             crate::robust::fit(
@@ -528,7 +554,7 @@ mod tests {
                 let mut ws = FitWorkspace::new();
                 let mut out = FitResult::empty();
                 fitter
-                    .fit_mode(&lm, &opts, &mut ws, &mut out, Some(mode), None)
+                    .fit_mode(&lm, &opts, &mut ws, &mut out, Some(mode), None, None)
                     .unwrap();
                 assert_eq!(ws.problem.mode, mode);
                 res.push(out);

@@ -124,7 +124,9 @@ mod uncertainty;
 pub use dispatch::InstructionSet;
 pub use error::{FitError, GroupFailure, LandmarkProblem, OptionProblem};
 pub use fitter::BatchWorkspace;
-pub use fitter::{FitWorkspace, Fitter, MIN_LANDMARKS};
+pub use fitter::{
+    FitWorkspace, Fitter, MIN_LANDMARKS, START_GAIN, START_TURN_DEGREES, turned_starts,
+};
 pub use group::GroupFit;
 pub use landmarks::Landmarks;
 pub use loss::{DEFAULT_LOSS_SCALE, Loss, LossKind};

@@ -69,6 +69,9 @@ impl Projector<'_> {
     }
 }
 
+/// A barycentric weight this small is rounding, not a vertex of the point ([`merge`]).
+const NEGLIGIBLE_WEIGHT: f64 = 1e-12;
+
 fn corner_proj(corner: &Corner, proj: &BTreeMap<u32, [f64; 2]>) -> [f64; 2] {
     let mut q = [0.0; 2];
     for &(v, w) in corner {
@@ -79,8 +82,10 @@ fn corner_proj(corner: &Corner, proj: &BTreeMap<u32, [f64; 2]>) -> [f64; 2] {
     q
 }
 
-/// Merges `Σ bᵢ·cornerᵢ` into one weight list (sorted by vertex, zeros dropped, summing
-/// to 1).
+/// Merges `Σ bᵢ·cornerᵢ` into one weight list (sorted by vertex, summing to 1). Weights
+/// below [`NEGLIGIBLE_WEIGHT`] are dropped: what rounding leaves on a third vertex when the
+/// point sits on an edge, which would otherwise name whichever of the edge's two triangles
+/// the search ended in.
 fn merge(corners: &[Corner; 3], b: [f64; 3]) -> Vec<(u32, f64)> {
     let mut m: BTreeMap<u32, f64> = BTreeMap::new();
     for (c, &bi) in corners.iter().zip(&b) {
@@ -91,7 +96,10 @@ fn merge(corners: &[Corner; 3], b: [f64; 3]) -> Vec<(u32, f64)> {
             *m.entry(v).or_default() += bi * w;
         }
     }
-    let mut out: Vec<(u32, f64)> = m.into_iter().filter(|(_, w)| *w > 0.0).collect();
+    let mut out: Vec<(u32, f64)> = m
+        .into_iter()
+        .filter(|(_, w)| *w > NEGLIGIBLE_WEIGHT)
+        .collect();
     // Exact sum 1 up to rounding: put the rounding remainder on the largest weight.
     let sum: f64 = out.iter().map(|x| x.1).sum();
     if let Some(big) = out.iter_mut().max_by(|a, b| a.1.total_cmp(&b.1)) {

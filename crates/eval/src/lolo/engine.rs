@@ -2,7 +2,7 @@
 //! others fitted (eq. 8), the left-out one predicted and its error normalised.
 
 use cafm_camera::{ImageFrame, WeakPerspective};
-use cafm_fit::{FitOptions, FitResult, FitWorkspace, Fitter, Landmarks};
+use cafm_fit::{FitOptions, FitWorkspace, Fitter, Landmarks};
 use cafm_model::{LandmarkBasis, LandmarkScheme, MorphableModel};
 use rayon::prelude::*;
 
@@ -64,15 +64,12 @@ impl<'a> Engine<'a> {
         x
     }
 
-    /// The leave-one-out pass over one row (only the landmarks in `only`, if given); with
-    /// `keep`, also each fit's camera and α.
+    /// The leave-one-out pass over one row; with `keep`, also each fit's camera and α.
     pub fn row(
         &self,
         s: &Sample,
         ws: &mut FitWorkspace,
-        out: &mut FitResult,
         keep: bool,
-        only: Option<&[usize]>,
     ) -> (RowEval, Vec<Option<LeftOut>>) {
         let n = self.scheme.len();
         let mut row = RowEval {
@@ -110,25 +107,26 @@ impl<'a> Engine<'a> {
             .iter()
             .map(|p| p.map(|p| frame.from_pixel(p)))
             .collect();
-        let mut lm = Landmarks {
+        let lm = Landmarks {
             points: up.clone(),
             weights: self.weights.clone(),
         };
-        for j in 0..n {
-            let Some(u) = up[j] else { continue };
-            if only.is_some_and(|o| !o.contains(&j)) {
+        // Guarded against the higher basins of eq. 8 that fits of fewer points can fall in
+        // (`Fitter::leave_one_out`).
+        let fits = self.fitter.leave_one_out(&lm, &self.options, ws);
+        for (j, fit) in fits.into_iter().enumerate() {
+            let (Some(u), Some(fit)) = (up[j], fit) else {
                 continue;
-            }
-            lm.points[j] = None;
-            match self.fitter.fit_into(&lm, &self.options, ws, out) {
-                Ok(()) => {
-                    let q = out.camera.project(self.landmark(j, &out.alpha));
+            };
+            match fit {
+                Ok(fit) => {
+                    let q = fit.camera.project(self.landmark(j, &fit.alpha));
                     row.errors[j] = Some((q[0] - u[0]).hypot(q[1] - u[1]) / norm);
                     row.predicted[j] = Some(frame.to_pixel(q));
                     if keep {
                         kept[j] = Some(LeftOut {
-                            camera: out.camera,
-                            alpha: out.alpha.clone(),
+                            camera: fit.camera,
+                            alpha: fit.alpha,
                         });
                     }
                 }
@@ -137,7 +135,6 @@ impl<'a> Engine<'a> {
                     reason: format!("fit without it failed: {e}"),
                 }),
             }
-            lm.points[j] = Some(u);
         }
         if row.errors.iter().all(Option::is_none) && row.reason.is_none() {
             row.reason = Some(match row.not_evaluated.first() {
@@ -150,22 +147,9 @@ impl<'a> Engine<'a> {
 
     /// The pass over many rows, in parallel, results in input order.
     pub fn rows(&self, samples: &[Sample], keep: bool) -> Vec<(RowEval, Vec<Option<LeftOut>>)> {
-        self.rows_only(samples, keep, None)
-    }
-
-    /// [`Engine::rows`] for the landmarks in `only`.
-    pub fn rows_only(
-        &self,
-        samples: &[Sample],
-        keep: bool,
-        only: Option<&[usize]>,
-    ) -> Vec<(RowEval, Vec<Option<LeftOut>>)> {
         samples
             .par_iter()
-            .map_init(
-                || (FitWorkspace::new(), FitResult::empty()),
-                |(ws, out), s| self.row(s, ws, out, keep, only),
-            )
+            .map_init(FitWorkspace::new, |ws, s| self.row(s, ws, keep))
             .collect()
     }
 

@@ -88,6 +88,7 @@ impl Fitter {
                     &mut res,
                     None,
                     given[r].as_deref(),
+                    None,
                 )
                 .map(|()| res);
         }
