@@ -8,7 +8,7 @@ use cafm_dataset::{InputFormat, LandmarkReader, SyntheticSpec, synthetic_rows};
 use cafm_eval::{
     EvalError, EvalOptions, Normaliser, OptionProblem, Sample, Stats, evaluate, evaluate_samples,
 };
-use cafm_fit::{FitOptions, Fitter, Landmarks};
+use cafm_fit::{FitOptions, FitWorkspace, Fitter, Landmarks};
 use cafm_model::{LandmarkScheme, MorphableModel};
 
 fn demo() -> (MorphableModel, LandmarkScheme) {
@@ -42,9 +42,11 @@ fn samples(model: &MorphableModel, scheme: &LandmarkScheme, rows: usize) -> Vec<
         .collect()
 }
 
-/// The error of landmark j of one row, computed from scratch: `Fitter::fit` on the other
-/// points in the y-up frame, `FitResult::landmarks` (the full shape S(α), eq. 2, then
-/// eq. 3) for the prediction, divided by the annotated eye distance.
+/// The error of landmark j of one row, computed from scratch: the fit without it
+/// (`Fitter::leave_one_out` on the points in the y-up frame, the guarded fits
+/// `benches/tests/plain_basins.rs` checks against an independent minimiser),
+/// `FitResult::landmarks` (the full shape S(α), eq. 2, then eq. 3) for the prediction,
+/// divided by the annotated eye distance.
 fn direct(
     model: &MorphableModel,
     scheme: &LandmarkScheme,
@@ -57,13 +59,15 @@ fn direct(
     let (a, b) = (points[0]?, points[1]?);
     let iod = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
     let frame = ImageFrame { height: s.height };
-    let mut up: Vec<Option<[f64; 2]>> = points
+    let up: Vec<Option<[f64; 2]>> = points
         .iter()
         .map(|p| p.map(|p| frame.from_pixel(p)))
         .collect();
-    up[j] = None;
     let fitter = Fitter::new(model, scheme, fit).unwrap();
-    let r = fitter.fit(&Landmarks::new(up)).ok()?;
+    let r = fitter
+        .leave_one_out(&Landmarks::new(up), &fit, &mut FitWorkspace::new())
+        .swap_remove(j)?
+        .ok()?;
     let q = frame.to_pixel(r.landmarks(model, scheme).unwrap()[j]);
     Some(((q[0] - u[0]).powi(2) + (q[1] - u[1]).powi(2)).sqrt() / iod)
 }
