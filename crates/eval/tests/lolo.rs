@@ -42,34 +42,38 @@ fn samples(model: &MorphableModel, scheme: &LandmarkScheme, rows: usize) -> Vec<
         .collect()
 }
 
-/// The error of landmark j of one row, computed from scratch: the fit without it
-/// (`Fitter::leave_one_out` on the points in the y-up frame, the guarded fits
-/// `benches/tests/plain_basins.rs` checks against an independent minimiser),
-/// `FitResult::landmarks` (the full shape S(α), eq. 2, then eq. 3) for the prediction,
-/// divided by the annotated eye distance.
+/// The error of each landmark of one row (None where it cannot be predicted), computed
+/// from scratch: the fit without it (`Fitter::leave_one_out` on the points in the y-up
+/// frame, the guarded fits `benches/tests/plain_basins.rs` checks against an independent
+/// minimiser), `FitResult::landmarks` (the full shape S(α), eq. 2, then eq. 3) for the
+/// prediction, divided by the annotated eye distance.
 fn direct(
     model: &MorphableModel,
     scheme: &LandmarkScheme,
     fit: FitOptions,
     s: &Sample,
-    j: usize,
-) -> Option<f64> {
-    let points = s.points.as_ref().ok()?;
-    let u = points[j]?;
-    let (a, b) = (points[0]?, points[1]?);
-    let iod = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
+) -> Vec<Option<f64>> {
+    let Ok(points) = s.points.as_ref() else {
+        return vec![None; scheme.len()];
+    };
     let frame = ImageFrame { height: s.height };
     let up: Vec<Option<[f64; 2]>> = points
         .iter()
         .map(|p| p.map(|p| frame.from_pixel(p)))
         .collect();
     let fitter = Fitter::new(model, scheme, fit).unwrap();
-    let r = fitter
-        .leave_one_out(&Landmarks::new(up), &fit, &mut FitWorkspace::new())
-        .swap_remove(j)?
-        .ok()?;
-    let q = frame.to_pixel(r.landmarks(model, scheme).unwrap()[j]);
-    Some(((q[0] - u[0]).powi(2) + (q[1] - u[1]).powi(2)).sqrt() / iod)
+    let fits = fitter.leave_one_out(&Landmarks::new(up), &fit, &mut FitWorkspace::new());
+    fits.into_iter()
+        .enumerate()
+        .map(|(j, r)| {
+            let u = points[j]?;
+            let (a, b) = (points[0]?, points[1]?);
+            let iod = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
+            let r = r?.ok()?;
+            let q = frame.to_pixel(r.landmarks(model, scheme).unwrap()[j]);
+            Some(((q[0] - u[0]).powi(2) + (q[1] - u[1]).powi(2)).sqrt() / iod)
+        })
+        .collect()
 }
 
 fn assert_agrees(
@@ -82,8 +86,8 @@ fn assert_agrees(
     let mut compared = 0;
     for (s, r) in rows.iter().zip(&report.per_row) {
         assert_eq!(s.image, r.image);
-        for j in 0..scheme.len() {
-            let want = direct(model, scheme, fit, s, j);
+        let errors = direct(model, scheme, fit, s);
+        for (j, &want) in errors.iter().enumerate() {
             match (want, r.errors[j]) {
                 (Some(w), Some(g)) => {
                     assert!(

@@ -107,10 +107,9 @@ impl Fitter {
     /// leave-one-landmark-out evaluation runs them. With [`Method::Exact`] each fit is
     /// guarded against a higher basin of eq. 8: it is also started ([`Fitter::improve_into`])
     /// from the fit of all the points turned ([`turned_starts`]) and from the other
-    /// leave-one-out fits' cameras, and keeps the lowest minimum. On the 224 CAT
-    /// annotations every one of the 2016 eight-point fits then reaches the lowest minimum
-    /// an independent 47-start minimiser finds, with `cat9` and with `cat9-vertex`
-    /// (`plain_basins` in `cafm-benches`); the fresh fits alone missed it in 12 and 17.
+    /// leave-one-out fits' cameras, and keeps the lowest minimum (on the CAT annotations,
+    /// the lowest an independent 47-start minimiser finds: `plain_basins` in
+    /// `cafm-benches`).
     pub fn leave_one_out(
         &self,
         landmarks: &Landmarks,
