@@ -1,5 +1,6 @@
 //! The cost of a robust fit (issue 28's fresh leave-one-out starts) against the plain
-//! `Exact` fit of the same sets, in the same run: Cauchy and Huber at the default 3 px on
+//! `Exact` fit of the same sets, in the same run: Cauchy and Huber at the default 3 px,
+//! Geman–McClure at its default 5 px, on
 //! the prior sets of λ = 18, 50 and 3000 (13 landmarks, 49 components, α from the prior eq.
 //! 8 implies for λ and 1 px noise), every fifth set with one point moved 30–80 px.
 //!
@@ -46,6 +47,7 @@ fn main() {
             ("Exact", Loss::Squared),
             ("Huber", Loss::HUBER),
             ("Cauchy", Loss::CAUCHY),
+            ("GemanMcClure", Loss::GEMAN_MCCLURE),
         ];
         let us: Vec<f64> = runs
             .iter()

@@ -11,11 +11,12 @@
 //! to `$TMPDIR/cafm_robust_basins_<λ>.txt` for the scipy multi-start check
 //! (`benches/python/robust_multistart.py`): per line, 1 if corrupted else 0; true α, f, R
 //! (row-major), t; the 13 observed points; the Cauchy fit's α, f, R, t and its
-//! `loss_objective`.
+//! `loss_objective`. With `CAFM_ROBUST_LOSS=geman-mcclure` Geman–McClure (5 px) takes
+//! Cauchy's place, and the file is `cafm_robust_basins_geman-mcclure_<λ>.txt`.
 
 use std::io::Write as _;
 
-use cafm::fit::{Fitter, Loss};
+use cafm::fit::{Fitter, Loss, LossKind};
 use cafm_benches::Setup;
 use cafm_benches::robust::{mesh_error, move_one, options, prior_sets, projected_mesh};
 use rand::SeedableRng;
@@ -36,10 +37,21 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         lambdas = vec![18.0, 50.0, 3000.0];
     }
     let setup = Setup::from_env()?;
-    println!("{}, {count} sets", setup.describe());
+    let kind: LossKind = std::env::var("CAFM_ROBUST_LOSS")
+        .unwrap_or_else(|_| "cauchy".into())
+        .parse()?;
+    if !kind.with_scale(1.0).redescends() {
+        return Err(format!("CAFM_ROBUST_LOSS: {kind} is not a redescending loss").into());
+    }
+    let studied = kind.with_scale(kind.default_scale());
+    let name = match kind {
+        LossKind::Cauchy => "Cauchy",
+        _ => "Geman–McClure",
+    };
+    println!("{}, {count} sets, {studied}", setup.describe());
     for lambda in lambdas {
         let fitter = Fitter::new(&setup.model, &setup.scheme, options(lambda, Loss::Squared))?;
-        let losses = [Loss::Squared, Loss::CAUCHY, Loss::HUBER];
+        let losses = [Loss::Squared, studied, Loss::HUBER];
         let mut rng = ChaCha8Rng::seed_from_u64(29);
         let (mut corrupted, mut clean) = ([0.0; 3], [0.0; 3]);
         let (mut nc, mut nk) = (0usize, 0usize);
@@ -79,7 +91,7 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
             } else {
                 nk += 1;
             }
-            let fit = cauchy.ok_or("no Cauchy fit")?;
+            let fit = cauchy.ok_or("no robust fit")?;
             let mut v: Vec<f64> = vec![f64::from(u8::from(bad))];
             let cam = |a: &[f64], c: &cafm::camera::WeakPerspective, v: &mut Vec<f64>| {
                 v.extend_from_slice(a);
@@ -98,9 +110,9 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         let [p, c, h] = corrupted.map(|e| e / nc.max(1) as f64);
         let [kp, kc, kh] = clean.map(|e| e / nk.max(1) as f64);
         println!(
-            "λ = {lambda}: {nc} corrupted sets: plain {p:.2} px ({:.2}×), Cauchy {c:.2} \
+            "λ = {lambda}: {nc} corrupted sets: plain {p:.2} px ({:.2}×), {name} {c:.2} \
              ({:.2}×), Huber {h:.2} ({:.2}×) against {base:.2} px uncorrupted; {nk} clean \
-             sets: plain {kp:.3} px, Cauchy {:+.2} %, Huber {:+.2} %",
+             sets: plain {kp:.3} px, {name} {:+.2} %, Huber {:+.2} %",
             p / base,
             c / base,
             h / base,
@@ -119,7 +131,7 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         let rest = &per_set[per_set.len().min(8)..];
         let (ce, pe) = rest.iter().fold((0.0, 0.0), |(a, b), s| (a + s.1, b + s.2));
         println!(
-            "  without those {}: Cauchy {:.3}× plain uncorrupted; median Cauchy/plain {:.3}",
+            "  without those {}: {name} {:.3}× plain uncorrupted; median {name}/plain {:.3}",
             per_set.len().min(8),
             ce / pe,
             {
@@ -128,9 +140,13 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
                 r.get(r.len() / 2).copied().unwrap_or(f64::NAN)
             }
         );
-        let out = std::env::temp_dir().join(format!("cafm_robust_basins_{lambda}.txt"));
+        let file = match kind {
+            LossKind::Cauchy => format!("cafm_robust_basins_{lambda}.txt"),
+            _ => format!("cafm_robust_basins_{kind}_{lambda}.txt"),
+        };
+        let out = std::env::temp_dir().join(file);
         std::fs::File::create(&out)?.write_all(text.as_bytes())?;
-        println!("  sets and Cauchy fits: {}", out.display());
+        println!("  sets and {name} fits: {}", out.display());
     }
     Ok(())
 }

@@ -5,7 +5,8 @@
 //! The sets are the bench model's cafm13 landmarks with α from the prior eq. 8 implies for
 //! λ and 1 px noise (αⱼ ~ N(0, σⱼ²/λ)), random poses and 1 px noise; every fifth set also
 //! has one landmark moved 30–80 px. For each scale it prints the mean projected-mesh error
-//! (px, every vertex against the true projection) of the plain, Cauchy and Huber fits on
+//! (px, every vertex against the true projection) of the plain, Cauchy, Huber and
+//! Geman–McClure fits on
 //! the corrupted sets, as a ratio to the plain fit of the same sets uncorrupted (the
 //! robustness test's bound is 1.3 for Cauchy at the default scale), how often the moved
 //! landmark got the smallest robust weight, and the clean sets' change against the plain
@@ -24,10 +25,10 @@ fn main() {
     }
 }
 
-/// Sums over one kind of set: plain, Cauchy, Huber.
+/// Sums over one kind of set: plain, Cauchy, Huber, Geman–McClure.
 #[derive(Default)]
 struct Tally {
-    error: [f64; 3],
+    error: [f64; 4],
     sets: usize,
 }
 
@@ -44,11 +45,16 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
     let fitter = Fitter::new(&setup.model, &setup.scheme, options(lambda, Loss::Squared))?;
     let sets = prior_sets(&setup, count, 28, lambda);
     for scale in scales {
-        let losses = [Loss::Squared, Loss::Cauchy { scale }, Loss::Huber { scale }];
+        let losses = [
+            Loss::Squared,
+            Loss::Cauchy { scale },
+            Loss::Huber { scale },
+            Loss::GemanMcClure { scale },
+        ];
         let mut rng = ChaCha8Rng::seed_from_u64(29);
         let (mut corrupted, mut clean) = (Tally::default(), Tally::default());
         let mut uncorrupted = 0.0;
-        let mut least = [0usize; 3];
+        let mut least = [0usize; 4];
         for (n, (lm, alpha, camera)) in sets.iter().enumerate() {
             let truth = projected_mesh(&setup.model, alpha, camera);
             if n % 5 != 0 {
@@ -78,20 +84,24 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         }
         let (nc, nk) = (corrupted.sets, clean.sets);
         let base = uncorrupted / nc.max(1) as f64;
-        let [p, c, h] = corrupted.error.map(|e| e / nc.max(1) as f64);
-        let [kp, kc, kh] = clean.error.map(|e| e / nk.max(1) as f64);
+        let [p, c, h, g] = corrupted.error.map(|e| e / nc.max(1) as f64);
+        let [kp, kc, kh, kg] = clean.error.map(|e| e / nk.max(1) as f64);
         println!(
             "scale {scale} px: {nc} corrupted sets: plain {p:.2} px ({:.2}×), Cauchy {c:.2} \
-             ({:.2}×), Huber {h:.2} ({:.2}×) against {base:.2} px uncorrupted; moved point \
-             weighted least: Cauchy {}/{nc}, Huber {}/{nc}; {nk} clean sets: plain {kp:.3} px, \
-             Cauchy {:+.1} %, Huber {:+.1} %",
+             ({:.2}×), Huber {h:.2} ({:.2}×), Geman–McClure {g:.2} ({:.2}×) against {base:.2} \
+             px uncorrupted; moved point weighted least: Cauchy {}/{nc}, Huber {}/{nc}, \
+             Geman–McClure {}/{nc}; {nk} clean sets: plain {kp:.3} px, Cauchy {:+.1} %, Huber \
+             {:+.1} %, Geman–McClure {:+.1} %",
             p / base,
             c / base,
             h / base,
+            g / base,
             least[1],
             least[2],
+            least[3],
             100.0 * (kc / kp - 1.0),
             100.0 * (kh / kp - 1.0),
+            100.0 * (kg / kp - 1.0),
         );
     }
     Ok(())

@@ -2,7 +2,9 @@
 that cafm's robust fits reach their lowest basin.
 
 The objective is cafm's own, ``Σ c²·ln(1 + eᵢ²/c²) + λ Σ (αⱼ/σⱼ)²`` (eᵢ each landmark's
-residual distance, c = 3 px), written as a sum of squares for
+residual distance, c = 3 px), or with ``CAFM_MULTISTART_LOSS=geman-mcclure`` the
+Geman–McClure one, ``Σ c²·eᵢ²/(c² + eᵢ²) + λ Σ (αⱼ/σⱼ)²`` (c = 5 px; the sets then come
+from ``CAFM_ROBUST_LOSS=geman-mcclure … robust_basins``), written as a sum of squares for
 ``scipy.optimize.least_squares`` (a trust-region reflective method): landmark i contributes
 the 2-vector ``dᵢ·√ρ(eᵢ)/eᵢ`` (squared norm ρ(eᵢ), smooth in dᵢ), the prior ``√λ·α/σ``.
 Starts, none from cafm's robust machinery: the truth; α = 0 with the rotation on a
@@ -32,7 +34,11 @@ from scipy.spatial.transform import Rotation
 CAFM13 = [589, 775, 780, 716, 73, 136, 120, 1104, 1094, 463, 453, 561, 581]
 K = 49
 N = 13
-C = 3.0
+LOSS = os.environ.get("CAFM_MULTISTART_LOSS", "cauchy")
+if LOSS not in ("cauchy", "geman-mcclure"):
+    sys.exit(f"CAFM_MULTISTART_LOSS must be cauchy or geman-mcclure, not {LOSS!r}")
+GM = LOSS == "geman-mcclure"
+C = 5.0 if GM else 3.0
 # Roll angles of the start grid (CAFM_MULTISTART_ROLLS="-30,0,30" for more starts).
 ROLLS = [float(v) for v in os.environ.get("CAFM_MULTISTART_ROLLS", "0").split(",")]
 
@@ -66,6 +72,8 @@ def unpack(row):
 
 
 def rho(e):
+    if GM:
+        return C * C * e * e / (C * C + e * e)
     return C * C * np.log1p((e / C) ** 2)
 
 
@@ -94,6 +102,10 @@ class Problem:
 
         def scale(e2):
             # √(ρ(e)/e²) and its derivative in q = e² (limits 1 and −1/(4c²) at 0).
+            if GM:
+                # c/√(c² + q), smooth at 0.
+                g = C * C + e2
+                return C / np.sqrt(g), -0.5 * C * g ** -1.5
             q = np.maximum(e2, 1e-300)
             l = C * C * np.log1p(q / (C * C))
             s = np.sqrt(l / q)

@@ -88,9 +88,9 @@ class Model:
         scheme: a scheme of the model or a .json/.toml scheme file. method: "exact" (a
         stationary point of eq. 8) or "paper" (Algorithm 1). lam: lambda, None for the
         model's own. weights: (N,) w_i >= 0. image_height: H for the y flip H - y.
-        iterations: Algorithm 1 iterations of "paper" (10; "exact" starts from one). loss: "squared" (eq. 8), "huber" or
-        "cauchy" (robust, on each landmark's residual distance; "exact" only) with
-        loss_scale pixels (3). ValueError on bad shapes, dtypes, too few landmarks (fewer
+        iterations: Algorithm 1 iterations of "paper" (10; "exact" starts from one). loss: "squared" (eq. 8), "huber",
+        "cauchy" or "geman-mcclure" (robust, on each landmark's residual distance; "exact"
+        only) with loss_scale pixels (3; 5 for "geman-mcclure"). ValueError on bad shapes, dtypes, too few landmarks (fewer
         than 4 present) or bad options."""
     def fit_batch(
         self,
@@ -379,7 +379,7 @@ def fit_dataset(
     outputs: comma list of params, projected, landmarks, cafm, uncertainty,
     meshes-obj|ply|glb, overlays, texture (texture_size² RGBA PNGs, as --texture-size).
     loss/loss_scale: as --loss/--loss-scale; loss_scale="auto" fits every row plainly
-    first and uses 3σ̂ of their residuals (summary["options"]["loss_scale"],
+    first and uses 3σ̂ of their residuals (5σ̂ for "geman-mcclure"; summary["options"]["loss_scale"],
     summary["noise_estimate"]; ValueError for a dataset too small to estimate from).
     check_swaps: as --check-swaps (swaps.csv, summary["swap_flags"]). overlay_format: as
     --overlay-format (jpeg for overlays drawn on photos). images: the photo folder of

@@ -49,7 +49,8 @@ pub fn at_least_one(s: &str) -> Result<usize, String> {
 pub enum LossScale {
     /// This many pixels.
     Fixed(f64),
-    /// Chosen from the data: 3σ̂ from a first pass of plain fits (`RunOptions::auto_loss_scale`).
+    /// Chosen from the data: 3σ̂ (5σ̂ for Geman–McClure) from a first pass of plain fits
+    /// (`RunOptions::auto_loss_scale`).
     Auto,
 }
 

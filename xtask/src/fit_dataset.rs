@@ -8,7 +8,7 @@ use anyhow::Context;
 use cafm::dataset::{
     InputFormat, Job, Outputs, OverlayFormat, Progress, RunOptions, SchemeChoice, Summary,
 };
-use cafm::fit::{DEFAULT_LOSS_SCALE, FitOptions, LossKind, Method};
+use cafm::fit::{FitOptions, LossKind, Method};
 use cafm::model::{MorphableModel, SigmaMeaning};
 
 use crate::arg::{self, LossScale};
@@ -74,15 +74,15 @@ pub struct Args {
     /// then carry it; one texture per group with --group-by).
     #[arg(long, default_value = "params,cafm", value_name = "LIST")]
     outputs: String,
-    /// Loss on each landmark's residual: squared (eq. 8), or robust huber|cauchy (IRLS;
-    /// needs --method exact); the final weights go to fitted_landmarks.csv.
+    /// Loss on each landmark's residual: squared (eq. 8), or robust huber|cauchy|geman-mcclure
+    /// (IRLS; needs --method exact); the final weights go to fitted_landmarks.csv.
     #[arg(long, default_value = "squared", value_parser = arg::named::<LossKind>(&LossKind::NAMES))]
     loss: LossKind,
     /// Scale of the robust loss in pixels, or auto: a first pass fits every row with the
     /// squared loss, the landmark noise σ̂ is estimated from their residuals (MAD of the
-    /// studentised residuals) and the scale is 3σ̂ (recorded in summary.json; the input is
-    /// read twice, so not a pipe; a dataset too small to estimate from is an error)
-    /// [default: 3].
+    /// studentised residuals) and the scale is 3σ̂ (5σ̂ for geman-mcclure; recorded in
+    /// summary.json; the input is read twice, so not a pipe; a dataset too small to
+    /// estimate from is an error) [default: 3, 5 for geman-mcclure].
     #[arg(long, value_name = "PX|auto", value_parser = arg::loss_scale)]
     loss_scale: Option<LossScale>,
     /// Check every fitted row for swapped labels: refit it with each mirror pair of the
@@ -186,7 +186,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             iterations: args.iterations,
             loss: args.loss.with_scale(match args.loss_scale {
                 Some(LossScale::Fixed(px)) => px,
-                _ => DEFAULT_LOSS_SCALE,
+                _ => args.loss.default_scale(),
             }),
             ..FitOptions::for_model(&model)
         },
@@ -310,9 +310,12 @@ fn scale_line(s: &Summary) -> Option<String> {
     let low = cafm::dataset::LOW_WEIGHT;
     Some(match &s.noise_estimate {
         Some(n) => format!(
-            "loss scale auto: {} × σ̂ = {scale:.3} px (σ̂ = {:.3} px from {} residuals, {:.0} dof); \
+            "loss scale auto: {:.0} × σ̂ = {scale:.3} px (σ̂ = {:.3} px from {} residuals, {:.0} dof); \
              {share:.1} % of points weighted below {low}",
-            DEFAULT_LOSS_SCALE, n.sigma, n.residuals, n.dof
+            scale / n.sigma,
+            n.sigma,
+            n.residuals,
+            n.dof
         ),
         None => format!("loss scale {scale} px; {share:.1} % of points weighted below {low}"),
     })

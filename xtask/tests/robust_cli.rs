@@ -72,6 +72,52 @@ fn auto_scale_is_chosen_printed_and_recorded() {
     );
 }
 
+/// `--loss geman-mcclure`: default scale 5 px, and `auto` takes 5σ̂.
+#[test]
+fn geman_mcclure_has_its_own_default_and_auto_scale() {
+    let tmp = tempfile::tempdir().unwrap();
+    let landmarks = demo("landmarks.csv");
+    let fixed = tmp.path().join("fixed");
+    let o = fit(&[
+        "--landmarks",
+        s(&landmarks),
+        "--loss",
+        "geman-mcclure",
+        "--out",
+        s(&fixed),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let json = summary(&fixed);
+    assert_eq!(json["options"]["loss"], "geman-mcclure");
+    assert_eq!(json["options"]["loss_scale"], 5.0);
+    let auto = tmp.path().join("auto");
+    let o = fit(&[
+        "--landmarks",
+        s(&landmarks),
+        "--loss",
+        "geman-mcclure",
+        "--loss-scale",
+        "auto",
+        "--out",
+        s(&auto),
+    ]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{stderr}");
+    assert!(
+        stderr
+            .lines()
+            .any(|l| l.starts_with("loss scale auto: 5 × σ̂ = ")),
+        "{stderr}"
+    );
+    let json = summary(&auto);
+    let sigma = json["noise_estimate"]["sigma"].as_f64().unwrap();
+    let scale = json["options"]["loss_scale"].as_f64().unwrap();
+    assert!(
+        (scale / (5.0 * sigma) - 1.0).abs() < 1e-12,
+        "{scale} vs σ̂ {sigma}"
+    );
+}
+
 #[test]
 fn auto_scale_of_a_tiny_dataset_fails_clearly_and_writes_nothing() {
     let tmp = tempfile::tempdir().unwrap();

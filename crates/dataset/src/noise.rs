@@ -1,7 +1,7 @@
 //! [`crate::RunOptions::auto_loss_scale`]: a first pass of plain fits over the input, the
 //! landmark noise their residuals give ([`Fitter::estimate_noise`]: the MAD of the
 //! studentised residuals, so that the degrees of freedom the pose and shape absorb are
-//! accounted for) and the robust loss scale 3σ̂ it implies.
+//! accounted for) and the robust loss scale it implies (3σ̂; 5σ̂ for Geman–McClure).
 
 use std::path::Path;
 
@@ -36,7 +36,8 @@ pub struct NoiseRecord {
     pub dof: f64,
     /// Rows whose plain fits entered.
     pub rows: usize,
-    /// The loss scale chosen: [`cafm_fit::DEFAULT_LOSS_SCALE`] × σ̂.
+    /// The loss scale chosen: the loss's default scale per px of noise × σ̂
+    /// ([`cafm_fit::LossKind::default_scale`]: 3σ̂ for Huber and Cauchy, 5σ̂ for Geman–McClure).
     pub loss_scale: f64,
 }
 
@@ -121,7 +122,7 @@ pub(crate) fn first_pass(
             residuals: e.residuals,
             dof: e.dof,
             rows: e.rows,
-            loss_scale: e.loss_scale(),
+            loss_scale: e.loss_scale(options.loss.kind()),
         }),
         Err(FitError::TooFewResiduals { dof, needed }) => Err(DatasetError::TooFewResiduals {
             path: path.to_path_buf(),

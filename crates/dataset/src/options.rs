@@ -195,10 +195,10 @@ pub struct RunOptions {
     /// The side of each texture of the `texture` output, in texels (512 to 8192; default
     /// 1024).
     pub texture_size: u32,
-    /// With a robust `fit.loss` (Huber or Cauchy): replace its scale by one chosen from the
+    /// With a robust `fit.loss` (Huber, Cauchy, Geman–McClure): replace its scale by one chosen from the
     /// data. A first pass fits every row with the squared loss, the noise σ̂ is estimated
     /// from their residuals ([`cafm_fit::Fitter::estimate_noise`]: the MAD of the
-    /// studentised residuals) and the run uses the scale 3σ̂
+    /// studentised residuals) and the run uses the scale 3σ̂ (5σ̂ for Geman–McClure)
     /// ([`cafm_fit::NoiseEstimate::loss_scale`]); `summary.json` records it. The input is
     /// read twice, so it must be a file or a folder (not a pipe); at most
     /// [`crate::NOISE_MAX_ROWS`] rows enter the estimate. Ignored for the squared loss.

@@ -51,6 +51,66 @@ fn run(model: &MorphableModel, o: RunOptions) -> Summary {
     cafm_dataset::run(model, o, &mut |_| {}).unwrap()
 }
 
+/// One robust run of `input` (`rows`) with `kind` at scale `c` into `out`: each row's
+/// `loss_objective` is `Σρ(e) + λΣ(α/σ)²` recomputed from `fitted_landmarks.csv`, the
+/// input and the α columns, and the outliers are down-weighted.
+fn check_loss_objective(
+    model: &MorphableModel,
+    scheme: &LandmarkScheme,
+    rows: &[SyntheticRow],
+    input: &Path,
+    out: &Path,
+    kind: LossKind,
+    c: f64,
+) {
+    let s = run(
+        model,
+        options(input, out, "params,landmarks", kind.with_scale(c)),
+    );
+    assert_eq!(s.fitted, 12);
+    let lambda = s.options.lambda;
+    let params = read_csv(&out.join("params.csv"));
+    let fitted = read_csv(&out.join("fitted_landmarks.csv"));
+    let sigma = model.sigma();
+    let mut moved_weights = 0;
+    for ((p, f), truth) in params.iter().zip(&fitted).zip(rows) {
+        let mut data = 0.0;
+        for (l, obs) in scheme.landmarks.iter().zip(&truth.pixels) {
+            let obs = obs.unwrap();
+            let (x, y) = (
+                num(f, &format!("{}_x", l.name)),
+                num(f, &format!("{}_y", l.name)),
+            );
+            // The input file holds the pixels as written (shortest round trip).
+            let e2 = (x - obs[0]).powi(2) + (y - obs[1]).powi(2);
+            data += match kind {
+                LossKind::Cauchy => c * c * (e2 / (c * c)).ln_1p(),
+                LossKind::GemanMcClure => c * c * e2 / (c * c + e2),
+                k => panic!("no ρ here for {k}"),
+            };
+            if num(f, &format!("{}_weight", l.name)) < 0.5 {
+                moved_weights += 1;
+            }
+        }
+        let prior: f64 = (0..model.component_count())
+            .map(|j| (num(p, &format!("alpha_{j}")) / sigma[j]).powi(2))
+            .sum();
+        let expected = data + lambda * prior;
+        let got = num(p, "loss_objective");
+        assert!(
+            (got - expected).abs() <= 1e-9 * expected.abs(),
+            "{kind} {}: loss_objective {got} but Σρ(e) + λΣ(α/σ)² = {expected}",
+            p["image"]
+        );
+        // `objective` stays eq. 8's squared value, which an outlier makes larger.
+        assert!(num(p, "objective") >= got - 1e-9 * got);
+    }
+    assert!(
+        moved_weights >= 3,
+        "{kind}: the outliers were not down-weighted"
+    );
+}
+
 #[test]
 fn loss_objective_is_the_robust_objective_recomputed_from_the_outputs() {
     let model = synthetic_model();
@@ -64,52 +124,17 @@ fn loss_objective_is_the_robust_objective_recomputed_from_the_outputs() {
     }
     let input = dir.path().join("in.csv");
     write_csv(&input, &scheme, &rows);
-    let c = 12.0;
-    let out = dir.path().join("robust");
-    let s = run(
-        &model,
-        options(
+    for (kind, c) in [(LossKind::Cauchy, 12.0), (LossKind::GemanMcClure, 20.0)] {
+        check_loss_objective(
+            &model,
+            &scheme,
+            &rows,
             &input,
-            &out,
-            "params,landmarks",
-            LossKind::Cauchy.with_scale(c),
-        ),
-    );
-    assert_eq!(s.fitted, 12);
-    let lambda = s.options.lambda;
-    let params = read_csv(&out.join("params.csv"));
-    let fitted = read_csv(&out.join("fitted_landmarks.csv"));
-    let sigma = model.sigma();
-    let mut moved_weights = 0;
-    for ((p, f), truth) in params.iter().zip(&fitted).zip(&rows) {
-        let mut data = 0.0;
-        for (l, obs) in scheme.landmarks.iter().zip(&truth.pixels) {
-            let obs = obs.unwrap();
-            let (x, y) = (
-                num(f, &format!("{}_x", l.name)),
-                num(f, &format!("{}_y", l.name)),
-            );
-            // The input file holds the pixels as written (shortest round trip).
-            let e2 = (x - obs[0]).powi(2) + (y - obs[1]).powi(2);
-            data += c * c * (e2 / (c * c)).ln_1p();
-            if num(f, &format!("{}_weight", l.name)) < 0.5 {
-                moved_weights += 1;
-            }
-        }
-        let prior: f64 = (0..model.component_count())
-            .map(|j| (num(p, &format!("alpha_{j}")) / sigma[j]).powi(2))
-            .sum();
-        let expected = data + lambda * prior;
-        let got = num(p, "loss_objective");
-        assert!(
-            (got - expected).abs() <= 1e-9 * expected.abs(),
-            "{}: loss_objective {got} but Σ c²·ln(1 + e²/c²) + λΣ(α/σ)² = {expected}",
-            p["image"]
+            &dir.path().join(kind.name()),
+            kind,
+            c,
         );
-        // `objective` stays eq. 8's squared value, which an outlier makes larger.
-        assert!(num(p, "objective") >= got - 1e-9 * got);
     }
-    assert!(moved_weights >= 3, "the outliers were not down-weighted");
     let plain = dir.path().join("plain");
     run(&model, options(&input, &plain, "params", Loss::Squared));
     let header = std::fs::read_to_string(plain.join("params.csv")).unwrap();
@@ -164,6 +189,16 @@ fn auto_scale_matches_the_noise_of_synthetic_rows() {
         let w = s.robust_weights.unwrap();
         assert_eq!(w.points, 60 * 13);
         assert!(w.share_below() < 0.01, "{w:?}");
+        // Geman–McClure takes 5σ̂ from the same first pass.
+        let out = dir.path().join(format!("gm-{noise}"));
+        let mut o = options(&input, &out, "params", Loss::GEMAN_MCCLURE);
+        o.auto_loss_scale = true;
+        let gm = run(&model, o).noise_estimate.unwrap();
+        assert_eq!(gm.sigma, est.sigma);
+        assert!((gm.loss_scale - 5.0 * est.sigma).abs() <= 1e-12 * gm.loss_scale);
+        let json: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+        assert_eq!(json["options"]["loss"], "geman-mcclure");
     }
 }
 

@@ -73,9 +73,9 @@
 //!   ([`LandmarkNoise`]). It gives α's and the camera's covariances, sd of f and the angles
 //!   (delta method), and each vertex's 3 × 3 (model frame) and 2 × 2 (image) covariance.
 //!   Plain fits never form it.
-//! - [`FitOptions::loss`]: [`Loss::Huber`] or [`Loss::Cauchy`] on each landmark's residual
-//!   distance, minimised after the plain `Exact` fit by IRLS and a corrected Gauss–Newton
-//!   polish to a stationary point of `Σ wᵢρ(eᵢ) + λΣ(αⱼ/σⱼ)²`
+//! - [`FitOptions::loss`]: [`Loss::Huber`], [`Loss::Cauchy`] or [`Loss::GemanMcClure`] on
+//!   each landmark's residual distance, minimised after the plain `Exact` fit by IRLS and a
+//!   corrected Gauss–Newton polish to a stationary point of `Σ wᵢρ(eᵢ) + λΣ(αⱼ/σⱼ)²`
 //!   ([`FitResult::loss_objective`]); the final per-landmark weights are
 //!   [`FitResult::robust_weights`]. `Paper` refuses a robust loss.
 //! - [`Fitter::fit_group`]: one α and a camera per image, eq. 8 summed over the images
@@ -129,7 +129,7 @@ pub use fitter::{
 };
 pub use group::GroupFit;
 pub use landmarks::Landmarks;
-pub use loss::{DEFAULT_LOSS_SCALE, Loss, LossKind};
+pub use loss::{DEFAULT_GEMAN_MCCLURE_SCALE, DEFAULT_LOSS_SCALE, Loss, LossKind};
 pub use options::{
     DATA_SPREAD_LAMBDA, FitOptions, MAX_LAMBDA, MIN_LAMBDA, Method, PAPER_LAMBDA, check_lambda,
 };

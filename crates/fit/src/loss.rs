@@ -13,9 +13,17 @@ use std::str::FromStr;
 
 use crate::error::FitError;
 
-/// Default scale of the robust losses, in pixels: a few times the 1 px landmark noise the
-/// defaults assume, so clean points keep a weight near 1 and a point 30 px off gets ≈ 1 %.
+/// Default scale of the Huber and Cauchy losses, in pixels: a few times the 1 px landmark
+/// noise the defaults assume, so clean points keep a weight near 1 and a point 30 px off
+/// gets ≈ 1 % (Cauchy). [`LossKind::default_scale`] gives each loss's.
 pub const DEFAULT_LOSS_SCALE: f64 = 3.0;
+
+/// Default scale of the Geman–McClure loss, in pixels (5 px per px of landmark noise): its
+/// weights fall as the square of Cauchy's, so the same inlier weights need a larger c
+/// (at e = 1.25 px, Cauchy 3 px gives 0.85 and Geman–McClure 5 px 0.89). Chosen on the
+/// released model's synthetic sets (`benches/README.md`, `robust_scale_sweep`): 4 px
+/// costs clean fits at λ = 3000 1.5 %, 5 px 0.6 %.
+pub const DEFAULT_GEMAN_MCCLURE_SCALE: f64 = 5.0;
 
 /// The loss applied to each landmark's residual distance (pixels).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -34,6 +42,14 @@ pub enum Loss {
         /// c, pixels.
         scale: f64,
     },
+    /// Geman–McClure: ρ(e) = c²·e²/(c² + e²) (bounded: a point let go costs at most c²;
+    /// not convex). Where a weak prior lets the shape bend towards a far outlier, Cauchy's
+    /// cost of letting it go, growing as 2c²·ln(e/c), can exceed the prior's cost of
+    /// bending; Geman–McClure's stays below c².
+    GemanMcClure {
+        /// c, pixels.
+        scale: f64,
+    },
 }
 
 /// Which loss, without its scale: the name a user picks (`--loss`, Python's `loss=`).
@@ -47,24 +63,45 @@ pub enum LossKind {
     Huber,
     /// [`Loss::Cauchy`].
     Cauchy,
+    /// [`Loss::GemanMcClure`].
+    GemanMcClure,
 }
 
 impl LossKind {
     /// Every kind, in the order of [`LossKind::NAMES`].
-    pub const ALL: [LossKind; 3] = [LossKind::Squared, LossKind::Huber, LossKind::Cauchy];
+    pub const ALL: [LossKind; 4] = [
+        LossKind::Squared,
+        LossKind::Huber,
+        LossKind::Cauchy,
+        LossKind::GemanMcClure,
+    ];
     /// The names of [`LossKind::ALL`]: the one list the command line and Python use.
-    pub const NAMES: [&'static str; 3] = [
+    pub const NAMES: [&'static str; 4] = [
         LossKind::Squared.name(),
         LossKind::Huber.name(),
         LossKind::Cauchy.name(),
+        LossKind::GemanMcClure.name(),
     ];
 
-    /// `squared`, `huber` or `cauchy`.
+    /// `squared`, `huber`, `cauchy` or `geman-mcclure`.
     pub const fn name(self) -> &'static str {
         match self {
             LossKind::Squared => "squared",
             LossKind::Huber => "huber",
             LossKind::Cauchy => "cauchy",
+            LossKind::GemanMcClure => "geman-mcclure",
+        }
+    }
+
+    /// The default scale c in pixels for 1 px landmark noise, and the multiple of the
+    /// estimated noise σ̂ that `--loss-scale auto` uses: [`DEFAULT_LOSS_SCALE`] for Huber
+    /// and Cauchy, [`DEFAULT_GEMAN_MCCLURE_SCALE`] for Geman–McClure (0 for `Squared`,
+    /// which has no scale).
+    pub const fn default_scale(self) -> f64 {
+        match self {
+            LossKind::Squared => 0.0,
+            LossKind::Huber | LossKind::Cauchy => DEFAULT_LOSS_SCALE,
+            LossKind::GemanMcClure => DEFAULT_GEMAN_MCCLURE_SCALE,
         }
     }
 
@@ -74,6 +111,7 @@ impl LossKind {
             LossKind::Squared => Loss::Squared,
             LossKind::Huber => Loss::Huber { scale: c },
             LossKind::Cauchy => Loss::Cauchy { scale: c },
+            LossKind::GemanMcClure => Loss::GemanMcClure { scale: c },
         }
     }
 }
@@ -109,6 +147,7 @@ impl Loss {
             Loss::Squared => LossKind::Squared,
             Loss::Huber { .. } => LossKind::Huber,
             Loss::Cauchy { .. } => LossKind::Cauchy,
+            Loss::GemanMcClure { .. } => LossKind::GemanMcClure,
         }
     }
 
@@ -119,6 +158,10 @@ impl Loss {
     /// Cauchy with [`DEFAULT_LOSS_SCALE`].
     pub const CAUCHY: Loss = Loss::Cauchy {
         scale: DEFAULT_LOSS_SCALE,
+    };
+    /// Geman–McClure with [`DEFAULT_GEMAN_MCCLURE_SCALE`].
+    pub const GEMAN_MCCLURE: Loss = Loss::GemanMcClure {
+        scale: DEFAULT_GEMAN_MCCLURE_SCALE,
     };
 
     /// ρ(e) for a residual distance `e ≥ 0`.
@@ -133,6 +176,10 @@ impl Loss {
                 }
             }
             Loss::Cauchy { scale: c } => c * c * (e * e / (c * c)).ln_1p(),
+            Loss::GemanMcClure { scale: c } => {
+                let e2 = e * e;
+                c * c * e2 / (c * c + e2)
+            }
         }
     }
 
@@ -148,6 +195,10 @@ impl Loss {
                 }
             }
             Loss::Cauchy { scale: c } => 1.0 / (1.0 + e * e / (c * c)),
+            Loss::GemanMcClure { scale: c } => {
+                let q = 1.0 + e * e / (c * c);
+                1.0 / (q * q)
+            }
         }
     }
 
@@ -155,8 +206,17 @@ impl Loss {
     pub fn scale(self) -> Option<f64> {
         match self {
             Loss::Squared => None,
-            Loss::Huber { scale } | Loss::Cauchy { scale } => Some(scale),
+            Loss::Huber { scale } | Loss::Cauchy { scale } | Loss::GemanMcClure { scale } => {
+                Some(scale)
+            }
         }
+    }
+
+    /// Whether ρ redescends (Cauchy, Geman–McClure): a far point's influence goes to 0, so
+    /// the objective has a basin where each point is let go, which the fit looks for with
+    /// graduated non-convexity and leave-one-out starts (`robust.rs`).
+    pub fn redescends(self) -> bool {
+        matches!(self, Loss::Cauchy { .. } | Loss::GemanMcClure { .. })
     }
 
     /// Whether this is plain least squares.

@@ -30,13 +30,14 @@ use crate::solver::{self, Bufs, MAX_DAMPING, Outcome};
 /// IRLS rounds before the corrected Newton polish (each round is cheap; they bring the
 /// outliers' weights down from the plain fit's in the fast solver).
 const MAX_ROUNDS: usize = 3;
-/// IRLS rounds at each intermediate scale of the Cauchy schedule.
+/// IRLS rounds at each intermediate scale of the redescending losses' schedule.
 const ROUNDS_PER_SCALE: usize = 2;
-/// Most halvings of the Cauchy scale (2⁸ = 256× the final scale).
+/// Most halvings of a redescending loss's scale (2⁸ = 256× the final scale).
 const MAX_STAGES: usize = 8;
 
 /// Runs IRLS from `start` (coefficients in `b.coef`), with `p`'s weights the landmark
-/// weights; leaves them scaled by the last robust weights. A Cauchy loss is approached by
+/// weights; leaves them scaled by the last robust weights. A redescending loss (Cauchy,
+/// Geman–McClure) is approached by
 /// graduated non-convexity: the scale starts near the plain fit's largest residual
 /// distance (where Cauchy is nearly the squared loss) and halves down to the one asked
 /// for, [`ROUNDS_PER_SCALE`] rounds each, so the outliers are let go gradually instead of
@@ -74,12 +75,12 @@ pub(crate) fn irls(
     };
     distances(p, &o, &mut x, &b.coef, &mut e);
     let mut schedule = Vec::new();
-    if let Loss::Cauchy { scale } = loss {
+    if let (true, Some(scale)) = (loss.redescends(), loss.scale()) {
         let emax = e.iter().fold(0.0f64, |m, &v| m.max(v));
         let mut c = scale;
         while c < emax && schedule.len() < MAX_STAGES {
             c *= 2.0;
-            schedule.push(Loss::Cauchy { scale: c });
+            schedule.push(loss.kind().with_scale(c));
         }
         schedule.reverse();
     }
@@ -113,7 +114,8 @@ pub(crate) type Candidate = Option<(Outcome, Vec<f64>)>;
 const POLISHED: usize = 2;
 
 /// The robust stage after the plain `Exact` outcome `plain` (coefficients in `b.coef`).
-/// Candidate starts: the plain fit, IRLS from it ([`irls`]), and (Cauchy only) the plain
+/// Candidate starts: the plain fit, IRLS from it ([`irls`]), and (the redescending losses,
+/// [`Loss::redescends`]) the plain
 /// fit refitted without each landmark in turn (its weight times 10⁻⁶; the fast solver, from the plain
 /// fit). Leave-one-out starts because with a flexible shape (a weak prior, λ = 50 on the
 /// released model) a moved mouth, chin or ear base is explained by the shape: IRLS from
@@ -159,9 +161,9 @@ pub(crate) fn fit(
     p.alpha(md, &b.coef, &mut a);
     cands.push((o.pose, a.clone()));
     // Huber never lets a point go (its influence stays linear), so the basin the
-    // leave-one-out starts escape is Cauchy's: for Huber they tripled the cost and moved the
-    // λ = 50 error only from 2.96× to 2.85× the uncorrupted plain fit's.
-    if matches!(loss, Loss::Cauchy { .. }) {
+    // leave-one-out starts escape is a redescending loss's: for Huber they tripled the cost
+    // and moved the λ = 50 error only from 2.96× to 2.85× the uncorrupted plain fit's.
+    if loss.redescends() {
         let mut left = weights.to_vec();
         for i in 0..weights.len() {
             if weights[i] == 0.0 || points[i].is_none() {
@@ -249,6 +251,10 @@ fn phi_derivatives(loss: Loss, s: f64) -> (f64, f64) {
         Loss::Cauchy { scale: c } => {
             let q = 1.0 + s / (c * c);
             (1.0 / q, -1.0 / (c * c * q * q))
+        }
+        Loss::GemanMcClure { scale: c } => {
+            let q = 1.0 + s / (c * c);
+            (1.0 / (q * q), -2.0 / (c * c * q * q * q))
         }
     }
 }

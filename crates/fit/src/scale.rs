@@ -17,7 +17,7 @@ use crate::dense::{self, Image, Spd};
 use crate::error::{FitError, OptionProblem};
 use crate::fitter::Fitter;
 use crate::landmarks::Landmarks;
-use crate::loss::DEFAULT_LOSS_SCALE;
+use crate::loss::LossKind;
 use crate::model_data::{NP, Pose};
 use crate::result::FitResult;
 
@@ -48,10 +48,11 @@ pub struct NoiseEstimate {
 }
 
 impl NoiseEstimate {
-    /// The robust loss scale for this noise: [`DEFAULT_LOSS_SCALE`] px per px of noise
-    /// (3σ_n; the default 3 px suits 1 px noise, measured in `benches/README.md`).
-    pub fn loss_scale(&self) -> f64 {
-        DEFAULT_LOSS_SCALE * self.sigma
+    /// The scale of a `kind` loss for this noise: its default scale per px of noise
+    /// ([`LossKind::default_scale`]: 3σ_n for Huber and Cauchy, 5σ_n for Geman–McClure;
+    /// the defaults suit 1 px noise, measured in `benches/README.md`; 0 for `Squared`).
+    pub fn loss_scale(&self, kind: LossKind) -> f64 {
+        kind.default_scale() * self.sigma
     }
 }
 

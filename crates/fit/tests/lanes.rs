@@ -259,7 +259,11 @@ fn robust_and_primal_single_fits_with_every_instruction_set() {
     let (model, scheme) = thirteen(49);
     let fitter = Fitter::new(&model, &scheme, FitOptions::default()).unwrap();
     let lms = rows(&model, &scheme, 12, 8);
-    for loss in [Loss::Huber { scale: 3.0 }, Loss::Cauchy { scale: 3.0 }] {
+    for loss in [
+        Loss::Huber { scale: 3.0 },
+        Loss::Cauchy { scale: 3.0 },
+        Loss::GemanMcClure { scale: 5.0 },
+    ] {
         let o = FitOptions {
             loss,
             ..opts(Method::Exact)
@@ -316,19 +320,24 @@ fn released_model_rows() {
     }
 }
 
-/// A Cauchy batch runs every row's leave-one-out fits through the lanes (issue 28) and
+/// A Cauchy (or Geman–McClure) batch runs every row's leave-one-out fits through the
+/// lanes (issue 28) and
 /// gives the single path's bits: rows with moved points, missing landmarks, zero and
 /// unequal weights, a row too short for leave-one-out starts, an invalid row, and
 /// (K = 10) rows whose leave-one-out fits are primal, which compute them one by one.
 #[test]
 fn cauchy_batches_its_leave_one_out_fits() {
     let sets = instruction_sets("cauchy_batches_its_leave_one_out_fits");
-    let o = FitOptions {
-        loss: Loss::Cauchy { scale: 3.0 },
-        ..opts(Method::Exact)
-    };
     let mut rng = ChaCha8Rng::seed_from_u64(41);
-    for k in [49, 10] {
+    for (k, loss) in [
+        (49, Loss::Cauchy { scale: 3.0 }),
+        (10, Loss::Cauchy { scale: 3.0 }),
+        (49, Loss::GemanMcClure { scale: 5.0 }),
+    ] {
+        let o = FitOptions {
+            loss,
+            ..opts(Method::Exact)
+        };
         let (model, scheme) = thirteen(k);
         let fitter = Fitter::new(&model, &scheme, FitOptions::default()).unwrap();
         let mut lms = rows(&model, &scheme, 24, 42);

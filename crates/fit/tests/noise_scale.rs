@@ -3,7 +3,7 @@
 
 mod common;
 
-use cafm_fit::{FitError, FitOptions, FitResult, Fitter, Landmarks, MIN_NOISE_DOF};
+use cafm_fit::{FitError, FitOptions, FitResult, Fitter, Landmarks, LossKind, MIN_NOISE_DOF};
 use common::*;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -64,7 +64,8 @@ fn noise_estimate_recovers_known_noise() {
                 est.residuals,
                 est.dof
             );
-            assert!((est.loss_scale() - 3.0 * est.sigma).abs() < 1e-12);
+            assert!((est.loss_scale(LossKind::Cauchy) - 3.0 * est.sigma).abs() < 1e-12);
+            assert!((est.loss_scale(LossKind::GemanMcClure) - 5.0 * est.sigma).abs() < 1e-12);
             assert_eq!(est.rows, 60);
             let rms = (data.iter().map(|(_, f)| f.rmse * f.rmse / 2.0).sum::<f64>()
                 / data.len() as f64)

@@ -4,7 +4,9 @@
 mod common;
 
 use cafm_camera::{EulerAngles, Rotation, WeakPerspective};
-use cafm_fit::{FitError, FitOptions, FitResult, Fitter, Landmarks, Loss, Method, OptionProblem};
+use cafm_fit::{
+    FitError, FitOptions, FitResult, Fitter, Landmarks, Loss, LossKind, Method, OptionProblem,
+};
 use cafm_model::{LandmarkScheme, MorphableModel};
 use common::*;
 use rand::{Rng, SeedableRng};
@@ -55,7 +57,7 @@ fn corrupt(lm: &mut Landmarks, i: usize, dist: f64, rng: &mut impl Rng) {
 
 /// At the result of IRLS the robust objective's central-difference gradient vanishes
 /// (scaled by the plain objective's Gauss–Newton curvature, as `exact_is_stationary` does
-/// for eq. 8), for Huber and Cauchy, with one landmark moved 50 px. λ = 3000: these
+/// for eq. 8), for Huber, Cauchy and Geman–McClure, with one landmark moved 50 px. λ = 3000: these
 /// random models are flexible enough that with a weak prior the shape absorbs the moved
 /// point outright (all weights near 1, also a robust minimum, but no test of the weights).
 #[test]
@@ -78,7 +80,13 @@ fn irls_ends_at_a_stationary_point_of_the_robust_objective() {
         let mut lm = observe(&model, &scheme, &alpha, &cam, 1.0, &mut rng);
         corrupt(&mut lm, case % 13, 50.0, &mut rng);
         lm.weights[(case + 3) % 13] = 2.0;
-        for loss in [Loss::HUBER, Loss::CAUCHY, Loss::Cauchy { scale: 10.0 }] {
+        for loss in [
+            Loss::HUBER,
+            Loss::CAUCHY,
+            Loss::Cauchy { scale: 10.0 },
+            Loss::GEMAN_MCCLURE,
+            Loss::GemanMcClure { scale: 15.0 },
+        ] {
             let opts = with_loss(loss, lambda);
             let fitter = Fitter::new(&model, &scheme, opts).unwrap();
             let r = fitter.fit(&lm).unwrap();
@@ -124,6 +132,38 @@ fn irls_ends_at_a_stationary_point_of_the_robust_objective() {
             }
         }
     }
+}
+
+/// Every loss is scaled so that ρ(e) ≈ e² near 0 and its IRLS weight is ρ'(e)/(2e)
+/// (central differences of ρ), with the closed forms of the redescending losses' bounds:
+/// Geman–McClure's ρ stays below c², Cauchy's passes it.
+#[test]
+fn loss_weights_are_the_derivatives_of_rho() {
+    for loss in [
+        Loss::Squared,
+        Loss::Huber { scale: 2.0 },
+        Loss::Cauchy { scale: 3.0 },
+        Loss::GemanMcClure { scale: 5.0 },
+    ] {
+        assert!((loss.rho(1e-4) / 1e-8 - 1.0).abs() < 1e-6, "{loss}");
+        assert_eq!(loss.weight(0.0), 1.0, "{loss}");
+        for e in [0.3, 1.0, 2.5, 4.0, 7.0, 30.0, 80.0] {
+            let h = 1e-5 * e;
+            let d = (loss.rho(e + h) - loss.rho(e - h)) / (2.0 * h);
+            let w = loss.weight(e);
+            assert!(
+                (d / (2.0 * e) - w).abs() <= 1e-7 * w.max(1e-3),
+                "{loss} at {e}: {w}"
+            );
+        }
+        assert_eq!(
+            loss.redescends(),
+            loss.kind() == LossKind::Cauchy || loss.kind() == LossKind::GemanMcClure
+        );
+    }
+    let gm = Loss::GemanMcClure { scale: 5.0 };
+    assert!((gm.rho(5.0) - 12.5).abs() < 1e-12 && gm.rho(1e6) < 25.0 && gm.rho(1e6) > 24.99);
+    assert!(Loss::Cauchy { scale: 5.0 }.rho(50.0) > 25.0);
 }
 
 /// The squared loss is eq. 8: weights 1, `loss_objective == objective`, and missing
@@ -213,12 +253,12 @@ fn projected_error(model: &MorphableModel, r: &FitResult, truth: &[[f64; 2]]) ->
 }
 
 /// Mean projected-mesh errors (px) of one run of [`robust_losses_resist_a_moved_landmark`]:
-/// `[plain, Cauchy, Huber]` on the corrupted sets, the plain fit on the same sets
-/// uncorrupted, and `[plain, Cauchy, Huber]` on the clean sets.
+/// `[plain, Cauchy, Huber, Geman–McClure]` on the corrupted sets, the plain fit on the same
+/// sets uncorrupted, and the four on the clean sets.
 struct Errors {
-    corrupted: [f64; 3],
+    corrupted: [f64; 4],
     plain_uncorrupted: f64,
-    clean: [f64; 3],
+    clean: [f64; 4],
 }
 
 fn moved_landmark_run(
@@ -228,10 +268,15 @@ fn moved_landmark_run(
     seed: u64,
 ) -> Errors {
     let fitter = Fitter::new(model, scheme, with_loss(Loss::Squared, lambda)).unwrap();
-    let losses = [Loss::Squared, Loss::CAUCHY, Loss::HUBER];
+    let losses = [
+        Loss::Squared,
+        Loss::CAUCHY,
+        Loss::HUBER,
+        Loss::GEMAN_MCCLURE,
+    ];
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let mut corrupted = [0.0; 3];
-    let mut clean = [0.0; 3];
+    let mut corrupted = [0.0; 4];
+    let mut clean = [0.0; 4];
     let mut plain_uncorrupted = 0.0;
     let (mut nc, mut nk) = (0usize, 0usize);
     for set in 0..1000 {
@@ -290,11 +335,13 @@ fn moved_landmark_run(
 /// 1,000 synthetic sets on the released model (cafm13, α from the prior eq. 8 implies for
 /// 1 px noise, yaw ±60°), 20 % of them with one landmark moved 30–80 px, at the matching λ
 /// for two priors: the paper's λ = 3000 and λ = 50 (shapes as varied as the model's
-/// plausible spread 1/√50). On the corrupted sets Cauchy (default scale) keeps the
-/// projected-mesh error within 1.3× the plain fit's on the same sets uncorrupted (the
-/// issue's bound), and Huber beats the plain fit; on the clean sets robust and plain differ
-/// by < 5 %. The same run at other loss scales, and sets for the scipy reference, are
-/// tools in `benches/` (`robust_scale_sweep`, `robust_sets`).
+/// plausible spread 1/√50), and λ = 18. On the corrupted sets Cauchy (default scale)
+/// keeps the projected-mesh error within 1.3× the plain fit's on the same sets uncorrupted
+/// (the issue's bound) at λ = 3000 and 50, Geman–McClure (default scale) at all three
+/// (at λ = 18 Cauchy's own lowest minima are 1.36×, `benches/README.md`), and Huber
+/// beats the plain fit; on the clean sets Cauchy and Huber differ from plain by < 5 %,
+/// Geman–McClure by < 1 %. The same run at other loss scales, and sets for the scipy
+/// reference, are tools in `benches/` (`robust_scale_sweep`, `robust_sets`).
 #[test]
 fn robust_losses_resist_a_moved_landmark() {
     let Some(dir) = cafm_testdata::dir(
@@ -310,6 +357,32 @@ fn robust_losses_resist_a_moved_landmark() {
         .unwrap_or_else(LandmarkScheme::cafm13);
     let stiff = moved_landmark_run(&model, &scheme, 3000.0, 27);
     let soft = moved_landmark_run(&model, &scheme, 50.0, 28);
+    let weak = moved_landmark_run(&model, &scheme, 18.0, 29);
+    for (lambda, e) in [(3000, &stiff), (50, &soft), (18, &weak)] {
+        eprintln!(
+            "λ = {lambda}: corrupted / plain uncorrupted: plain {:.2}×, Cauchy {:.2}×, Huber \
+             {:.2}×, Geman–McClure {:.2}×; clean / plain: Cauchy {:+.2} %, Huber {:+.2} %, \
+             Geman–McClure {:+.2} %",
+            e.corrupted[0] / e.plain_uncorrupted,
+            e.corrupted[1] / e.plain_uncorrupted,
+            e.corrupted[2] / e.plain_uncorrupted,
+            e.corrupted[3] / e.plain_uncorrupted,
+            100.0 * (e.clean[1] / e.clean[0] - 1.0),
+            100.0 * (e.clean[2] / e.clean[0] - 1.0),
+            100.0 * (e.clean[3] / e.clean[0] - 1.0),
+        );
+        assert!(
+            e.corrupted[3] <= 1.3 * e.plain_uncorrupted,
+            "λ = {lambda}: Geman–McClure {} px vs plain uncorrupted {} px",
+            e.corrupted[3],
+            e.plain_uncorrupted
+        );
+        assert!(
+            (e.clean[3] / e.clean[0] - 1.0).abs() < 0.01,
+            "λ = {lambda}: clean sets, [plain, Cauchy, Huber, Geman–McClure]: {:?} px",
+            e.clean
+        );
+    }
     for e in [&stiff, &soft] {
         assert!(
             e.corrupted[1] <= 1.3 * e.plain_uncorrupted,
@@ -320,7 +393,7 @@ fn robust_losses_resist_a_moved_landmark() {
         // Huber is reported, and must at least beat the plain fit.
         assert!(
             e.corrupted[2] < e.corrupted[0],
-            "corrupted sets, [plain, Cauchy, Huber]: {:?} px",
+            "corrupted sets, [plain, Cauchy, Huber, Geman–McClure]: {:?} px",
             e.corrupted
         );
     }
@@ -328,7 +401,7 @@ fn robust_losses_resist_a_moved_landmark() {
         for l in 1..3 {
             assert!(
                 (e.clean[l] / e.clean[0] - 1.0).abs() < 0.05,
-                "clean sets, [plain, Cauchy, Huber]: {:?} px",
+                "clean sets, [plain, Cauchy, Huber, Geman–McClure]: {:?} px",
                 e.clean
             );
         }

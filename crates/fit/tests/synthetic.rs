@@ -529,7 +529,10 @@ fn option_names_round_trip() {
         assert_eq!(k.with_scale(2.5).kind(), k);
     }
     assert_eq!(Method::NAMES, ["exact", "paper"]);
-    assert_eq!(LossKind::NAMES, ["squared", "huber", "cauchy"]);
+    assert_eq!(
+        LossKind::NAMES,
+        ["squared", "huber", "cauchy", "geman-mcclure"]
+    );
     assert_eq!(
         Convergence::ALL.map(Convergence::as_str),
         ["true", "false", "fixed"]

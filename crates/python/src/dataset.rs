@@ -26,8 +26,9 @@ use crate::options::{fit_options, parse_loss, parse_loss_scale};
 /// core), ``outputs`` (comma list of ``params``, ``projected``, ``landmarks``, ``cafm``,
 /// ``uncertainty``, ``meshes-obj|ply|glb``, ``overlays``, ``texture``), ``texture_size``
 /// (texels, 512 to 8192, default 1024), ``loss`` (``"squared"``,
-/// ``"huber"``, ``"cauchy"``) and ``loss_scale`` (pixels, default 3, or ``"auto"``: a first
-/// pass of plain fits, the noise σ̂ from their residuals and the scale 3σ̂, recorded in
+/// ``"huber"``, ``"cauchy"``, ``"geman-mcclure"``) and ``loss_scale`` (pixels, default 3, 5
+/// for ``"geman-mcclure"``, or ``"auto"``: a first pass of plain fits, the noise σ̂ from
+/// their residuals and the scale 3σ̂ (5σ̂ for ``"geman-mcclure"``), recorded in
 /// ``summary["options"]["loss_scale"]`` and ``summary["noise_estimate"]``; a dataset too
 /// small to estimate from raises ValueError), ``check_swaps`` (refit each row with its
 /// mirror pairs swapped; flagged rows in ``swaps.csv`` and ``summary["swap_flags"]``),

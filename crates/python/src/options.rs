@@ -2,7 +2,7 @@
 //! method and loss names from cafm-fit, λ, iterations, and image heights.
 
 use cafm::camera::ImageFrame;
-use cafm::fit::{DEFAULT_LOSS_SCALE, FitOptions, Loss, LossKind, Method};
+use cafm::fit::{FitOptions, Loss, LossKind, Method};
 use cafm::model::MorphableModel;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -17,12 +17,13 @@ pub fn parse_method(method: &str) -> PyResult<Method> {
 }
 
 /// Parses a loss name ([`LossKind::NAMES`]) with the robust loss's scale in pixels
-/// (`None`: [`DEFAULT_LOSS_SCALE`], as `cargo xtask fit-dataset --loss-scale`).
+/// (`None`: the loss's default, [`LossKind::default_scale`]: 3 px, 5 px for
+/// `geman-mcclure`, as `cargo xtask fit-dataset --loss-scale`).
 pub fn parse_loss(loss: &str, scale: Option<f64>) -> PyResult<Loss> {
     let kind: LossKind = loss
         .parse()
         .map_err(|e: cafm::fit::FitError| PyValueError::new_err(e.to_string()))?;
-    Ok(kind.with_scale(scale.unwrap_or(DEFAULT_LOSS_SCALE)))
+    Ok(kind.with_scale(scale.unwrap_or(kind.default_scale())))
 }
 
 /// A `loss_scale` argument: a number of pixels, `"auto"` (chosen from the data, as

@@ -61,8 +61,14 @@ def cauchy(e, c):
     return c ** 2 * np.log1p(e ** 2 / c ** 2)
 
 
-@pytest.mark.parametrize("loss,rho", [("huber", huber), ("cauchy", cauchy)])
-def test_robust_loss_distrusts_an_outlier(release, loss, rho, tmp_path):
+def geman_mcclure(e, c):
+    return c ** 2 * e ** 2 / (c ** 2 + e ** 2)
+
+
+# Geman–McClure's weights fall as the square of Cauchy's: a larger scale for the same inliers.
+@pytest.mark.parametrize("loss,rho,c", [("huber", huber, 2.0), ("cauchy", cauchy, 2.0),
+                                        ("geman-mcclure", geman_mcclure, 3.5)])
+def test_robust_loss_distrusts_an_outlier(release, loss, rho, c, tmp_path):
     """63 landmarks at 0.3 px noise and one 54 px off: a robust loss gives the outlier a
     weight near 0 and fits the rest (the squared loss spreads it over every landmark)."""
     alpha = release.sample(8)
@@ -74,7 +80,7 @@ def test_robust_loss_distrusts_an_outlier(release, loss, rho, tmp_path):
     pixels[6] += [45.0, -30.0]
     kw = dict(scheme=scheme, lam=1.0, image_height=480.0)
     plain = release.fit(pixels, **kw)
-    robust = release.fit(pixels, loss=loss, loss_scale=2.0, **kw)
+    robust = release.fit(pixels, loss=loss, loss_scale=c, **kw)
     inliers = np.arange(len(vertices)) != 6
     w = robust.robust_weights
     assert w[6] < 0.05 and np.all(w[inliers] > 0.8)
@@ -84,12 +90,12 @@ def test_robust_loss_distrusts_an_outlier(release, loss, rho, tmp_path):
     # The objective it minimised, Σ ρ(eᵢ) + λ Σ (α/σ)², from its own residuals.
     e = np.linalg.norm(robust.residuals, axis=1)
     prior = 1.0 * np.sum((robust.alpha / release.sigma) ** 2)
-    np.testing.assert_allclose(robust.loss_objective, np.sum(rho(e, 2.0)) + prior, rtol=1e-9)
+    np.testing.assert_allclose(robust.loss_objective, np.sum(rho(e, c)) + prior, rtol=1e-9)
     np.testing.assert_allclose(robust.objective, np.sum(e ** 2) + prior, rtol=1e-9)
-    assert robust.loss_objective < np.sum(rho(np.linalg.norm(plain.residuals, axis=1), 2.0)) \
+    assert robust.loss_objective < np.sum(rho(np.linalg.norm(plain.residuals, axis=1), c)) \
         + np.sum((plain.alpha / release.sigma) ** 2)
     # fit_batch takes the same options and gives the same bits.
-    batch = release.fit_batch(pixels[None], loss=loss, loss_scale=2.0, **kw)
+    batch = release.fit_batch(pixels[None], loss=loss, loss_scale=c, **kw)
     assert np.array_equal(batch.alpha[0], robust.alpha)
     assert batch.loss_objective[0] == robust.loss_objective
     assert np.array_equal(batch.residuals[0], robust.residuals)

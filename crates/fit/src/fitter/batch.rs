@@ -81,9 +81,10 @@ impl Fitter {
     /// results are reused), with the scratch memory of `workspace`.
     ///
     /// Rows the lanes do not cover (invalid rows, which get their error, and rows with so
-    /// many landmarks that the primal K × K solve applies) are fitted one by one. With
-    /// the Cauchy loss the rows' leave-one-out starts run through the lanes and the rest
-    /// of each robust fit row by row; Huber fits are row by row.
+    /// many landmarks that the primal K × K solve applies) are fitted one by one. With a
+    /// redescending loss (Cauchy, Geman–McClure) the rows' leave-one-out starts run
+    /// through the lanes and the rest of each robust fit row by row; Huber fits are row
+    /// by row.
     pub fn fit_many_into(
         &self,
         rows: &[Landmarks],
@@ -121,10 +122,10 @@ impl Fitter {
             None => rows,
         };
         if options.method == Method::Exact
-            && matches!(options.loss, crate::loss::Loss::Cauchy { .. })
+            && options.loss.redescends()
             && validate_options(options, lambda).is_ok()
         {
-            self.fit_many_cauchy(rows, solver_rows, options, ws, out);
+            self.fit_many_redescending(rows, solver_rows, options, ws, out);
             return;
         }
         let n_all = self.data.n;
@@ -133,7 +134,8 @@ impl Fitter {
         ws.masks.clear();
         ws.masks.resize(words * rows.len(), 0);
         // Huber (Exact) runs its own reweighting loop: the single-row path (it has no
-        // leave-one-out starts to batch). Cauchy is `fit_many_cauchy`, above.
+        // leave-one-out starts to batch). Cauchy and Geman–McClure are
+        // `fit_many_redescending`, above.
         let options_ok = validate_options(options, lambda).is_ok()
             && (options.loss.is_squared() || options.method != Method::Exact);
         for (r, lm) in rows.iter().enumerate() {

@@ -1,4 +1,4 @@
-//! [`Fitter::fit_many`] with the Cauchy loss: the fresh leave-one-out fits of every row
+//! [`Fitter::fit_many`] with a redescending loss (Cauchy, Geman–McClure): the fresh leave-one-out fits of every row
 //! ([`crate::robust`]'s starts) run through the lanes. The fits that leave out the same
 //! landmark of rows with the same mask share a mask, so they batch like plain rows; each
 //! row's plain fit, IRLS, ranking and polish then run one by one as in
@@ -16,9 +16,9 @@ use crate::robust::Candidate;
 use crate::solver::Outcome;
 
 impl Fitter {
-    /// Fits every row of `rows` with `options` (a Cauchy loss, `Exact`, options valid)
+    /// Fits every row of `rows` with `options` (a redescending loss, `Exact`, options valid)
     /// into `out`; `solver_rows` are the rows with the noise weights applied.
-    pub(super) fn fit_many_cauchy(
+    pub(super) fn fit_many_redescending(
         &self,
         rows: &[Landmarks],
         solver_rows: &[Landmarks],
