@@ -171,7 +171,9 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let out_given = args.out.is_some();
     let auto_scale = args.loss_scale == Some(LossScale::Auto);
     if auto_scale && args.loss == LossKind::Squared {
-        errln!("--loss-scale auto: the squared loss has no scale; pass --loss cauchy or huber")?;
+        errln!(
+            "--loss-scale auto: the squared loss has no scale; pass --loss huber, cauchy or geman-mcclure"
+        )?;
     } else if auto_scale {
         errln!("loss scale auto: a first pass of plain fits over every row…")?;
     }

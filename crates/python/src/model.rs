@@ -284,8 +284,9 @@ impl Model {
     /// stationary point of eq. 8) or ``"paper"`` (Algorithm 1 as published). ``lam``: λ,
     /// None for the model's own (:attr:`default_lam`). ``weights``: ``(N,)`` wᵢ ≥ 0.
     /// ``iterations``: Algorithm 1 iterations of ``"paper"`` (10; ``"exact"`` starts from one). ``loss``: ``"squared"`` (eq. 8),
-    /// ``"huber"`` or ``"cauchy"`` (robust, on each landmark's residual distance, with
-    /// ``loss_scale`` pixels, default 3; ``"exact"`` only), as ``--loss``/``--loss-scale``.
+    /// ``"huber"``, ``"cauchy"`` or ``"geman-mcclure"`` (robust, on each landmark's residual
+    /// distance, with ``loss_scale`` pixels, default 3, 5 for ``"geman-mcclure"``;
+    /// ``"exact"`` only), as ``--loss``/``--loss-scale``.
     ///
     /// Raises ValueError for a wrong shape or dtype, too few landmarks (fewer than 4
     /// present) or bad options, with the reason.
