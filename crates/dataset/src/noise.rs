@@ -36,8 +36,8 @@ pub struct NoiseRecord {
     pub dof: f64,
     /// Rows whose plain fits entered.
     pub rows: usize,
-    /// The loss scale chosen: the loss's default scale per px of noise × σ̂
-    /// ([`cafm_fit::LossKind::default_scale`]: 3σ̂ for Huber and Cauchy, 5σ̂ for Geman–McClure).
+    /// The loss scale chosen: the loss's default scale per px of noise times σ̂
+    /// ([`cafm_fit::NoiseEstimate::loss_scale`]: 3σ̂, 5σ̂ for Geman–McClure).
     pub loss_scale: f64,
 }
 

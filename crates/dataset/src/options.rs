@@ -195,8 +195,8 @@ pub struct RunOptions {
     /// The side of each texture of the `texture` output, in texels (512 to 8192; default
     /// 1024).
     pub texture_size: u32,
-    /// With a robust `fit.loss` (Huber, Cauchy, Geman–McClure): replace its scale by one chosen from the
-    /// data. A first pass fits every row with the squared loss, the noise σ̂ is estimated
+    /// With a robust `fit.loss` (Huber, Cauchy, Geman–McClure): replace its scale by one
+    /// chosen from the data. A first pass fits every row with the squared loss, the noise σ̂ is estimated
     /// from their residuals ([`cafm_fit::Fitter::estimate_noise`]: the MAD of the
     /// studentised residuals) and the run uses the scale 3σ̂ (5σ̂ for Geman–McClure)
     /// ([`cafm_fit::NoiseEstimate::loss_scale`]); `summary.json` records it. The input is

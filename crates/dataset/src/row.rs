@@ -153,7 +153,7 @@ pub(crate) fn push_height(line: &mut String, row: &InputRow) {
 }
 
 impl RowContext<'_> {
-    /// Whether the run's loss is robust (Huber, Cauchy, Geman–McClure): its `params.csv` has
+    /// Whether the run's loss is robust (not squared): its `params.csv` has
     /// [`LOSS_OBJECTIVE_COLUMN`] and its fitted landmarks the weights.
     pub(crate) fn robust(&self) -> bool {
         !self.fitter.options().loss.is_squared()

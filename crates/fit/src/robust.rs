@@ -37,10 +37,9 @@ const MAX_STAGES: usize = 8;
 
 /// Runs IRLS from `start` (coefficients in `b.coef`), with `p`'s weights the landmark
 /// weights; leaves them scaled by the last robust weights. A redescending loss (Cauchy,
-/// Geman–McClure) is approached by
-/// graduated non-convexity: the scale starts near the plain fit's largest residual
-/// distance (where Cauchy is nearly the squared loss) and halves down to the one asked
-/// for, [`ROUNDS_PER_SCALE`] rounds each, so the outliers are let go gradually instead of
+/// Geman–McClure) is approached by graduated non-convexity: the scale starts near the
+/// plain fit's largest residual distance (where the loss is nearly the squared loss) and
+/// halves down to the one asked for, [`ROUNDS_PER_SCALE`] rounds each, so the outliers are let go gradually instead of
 /// the non-convex loss locking onto the plain fit's compromise (measured on the released
 /// model: 1 in 10 sets with a moved point ended in such a compromise without it).
 /// Returns the outcome (iterations summed over the rounds).
@@ -115,8 +114,7 @@ const POLISHED: usize = 2;
 
 /// The robust stage after the plain `Exact` outcome `plain` (coefficients in `b.coef`).
 /// Candidate starts: the plain fit, IRLS from it ([`irls`]), and (the redescending losses,
-/// [`Loss::redescends`]) the plain
-/// fit refitted without each landmark in turn (its weight times 10⁻⁶; the fast solver, from the plain
+/// [`Loss::redescends`]) the plain fit refitted without each landmark in turn (its weight times 10⁻⁶; the fast solver, from the plain
 /// fit). Leave-one-out starts because with a flexible shape (a weak prior, λ = 50 on the
 /// released model) a moved mouth, chin or ear base is explained by the shape: IRLS from
 /// the plain fit then stays in that basin, whose robust minimum is above the one where the

@@ -1,5 +1,5 @@
-//! [`Fitter::fit_many`] with a redescending loss (Cauchy, Geman–McClure): the fresh leave-one-out fits of every row
-//! ([`crate::robust`]'s starts) run through the lanes. The fits that leave out the same
+//! [`Fitter::fit_many`] with a redescending loss (Cauchy, Geman–McClure): the fresh
+//! leave-one-out fits of every row ([`crate::robust`]'s starts) run through the lanes. The fits that leave out the same
 //! landmark of rows with the same mask share a mask, so they batch like plain rows; each
 //! row's plain fit, IRLS, ranking and polish then run one by one as in
 //! [`Fitter::fit_into`], given those fits, with the same bits.
